@@ -1,0 +1,43 @@
+"""Command-line interface ``ofrf`` (typer; thin over the library).
+
+Exit codes: 0 success, 1 the analysis ran but some point did not converge
+(its status says why), 2 bad input (one line on stderr, no traceback).
+Heavy modules are imported inside the commands so that ``ofrf --help`` starts
+fast.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from .app import app
+
+__all__ = ["app", "main"]
+
+
+def main() -> None:
+    """Entry point of the ``ofrf`` script."""
+    from ..errors import OfrfError
+
+    try:
+        rc = app(standalone_mode=False)
+    except OfrfError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    except SystemExit:
+        raise
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)
+    except Exception as exc:
+        # usage errors of the command-line parser (click, vendored or not, depending on the typer version)
+        show = getattr(exc, "show", None)
+        code = getattr(exc, "exit_code", None)
+        if callable(show) and isinstance(code, int):
+            show()
+            sys.exit(code)
+        if type(exc).__name__ == "Abort":
+            print("aborted", file=sys.stderr)
+            sys.exit(1)
+        raise
+    sys.exit(rc if isinstance(rc, int) else 0)

@@ -1,0 +1,297 @@
+"""The typer application: commands ``response``, ``sweep`` and ``demo``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+
+from .. import __version__
+
+app = typer.Typer(
+    name="ofrf",
+    help=(
+        "Nonlinear frequency-domain analysis and design of vehicle suspensions.\n\n"
+        "Exit codes: 0 ok; 1 some point could not be solved (status failed or ill-conditioned; "
+        "results are still written); 2 bad input."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+_FAILURE_STATUSES = ("failed", "ill-conditioned")
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"ofrf {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """Nonlinear frequency-domain analysis and design of vehicle suspensions."""
+
+
+# ---------------------------------------------------------------------------
+# shared option parsing
+# ---------------------------------------------------------------------------
+def parse_assignments(items: list[str] | None, what: str = "--set") -> dict[str, float]:
+    """Parse ``name=value`` pairs with numeric values."""
+    from ..errors import OfrfError
+
+    out: dict[str, float] = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or not name:
+            raise OfrfError(f"{what} {item!r}: expected name=value")
+        try:
+            v = float(value)
+        except ValueError:
+            raise OfrfError(f"{what} {item}: value {value.strip()!r} is not a number") from None
+        if v != v or v in (float("inf"), float("-inf")):
+            raise OfrfError(f"{what} {item}: value must be finite")
+        out[name] = v
+    return out
+
+
+def load_problem(model: Path, sets: list[str] | None, amplitude: float | None, frequency: float | None,
+                 convention: str | None) -> tuple[Any, Any]:
+    """Model with ``--set`` values applied, and the excitation from flags or the model file."""
+    from ..errors import OfrfError
+    from ..excitation import BaseSine, Sine
+    from ..model.io import load_model
+
+    system, exc = load_model(model)
+    values = parse_assignments(sets)
+    if values:
+        system = system.with_values(**values)
+    if exc is None:
+        if amplitude is None or frequency is None:
+            raise OfrfError(
+                f"{model.name}: no [excitation] table; give --amplitude and --frequency"
+            )
+        if len(system.inputs) != 1:
+            raise OfrfError(f"{model.name}: the model has several inputs; define [excitation] with input = ...")
+        if system.inputs[0].kind == "displacement":
+            exc = BaseSine(amplitude, frequency, convention=convention or "physical")
+        else:
+            if convention not in (None, "physical"):
+                raise OfrfError("--convention applies to base-displacement inputs only")
+            exc = Sine(amplitude, frequency)
+    else:
+        changes: dict[str, Any] = {}
+        if amplitude is not None:
+            changes["amplitude"] = amplitude
+        if frequency is not None:
+            changes["frequency"] = frequency
+        if changes:
+            exc = exc.with_fields(**changes)
+        if convention is not None:
+            if isinstance(exc, BaseSine):
+                import dataclasses
+
+                exc = dataclasses.replace(exc, convention=convention)
+            elif convention != "physical":
+                raise OfrfError("--convention applies to base-displacement inputs only")
+    exc.check(system)
+    return system, exc
+
+
+ModelArg = Annotated[Path, typer.Argument(help="Model file (TOML, version 1).", show_default=False)]
+SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="Parameter value, name=value (repeatable).")]
+AmpOpt = Annotated[Optional[float], typer.Option("--amplitude", help="Input amplitude (m for base input).")]
+FreqOpt = Annotated[Optional[float], typer.Option("--frequency", help="Excitation frequency, rad/s.")]
+ConvOpt = Annotated[
+    Optional[str], typer.Option("--convention", help="Base forcing convention: physical (m·Yb·ω²) or thesis (m·Yb·ω0²).")
+]
+MethodOpt = Annotated[str, typer.Option("--method", help="hb (harmonic balance) or time (time domain).")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")]
+
+
+def _check_choice(value: str | None, allowed: tuple[str, ...], what: str) -> None:
+    from ..errors import OfrfError
+
+    if value is not None and value not in allowed:
+        raise OfrfError(f"{what} must be one of {', '.join(allowed)}, got {value!r}")
+
+
+# ---------------------------------------------------------------------------
+@app.command()
+def response(
+    model: ModelArg,
+    set_: SetOpt = None,
+    amplitude: AmpOpt = None,
+    frequency: FreqOpt = None,
+    convention: ConvOpt = None,
+    method: MethodOpt = "hb",
+    output: Annotated[Optional[str], typer.Option("--output", help="Output to report (default: the first).")] = None,
+    harmonics: Annotated[int, typer.Option("--harmonics", help="Harmonics to list.")] = 5,
+    as_json: JsonOpt = False,
+) -> None:
+    """Periodic steady state of one model point: harmonics, peak, RMS and status."""
+    _check_choice(method, ("hb", "time"), "--method")
+    _check_choice(convention, ("physical", "thesis"), "--convention")
+    system, exc = load_problem(model, set_, amplitude, frequency, convention)
+    if output is not None:
+        system.output(output)
+    from ..solve import steady_state
+
+    res = steady_state(system, exc, method=method)
+    summary = res.summary(0, output=output, harmonics=harmonics)
+    summary["model"] = system.name or model.name
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+    else:
+        _print_response(summary)
+    raise typer.Exit(1 if summary["status"] in _FAILURE_STATUSES else 0)
+
+
+def _print_response(s: dict[str, Any]) -> None:
+    import math
+
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    unit = f" {s['unit']}" if s["unit"] else ""
+    colour = "green" if s["status"] == "converged" else "red"
+    con.print(f"[bold]{s['model']}[/bold] — {s['output']} ({s['method']})")
+    con.print(f"status: [{colour}]{s['status']}[/{colour}] — {s['message']}")
+    table = Table("k", "frequency (rad/s)", f"amplitude{unit}", "phase (deg)")
+    w = s["frequency_rad_s"]
+    table.add_row("0", "0", f"{s['mean']:.6g} (mean)", "")
+    for h in s["harmonics"]:
+        table.add_row(str(h["k"]), f"{h['k'] * w:.6g}", f"{h['amplitude']:.6g}", f"{math.degrees(h['phase_rad']):.3f}")
+    con.print(table)
+    con.print(f"peak {s['peak']:.6g}{unit}   RMS {s['rms']:.6g}{unit}")
+
+
+# ---------------------------------------------------------------------------
+@app.command()
+def sweep(
+    model: ModelArg,
+    grid: Annotated[list[str], typer.Option("--grid", help="Axis name=start:stop:count or name=v1,v2 (repeatable).")],
+    out: Annotated[Path, typer.Option("--out", help="NetCDF file to write.")],
+    set_: SetOpt = None,
+    amplitude: AmpOpt = None,
+    frequency: FreqOpt = None,
+    convention: ConvOpt = None,
+    method: MethodOpt = "hb",
+    output: Annotated[Optional[str], typer.Option("--output", help="Output to summarise (default: the first).")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Steady states over a grid of parameters / amplitudes / frequencies, written as NetCDF."""
+    import time
+
+    _check_choice(method, ("hb", "time"), "--method")
+    _check_choice(convention, ("physical", "thesis"), "--convention")
+    from ..errors import OfrfError
+    from ..solve.sweep import grid_axis, sweep as run_sweep, write_netcdf
+
+    axes = dict(grid_axis(g) for g in grid)
+    if len(axes) != len(grid):
+        raise OfrfError("--grid: an axis is given twice")
+    exc_axes = {k for k in axes if k in ("amplitude", "frequency", "phase")}
+    system, exc = load_problem(
+        model, set_, amplitude if amplitude is not None else (1.0 if "amplitude" in exc_axes else None),
+        frequency if frequency is not None else (1.0 if "frequency" in exc_axes else None), convention,
+    )
+    name = output or (system.output_names[0] if system.output_names else None)
+    if name is not None:
+        system.output(name)
+    if not out.parent.exists():
+        raise OfrfError(f"--out {out}: folder {out.parent} does not exist")
+    total = 1
+    for v in axes.values():
+        total *= v.size
+    t0 = time.perf_counter()
+    if as_json:
+        ds = run_sweep(system, exc, axes, method=method)
+    else:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      transient=False) as bar:
+            task = bar.add_task("sweep", total=total)
+            ds = run_sweep(system, exc, axes, method=method, chunk_size=max(256, total // 20),
+                           progress=lambda done, _t: bar.update(task, completed=done))
+    elapsed = time.perf_counter() - t0
+    write_netcdf(ds, out)
+    status = ds["status"].values.reshape(-1)
+    counts = {str(k): int(v) for k, v in zip(*__import__("numpy").unique(status, return_counts=True))}
+    summary: dict[str, Any] = {"points": int(total), "statuses": counts, "seconds": round(elapsed, 4),
+                               "out": str(out), "axes": {k: [float(v.min()), float(v.max()), int(v.size)]
+                                                          for k, v in axes.items()}}
+    if name is not None:
+        import numpy as np
+
+        amp = 2 * np.abs(ds[name].sel(harmonic=1).values.reshape(-1))
+        ok = status == "converged"
+        if ok.any():
+            summary["fundamental_amplitude"] = {"output": name, "min": float(amp[ok].min()),
+                                                "max": float(amp[ok].max()), "unit": system.output(name).unit}
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+    else:
+        typer.echo(f"{total} points in {elapsed:.3g} s → {out}")
+        typer.echo("statuses: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+        if "fundamental_amplitude" in summary:
+            fa = summary["fundamental_amplitude"]
+            typer.echo(f"{name} fundamental amplitude over converged points: {fa['min']:.6g} … {fa['max']:.6g} {fa['unit']}")
+    failed = sum(counts.get(s, 0) for s in _FAILURE_STATUSES)
+    raise typer.Exit(1 if failed else 0)
+
+
+# ---------------------------------------------------------------------------
+@app.command()
+def demo(as_json: JsonOpt = False) -> None:
+    """Thesis ch. 3: the three dampers at Yb = 0.05 m, ω = 7.6 rad/s, against the published table."""
+    from ..studies.thesis import chapter3_damper_table
+
+    rows = chapter3_damper_table()
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+    else:
+        from rich.console import Console
+        from rich.table import Table
+
+        con = Console()
+        table = Table(
+            "damper", "F_d (N)", "thesis (N)", "ours m·Yb·ω² (N)", "diff", "ours m·Yb·ω0² (N)", "diff",
+            "time domain (N)", "status",
+            title="Transmitted-force amplitude, M2, Yb = 0.05 m, ω = 7.6 rad/s (thesis table 3.1)",
+        )
+        for r in rows:
+            table.add_row(
+                r["damper"], r["law"], f"{r['thesis']:.1f}", f"{r['physical']:.2f}", f"{r['diff_physical_pct']:+.2f} %",
+                f"{r['thesis_convention']:.2f}", f"{r['diff_thesis_convention_pct']:+.2f} %",
+                f"{r['time_domain']:.2f}", r["status"],
+            )
+        con.print(table)
+        con.print(
+            "The thesis's values come from a leaky FFT window of a Simulink run; ours are exact harmonics "
+            "(harmonic balance, checked by time integration)."
+        )
+    bad = [r for r in rows if r["status"] in _FAILURE_STATUSES]
+    raise typer.Exit(1 if bad else 0)
+
+
+def run() -> None:  # pragma: no cover - convenience for python -m
+    from . import main
+
+    main()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(run())

@@ -1,0 +1,31 @@
+"""Exceptions raised for bad input.
+
+Every error a user can cause (a bad model file, an unknown parameter, an
+expression that is not allowed) is an :class:`OfrfError`. Its message is one
+line that names what is wrong; the command-line interface prints it and exits
+with status 2 instead of showing a traceback.
+"""
+
+from __future__ import annotations
+
+__all__ = ["OfrfError", "ExpressionError", "ModelError", "ExcitationError", "SolverOptionError"]
+
+
+class OfrfError(ValueError):
+    """Base class of all input errors of ofrf (a :class:`ValueError`)."""
+
+
+class ExpressionError(OfrfError):
+    """An expression string could not be parsed or evaluated."""
+
+
+class ModelError(OfrfError):
+    """A model definition is inconsistent (shapes, names, values)."""
+
+
+class ExcitationError(OfrfError):
+    """An excitation does not fit the model or is invalid."""
+
+
+class SolverOptionError(OfrfError):
+    """A solver option is unknown or out of range."""

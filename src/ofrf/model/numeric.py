@@ -1,0 +1,238 @@
+"""Numeric arrays of a :class:`~ofrf.model.system.PolynomialSystem` for a batch of parameter points.
+
+The solvers work on these arrays; every expression of the model is evaluated
+once per batch with numpy. Shapes (``B`` batch points, ``n`` dofs, ``m``
+inputs, ``nc`` coordinates, ``nt`` terms, ``no`` outputs):
+
+=================  ======================  ==========================================
+name               shape                   meaning
+=================  ======================  ==========================================
+``M, C, K``        ``(B, n, n)``           mass, damping, stiffness
+``forcing``        ``(B, 3, n, m)``        generalised force per unit u, u̇, ü
+``W``              ``(B, nc, n)``          coordinate weights (dofs first)
+``coef``           ``(B, nt)``             term coefficients
+``acts``           ``(B, nt, n)``          generalised-force direction of each term
+``pd, pv``         ``(nt, nc)``            displacement / velocity powers (int64)
+``out_q`` etc.     ``(B, no, n)``          output weights on q, q̇, q̈
+``out_u``          ``(B, no, 3, m)``       output weights on u, u̇, ü
+``out_terms``      ``(B, no, nt)``         output weights on the terms
+=================  ======================  ==========================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ExpressionError, ModelError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .expr import Expr
+    from .system import PolynomialSystem
+
+__all__ = ["NumericSystem", "batch_values"]
+
+
+def batch_values(system: PolynomialSystem, values: Mapping[str, Any] | None) -> tuple[dict[str, np.ndarray], int]:
+    """Merge batch overrides with the system's current values.
+
+    Returns
+    -------
+    values : dict
+        Parameter name → array of shape ``(B,)``.
+    size : int
+        Batch size ``B`` (1 when every value is a scalar).
+
+    Raises
+    ------
+    ModelError
+        Unknown names, non-numeric or non-finite values, arrays of different
+        lengths or more than one dimension.
+    """
+    values = dict(values or {})
+    system.check_parameter_names(values)
+    arrays: dict[str, np.ndarray] = {}
+    size = 1
+    for name, v in values.items():
+        try:
+            a = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise ModelError(f"parameter {name}: value must be numeric, got {v!r}") from None
+        if a.ndim > 1:
+            raise ModelError(f"parameter {name}: expected a scalar or a 1-D array, got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ModelError(f"parameter {name}: values must be finite")
+        if a.ndim == 1:
+            if size not in (1, a.size) and a.size != 1:
+                raise ModelError(f"parameter {name}: {a.size} values where other parameters have {size}")
+            size = max(size, a.size)
+        arrays[name] = a
+    out = {}
+    for p in system.parameters:
+        a = arrays.get(p.name, np.asarray(p.value))
+        out[p.name] = np.broadcast_to(a.reshape(-1) if a.ndim else a, (size,)).astype(float)
+    return out, size
+
+
+@dataclass(frozen=True)
+class NumericSystem:
+    """Evaluated model arrays for ``size`` parameter points (see module docstring)."""
+
+    system: PolynomialSystem
+    values: dict[str, np.ndarray]
+    size: int
+    M: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    forcing: np.ndarray
+    W: np.ndarray
+    coef: np.ndarray
+    acts: np.ndarray
+    pd: np.ndarray
+    pv: np.ndarray
+    out_q: np.ndarray
+    out_dq: np.ndarray
+    out_ddq: np.ndarray
+    out_u: np.ndarray
+    out_terms: np.ndarray
+
+    @classmethod
+    def build(cls, system: PolynomialSystem, values: Mapping[str, Any] | None = None) -> NumericSystem:
+        vals, B = batch_values(system, values)
+        n, m = system.n_dofs, len(system.inputs)
+        dof_index = {d: i for i, d in enumerate(system.dofs)}
+        coord_names = system.coordinate_names
+        coord_index = {c: i for i, c in enumerate(coord_names)}
+        input_index = {u.name: i for i, u in enumerate(system.inputs)}
+        nc, nt, no = len(coord_names), len(system.terms), len(system.outputs)
+
+        def ev(e: Expr, where: str) -> np.ndarray:
+            try:
+                return np.broadcast_to(e.evaluate(vals), (B,))
+            except ExpressionError as exc:
+                raise ModelError(f"{where}: {exc}") from None
+
+        def mat(rows: Any, where: str) -> np.ndarray:
+            out = np.empty((B, n, n))
+            for i, row in enumerate(rows):
+                for j, e in enumerate(row):
+                    out[:, i, j] = ev(e, f"{where}[{i}][{j}]")
+            return out
+
+        M = mat(system.mass, "mass")
+        from .system import check_mass_matrix
+
+        check_mass_matrix(M, system.dofs)
+        C = mat(system.damping, "damping")
+        K = mat(system.stiffness, "stiffness")
+
+        forcing = np.zeros((B, 3, n, m))
+        for k, u in enumerate(system.inputs):
+            for order, f in enumerate(("forcing", "forcing_rate", "forcing_acceleration")):
+                for d, e in getattr(u, f):
+                    forcing[:, order, dof_index[d], k] += ev(e, f"input {u.name}.{f}")
+
+        W = np.zeros((B, nc, n))
+        for i in range(n):
+            W[:, i, i] = 1.0
+        for c in system.coordinates:
+            for d, e in c.weights:
+                W[:, coord_index[c.name], dof_index[d]] += ev(e, f"coordinate {c.name}")
+
+        coef = np.zeros((B, nt))
+        acts = np.zeros((B, nt, n))
+        pd = np.zeros((nt, nc), dtype=np.int64)
+        pv = np.zeros((nt, nc), dtype=np.int64)
+        for t_i, t in enumerate(system.terms):
+            coef[:, t_i] = ev(t.coefficient, f"term {t.name}.coefficient")
+            for d, e in t.acts_on:
+                acts[:, t_i, dof_index[d]] += ev(e, f"term {t.name}.acts_on")
+            for c, p in t.displacement:
+                pd[t_i, coord_index[c]] += p
+            for c, p in t.velocity:
+                pv[t_i, coord_index[c]] += p
+
+        out_q = np.zeros((B, no, n))
+        out_dq = np.zeros((B, no, n))
+        out_ddq = np.zeros((B, no, n))
+        out_u = np.zeros((B, no, 3, m))
+        out_terms = np.zeros((B, no, nt))
+        for o_i, o in enumerate(system.outputs):
+            for arr, f in ((out_q, "displacement"), (out_dq, "velocity"), (out_ddq, "acceleration")):
+                for d, e in getattr(o, f):
+                    arr[:, o_i, dof_index[d]] += ev(e, f"output {o.name}.{f}")
+            for order, f in enumerate(("input", "input_rate", "input_acceleration")):
+                for k, e in getattr(o, f):
+                    out_u[:, o_i, order, input_index[k]] += ev(e, f"output {o.name}.{f}")
+            for key, e in o.terms:
+                w = ev(e, f"output {o.name}.terms")
+                for t_i, t in enumerate(system.terms):
+                    if key == "*" or t.name == key:
+                        out_terms[:, o_i, t_i] += w
+
+        return cls(
+            system=system,
+            values=vals,
+            size=B,
+            M=M,
+            C=C,
+            K=K,
+            forcing=forcing,
+            W=W,
+            coef=coef,
+            acts=acts,
+            pd=pd,
+            pv=pv,
+            out_q=out_q,
+            out_dq=out_dq,
+            out_ddq=out_ddq,
+            out_u=out_u,
+            out_terms=out_terms,
+        )
+
+    @property
+    def n(self) -> int:
+        """Number of dofs."""
+        return self.M.shape[-1]
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of inputs."""
+        return self.forcing.shape[-1]
+
+    @property
+    def max_degree(self) -> int:
+        """Largest total degree of the terms (1 when linear)."""
+        if self.pd.shape[0] == 0:
+            return 1
+        return int((self.pd + self.pv).sum(axis=1).max())
+
+    def take(self, index: np.ndarray) -> NumericSystem:
+        """The sub-batch at ``index`` (integer array)."""
+        idx = np.asarray(index)
+        kw = {}
+        for f in ("M", "C", "K", "forcing", "W", "coef", "acts", "out_q", "out_dq", "out_ddq", "out_u", "out_terms"):
+            kw[f] = getattr(self, f)[idx]
+        return NumericSystem(
+            system=self.system,
+            values={k: v[idx] for k, v in self.values.items()},
+            size=int(idx.size),
+            pd=self.pd,
+            pv=self.pv,
+            **kw,
+        )
+
+    def with_coefficients(self, coef: np.ndarray) -> NumericSystem:
+        """The same batch with other term coefficients, shape ``(B, nt)``."""
+        from dataclasses import replace
+
+        return replace(self, coef=np.asarray(coef, dtype=float))
+
+    def natural_frequencies(self) -> np.ndarray:
+        """Undamped natural frequencies (rad/s) of the linear part, shape ``(B, n)``, ascending."""
+        lam = np.linalg.eigvals(np.linalg.solve(self.M, self.K))
+        lam = np.sort(np.real(lam), axis=-1)
+        return np.sqrt(np.clip(lam, 0.0, None))

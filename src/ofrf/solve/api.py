@@ -1,0 +1,165 @@
+"""One entry point for every steady-state method: :func:`steady_state`."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any, Union
+
+import numpy as np
+
+from ..errors import ExcitationError, SolverOptionError
+from ..excitation.signals import Excitation
+from ..model.system import PolynomialSystem
+from ._evaluate import accelerations, output_samples
+from .harmonic_balance import HarmonicBalance
+from .harmonics import aliasing_free_samples, project, sample_phases, synthesize
+from .result import SteadyState
+from .time_domain import TimeDomain
+
+__all__ = ["steady_state", "Method", "make_method"]
+
+Method = Union[str, HarmonicBalance, TimeDomain]
+
+_METHODS: dict[str, type] = {
+    "hb": HarmonicBalance,
+    "harmonic_balance": HarmonicBalance,
+    "time": TimeDomain,
+    "time_domain": TimeDomain,
+}
+
+
+def make_method(method: Method, options: Mapping[str, Any] | None = None) -> HarmonicBalance | TimeDomain:
+    """Build the strategy object from a method name and options.
+
+    Raises
+    ------
+    SolverOptionError
+        Unknown method, unknown option or invalid option value.
+    """
+    options = dict(options or {})
+    if isinstance(method, (HarmonicBalance, TimeDomain)):
+        if options:
+            raise SolverOptionError(
+                f"options {', '.join(sorted(options))} given next to a {type(method).__name__} object; "
+                "set them on the object"
+            )
+        return method
+    if not isinstance(method, str) or method not in _METHODS:
+        raise SolverOptionError(f"unknown method {method!r} (methods: hb, time)")
+    cls = _METHODS[method]
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise SolverOptionError(
+            f"unknown option '{unknown[0]}' for method '{method}' (options: {', '.join(sorted(known))})"
+        )
+    return cls(**options)
+
+
+def steady_state(
+    system: PolynomialSystem,
+    excitation: Excitation,
+    *,
+    method: Method = "hb",
+    values: Mapping[str, Any] | None = None,
+    initial: SteadyState | np.ndarray | None = None,
+    **options: Any,
+) -> SteadyState:
+    """Periodic steady state of ``system`` under ``excitation``.
+
+    Parameters
+    ----------
+    system
+        The model.
+    excitation
+        A periodic excitation (:class:`~ofrf.excitation.Sine`,
+        :class:`~ofrf.excitation.BaseSine`, :class:`~ofrf.excitation.Multitone`);
+        its amplitude/frequency may be arrays (a batch).
+    method
+        ``"hb"`` (harmonic balance, default), ``"time"`` (time integration), or
+        a configured :class:`HarmonicBalance` / :class:`TimeDomain` object.
+    values
+        Parameter overrides, scalars or 1-D arrays of one common length ``B``
+        (a batch of parameter points).
+    initial
+        Starting guess: an earlier :class:`SteadyState` of the same batch or
+        complex dof harmonics of shape ``(B, n, H+1)``. HB starts Newton from
+        it; the time domain starts on that orbit.
+    **options
+        Options of the method (see :class:`HarmonicBalance`,
+        :class:`TimeDomain`), e.g. ``harmonics=9`` or ``steps_per_period=256``.
+
+    Returns
+    -------
+    SteadyState
+        Batch of ``B`` results, each with a status and a message.
+
+    Raises
+    ------
+    OfrfError
+        For bad input (unknown parameter or option, excitation that does not
+        fit the model, ...). Numerical trouble at a point is never raised: it
+        is that point's status.
+
+    Examples
+    --------
+    >>> from ofrf.model import quarter_car_1dof
+    >>> from ofrf.excitation import BaseSine
+    >>> res = steady_state(quarter_car_1dof(), BaseSine(0.05, 7.6))
+    >>> round(float(res.amplitude("transmitted_force")[0]), 1)
+    2146.8
+    """
+    strategy = make_method(method, options)
+    if not isinstance(excitation, Excitation):
+        raise ExcitationError(f"excitation must be a Sine, BaseSine or Multitone, got {type(excitation).__name__}")
+    excitation.check(system)
+    numeric = system.numeric(values)
+    size = excitation.size
+    if numeric.size == 1 and size > 1:
+        numeric = numeric.take(np.zeros(size, dtype=int))
+    elif size not in (1, numeric.size):
+        raise ExcitationError(f"excitation batch of {size} does not match {numeric.size} parameter points")
+    spectrum = excitation.spectrum(numeric)
+
+    init = None
+    if initial is not None:
+        init = initial.dof_harmonics if isinstance(initial, SteadyState) else np.asarray(initial)
+        if init.ndim != 3 or init.shape[:2] != (numeric.size, numeric.n):
+            raise SolverOptionError(
+                f"initial must hold harmonics of shape ({numeric.size}, {numeric.n}, H+1), got {init.shape}"
+            )
+
+    raw = strategy.solve(numeric, spectrum, init)
+    Q = raw["Q"]
+    H = Q.shape[-1] - 1
+    if "samples" in raw:
+        theta, q, dq = raw["samples"]
+        ddq = accelerations(numeric, spectrum, theta, q, dq)
+    else:
+        theta = sample_phases(aliasing_free_samples(H, numeric.max_degree))
+        q, dq, ddq = (synthesize(Q, theta, spectrum.omega, d) for d in range(3))
+    y = output_samples(numeric, spectrum, theta, q, dq, ddq)
+    Y = project(y, H, axis=2)  # (B, no, H+1)
+    # harmonics above a point's own truncation order are not part of its solution
+    above = np.arange(H + 1)[None, :] > np.asarray(raw["harmonics_used"])[:, None]
+    Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0
+    outputs = {name: Y[:, i] for i, name in enumerate(system.output_names)}
+    return SteadyState(
+        system=system,
+        excitation=excitation,
+        method=strategy.name,
+        values=numeric.values,
+        frequency=spectrum.omega,
+        dof_harmonics=Q,
+        output_harmonics=outputs,
+        status=raw["status"],
+        message=raw["message"],
+        harmonics_used=raw["harmonics_used"],
+        residual=raw["residual"],
+        iterations=raw["iterations"],
+        floquet_multipliers=raw["floquet_multipliers"],
+        details=raw["details"],
+        _numeric=numeric,
+        _spectrum=spectrum,
+    )

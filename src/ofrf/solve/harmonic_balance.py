@@ -1,0 +1,408 @@
+"""Harmonic balance with alternating frequency–time evaluation of the nonlinear forces.
+
+The periodic response is written as a truncated Fourier series with ``H``
+harmonics per dof. The nonlinear forces are evaluated on ``N = (d+1)H+1``
+time samples (``d`` the largest term degree, so the projection back onto
+``k ≤ H`` is exact: no aliasing) and projected back; Newton's method with the
+analytic Jacobian of this discrete residual (built from the Fourier
+coefficients of ``∂f/∂q`` and ``∂f/∂q̇``, Toeplitz-plus-Hankel structure)
+converges quadratically. Points are solved in parallel (numba).
+
+Robustness and accuracy:
+
+* points where Newton fails from the linear solution are re-solved by
+  continuation in the input amplitude (or in the nonlinear coefficients),
+  with step control and a secant predictor;
+* ``harmonics="auto"`` raises ``H`` until the last retained harmonics and the
+  predicted first neglected harmonic are below ``harmonic_tol`` relative to
+  the largest harmonic;
+* stability: Floquet multipliers from the monodromy matrix of the variational
+  equation integrated over one period (RK4); a multiplier outside the unit
+  circle marks the point ``unstable``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..errors import SolverOptionError
+from ..excitation.signals import InputSpectrum
+from ..model.numeric import NumericSystem
+from ..status import Status
+from . import _kernels as kern
+from .harmonics import aliasing_free_samples, complex_to_real, fourier_tables, project, real_to_complex, synthesize
+
+__all__ = ["HarmonicBalance", "linear_response"]
+
+
+def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> np.ndarray:
+    """Steady state of the linear part, complex dof harmonics of shape ``(B, n, H+1)``."""
+    F = spectrum.forcing_coefficients(numeric, H)
+    B, n = numeric.size, numeric.n
+    Q = np.zeros((B, n, H + 1), dtype=complex)
+    w = spectrum.omega
+    for k in range(H + 1):
+        if not np.any(F[:, :, k]):
+            continue
+        Z = numeric.K - (k * w)[:, None, None] ** 2 * numeric.M + 1j * (k * w)[:, None, None] * numeric.C
+        try:
+            Q[:, :, k] = np.linalg.solve(Z, F[:, :, k, None])[..., 0]
+        except np.linalg.LinAlgError:
+            Q[:, :, k] = np.einsum("bij,bj->bi", np.linalg.pinv(Z), F[:, :, k])
+    return Q
+
+
+def _pad(Q: np.ndarray, H: int) -> np.ndarray:
+    h = Q.shape[-1] - 1
+    if h == H:
+        return Q
+    if h > H:
+        return Q[..., : H + 1]
+    out = np.zeros(Q.shape[:-1] + (H + 1,), dtype=complex)
+    out[..., : h + 1] = Q
+    return out
+
+
+_HB_MESSAGES = {
+    kern.HB_MAX_ITER: "Newton did not converge in {it} iterations (residual {res:.2e})",
+    kern.HB_SINGULAR: "singular Jacobian (fold or bifurcation point?)",
+    kern.HB_NO_DESCENT: "Newton stalled: no residual decrease (residual {res:.2e})",
+    kern.HB_NONFINITE: "non-finite residual",
+}
+
+
+@dataclass(frozen=True)
+class HarmonicBalance:
+    """Harmonic-balance strategy for :func:`~ofrf.solve.steady_state`.
+
+    Parameters
+    ----------
+    harmonics
+        Number of harmonics ``H``, or ``"auto"`` (default) to choose it per
+        point from ``harmonic_tol``.
+    harmonic_tol
+        ``"auto"`` target: the largest of the last two retained harmonics and
+        of the predicted first neglected harmonic, relative to the largest
+        harmonic of the same dof.
+    start_harmonics
+        First ``H`` tried by ``"auto"`` for a nonlinear model.
+    max_harmonics
+        Upper bound on ``H`` for ``"auto"``.
+    tol
+        Newton tolerance on the max-norm of the residual relative to the
+        max-norm of the forcing coefficients.
+    max_iter
+        Newton iterations per attempt.
+    continuation
+        Fallback when Newton fails from the linear solution: ``"amplitude"``
+        (scale the input from 0 to 1), ``"parameter"`` (scale the nonlinear
+        coefficients from 0 to 1) or ``"none"``.
+    stability
+        Compute Floquet multipliers and mark unstable orbits.
+    floquet_steps
+        RK4 steps per period for the monodromy matrix (default
+        ``max(256, 16 H)``).
+    stability_tol
+        An orbit is unstable when its largest multiplier exceeds ``1 + stability_tol``.
+    """
+
+    harmonics: int | Literal["auto"] = "auto"
+    harmonic_tol: float = 1e-9
+    start_harmonics: int = 6
+    max_harmonics: int = 64
+    tol: float = 1e-11
+    max_iter: int = 40
+    continuation: Literal["amplitude", "parameter", "none"] = "amplitude"
+    stability: bool = True
+    floquet_steps: int | None = None
+    stability_tol: float = 1e-6
+
+    name = "hb"
+
+    def __post_init__(self) -> None:
+        h = self.harmonics
+        if h != "auto" and (isinstance(h, bool) or not isinstance(h, (int, np.integer)) or h < 1):
+            raise SolverOptionError(f"harmonics must be a positive integer or 'auto', got {h!r}")
+        if self.continuation not in ("amplitude", "parameter", "none"):
+            raise SolverOptionError(
+                f"continuation must be 'amplitude', 'parameter' or 'none', got {self.continuation!r}"
+            )
+        for f in ("harmonic_tol", "tol", "stability_tol"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and 0 < v < 1):
+                raise SolverOptionError(f"{f} must be in (0, 1), got {v!r}")
+        for f in ("start_harmonics", "max_harmonics", "max_iter"):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise SolverOptionError(f"{f} must be a positive integer, got {v!r}")
+        if self.floquet_steps is not None and (not isinstance(self.floquet_steps, int) or self.floquet_steps < 16):
+            raise SolverOptionError(f"floquet_steps must be an integer ≥ 16, got {self.floquet_steps!r}")
+
+    # ------------------------------------------------------------------
+    def _newton(self, numeric: NumericSystem, spectrum: InputSpectrum, x0: np.ndarray, H: int,
+                max_iter: int | None = None) -> tuple[np.ndarray, ...]:
+        N = aliasing_free_samples(H, numeric.max_degree)
+        cosT, sinT = fourier_tables(2 * H, N)
+        Fext = complex_to_real(spectrum.forcing_coefficients(numeric, H))
+        return kern.hb_newton(
+            np.ascontiguousarray(x0), spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef,
+            numeric.acts, numeric.pd, numeric.pv, np.ascontiguousarray(Fext), cosT, sinT, H, float(self.tol),
+            int(self.max_iter if max_iter is None else max_iter),
+        )
+
+    def _continuation(self, numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> tuple[np.ndarray, ...]:
+        """Natural continuation from the trivial (amplitude) or linear (parameter) problem to the full one."""
+        B = numeric.size
+        L = 2 * H + 1
+        amplitude = self.continuation == "amplitude"
+        s = np.zeros(B)
+        step = np.full(B, 0.25)
+        if amplitude:
+            x_cur = np.zeros((B, numeric.n, L))
+        else:
+            x_cur = complex_to_real(linear_response(numeric, spectrum, H))
+        x_prev = x_cur.copy()
+        s_prev = np.full(B, np.nan)
+        code = np.full(B, kern.HB_MAX_ITER)
+        res = np.full(B, np.inf)
+        iters = np.zeros(B, dtype=np.int64)
+        piv = np.ones(B)
+        active = np.ones(B, dtype=bool)
+        for _ in range(400):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            s_try = np.minimum(s[idx] + step[idx], 1.0)
+            x0 = x_cur[idx].copy()
+            have = np.isfinite(s_prev[idx])
+            if have.any():
+                r = ((s_try - s[idx]) / np.where(have, s[idx] - s_prev[idx], 1.0))[:, None, None]
+                x0[have] += (r * (x_cur[idx] - x_prev[idx]))[have]
+            sub = numeric.take(idx)
+            sp = spectrum.take(idx)
+            if amplitude:
+                sp = sp.scaled(s_try)
+            else:
+                sub = sub.with_coefficients(sub.coef * s_try[:, None])
+            x, c, rr, it, pv = self._newton(sub, sp, x0, H, max_iter=min(self.max_iter, 25))
+            iters[idx] += it
+            ok = c == kern.HB_CONVERGED
+            acc, rej = idx[ok], idx[~ok]
+            x_prev[acc] = x_cur[acc]
+            s_prev[acc] = s[acc]
+            x_cur[acc] = x[ok]
+            s[acc] = s_try[ok]
+            step[acc] = np.minimum(step[acc] * 1.5, 0.5)
+            done = acc[s[acc] >= 1.0]
+            code[done] = kern.HB_CONVERGED
+            res[done] = rr[ok][s[acc] >= 1.0]
+            piv[done] = pv[ok][s[acc] >= 1.0]
+            active[done] = False
+            step[rej] *= 0.5
+            res[rej] = rr[~ok]
+            piv[rej] = pv[~ok]
+            code[rej] = c[~ok]
+            give_up = rej[step[rej] < 1e-4]
+            active[give_up] = False
+        stopped = (code != kern.HB_CONVERGED)
+        return x_cur, code, res, iters, piv, np.where(stopped, s, 1.0)
+
+    def _truncation(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray,
+                    H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Truncation measures, each of shape ``(B,)``.
+
+        Returns the relative size of the last two retained harmonics, of the
+        predicted first neglected harmonics (``Z_k^{-1}`` times the force the
+        AFT puts at ``k = H+1, H+2``) and the harmonic count predicted to meet
+        ``harmonic_tol`` from the observed geometric decay.
+        """
+        Q = real_to_complex(x)
+        mag = np.abs(Q[:, :, 1:])  # (B, n, H)
+        ref = mag.max(axis=2)  # (B, n)
+        ref_safe = np.where(ref > 0, ref, 1.0)
+        last = mag[:, :, -2:].max(axis=2) if H >= 2 else mag[:, :, -1]
+        last_rel = np.where(ref > 0, last / ref_safe, 0.0).max(axis=1)
+        # predicted neglected harmonics: Z_k^{-1} F_nl,k for k = H+1, H+2 from an oversampled AFT
+        d = numeric.max_degree
+        H2 = H + 2
+        N2 = aliasing_free_samples(H2, d)
+        from ._evaluate import _terms
+        from .harmonics import sample_phases
+
+        theta = sample_phases(N2)
+        q = synthesize(Q, theta, spectrum.omega, 0)
+        dq = synthesize(Q, theta, spectrum.omega, 1)
+        _, force = _terms(numeric, q, dq)
+        Fk = project(force, H2, axis=1)  # (B, n, H2+1)
+        w = spectrum.omega
+        nxt = np.zeros((Q.shape[0], Q.shape[1]))
+        for k in (H + 1, H + 2):
+            Z = numeric.K - (k * w)[:, None, None] ** 2 * numeric.M + 1j * (k * w)[:, None, None] * numeric.C
+            qk = np.linalg.solve(Z, Fk[:, :, k, None])[..., 0]
+            nxt = np.maximum(nxt, np.abs(qk))
+        next_rel = np.where(ref > 0, nxt / ref_safe, 0.0).max(axis=1)
+        # geometric decay per harmonic, from pairs (robust to odd-only or even-only spectra)
+        if H >= 4:
+            tail = mag[:, :, -2:].sum(axis=2)
+            before = mag[:, :, -4:-2].sum(axis=2)
+            rate = np.sqrt(np.where(before > 0, tail / np.where(before > 0, before, 1.0), 1.0)).max(axis=1)
+        else:
+            rate = np.full(Q.shape[0], 0.5)
+        worst = np.maximum(last_rel, next_rel)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            extra = np.log(self.harmonic_tol / worst) / np.log(np.clip(rate, 1e-3, 0.95))
+        extra = np.where(np.isfinite(extra) & (worst > self.harmonic_tol), np.ceil(extra), 0)
+        predicted = H + 2 + extra.astype(int)
+        return last_rel, next_rel, predicted
+
+    # ------------------------------------------------------------------
+    def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
+              initial: np.ndarray | None = None) -> dict:
+        """Solve every point; returns the raw arrays used to build a :class:`SteadyState`."""
+        t0 = time.perf_counter()
+        B, n = numeric.size, numeric.n
+        d = numeric.max_degree
+        Kin = spectrum.max_harmonic
+        auto = self.harmonics == "auto"
+        if auto:
+            H = Kin if d == 1 else max(Kin, min(self.start_harmonics, self.max_harmonics))
+        else:
+            H = int(self.harmonics)
+            if H < Kin:
+                raise SolverOptionError(f"harmonics={H} cannot represent an input with harmonic {Kin}")
+        if initial is not None:
+            if auto:
+                H = min(max(H, initial.shape[-1] - 1), self.max_harmonics)
+            Q0 = _pad(np.asarray(initial, dtype=complex), H)
+            if Q0.shape != (B, n, H + 1):
+                raise SolverOptionError(f"initial harmonics must have shape {(B, n, H + 1)}, got {Q0.shape}")
+        else:
+            Q0 = linear_response(numeric, spectrum, H)
+
+        # per-point results, padded to the largest H used
+        sol: list[tuple[np.ndarray, np.ndarray]] = []  # (indices, Q) chunks
+        code = np.full(B, kern.HB_MAX_ITER)
+        res = np.full(B, np.inf)
+        iters = np.zeros(B, dtype=np.int64)
+        piv = np.ones(B)
+        H_pt = np.full(B, H)
+        last_rel = np.zeros(B)
+        next_rel = np.zeros(B)
+        cont_reached = np.ones(B)
+        used_continuation = np.zeros(B, dtype=bool)
+        pending = np.arange(B)
+        Q_pending = Q0
+        while pending.size:
+            sub = numeric.take(pending) if pending.size != B else numeric
+            sp = spectrum.take(pending) if pending.size != B else spectrum
+            x, c, r, it, pv = self._newton(sub, sp, complex_to_real(_pad(Q_pending, H)), H)
+            failed = np.flatnonzero(c != kern.HB_CONVERGED)
+            if failed.size and self.continuation != "none":
+                xc, cc, rc, itc, pvc, reached = self._continuation(sub.take(failed), sp.take(failed), H)
+                x[failed], c[failed], r[failed], pv[failed] = xc, cc, rc, pvc
+                it[failed] += itc
+                cont_reached[pending[failed]] = reached
+                used_continuation[pending[failed]] = True
+            code[pending], res[pending], piv[pending] = c, r, pv
+            iters[pending] += it
+            H_pt[pending] = H
+            conv = c == kern.HB_CONVERGED
+            lr, nr = np.zeros(pending.size), np.zeros(pending.size)
+            pred = np.full(pending.size, H)
+            if d > 1 and conv.any():
+                ci = np.flatnonzero(conv)
+                lr[ci], nr[ci], pred[ci] = self._truncation(sub.take(ci), sp.take(ci), x[ci], H)
+            last_rel[pending], next_rel[pending] = lr, nr
+            Qx = real_to_complex(x)
+            if not auto or d == 1:
+                sol.append((pending, Qx))
+                break
+            grow = conv & ((lr > self.harmonic_tol) | (nr > self.harmonic_tol)) & (H < self.max_harmonics)
+            keep = ~grow
+            sol.append((pending[keep], Qx[keep]))
+            pending = pending[grow]
+            Q_pending = Qx[grow]
+            if pending.size:
+                H = min(self.max_harmonics, int(np.clip(pred[grow].max(), H + 2, 2 * H + 2)))
+
+        Hmax = int(H_pt.max())
+        Q = np.zeros((B, n, Hmax + 1), dtype=complex)
+        for idx, Qc in sol:
+            Q[idx] = _pad(Qc, Hmax)
+
+        status = np.empty(B, dtype=object)
+        messages = [""] * B
+        conv = code == kern.HB_CONVERGED
+        for b in np.flatnonzero(~conv):
+            if code[b] == kern.HB_SINGULAR:
+                status[b] = Status.ILL_CONDITIONED
+            else:
+                status[b] = Status.FAILED
+            msg = _HB_MESSAGES[int(code[b])].format(it=self.max_iter, res=res[b])
+            if used_continuation[b]:
+                msg += f"; {self.continuation} continuation stopped at {cont_reached[b]:.3g} of the target"
+            messages[b] = msg
+        trunc_bad = conv & ((last_rel > self.harmonic_tol) | (next_rel > self.harmonic_tol)) & auto
+        for b in np.flatnonzero(conv):
+            status[b] = Status.CONVERGED
+            messages[b] = f"harmonic balance converged, H={H_pt[b]}, residual {res[b]:.1e}"
+            if used_continuation[b]:
+                messages[b] += f" (via {self.continuation} continuation)"
+            if trunc_bad[b]:
+                status[b] = Status.FAILED
+                messages[b] = (
+                    f"harmonic truncation tolerance {self.harmonic_tol:g} not met with H={H_pt[b]} "
+                    f"(last harmonics {last_rel[b]:.1e}, next {next_rel[b]:.1e} of the largest)"
+                )
+
+        multipliers = None
+        t1 = time.perf_counter()
+        if self.stability:
+            multipliers = np.full((B, 2 * n), np.nan + 0j)
+            ci = np.flatnonzero(conv)
+            if ci.size:
+                multipliers[ci] = self._floquet(numeric.take(ci), spectrum.take(ci), Q[ci], Hmax)
+                mu = np.abs(multipliers[ci]).max(axis=1)
+                for b, m in zip(ci, mu):
+                    if m > 1.0 + self.stability_tol:
+                        if status[b] is Status.CONVERGED:
+                            status[b] = Status.UNSTABLE
+                            messages[b] = (
+                                f"periodic solution found (H={H_pt[b]}) but unstable: largest Floquet multiplier "
+                                f"|μ| = {m:.6g} > 1"
+                            )
+                    elif status[b] is Status.CONVERGED:
+                        messages[b] += f"; stable (max |μ| = {m:.4g})"
+        t2 = time.perf_counter()
+        return {
+            "Q": Q,
+            "status": status,
+            "message": tuple(messages),
+            "harmonics_used": H_pt,
+            "residual": res,
+            "iterations": iters,
+            "floquet_multipliers": multipliers,
+            "details": {
+                "last_harmonic_rel": last_rel,
+                "next_harmonic_rel": next_rel,
+                "min_pivot_ratio": piv,
+                "continuation_used": used_continuation,
+                "time_newton_s": t1 - t0,
+                "time_stability_s": t2 - t1,
+            },
+        }
+
+    def _floquet(self, numeric: NumericSystem, spectrum: InputSpectrum, Q: np.ndarray, H: int) -> np.ndarray:
+        S = self.floquet_steps or max(256, 16 * H)
+        theta = np.pi * np.arange(2 * S + 1) / S
+        k = np.arange(H + 1)[:, None]
+        cosT = np.ascontiguousarray(np.cos(k * theta))
+        sinT = np.ascontiguousarray(np.sin(k * theta))
+        x = np.ascontiguousarray(complex_to_real(Q))
+        Phi = kern.monodromy(x, spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef,
+                             numeric.acts, numeric.pd, numeric.pv, H, cosT, sinT)
+        return np.linalg.eigvals(Phi)

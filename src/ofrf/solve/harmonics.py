@@ -1,0 +1,125 @@
+"""Fourier representation helpers: real/complex coefficients, synthesis, exact-period projection.
+
+Two conventions are used:
+
+* complex, two-sided: ``q(θ) = Σ_{k=-H..H} Q_k e^{jkθ}``, ``Q_{-k} = conj(Q_k)``;
+  arrays hold ``k = 0…H`` (shape ``(..., H+1)``). The amplitude of harmonic
+  ``k ≥ 1`` is ``2|Q_k|``; the mean is ``Q_0``.
+* real: ``x = [a0, a1, b1, …, aH, bH]`` with
+  ``q = a0 + Σ a_k cos kθ + b_k sin kθ`` (used inside the Newton solver).
+
+``θ = ωt``; time derivatives multiply ``Q_k`` by ``(jkω)``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = [
+    "fourier_tables",
+    "complex_to_real",
+    "real_to_complex",
+    "synthesize",
+    "project",
+    "sample_phases",
+    "aliasing_free_samples",
+]
+
+
+@lru_cache(maxsize=64)
+def fourier_tables(max_harmonic: int, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """Tables ``cos(mθ_i), sin(mθ_i)`` for m = 0…max_harmonic, θ_i = 2πi/samples.
+
+    Returns two read-only arrays of shape ``(max_harmonic+1, samples)``.
+    """
+    theta = sample_phases(samples)
+    m = np.arange(max_harmonic + 1)[:, None]
+    c, s = np.cos(m * theta), np.sin(m * theta)
+    c.flags.writeable = False
+    s.flags.writeable = False
+    return c, s
+
+
+def sample_phases(samples: int) -> np.ndarray:
+    """Uniform phases ``θ_i = 2πi/N`` over one period, shape ``(N,)``."""
+    return 2.0 * np.pi * np.arange(samples) / samples
+
+
+def aliasing_free_samples(harmonics: int, degree: int) -> int:
+    """Smallest sample count for which the AFT projection of a degree-``degree``
+    polynomial of signals with ``harmonics`` harmonics is exact: ``(d+1)H + 1``."""
+    return max((max(degree, 1) + 1) * harmonics + 1, 2 * harmonics + 2, 8)
+
+
+def complex_to_real(Q: np.ndarray) -> np.ndarray:
+    """``(..., H+1)`` complex → ``(..., 2H+1)`` real ``[a0, a1, b1, …]``."""
+    H = Q.shape[-1] - 1
+    x = np.empty(Q.shape[:-1] + (2 * H + 1,))
+    x[..., 0] = Q[..., 0].real
+    x[..., 1::2] = 2.0 * Q[..., 1:].real
+    x[..., 2::2] = -2.0 * Q[..., 1:].imag
+    return x
+
+
+def real_to_complex(x: np.ndarray) -> np.ndarray:
+    """``(..., 2H+1)`` real → ``(..., H+1)`` complex."""
+    H = (x.shape[-1] - 1) // 2
+    Q = np.empty(x.shape[:-1] + (H + 1,), dtype=complex)
+    Q[..., 0] = x[..., 0]
+    Q[..., 1:] = 0.5 * (x[..., 1::2] - 1j * x[..., 2::2])
+    return Q
+
+
+def synthesize(Q: np.ndarray, theta: np.ndarray, omega: np.ndarray, order: int = 0) -> np.ndarray:
+    """Time samples of ``d^order q / dt^order``.
+
+    Parameters
+    ----------
+    Q
+        Complex coefficients, shape ``(B, n, H+1)``.
+    theta
+        Phases ``ωt`` (rad), shape ``(N,)``.
+    omega
+        Fundamental, rad/s, shape ``(B,)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(B, N, n)``.
+    """
+    H = Q.shape[-1] - 1
+    k = np.arange(H + 1)
+    c = Q * np.where(k == 0, 1.0, 2.0)
+    if order:
+        c = c * ((1j * k)[None, :] * omega[:, None])[:, None, :] ** order
+    e = np.exp(1j * np.outer(theta, k))  # (N, H+1)
+    return np.real(np.einsum("bnk,sk->bsn", c, e))
+
+
+def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
+    """Complex coefficients k = 0…H of uniformly sampled periodic data.
+
+    The samples must cover exactly one period (``N`` points at ``θ_i = 2πi/N``);
+    the projection is then exact for band-limited signals and spectrally
+    accurate for smooth ones (no windowing, no leakage).
+
+    Parameters
+    ----------
+    y
+        Samples, the period along ``axis``.
+    harmonics
+        Highest harmonic ``H`` returned (``H < N/2``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex coefficients, the sample axis replaced by ``H+1`` harmonics
+        (moved to the last position).
+    """
+    y = np.moveaxis(np.asarray(y, dtype=float), axis, -1)
+    N = y.shape[-1]
+    if 2 * harmonics >= N:
+        raise ValueError(f"{N} samples per period resolve harmonics below {N // 2}, asked for {harmonics}")
+    return np.fft.rfft(y, axis=-1)[..., : harmonics + 1] / N

@@ -1,0 +1,250 @@
+"""The :class:`SteadyState` result."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..status import Status
+from ._evaluate import output_samples
+from .harmonics import synthesize
+
+if TYPE_CHECKING:  # pragma: no cover
+    import xarray
+
+    from ..excitation.signals import Excitation, InputSpectrum
+    from ..model.numeric import NumericSystem
+    from ..model.system import PolynomialSystem
+
+__all__ = ["SteadyState"]
+
+
+@dataclass(frozen=True, repr=False)
+class SteadyState:
+    """Periodic steady states of a batch of ``B`` model points.
+
+    Harmonics use the two-sided complex convention of :mod:`ofrf.solve.harmonics`:
+    ``y(t) = Σ_k Y_k e^{jkωt}``; :meth:`amplitude` is ``2|Y_k|`` (the thesis's
+    ``2|F(jω)|``) for k ≥ 1.
+
+    Attributes
+    ----------
+    system, excitation
+        What was solved.
+    method
+        ``"hb"`` or ``"time"`` (with the integrator in :attr:`details`).
+    values
+        Parameter name → values, shape ``(B,)``.
+    frequency
+        Fundamental angular frequency, rad/s, shape ``(B,)``.
+    dof_harmonics
+        Complex harmonics k = 0…H of every dof, shape ``(B, n, H+1)``.
+    output_harmonics
+        Output name → complex harmonics, shape ``(B, H+1)``.
+    status
+        :class:`~ofrf.status.Status` per point, object array of shape ``(B,)``.
+    message
+        One explanatory line per point.
+    harmonics_used
+        Harmonic count of the solution per point (HB: the truncation order
+        reached; time domain: harmonics resolved by the sampling).
+    residual
+        HB: relative max-norm of the balance residual; time domain: estimated
+        relative distance to the periodic orbit. Shape ``(B,)``.
+    iterations
+        Newton iterations (HB) or integrated periods (time domain), ``(B,)``.
+    floquet_multipliers
+        Eigenvalues of the monodromy matrix, shape ``(B, 2n)`` (HB with
+        stability check), else ``None``.
+    details
+        Method-specific diagnostics (truncation measures, timings).
+    """
+
+    system: PolynomialSystem
+    excitation: Excitation
+    method: str
+    values: dict[str, np.ndarray]
+    frequency: np.ndarray
+    dof_harmonics: np.ndarray
+    output_harmonics: dict[str, np.ndarray]
+    status: np.ndarray
+    message: tuple[str, ...]
+    harmonics_used: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+    floquet_multipliers: np.ndarray | None
+    details: dict[str, Any] = field(default_factory=dict)
+    _numeric: NumericSystem | None = None
+    _spectrum: InputSpectrum | None = None
+
+    # -- sizes -------------------------------------------------------------
+    def __len__(self) -> int:
+        return int(self.frequency.shape[0])
+
+    @property
+    def size(self) -> int:
+        """Batch size ``B``."""
+        return len(self)
+
+    @property
+    def output_names(self) -> tuple[str, ...]:
+        return tuple(self.output_harmonics)
+
+    @property
+    def converged(self) -> np.ndarray:
+        """``status == converged`` per point, shape ``(B,)``."""
+        return np.array([s is Status.CONVERGED for s in self.status], dtype=bool)
+
+    @property
+    def all_converged(self) -> bool:
+        """True when every point converged (and is stable where checked)."""
+        return bool(self.converged.all())
+
+    def status_counts(self) -> dict[str, int]:
+        """Status → number of points."""
+        return dict(Counter(s.value for s in self.status))
+
+    # -- harmonics ----------------------------------------------------------
+    def _resolve_output(self, output: str | None) -> str:
+        if output is None:
+            if not self.output_harmonics:
+                from ..errors import ModelError
+
+                raise ModelError("the model has no outputs")
+            return next(iter(self.output_harmonics))
+        if output not in self.output_harmonics:
+            self.system.output(output)  # raises with the list of outputs
+        return output
+
+    def harmonics(self, output: str | None = None) -> np.ndarray:
+        """Complex harmonics k = 0…H of ``output`` (default: the first output), shape ``(B, H+1)``."""
+        return self.output_harmonics[self._resolve_output(output)]
+
+    def amplitude(self, output: str | None = None, harmonic: int = 1) -> np.ndarray:
+        """Amplitude of harmonic ``k`` (``2|Y_k|``; ``|Y_0|`` for k = 0), shape ``(B,)``."""
+        Y = self._harmonic(output, harmonic)
+        return np.abs(Y) * (1.0 if harmonic == 0 else 2.0)
+
+    def phase(self, output: str | None = None, harmonic: int = 1) -> np.ndarray:
+        """Phase φ of harmonic ``k`` in ``A cos(kωt + φ)``, rad, shape ``(B,)``."""
+        return np.angle(self._harmonic(output, harmonic))
+
+    def mean(self, output: str | None = None) -> np.ndarray:
+        """Mean value (0-th harmonic), shape ``(B,)``."""
+        return self.harmonics(output)[:, 0].real
+
+    def _harmonic(self, output: str | None, harmonic: int) -> np.ndarray:
+        Y = self.harmonics(output)
+        if not 0 <= harmonic < Y.shape[1]:
+            from ..errors import SolverOptionError
+
+            raise SolverOptionError(f"harmonic {harmonic} not available (0…{Y.shape[1] - 1})")
+        return Y[:, harmonic]
+
+    def rms(self, output: str | None = None) -> np.ndarray:
+        """Root mean square over one period (Parseval on the harmonics), shape ``(B,)``."""
+        Y = self.harmonics(output)
+        return np.sqrt(np.abs(Y[:, 0]) ** 2 + 2.0 * np.sum(np.abs(Y[:, 1:]) ** 2, axis=1))
+
+    def peak(self, output: str | None = None, *, points: int = 1024) -> np.ndarray:
+        """Largest absolute value over one period, shape ``(B,)``."""
+        _, y = self.time_history(output, points=points)
+        return np.max(np.abs(y), axis=1)
+
+    def time_history(self, output: str | None = None, *, points: int = 256,
+                     periods: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+        """The output over time, rebuilt from the dof harmonics.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        points
+            Samples per period.
+        periods
+            Length of the history in periods.
+
+        Returns
+        -------
+        t : numpy.ndarray
+            Times, s, shape ``(B, P)``.
+        y : numpy.ndarray
+            Output values, shape ``(B, P)``.
+        """
+        name = self._resolve_output(output)
+        if self._numeric is None or self._spectrum is None:  # pragma: no cover - always set by solvers
+            raise RuntimeError("time histories need the solver's model arrays")
+        P = int(round(points * periods))
+        theta = 2.0 * np.pi * np.arange(P) / points
+        w = self.frequency
+        Q = self.dof_harmonics
+        q, dq, ddq = (synthesize(Q, theta, w, d) for d in range(3))
+        y = output_samples(self._numeric, self._spectrum, theta, q, dq, ddq)
+        idx = self.system.output_names.index(name)
+        t = theta[None, :] / w[:, None]
+        return t, y[:, idx, :]
+
+    # -- export -------------------------------------------------------------
+    def to_xarray(self) -> xarray.Dataset:
+        """The result as an :class:`xarray.Dataset` with dimension ``point`` (and ``harmonic``)."""
+        import xarray as xr
+
+        H = self.dof_harmonics.shape[-1] - 1
+        coords = {"point": np.arange(len(self)), "harmonic": np.arange(H + 1), "dof": list(self.system.dofs)}
+        data: dict[str, Any] = {
+            name: (("point", "harmonic"), Y) for name, Y in self.output_harmonics.items()
+        }
+        data["dof_harmonics"] = (("point", "dof", "harmonic"), self.dof_harmonics)
+        data["frequency"] = ("point", self.frequency)
+        data["status"] = ("point", np.array([s.value for s in self.status]))
+        data["message"] = ("point", np.array(self.message))
+        data["harmonics_used"] = ("point", self.harmonics_used)
+        data["residual"] = ("point", self.residual)
+        for k, v in self.values.items():
+            data[f"param_{k}"] = ("point", v)
+        if self.floquet_multipliers is not None:
+            data["max_floquet_multiplier"] = ("point", np.max(np.abs(self.floquet_multipliers), axis=1))
+        return xr.Dataset(data, coords=coords, attrs={"method": self.method, "model": self.system.name})
+
+    def summary(self, index: int = 0, *, output: str | None = None, harmonics: int = 5) -> dict[str, Any]:
+        """Plain-data summary of one point (used by the CLI's ``--json``)."""
+        name = self._resolve_output(output)
+        Y = self.output_harmonics[name][index]
+        H = min(harmonics, Y.shape[0] - 1)
+        out: dict[str, Any] = {
+            "output": name,
+            "unit": self.system.output(name).unit,
+            "method": self.method,
+            "status": self.status[index].value,
+            "message": self.message[index],
+            "frequency_rad_s": float(self.frequency[index]),
+            "mean": float(Y[0].real),
+            "harmonics": [
+                {
+                    "k": k,
+                    "amplitude": float(2 * abs(Y[k])),
+                    "phase_rad": float(np.angle(Y[k])),
+                    "real": float(Y[k].real),
+                    "imag": float(Y[k].imag),
+                }
+                for k in range(1, H + 1)
+            ],
+            "rms": float(self.rms(name)[index]),
+            "peak": float(self.peak(name)[index]),
+            "parameters": {k: float(v[index]) for k, v in self.values.items()},
+            "harmonics_used": int(self.harmonics_used[index]),
+            "residual": float(self.residual[index]),
+        }
+        if self.floquet_multipliers is not None:
+            out["max_floquet_multiplier"] = float(np.max(np.abs(self.floquet_multipliers[index])))
+        return out
+
+    def __repr__(self) -> str:
+        counts = ", ".join(f"{k}: {v}" for k, v in self.status_counts().items())
+        return (
+            f"SteadyState(method={self.method!r}, points={len(self)}, "
+            f"harmonics≤{self.dof_harmonics.shape[-1] - 1}, outputs={list(self.output_names)}, {counts})"
+        )

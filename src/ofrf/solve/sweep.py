@@ -1,0 +1,210 @@
+"""Batched sweeps over parameters, amplitudes and frequencies → :class:`xarray.Dataset`."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import OfrfError, SolverOptionError
+from ..excitation.signals import Excitation, excitation_fields
+from ..model.system import PolynomialSystem
+from .api import Method, make_method, steady_state
+
+__all__ = ["sweep", "grid_axis", "write_netcdf", "read_netcdf"]
+
+
+def grid_axis(spec: str) -> tuple[str, np.ndarray]:
+    """Parse a grid axis ``name=start:stop:count`` (inclusive linspace) or ``name=v1,v2,…``.
+
+    Examples
+    --------
+    >>> name, values = grid_axis("a=0:4000:5")
+    >>> name, values.tolist()
+    ('a', [0.0, 1000.0, 2000.0, 3000.0, 4000.0])
+    """
+    if "=" not in spec:
+        raise OfrfError(f"grid '{spec}': expected name=start:stop:count or name=v1,v2,...")
+    name, _, rhs = spec.partition("=")
+    name = name.strip()
+    rhs = rhs.strip()
+    try:
+        if ":" in rhs:
+            parts = rhs.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            start, stop = float(parts[0]), float(parts[1])
+            count = int(parts[2])
+            if count < 1:
+                raise OfrfError(f"grid '{spec}': count must be ≥ 1")
+            values = np.linspace(start, stop, count)
+        else:
+            values = np.array([float(v) for v in rhs.split(",")])
+    except ValueError:
+        raise OfrfError(f"grid '{spec}': expected name=start:stop:count or name=v1,v2,... with numbers") from None
+    if not np.all(np.isfinite(values)):
+        raise OfrfError(f"grid '{spec}': values must be finite")
+    return name, values
+
+
+def sweep(
+    system: PolynomialSystem,
+    excitation: Excitation,
+    grid: Mapping[str, Any],
+    *,
+    method: Method = "hb",
+    chunk_size: int = 4096,
+    progress: Callable[[int, int], None] | None = None,
+    **options: Any,
+) -> Any:
+    """Steady states over the outer product of grid axes.
+
+    Parameters
+    ----------
+    system
+        The model.
+    excitation
+        The excitation; grid axes named after its sweepable fields
+        (``amplitude``, ``frequency``, ``phase``) vary it.
+    grid
+        Axis name → 1-D values; names are model parameters or excitation
+        fields. The dataset's dimensions follow this order.
+    method
+        ``"hb"`` or ``"time"`` or a strategy object (see :func:`steady_state`).
+    chunk_size
+        Points solved per batch call (bounds memory; progress is reported per chunk).
+    progress
+        Called as ``progress(done, total)`` after each chunk.
+    **options
+        Method options.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dimensions: the grid axes, then ``harmonic`` (and ``dof``). Variables:
+        one complex variable per output (harmonics k = 0…H), ``dof_harmonics``,
+        ``status`` and ``message`` (strings, one per point), ``harmonics_used``,
+        ``residual``, ``iterations`` and, for HB with stability,
+        ``max_floquet_multiplier``. A point that fails keeps its status and
+        message; it never aborts the sweep.
+    """
+    import xarray as xr
+
+    strategy = make_method(method, options)
+    if not grid:
+        raise SolverOptionError("grid: at least one axis is needed")
+    names = list(grid)
+    axes = []
+    for name in names:
+        a = np.asarray(grid[name], dtype=float).reshape(-1)
+        if a.size == 0:
+            raise SolverOptionError(f"grid axis '{name}' is empty")
+        axes.append(a)
+    exc_fields = set(excitation.sweepable)
+    param_axes = [n for n in names if n not in exc_fields]
+    system.check_parameter_names(param_axes)
+    if int(chunk_size) < 1:
+        raise SolverOptionError("chunk_size must be ≥ 1")
+    mesh = np.meshgrid(*axes, indexing="ij")
+    flat = {n: m.reshape(-1) for n, m in zip(names, mesh)}
+    total = flat[names[0]].size
+    shape = tuple(a.size for a in axes)
+
+    chunks = []
+    for lo in range(0, total, int(chunk_size)):
+        sl = slice(lo, min(total, lo + int(chunk_size)))
+        values = {n: flat[n][sl] for n in param_axes}
+        exc = excitation.with_fields(**{n: flat[n][sl] for n in names if n in exc_fields}) \
+            if any(n in exc_fields for n in names) else excitation
+        if not values and exc is excitation:
+            values = None
+        res = steady_state(system, exc, method=strategy, values=values)
+        if res.size != sl.stop - sl.start:  # excitation-only grid of size 1 etc.
+            raise SolverOptionError("internal: batch size mismatch")  # pragma: no cover
+        chunks.append(res)
+        if progress is not None:
+            progress(sl.stop, total)
+
+    H = max(r.dof_harmonics.shape[-1] for r in chunks) - 1
+
+    def padded(arr: np.ndarray) -> np.ndarray:
+        out = np.zeros(arr.shape[:-1] + (H + 1,), dtype=complex)
+        out[..., : arr.shape[-1]] = arr
+        return out
+
+    def cat(f: Callable[[Any], np.ndarray]) -> np.ndarray:
+        return np.concatenate([f(r) for r in chunks], axis=0)
+
+    dims = tuple(names)
+    coords: dict[str, Any] = {n: a for n, a in zip(names, axes)}
+    coords["harmonic"] = np.arange(H + 1)
+    coords["dof"] = list(system.dofs)
+    data: dict[str, Any] = {}
+    for o in system.outputs:
+        Y = cat(lambda r, o=o: padded(r.output_harmonics[o.name]))
+        data[o.name] = (dims + ("harmonic",), Y.reshape(shape + (H + 1,)),
+                        {"unit": o.unit, "description": o.description or o.name,
+                         "convention": "complex two-sided coefficient Y_k; amplitude 2|Y_k|"})
+    Q = cat(lambda r: padded(r.dof_harmonics))
+    data["dof_harmonics"] = (dims + ("dof", "harmonic"), Q.reshape(shape + Q.shape[1:]))
+    data["status"] = (dims, cat(lambda r: np.array([s.value for s in r.status], dtype=str)).reshape(shape))
+    data["message"] = (dims, cat(lambda r: np.array(r.message, dtype=str)).reshape(shape))
+    data["harmonics_used"] = (dims, cat(lambda r: r.harmonics_used).reshape(shape))
+    data["residual"] = (dims, cat(lambda r: r.residual).reshape(shape))
+    data["iterations"] = (dims, cat(lambda r: r.iterations).reshape(shape))
+    if all(r.floquet_multipliers is not None for r in chunks):
+        mu = cat(lambda r: np.max(np.abs(r.floquet_multipliers), axis=1))
+        data["max_floquet_multiplier"] = (dims, mu.reshape(shape))
+    from .. import __version__
+
+    attrs = {
+        "model": system.name,
+        "method": strategy.name,
+        "excitation": json.dumps(excitation_fields(excitation), default=str),
+        "parameters": json.dumps(system.parameter_values),
+        "ofrf_version": __version__,
+    }
+    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    for n in names:
+        if n in exc_fields:
+            ds[n].attrs["unit"] = {"amplitude": "input unit", "frequency": "rad/s", "phase": "rad"}[n]
+        else:
+            ds[n].attrs["unit"] = system.parameter(n).unit
+    return ds
+
+
+def write_netcdf(ds: Any, path: str | Path) -> Path:
+    """Write a sweep dataset as NetCDF (complex variables stored as ``<name>_real``/``<name>_imag``).
+
+    The file is written to a temporary name and renamed, so an interrupted
+    write never leaves a truncated file under ``path``.
+    """
+    p = Path(path)
+    out = ds.copy()
+    for name in list(out.data_vars):
+        v = out[name]
+        if np.iscomplexobj(v.values):
+            out[f"{name}_real"] = v.real.assign_attrs(v.attrs, complex_part="real", complex_of=name)
+            out[f"{name}_imag"] = v.imag.assign_attrs(v.attrs, complex_part="imag", complex_of=name)
+            out = out.drop_vars(name)
+    tmp = p.with_name(p.name + ".tmp")
+    out.to_netcdf(tmp, engine="scipy")
+    tmp.replace(p)
+    return p
+
+
+def read_netcdf(path: str | Path) -> Any:
+    """Read a file written by :func:`write_netcdf`, restoring complex variables."""
+    import xarray as xr
+
+    ds = xr.open_dataset(path, engine="scipy").load()
+    for name in list(ds.data_vars):
+        if name in ds and ds[name].attrs.get("complex_part") == "real":
+            base = ds[name].attrs["complex_of"]
+            attrs = {k: v for k, v in ds[name].attrs.items() if k not in ("complex_part", "complex_of")}
+            ds[base] = (ds[name] + 1j * ds[f"{base}_imag"]).assign_attrs(attrs)
+            ds = ds.drop_vars([name, f"{base}_imag"])
+    return ds

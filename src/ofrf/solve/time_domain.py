@@ -1,0 +1,247 @@
+"""Steady state by time integration: batched fixed-step RK4 (compiled) and an adaptive scipy reference.
+
+The integration starts from rest (or from the linear steady state, or from a
+given orbit), runs whole periods with an integer number of steps per period,
+and watches the Poincaré points ``x(pT)``: when the estimated distance to the
+periodic orbit (geometric extrapolation of successive differences) falls
+below ``tol``, one more period is recorded and the harmonics are obtained by
+projection onto that exact period (no window, no leakage). A response that
+exceeds ``escape`` times the linear response amplitude is reported
+``diverging``; one that does not settle within ``max_periods`` is
+``not-periodic``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ..errors import SolverOptionError
+from ..excitation.signals import InputSpectrum
+from ..model.numeric import NumericSystem
+from ..status import Status
+from . import _kernels as kern
+from ._evaluate import accelerations
+from .harmonic_balance import linear_response
+from .harmonics import project, synthesize
+
+__all__ = ["TimeDomain"]
+
+
+def _batch_last(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(np.moveaxis(a, 0, -1))
+
+
+@dataclass(frozen=True)
+class TimeDomain:
+    """Time-integration strategy for :func:`~ofrf.solve.steady_state`.
+
+    Parameters
+    ----------
+    steps_per_period
+        Fixed RK4 steps per excitation period ``S`` (also the samples of the
+        recorded period). RK4's relative error scales as ``(2π/S)^4``.
+    tol
+        Steady-state tolerance: estimated relative distance of the state to
+        the periodic orbit.
+    min_periods, max_periods
+        Bounds on the number of integrated periods.
+    start
+        ``"rest"`` (default), or ``"linear"`` (start on the linear steady
+        state). :func:`~ofrf.solve.steady_state` also accepts an earlier
+        result as its ``initial`` argument, which takes precedence.
+    escape
+        Divergence threshold, in multiples of the linear response amplitude.
+    harmonics
+        Harmonics reported (must be below ``steps_per_period / 2``).
+    integrator
+        ``"rk4"`` (compiled, batched) or ``"scipy"`` (``solve_ivp`` DOP853 per
+        point, adaptive; the reference).
+    rtol
+        Relative tolerance of the scipy integrator.
+    chunk
+        Points integrated together by one thread (vectorised inner loops).
+    """
+
+    steps_per_period: int = 128
+    tol: float = 1e-9
+    min_periods: int = 3
+    max_periods: int = 2000
+    start: Literal["rest", "linear"] = "rest"
+    escape: float = 1e4
+    harmonics: int = 16
+    integrator: Literal["rk4", "scipy"] = "rk4"
+    rtol: float = 1e-11
+    chunk: int = 64
+
+    name = "time"
+
+    def __post_init__(self) -> None:
+        for f in ("steps_per_period", "min_periods", "max_periods", "harmonics", "chunk"):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise SolverOptionError(f"{f} must be a positive integer, got {v!r}")
+        if self.steps_per_period < 8:
+            raise SolverOptionError(f"steps_per_period must be ≥ 8, got {self.steps_per_period}")
+        if 2 * self.harmonics >= self.steps_per_period:
+            raise SolverOptionError(
+                f"harmonics={self.harmonics} needs steps_per_period > {2 * self.harmonics}, got {self.steps_per_period}"
+            )
+        if self.start not in ("rest", "linear"):
+            raise SolverOptionError(f"start must be 'rest' or 'linear', got {self.start!r}")
+        if self.integrator not in ("rk4", "scipy"):
+            raise SolverOptionError(f"integrator must be 'rk4' or 'scipy', got {self.integrator!r}")
+        for f in ("tol", "rtol"):
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and 0 < v < 1):
+                raise SolverOptionError(f"{f} must be in (0, 1), got {v!r}")
+        if not (isinstance(self.escape, (int, float)) and self.escape > 1):
+            raise SolverOptionError(f"escape must be > 1, got {self.escape!r}")
+
+    # ------------------------------------------------------------------
+    def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
+              initial: np.ndarray | None = None) -> dict[str, Any]:
+        t0 = time.perf_counter()
+        B, n = numeric.size, numeric.n
+        S = int(self.steps_per_period)
+        Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic)
+        bound = np.abs(Q_lin[:, :, 0]) + 2.0 * np.abs(Q_lin[:, :, 1:]).sum(axis=2)  # (B, n)
+        qscale = bound.max(axis=1)
+        qscale = np.where(qscale > 0, qscale, 1.0)
+        zero = np.zeros(1)
+        if initial is not None:
+            Qi = np.asarray(initial, dtype=complex)
+            y0 = np.concatenate([synthesize(Qi, zero, spectrum.omega, 0)[:, 0],
+                                 synthesize(Qi, zero, spectrum.omega, 1)[:, 0]], axis=1)
+        elif self.start == "linear":
+            y0 = np.concatenate([synthesize(Q_lin, zero, spectrum.omega, 0)[:, 0],
+                                 synthesize(Q_lin, zero, spectrum.omega, 1)[:, 0]], axis=1)
+        else:
+            y0 = np.zeros((B, 2 * n))
+
+        if self.integrator == "rk4":
+            code, periods, err, samples = self._rk4(numeric, spectrum, y0, qscale)
+        else:
+            code, periods, err, samples = self._scipy(numeric, spectrum, y0, qscale)
+        t1 = time.perf_counter()
+
+        theta = 2.0 * np.pi * np.arange(S) / S
+        q = samples[:, :, :n]
+        dq = samples[:, :, n:]
+        Hout = int(self.harmonics)
+        Q = project(q, Hout, axis=1)  # (B, n, Hout+1)
+        status = np.empty(B, dtype=object)
+        messages = []
+        what = "RK4" if self.integrator == "rk4" else "DOP853"
+        for b in range(B):
+            if code[b] == kern.TD_CONVERGED:
+                status[b] = Status.CONVERGED
+                messages.append(
+                    f"time domain ({what}, {S} steps/period) periodic after {periods[b]} periods "
+                    f"(distance to orbit ~{err[b]:.1e})"
+                )
+            elif code[b] == kern.TD_DIVERGED:
+                status[b] = Status.DIVERGING
+                messages.append(
+                    f"response exceeded {self.escape:g}× the linear amplitude within {periods[b]} periods: diverging"
+                )
+            else:
+                status[b] = Status.NOT_PERIODIC
+                messages.append(
+                    f"no periodic steady state within {self.max_periods} periods "
+                    f"(distance to orbit ~{err[b]:.1e}; sub-harmonic, quasi-periodic or slow transient)"
+                )
+        return {
+            "Q": Q,
+            "samples": (theta, q, dq),
+            "status": status,
+            "message": tuple(messages),
+            "harmonics_used": np.full(B, Hout),
+            "residual": err,
+            "iterations": periods,
+            "floquet_multipliers": None,
+            "details": {"integrator": self.integrator, "steps_per_period": S, "time_integration_s": t1 - t0},
+        }
+
+    # ------------------------------------------------------------------
+    def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
+             qscale: np.ndarray) -> tuple[np.ndarray, ...]:
+        S = int(self.steps_per_period)
+        half = np.pi * np.arange(2 * S) / S
+        F = 0
+        for order in range(3):
+            F = F + np.einsum("bnm,bsm->bsn", numeric.forcing[:, order], spectrum.samples(half, order))
+        Ftab = np.ascontiguousarray(np.transpose(np.asarray(F), (1, 2, 0)))  # (2S, n, B)
+        Minv = np.linalg.inv(numeric.M)
+        return kern.td_integrate(
+            _batch_last(y0), spectrum.omega, Ftab, _batch_last(Minv), _batch_last(numeric.C), _batch_last(numeric.K),
+            _batch_last(numeric.W), _batch_last(numeric.coef), _batch_last(numeric.acts), numeric.pd, numeric.pv,
+            qscale, S, int(self.min_periods), int(self.max_periods), float(self.tol), float(self.escape),
+            int(self.chunk),
+        )
+
+    def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
+               qscale: np.ndarray) -> tuple[np.ndarray, ...]:
+        from scipy.integrate import solve_ivp
+
+        B, n = numeric.size, numeric.n
+        S = int(self.steps_per_period)
+        nt, nc = numeric.pd.shape
+        K_in = spectrum.max_harmonic
+        k = np.arange(K_in + 1)
+        weights = np.where(k == 0, 1.0, 2.0)
+        code = np.full(B, kern.TD_MAX_PERIODS)
+        periods = np.zeros(B, dtype=np.int64)
+        err = np.full(B, np.inf)
+        samples = np.zeros((B, S, 2 * n))
+        for b in range(B):
+            w = float(spectrum.omega[b])
+            T = 2.0 * np.pi / w
+            # generalised forcing coefficient vectors per harmonic, (n, K+1)
+            Fc = sum(
+                numeric.forcing[b, d] @ (spectrum.U[b] * (1j * k * w) ** d) for d in range(3)
+            ) * weights
+            Minv = np.linalg.inv(numeric.M[b])
+            Cb, Kb, Wb, cb, ab = numeric.C[b], numeric.K[b], numeric.W[b], numeric.coef[b], numeric.acts[b]
+            vals = np.empty(nt)
+
+            def rhs(t: float, y: np.ndarray) -> np.ndarray:
+                q, dq = y[:n], y[n:]
+                f = np.real(Fc @ np.exp(1j * k * w * t)) - Cb @ dq - Kb @ q
+                if nt:
+                    kern.term_values(Wb @ q, Wb @ dq, cb, numeric.pd, numeric.pv, vals)
+                    f -= ab.T @ vals
+                return np.concatenate([dq, Minv @ f])
+
+            y = y0[b].copy()
+            prev = y.copy()
+            d_prev = np.inf
+            t = 0.0
+            for p in range(self.max_periods + 1):
+                sol = solve_ivp(rhs, (t, t + T), y, method="DOP853", rtol=self.rtol, atol=self.rtol * 1e-3 * qscale[b])
+                traj = sol.y
+                y = traj[:, -1]
+                t += T
+                periods[b] = p + 1
+                if not np.all(np.isfinite(y)) or np.abs(traj[:n]).max() > self.escape * qscale[b]:
+                    code[b] = kern.TD_DIVERGED
+                    break
+                mq = max(np.abs(traj[:n]).max(), 1e-300)
+                mv = max(np.abs(traj[n:]).max(), 1e-300)
+                d = max(np.abs(y[:n] - prev[:n]).max() / mq, np.abs(y[n:] - prev[n:]).max() / mv)
+                rho = d / d_prev if d_prev > 0 else 0.0
+                e = d * rho / (1 - rho) if rho < 0.95 else np.inf
+                e = 0.0 if d == 0 else max(e, 0.05 * d)
+                err[b] = e
+                if p + 1 >= self.min_periods and e <= self.tol:
+                    ts = t + T * np.arange(S) / S
+                    rec = solve_ivp(rhs, (t, t + T), y, method="DOP853", rtol=self.rtol,
+                                    atol=self.rtol * 1e-3 * qscale[b], t_eval=ts)
+                    samples[b] = rec.y.T
+                    code[b] = kern.TD_CONVERGED
+                    break
+                prev, d_prev = y.copy(), d
+        return code, periods, err, samples

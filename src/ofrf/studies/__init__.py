@@ -1,0 +1,1 @@
+"""The thesis studies (published numbers, our recomputation, the comparison)."""

@@ -1,0 +1,88 @@
+"""Floquet stability of harmonic-balance orbits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ofrf.excitation import BaseSine, Sine
+from ofrf.solve import steady_state
+from ofrf.status import Status
+
+
+def test_linear_multipliers_closed_form(m2):
+    """For a linear system the multipliers are exp(λ T) with λ the eigenvalues of the state matrix."""
+    m, k, c = 290.0, 16812.0, 937.2
+    w = 7.6
+    res = steady_state(m2, BaseSine(0.05, w))
+    lam = np.roots([m, c, k])
+    expected = np.sort_complex(np.exp(lam * 2 * np.pi / w))
+    got = np.sort_complex(res.floquet_multipliers[0])
+    np.testing.assert_allclose(got, expected, rtol=1e-7)  # RK4, 256 steps
+
+
+def test_non_dissipative_damper_is_unstable(m2):
+    """a = 4000, b = 0: the damper pushes for v < -c/a; HB converges to an orbit that is unstable."""
+    s = m2.with_values(a=4000.0, b=0.0)
+    hb = steady_state(s, BaseSine(0.05, 7.6))
+    assert hb.status[0] is Status.UNSTABLE
+    assert "unstable" in hb.message[0]
+    assert np.abs(hb.floquet_multipliers[0]).max() > 1.5
+    # the orbit does satisfy the balance equations
+    assert hb.residual[0] < 1e-10
+    # from rest the time domain does not settle on it: it reports divergence
+    td = steady_state(s, BaseSine(0.05, 7.6), method="time")
+    assert td.status[0] is Status.DIVERGING
+    assert "diverging" in td.message[0]
+    # started exactly on the unstable orbit it still leaves it
+    td2 = steady_state(s, BaseSine(0.05, 7.6), method="time", initial=hb, tol=1e-10)
+    assert td2.status[0] is not Status.CONVERGED or abs(
+        td2.amplitude("transmitted_force")[0] - hb.amplitude("transmitted_force")[0]
+    ) > 1e-3 * hb.amplitude("transmitted_force")[0]
+
+
+def test_stable_points_are_marked_stable(m2):
+    res = steady_state(m2, BaseSine(0.05, 7.6), values={"a": np.array([1882.0, 3800.0]), "b": np.array([1641.0, 4000.0])})
+    assert res.all_converged
+    assert np.all(np.abs(res.floquet_multipliers).max(axis=1) < 1.0)
+    assert all("stable" in m for m in res.message)
+
+
+def test_hardening_duffing_three_branches():
+    """y'' + 0.05 y' + y + 0.1 y^3 = 0.5 sin(1.4 t) has three periodic solutions: HB finds each from a
+    different start; the middle one is unstable, the outer ones stable (confirmed by the time domain)."""
+    from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term
+
+    duff = PolynomialSystem(
+        dofs=("y",), mass=1, damping=0.05, stiffness=1,
+        inputs=(Input("u", forcing={"y": 1}),),
+        terms=(Term("k3", displacement={"y": 3}),),
+        outputs=(Output("y", displacement={"y": 1}),),
+        parameters=(Parameter("k3", 0.1),),
+    )
+    exc = Sine(0.5, 1.4)
+    amp, ph = np.meshgrid(np.linspace(0.2, 5.0, 13), np.linspace(0, 2 * np.pi, 8, endpoint=False))
+    Q = np.zeros((amp.size, 1, 2), dtype=complex)
+    Q[:, 0, 1] = (amp * np.exp(1j * ph)).ravel() / 2
+    guesses = {"k3": np.full(amp.size, 0.1)}
+    r = steady_state(duff, exc, values=guesses, initial=Q, continuation="none")
+    branches = {}
+    for a, st in zip(r.amplitude("y"), r.status):
+        if st in (Status.CONVERGED, Status.UNSTABLE):
+            branches.setdefault(round(float(a), 5), set()).add(st)
+    amps = sorted(branches)
+    assert len(amps) == 3, branches
+    assert [branches[a] for a in amps] == [{Status.CONVERGED}, {Status.UNSTABLE}, {Status.CONVERGED}]
+    # single-harmonic balance (independent, approximate): [(1 - Ω² + ¾k3A²)² + (cΩ)²] A² = F²
+    W, c, k3, F = 1.4, 0.05, 0.1, 0.5
+    roots = np.roots([(0.75 * k3) ** 2, 2 * 0.75 * k3 * (1 - W**2), (1 - W**2) ** 2 + (c * W) ** 2, -(F**2)])
+    approx = np.sort(np.sqrt(roots[np.abs(roots.imag) < 1e-9].real))
+    np.testing.assert_allclose(amps, approx, rtol=0.02)
+    # the time domain from rest settles on the lower branch, from near the upper one on the upper branch
+    lower = steady_state(duff, exc, method="time", tol=1e-10)
+    assert lower.amplitude("y")[0] == pytest.approx(amps[0], rel=1e-6)
+    Qu = np.zeros((1, 1, 2), dtype=complex)
+    top = np.flatnonzero(np.isclose(r.amplitude("y"), amps[2], rtol=1e-5) & r.converged)[0]
+    Qu[0, 0, 1] = 0.95 * r.harmonics("y")[top, 1]
+    upper = steady_state(duff, exc, method="time", initial=Qu, tol=1e-10)
+    assert upper.amplitude("y")[0] == pytest.approx(amps[2], rel=1e-6)
