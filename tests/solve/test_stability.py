@@ -14,11 +14,13 @@ def test_linear_multipliers_closed_form(m2):
     """For a linear system the multipliers are exp(λ T) with λ the eigenvalues of the state matrix."""
     m, k, c = 290.0, 16812.0, 937.2
     w = 7.6
-    res = steady_state(m2, BaseSine(0.05, w))
     lam = np.roots([m, c, k])
     expected = np.sort_complex(np.exp(lam * 2 * np.pi / w))
-    got = np.sort_complex(res.floquet_multipliers[0])
-    np.testing.assert_allclose(got, expected, rtol=1e-7)  # RK4, 256 steps
+    # RK4 on the variational equation: relative error ~ (2π/steps)^4
+    for steps, rtol in ((128, 1e-6), (1024, 1e-10)):
+        res = steady_state(m2, BaseSine(0.05, w), floquet_steps=steps)
+        got = np.sort_complex(res.floquet_multipliers[0])
+        np.testing.assert_allclose(got, expected, rtol=rtol)
 
 
 def test_non_dissipative_damper_is_unstable(m2):

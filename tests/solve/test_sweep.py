@@ -10,6 +10,8 @@ from ofrf.excitation import BaseSine
 from ofrf.solve import steady_state
 from ofrf.solve.sweep import grid_axis, read_netcdf, sweep, write_netcdf
 
+from ..conftest import rel_err
+
 
 def test_parameter_grid_matches_pointwise(m2):
     a = np.array([0.0, 2000.0, 4000.0])
@@ -24,7 +26,8 @@ def test_parameter_grid_matches_pointwise(m2):
             r = steady_state(m2.with_values(a=av, b=bv), BaseSine(0.05, 7.6))
             assert str(ds["status"].values[i, j]) == r.status[0].value
             Y = ds["transmitted_force"].values[i, j, : r.harmonics().shape[1]]
-            np.testing.assert_allclose(Y, r.harmonics("transmitted_force")[0], rtol=1e-10, atol=1e-9)
+            # the sweep starts each point from its neighbour: same solution within the Newton tolerance
+            assert rel_err(Y, r.harmonics("transmitted_force")[0]) < 1e-9
     # (4000, 0) is the non-dissipative damper: its status says so, its neighbours are fine
     assert ds["status"].sel(a=4000.0, b=0.0).item() == "unstable"
     assert ds["status"].sel(a=2000.0, b=2000.0).item() == "converged"

@@ -80,11 +80,11 @@ class InputSpectrum:
     def samples(self, theta: np.ndarray, order: int = 0) -> np.ndarray:
         """``d^order u/dt^order`` at phases ``theta = ωt`` (rad), shape ``(B, N, m)``."""
         K = self.max_harmonic
-        c = self.derivative_coefficients(K, order)
         k = np.arange(K + 1)
-        e = np.exp(1j * np.outer(theta, k))  # (N, K+1)
-        weights = np.where(k == 0, 1.0, 2.0)
-        return np.real(np.einsum("bmk,nk->bnm", c * weights, e))
+        c = self.derivative_coefficients(K, order) * np.where(k == 0, 1.0, 2.0)  # (B, m, K+1)
+        arg = np.outer(k, theta)  # (K+1, N)
+        y = c.real @ np.cos(arg) - c.imag @ np.sin(arg)  # (B, m, N)
+        return np.ascontiguousarray(y.transpose(0, 2, 1))
 
 
 class Excitation:

@@ -6,52 +6,44 @@ import numpy as np
 
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
-from ._kernels import sample_terms
+from ._kernels import output_kernel, sample_terms
 
-__all__ = ["output_samples", "accelerations"]
-
-
-def _terms(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return sample_terms(
-        np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef, numeric.pd, numeric.pv,
-        numeric.acts,
-    )
+__all__ = ["output_samples", "nonlinear_forces"]
 
 
-def accelerations(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.ndarray, q: np.ndarray,
-                  dq: np.ndarray) -> np.ndarray:
-    """``q̈`` from the equations of motion at phases ``theta``; ``q, dq`` of shape ``(B, N, n)``."""
-    _, force = _terms(numeric, q, dq)
-    rhs = -force
-    for order in range(3):
-        u = spectrum.samples(theta, order)  # (B, N, m)
-        rhs += np.einsum("bnm,bsm->bsn", numeric.forcing[:, order], u)
-    rhs -= np.einsum("bij,bsj->bsi", numeric.C, dq) + np.einsum("bij,bsj->bsi", numeric.K, q)
-    return np.linalg.solve(numeric.M[:, None], rhs[..., None])[..., 0]
+def nonlinear_forces(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """Generalised nonlinear forces at samples; ``q, dq`` and the result have shape ``(B, N, n)``."""
+    _, force = sample_terms(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef, numeric.pd,
+                            numeric.pv, numeric.acts)
+    return force
 
 
 def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.ndarray, q: np.ndarray,
-                   dq: np.ndarray, ddq: np.ndarray) -> np.ndarray:
+                   dq: np.ndarray, ddq: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Every output at the phases ``theta``.
 
     Parameters
     ----------
-    q, dq, ddq
+    q, dq
         States at the samples, shape ``(B, N, n)``.
+    ddq
+        Accelerations at the samples; ``None`` to obtain them from the
+        equations of motion (time-domain samples).
 
     Returns
     -------
-    numpy.ndarray
-        Shape ``(B, no, N)``.
+    y : numpy.ndarray
+        Outputs, shape ``(B, no, N)``.
+    ddq : numpy.ndarray
+        The accelerations used, shape ``(B, N, n)``.
     """
-    vals, _ = _terms(numeric, q, dq)
-    y = (
-        np.einsum("bon,bsn->bos", numeric.out_q, q)
-        + np.einsum("bon,bsn->bos", numeric.out_dq, dq)
-        + np.einsum("bon,bsn->bos", numeric.out_ddq, ddq)
-        + np.einsum("bot,bst->bos", numeric.out_terms, vals)
+    u = np.ascontiguousarray(np.stack([spectrum.samples(theta, d) for d in range(3)]))
+    solve_acc = ddq is None
+    acc = np.zeros_like(q) if solve_acc else np.ascontiguousarray(ddq, dtype=float)
+    Minv = np.linalg.inv(numeric.M) if solve_acc else numeric.M
+    y = output_kernel(
+        np.ascontiguousarray(q), np.ascontiguousarray(dq), acc, u, numeric.W, numeric.coef, numeric.acts, numeric.pd,
+        numeric.pv, numeric.out_q, numeric.out_dq, numeric.out_ddq, numeric.out_u, numeric.out_terms, Minv,
+        numeric.C, numeric.K, numeric.forcing, solve_acc,
     )
-    for order in range(3):
-        if np.any(numeric.out_u[:, :, order]):
-            y += np.einsum("bom,bsm->bos", numeric.out_u[:, :, order], spectrum.samples(theta, order))
-    return y
+    return y, acc

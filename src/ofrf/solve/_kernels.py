@@ -30,6 +30,9 @@ TD_CONVERGED = 0
 TD_DIVERGED = 1
 TD_MAX_PERIODS = 2
 
+# fast-math flags that allow reassociation/vectorisation but keep NaN and inf semantics
+_FAST = {"reassoc", "contract", "arcp", "nsz"}
+
 
 @njit(cache=True, inline="always")
 def _ipow(x, p):
@@ -39,7 +42,7 @@ def _ipow(x, p):
     return r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def term_values(z, v, coef, pd, pv, vals):
     """Values of every term for coordinate displacements ``z`` and velocities ``v``."""
     nt, nc = pd.shape
@@ -53,7 +56,7 @@ def term_values(z, v, coef, pd, pv, vals):
         vals[t] = r
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def term_values_and_partials(z, v, coef, pd, pv, vals, dz, dv, fz, fv):
     """Term values and their partial derivatives ``dz, dv (nt, nc)``.
 
@@ -121,72 +124,198 @@ def sample_terms(q, dq, W, coef, pd, pv, acts):
     return vals, force
 
 
+@njit(cache=True, parallel=True, fastmath=_FAST)
+def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, out_q, out_dq, out_ddq, out_u, out_terms, Minv, C, K,
+                  forcing, solve_acc):
+    """Outputs (and, with ``solve_acc``, accelerations from the equations of motion) at samples.
+
+    Parameters
+    ----------
+    q, dq, ddq : (B, N, n); ``ddq`` is overwritten when ``solve_acc``
+    u : (3, B, N, m) input, rate and acceleration at the samples
+    out_* : output weights (see :mod:`ofrf.model.numeric`); Minv, C, K : (B, n, n)
+    forcing : (B, 3, n, m)
+
+    Returns
+    -------
+    y : (B, no, N)
+    """
+    B, N, n = q.shape
+    nt, nc = pd.shape
+    no = out_q.shape[1]
+    m = u.shape[3]
+    y = np.zeros((B, no, N))
+    for b in prange(B):
+        Z = np.empty((N, nc))
+        V = np.empty((N, nc))
+        f = np.empty((N, n))
+        vals = np.empty((nt, N))
+        # term values at every sample (kept per term for the outputs)
+        for c in range(nc):
+            for i in range(N):
+                sz = 0.0
+                sv = 0.0
+                for j in range(n):
+                    sz += W[b, c, j] * q[b, i, j]
+                    sv += W[b, c, j] * dq[b, i, j]
+                Z[i, c] = sz
+                V[i, c] = sv
+        for t in range(nt):
+            for i in range(N):
+                r = coef[b, t]
+                for c in range(nc):
+                    r *= _ipow(Z[i, c], pd[t, c]) * _ipow(V[i, c], pv[t, c])
+                vals[t, i] = r
+        if solve_acc:
+            for i in range(N):
+                for j in range(n):
+                    rhs = 0.0
+                    for d in range(3):
+                        for k in range(m):
+                            rhs += forcing[b, d, j, k] * u[d, b, i, k]
+                    for l2 in range(n):
+                        rhs -= C[b, j, l2] * dq[b, i, l2] + K[b, j, l2] * q[b, i, l2]
+                    for t in range(nt):
+                        rhs -= acts[b, t, j] * vals[t, i]
+                    f[i, j] = rhs
+                for j in range(n):
+                    a = 0.0
+                    for l2 in range(n):
+                        a += Minv[b, j, l2] * f[i, l2]
+                    ddq[b, i, j] = a
+        for o in range(no):
+            for i in range(N):
+                acc = 0.0
+                for j in range(n):
+                    acc += out_q[b, o, j] * q[b, i, j] + out_dq[b, o, j] * dq[b, i, j] + out_ddq[b, o, j] * ddq[b, i, j]
+                for d in range(3):
+                    for k in range(m):
+                        acc += out_u[b, o, d, k] * u[d, b, i, k]
+                for t in range(nt):
+                    acc += out_terms[b, o, t] * vals[t, i]
+                y[b, o, i] = acc
+    return y
+
+
 # ---------------------------------------------------------------------------
 # harmonic balance
 # ---------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
+def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, Gq, Gv):
+    """Generalised nonlinear forces at ``N`` samples, loops vectorised over the samples.
+
+    Parameters
+    ----------
+    qs, vs : (N, n) displacements and velocities at the samples
+    want_jac : also accumulate ``Gq = ∂f/∂q`` and ``Gv = ∂f/∂q̇``, shape (N, n, n)
+    Z, V : (N, nc) scratch; val, dval : (N,) scratch; f : (N, n) output
+    """
+    N, n = qs.shape
+    nt, nc = pd.shape
+    for i in range(N):
+        for j in range(n):
+            f[i, j] = 0.0
+    if want_jac:
+        for i in range(N):
+            for j in range(n):
+                for l2 in range(n):
+                    Gq[i, j, l2] = 0.0
+                    Gv[i, j, l2] = 0.0
+    if nt == 0:
+        return
+    for c in range(nc):
+        for i in range(N):
+            Z[i, c] = 0.0
+            V[i, c] = 0.0
+        for j in range(n):
+            w = W[c, j]
+            if w != 0.0:
+                for i in range(N):
+                    Z[i, c] += w * qs[i, j]
+                    V[i, c] += w * vs[i, j]
+    for t in range(nt):
+        ct = coef[t]
+        for i in range(N):
+            val[i] = ct
+        for c in range(nc):
+            for _ in range(pd[t, c]):
+                for i in range(N):
+                    val[i] *= Z[i, c]
+            for _ in range(pv[t, c]):
+                for i in range(N):
+                    val[i] *= V[i, c]
+        for j in range(n):
+            a_tj = acts[t, j]
+            if a_tj != 0.0:
+                for i in range(N):
+                    f[i, j] += a_tj * val[i]
+        if not want_jac:
+            continue
+        for c in range(nc):
+            for kind in range(2):
+                p0 = pd[t, c] if kind == 0 else pv[t, c]
+                if p0 == 0:
+                    continue
+                # partial derivative: the c-th factor loses one power
+                for i in range(N):
+                    dval[i] = ct * p0
+                for c2 in range(nc):
+                    e_d = pd[t, c2] - (1 if (kind == 0 and c2 == c) else 0)
+                    e_v = pv[t, c2] - (1 if (kind == 1 and c2 == c) else 0)
+                    for _ in range(e_d):
+                        for i in range(N):
+                            dval[i] *= Z[i, c2]
+                    for _ in range(e_v):
+                        for i in range(N):
+                            dval[i] *= V[i, c2]
+                for j in range(n):
+                    a_tj = acts[t, j]
+                    if a_tj == 0.0:
+                        continue
+                    for l2 in range(n):
+                        w = a_tj * W[c, l2]
+                        if w == 0.0:
+                            continue
+                        if kind == 0:
+                            for i in range(N):
+                                Gq[i, j, l2] += w * dval[i]
+                        else:
+                            for i in range(N):
+                                Gv[i, j, l2] += w * dval[i]
+
+
+# ---------------------------------------------------------------------------
+@njit(cache=True, fastmath=_FAST)
 def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
     n = x.shape[0]
     N = qs.shape[0]
-    for i in range(N):
-        for j in range(n):
-            s = x[j, 0]
-            sv = 0.0
-            for k in range(1, H + 1):
-                a = x[j, 2 * k - 1]
-                bb = x[j, 2 * k]
+    for j in range(n):
+        a0 = x[j, 0]
+        for i in range(N):
+            qs[i, j] = a0
+            vs[i, j] = 0.0
+        for k in range(1, H + 1):
+            a = x[j, 2 * k - 1]
+            bb = x[j, 2 * k]
+            for i in range(N):
                 c = cosT[k, i]
                 sn = sinT[k, i]
-                s += a * c + bb * sn
-                sv += k * (bb * c - a * sn)
-            qs[i, j] = s
-            vs[i, j] = omega * sv
+                qs[i, j] += a * c + bb * sn
+                vs[i, j] += k * (bb * c - a * sn)
+        for i in range(N):
+            vs[i, j] *= omega
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, want_jac, R, J, scratch):
     """Residual ``R (n*(2H+1),)`` and (when ``want_jac``) Jacobian ``J`` of the AFT harmonic balance."""
     n = x.shape[0]
     N = cosT.shape[1]
     nt, nc = pd.shape
     L = 2 * H + 1
-    qs, vs, f, Gq, Gv, z, v, vals, dz, dv, fz, fv = scratch
+    qs, vs, f, Gq, Gv, Z, V, val, dval, Gc, Gs, Vc, Vs = scratch
     _hb_samples(x, omega, H, cosT, sinT, qs, vs)
-    for i in range(N):
-        for j in range(n):
-            f[i, j] = 0.0
-            if want_jac:
-                for l2 in range(n):
-                    Gq[i, j, l2] = 0.0
-                    Gv[i, j, l2] = 0.0
-        if nt == 0:
-            continue
-        for c in range(nc):
-            sz = 0.0
-            sv = 0.0
-            for j in range(n):
-                sz += W[c, j] * qs[i, j]
-                sv += W[c, j] * vs[i, j]
-            z[c] = sz
-            v[c] = sv
-        if want_jac:
-            term_values_and_partials(z, v, coef, pd, pv, vals, dz, dv, fz, fv)
-        else:
-            term_values(z, v, coef, pd, pv, vals)
-        for t in range(nt):
-            for j in range(n):
-                a_tj = acts[t, j]
-                if a_tj == 0.0:
-                    continue
-                f[i, j] += a_tj * vals[t]
-                if want_jac:
-                    for c in range(nc):
-                        gz = a_tj * dz[t, c]
-                        gv = a_tj * dv[t, c]
-                        if gz != 0.0 or gv != 0.0:
-                            for l2 in range(n):
-                                Gq[i, j, l2] += gz * W[c, l2]
-                                Gv[i, j, l2] += gv * W[c, l2]
+    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, Gq, Gv)
     # residual: linear part + projected nonlinear force - external force
     for j in range(n):
         base = j * L
@@ -205,7 +334,8 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, 
         for l2 in range(n):
             R[base] += K[j, l2] * x[l2, 0]
             for k in range(1, H + 1):
-                A = K[j, l2] - (k * omega) ** 2 * M[j, l2]
+                kw = k * omega
+                A = K[j, l2] - kw * kw * M[j, l2]
                 Bm = k * omega * C[j, l2]
                 R[base + 2 * k - 1] += A * x[l2, 2 * k - 1] + Bm * x[l2, 2 * k]
                 R[base + 2 * k] += -Bm * x[l2, 2 * k - 1] + A * x[l2, 2 * k]
@@ -215,10 +345,6 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, 
     for r in range(nu):
         for c in range(nu):
             J[r, c] = 0.0
-    Gc = np.empty(2 * H + 1)
-    Gs = np.empty(2 * H + 1)
-    Vc = np.empty(2 * H + 1)
-    Vs = np.empty(2 * H + 1)
     for j in range(n):
         for l2 in range(n):
             r0 = j * L
@@ -226,7 +352,8 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, 
             # linear block
             J[r0, c0] += K[j, l2]
             for k in range(1, H + 1):
-                A = K[j, l2] - (k * omega) ** 2 * M[j, l2]
+                kw = k * omega
+                A = K[j, l2] - kw * kw * M[j, l2]
                 Bm = k * omega * C[j, l2]
                 J[r0 + 2 * k - 1, c0 + 2 * k - 1] += A
                 J[r0 + 2 * k - 1, c0 + 2 * k] += Bm
@@ -273,7 +400,7 @@ def _g_im(Gs, m):
     return Gs[m] if m >= 0 else -Gs[-m]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _hb_fill_block(J, r0, c0, H, Gc, Gs, velocity, omega):
     """Add ``P diag(g) E`` (displacement, ``velocity=0``) or ``ω P diag(g) E'`` to block (r0, c0)."""
     # contribution of basis function "cos lθ" (l >= 0) and "sin lθ" to every row
@@ -315,7 +442,7 @@ def _hb_fill_block(J, r0, c0, H, Gc, Gs, velocity, omega):
                     J[r0 + 2 * k, col] += -fac * 2.0 * pim
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=_FAST)
 def _lu_solve(A, b, out):
     """Solve ``A x = b`` by Gaussian elimination with partial pivoting (A, b overwritten).
 
@@ -360,9 +487,105 @@ def _lu_solve(A, b, out):
     return pmin / pmax
 
 
+@njit(cache=True)
+def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, tol, max_iter):
+    """Damped Newton for one point (``x`` updated in place).
+
+    Each iteration evaluates residual and Jacobian once at the trial point;
+    only when the full step does not reduce the residual are cheaper
+    residual-only evaluations used to backtrack.
+
+    Returns (status, relative residual, iterations, pivot ratio).
+    """
+    n, L = x.shape
+    nt, nc = pd.shape
+    N = cosT.shape[1]
+    nu = n * L
+    scratch = (
+        np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n, n)), np.empty((N, n, n)),
+        np.empty((N, nc)), np.empty((N, nc)), np.empty(N), np.empty(N),
+        np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1),
+    )
+    R = np.empty(nu)
+    J = np.empty((nu, nu))
+    dx = np.empty(nu)
+    xt = np.empty_like(x)
+    scale = 0.0
+    for j in range(n):
+        for r in range(L):
+            scale = max(scale, abs(Fext[j, r]))
+    if scale == 0.0:
+        scale = 1.0
+    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, True, R, J, scratch)
+    rnorm = _maxabs(R)
+    p_ratio = 1.0
+    it = 0
+    while True:
+        if not np.isfinite(rnorm):
+            return HB_NONFINITE, rnorm / scale, it, p_ratio
+        if rnorm <= tol * scale:
+            return HB_CONVERGED, rnorm / scale, it, p_ratio
+        if it == max_iter:
+            return HB_MAX_ITER, rnorm / scale, it, p_ratio
+        it += 1
+        for r in range(nu):
+            R[r] = -R[r]
+        p_ratio = _lu_solve(J, R, dx)
+        if p_ratio < 1e-15:
+            return HB_SINGULAR, rnorm / scale, it, p_ratio
+        # full step, with residual and Jacobian at the trial point
+        for j in range(n):
+            for r in range(L):
+                xt[j, r] = x[j, r] + dx[j * L + r]
+        _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, True, R, J, scratch)
+        rt = _maxabs(R)
+        if np.isfinite(rt) and (rt < (1.0 - 1e-4) * rnorm or rt <= tol * scale):
+            x[:, :] = xt
+            rnorm = rt
+            continue
+        # backtracking on the residual only
+        alpha = 0.5
+        accepted = False
+        for _ in range(11):
+            for j in range(n):
+                for r in range(L):
+                    xt[j, r] = x[j, r] + alpha * dx[j * L + r]
+            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, False, R, J, scratch)
+            rt = _maxabs(R)
+            if np.isfinite(rt) and (rt < (1.0 - 1e-4 * alpha) * rnorm or rt <= tol * scale):
+                accepted = True
+                break
+            alpha *= 0.5
+        if not accepted:
+            # stagnation at rounding level counts as convergence
+            if rnorm <= 1e3 * tol * scale:
+                return HB_CONVERGED, rnorm / scale, it, p_ratio
+            return HB_NO_DESCENT, rnorm / scale, it, p_ratio
+        x[:, :] = xt
+        _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, True, R, J, scratch)
+        rnorm = _maxabs(R)
+
+
+@njit(cache=True, inline="always")
+def _maxabs(R):
+    m = 0.0
+    for r in range(R.shape[0]):
+        a = abs(R[r])
+        if not (a <= m):  # also propagates NaN
+            m = a
+    return m
+
+
 @njit(cache=True, parallel=True)
-def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, H, tol, max_iter):
-    """Damped Newton on the AFT harmonic-balance equations, one point per batch entry.
+def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, H, tol, max_iter, blocks):
+    """Damped Newton on the AFT harmonic-balance equations, in parallel over blocks of points.
+
+    Within a block (``blocks[i] … blocks[i+1]-1``, e.g. one row of a sweep
+    grid) every point after the first starts from its predecessor's solution
+    (secant prediction from the two previous points when both converged):
+    natural continuation along the row. A point whose warm start fails is
+    retried from its own ``x0``. With ``blocks = arange(B+1)`` every point
+    starts from ``x0``.
 
     Parameters
     ----------
@@ -370,113 +593,46 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, H, to
     M, C, K : (B, n, n); W : (B, nc, n); coef : (B, nt); acts : (B, nt, n)
     Fext : (B, n, 2H+1) real coefficients of the generalised forcing
     cosT, sinT : (2H+1, N) tables of cos(mθ_i), sin(mθ_i)
+    blocks : (nblocks+1,) int block boundaries
 
     Returns
     -------
     x : (B, n, 2H+1); code : (B,) int; residual : (B,) relative; iterations : (B,);
     pivot : (B,) smallest/largest pivot ratio of the last Jacobian
     """
-    B, n, L = x0.shape
-    nt, nc = pd.shape
-    N = cosT.shape[1]
-    nu = n * L
+    B = x0.shape[0]
     x_out = x0.copy()
     code = np.zeros(B, dtype=np.int64)
     res = np.zeros(B)
     iters = np.zeros(B, dtype=np.int64)
     piv = np.zeros(B)
-    for b in prange(B):
-        scratch = (
-            np.empty((N, n)),
-            np.empty((N, n)),
-            np.empty((N, n)),
-            np.empty((N, n, n)),
-            np.empty((N, n, n)),
-            np.empty(nc),
-            np.empty(nc),
-            np.empty(nt),
-            np.empty((nt, nc)),
-            np.empty((nt, nc)),
-            np.empty(nc),
-            np.empty(nc),
-        )
-        R = np.empty(nu)
-        Rt = np.empty(nu)
-        J = np.empty((nu, nu))
-        dx = np.empty(nu)
-        x = x0[b].copy()
-        xt = np.empty_like(x)
-        scale = 0.0
-        for j in range(n):
-            for r in range(L):
-                scale = max(scale, abs(Fext[b, j, r]))
-        if scale == 0.0:
-            scale = 1.0
-        status = HB_MAX_ITER
-        rnorm = np.inf
-        it = 0
-        p_ratio = 1.0
-        for it in range(max_iter + 1):
-            _hb_residual(x, omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd, pv, Fext[b],
-                         cosT, sinT, True, R, J, scratch)
-            rnorm = 0.0
-            for r in range(nu):
-                rnorm = max(rnorm, abs(R[r]))
-            if not np.isfinite(rnorm):
-                status = HB_NONFINITE
-                break
-            if rnorm <= tol * scale:
-                status = HB_CONVERGED
-                break
-            if it == max_iter:
-                break
-            for r in range(nu):
-                R[r] = -R[r]
-            p_ratio = _lu_solve(J, R, dx)
-            if p_ratio < 1e-15:
-                status = HB_SINGULAR
-                break
-            # backtracking line search on the max-norm of the residual
-            alpha = 1.0
-            accepted = False
-            for _ in range(12):
-                for j in range(n):
-                    for r in range(L):
-                        xt[j, r] = x[j, r] + alpha * dx[j * L + r]
-                _hb_residual(xt, omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd, pv, Fext[b],
-                             cosT, sinT, False, Rt, J, scratch)
-                rt = 0.0
-                for r in range(nu):
-                    rt = max(rt, abs(Rt[r]))
-                if np.isfinite(rt) and (rt < (1.0 - 1e-4 * alpha) * rnorm or rt <= tol * scale):
-                    accepted = True
-                    break
-                alpha *= 0.5
-            if not accepted:
-                # stagnation at rounding level counts as convergence
-                if rnorm <= 1e3 * tol * scale:
-                    status = HB_CONVERGED
-                else:
-                    status = HB_NO_DESCENT
-                break
-            for j in range(n):
-                for r in range(L):
-                    x[j, r] = xt[j, r]
-        for j in range(n):
-            for r in range(L):
-                x_out[b, j, r] = x[j, r]
-        code[b] = status
-        res[b] = rnorm / scale
-        iters[b] = it
-        piv[b] = p_ratio
+    nblk = blocks.shape[0] - 1
+    for blk in prange(nblk):
+        for b in range(blocks[blk], blocks[blk + 1]):
+            warm = b > blocks[blk] and code[b - 1] == HB_CONVERGED
+            if warm:
+                x_out[b] = x_out[b - 1]
+                if b - 1 > blocks[blk] and code[b - 2] == HB_CONVERGED:
+                    x_out[b] += x_out[b - 1] - x_out[b - 2]
+            c, r, it, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd, pv,
+                                           Fext[b], cosT, sinT, tol, max_iter)
+            if warm and c != HB_CONVERGED:
+                x_out[b] = x0[b]
+                c, r, it2, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd,
+                                                pv, Fext[b], cosT, sinT, tol, max_iter)
+                it += it2
+            code[b] = c
+            res[b] = r
+            iters[b] = it
+            piv[b] = p
     return x_out, code, res, iters, piv
 
 
 # ---------------------------------------------------------------------------
 # Floquet monodromy matrix
 # ---------------------------------------------------------------------------
-@njit(cache=True, parallel=True)
-def monodromy(x, omega, M, C, K, W, coef, acts, pd, pv, H, cosT, sinT):
+@njit(cache=True, parallel=True, fastmath=_FAST)
+def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, H, cosT, sinT):
     """Monodromy matrix of the variational equation about the periodic orbit ``x``.
 
     RK4 over one period ``2π/ω`` with ``S`` steps, where the tables
@@ -494,42 +650,20 @@ def monodromy(x, omega, M, C, K, W, coef, acts, pd, pv, H, cosT, sinT):
     ns = 2 * n
     Phi_out = np.zeros((B, ns, ns))
     for b in prange(B):
-        Minv = np.linalg.inv(M[b])
+        Minv = Minv_all[b]
         A = np.zeros((P, ns, ns))
         qs = np.empty((P, n))
         vs = np.empty((P, n))
-        z = np.empty(nc)
-        v = np.empty(nc)
-        vals = np.empty(nt)
-        dz = np.empty((nt, nc))
-        dv = np.empty((nt, nc))
-        fz = np.empty(nc)
-        fv = np.empty(nc)
-        Gq = np.empty((n, n))
-        Gv = np.empty((n, n))
+        f = np.empty((P, n))
+        Gq = np.empty((P, n, n))
+        Gv = np.empty((P, n, n))
+        Z = np.empty((P, nc))
+        V = np.empty((P, nc))
+        val = np.empty(P)
+        dval = np.empty(P)
         _hb_samples(x[b], omega[b], H, cosT, sinT, qs, vs)
+        _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, True, Z, V, val, dval, f, Gq, Gv)
         for i in range(P):
-            for j in range(n):
-                for l2 in range(n):
-                    Gq[j, l2] = K[b, j, l2]
-                    Gv[j, l2] = C[b, j, l2]
-            if nt > 0:
-                for c in range(nc):
-                    sz = 0.0
-                    sv = 0.0
-                    for j in range(n):
-                        sz += W[b, c, j] * qs[i, j]
-                        sv += W[b, c, j] * vs[i, j]
-                    z[c] = sz
-                    v[c] = sv
-                term_values_and_partials(z, v, coef[b], pd, pv, vals, dz, dv, fz, fv)
-                for t in range(nt):
-                    for j in range(n):
-                        if acts[b, t, j] != 0.0:
-                            for c in range(nc):
-                                for l2 in range(n):
-                                    Gq[j, l2] += acts[b, t, j] * dz[t, c] * W[b, c, l2]
-                                    Gv[j, l2] += acts[b, t, j] * dv[t, c] * W[b, c, l2]
             for j in range(n):
                 A[i, j, n + j] = 1.0
             for j in range(n):
@@ -537,8 +671,8 @@ def monodromy(x, omega, M, C, K, W, coef, acts, pd, pv, H, cosT, sinT):
                     sq = 0.0
                     sv2 = 0.0
                     for r in range(n):
-                        sq += Minv[j, r] * Gq[r, l2]
-                        sv2 += Minv[j, r] * Gv[r, l2]
+                        sq += Minv[j, r] * (K[b, r, l2] + Gq[i, r, l2])
+                        sv2 += Minv[j, r] * (C[b, r, l2] + Gv[i, r, l2])
                     A[i, n + j, l2] = -sq
                     A[i, n + j, n + l2] = -sv2
         h = 2.0 * np.pi / omega[b] / S
@@ -583,32 +717,30 @@ def _matmul(A, X, out):
 # ---------------------------------------------------------------------------
 # time domain: fixed-step RK4, vectorised across the batch
 # ---------------------------------------------------------------------------
-@njit(cache=True)
-def _td_deriv(q, dq, Ftab_i, Minv, C, K, W, coef, acts, pd, pv, lo, hi, z, v, val, f, acc):
-    """Accelerations for points lo..hi (batch-last arrays), written to ``acc (n, Lc)``."""
+@njit(cache=True, fastmath=_FAST)
+def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, Lc, z, v, val, f, acc):
+    """Accelerations of the first ``Lc`` points (chunk-local, batch-last arrays), written to ``acc (n, ·)``."""
     n = q.shape[0]
     nt, nc = pd.shape
-    Lc = hi - lo
     for j in range(n):
         for b in range(Lc):
-            f[j, b] = Ftab_i[j, lo + b]
+            f[j, b] = Fi[j, b]
     for j in range(n):
         for l2 in range(n):
             for b in range(Lc):
-                f[j, b] -= C[j, l2, lo + b] * dq[l2, b] + K[j, l2, lo + b] * q[l2, b]
+                f[j, b] -= C[j, l2, b] * dq[l2, b] + K[j, l2, b] * q[l2, b]
     if nt > 0:
         for c in range(nc):
             for b in range(Lc):
-                sz = 0.0
-                sv = 0.0
-                for j in range(n):
-                    sz += W[c, j, lo + b] * q[j, b]
-                    sv += W[c, j, lo + b] * dq[j, b]
-                z[c, b] = sz
-                v[c, b] = sv
+                z[c, b] = 0.0
+                v[c, b] = 0.0
+            for j in range(n):
+                for b in range(Lc):
+                    z[c, b] += W[c, j, b] * q[j, b]
+                    v[c, b] += W[c, j, b] * dq[j, b]
         for t in range(nt):
             for b in range(Lc):
-                val[b] = coef[t, lo + b]
+                val[b] = coef[t, b]
             for c in range(nc):
                 for _ in range(pd[t, c]):
                     for b in range(Lc):
@@ -618,22 +750,33 @@ def _td_deriv(q, dq, Ftab_i, Minv, C, K, W, coef, acts, pd, pv, lo, hi, z, v, va
                         val[b] *= v[c, b]
             for j in range(n):
                 for b in range(Lc):
-                    f[j, b] -= acts[t, j, lo + b] * val[b]
+                    f[j, b] -= acts[t, j, b] * val[b]
     for j in range(n):
         for b in range(Lc):
             acc[j, b] = 0.0
         for l2 in range(n):
             for b in range(Lc):
-                acc[j, b] += Minv[j, l2, lo + b] * f[l2, b]
+                acc[j, b] += Minv[j, l2, b] * f[l2, b]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
+def _compact(a, keep, m):
+    """Move entries ``keep[:m]`` (increasing) of the last axis of ``a`` to the front, in place."""
+    flat = a.reshape(-1, a.shape[-1])
+    for r in range(flat.shape[0]):
+        for i in range(m):
+            flat[r, i] = flat[r, keep[i]]
+
+
+@njit(cache=True, parallel=True, fastmath=_FAST)
 def td_integrate(y0, omega, Ftab, Minv, C, K, W, coef, acts, pd, pv, qscale, steps, min_periods, max_periods,
                  tol, escape, chunk):
     """Integrate from ``y0`` until the orbit is periodic, then record one period.
 
-    All per-point arrays are batch-last (the batch index is the last axis) so
-    that the inner loops vectorise across points.
+    Points are integrated in chunks; inside a chunk every loop runs across
+    the points (batch-last arrays) so that it vectorises. Points that have
+    finished (recorded, or escaped) are compacted out of their chunk, so a
+    slow point does not keep its neighbours integrating.
 
     Parameters
     ----------
@@ -663,12 +806,25 @@ def td_integrate(y0, omega, Ftab, Minv, C, K, W, coef, acts, pd, pv, qscale, ste
         lo = ch * chunk
         hi = min(B, lo + chunk)
         Lc = hi - lo
-        q = np.empty((n, Lc))
-        dq = np.empty((n, Lc))
-        for j in range(n):
-            for b in range(Lc):
-                q[j, b] = y0[j, lo + b]
-                dq[j, b] = y0[n + j, lo + b]
+        # chunk-local copies (compacted as points finish)
+        gidx = np.arange(lo, hi)
+        Fl = Ftab[:, :, lo:hi].copy()
+        Ml = Minv[:, :, lo:hi].copy()
+        Cl = C[:, :, lo:hi].copy()
+        Kl = K[:, :, lo:hi].copy()
+        Wl = W[:, :, lo:hi].copy()
+        cl = coef[:, lo:hi].copy()
+        al = acts[:, :, lo:hi].copy()
+        q = y0[:n, lo:hi].copy()
+        dq = y0[n:, lo:hi].copy()
+        prev = y0[:, lo:hi].copy()
+        h = np.empty(Lc)
+        qs = np.empty(Lc)
+        for b in range(Lc):
+            h[b] = 2.0 * np.pi / omega[lo + b] / S
+            qs[b] = qscale[lo + b]
+        d_prev = np.full(Lc, np.inf)
+        phase = np.zeros(Lc, dtype=np.int64)  # 0 transient, 1 recording, 2 done, 3 diverged
         qt = np.empty((n, Lc))
         dqt = np.empty((n, Lc))
         k1q = np.empty((n, Lc))
@@ -682,74 +838,64 @@ def td_integrate(y0, omega, Ftab, Minv, C, K, W, coef, acts, pd, pv, qscale, ste
         v = np.empty((nc, Lc))
         val = np.empty(Lc)
         f = np.empty((n, Lc))
-        prev = np.empty((ns, Lc))
-        for j in range(ns):
-            for b in range(Lc):
-                prev[j, b] = y0[j, lo + b]
         maxq = np.zeros(Lc)
         maxv = np.zeros(Lc)
-        d_prev = np.full(Lc, np.inf)
-        phase = np.zeros(Lc, dtype=np.int64)  # 0 transient, 1 recording, 2 done, 3 diverged
-        h = np.empty(Lc)
-        for b in range(Lc):
-            h[b] = 2.0 * np.pi / omega[lo + b] / S
+        keep = np.empty(Lc, dtype=np.int64)
+        any_recording = False
         for p in range(max_periods + 1):
+            if p == max_periods and not any_recording:
+                break
             for b in range(Lc):
                 maxq[b] = 0.0
                 maxv[b] = 0.0
             for s in range(S):
-                for b in range(Lc):
-                    if phase[b] == 1:
-                        for j in range(n):
-                            samples[lo + b, s, j] = q[j, b]
-                            samples[lo + b, s, n + j] = dq[j, b]
+                if any_recording:
+                    for b in range(Lc):
+                        if phase[b] == 1:
+                            for j in range(n):
+                                samples[gidx[b], s, j] = q[j, b]
+                                samples[gidx[b], s, n + j] = dq[j, b]
                 i0 = 2 * s
                 i1 = 2 * s + 1
                 i2 = (2 * s + 2) % (2 * S)
-                # k1
-                _td_deriv(q, dq, Ftab[i0], Minv, C, K, W, coef, acts, pd, pv, lo, hi, z, v, val, f, k1v)
+                _td_deriv(q, dq, Fl[i0], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k1v)
                 for j in range(n):
                     for b in range(Lc):
                         k1q[j, b] = dq[j, b]
                         qt[j, b] = q[j, b] + 0.5 * h[b] * dq[j, b]
                         dqt[j, b] = dq[j, b] + 0.5 * h[b] * k1v[j, b]
-                _td_deriv(qt, dqt, Ftab[i1], Minv, C, K, W, coef, acts, pd, pv, lo, hi, z, v, val, f, k2v)
+                _td_deriv(qt, dqt, Fl[i1], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k2v)
                 for j in range(n):
                     for b in range(Lc):
                         k2q[j, b] = dqt[j, b]
                         qt[j, b] = q[j, b] + 0.5 * h[b] * k2q[j, b]
                         dqt[j, b] = dq[j, b] + 0.5 * h[b] * k2v[j, b]
-                _td_deriv(qt, dqt, Ftab[i1], Minv, C, K, W, coef, acts, pd, pv, lo, hi, z, v, val, f, k3v)
+                _td_deriv(qt, dqt, Fl[i1], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k3v)
                 for j in range(n):
                     for b in range(Lc):
                         k3q[j, b] = dqt[j, b]
                         qt[j, b] = q[j, b] + h[b] * k3q[j, b]
                         dqt[j, b] = dq[j, b] + h[b] * k3v[j, b]
-                _td_deriv(qt, dqt, Ftab[i2], Minv, C, K, W, coef, acts, pd, pv, lo, hi, z, v, val, f, k4v)
+                _td_deriv(qt, dqt, Fl[i2], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k4v)
                 for j in range(n):
                     for b in range(Lc):
                         hb6 = h[b] / 6.0
                         q[j, b] += hb6 * (k1q[j, b] + 2.0 * k2q[j, b] + 2.0 * k3q[j, b] + dqt[j, b])
                         dq[j, b] += hb6 * (k1v[j, b] + 2.0 * k2v[j, b] + 2.0 * k3v[j, b] + k4v[j, b])
-                        aq = abs(q[j, b])
-                        av = abs(dq[j, b])
-                        if aq > maxq[b] or not (aq == aq):
-                            maxq[b] = aq if aq == aq else np.inf
-                        if av > maxv[b] or not (av == av):
-                            maxv[b] = av if av == av else np.inf
+                        maxq[b] = max(maxq[b], abs(q[j, b]))
+                        maxv[b] = max(maxv[b], abs(dq[j, b]))
             # end of period: bookkeeping per point
-            active = 0
+            any_recording = False
+            m = 0
             for b in range(Lc):
-                gb = lo + b
-                if phase[b] >= 2:
-                    continue
-                if not (maxq[b] <= escape * qscale[gb]) or not np.isfinite(maxv[b]):
+                gb = gidx[b]
+                finite = np.isfinite(maxq[b]) and np.isfinite(maxv[b])
+                for j in range(n):
+                    finite = finite and np.isfinite(q[j, b]) and np.isfinite(dq[j, b])
+                if not finite or not (maxq[b] <= escape * qs[b]):
                     phase[b] = 3
                     code[gb] = TD_DIVERGED
                     periods[gb] = p + 1
-                    for j in range(n):
-                        q[j, b] = 0.0
-                        dq[j, b] = 0.0
                     continue
                 if phase[b] == 1:
                     phase[b] = 2
@@ -771,23 +917,29 @@ def td_integrate(y0, omega, Ftab, Minv, C, K, W, coef, acts, pd, pv, qscale, ste
                     e = 0.0
                 err[gb] = max(e, 0.05 * d) if e != np.inf else np.inf
                 periods[gb] = p + 1
+                keep[m] = b
+                m += 1
                 if p + 1 >= min_periods and err[gb] <= tol:
                     phase[b] = 1
-                    active += 1
+                    any_recording = True
                     continue
                 d_prev[b] = d
                 for j in range(n):
                     prev[j, b] = q[j, b]
                     prev[n + j, b] = dq[j, b]
-                active += 1
-            if active == 0:
+            if m == 0:
                 break
-            if p == max_periods - 1:
-                # no more transient periods: stop unless a point is recording
-                anyrec = False
-                for b in range(Lc):
-                    if phase[b] == 1:
-                        anyrec = True
-                if not anyrec:
-                    break
+            if m < Lc:
+                for arr in (Fl, Ml, Cl, Kl, Wl, al):
+                    _compact(arr, keep, m)
+                for arr2 in (cl, q, dq, prev):
+                    _compact(arr2, keep, m)
+                for arr1 in (h, qs, d_prev, maxq, maxv):
+                    _compact(arr1, keep, m)
+                gi = gidx.copy()
+                ph = phase.copy()
+                for i in range(m):
+                    gidx[i] = gi[keep[i]]
+                    phase[i] = ph[keep[i]]
+                Lc = m
     return code, periods, err, samples

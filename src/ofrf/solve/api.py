@@ -11,7 +11,7 @@ import numpy as np
 from ..errors import ExcitationError, SolverOptionError
 from ..excitation.signals import Excitation
 from ..model.system import PolynomialSystem
-from ._evaluate import accelerations, output_samples
+from ._evaluate import output_samples
 from .harmonic_balance import HarmonicBalance
 from .harmonics import aliasing_free_samples, project, sample_phases, synthesize
 from .result import SteadyState
@@ -64,6 +64,7 @@ def steady_state(
     method: Method = "hb",
     values: Mapping[str, Any] | None = None,
     initial: SteadyState | np.ndarray | None = None,
+    chain: np.ndarray | None = None,
     **options: Any,
 ) -> SteadyState:
     """Periodic steady state of ``system`` under ``excitation``.
@@ -86,6 +87,11 @@ def steady_state(
         Starting guess: an earlier :class:`SteadyState` of the same batch or
         complex dof harmonics of shape ``(B, n, H+1)``. HB starts Newton from
         it; the time domain starts on that orbit.
+    chain
+        Boolean per point, shape ``(B,)``: ``True`` lets harmonic balance
+        start point ``b`` from the solution of point ``b-1`` (natural
+        continuation; :func:`~ofrf.solve.sweep.sweep` sets it along the last
+        grid axis). Ignored by the time domain.
     **options
         Options of the method (see :class:`HarmonicBalance`,
         :class:`TimeDomain`), e.g. ``harmonics=9`` or ``steps_per_period=256``.
@@ -130,16 +136,20 @@ def steady_state(
                 f"initial must hold harmonics of shape ({numeric.size}, {numeric.n}, H+1), got {init.shape}"
             )
 
-    raw = strategy.solve(numeric, spectrum, init)
+    if chain is not None:
+        chain = np.asarray(chain, dtype=bool).reshape(-1)
+        if chain.size != numeric.size:
+            raise SolverOptionError(f"chain must have one entry per point ({numeric.size}), got {chain.size}")
+    raw = strategy.solve(numeric, spectrum, init, chain)
     Q = raw["Q"]
     H = Q.shape[-1] - 1
     if "samples" in raw:
         theta, q, dq = raw["samples"]
-        ddq = accelerations(numeric, spectrum, theta, q, dq)
+        y, _ = output_samples(numeric, spectrum, theta, q, dq)
     else:
         theta = sample_phases(aliasing_free_samples(H, numeric.max_degree))
         q, dq, ddq = (synthesize(Q, theta, spectrum.omega, d) for d in range(3))
-    y = output_samples(numeric, spectrum, theta, q, dq, ddq)
+        y, _ = output_samples(numeric, spectrum, theta, q, dq, ddq)
     Y = project(y, H, axis=2)  # (B, no, H+1)
     # harmonics above a point's own truncation order are not part of its solution
     above = np.arange(H + 1)[None, :] > np.asarray(raw["harmonics_used"])[:, None]

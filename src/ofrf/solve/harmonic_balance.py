@@ -104,8 +104,9 @@ class HarmonicBalance:
     stability
         Compute Floquet multipliers and mark unstable orbits.
     floquet_steps
-        RK4 steps per period for the monodromy matrix (default
-        ``max(256, 16 H)``).
+        RK4 steps per period for the monodromy matrix (default 128; the
+        multipliers' relative error scales as ``(2π/steps)^4``, about 1e-6 at
+        128 for the fundamental dynamics).
     stability_tol
         An orbit is unstable when its largest multiplier exceeds ``1 + stability_tol``.
     """
@@ -144,14 +145,21 @@ class HarmonicBalance:
 
     # ------------------------------------------------------------------
     def _newton(self, numeric: NumericSystem, spectrum: InputSpectrum, x0: np.ndarray, H: int,
-                max_iter: int | None = None) -> tuple[np.ndarray, ...]:
+                max_iter: int | None = None, chain: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         N = aliasing_free_samples(H, numeric.max_degree)
         cosT, sinT = fourier_tables(2 * H, N)
         Fext = complex_to_real(spectrum.forcing_coefficients(numeric, H))
+        B = numeric.size
+        if chain is None:
+            blocks = np.arange(B + 1)
+        else:
+            blocks = np.append(np.flatnonzero(~np.asarray(chain, dtype=bool)), B)
+            if blocks[0] != 0:
+                blocks = np.insert(blocks, 0, 0)
         return kern.hb_newton(
             np.ascontiguousarray(x0), spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef,
             numeric.acts, numeric.pd, numeric.pv, np.ascontiguousarray(Fext), cosT, sinT, H, float(self.tol),
-            int(self.max_iter if max_iter is None else max_iter),
+            int(self.max_iter if max_iter is None else max_iter), blocks.astype(np.int64),
         )
 
     def _continuation(self, numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> tuple[np.ndarray, ...]:
@@ -230,13 +238,13 @@ class HarmonicBalance:
         d = numeric.max_degree
         H2 = H + 2
         N2 = aliasing_free_samples(H2, d)
-        from ._evaluate import _terms
+        from ._evaluate import nonlinear_forces
         from .harmonics import sample_phases
 
         theta = sample_phases(N2)
         q = synthesize(Q, theta, spectrum.omega, 0)
         dq = synthesize(Q, theta, spectrum.omega, 1)
-        _, force = _terms(numeric, q, dq)
+        force = nonlinear_forces(numeric, q, dq)
         Fk = project(force, H2, axis=1)  # (B, n, H2+1)
         w = spectrum.omega
         nxt = np.zeros((Q.shape[0], Q.shape[1]))
@@ -261,8 +269,12 @@ class HarmonicBalance:
 
     # ------------------------------------------------------------------
     def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
-              initial: np.ndarray | None = None) -> dict:
-        """Solve every point; returns the raw arrays used to build a :class:`SteadyState`."""
+              initial: np.ndarray | None = None, chain: np.ndarray | None = None) -> dict:
+        """Solve every point; returns the raw arrays used to build a :class:`SteadyState`.
+
+        ``chain[b] = True`` lets point ``b`` start from the solution of point
+        ``b-1`` (natural continuation along a sweep axis).
+        """
         t0 = time.perf_counter()
         B, n = numeric.size, numeric.n
         d = numeric.max_degree
@@ -299,7 +311,8 @@ class HarmonicBalance:
         while pending.size:
             sub = numeric.take(pending) if pending.size != B else numeric
             sp = spectrum.take(pending) if pending.size != B else spectrum
-            x, c, r, it, pv = self._newton(sub, sp, complex_to_real(_pad(Q_pending, H)), H)
+            x, c, r, it, pv = self._newton(sub, sp, complex_to_real(_pad(Q_pending, H)), H,
+                                           chain=chain if pending.size == B else None)
             failed = np.flatnonzero(c != kern.HB_CONVERGED)
             if failed.size and self.continuation != "none":
                 xc, cc, rc, itc, pvc, reached = self._continuation(sub.take(failed), sp.take(failed), H)
@@ -311,9 +324,10 @@ class HarmonicBalance:
             iters[pending] += it
             H_pt[pending] = H
             conv = c == kern.HB_CONVERGED
-            lr, nr = np.zeros(pending.size), np.zeros(pending.size)
+            fill = 0.0 if d == 1 else np.nan  # a linear solution has no truncation error
+            lr, nr = np.full(pending.size, fill), np.full(pending.size, fill)
             pred = np.full(pending.size, H)
-            if d > 1 and conv.any():
+            if auto and d > 1 and conv.any():
                 ci = np.flatnonzero(conv)
                 lr[ci], nr[ci], pred[ci] = self._truncation(sub.take(ci), sp.take(ci), x[ci], H)
             last_rel[pending], next_rel[pending] = lr, nr
@@ -335,53 +349,53 @@ class HarmonicBalance:
             Q[idx] = _pad(Qc, Hmax)
 
         status = np.empty(B, dtype=object)
-        messages = [""] * B
+        status.fill(Status.CONVERGED)  # (np.full would turn the str-enum into plain str)
+        messages = np.empty(B, dtype=object)
         conv = code == kern.HB_CONVERGED
         for b in np.flatnonzero(~conv):
-            if code[b] == kern.HB_SINGULAR:
-                status[b] = Status.ILL_CONDITIONED
-            else:
-                status[b] = Status.FAILED
+            status[b] = Status.ILL_CONDITIONED if code[b] == kern.HB_SINGULAR else Status.FAILED
             msg = _HB_MESSAGES[int(code[b])].format(it=self.max_iter, res=res[b])
             if used_continuation[b]:
                 msg += f"; {self.continuation} continuation stopped at {cont_reached[b]:.3g} of the target"
             messages[b] = msg
-        trunc_bad = conv & ((last_rel > self.harmonic_tol) | (next_rel > self.harmonic_tol)) & auto
-        for b in np.flatnonzero(conv):
-            status[b] = Status.CONVERGED
-            messages[b] = f"harmonic balance converged, H={H_pt[b]}, residual {res[b]:.1e}"
-            if used_continuation[b]:
-                messages[b] += f" (via {self.continuation} continuation)"
-            if trunc_bad[b]:
-                status[b] = Status.FAILED
-                messages[b] = (
-                    f"harmonic truncation tolerance {self.harmonic_tol:g} not met with H={H_pt[b]} "
-                    f"(last harmonics {last_rel[b]:.1e}, next {next_rel[b]:.1e} of the largest)"
-                )
+        # converged points share a few messages (the numbers are in residual, harmonics_used, multipliers)
+        ci = np.flatnonzero(conv)
+        keys = H_pt[ci] * 2 + used_continuation[ci]
+        for key in np.unique(keys):
+            h, cont = divmod(int(key), 2)
+            via = f", via {self.continuation} continuation" if cont else ""
+            messages[ci[keys == key]] = f"harmonic balance converged (H={h}{via})"
+        trunc_bad = conv & auto & ((last_rel > self.harmonic_tol) | (next_rel > self.harmonic_tol))
+        for b in np.flatnonzero(trunc_bad):
+            status[b] = Status.FAILED
+            messages[b] = (
+                f"harmonic truncation tolerance {self.harmonic_tol:g} not met with H={H_pt[b]} "
+                f"(last harmonics {last_rel[b]:.1e}, next {next_rel[b]:.1e} of the largest)"
+            )
 
         multipliers = None
         t1 = time.perf_counter()
         if self.stability:
             multipliers = np.full((B, 2 * n), np.nan + 0j)
-            ci = np.flatnonzero(conv)
             if ci.size:
                 multipliers[ci] = self._floquet(numeric.take(ci), spectrum.take(ci), Q[ci], Hmax)
                 mu = np.abs(multipliers[ci]).max(axis=1)
-                for b, m in zip(ci, mu):
-                    if m > 1.0 + self.stability_tol:
-                        if status[b] is Status.CONVERGED:
-                            status[b] = Status.UNSTABLE
-                            messages[b] = (
-                                f"periodic solution found (H={H_pt[b]}) but unstable: largest Floquet multiplier "
-                                f"|μ| = {m:.6g} > 1"
-                            )
-                    elif status[b] is Status.CONVERGED:
-                        messages[b] += f"; stable (max |μ| = {m:.4g})"
+                ok = status[ci] == Status.CONVERGED
+                bad = ok & (mu > 1.0 + self.stability_tol)
+                good = ci[ok & ~bad]
+                messages[good] = messages[good] + "; stable"
+                for b, m in zip(ci[bad], mu[bad]):
+                    status[b] = Status.UNSTABLE
+                    messages[b] = (
+                        f"periodic solution found (H={H_pt[b]}) but unstable: largest Floquet multiplier "
+                        f"|μ| = {m:.6g} > 1"
+                    )
+        messages = tuple(messages.tolist())
         t2 = time.perf_counter()
         return {
             "Q": Q,
             "status": status,
-            "message": tuple(messages),
+            "message": messages,
             "harmonics_used": H_pt,
             "residual": res,
             "iterations": iters,
@@ -397,12 +411,12 @@ class HarmonicBalance:
         }
 
     def _floquet(self, numeric: NumericSystem, spectrum: InputSpectrum, Q: np.ndarray, H: int) -> np.ndarray:
-        S = self.floquet_steps or max(256, 16 * H)
+        S = self.floquet_steps or 128
         theta = np.pi * np.arange(2 * S + 1) / S
         k = np.arange(H + 1)[:, None]
         cosT = np.ascontiguousarray(np.cos(k * theta))
         sinT = np.ascontiguousarray(np.sin(k * theta))
         x = np.ascontiguousarray(complex_to_real(Q))
-        Phi = kern.monodromy(x, spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef,
+        Phi = kern.monodromy(x, spectrum.omega, np.linalg.inv(numeric.M), numeric.C, numeric.K, numeric.W, numeric.coef,
                              numeric.acts, numeric.pd, numeric.pv, H, cosT, sinT)
         return np.linalg.eigvals(Phi)

@@ -89,13 +89,15 @@ def synthesize(Q: np.ndarray, theta: np.ndarray, omega: np.ndarray, order: int =
     numpy.ndarray
         Shape ``(B, N, n)``.
     """
-    H = Q.shape[-1] - 1
-    k = np.arange(H + 1)
+    B, n, K1 = Q.shape
+    k = np.arange(K1)
     c = Q * np.where(k == 0, 1.0, 2.0)
     if order:
         c = c * ((1j * k)[None, :] * omega[:, None])[:, None, :] ** order
-    e = np.exp(1j * np.outer(theta, k))  # (N, H+1)
-    return np.real(np.einsum("bnk,sk->bsn", c, e))
+    arg = np.outer(k, theta)  # (H+1, N)
+    # Re(c e^{jkθ}) = Re(c) cos kθ - Im(c) sin kθ, as two real matrix products
+    y = c.real.reshape(B * n, K1) @ np.cos(arg) - c.imag.reshape(B * n, K1) @ np.sin(arg)
+    return np.ascontiguousarray(y.reshape(B, n, -1).transpose(0, 2, 1))
 
 
 def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
@@ -122,4 +124,6 @@ def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
     N = y.shape[-1]
     if 2 * harmonics >= N:
         raise ValueError(f"{N} samples per period resolve harmonics below {N // 2}, asked for {harmonics}")
-    return np.fft.rfft(y, axis=-1)[..., : harmonics + 1] / N
+    c, s = fourier_tables(harmonics, N)
+    # (1/N) Σ y_i e^{-jkθ_i} as two real matrix products (many short transforms: faster than an FFT call)
+    return (y @ c.T - 1j * (y @ s.T)) / N

@@ -182,7 +182,7 @@ class SteadyState:
         w = self.frequency
         Q = self.dof_harmonics
         q, dq, ddq = (synthesize(Q, theta, w, d) for d in range(3))
-        y = output_samples(self._numeric, self._spectrum, theta, q, dq, ddq)
+        y, _ = output_samples(self._numeric, self._spectrum, theta, q, dq, ddq)
         idx = self.system.output_names.index(name)
         t = theta[None, :] / w[:, None]
         return t, y[:, idx, :]

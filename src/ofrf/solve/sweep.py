@@ -81,6 +81,14 @@ def sweep(
     **options
         Method options.
 
+    Notes
+    -----
+    Harmonic balance follows each row of the grid (the last axis) by natural
+    continuation: a point starts from its neighbour's solution, or from the
+    linear solution when that fails. Where several periodic solutions
+    coexist, the one found therefore depends on the sweep direction, as in a
+    measured frequency sweep.
+
     Returns
     -------
     xarray.Dataset
@@ -121,7 +129,10 @@ def sweep(
             if any(n in exc_fields for n in names) else excitation
         if not values and exc is excitation:
             values = None
-        res = steady_state(system, exc, method=strategy, values=values)
+        # natural continuation along the last grid axis: each point starts from its neighbour
+        chain = (np.arange(sl.start, sl.stop) % axes[-1].size) != 0
+        chain[0] = False
+        res = steady_state(system, exc, method=strategy, values=values, chain=chain)
         if res.size != sl.stop - sl.start:  # excitation-only grid of size 1 etc.
             raise SolverOptionError("internal: batch size mismatch")  # pragma: no cover
         chunks.append(res)

@@ -24,7 +24,6 @@ from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
 from ..status import Status
 from . import _kernels as kern
-from ._evaluate import accelerations
 from .harmonic_balance import linear_response
 from .harmonics import project, synthesize
 
@@ -75,7 +74,7 @@ class TimeDomain:
     harmonics: int = 16
     integrator: Literal["rk4", "scipy"] = "rk4"
     rtol: float = 1e-11
-    chunk: int = 64
+    chunk: int = 256
 
     name = "time"
 
@@ -103,7 +102,9 @@ class TimeDomain:
 
     # ------------------------------------------------------------------
     def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
-              initial: np.ndarray | None = None) -> dict[str, Any]:
+              initial: np.ndarray | None = None, chain: np.ndarray | None = None) -> dict[str, Any]:
+        """Integrate every point; ``chain`` is accepted for interface compatibility and ignored
+        (each point integrates from its own start, so that the check stays independent)."""
         t0 = time.perf_counter()
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
