@@ -759,72 +759,46 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, Lc, z, v, val, f, ac
                 acc[j, b] += Minv[j, l2, b] * f[l2, b]
 
 
-@njit(cache=True)
-def _compact(a, keep, m):
-    """Move entries ``keep[:m]`` (increasing) of the last axis of ``a`` to the front, in place."""
-    flat = a.reshape(-1, a.shape[-1])
-    for r in range(flat.shape[0]):
-        for i in range(m):
-            flat[r, i] = flat[r, keep[i]]
-
-
 @njit(cache=True, parallel=True, fastmath=_FAST)
-def td_integrate(y0, omega, Ftab, Minv, C, K, W, coef, acts, pd, pv, qscale, steps, min_periods, max_periods,
-                 tol, escape, chunk):
-    """Integrate from ``y0`` until the orbit is periodic, then record one period.
+def td_period(q, dq, Ftab, Minv, C, K, W, coef, acts, pd, pv, h, record, samples, chunk):
+    """Advance every point by one period of ``S`` RK4 steps (``S = Ftab.shape[0] // 2``), in place.
 
-    Points are integrated in chunks; inside a chunk every loop runs across
-    the points (batch-last arrays) so that it vectorises. Points that have
-    finished (recorded, or escaped) are compacted out of their chunk, so a
-    slow point does not keep its neighbours integrating.
+    Arrays are batch-last (the point index is the last axis) so that the
+    inner loops vectorise across points; chunks of ``chunk`` points run in
+    parallel.
 
     Parameters
     ----------
-    y0 : (2n, B) initial state (q then q̇); omega : (B,)
+    q, dq : (n, B) state, updated in place
     Ftab : (2S, n, B) generalised forcing at the half-step phases of one period
     Minv, C, K : (n, n, B); W : (nc, n, B); coef : (nt, B); acts : (nt, n, B)
-    qscale : (B,) displacement scale for the escape test
-    steps : steps per period S; tol : steady-state tolerance (relative)
-    escape : factor on ``qscale`` beyond which the response counts as diverging
+    h : (B,) step size
+    record : if true, the state at each step start is written to ``samples (B, S, 2n)``
 
     Returns
     -------
-    code : (B,) ; periods : (B,) ; err : (B,) estimated relative distance to
-    the periodic orbit ; samples : (B, S, 2n) state at the step starts of the
-    recorded period
+    maxq, maxv : (B,) largest |q| and |q̇| over the period
     """
-    ns, B = y0.shape
-    n = ns // 2
+    n, B = q.shape
     nt, nc = pd.shape
-    S = steps
-    code = np.full(B, TD_MAX_PERIODS, dtype=np.int64)
-    periods = np.zeros(B, dtype=np.int64)
-    err = np.full(B, np.inf)
-    samples = np.zeros((B, S, ns))
+    S = Ftab.shape[0] // 2
+    maxq = np.zeros(B)
+    maxv = np.zeros(B)
     nchunks = (B + chunk - 1) // chunk
     for ch in prange(nchunks):
         lo = ch * chunk
         hi = min(B, lo + chunk)
         Lc = hi - lo
-        # chunk-local copies (compacted as points finish)
-        gidx = np.arange(lo, hi)
-        Fl = Ftab[:, :, lo:hi].copy()
+        ql = q[:, lo:hi].copy()
+        dql = dq[:, lo:hi].copy()
         Ml = Minv[:, :, lo:hi].copy()
         Cl = C[:, :, lo:hi].copy()
         Kl = K[:, :, lo:hi].copy()
         Wl = W[:, :, lo:hi].copy()
         cl = coef[:, lo:hi].copy()
         al = acts[:, :, lo:hi].copy()
-        q = y0[:n, lo:hi].copy()
-        dq = y0[n:, lo:hi].copy()
-        prev = y0[:, lo:hi].copy()
-        h = np.empty(Lc)
-        qs = np.empty(Lc)
-        for b in range(Lc):
-            h[b] = 2.0 * np.pi / omega[lo + b] / S
-            qs[b] = qscale[lo + b]
-        d_prev = np.full(Lc, np.inf)
-        phase = np.zeros(Lc, dtype=np.int64)  # 0 transient, 1 recording, 2 done, 3 diverged
+        hl = h[lo:hi].copy()
+        Fi = np.empty((n, Lc))
         qt = np.empty((n, Lc))
         dqt = np.empty((n, Lc))
         k1q = np.empty((n, Lc))
@@ -838,108 +812,51 @@ def td_integrate(y0, omega, Ftab, Minv, C, K, W, coef, acts, pd, pv, qscale, ste
         v = np.empty((nc, Lc))
         val = np.empty(Lc)
         f = np.empty((n, Lc))
-        maxq = np.zeros(Lc)
-        maxv = np.zeros(Lc)
-        keep = np.empty(Lc, dtype=np.int64)
-        any_recording = False
-        for p in range(max_periods + 1):
-            if p == max_periods and not any_recording:
-                break
+        mq = np.zeros(Lc)
+        mv = np.zeros(Lc)
+        for s in range(S):
+            if record:
+                for b in range(Lc):
+                    for j in range(n):
+                        samples[lo + b, s, j] = ql[j, b]
+                        samples[lo + b, s, n + j] = dql[j, b]
+            for j in range(n):
+                for b in range(Lc):
+                    Fi[j, b] = Ftab[2 * s, j, lo + b]
+            _td_deriv(ql, dql, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k1v)
+            for j in range(n):
+                for b in range(Lc):
+                    k1q[j, b] = dql[j, b]
+                    qt[j, b] = ql[j, b] + 0.5 * hl[b] * dql[j, b]
+                    dqt[j, b] = dql[j, b] + 0.5 * hl[b] * k1v[j, b]
+                    Fi[j, b] = Ftab[2 * s + 1, j, lo + b]
+            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k2v)
+            for j in range(n):
+                for b in range(Lc):
+                    k2q[j, b] = dqt[j, b]
+                    qt[j, b] = ql[j, b] + 0.5 * hl[b] * k2q[j, b]
+                    dqt[j, b] = dql[j, b] + 0.5 * hl[b] * k2v[j, b]
+            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k3v)
+            i2 = (2 * s + 2) % (2 * S)
+            for j in range(n):
+                for b in range(Lc):
+                    k3q[j, b] = dqt[j, b]
+                    qt[j, b] = ql[j, b] + hl[b] * k3q[j, b]
+                    dqt[j, b] = dql[j, b] + hl[b] * k3v[j, b]
+                    Fi[j, b] = Ftab[i2, j, lo + b]
+            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k4v)
+            for j in range(n):
+                for b in range(Lc):
+                    hb6 = hl[b] / 6.0
+                    ql[j, b] += hb6 * (k1q[j, b] + 2.0 * k2q[j, b] + 2.0 * k3q[j, b] + dqt[j, b])
+                    dql[j, b] += hb6 * (k1v[j, b] + 2.0 * k2v[j, b] + 2.0 * k3v[j, b] + k4v[j, b])
+                    mq[b] = max(mq[b], abs(ql[j, b]))
+                    mv[b] = max(mv[b], abs(dql[j, b]))
+        for j in range(n):
             for b in range(Lc):
-                maxq[b] = 0.0
-                maxv[b] = 0.0
-            for s in range(S):
-                if any_recording:
-                    for b in range(Lc):
-                        if phase[b] == 1:
-                            for j in range(n):
-                                samples[gidx[b], s, j] = q[j, b]
-                                samples[gidx[b], s, n + j] = dq[j, b]
-                i0 = 2 * s
-                i1 = 2 * s + 1
-                i2 = (2 * s + 2) % (2 * S)
-                _td_deriv(q, dq, Fl[i0], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k1v)
-                for j in range(n):
-                    for b in range(Lc):
-                        k1q[j, b] = dq[j, b]
-                        qt[j, b] = q[j, b] + 0.5 * h[b] * dq[j, b]
-                        dqt[j, b] = dq[j, b] + 0.5 * h[b] * k1v[j, b]
-                _td_deriv(qt, dqt, Fl[i1], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k2v)
-                for j in range(n):
-                    for b in range(Lc):
-                        k2q[j, b] = dqt[j, b]
-                        qt[j, b] = q[j, b] + 0.5 * h[b] * k2q[j, b]
-                        dqt[j, b] = dq[j, b] + 0.5 * h[b] * k2v[j, b]
-                _td_deriv(qt, dqt, Fl[i1], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k3v)
-                for j in range(n):
-                    for b in range(Lc):
-                        k3q[j, b] = dqt[j, b]
-                        qt[j, b] = q[j, b] + h[b] * k3q[j, b]
-                        dqt[j, b] = dq[j, b] + h[b] * k3v[j, b]
-                _td_deriv(qt, dqt, Fl[i2], Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k4v)
-                for j in range(n):
-                    for b in range(Lc):
-                        hb6 = h[b] / 6.0
-                        q[j, b] += hb6 * (k1q[j, b] + 2.0 * k2q[j, b] + 2.0 * k3q[j, b] + dqt[j, b])
-                        dq[j, b] += hb6 * (k1v[j, b] + 2.0 * k2v[j, b] + 2.0 * k3v[j, b] + k4v[j, b])
-                        maxq[b] = max(maxq[b], abs(q[j, b]))
-                        maxv[b] = max(maxv[b], abs(dq[j, b]))
-            # end of period: bookkeeping per point
-            any_recording = False
-            m = 0
-            for b in range(Lc):
-                gb = gidx[b]
-                finite = np.isfinite(maxq[b]) and np.isfinite(maxv[b])
-                for j in range(n):
-                    finite = finite and np.isfinite(q[j, b]) and np.isfinite(dq[j, b])
-                if not finite or not (maxq[b] <= escape * qs[b]):
-                    phase[b] = 3
-                    code[gb] = TD_DIVERGED
-                    periods[gb] = p + 1
-                    continue
-                if phase[b] == 1:
-                    phase[b] = 2
-                    code[gb] = TD_CONVERGED
-                    continue
-                dmax_q = 0.0
-                dmax_v = 0.0
-                for j in range(n):
-                    dmax_q = max(dmax_q, abs(q[j, b] - prev[j, b]))
-                    dmax_v = max(dmax_v, abs(dq[j, b] - prev[n + j, b]))
-                d = 0.0
-                if maxq[b] > 0:
-                    d = max(d, dmax_q / maxq[b])
-                if maxv[b] > 0:
-                    d = max(d, dmax_v / maxv[b])
-                rho = d / d_prev[b] if d_prev[b] > 0 else 0.0
-                e = d * rho / (1.0 - rho) if rho < 0.95 else np.inf
-                if d == 0.0:
-                    e = 0.0
-                err[gb] = max(e, 0.05 * d) if e != np.inf else np.inf
-                periods[gb] = p + 1
-                keep[m] = b
-                m += 1
-                if p + 1 >= min_periods and err[gb] <= tol:
-                    phase[b] = 1
-                    any_recording = True
-                    continue
-                d_prev[b] = d
-                for j in range(n):
-                    prev[j, b] = q[j, b]
-                    prev[n + j, b] = dq[j, b]
-            if m == 0:
-                break
-            if m < Lc:
-                for arr in (Fl, Ml, Cl, Kl, Wl, al):
-                    _compact(arr, keep, m)
-                for arr2 in (cl, q, dq, prev):
-                    _compact(arr2, keep, m)
-                for arr1 in (h, qs, d_prev, maxq, maxv):
-                    _compact(arr1, keep, m)
-                gi = gidx.copy()
-                ph = phase.copy()
-                for i in range(m):
-                    gidx[i] = gi[keep[i]]
-                    phase[i] = ph[keep[i]]
-                Lc = m
-    return code, periods, err, samples
+                q[j, lo + b] = ql[j, b]
+                dq[j, lo + b] = dql[j, b]
+        for b in range(Lc):
+            maxq[lo + b] = mq[b]
+            maxv[lo + b] = mv[b]
+    return maxq, maxv

@@ -62,19 +62,19 @@ class TimeDomain:
     rtol
         Relative tolerance of the scipy integrator.
     chunk
-        Points integrated together by one thread (vectorised inner loops).
+        Points integrated together by one thread (inner loops vectorise across them).
     """
 
     steps_per_period: int = 128
     tol: float = 1e-9
     min_periods: int = 3
-    max_periods: int = 2000
+    max_periods: int = 1000
     start: Literal["rest", "linear"] = "rest"
     escape: float = 1e4
     harmonics: int = 16
     integrator: Literal["rk4", "scipy"] = "rk4"
     rtol: float = 1e-11
-    chunk: int = 256
+    chunk: int = 128
 
     name = "time"
 
@@ -135,31 +135,28 @@ class TimeDomain:
         Hout = int(self.harmonics)
         Q = project(q, Hout, axis=1)  # (B, n, Hout+1)
         status = np.empty(B, dtype=object)
-        messages = []
+        status.fill(Status.CONVERGED)
         what = "RK4" if self.integrator == "rk4" else "DOP853"
-        for b in range(B):
-            if code[b] == kern.TD_CONVERGED:
-                status[b] = Status.CONVERGED
-                messages.append(
-                    f"time domain ({what}, {S} steps/period) periodic after {periods[b]} periods "
-                    f"(distance to orbit ~{err[b]:.1e})"
-                )
-            elif code[b] == kern.TD_DIVERGED:
-                status[b] = Status.DIVERGING
-                messages.append(
-                    f"response exceeded {self.escape:g}× the linear amplitude within {periods[b]} periods: diverging"
-                )
-            else:
-                status[b] = Status.NOT_PERIODIC
-                messages.append(
-                    f"no periodic steady state within {self.max_periods} periods "
-                    f"(distance to orbit ~{err[b]:.1e}; sub-harmonic, quasi-periodic or slow transient)"
-                )
+        messages = np.empty(B, dtype=object)
+        # converged points share one message; their period count and distance are in iterations/residual
+        messages[code == kern.TD_CONVERGED] = f"time domain ({what}, {S} steps/period) settled on a periodic orbit"
+        for b in np.flatnonzero(code == kern.TD_DIVERGED):
+            status[b] = Status.DIVERGING
+            messages[b] = (
+                f"response exceeded {self.escape:g}× the linear amplitude within {periods[b]} periods: diverging"
+            )
+        for b in np.flatnonzero(code == kern.TD_MAX_PERIODS):
+            status[b] = Status.NOT_PERIODIC
+            messages[b] = (
+                f"no periodic steady state within {self.max_periods} periods (distance to orbit ~{err[b]:.1e}; "
+                "sub-harmonic, quasi-periodic or slow transient)"
+            )
+        messages = tuple(messages.tolist())
         return {
             "Q": Q,
             "samples": (theta, q, dq),
             "status": status,
-            "message": tuple(messages),
+            "message": messages,
             "harmonics_used": np.full(B, Hout),
             "residual": err,
             "iterations": periods,
@@ -170,19 +167,81 @@ class TimeDomain:
     # ------------------------------------------------------------------
     def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
              qscale: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Period-by-period integration of all still-active points (compacted between periods)."""
+        B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
         half = np.pi * np.arange(2 * S) / S
         F = 0
         for order in range(3):
             F = F + np.einsum("bnm,bsm->bsn", numeric.forcing[:, order], spectrum.samples(half, order))
-        Ftab = np.ascontiguousarray(np.transpose(np.asarray(F), (1, 2, 0)))  # (2S, n, B)
-        Minv = np.linalg.inv(numeric.M)
-        return kern.td_integrate(
-            _batch_last(y0), spectrum.omega, Ftab, _batch_last(Minv), _batch_last(numeric.C), _batch_last(numeric.K),
-            _batch_last(numeric.W), _batch_last(numeric.coef), _batch_last(numeric.acts), numeric.pd, numeric.pv,
-            qscale, S, int(self.min_periods), int(self.max_periods), float(self.tol), float(self.escape),
-            int(self.chunk),
-        )
+        arrays = {
+            "F": np.transpose(np.asarray(F), (1, 2, 0)),  # (2S, n, B)
+            "Minv": _batch_last(np.linalg.inv(numeric.M)),
+            "C": _batch_last(numeric.C),
+            "K": _batch_last(numeric.K),
+            "W": _batch_last(numeric.W),
+            "coef": _batch_last(numeric.coef),
+            "acts": _batch_last(numeric.acts),
+        }
+        h = 2.0 * np.pi / spectrum.omega / S
+        q = np.ascontiguousarray(y0[:, :n].T)
+        dq = np.ascontiguousarray(y0[:, n:].T)
+        idx = np.arange(B)  # global index of each active point
+        code = np.full(B, kern.TD_MAX_PERIODS)
+        periods = np.zeros(B, dtype=np.int64)
+        err = np.full(B, np.inf)
+        samples = np.zeros((B, S, 2 * n))
+        prev = np.concatenate([q, dq])
+        d_prev = np.full(B, np.inf)
+        recording = np.zeros(B, dtype=bool)
+        scratch = np.zeros((1, S, 2 * n))
+        # a point is "alive" while transient or recording; finished points are integrated on (harmlessly)
+        # until the arrays are compacted
+        chunk = int(self.chunk)
+        alive = np.ones(B, dtype=bool)  # points of the current arrays still being tracked
+        for p in range(self.max_periods + 1):
+            if not alive.any() or (p == self.max_periods and not recording.any()):
+                break
+            rec = recording.any()
+            out = np.zeros((idx.size, S, 2 * n)) if rec else scratch
+            maxq, maxv = kern.td_period(q, dq, arrays["F"], arrays["Minv"], arrays["C"], arrays["K"], arrays["W"],
+                                        arrays["coef"], arrays["acts"], numeric.pd, numeric.pv, h, rec, out, chunk)
+            if rec:
+                samples[idx[recording]] = out[recording]
+            periods[idx[alive]] = p + 1
+            finite = np.isfinite(maxq) & np.isfinite(maxv) & np.all(np.isfinite(q), 0) & np.all(np.isfinite(dq), 0)
+            escaped = alive & (~finite | ~(maxq <= self.escape * qscale[idx]))
+            done = recording & ~escaped
+            code[idx[escaped]] = kern.TD_DIVERGED
+            code[idx[done]] = kern.TD_CONVERGED
+            # distance between successive Poincaré points, relative to the orbit's size
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                dqn = np.where(maxq > 0, np.abs(q - prev[:n]).max(0) / maxq, 0.0)
+                dvn = np.where(maxv > 0, np.abs(dq - prev[n:]).max(0) / maxv, 0.0)
+                d = np.maximum(dqn, dvn)
+                rho = np.where(d_prev > 0, d / d_prev, 0.0)
+                e = np.where(rho < 0.95, d * rho / (1.0 - rho), np.inf)
+                e = np.where(d == 0.0, 0.0, np.where(np.isfinite(e), np.maximum(e, 0.05 * d), np.inf))
+            transient = alive & ~recording & ~escaped
+            err[idx[transient]] = e[transient]
+            start_rec = transient & (p + 1 >= self.min_periods) & (e <= self.tol)
+            alive = transient
+            recording = start_rec
+            d_prev = np.where(start_rec, d_prev, d)
+            # escaped points would overflow; park them at rest until the next compaction
+            q[:, escaped] = 0.0
+            dq[:, escaped] = 0.0
+            prev = np.concatenate([q, dq])
+            if alive.sum() < 0.8 * alive.size:
+                keep = alive
+                alive, recording, d_prev = alive[keep], recording[keep], d_prev[keep]
+                q, dq = np.ascontiguousarray(q[:, keep]), np.ascontiguousarray(dq[:, keep])
+                prev = np.concatenate([q, dq])
+                h = h[keep]
+                idx = idx[keep]
+                for name in arrays:
+                    arrays[name] = np.ascontiguousarray(arrays[name][..., keep])
+        return code, periods, err, samples
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
                qscale: np.ndarray) -> tuple[np.ndarray, ...]:

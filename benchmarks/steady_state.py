@@ -1,0 +1,200 @@
+"""Steady-state speed at equal accuracy: ofrf's batched HB and RK4 vs a ``solve_ivp`` loop.
+
+Problem: the thesis's ch.-3 quarter car (M2, m = 290 kg, k = 16812 N/m,
+c = 937.2 N·s/m), base input Yb = 0.05 m at ω = 7.6 rad/s, damper
+F_d = c v + a v² + b v³ on an (a, b) grid over [0, 4000]² (100 × 100 = 10⁴
+points by default). Quantity: amplitude of the fundamental of the transmitted
+force. Reference: harmonic balance with ``harmonic_tol=1e-12``.
+
+Baseline (what a user would otherwise write): for each point,
+``scipy.integrate.solve_ivp`` (RK45) from rest over a whole number of periods,
+``t_eval`` on the last period, exact-period DFT of the transmitted force. For
+each accuracy target the benchmark picks, on a random subsample of the stable
+points, the cheapest (rtol, periods) pair whose measured error meets the
+target, and reports its time per point.
+
+Run: ``python benchmarks/steady_state.py`` (``--grid 50`` for a quicker run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+M, K, C, YB, W = 290.0, 16812.0, 937.2, 0.05, 7.6
+
+
+def baseline_point(a: float, b: float, rtol: float, periods: int, samples: int = 64) -> float:
+    """The loop body a user would write: integrate from rest, project the last period."""
+    from scipy.integrate import solve_ivp
+
+    T = 2 * np.pi / W
+
+    def rhs(t, y):
+        x, v = y
+        return [v, (M * YB * W * W * np.sin(W * t) - K * x - C * v - a * v * v - b * v**3) / M]
+
+    t_eval = (periods - 1) * T + T * np.arange(samples) / samples
+    sol = solve_ivp(rhs, (0.0, periods * T), [0.0, 0.0], method="RK45", rtol=rtol, atol=rtol * 1e-3,
+                    t_eval=t_eval)
+    x, v = sol.y
+    force = K * x + C * v + a * v * v + b * v**3
+    return float(2 * abs(np.fft.rfft(force)[1]) / samples)
+
+
+def best_of(fn, repeat: int = 3):
+    times, out = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def cold_compile_seconds() -> float:
+    """First call in a fresh process with an empty numba cache (compilation included)."""
+    code = (
+        "import time, numpy as np\n"
+        "t = time.perf_counter()\n"
+        "from ofrf.model import quarter_car_1dof\n"
+        "from ofrf.excitation import BaseSine\n"
+        "from ofrf.solve import steady_state\n"
+        "qc = quarter_car_1dof(a=1882.0, b=1641.0)\n"
+        "steady_state(qc, BaseSine(0.05, 7.6), values={'a': np.array([1.0, 2.0])})\n"
+        "steady_state(qc, BaseSine(0.05, 7.6), values={'a': np.array([1.0, 2.0])}, method='time')\n"
+        "print(time.perf_counter() - t)\n"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", type=int, default=100, help="points per axis (default 100 → 10⁴ points)")
+    ap.add_argument("--baseline-points", type=int, default=16, help="solve_ivp subsample size")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
+    ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    args = ap.parse_args()
+
+    import numba
+
+    from ofrf.excitation import BaseSine
+    from ofrf.model import quarter_car_1dof
+    from ofrf.solve import HarmonicBalance, TimeDomain, steady_state
+    from ofrf.solve.sweep import sweep
+
+    cold = None if args.no_cold else cold_compile_seconds()
+    t0 = time.perf_counter()
+    qc = quarter_car_1dof()
+    exc = BaseSine(YB, W)
+    steady_state(qc, exc, values={"a": np.array([1.0, 2.0])})
+    steady_state(qc, exc, values={"a": np.array([1.0, 2.0])}, method="time")
+    warm_first_call = time.perf_counter() - t0
+
+    g = args.grid
+    a_ax = np.linspace(0.0, 4000.0, g)
+    b_ax = np.linspace(0.0, 4000.0, g)
+    A, Bm = np.meshgrid(a_ax, b_ax, indexing="ij")
+    vals = {"a": A.ravel(), "b": Bm.ravel()}
+    n_pts = A.size
+    ref = steady_state(qc, exc, values=vals, harmonic_tol=1e-12)
+    ref_amp = ref.amplitude("transmitted_force")
+    stable = ref.converged
+    stable_vals = {k: v[stable] for k, v in vals.items()}
+
+    def err_of(amp, ok, ref_a):
+        return float(np.max(np.abs(amp[ok] / ref_a[ok] - 1.0))) if ok.any() else float("nan")
+
+    runs = {
+        "HB H=7 + Floquet stability (1e-6 target)": ("hb", HarmonicBalance(harmonics=7)),
+        "HB H=7, no stability": ("hb", HarmonicBalance(harmonics=7, stability=False)),
+        "HB defaults (auto H, harmonic_tol 1e-9) + stability": ("hb", HarmonicBalance()),
+        "RK4 32 steps/period, tol 1e-5 (1e-4 target)": (
+            "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
+        "RK4 128 steps/period, tol 1e-8 (1e-6 target)": (
+            "time", TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200)),
+    }
+    rows = []
+    for label, (kind, meth) in runs.items():
+        # whole grid, as a sweep (HB follows the grid rows by continuation)
+        t_grid, ds = best_of(lambda meth=meth: sweep(qc, exc, {"a": a_ax, "b": b_ax}, method=meth,
+                                                     chunk_size=n_pts))
+        amp = 2 * np.abs(ds["transmitted_force"].values[..., 1]).ravel()
+        st = ds["status"].values.ravel()
+        ok = (st == "converged") & stable
+        # stable points only, as one batch (comparable with the baseline's subsample)
+        t_stable, res = best_of(lambda meth=meth: steady_state(qc, exc, values=stable_vals, method=meth))
+        rows.append({
+            "run": label,
+            "grid_seconds": t_grid,
+            "grid_us_per_point": 1e6 * t_grid / n_pts,
+            "stable_us_per_point": 1e6 * t_stable / stable.sum(),
+            "max_rel_error": err_of(amp, ok, ref_amp),
+            "statuses": {str(k): int(v) for k, v in zip(*np.unique(st, return_counts=True))},
+            "target": 1e-4 if "1e-4" in label else 1e-6,
+        })
+
+    rng = np.random.default_rng(args.seed)
+    pick = rng.choice(np.flatnonzero(stable), size=min(args.baseline_points, int(stable.sum())), replace=False)
+    # calibrate the baseline: the cheapest (rtol, periods) that meets each target on the subsample
+    baselines = {}
+    candidates = [(rtol, p) for p in (8, 10, 12, 15, 20, 25, 30, 40) for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
+    for target in (1e-4, 1e-6):
+        best = None
+        for rtol, periods in candidates:
+            t = time.perf_counter()
+            amps = np.array([baseline_point(vals["a"][i], vals["b"][i], rtol, periods) for i in pick])
+            per_point = (time.perf_counter() - t) / pick.size
+            err = float(np.max(np.abs(amps / ref_amp[pick] - 1.0)))
+            if err <= target and (best is None or per_point < best["ms_per_point"] / 1e3):
+                best = {"rtol": rtol, "periods": periods, "ms_per_point": 1e3 * per_point, "max_rel_error": err,
+                        "points": int(pick.size)}
+        baselines[target] = best
+    for r in rows:
+        base = baselines[r["target"]]
+        r["speedup_vs_solve_ivp"] = base["ms_per_point"] * 1e3 / r["stable_us_per_point"]
+
+    summary = {
+        "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads()},
+        "grid_points": n_pts,
+        "stable_points": int(stable.sum()),
+        "compile_cold_seconds": cold,
+        "first_call_warm_cache_seconds": warm_first_call,
+        "baseline_solve_ivp": {str(k): v for k, v in baselines.items()},
+        "runs": rows,
+    }
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return
+    print(f"M2 quarter car, Yb = {YB} m, ω = {W} rad/s, (a, b) grid {g}×{g} = {n_pts} points "
+          f"({int(stable.sum())} stable), {os.cpu_count()} CPUs, {numba.get_num_threads()} numba threads")
+    if cold is not None:
+        print(f"first call, empty numba cache (compilation): {cold:.1f} s")
+    print(f"first call, warm cache (loading compiled kernels): {warm_first_call:.2f} s")
+    for target, bl in baselines.items():
+        print(f"baseline solve_ivp RK45 rtol={bl['rtol']:g}, {bl['periods']} periods from rest: "
+              f"{bl['ms_per_point']:.1f} ms/point, max rel. error {bl['max_rel_error']:.1e} "
+              f"({bl['points']} points) [target {target:g}]")
+    print()
+    head = f"{'run':55s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'max err':>9s} {'× solve_ivp':>12s}"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['run']:55s} {r['grid_seconds']:8.3f} {r['grid_us_per_point']:11.1f} "
+              f"{r['stable_us_per_point']:13.1f} {r['max_rel_error']:9.1e} {r['speedup_vs_solve_ivp']:12.0f}")
+        print(f"{'':55s} statuses: {r['statuses']}")
+    print("\n× solve_ivp = baseline time per point at the same accuracy target / ours per stable point.")
+
+
+if __name__ == "__main__":
+    main()
