@@ -266,22 +266,25 @@ def demo(as_json: JsonOpt = False) -> None:
         from rich.console import Console
         from rich.table import Table
 
-        con = Console()
+        con = Console(width=max(Console().width, 110))
         table = Table(
-            "damper", "F_d (N)", "thesis (N)", "ours m·Yb·ω² (N)", "diff", "ours m·Yb·ω0² (N)", "diff",
-            "time domain (N)", "status",
-            title="Transmitted-force amplitude, M2, Yb = 0.05 m, ω = 7.6 rad/s (thesis table 3.1)",
+            "damper", "thesis", "ours", "diff", "ours (ω0²)", "diff", "time domain", "status (HB / time)",
+            title="Thesis table 3.1 — M2, Yb = 0.05 m, ω = 7.6 rad/s: transmitted-force amplitude (N)",
         )
         for r in rows:
             table.add_row(
-                r["damper"], r["law"], f"{r['thesis']:.1f}", f"{r['physical']:.2f}", f"{r['diff_physical_pct']:+.2f} %",
-                f"{r['thesis_convention']:.2f}", f"{r['diff_thesis_convention_pct']:+.2f} %",
-                f"{r['time_domain']:.2f}", r["status"],
+                r["damper"], f"{r['thesis']:.1f}", f"{r['physical']:.2f}", f"{r['diff_physical_pct']:+.2f}%",
+                f"{r['thesis_convention']:.2f}", f"{r['diff_thesis_convention_pct']:+.2f}%",
+                f"{r['time_domain']:.2f}", f"{r['status']} / {r['time_domain_status']}",
             )
         con.print(table)
+        for r in rows:
+            con.print(f"  {r['damper']}: F_d = {r['law']} (N, v in m/s)")
         con.print(
-            "The thesis's values come from a leaky FFT window of a Simulink run; ours are exact harmonics "
-            "(harmonic balance, checked by time integration)."
+            "ours: exact harmonic by harmonic balance with the physical forcing m·Yb·ω²; ours (ω0²): the thesis's "
+            "printed forcing m·Yb·ω0²; time dom.: independent check by RK4 integration with exact-period "
+            "projection. diff = (thesis − ours)/ours. The thesis read its values with a leaky FFT window "
+            "(../shared/spec/reference-results.md)."
         )
     bad = [r for r in rows if r["status"] in _FAILURE_STATUSES]
     raise typer.Exit(1 if bad else 0)
