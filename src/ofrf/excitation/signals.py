@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from .._arrays import as_batch_array
 from ..errors import ExcitationError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -138,19 +139,7 @@ class Excitation:
 
 
 def _batch_field(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> np.ndarray:
-    if isinstance(value, bool):
-        raise ExcitationError(f"{name} must be a number, got {value!r}")
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ExcitationError(f"{name} must be a number or a 1-D array of numbers, got {value!r}") from None
-    if a.ndim > 1:
-        raise ExcitationError(f"{name} must be a scalar or a 1-D array, got shape {a.shape}")
-    a = a.reshape(-1)
-    if a.size == 0:
-        raise ExcitationError(f"{name} is empty")
-    if not np.all(np.isfinite(a)):
-        raise ExcitationError(f"{name} must be finite")
+    a = as_batch_array(value, name, ExcitationError)
     if positive and not np.all(a > 0):
         raise ExcitationError(f"{name} must be positive, got {a[~(a > 0)][0]:g}")
     if nonnegative and not np.all(a >= 0):

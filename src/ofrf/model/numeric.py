@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._arrays import as_batch_array
 from ..errors import ExpressionError, ModelError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -57,23 +58,16 @@ def batch_values(system: PolynomialSystem, values: Mapping[str, Any] | None) -> 
     arrays: dict[str, np.ndarray] = {}
     size = 1
     for name, v in values.items():
-        try:
-            a = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise ModelError(f"parameter {name}: value must be numeric, got {v!r}") from None
-        if a.ndim > 1:
-            raise ModelError(f"parameter {name}: expected a scalar or a 1-D array, got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ModelError(f"parameter {name}: values must be finite")
-        if a.ndim == 1:
-            if size not in (1, a.size) and a.size != 1:
+        a = as_batch_array(v, f"parameter {name}", ModelError)
+        if a.size != 1:
+            if size not in (1, a.size):
                 raise ModelError(f"parameter {name}: {a.size} values where other parameters have {size}")
-            size = max(size, a.size)
+            size = a.size
         arrays[name] = a
     out = {}
     for p in system.parameters:
-        a = arrays.get(p.name, np.asarray(p.value))
-        out[p.name] = np.broadcast_to(a.reshape(-1) if a.ndim else a, (size,)).astype(float)
+        a = arrays.get(p.name, np.asarray([p.value]))
+        out[p.name] = np.broadcast_to(a, (size,)).astype(float)
     return out, size
 
 

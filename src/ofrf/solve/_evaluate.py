@@ -6,16 +6,15 @@ import numpy as np
 
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
-from ._kernels import output_kernel, sample_terms
+from ._kernels import nonlinear_forces_batch, output_kernel
 
 __all__ = ["output_samples", "nonlinear_forces"]
 
 
 def nonlinear_forces(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """Generalised nonlinear forces at samples; ``q, dq`` and the result have shape ``(B, N, n)``."""
-    _, force = sample_terms(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef, numeric.pd,
-                            numeric.pv, numeric.acts)
-    return force
+    return nonlinear_forces_batch(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef,
+                                  numeric.acts, numeric.pd, numeric.pv)
 
 
 def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.ndarray, q: np.ndarray,

@@ -7,7 +7,8 @@ Real harmonic coefficients of a signal, ``x = [a0, a1, b1, ..., aH, bH]``
 
 Nonlinear terms are described by ``coef (nt,)``, powers ``pd, pv (nt, nc)``,
 coordinate weights ``W (nc, n)`` and generalised-force directions
-``acts (nt, n)`` (see :mod:`ofrf.model.numeric`).
+``acts (nt, n)`` (see :mod:`ofrf.model.numeric`). Monomials are evaluated
+in one place, :func:`_monomial_times`, whatever the loop layout.
 
 Integer status codes never leave this module's callers: they are mapped to
 :class:`ofrf.status.Status` in the Python layer.
@@ -35,93 +36,51 @@ _FAST = {"reassoc", "contract", "arcp", "nsz"}
 
 
 @njit(cache=True, inline="always")
-def _ipow(x, p):
-    r = 1.0
-    for _ in range(p):
-        r *= x
-    return r
+def _monomial_times(val, Z, V, ed, ev, L):
+    """``val[i] *= Π_c Z[c, i]^ed[c] · V[c, i]^ev[c]`` for columns ``i < L``.
 
-
-@njit(cache=True, inline="always")
-def term_values(z, v, coef, pd, pv, vals):
-    """Values of every term for coordinate displacements ``z`` and velocities ``v``."""
-    nt, nc = pd.shape
-    for t in range(nt):
-        r = coef[t]
-        for c in range(nc):
-            if pd[t, c] > 0:
-                r *= _ipow(z[c], pd[t, c])
-            if pv[t, c] > 0:
-                r *= _ipow(v[c], pv[t, c])
-        vals[t] = r
-
-
-@njit(cache=True, inline="always")
-def term_values_and_partials(z, v, coef, pd, pv, vals, dz, dv, fz, fv):
-    """Term values and their partial derivatives ``dz, dv (nt, nc)``.
-
-    ``fz, fv`` are scratch arrays of length ``nc``.
+    The one place where term monomials are evaluated: columns are time
+    samples (harmonic balance, Floquet, outputs) or batch points (time
+    domain). ``Z, V`` hold coordinate displacements and velocities, shape
+    ``(nc, ≥L)``; ``ed, ev`` are integer exponents per coordinate.
     """
-    nt, nc = pd.shape
-    for t in range(nt):
-        for c in range(nc):
-            fz[c] = _ipow(z[c], pd[t, c])
-            fv[c] = _ipow(v[c], pv[t, c])
-        total = coef[t]
-        for c in range(nc):
-            total *= fz[c] * fv[c]
-        vals[t] = total
-        for c in range(nc):
-            dz[t, c] = 0.0
-            dv[t, c] = 0.0
-            if pd[t, c] > 0 or pv[t, c] > 0:
-                rest = coef[t]
-                for c2 in range(nc):
-                    if c2 != c:
-                        rest *= fz[c2] * fv[c2]
-                if pd[t, c] > 0:
-                    dz[t, c] = rest * pd[t, c] * _ipow(z[c], pd[t, c] - 1) * fv[c]
-                if pv[t, c] > 0:
-                    dv[t, c] = rest * pv[t, c] * _ipow(v[c], pv[t, c] - 1) * fz[c]
+    for c in range(Z.shape[0]):
+        for _ in range(ed[c]):
+            for i in range(L):
+                val[i] *= Z[c, i]
+        for _ in range(ev[c]):
+            for i in range(L):
+                val[i] *= V[c, i]
 
 
 @njit(cache=True, parallel=True)
-def sample_terms(q, dq, W, coef, pd, pv, acts):
-    """Term values and generalised nonlinear forces at samples.
-
-    Parameters
-    ----------
-    q, dq : (B, N, n)
-    W : (B, nc, n); coef : (B, nt); acts : (B, nt, n)
-
-    Returns
-    -------
-    vals : (B, N, nt)
-    force : (B, N, n)
-    """
+def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv):
+    """Generalised nonlinear forces at samples, ``q, dq (B, N, n)`` → ``(B, N, n)``."""
     B, N, n = q.shape
     nt, nc = pd.shape
-    vals = np.zeros((B, N, nt))
-    force = np.zeros((B, N, n))
+    out = np.zeros((B, N, n))
     for b in prange(B):
-        z = np.empty(nc)
-        v = np.empty(nc)
-        tv = np.empty(nt)
-        for i in range(N):
-            for c in range(nc):
-                sz = 0.0
-                sv = 0.0
-                for j in range(n):
-                    sz += W[b, c, j] * q[b, i, j]
-                    sv += W[b, c, j] * dq[b, i, j]
-                z[c] = sz
-                v[c] = sv
-            term_values(z, v, coef[b], pd, pv, tv)
-            for t in range(nt):
-                vals[b, i, t] = tv[t]
-                for j in range(n):
-                    force[b, i, j] += acts[b, t, j] * tv[t]
-    return vals, force
+        Z = np.empty((nc, N))
+        V = np.empty((nc, N))
+        val = np.empty(N)
+        dval = np.empty(N)
+        Gq = np.empty((1, 1, 1))
+        _nl_at_samples(q[b], dq[b], W[b], coef[b], acts[b], pd, pv, False, Z, V, val, dval, out[b], Gq, Gq)
+    return out
+
+
+@njit(cache=True)
+def nonlinear_force_point(q, dq, W, coef, acts, pd, pv):
+    """Generalised nonlinear force for one state, ``q, dq (n,)`` → ``(n,)`` (used by the scipy reference)."""
+    n = q.shape[0]
+    nt, nc = pd.shape
+    f = np.zeros((1, n))
+    Z = np.empty((nc, 1))
+    V = np.empty((nc, 1))
+    val = np.empty(1)
+    Gq = np.empty((1, 1, 1))
+    _nl_at_samples(q.reshape(1, n), dq.reshape(1, n), W, coef, acts, pd, pv, False, Z, V, val, val, f, Gq, Gq)
+    return f[0]
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
@@ -146,11 +105,10 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, out_q, out_dq, out_ddq, 
     m = u.shape[3]
     y = np.zeros((B, no, N))
     for b in prange(B):
-        Z = np.empty((N, nc))
-        V = np.empty((N, nc))
+        Z = np.empty((nc, N))
+        V = np.empty((nc, N))
         f = np.empty((N, n))
         vals = np.empty((nt, N))
-        # term values at every sample (kept per term for the outputs)
         for c in range(nc):
             for i in range(N):
                 sz = 0.0
@@ -158,14 +116,12 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, out_q, out_dq, out_ddq, 
                 for j in range(n):
                     sz += W[b, c, j] * q[b, i, j]
                     sv += W[b, c, j] * dq[b, i, j]
-                Z[i, c] = sz
-                V[i, c] = sv
+                Z[c, i] = sz
+                V[c, i] = sv
         for t in range(nt):
             for i in range(N):
-                r = coef[b, t]
-                for c in range(nc):
-                    r *= _ipow(Z[i, c], pd[t, c]) * _ipow(V[i, c], pv[t, c])
-                vals[t, i] = r
+                vals[t, i] = coef[b, t]
+            _monomial_times(vals[t], Z, V, pd[t], pv[t], N)
         if solve_acc:
             for i in range(N):
                 for j in range(n):
@@ -202,13 +158,14 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, out_q, out_dq, out_ddq, 
 # ---------------------------------------------------------------------------
 @njit(cache=True, fastmath=_FAST)
 def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, Gq, Gv):
-    """Generalised nonlinear forces at ``N`` samples, loops vectorised over the samples.
+    """Generalised nonlinear forces at ``N`` samples of one point (loops vectorised over the samples).
 
     Parameters
     ----------
     qs, vs : (N, n) displacements and velocities at the samples
+    W : (nc, n); coef : (nt,); acts : (nt, n)
     want_jac : also accumulate ``Gq = ∂f/∂q`` and ``Gv = ∂f/∂q̇``, shape (N, n, n)
-    Z, V : (N, nc) scratch; val, dval : (N,) scratch; f : (N, n) output
+    Z, V : (nc, N) scratch; val, dval : (N,) scratch; f : (N, n) output
     """
     N, n = qs.shape
     nt, nc = pd.shape
@@ -225,25 +182,20 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, 
         return
     for c in range(nc):
         for i in range(N):
-            Z[i, c] = 0.0
-            V[i, c] = 0.0
+            Z[c, i] = 0.0
+            V[c, i] = 0.0
         for j in range(n):
             w = W[c, j]
             if w != 0.0:
                 for i in range(N):
-                    Z[i, c] += w * qs[i, j]
-                    V[i, c] += w * vs[i, j]
+                    Z[c, i] += w * qs[i, j]
+                    V[c, i] += w * vs[i, j]
+    ed = np.empty(nc, dtype=np.int64)
+    ev = np.empty(nc, dtype=np.int64)
     for t in range(nt):
-        ct = coef[t]
         for i in range(N):
-            val[i] = ct
-        for c in range(nc):
-            for _ in range(pd[t, c]):
-                for i in range(N):
-                    val[i] *= Z[i, c]
-            for _ in range(pv[t, c]):
-                for i in range(N):
-                    val[i] *= V[i, c]
+            val[i] = coef[t]
+        _monomial_times(val, Z, V, pd[t], pv[t], N)
         for j in range(n):
             a_tj = acts[t, j]
             if a_tj != 0.0:
@@ -257,17 +209,16 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, 
                 if p0 == 0:
                     continue
                 # partial derivative: the c-th factor loses one power
-                for i in range(N):
-                    dval[i] = ct * p0
                 for c2 in range(nc):
-                    e_d = pd[t, c2] - (1 if (kind == 0 and c2 == c) else 0)
-                    e_v = pv[t, c2] - (1 if (kind == 1 and c2 == c) else 0)
-                    for _ in range(e_d):
-                        for i in range(N):
-                            dval[i] *= Z[i, c2]
-                    for _ in range(e_v):
-                        for i in range(N):
-                            dval[i] *= V[i, c2]
+                    ed[c2] = pd[t, c2]
+                    ev[c2] = pv[t, c2]
+                if kind == 0:
+                    ed[c] -= 1
+                else:
+                    ev[c] -= 1
+                for i in range(N):
+                    dval[i] = coef[t] * p0
+                _monomial_times(dval, Z, V, ed, ev, N)
                 for j in range(n):
                     a_tj = acts[t, j]
                     if a_tj == 0.0:
@@ -284,7 +235,6 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, 
                                 Gv[i, j, l2] += w * dval[i]
 
 
-# ---------------------------------------------------------------------------
 @njit(cache=True, fastmath=_FAST)
 def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
     n = x.shape[0]
@@ -503,7 +453,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, si
     nu = n * L
     scratch = (
         np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n, n)), np.empty((N, n, n)),
-        np.empty((N, nc)), np.empty((N, nc)), np.empty(N), np.empty(N),
+        np.empty((nc, N)), np.empty((nc, N)), np.empty(N), np.empty(N),
         np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1),
     )
     R = np.empty(nu)
@@ -657,8 +607,8 @@ def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, H, cosT, sinT):
         f = np.empty((P, n))
         Gq = np.empty((P, n, n))
         Gv = np.empty((P, n, n))
-        Z = np.empty((P, nc))
-        V = np.empty((P, nc))
+        Z = np.empty((nc, P))
+        V = np.empty((nc, P))
         val = np.empty(P)
         dval = np.empty(P)
         _hb_samples(x[b], omega[b], H, cosT, sinT, qs, vs)
@@ -741,13 +691,7 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, Lc, z, v, val, f, ac
         for t in range(nt):
             for b in range(Lc):
                 val[b] = coef[t, b]
-            for c in range(nc):
-                for _ in range(pd[t, c]):
-                    for b in range(Lc):
-                        val[b] *= z[c, b]
-                for _ in range(pv[t, c]):
-                    for b in range(Lc):
-                        val[b] *= v[c, b]
+            _monomial_times(val, z, v, pd[t], pv[t], Lc)
             for j in range(n):
                 for b in range(Lc):
                     f[j, b] -= acts[t, j, b] * val[b]

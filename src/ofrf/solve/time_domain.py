@@ -249,7 +249,7 @@ class TimeDomain:
 
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
-        nt, nc = numeric.pd.shape
+        nt = numeric.pd.shape[0]
         K_in = spectrum.max_harmonic
         k = np.arange(K_in + 1)
         weights = np.where(k == 0, 1.0, 2.0)
@@ -266,14 +266,13 @@ class TimeDomain:
             ) * weights
             Minv = np.linalg.inv(numeric.M[b])
             Cb, Kb, Wb, cb, ab = numeric.C[b], numeric.K[b], numeric.W[b], numeric.coef[b], numeric.acts[b]
-            vals = np.empty(nt)
+            pd, pv = numeric.pd, numeric.pv
 
             def rhs(t: float, y: np.ndarray) -> np.ndarray:
                 q, dq = y[:n], y[n:]
                 f = np.real(Fc @ np.exp(1j * k * w * t)) - Cb @ dq - Kb @ q
                 if nt:
-                    kern.term_values(Wb @ q, Wb @ dq, cb, numeric.pd, numeric.pv, vals)
-                    f -= ab.T @ vals
+                    f -= kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv)
                 return np.concatenate([dq, Minv @ f])
 
             y = y0[b].copy()

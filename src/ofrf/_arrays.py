@@ -1,0 +1,45 @@
+"""Validation of numeric batch inputs (shared by parameters and excitations)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .errors import OfrfError
+
+__all__ = ["as_batch_array"]
+
+
+def as_batch_array(value: Any, what: str, error: type[OfrfError] = OfrfError) -> np.ndarray:
+    """A scalar or 1-D sequence of finite numbers as a 1-D float array.
+
+    Parameters
+    ----------
+    value
+        Number or 1-D array-like.
+    what
+        Name used in the error message (``"amplitude"``, ``"parameter a"``).
+    error
+        Exception class to raise.
+
+    Raises
+    ------
+    OfrfError
+        (of class ``error``) for booleans, non-numbers, more than one
+        dimension, an empty array or non-finite values.
+    """
+    if isinstance(value, bool):
+        raise error(f"{what} must be a number, got {value!r}")
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise error(f"{what} must be a number or a 1-D array of numbers, got {value!r}") from None
+    if a.ndim > 1:
+        raise error(f"{what} must be a scalar or a 1-D array, got shape {a.shape}")
+    a = a.reshape(-1)
+    if a.size == 0:
+        raise error(f"{what} is empty")
+    if not np.all(np.isfinite(a)):
+        raise error(f"{what} must be finite")
+    return a
