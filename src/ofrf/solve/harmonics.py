@@ -126,4 +126,6 @@ def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
         raise ValueError(f"{N} samples per period resolve harmonics below {N // 2}, asked for {harmonics}")
     c, s = fourier_tables(harmonics, N)
     # (1/N) Σ y_i e^{-jkθ_i} as two real matrix products (many short transforms: faster than an FFT call)
-    return (y @ c.T - 1j * (y @ s.T)) / N
+    flat = y.reshape(-1, N)
+    out = (flat @ c.T - 1j * (flat @ s.T)) / N
+    return out.reshape(y.shape[:-1] + (harmonics + 1,))

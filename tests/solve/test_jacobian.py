@@ -1,0 +1,83 @@
+"""The analytic harmonic-balance Jacobian against central finite differences."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ofrf.model import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
+from ofrf.solve import _kernels as kern
+from ofrf.solve.harmonics import aliasing_free_samples, fourier_tables
+
+
+def mixed_system():
+    """Two dofs, a relative coordinate, and terms mixing displacement and velocity powers."""
+    return PolynomialSystem(
+        dofs=("p", "q"),
+        mass=[[2.0, 0.1], [0.1, 1.0]],
+        damping=[[0.3, -0.1], [-0.1, 0.2]],
+        stiffness=[[3.0, -1.0], [-1.0, 2.0]],
+        coordinates=(Coordinate("r", {"p": 1, "q": -1}),),
+        inputs=(Input("u", forcing={"p": 1.0}),),
+        terms=(
+            Term("k2", displacement={"r": 2}, name="t1"),
+            Term("c3", velocity={"r": 3}, name="t2"),
+            Term("x", velocity={"p": 2}, displacement={"q": 1}, acts_on={"p": 1.0, "q": 0.5}, name="t3"),
+            Term("y", velocity={"r": 1}, displacement={"p": 2}, acts_on="r", name="t4"),
+        ),
+        outputs=(Output("p", displacement={"p": 1}),),
+        parameters=(Parameter("k2", 0.7), Parameter("c3", 0.4), Parameter("x", -0.3), Parameter("y", 0.9)),
+    )
+
+
+def residual(num, x, H, omega, want_jac):
+    n = num.n
+    nt, nc = num.pd.shape
+    N = aliasing_free_samples(H, num.max_degree)
+    cosT, sinT = fourier_tables(2 * H, N)
+    L = 2 * H + 1
+    scratch = (
+        np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n, n)), np.empty((N, n, n)),
+        np.empty((nc, N)), np.empty((nc, N)), np.empty(N), np.empty(N),
+        np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1),
+    )
+    R = np.empty(n * L)
+    J = np.empty((n * L, n * L))
+    Fext = np.zeros((n, L))
+    Fext[0, 1] = 1.0
+    kern._hb_residual(np.ascontiguousarray(x), omega, H, num.M[0], num.C[0], num.K[0], num.W[0], num.coef[0],
+                      num.acts[0], num.pd, num.pv, Fext, cosT, sinT, want_jac, R, J, scratch)
+    return R.copy(), J.copy()
+
+
+@pytest.mark.parametrize("H", [1, 4, 7])
+def test_jacobian_matches_finite_differences(H):
+    num = mixed_system().numeric()
+    rng = np.random.default_rng(H)
+    x = 0.3 * rng.normal(size=(2, 2 * H + 1))
+    omega = 1.3
+    _, J = residual(num, x, H, omega, True)
+    eps = 1e-6
+    Jfd = np.empty_like(J)
+    flat = x.reshape(-1)
+    for i in range(flat.size):
+        xp, xm = flat.copy(), flat.copy()
+        xp[i] += eps
+        xm[i] -= eps
+        Rp, _ = residual(num, xp.reshape(x.shape), H, omega, False)
+        Rm, _ = residual(num, xm.reshape(x.shape), H, omega, False)
+        Jfd[:, i] = (Rp - Rm) / (2 * eps)
+    assert np.max(np.abs(J - Jfd)) < 1e-7 * np.max(np.abs(J))
+
+
+def test_newton_converges_quadratically(two_dof):
+    """From a good start the residual falls quadratically: few iterations to 1e-11."""
+    from ofrf.excitation import BaseSine
+    from ofrf.solve import steady_state
+
+    exc = BaseSine(0.02, 8.0)
+    ref = steady_state(two_dof, exc, harmonics=9)
+    start = ref.dof_harmonics * (1 + 1e-3)
+    again = steady_state(two_dof, exc, harmonics=9, initial=start)
+    assert again.all_converged
+    assert again.iterations[0] <= 3
