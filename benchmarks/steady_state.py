@@ -119,6 +119,8 @@ def main() -> None:
         "HB H=7 + Floquet stability (1e-6 target)": ("hb", HarmonicBalance(harmonics=7)),
         "HB H=7, no stability": ("hb", HarmonicBalance(harmonics=7, stability=False)),
         "HB defaults (auto H, harmonic_tol 1e-9) + stability": ("hb", HarmonicBalance()),
+        "HB H=5 + Floquet stability (1e-4 target)": ("hb", HarmonicBalance(harmonics=5)),
+        "HB H=5, no stability (1e-4 target)": ("hb", HarmonicBalance(harmonics=5, stability=False)),
         "RK4 32 steps/period, tol 1e-5 (1e-4 target)": (
             "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
         "RK4 128 steps/period, tol 1e-8 (1e-6 target)": (
