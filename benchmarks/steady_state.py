@@ -127,7 +127,7 @@ def main() -> None:
             "time", TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200)),
     }
     rows = []
-    for label, (kind, meth) in runs.items():
+    for label, (_kind, meth) in runs.items():
         # whole grid, as a sweep (HB follows the grid rows by continuation)
         t_grid, ds = best_of(lambda meth=meth: sweep(qc, exc, {"a": a_ax, "b": b_ax}, method=meth,
                                                      chunk_size=n_pts))

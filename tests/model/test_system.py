@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from ofrf.errors import ModelError
-from ofrf.model import Coordinate, Input, Output, Parameter, PolynomialSystem, Term, quarter_car_1dof, sdof_nondimensional
+import dataclasses
+
+from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term, quarter_car_1dof, sdof_nondimensional
 
 
 def duffing(**kw):
@@ -26,8 +28,8 @@ def test_with_values_is_a_new_frozen_system(m2):
     assert s2 is not m2
     assert m2.parameter_values["a"] == 0.0
     assert s2.parameter_values["a"] == 1882.0
-    with pytest.raises(Exception):
-        s2.dofs = ("z",)  # frozen
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        s2.dofs = ("z",)  # type: ignore[misc]
 
 
 def test_with_values_errors(m2):

@@ -34,6 +34,30 @@ def _batch_last(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.moveaxis(a, 0, -1))
 
 
+def _orbit_distance(q, dq, prev_q, prev_dq, maxq, maxv, d_prev):
+    """Distance between successive Poincaré points and the extrapolated distance to the orbit.
+
+    All arguments are arrays over points (``q, dq, prev_*`` of shape ``(n, P)``).
+    The difference is relative to the orbit's size over the last period; the
+    remaining distance assumes geometric convergence with the observed ratio
+    ``ρ = d_p / d_{p-1}``: ``d ρ/(1-ρ)``, floored at ``0.05 d``, infinite
+    when ``ρ ≥ 0.95``.
+
+    Returns
+    -------
+    d, estimate : numpy.ndarray
+        Shape ``(P,)`` each.
+    """
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        dqn = np.where(maxq > 0, np.abs(q - prev_q).max(0) / maxq, 0.0)
+        dvn = np.where(maxv > 0, np.abs(dq - prev_dq).max(0) / maxv, 0.0)
+        d = np.maximum(dqn, dvn)
+        rho = np.where(d_prev > 0, d / d_prev, 0.0)
+        e = np.where(rho < 0.95, d * rho / (1.0 - rho), np.inf)
+        e = np.where(d == 0.0, 0.0, np.where(np.isfinite(e), np.maximum(e, 0.05 * d), np.inf))
+    return d, e
+
+
 @dataclass(frozen=True)
 class TimeDomain:
     """Time-integration strategy for :func:`~ofrf.solve.steady_state`.
@@ -214,14 +238,7 @@ class TimeDomain:
             done = recording & ~escaped
             code[idx[escaped]] = kern.TD_DIVERGED
             code[idx[done]] = kern.TD_CONVERGED
-            # distance between successive Poincaré points, relative to the orbit's size
-            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                dqn = np.where(maxq > 0, np.abs(q - prev[:n]).max(0) / maxq, 0.0)
-                dvn = np.where(maxv > 0, np.abs(dq - prev[n:]).max(0) / maxv, 0.0)
-                d = np.maximum(dqn, dvn)
-                rho = np.where(d_prev > 0, d / d_prev, 0.0)
-                e = np.where(rho < 0.95, d * rho / (1.0 - rho), np.inf)
-                e = np.where(d == 0.0, 0.0, np.where(np.isfinite(e), np.maximum(e, 0.05 * d), np.inf))
+            d, e = _orbit_distance(q, dq, prev[:n], prev[n:], maxq, maxv, d_prev)
             transient = alive & ~recording & ~escaped
             err[idx[transient]] = e[transient]
             start_rec = transient & (p + 1 >= self.min_periods) & (e <= self.tol)
@@ -257,48 +274,41 @@ class TimeDomain:
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
         samples = np.zeros((B, S, 2 * n))
+        pd, pv = numeric.pd, numeric.pv
+
+        def rhs(t, y, Fc, w, Cb, Kb, Wb, cb, ab, Minv):
+            q, dq = y[:n], y[n:]
+            f = np.real(Fc @ np.exp(1j * k * w * t)) - Cb @ dq - Kb @ q
+            if nt:
+                f -= kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv)
+            return np.concatenate([dq, Minv @ f])
+
         for b in range(B):
             w = float(spectrum.omega[b])
             T = 2.0 * np.pi / w
             # generalised forcing coefficient vectors per harmonic, (n, K+1)
-            Fc = sum(
-                numeric.forcing[b, d] @ (spectrum.U[b] * (1j * k * w) ** d) for d in range(3)
-            ) * weights
-            Minv = np.linalg.inv(numeric.M[b])
-            Cb, Kb, Wb, cb, ab = numeric.C[b], numeric.K[b], numeric.W[b], numeric.coef[b], numeric.acts[b]
-            pd, pv = numeric.pd, numeric.pv
-
-            def rhs(t: float, y: np.ndarray) -> np.ndarray:
-                q, dq = y[:n], y[n:]
-                f = np.real(Fc @ np.exp(1j * k * w * t)) - Cb @ dq - Kb @ q
-                if nt:
-                    f -= kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv)
-                return np.concatenate([dq, Minv @ f])
-
+            Fc = sum(numeric.forcing[b, d] @ (spectrum.U[b] * (1j * k * w) ** d) for d in range(3)) * weights
+            args = (Fc, w, numeric.C[b], numeric.K[b], numeric.W[b], numeric.coef[b], numeric.acts[b],
+                    np.linalg.inv(numeric.M[b]))
+            opts = dict(method="DOP853", rtol=self.rtol, atol=self.rtol * 1e-3 * qscale[b], args=args)
             y = y0[b].copy()
             prev = y.copy()
-            d_prev = np.inf
+            d_prev = np.array([np.inf])
             t = 0.0
             for p in range(self.max_periods + 1):
-                sol = solve_ivp(rhs, (t, t + T), y, method="DOP853", rtol=self.rtol, atol=self.rtol * 1e-3 * qscale[b])
-                traj = sol.y
+                traj = solve_ivp(rhs, (t, t + T), y, **opts).y
                 y = traj[:, -1]
                 t += T
                 periods[b] = p + 1
                 if not np.all(np.isfinite(y)) or np.abs(traj[:n]).max() > self.escape * qscale[b]:
                     code[b] = kern.TD_DIVERGED
                     break
-                mq = max(np.abs(traj[:n]).max(), 1e-300)
-                mv = max(np.abs(traj[n:]).max(), 1e-300)
-                d = max(np.abs(y[:n] - prev[:n]).max() / mq, np.abs(y[n:] - prev[n:]).max() / mv)
-                rho = d / d_prev if d_prev > 0 else 0.0
-                e = d * rho / (1 - rho) if rho < 0.95 else np.inf
-                e = 0.0 if d == 0 else max(e, 0.05 * d)
-                err[b] = e
-                if p + 1 >= self.min_periods and e <= self.tol:
-                    ts = t + T * np.arange(S) / S
-                    rec = solve_ivp(rhs, (t, t + T), y, method="DOP853", rtol=self.rtol,
-                                    atol=self.rtol * 1e-3 * qscale[b], t_eval=ts)
+                d, e = _orbit_distance(y[:n, None], y[n:, None], prev[:n, None], prev[n:, None],
+                                       np.abs(traj[:n]).max().reshape(1), np.abs(traj[n:]).max().reshape(1),
+                                       d_prev)
+                err[b] = e[0]
+                if p + 1 >= self.min_periods and e[0] <= self.tol:
+                    rec = solve_ivp(rhs, (t, t + T), y, t_eval=t + T * np.arange(S) / S, **opts)
                     samples[b] = rec.y.T
                     code[b] = kern.TD_CONVERGED
                     break
