@@ -22,6 +22,11 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["SteadyState"]
 
 
+def _parseval_rms(Y: np.ndarray) -> np.ndarray:
+    """RMS over one period from two-sided harmonics ``(..., H+1)``: sqrt(|Y0|² + 2 Σ_k≥1 |Yk|²)."""
+    return np.sqrt(np.abs(Y[..., 0]) ** 2 + 2.0 * np.sum(np.abs(Y[..., 1:]) ** 2, axis=-1))
+
+
 @dataclass(frozen=True, repr=False)
 class SteadyState:
     """Periodic steady states of a batch of ``B`` model points.
@@ -146,8 +151,7 @@ class SteadyState:
 
     def rms(self, output: str | None = None) -> np.ndarray:
         """Root mean square over one period (Parseval on the harmonics), shape ``(B,)``."""
-        Y = self.harmonics(output)
-        return np.sqrt(np.abs(Y[:, 0]) ** 2 + 2.0 * np.sum(np.abs(Y[:, 1:]) ** 2, axis=1))
+        return _parseval_rms(self.harmonics(output))
 
     def peak(self, output: str | None = None, *, points: int = 1024) -> np.ndarray:
         """Largest absolute value over one period, shape ``(B,)``."""
@@ -174,18 +178,21 @@ class SteadyState:
         y : numpy.ndarray
             Output values, shape ``(B, P)``.
         """
-        name = self._resolve_output(output)
+        return self._history(self._resolve_output(output), points, periods, slice(None))
+
+    def _history(self, name: str, points: int, periods: float, index: slice) -> tuple[np.ndarray, np.ndarray]:
         if self._numeric is None or self._spectrum is None:  # pragma: no cover - always set by solvers
             raise RuntimeError("time histories need the solver's model arrays")
         P = int(round(points * periods))
         theta = 2.0 * np.pi * np.arange(P) / points
-        w = self.frequency
-        Q = self.dof_harmonics
+        numeric = self._numeric if index == slice(None) else self._numeric.take(np.arange(len(self))[index])
+        spectrum = self._spectrum if index == slice(None) else self._spectrum.take(np.arange(len(self))[index])
+        w = self.frequency[index]
+        Q = self.dof_harmonics[index]
         q, dq, ddq = (synthesize(Q, theta, w, d) for d in range(3))
-        y, _ = output_samples(self._numeric, self._spectrum, theta, q, dq, ddq)
+        y, _ = output_samples(numeric, spectrum, theta, q, dq, ddq)
         idx = self.system.output_names.index(name)
-        t = theta[None, :] / w[:, None]
-        return t, y[:, idx, :]
+        return theta[None, :] / w[:, None], y[:, idx, :]
 
     # -- export -------------------------------------------------------------
     def to_xarray(self) -> xarray.Dataset:
@@ -232,8 +239,8 @@ class SteadyState:
                 }
                 for k in range(1, H + 1)
             ],
-            "rms": float(self.rms(name)[index]),
-            "peak": float(self.peak(name)[index]),
+            "rms": float(_parseval_rms(Y)),
+            "peak": float(np.max(np.abs(self._history(name, 1024, 1.0, slice(index, index + 1))[1]))),
             "parameters": {k: float(v[index]) for k, v in self.values.items()},
             "harmonics_used": int(self.harmonics_used[index]),
             "residual": float(self.residual[index]),
