@@ -282,7 +282,7 @@ def demo(as_json: JsonOpt = False) -> None:
             con.print(f"  {r['damper']}: F_d = {r['law']} (N, v in m/s)")
         con.print(
             "ours: exact harmonic by harmonic balance with the physical forcing m·Yb·ω²; ours (ω0²): the thesis's "
-            "printed forcing m·Yb·ω0²; time dom.: independent check by RK4 integration with exact-period "
+            "printed forcing m·Yb·ω0²; time domain: independent check by RK4 integration with exact-period "
             "projection. diff = (thesis − ours)/ours. The thesis read its values with a leaky FFT window "
             "(../shared/spec/reference-results.md)."
         )
