@@ -78,6 +78,13 @@ class InputSpectrum:
             total = total + np.einsum("bnm,bmk->bnk", numeric.forcing[:, order], coeff)
         return np.asarray(total, dtype=complex)
 
+    def forcing_samples(self, numeric: NumericSystem, theta: np.ndarray) -> np.ndarray:
+        """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` at phases ``theta``, shape ``(B, N, n)``."""
+        total = 0
+        for order in range(3):
+            total = total + np.einsum("bnm,bsm->bsn", numeric.forcing[:, order], self.samples(theta, order))
+        return np.asarray(total, dtype=float)
+
     def samples(self, theta: np.ndarray, order: int = 0) -> np.ndarray:
         """``d^order u/dt^order`` at phases ``theta = ωt`` (rad), shape ``(B, N, m)``."""
         K = self.max_harmonic

@@ -193,11 +193,6 @@ class NumericSystem:
         return self.M.shape[-1]
 
     @property
-    def n_inputs(self) -> int:
-        """Number of inputs."""
-        return self.forcing.shape[-1]
-
-    @property
     def max_degree(self) -> int:
         """Largest total degree of the terms (1 when linear)."""
         if self.pd.shape[0] == 0:

@@ -36,7 +36,13 @@ from ..status import Status
 from . import _kernels as kern
 from .harmonics import aliasing_free_samples, complex_to_real, fourier_tables, project, real_to_complex, synthesize
 
-__all__ = ["HarmonicBalance", "linear_response"]
+__all__ = ["HarmonicBalance", "dynamic_stiffness", "linear_response"]
+
+
+def dynamic_stiffness(numeric: NumericSystem, w: np.ndarray) -> np.ndarray:
+    """``K - w² M + j w C`` per batch point at angular frequencies ``w (B,)``, shape ``(B, n, n)``."""
+    w = np.asarray(w, dtype=float)[:, None, None]
+    return numeric.K - w**2 * numeric.M + 1j * w * numeric.C
 
 
 def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> np.ndarray:
@@ -48,7 +54,7 @@ def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> 
     for k in range(H + 1):
         if not np.any(F[:, :, k]):
             continue
-        Z = numeric.K - (k * w)[:, None, None] ** 2 * numeric.M + 1j * (k * w)[:, None, None] * numeric.C
+        Z = dynamic_stiffness(numeric, k * w)
         try:
             Q[:, :, k] = np.linalg.solve(Z, F[:, :, k, None])[..., 0]
         except np.linalg.LinAlgError:
@@ -249,7 +255,7 @@ class HarmonicBalance:
         w = spectrum.omega
         nxt = np.zeros((Q.shape[0], Q.shape[1]))
         for k in (H + 1, H + 2):
-            Z = numeric.K - (k * w)[:, None, None] ** 2 * numeric.M + 1j * (k * w)[:, None, None] * numeric.C
+            Z = dynamic_stiffness(numeric, k * w)
             qk = np.linalg.solve(Z, Fk[:, :, k, None])[..., 0]
             nxt = np.maximum(nxt, np.abs(qk))
         next_rel = np.where(ref > 0, nxt / ref_safe, 0.0).max(axis=1)

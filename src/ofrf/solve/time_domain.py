@@ -195,11 +195,8 @@ class TimeDomain:
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
         half = np.pi * np.arange(2 * S) / S
-        F = 0
-        for order in range(3):
-            F = F + np.einsum("bnm,bsm->bsn", numeric.forcing[:, order], spectrum.samples(half, order))
         arrays = {
-            "F": np.transpose(np.asarray(F), (1, 2, 0)),  # (2S, n, B)
+            "F": np.transpose(spectrum.forcing_samples(numeric, half), (1, 2, 0)),  # (2S, n, B)
             "Minv": _batch_last(np.linalg.inv(numeric.M)),
             "C": _batch_last(numeric.C),
             "K": _batch_last(numeric.K),
