@@ -1,0 +1,300 @@
+"""The Output Frequency Response Function (OFRF).
+
+At one excitation point the output spectrum is a polynomial of the nonlinear
+parameters, ``F(jhω) = Σ_terms φ_term · θ^monomial`` (method.md §4).
+:class:`OFRF` holds such a polynomial — its terms, where it came from, and how
+trustworthy it is — and evaluates it, its gradient and its amplitude,
+vectorised over parameter arrays. :meth:`OFRF.analytic` builds it exactly
+from the GFRFs; the numerical fit (least squares over solver results) gives
+objects of the same class.
+
+Examples
+--------
+>>> from ofrf.model import sdof_nondimensional
+>>> from ofrf.excitation import Sine
+>>> m1 = sdof_nondimensional(xi=0.2, form="ab", a=0.002, b=-0.5)
+>>> ofrf = OFRF.analytic(m1, Sine(0.2, 1.0), params=["a", "b"], order=7)
+>>> [t.text(ofrf.params) for t in ofrf.terms if t.order == 3]
+['a', 'a*b', 'a*b^2', 'a*b^3']
+>>> str(ofrf.status)
+'converged'
+>>> bool(abs(ofrf(a=0.0, b=0.0) - ofrf.terms[0].coefficient) < 1e-15)
+True
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ModelError
+from ..status import Status
+from .convergence import SeriesConvergence, series_convergence
+from .polynomial import Monomial, monomial_latex, monomial_str, monomial_values
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..excitation.signals import Excitation
+    from ..model.system import PolynomialSystem
+
+__all__ = ["OFRF", "OFRFTerm"]
+
+
+@dataclass(frozen=True)
+class OFRFTerm:
+    """One term ``coefficient · θ^monomial`` of an OFRF.
+
+    Attributes
+    ----------
+    monomial
+        Exponents over the OFRF's ``params``.
+    coefficient
+        Complex coefficient (unit of the output).
+    order
+        Volterra order the term comes from (analytic OFRF); ``None`` for a
+        fitted term.
+    """
+
+    monomial: Monomial
+    coefficient: complex
+    order: int | None = None
+
+    def text(self, params: Sequence[str]) -> str:
+        """The monomial as text (``"a*b^2"``)."""
+        return monomial_str(self.monomial, params)
+
+
+def _format_complex(c: complex, digits: int) -> str:
+    return f"{c.real:.{digits}g}{c.imag:+.{digits}g}j"
+
+
+class OFRF:
+    """An output spectrum component as an explicit polynomial of parameters.
+
+    Parameters
+    ----------
+    params
+        Parameter names ``θ``.
+    terms
+        The terms.
+    output
+        Output name.
+    harmonic
+        Harmonic ``h`` of the fundamental the OFRF describes (1: the
+        fundamental, 0: the mean).
+    frequency
+        Fundamental angular frequency, rad/s.
+    source
+        ``"analytic"`` or ``"fit"``.
+    defaults
+        Values used for parameters not given to :meth:`__call__`.
+    status, message
+        Trustworthiness at ``defaults`` (series convergence for an analytic
+        OFRF, validation error for a fitted one).
+    convergence
+        Diagnostic at ``defaults`` (analytic).
+    info
+        Further details (order, tolerance, excitation).
+    """
+
+    def __init__(self, *, params: Sequence[str], terms: Sequence[OFRFTerm], output: str, harmonic: int,
+                 frequency: float, source: str, defaults: Mapping[str, float], status: Status, message: str,
+                 convergence: SeriesConvergence | None = None, info: Mapping[str, Any] | None = None) -> None:
+        self.params = tuple(params)
+        self.terms = tuple(terms)
+        self.output = output
+        self.harmonic = int(harmonic)
+        self.frequency = float(frequency)
+        self.source = source
+        self.defaults = {p: float(defaults[p]) for p in self.params}
+        self.status = status
+        self.message = message
+        self.convergence = convergence
+        self.info = dict(info or {})
+        exps = np.array([t.monomial for t in self.terms], dtype=np.int64)
+        self._exps = exps.reshape(len(self.terms), len(self.params))
+        self._coef = np.array([t.coefficient for t in self.terms], dtype=complex)
+        self._orders = np.array([t.order if t.order is not None else 0 for t in self.terms], dtype=np.int64)
+
+    # ------------------------------------------------------------------
+    @classmethod
+    def analytic(cls, system: PolynomialSystem, excitation: Excitation, *, params: Sequence[str] | None = None,
+                 order: int = 7, output: str | None = None, harmonic: int = 1, tol: float = 1e-6) -> OFRF:
+        """The OFRF from the Volterra series, exactly, to a truncation order.
+
+        Parameters
+        ----------
+        system
+            The model.
+        excitation
+            One excitation point (scalar amplitude and frequency).
+        params
+            Nonlinear parameters ``θ`` (default: every parameter of the
+            nonlinear terms).
+        order
+            Truncation order ``N`` of the Volterra series.
+        output
+            Output name (default: the model's first output).
+        harmonic
+            Harmonic of the fundamental (1 = fundamental, 0 = mean).
+        tol
+            Relative tolerance of the convergence check.
+
+        Returns
+        -------
+        OFRF
+            With ``status`` ``converged`` or ``diverging`` at the model's
+            parameter values (see :meth:`check` for other values).
+        """
+        from .spectrum import output_spectrum
+
+        if params is None:
+            params = system.nonlinear_parameters
+        if output is None:
+            if not system.outputs:
+                raise ModelError("the model has no outputs")
+            output = system.output_names[0]
+        spec = output_spectrum(system, excitation, order=order, outputs=[output], params=params, tol=tol)
+        if spec.size != 1:
+            raise ModelError(f"OFRF.analytic needs one excitation point, got {spec.size} (loop over the batch)")
+        terms = [OFRFTerm(m, c, n) for m, c, n in spec.polynomial(output, harmonic=harmonic)]
+        if not terms:
+            terms = [OFRFTerm((0,) * len(spec.params), 0j, 1)]
+        defaults = dict(zip(spec.params, spec.param_values[:, 0]))
+        obj = cls(params=spec.params, terms=terms, output=output, harmonic=harmonic,
+                  frequency=float(spec.frequency[0]), source="analytic", defaults=defaults,
+                  status=Status.CONVERGED, message="", info={"order": int(order), "tol": float(tol)})
+        conv = obj.check()
+        obj.convergence = conv
+        obj.status = conv.status[0]
+        obj.message = conv.message[0]
+        return obj
+
+    # ------------------------------------------------------------------
+    def _values(self, values: Mapping[str, Any]) -> list[np.ndarray]:
+        unknown = [k for k in values if k not in self.params]
+        if unknown:
+            raise ModelError(f"unknown OFRF parameter '{unknown[0]}' (params: {', '.join(self.params) or 'none'})")
+        out = []
+        for p in self.params:
+            v = values.get(p, self.defaults[p])
+            try:
+                a = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                raise ModelError(f"parameter {p}: expected numbers, got {v!r}") from None
+            if not np.all(np.isfinite(a)):
+                raise ModelError(f"parameter {p}: values must be finite")
+            out.append(a)
+        return list(np.broadcast_arrays(*out)) if out else []
+
+    def _monomials(self, vals: list[np.ndarray], exps: np.ndarray | None = None) -> np.ndarray:
+        exps = self._exps if exps is None else exps
+        mv = monomial_values(exps, vals)
+        return mv
+
+    def __call__(self, **values: Any) -> np.ndarray:
+        """Complex ``F(jhω)`` at parameter values (arrays broadcast; missing ones take :attr:`defaults`)."""
+        vals = self._values(values)
+        mv = self._monomials(vals)
+        return np.tensordot(self._coef, mv, axes=(0, 0))
+
+    def amplitude(self, **values: Any) -> np.ndarray:
+        """Amplitude of the harmonic, ``2|F|`` (``|F|`` for the mean)."""
+        return np.abs(self(**values)) * (1.0 if self.harmonic == 0 else 2.0)
+
+    def gradient(self, **values: Any) -> dict[str, np.ndarray]:
+        """``∂F/∂θ_i`` for every parameter (complex arrays, broadcast shape of the values)."""
+        vals = self._values(values)
+        out = {}
+        for i, p in enumerate(self.params):
+            e = self._exps[:, i]
+            d = self._exps.copy()
+            d[:, i] = np.maximum(e - 1, 0)
+            mv = self._monomials(vals, d)
+            out[p] = np.tensordot(self._coef * e, mv, axes=(0, 0))
+        return out
+
+    def by_order(self, **values: Any) -> np.ndarray:
+        """Contribution of each Volterra order, complex ``(*shape, N)`` (analytic OFRF)."""
+        vals = self._values(values)
+        mv = self._monomials(vals)
+        N = int(self._orders.max(initial=1))
+        out = np.zeros((N,) + mv.shape[1:], dtype=complex)
+        for n in range(1, N + 1):
+            sel = self._orders == n
+            if np.any(sel):
+                out[n - 1] = np.tensordot(self._coef[sel], mv[sel], axes=(0, 0))
+        return np.moveaxis(out, 0, -1)
+
+    def check(self, **values: Any) -> SeriesConvergence:
+        """Convergence of the truncated series at parameter values (flattened batch).
+
+        Raises
+        ------
+        ModelError
+            For a fitted OFRF (it has no orders).
+        """
+        if self.source != "analytic":
+            raise ModelError("check() needs an analytic OFRF; a fitted OFRF carries its validation error instead")
+        contrib = self.by_order(**values)
+        N = contrib.shape[-1]
+        flat = contrib.reshape(-1, N)
+        return series_convergence(np.abs(flat), np.abs(flat.sum(axis=1)), tol=float(self.info.get("tol", 1e-6)))
+
+    # ------------------------------------------------------------------
+    def combined(self) -> dict[Monomial, complex]:
+        """Monomial → coefficient with the orders summed (the polynomial itself)."""
+        out: dict[Monomial, complex] = {}
+        for t in self.terms:
+            out[t.monomial] = out.get(t.monomial, 0j) + t.coefficient
+        return out
+
+    def to_table(self, *, digits: int = 8) -> str:
+        """The terms as a Markdown table (order, monomial, coefficient)."""
+        lines = ["| order | monomial | Re φ | Im φ | abs φ |", "|---:|---|---:|---:|---:|"]
+        for t in self.terms:
+            c = complex(t.coefficient)
+            order = "" if t.order is None else str(t.order)
+            lines.append(f"| {order} | {t.text(self.params)} | {c.real:.{digits}g} | {c.imag:.{digits}g} | "
+                         f"{abs(c):.{digits}g} |")
+        return "\n".join(lines)
+
+    def to_latex(self, *, digits: int = 6) -> str:
+        r"""The polynomial in LaTeX, ``F(j\omega) = (…) + (…)\,\xi_{1} + …``."""
+        parts = []
+        for mono, c in self.combined().items():
+            coef = "(" + _format_complex(c, digits).replace("j", r"\,j") + ")"
+            m = monomial_latex(mono, self.params)
+            parts.append(coef if m == "1" else rf"{coef}\,{m}")
+        lhs = "F(j\\omega)" if self.harmonic == 1 else f"F(j{self.harmonic}\\omega)"
+        return f"{lhs} = " + (" + ".join(parts) if parts else "0")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description (terms with real and imaginary parts)."""
+        return {
+            "source": self.source,
+            "output": self.output,
+            "harmonic": self.harmonic,
+            "frequency_rad_s": self.frequency,
+            "params": list(self.params),
+            "defaults": self.defaults,
+            "status": str(self.status.value),
+            "message": self.message,
+            "info": self.info,
+            "terms": [
+                {"monomial": list(t.monomial), "text": t.text(self.params), "order": t.order,
+                 "re": float(complex(t.coefficient).real), "im": float(complex(t.coefficient).imag)}
+                for t in self.terms
+            ],
+        }
+
+    def to_json(self) -> str:
+        """:meth:`to_dict` as a JSON string."""
+        return json.dumps(self.to_dict(), indent=2)
+
+    def __repr__(self) -> str:
+        return (f"OFRF({self.source}, output={self.output!r}, harmonic={self.harmonic}, params={list(self.params)}, "
+                f"terms={len(self.terms)}, status={self.status.value})")

@@ -1,0 +1,294 @@
+"""Output spectrum of a polynomial system from its Volterra series.
+
+For an input ``u(t) = Σ_i |A_i| cos(ω_i t + ∠A_i)`` the output spectrum is
+(../shared/spec/method.md §3)
+
+    F(jω) = Σ_{n=1..N} 2^{-n} Σ_{ω_{k1}+…+ω_{kn} = ω} H_n(jω_{k1}, …, jω_{kn}) A(ω_{k1}) ⋯ A(ω_{kn}),
+
+``F(jω)`` the complex coefficient of ``e^{jωt}`` (two-sided, the convention of
+:class:`~ofrf.solve.result.SteadyState`; the amplitude of a harmonic is
+``2|F|``). The excitation's :class:`~ofrf.excitation.signals.InputSpectrum`
+gives the tones as harmonics ``k`` of a fundamental ``ω``; every output
+frequency is then a harmonic ``h ω``, ``h = 0 … N·K`` (the mean, harmonics and
+intermodulation products). A single tone uses two types ``±ω`` (the fast
+path); ``T`` tones use ``2T`` types.
+
+Examples
+--------
+>>> from ofrf.model import sdof_nondimensional
+>>> from ofrf.excitation import Sine
+>>> m1 = sdof_nondimensional(xi=0.2, xi1=0.002)
+>>> spec = output_spectrum(m1, Sine(0.2, 1.0), order=7, params=["xi1"])
+>>> str(spec.status[0])
+'converged'
+>>> spec.monomials("transmitted_force", harmonic=1, order=5)
+['xi1^2']
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ExcitationError, ModelError
+from ..model.system import PolynomialSystem
+from ..status import Status
+from .convergence import SeriesConvergence, series_convergence
+from .polynomial import Monomial, monomial_str, monomial_values
+from .probing import _COND_LIMIT, ProbeModel, StateSet, probe
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..excitation.signals import Excitation
+
+__all__ = ["MAX_ORDER", "OutputSpectrum", "output_spectrum"]
+
+MAX_ORDER = 40
+
+
+@dataclass(frozen=True, repr=False)
+class OutputSpectrum:
+    """Volterra-series output spectrum of ``B`` excitation points, orders 1…N.
+
+    Attributes
+    ----------
+    system, excitation
+        What was analysed.
+    order
+        Truncation order ``N``.
+    params
+        Nonlinear parameters kept symbolic.
+    frequency
+        Fundamental angular frequency, rad/s, ``(B,)``.
+    outputs
+        Output names analysed.
+    monomial_table
+        Output name → tuple of monomials (exponents over ``params``) of axis 1
+        of :attr:`coefficients`.
+    coefficients
+        Output name → complex array ``(N, k, B, H+1)``: order, monomial,
+        point, harmonic ``h = 0…H``.
+    param_values
+        Values of ``params`` at which :meth:`harmonics` evaluates, ``(P, B)``.
+    convergence
+        Output name → :class:`~ofrf.volterra.convergence.SeriesConvergence`
+        at ``param_values``.
+    status
+        Per point, the worst over the outputs (``converged``, ``diverging``,
+        ``ill-conditioned``), object array ``(B,)``.
+    message
+        One line per point.
+    """
+
+    system: PolynomialSystem
+    excitation: Any
+    order: int
+    params: tuple[str, ...]
+    frequency: np.ndarray
+    outputs: tuple[str, ...]
+    monomial_table: dict[str, tuple[Monomial, ...]]
+    coefficients: dict[str, np.ndarray]
+    param_values: np.ndarray
+    convergence: dict[str, SeriesConvergence]
+    status: np.ndarray
+    message: tuple[str, ...]
+
+    @property
+    def size(self) -> int:
+        """Number of points ``B``."""
+        return int(self.frequency.shape[0])
+
+    @property
+    def max_harmonic(self) -> int:
+        """Highest harmonic ``H`` of the fundamental present."""
+        return next(iter(self.coefficients.values())).shape[-1] - 1
+
+    def _name(self, output: str | None) -> str:
+        if output is None:
+            return self.outputs[0]
+        if output not in self.coefficients:
+            raise ModelError(f"output '{output}' was not analysed (outputs: {', '.join(self.outputs)})")
+        return output
+
+    def by_order(self, output: str | None = None) -> np.ndarray:
+        """Contribution of each order at :attr:`param_values`, complex ``(B, N, H+1)``."""
+        name = self._name(output)
+        monos = self.monomial_table[name]
+        exps = np.array(monos, dtype=np.int64).reshape(len(monos), len(self.params))
+        mv = np.broadcast_to(monomial_values(exps, list(self.param_values)).reshape(len(exps), -1),
+                             (len(exps), self.size))  # (k, B)
+        return np.einsum("nkbh,kb->bnh", self.coefficients[name], mv)
+
+    def harmonics(self, output: str | None = None) -> np.ndarray:
+        """Complex harmonics ``F(jhω)``, ``h = 0…H``, summed over orders, ``(B, H+1)``."""
+        return self.by_order(output).sum(axis=1)
+
+    def amplitude(self, output: str | None = None, harmonic: int = 1) -> np.ndarray:
+        """Amplitude of harmonic ``h`` (``2|F|``; the mean's magnitude for ``h = 0``), ``(B,)``."""
+        F = self.harmonics(output)[:, self._harmonic(harmonic)]
+        return np.abs(F) * (1.0 if harmonic == 0 else 2.0)
+
+    def mean(self, output: str | None = None) -> np.ndarray:
+        """Mean value (harmonic 0), real ``(B,)``."""
+        return self.harmonics(output)[:, 0].real
+
+    def _harmonic(self, harmonic: int) -> int:
+        h = int(harmonic)
+        if not 0 <= h <= self.max_harmonic:
+            raise ModelError(f"harmonic {harmonic} outside 0…{self.max_harmonic}")
+        return h
+
+    def polynomial(self, output: str | None = None, *, harmonic: int = 1, point: int = 0
+                   ) -> list[tuple[Monomial, complex, int]]:
+        """Terms ``(monomial, coefficient, order)`` of ``F(jhω)`` at one point, non-zero ones only."""
+        name = self._name(output)
+        h = self._harmonic(harmonic)
+        C = self.coefficients[name][:, :, point, h]
+        out = []
+        for n in range(C.shape[0]):
+            for k, mono in enumerate(self.monomial_table[name]):
+                if C[n, k] != 0:
+                    out.append((mono, complex(C[n, k]), n + 1))
+        return out
+
+    def monomials(self, output: str | None = None, *, harmonic: int = 1, order: int | None = None) -> list[str]:
+        """Monomials (as text) with a non-zero coefficient at ``harmonic`` (at one ``order`` or any)."""
+        terms = self.polynomial(output, harmonic=harmonic)
+        seen: list[str] = []
+        for mono, _, n in terms:
+            s = monomial_str(mono, self.params)
+            if (order is None or n == order) and s not in seen:
+                seen.append(s)
+        return seen
+
+    def __repr__(self) -> str:
+        counts = {s.value: int(np.sum(self.status == s)) for s in Status if np.any(self.status == s)}
+        return (f"OutputSpectrum(order={self.order}, points={self.size}, outputs={list(self.outputs)}, "
+                f"params={list(self.params)}, status={counts})")
+
+
+def _types(U: np.ndarray, omega: np.ndarray, input_index: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Types (signed harmonic, per-point frequency, formal amplitude) of the excited input."""
+    others = np.delete(U, input_index, axis=1)
+    if np.any(others != 0):
+        raise ExcitationError("Volterra analysis needs one excited input; the excitation drives several")
+    Ui = U[:, input_index, :]
+    active = [k for k in range(Ui.shape[1]) if np.any(Ui[:, k] != 0)]
+    if not active:
+        raise ExcitationError("the excitation is zero: nothing to analyse")
+    harm, eps = [], []
+    for k in active:
+        if k == 0:
+            harm.append(0)
+            eps.append(Ui[:, 0])
+        else:
+            harm += [k, -k]
+            eps += [Ui[:, k], np.conj(Ui[:, k])]
+    harm_a = np.array(harm, dtype=np.int64)
+    return harm_a, omega[:, None] * harm_a[None, :], np.array(eps).T  # (r,), (B, r), (B, r)
+
+
+def output_spectrum(
+    system: PolynomialSystem,
+    excitation: Excitation,
+    *,
+    order: int,
+    outputs: Sequence[str] | None = None,
+    params: Sequence[str] = (),
+    values: Mapping[str, Any] | None = None,
+    tol: float = 1e-6,
+) -> OutputSpectrum:
+    """Output spectrum to Volterra order ``N``, with exact parameter dependence.
+
+    Parameters
+    ----------
+    system
+        The model.
+    excitation
+        A periodic excitation of one input (:class:`~ofrf.excitation.Sine`,
+        :class:`~ofrf.excitation.BaseSine`, :class:`~ofrf.excitation.Multitone`);
+        batch fields give ``B`` points.
+    order
+        Truncation order ``N`` (1 … 40).
+    outputs
+        Outputs to analyse (default: all).
+    params
+        Nonlinear parameters kept symbolic (their current or ``values``
+        values are used for :meth:`OutputSpectrum.harmonics` and the
+        convergence check).
+    values
+        Parameter values for the batch (name → scalar or ``(B,)``).
+    tol
+        Relative tolerance of the convergence check.
+
+    Returns
+    -------
+    OutputSpectrum
+    """
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_ORDER:
+        raise ModelError(f"order must be an integer in 1…{MAX_ORDER}, got {order!r}")
+    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
+        raise ModelError(f"tol must be in (0, 1), got {tol!r}")
+    order = int(order)
+    names = tuple(outputs) if outputs is not None else system.output_names
+    if not names:
+        raise ModelError("the model has no outputs")
+    for name in names:
+        system.output(name)
+    excitation.check(system)
+    model = ProbeModel(system, params=params, input=excitation.input, values=values)
+    spectrum = excitation.spectrum(model.numeric)
+    B = spectrum.size
+    harm, type_freqs, eps = _types(spectrum.U, spectrum.omega, model.input_index)
+    states = StateSet(len(harm), order)
+    res = probe(model, type_freqs, states)
+    H = order * spectrum.max_harmonic
+    P = len(model.params)
+    pvals = np.broadcast_to(model.param_values, (P, B)).copy()
+
+    coefficients: dict[str, np.ndarray] = {}
+    table: dict[str, tuple[Monomial, ...]] = {}
+    convergence: dict[str, SeriesConvergence] = {}
+    for name in names:
+        per_order = res.output(name)
+        ids = tuple(sorted(set().union(*[set(v[0]) for v in per_order.values()]))) or (0,)
+        C = np.zeros((order, len(ids), B, H + 1), dtype=complex)
+        for m, (oids, vals) in per_order.items():
+            counts = states.by_order[m]
+            h = counts @ harm
+            keep = (h >= 0) & (h <= H)
+            weight = np.prod(eps[None, :, :] ** counts[:, None, :], axis=2)  # (ns, B)
+            contrib = model.basis.embed(oids, vals, ids, axis=1) * weight[:, None, :]  # (ns, k, B)
+            for hv in np.unique(h[keep]):
+                C[m - 1, :, :, hv] = contrib[h == hv].sum(axis=0)
+        coefficients[name] = C
+        table[name] = tuple(model.basis.monomial(i) for i in ids)
+    partial = OutputSpectrum(system, excitation, order, model.params, spectrum.omega.copy(), names, table,
+                             coefficients, pvals, {}, np.array([]), ())
+    worst = np.empty(B, dtype=object)
+    worst.fill(Status.CONVERGED)
+    msgs = [""] * B
+    for name in names:
+        Fo = partial.by_order(name)  # (B, N, H+1)
+        w = np.where(np.arange(H + 1) == 0, 1.0, 2.0)
+        mags = np.sqrt(np.sum(w * np.abs(Fo) ** 2, axis=2))
+        total = np.sqrt(np.sum(w * np.abs(Fo.sum(axis=1)) ** 2, axis=1))
+        conv = series_convergence(mags, total, tol=tol)
+        convergence[name] = conv
+        for b in range(B):
+            if conv.status[b] != Status.CONVERGED and worst[b] == Status.CONVERGED:
+                worst[b] = conv.status[b]
+                msgs[b] = f"{name}: {conv.message[b]}"
+    bad = ~(res.condition < _COND_LIMIT)
+    for b in np.flatnonzero(bad):
+        worst[b] = Status.ILL_CONDITIONED
+        msgs[b] = (f"L(jΩ) numerically singular at a combination frequency (condition {res.condition[b]:.3g}): "
+                   "undamped resonance or zero static stiffness")
+    for b in range(B):
+        if not msgs[b]:
+            msgs[b] = convergence[names[0]].message[b]
+    return OutputSpectrum(system, excitation, order, model.params, spectrum.omega.copy(), names, table,
+                          coefficients, pvals, convergence, worst, tuple(msgs))
+
