@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 
+from . import volterra as _volterra  # noqa: F401  (registers the gfrf and ofrf commands)
 from .app import app
 
 __all__ = ["app", "main"]

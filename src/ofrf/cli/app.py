@@ -1,4 +1,4 @@
-"""The typer application: commands ``response``, ``sweep`` and ``demo``."""
+"""The typer application and the commands ``response``, ``sweep`` and ``demo`` (others register from their modules)."""
 
 from __future__ import annotations
 

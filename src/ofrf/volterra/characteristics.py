@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ModelError
 from ..model.system import PolynomialSystem
 from .polynomial import Monomial, monomial_str
-from .probing import ProbeModel, StateSet, probe
+from .probing import ProbeModel, probe, state_set
 
 __all__ = ["ParametricCharacteristics", "parametric_characteristics"]
 
@@ -106,7 +106,7 @@ def parametric_characteristics(system: PolynomialSystem, *, order: int, params: 
     system.output(output)
     model = ProbeModel(system, params=params, input=input)
     # the sets are structural: any frequency gives the same ones
-    res = probe(model, np.array([[1.0, -1.0]]), StateSet(2, int(order)))
+    res = probe(model, np.array([[1.0, -1.0]]), state_set(2, int(order)))
     per_order = res.output(output)
     by_order: dict[int, tuple[Monomial, ...]] = {}
     for n in range(1, int(order) + 1):

@@ -35,7 +35,7 @@ from ..errors import ModelError
 from ..model.system import PolynomialSystem
 from ..status import Status
 from .polynomial import Monomial, monomial_str, monomial_values
-from .probing import _COND_LIMIT, ProbeModel, StateSet, probe
+from .probing import _COND_LIMIT, ProbeModel, all_subsets, probe
 
 __all__ = ["GFRF", "gfrf"]
 
@@ -170,7 +170,7 @@ def gfrf(
         output = system.output_names[0]
     system.output(output)
     model = ProbeModel(system, params=params, input=input, values=values)
-    res = probe(model, w, StateSet(n, n, [1] * n))
+    res = probe(model, w, all_subsets(n))
     out = res.output(output)
     B = w.shape[0]
     if n in out:

@@ -47,7 +47,7 @@ of parameter monomials (pairs of monomials per product).
 
 from __future__ import annotations
 
-import math
+import functools
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -443,15 +443,13 @@ def probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) -> 
     return ProbeResult(model, states, W_freq, dofs, term_out, cond)
 
 
-def multinomial(counts: Sequence[int]) -> int:
-    """``|c|! / Π c_i!``."""
-    out = math.factorial(int(sum(counts)))
-    for c in counts:
-        out //= math.factorial(int(c))
-    return out
+@functools.lru_cache(maxsize=64)
+def state_set(n_types: int, order: int, caps: tuple[int, ...] | None = None) -> StateSet:
+    """A shared :class:`StateSet` (its split tables are built once per process and reused)."""
+    return StateSet(n_types, order, caps)
 
 
 def all_subsets(n: int) -> StateSet:
     """States for a GFRF at a tuple of ``n`` frequencies: the subsets of the tuple."""
-    return StateSet(n, n, [1] * n)
+    return state_set(n, n, (1,) * n)
 

@@ -38,7 +38,7 @@ from ..model.system import PolynomialSystem
 from ..status import Status
 from .convergence import SeriesConvergence, series_convergence
 from .polynomial import Monomial, monomial_str, monomial_values
-from .probing import _COND_LIMIT, ProbeModel, StateSet, probe
+from .probing import _COND_LIMIT, ProbeModel, probe, state_set
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
@@ -142,15 +142,20 @@ class OutputSpectrum:
 
     def polynomial(self, output: str | None = None, *, harmonic: int = 1, point: int = 0
                    ) -> list[tuple[Monomial, complex, int]]:
-        """Terms ``(monomial, coefficient, order)`` of ``F(jhω)`` at one point, non-zero ones only."""
+        """Terms ``(monomial, coefficient, order)`` of ``F(jhω)`` at one point, non-zero ones only.
+
+        Sorted by order, then by total degree of the monomial.
+        """
         name = self._name(output)
         h = self._harmonic(harmonic)
         C = self.coefficients[name][:, :, point, h]
         out = []
+        monos = self.monomial_table[name]
+        ranked = sorted(range(len(monos)), key=lambda k: (sum(monos[k]), tuple(-e for e in monos[k])))
         for n in range(C.shape[0]):
-            for k, mono in enumerate(self.monomial_table[name]):
+            for k in ranked:
                 if C[n, k] != 0:
-                    out.append((mono, complex(C[n, k]), n + 1))
+                    out.append((monos[k], complex(C[n, k]), n + 1))
         return out
 
     def monomials(self, output: str | None = None, *, harmonic: int = 1, order: int | None = None) -> list[str]:
@@ -242,7 +247,7 @@ def output_spectrum(
     spectrum = excitation.spectrum(model.numeric)
     B = spectrum.size
     harm, type_freqs, eps = _types(spectrum.U, spectrum.omega, model.input_index)
-    states = StateSet(len(harm), order)
+    states = state_set(len(harm), order)
     res = probe(model, type_freqs, states)
     H = order * spectrum.max_harmonic
     P = len(model.params)

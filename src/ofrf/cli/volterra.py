@@ -1,0 +1,190 @@
+"""Commands ``ofrf gfrf`` and ``ofrf ofrf`` (Volterra-series analysis)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Annotated, Any, Optional
+
+import typer
+
+from .app import (
+    AmpOpt,
+    ConvOpt,
+    FreqOpt,
+    JsonOpt,
+    ModelArg,
+    SetOpt,
+    _check_choice,
+    app,
+    load_problem,
+    parse_assignments,
+)
+
+__all__ = ["gfrf_command", "ofrf_command"]
+
+
+def _float_list(text: str, what: str) -> list[float]:
+    from ..errors import OfrfError
+
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise OfrfError(f"{what}: expected comma-separated numbers, got {text!r}")
+    out = []
+    for t in items:
+        try:
+            v = float(t)
+        except ValueError:
+            raise OfrfError(f"{what}: {t!r} is not a number") from None
+        if not math.isfinite(v):
+            raise OfrfError(f"{what}: {t!r} is not finite")
+        out.append(v)
+    return out
+
+
+def _name_list(text: str | None) -> list[str] | None:
+    if text is None:
+        return None
+    return [t.strip() for t in text.split(",") if t.strip()]
+
+
+def _complex_json(z: complex) -> dict[str, float]:
+    z = complex(z)
+    return {"re": z.real, "im": z.imag, "abs": abs(z), "phase_rad": math.atan2(z.imag, z.real)}
+
+
+OutputOpt = Annotated[Optional[str], typer.Option("--output", help="Output (default: the model's first).")]
+ParamsOpt = Annotated[
+    Optional[str], typer.Option("--params", help="Nonlinear parameters kept symbolic, comma-separated (e.g. a,b).")
+]
+
+
+@app.command("gfrf")
+def gfrf_command(
+    model: ModelArg,
+    at: Annotated[str, typer.Option("--at", help="Frequencies ω1,…,ωn in rad/s (signed); n is the order.")],
+    order: Annotated[
+        Optional[int], typer.Option("--order", help="Order n (must equal the number of --at values).")
+    ] = None,
+    output: OutputOpt = None,
+    params: ParamsOpt = None,
+    set_: SetOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Symmetrised GFRF H_n(jω1,…,jωn) of one output, with its polynomial in --params."""
+    from ..errors import OfrfError
+    from ..model.io import load_model
+    from ..volterra import gfrf
+
+    freqs = _float_list(at, "--at")
+    if order is not None and order != len(freqs):
+        raise OfrfError(f"--order {order} needs {order} frequencies in --at, got {len(freqs)} ({at})")
+    system, _ = load_model(model)
+    values = parse_assignments(set_)
+    if values:
+        system = system.with_values(**values)
+    res = gfrf(system, freqs, output=output, params=_name_list(params) or ())
+    value = complex(res.value[0])
+    terms = [{"monomial": m, "coefficient": _complex_json(c[0])}
+             for m, c in zip(res.monomials(), res.polynomial.values())]
+    data: dict[str, Any] = {
+        "model": system.name or model.name,
+        "output": res.output,
+        "input": res.input,
+        "order": res.order,
+        "frequencies_rad_s": freqs,
+        "value": _complex_json(value),
+        "params": list(res.params),
+        "terms": terms if res.params else [],
+        "status": str(res.status[0].value),
+        "message": res.message[0],
+    }
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        from rich.console import Console
+        from rich.table import Table
+
+        con = Console()
+        args = ", ".join(f"j{w:g}" for w in freqs)
+        con.print(f"[bold]{data['model']}[/bold] — H{res.order}({args}) of {res.output} (input {res.input})")
+        con.print(f"value {value.real:.10g} {value.imag:+.10g}j   |H| = {abs(value):.10g}   "
+                  f"phase {math.degrees(math.atan2(value.imag, value.real)):.4f}°")
+        con.print(f"status: {data['status']} — {data['message']}")
+        if res.params:
+            title = f"H{res.order} as a polynomial of {', '.join(res.params)}"
+            table = Table("monomial", "Re", "Im", "abs", title=title)
+            for t in terms:
+                c = t["coefficient"]
+                table.add_row(t["monomial"], f"{c['re']:.10g}", f"{c['im']:.10g}", f"{c['abs']:.10g}")
+            con.print(table)
+    raise typer.Exit(0 if data["status"] == "converged" else 1)
+
+
+@app.command("ofrf")
+def ofrf_command(
+    model: ModelArg,
+    analytic: Annotated[
+        bool, typer.Option("--analytic", help="Build the OFRF from the GFRFs (Volterra series).")
+    ] = False,
+    order: Annotated[int, typer.Option("--order", help="Truncation order of the Volterra series.")] = 7,
+    params: ParamsOpt = None,
+    output: OutputOpt = None,
+    harmonic: Annotated[
+        int, typer.Option("--harmonic", help="Harmonic of the fundamental (1 = fundamental, 0 = mean).")
+    ] = 1,
+    tol: Annotated[float, typer.Option("--tol", help="Relative tolerance of the convergence check.")] = 1e-6,
+    set_: SetOpt = None,
+    amplitude: AmpOpt = None,
+    frequency: FreqOpt = None,
+    convention: ConvOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Output spectrum as an explicit polynomial of the nonlinear parameters, with a convergence report."""
+    from ..errors import OfrfError
+    from ..volterra import OFRF
+
+    _check_choice(convention, ("physical", "thesis"), "--convention")
+    if not analytic:
+        raise OfrfError("give --analytic (the OFRF from the Volterra series); the fitted OFRF is not available yet")
+    system, exc = load_problem(model, set_, amplitude, frequency, convention)
+    o = OFRF.analytic(system, exc, params=_name_list(params), order=order, output=output, harmonic=harmonic,
+                      tol=tol)
+    value = complex(o())
+    conv = o.convergence.summary(0) if o.convergence is not None else {}
+    data = o.to_dict()
+    data.update({"model": system.name or Path(model).name, "value": _complex_json(value),
+                 "amplitude": float(o.amplitude()), "unit": system.output(o.output).unit,
+                 "convergence": conv})
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        _print_ofrf(o, data)
+    raise typer.Exit(0 if data["status"] == "converged" else 1)
+
+
+def _print_ofrf(o: Any, data: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    unit = f" {data['unit']}" if data["unit"] else ""
+    colour = "green" if data["status"] == "converged" else "red"
+    con.print(f"[bold]{data['model']}[/bold] — analytic OFRF of {o.output}, harmonic {o.harmonic} at "
+              f"ω = {o.frequency:g} rad/s, order {o.info['order']}, params {', '.join(o.params) or 'none'}")
+    con.print(f"status: [{colour}]{data['status']}[/{colour}] — {data['message']}")
+    v = data["value"]
+    con.print(f"at the model's values: F = {v['re']:.10g} {v['im']:+.10g}j, amplitude {data['amplitude']:.10g}{unit}")
+    conv = data["convergence"]
+    if conv:
+        mags = ", ".join(f"{i + 1}: {m:.3g}" for i, m in enumerate(conv["order_magnitudes"]) if m > 0)
+        con.print(f"per-order |contribution|: {mags}")
+        con.print(f"rate per order {conv['rate_per_order']:.3g}; converges up to about ×"
+                  f"{conv['amplitude_limit_factor']:.3g} the input amplitude; truncation error "
+                  f"{conv['truncation_error']:.3g}")
+    table = Table("order", "monomial", "Re φ", "Im φ", "|φ|", title="terms")
+    for t in o.terms:
+        c = complex(t.coefficient)
+        table.add_row(str(t.order), t.text(o.params), f"{c.real:.8g}", f"{c.imag:.8g}", f"{abs(c):.8g}")
+    con.print(table)

@@ -1,0 +1,66 @@
+"""``ofrf gfrf`` and ``ofrf ofrf``: results equal the library's, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from ofrf.excitation import BaseSine
+from ofrf.model import quarter_car_1dof
+from ofrf.volterra import OFRF, gfrf
+
+from .test_cli import M1, M2, run
+
+
+def test_gfrf_json_matches_library(monkeypatch, capsys):
+    code, out, _ = run(monkeypatch, capsys, "gfrf", M2, "--order", "3", "--at", "7.6,7.6,-7.6", "--params", "a,b",
+                       "--json")
+    assert code == 0
+    data = json.loads(out)
+    want = gfrf(quarter_car_1dof(a=1882.0, b=1641.0), [7.6, 7.6, -7.6], params=["a", "b"])
+    assert data["value"]["re"] == pytest.approx(want.value[0].real, rel=1e-12)
+    assert data["value"]["im"] == pytest.approx(want.value[0].imag, rel=1e-12)
+    assert [t["monomial"] for t in data["terms"]] == want.monomials()
+    assert data["status"] == "converged" and data["order"] == 3
+
+
+def test_gfrf_table_and_set(monkeypatch, capsys):
+    code, out, _ = run(monkeypatch, capsys, "gfrf", M2, "--at", "5,-3", "--set", "a=100", "--output", "damper_force")
+    assert code == 0 and "H2(j5, j-3) of damper_force" in out
+
+
+def test_ofrf_json_and_convergence(monkeypatch, capsys):
+    code, out, _ = run(monkeypatch, capsys, "ofrf", M2, "--analytic", "--order", "11", "--params", "a,b",
+                       "--amplitude", "0.002", "--json")
+    assert code == 0
+    data = json.loads(out)
+    lib = OFRF.analytic(quarter_car_1dof(a=1882.0, b=1641.0), BaseSine(0.002, 7.6), params=["a", "b"], order=11)
+    assert data["amplitude"] == pytest.approx(float(lib.amplitude()), rel=1e-12)
+    assert data["status"] == "converged" and data["convergence"]["truncation_error"] < 1e-6
+    assert len(data["terms"]) == len(lib.terms)
+
+
+def test_ofrf_diverging_series_exits_1_with_report(monkeypatch, capsys):
+    code, out, _ = run(monkeypatch, capsys, "ofrf", M2, "--analytic", "--order", "9", "--params", "a,b")
+    assert code == 1
+    assert "diverging" in out and "per-order" in out and "terms" in out
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["gfrf", M2, "--order", "5", "--at", "7.6,7.6,-7.6"], "--order 5 needs 5 frequencies"),
+        (["gfrf", M2, "--at", "7.6,x"], "--at: 'x' is not a number"),
+        (["gfrf", M2, "--at", "7.6", "--params", "k"], "parameter 'k' occurs in"),
+        (["gfrf", M2, "--at", "7.6", "--output", "nope"], "unknown output"),
+        (["ofrf", M2, "--order", "5"], "give --analytic"),
+        (["ofrf", M2, "--analytic", "--order", "0"], "order must be an integer"),
+        (["ofrf", M1, "--analytic", "--params", "zz"], "unknown parameter 'zz'"),
+        (["ofrf", M1, "--analytic", "--harmonic", "9", "--order", "3"], "harmonic 9 outside"),
+    ],
+)
+def test_bad_input_one_line_errors(monkeypatch, capsys, args, message):
+    code, _, err = run(monkeypatch, capsys, *args)
+    assert code == 2
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
