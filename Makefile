@@ -29,6 +29,7 @@ test-slow: $(VENV)/.installed-test
 
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/steady_state.py
+	$(BIN)/python benchmarks/volterra.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -31,15 +31,20 @@ import numpy as np
 M, K, C, YB, W = 290.0, 16812.0, 937.2, 0.05, 7.6
 
 
-def baseline_point(a: float, b: float, rtol: float, periods: int, samples: int = 64) -> float:
-    """The loop body a user would write: integrate from rest, project the last period."""
+def baseline_point(a: float, b: float, rtol: float, periods: int, samples: int = 64, *, yb: float = YB,
+                   w: float = W) -> float:
+    """The loop body a user would write: integrate from rest, project the last period.
+
+    Returns the amplitude of the fundamental of the transmitted force (N) for
+    the base input ``yb sin(w t)``.
+    """
     from scipy.integrate import solve_ivp
 
-    T = 2 * np.pi / W
+    T = 2 * np.pi / w
 
     def rhs(t, y):
         x, v = y
-        return [v, (M * YB * W * W * np.sin(W * t) - K * x - C * v - a * v * v - b * v**3) / M]
+        return [v, (M * yb * w * w * np.sin(w * t) - K * x - C * v - a * v * v - b * v**3) / M]
 
     t_eval = (periods - 1) * T + T * np.arange(samples) / samples
     sol = solve_ivp(rhs, (0.0, periods * T), [0.0, 0.0], method="RK45", rtol=rtol, atol=rtol * 1e-3,

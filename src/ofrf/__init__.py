@@ -33,6 +33,10 @@ _EXPORTS = {
     "HarmonicBalance": "ofrf.solve",
     "TimeDomain": "ofrf.solve",
     "sweep": "ofrf.solve.sweep",
+    "gfrf": "ofrf.volterra",
+    "output_spectrum": "ofrf.volterra",
+    "parametric_characteristics": "ofrf.volterra",
+    "OFRF": "ofrf.volterra",
 }
 
 __all__ = ["__version__", *_EXPORTS]

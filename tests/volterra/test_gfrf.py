@@ -75,8 +75,20 @@ def _linear_tf(system, output, w):
     return y + num.out_u[0, o, 0, 0] + s * num.out_u[0, o, 1, 0] + s**2 * num.out_u[0, o, 2, 0]
 
 
-@pytest.mark.parametrize("system", [sdof_nondimensional(xi=0.3), quarter_car_1dof(a=1882, b=1641), two_dof_system()],
-                         ids=["M1", "M2", "2dof"])
+def _two_dof_with_tyre_damping():
+    import dataclasses
+
+    from ofrf.model import Parameter as P
+
+    two = two_dof_system()
+    road = Input("zr", kind="displacement", forcing={"zu": "kt"}, forcing_rate={"zu": "ct"})
+    return dataclasses.replace(two, inputs=(road,), parameters=two.parameters + (P("ct", 150.0),),
+                               damping=[["cs", "-cs"], ["-cs", "cs + ct"]])
+
+
+@pytest.mark.parametrize("system", [sdof_nondimensional(xi=0.3), quarter_car_1dof(a=1882, b=1641), two_dof_system(),
+                                    _two_dof_with_tyre_damping()],
+                         ids=["M1", "M2", "2dof", "2dof-tyre-damping"])
 def test_h1_is_the_linear_transfer_function_of_every_output(system):
     w = np.array([0.3, 1.0, 7.6, 25.0, -4.0])
     for out in system.output_names:

@@ -111,61 +111,58 @@ def series_convergence(magnitudes: np.ndarray, total: np.ndarray, *, tol: float 
     a = np.asarray(magnitudes, dtype=float)
     total = np.asarray(total, dtype=float)
     B, N = a.shape
-    rate = np.zeros(B)
-    limit = np.full(B, np.inf)
-    err = np.zeros(B)
-    needed = np.zeros(B, dtype=np.int64)
+    cols = np.arange(N)
+    scale = np.maximum(total, a.max(axis=1, initial=0.0))
+    nz = (a > 1e-300) & (a > 1e-15 * scale[:, None])
+    count = nz.sum(axis=1)
+    i2 = np.where(nz, cols, -1).max(axis=1, initial=-1)  # index of the last non-zero order (order i2 + 1)
+    same = (i2 >= 2) & nz[np.arange(B), np.maximum(i2 - 2, 0)]
+    prev = np.where(nz & (cols < i2[:, None]), cols, -1).max(axis=1, initial=-1)
+    i1 = np.where(same, i2 - 2, prev)
+    ok = (count >= 2) & (i1 >= 0)
+    j1, j2 = np.maximum(i1, 0), np.maximum(i2, 0)
+    step = np.where(ok, j2 - j1, 1)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        rho = np.where(ok, (a[np.arange(B), j2] / a[np.arange(B), j1]) ** (1.0 / step), 0.0)
+        q = rho**step
+        cs = np.cumsum(a, axis=1)
+        window = cs[np.arange(B), j2] - cs[np.arange(B), j1]  # orders i1+2 … i2+1 (the last `step` orders)
+        tail = np.where(ok & (q < 1), window * q / (1.0 - q), np.inf)
+        err = np.where(ok, tail / np.maximum(total, 1e-300), 0.0)
+        limit = np.where(ok & (rho > 0), 1.0 / rho, np.inf)
+        steps = np.ceil(np.log(tol * (1.0 - q) * np.maximum(total, 1e-300) / window) / np.log(q))
     status = np.empty(B, dtype=object)
     status.fill(Status.CONVERGED)
+    needed = np.ones(B, dtype=np.int64)
+    rate = np.where(ok, rho, 0.0)
     messages = []
-    orders = np.arange(1, N + 1)
     for b in range(B):
-        row = a[b]
-        scale = max(float(total[b]), float(row.max(initial=0.0)))
-        nz = np.flatnonzero(row > 1e-300) if scale == 0 else np.flatnonzero(row > 1e-15 * scale)
-        if scale == 0 or nz.size == 0:
-            needed[b] = 1
+        n1, n2 = int(i1[b]) + 1, int(i2[b]) + 1
+        if scale[b] == 0 or count[b] == 0:
             messages.append("zero response")
-            continue
-        if nz.size == 1:
-            if orders[nz[0]] == 1:
-                needed[b] = 1
-                messages.append("linear response: the first order is exact")
-                continue
+        elif count[b] == 1 and n2 == 1:
+            messages.append("linear response: the first order is exact")
+        elif count[b] == 1:
             status[b] = Status.DIVERGING
             rate[b], limit[b], err[b], needed[b] = np.nan, np.nan, np.inf, -1
-            messages.append(f"only order {orders[nz[0]]} contributes up to order {N}: convergence cannot be judged; "
+            messages.append(f"only order {n2} contributes up to order {N}: convergence cannot be judged; "
                             "raise the order")
-            continue
-        n2 = orders[nz[-1]]
-        same_parity = np.flatnonzero(orders[nz] == n2 - 2)
-        n1 = n2 - 2 if same_parity.size else orders[nz[-2]]
-        step = n2 - n1
-        rho = (row[n2 - 1] / row[n1 - 1]) ** (1.0 / step)
-        rate[b] = rho
-        limit[b] = 1.0 / rho if rho > 0 else np.inf
-        q = rho**step
-        if q >= 1.0:
+        elif q[b] >= 1.0:
             status[b] = Status.DIVERGING
             err[b], needed[b] = np.inf, -1
             messages.append(
-                f"series diverges: contributions grow by ×{rho:.3g} per order (orders {n1} → {n2}); the input "
-                f"would have to shrink by about ×{rho:.3g} for the Volterra series to converge"
+                f"series diverges: contributions grow by ×{rho[b]:.3g} per order (orders {n1} → {n2}); the input "
+                f"would have to shrink by about ×{rho[b]:.3g} for the Volterra series to converge"
             )
-            continue
-        window = float(row[n1:n2].sum())  # the last `step` orders, n1+1 … n2
-        tail = window * q / (1.0 - q)
-        err[b] = tail / max(float(total[b]), 1e-300)
-        if err[b] <= tol:
+        elif err[b] <= tol:
             needed[b] = n2
-            messages.append(f"converged: estimated truncation error {err[b]:.2g} (rate {rho:.3g} per order; "
+            messages.append(f"converged: estimated truncation error {err[b]:.2g} (rate {rho[b]:.3g} per order; "
                             f"converges up to about ×{limit[b]:.3g} the input amplitude)")
         else:
-            steps = int(np.ceil(np.log(tol * (1.0 - q) * max(float(total[b]), 1e-300) / window) / np.log(q)))
-            needed[b] = n2 + step * max(steps - 1, 1)
+            needed[b] = n2 + int(step[b]) * max(int(steps[b]) - 1, 1)
             status[b] = Status.DIVERGING
             messages.append(
                 f"partial sums not settled at order {N}: estimated truncation error {err[b]:.2g} > {tol:g} "
-                f"(rate {rho:.3g} per order); about order {needed[b]} would be needed"
+                f"(rate {rho[b]:.3g} per order); about order {needed[b]} would be needed"
             )
     return SeriesConvergence(a, rate, limit, err, needed, status, tuple(messages), float(tol))
