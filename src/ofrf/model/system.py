@@ -545,8 +545,12 @@ class PolynomialSystem:
         self.check_parameter_names([name])
         return self.parameters[self._param_index[name]]
 
-    def output(self, name: str) -> Output:
-        """The output called ``name``."""
+    def output(self, name: str | None = None) -> Output:
+        """The output called ``name`` (default: the first output)."""
+        if name is None:
+            if not self.outputs:
+                raise ModelError("the model has no outputs")
+            return self.outputs[0]
         for o in self.outputs:
             if o.name == name:
                 return o

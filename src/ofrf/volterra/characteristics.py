@@ -99,11 +99,7 @@ def parametric_characteristics(system: PolynomialSystem, *, order: int, params: 
     if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
         raise ModelError(f"order must be a positive integer, got {order!r}")
     params = tuple(system.nonlinear_parameters if params is None else params)
-    if output is None:
-        if not system.outputs:
-            raise ModelError("the model has no outputs")
-        output = system.output_names[0]
-    system.output(output)
+    output = system.output(output).name
     model = ProbeModel(system, params=params, input=input)
     # the sets are structural: any frequency gives the same ones
     res = probe(model, np.array([[1.0, -1.0]]), state_set(2, int(order)))

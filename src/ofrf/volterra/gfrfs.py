@@ -164,11 +164,7 @@ def gfrf(
     n = w.shape[1]
     if n > 12:
         raise ModelError(f"order {n}: GFRFs at general tuples are limited to order 12 (cost grows like 3^n)")
-    if output is None:
-        if not system.outputs:
-            raise ModelError("the model has no outputs")
-        output = system.output_names[0]
-    system.output(output)
+    output = system.output(output).name
     model = ProbeModel(system, params=params, input=input, values=values)
     res = probe(model, w, all_subsets(n))
     out = res.output(output)

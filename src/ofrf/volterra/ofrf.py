@@ -54,13 +54,17 @@ class OFRFTerm:
     coefficient
         Complex coefficient (unit of the output).
     order
-        Volterra order the term comes from (analytic OFRF); ``None`` for a
-        fitted term.
+        Volterra order the term comes from (analytic OFRF; for a fitted
+        term built on the parametric characteristics, the lowest order the
+        monomial appears at), else ``None``.
+    piece
+        Index of the piece of a piecewise OFRF, else ``None``.
     """
 
     monomial: Monomial
     coefficient: complex
     order: int | None = None
+    piece: int | None = None
 
     def text(self, params: Sequence[str]) -> str:
         """The monomial as text (``"a*b^2"``)."""
@@ -98,11 +102,18 @@ class OFRF:
         Diagnostic at ``defaults`` (analytic).
     info
         Further details (order, tolerance, excitation).
+    domain
+        Parameter → ``(lo, hi)`` where the polynomial is valid (a fitted
+        OFRF); evaluating outside raises :class:`~ofrf.errors.ModelError`.
+    validation
+        Error statistics of a fitted OFRF
+        (:class:`~ofrf.ofrf_fit.fit.FitValidation`).
     """
 
     def __init__(self, *, params: Sequence[str], terms: Sequence[OFRFTerm], output: str, harmonic: int,
                  frequency: float, source: str, defaults: Mapping[str, float], status: Status, message: str,
-                 convergence: SeriesConvergence | None = None, info: Mapping[str, Any] | None = None) -> None:
+                 convergence: SeriesConvergence | None = None, info: Mapping[str, Any] | None = None,
+                 domain: Mapping[str, tuple[float, float]] | None = None, validation: Any = None) -> None:
         self.params = tuple(params)
         self.terms = tuple(terms)
         self.output = output
@@ -114,6 +125,8 @@ class OFRF:
         self.message = message
         self.convergence = convergence
         self.info = dict(info or {})
+        self.domain = None if domain is None else {p: (float(domain[p][0]), float(domain[p][1])) for p in self.params}
+        self.validation = validation
         exps = np.array([t.monomial for t in self.terms], dtype=np.int64)
         self._exps = exps.reshape(len(self.terms), len(self.params))
         self._coef = np.array([t.coefficient for t in self.terms], dtype=complex)
@@ -153,10 +166,7 @@ class OFRF:
 
         if params is None:
             params = system.nonlinear_parameters
-        if output is None:
-            if not system.outputs:
-                raise ModelError("the model has no outputs")
-            output = system.output_names[0]
+        output = system.output(output).name
         spec = output_spectrum(system, excitation, order=order, outputs=[output], params=params, tol=tol)
         if spec.size != 1:
             raise ModelError(f"OFRF.analytic needs one excitation point, got {spec.size} (loop over the batch)")
@@ -173,6 +183,14 @@ class OFRF:
         obj.message = conv.message[0]
         return obj
 
+    @classmethod
+    def fit(cls, system: PolynomialSystem, excitation: Excitation, space: Mapping[str, tuple[float, float]],
+            **options: Any) -> Any:
+        """The numerical OFRF over a box of parameters: see :func:`ofrf.ofrf_fit.fit_ofrf` (same options)."""
+        from ..ofrf_fit.fit import fit_ofrf
+
+        return fit_ofrf(system, excitation, space, **options)
+
     # ------------------------------------------------------------------
     def _values(self, values: Mapping[str, Any]) -> list[np.ndarray]:
         unknown = [k for k in values if k not in self.params]
@@ -187,6 +205,12 @@ class OFRF:
                 raise ModelError(f"parameter {p}: expected numbers, got {v!r}") from None
             if not np.all(np.isfinite(a)):
                 raise ModelError(f"parameter {p}: values must be finite")
+            if self.domain is not None:
+                lo, hi = self.domain[p]
+                span = 1e-12 * max(abs(lo), abs(hi), hi - lo)
+                bad = (a < lo - span) | (a > hi + span)
+                if np.any(bad):
+                    raise ModelError(f"parameter {p} = {a[bad].flat[0]:g} outside the fitted range [{lo:g}, {hi:g}]")
             out.append(a)
         return list(np.broadcast_arrays(*out)) if out else []
 
@@ -273,8 +297,8 @@ class OFRF:
         return f"{lhs} = " + (" + ".join(parts) if parts else "0")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description (terms with real and imaginary parts)."""
-        return {
+        """JSON-ready description (terms with real and imaginary parts); :meth:`from_dict` reads it back."""
+        out = {
             "source": self.source,
             "output": self.output,
             "harmonic": self.harmonic,
@@ -290,6 +314,46 @@ class OFRF:
                 for t in self.terms
             ],
         }
+        if self.domain is not None:
+            out["domain"] = {p: list(v) for p, v in self.domain.items()}
+        if self.validation is not None:
+            out["validation"] = self.validation.to_dict()
+        return out
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> OFRF:
+        """Rebuild an OFRF from :meth:`to_dict` output (plain data only; no code is run).
+
+        Raises
+        ------
+        ModelError
+            When a field is missing or malformed.
+        """
+        try:
+            params = [str(p) for p in data["params"]]
+            terms = []
+            for t in data["terms"]:
+                mono = tuple(int(e) for e in t["monomial"])
+                if len(mono) != len(params) or min(mono, default=0) < 0:
+                    raise ValueError(f"monomial {t['monomial']!r} does not match params {params}")
+                order = t.get("order")
+                terms.append(OFRFTerm(mono, complex(float(t["re"]), float(t["im"])),
+                                      None if order is None else int(order)))
+            status = Status(str(data.get("status", "converged")))
+            domain = data.get("domain")
+            validation = data.get("validation")
+            if validation is not None:
+                from ..ofrf_fit.fit import FitValidation
+
+                validation = FitValidation.from_dict(validation)
+            return cls(params=params, terms=terms, output=str(data["output"]), harmonic=int(data["harmonic"]),
+                       frequency=float(data["frequency_rad_s"]), source=str(data["source"]),
+                       defaults={p: float(data["defaults"][p]) for p in params}, status=status,
+                       message=str(data.get("message", "")), info=dict(data.get("info", {})),
+                       domain=None if domain is None else {p: tuple(domain[p]) for p in params},
+                       validation=validation)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelError(f"not an OFRF description: {exc}") from None
 
     def to_json(self) -> str:
         """:meth:`to_dict` as a JSON string."""

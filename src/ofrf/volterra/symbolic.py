@@ -71,10 +71,7 @@ def gfrf_symbolic(system: PolynomialSystem, order: int, *, output: str | None = 
 
     if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= MAX_SYMBOLIC_ORDER:
         raise ModelError(f"symbolic GFRFs are available for orders 1…{MAX_SYMBOLIC_ORDER}, got {order!r}")
-    if output is None:
-        if not system.outputs:
-            raise ModelError("the model has no outputs")
-        output = system.output_names[0]
+    output = system.output(output).name
     out = system.output(output)
     u = system.input(input)
 

@@ -1,0 +1,16 @@
+"""The numerical OFRF: designs of experiments, bases, scaled least squares, subsections, validation."""
+
+from .basis import Basis, characteristic_basis, regression_matrix, total_degree_basis
+from .doe import design_points
+from .fit import FitValidation, PiecewiseOFRF, fit_ofrf
+
+__all__ = [
+    "Basis",
+    "characteristic_basis",
+    "total_degree_basis",
+    "regression_matrix",
+    "design_points",
+    "FitValidation",
+    "PiecewiseOFRF",
+    "fit_ofrf",
+]
