@@ -531,7 +531,9 @@ def fit_ofrf(
     -------
     OFRF or PiecewiseOFRF
         Status ``converged`` when every piece met ``tol``, else ``failed``
-        (the reached error is in ``validation`` and ``message``).
+        (the reached error is in ``validation`` and ``message``). Its
+        ``samples`` attribute holds every solver point computed
+        (``params``, ``values (M, P)``, complex ``F (M,)``, ``status (M,)``).
     """
     box = check_space(space)
     system.check_parameter_names(box)
@@ -607,5 +609,9 @@ def fit_ofrf(
 
     if len(done) == 1:
         b, att, hist = done[0]
-        return _make_ofrf(ctx, b, att, hist, None)
-    return PiecewiseOFRF([_make_ofrf(ctx, b, att, hist, i) for i, (b, att, hist) in enumerate(done)])
+        result: OFRF | PiecewiseOFRF = _make_ofrf(ctx, b, att, hist, None)
+    else:
+        result = PiecewiseOFRF([_make_ofrf(ctx, b, att, hist, i) for i, (b, att, hist) in enumerate(done)])
+    # every solver point computed (the design layer checks its optimum against the best of them)
+    result.samples = {"params": ctx.names, "values": ctx.pool.values, "F": ctx.pool.F, "status": ctx.pool.status}
+    return result

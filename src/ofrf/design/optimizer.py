@@ -1,0 +1,441 @@
+"""Constrained design on an OFRF surrogate, verified by the solvers.
+
+``optimize(system, excitation, space)`` minimises the amplitude of one output
+harmonic over a box of parameters:
+
+1. a surrogate — the numerical OFRF fitted over the box (or one given);
+2. global search on the surrogate (Sobol starts, vectorised), then local
+   descent from the best starts: the thesis's steepest descent with a
+   backtracking line search (``method="steepest"``), or scipy's L-BFGS-B /
+   SLSQP (with user constraints ``g(θ) ≥ 0``);
+3. verification of the surrogate optimum by harmonic balance (with Floquet
+   stability) and by the time domain; unstable candidates are rejected and the
+   next-best local optimum is tried;
+4. when surrogate and solver disagree beyond ``tol``, a local surrogate is
+   fitted on a shrunken box around the optimum and the search repeats — the
+   result says how often;
+5. a check against the best stable point the solver saw while fitting: the
+   verified optimum must not be worse than a point already computed.
+
+Examples
+--------
+>>> from ofrf.model import quarter_car_1dof
+>>> from ofrf.excitation import BaseSine
+>>> qc = quarter_car_1dof()
+>>> res = optimize(qc, BaseSine(0.05, 7.6), {"b": (0.0, 4000.0)}, starts=8, seed=0)
+>>> str(res.status), res.x["b"] > 3000
+('converged', True)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import OfrfError
+from ..ofrf_fit.doe import check_space, design_points
+from ..status import Status
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..excitation.signals import Excitation
+    from ..model.system import PolynomialSystem
+
+__all__ = ["DesignResult", "optimize", "steepest_descent"]
+
+Constraint = Callable[..., Any]
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """A verified optimum.
+
+    Attributes
+    ----------
+    x
+        Parameter → optimal value.
+    surrogate_amplitude
+        Objective (harmonic amplitude, unit of the output) predicted by the
+        surrogate at ``x``.
+    hb_amplitude, time_amplitude
+        The same point recomputed by harmonic balance and by the time domain.
+    disagreement
+        ``|surrogate - HB| / HB``; ``solver_disagreement``: ``|time - HB| / HB``.
+    stability
+        HB status at ``x`` (``converged`` = stable periodic orbit,
+        ``unstable``, …); ``max_multiplier`` the largest Floquet multiplier
+        modulus.
+    margins
+        Constraint name → value of ``g(x)`` (≥ 0 satisfied), and the distance
+        to each bound (``"<p> lower"``/``"<p> upper"``).
+    best_sampled
+        The best stable point the solver computed while fitting, with its HB
+        amplitude (the optimum is never worse than it).
+    refinements
+        Local surrogate refits done because of a surrogate/solver gap.
+    status, message
+        ``converged`` when verified within ``tol`` and stable; else
+        ``failed``/``unstable`` with the reason.
+    history
+        One line per step.
+    surrogate
+        The (last) surrogate used.
+    """
+
+    x: dict[str, float]
+    surrogate_amplitude: float
+    hb_amplitude: float
+    time_amplitude: float
+    disagreement: float
+    solver_disagreement: float
+    stability: Status
+    max_multiplier: float
+    margins: dict[str, float]
+    best_sampled: dict[str, float]
+    refinements: int
+    status: Status
+    message: str
+    history: tuple[str, ...] = ()
+    surrogate: Any = field(default=None, repr=False, compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary (without the surrogate)."""
+        return {
+            "x": self.x, "surrogate_amplitude": self.surrogate_amplitude, "hb_amplitude": self.hb_amplitude,
+            "time_amplitude": self.time_amplitude, "disagreement": self.disagreement,
+            "solver_disagreement": self.solver_disagreement, "stability": str(self.stability.value),
+            "max_multiplier": self.max_multiplier, "margins": self.margins, "best_sampled": self.best_sampled,
+            "refinements": self.refinements, "status": str(self.status.value), "message": self.message,
+            "history": list(self.history),
+        }
+
+
+def steepest_descent(fun: Callable[[np.ndarray], float], grad: Callable[[np.ndarray], np.ndarray], x0: np.ndarray,
+                     lo: np.ndarray, hi: np.ndarray, *, max_iter: int = 200, tol: float = 1e-10) -> np.ndarray:
+    """Projected steepest descent with a backtracking (Armijo) line search on a box.
+
+    Parameters
+    ----------
+    fun, grad
+        Objective and its gradient (in the box's unit-scaled coordinates).
+    x0
+        Start, shape ``(P,)``.
+    lo, hi
+        Bounds.
+    max_iter, tol
+        Iteration limit; stop when a step changes ``fun`` by less than ``tol``
+        relative.
+
+    Returns
+    -------
+    numpy.ndarray
+        The final point.
+    """
+    x = np.clip(np.asarray(x0, dtype=float), lo, hi)
+    f = fun(x)
+    step = 0.1 * float(np.max(hi - lo))
+    for _ in range(max_iter):
+        g = grad(x)
+        gn = float(np.linalg.norm(g))
+        if gn == 0 or not np.isfinite(gn):
+            break
+        d = -g / gn
+        t = step
+        while t > 1e-12 * float(np.max(hi - lo)):
+            xn = np.clip(x + t * d, lo, hi)
+            fn = fun(xn)
+            if fn <= f - 1e-4 * gn * float(np.linalg.norm(xn - x)):
+                break
+            t *= 0.5
+        else:
+            break
+        if abs(f - fn) <= tol * max(abs(f), 1e-300):
+            x, f = xn, fn
+            break
+        x, f = xn, fn
+        step = min(2 * t, float(np.max(hi - lo)))
+    return x
+
+
+def _amplitude_and_grad(surrogate: Any, names: Sequence[str], harmonic: int):
+    k = 1.0 if harmonic == 0 else 2.0
+
+    def fun(x: np.ndarray) -> float:
+        return float(k * abs(surrogate(**dict(zip(names, x)))))
+
+    def grad(x: np.ndarray) -> np.ndarray:
+        vals = dict(zip(names, x))
+        F = complex(surrogate(**vals))
+        g = surrogate.gradient(**vals)
+        mag = abs(F)
+        if mag == 0:
+            return np.zeros(len(names))
+        return np.array([k * (np.conj(F) * complex(g[p])).real / mag for p in names])
+
+    return fun, grad
+
+
+def _local(method: str, fun, grad, x0, lo, hi, constraints, names):
+    if method == "steepest":
+        return steepest_descent(fun, grad, x0, lo, hi)
+    from scipy.optimize import minimize
+
+    bounds = list(zip(lo, hi))
+    if constraints:
+        cons = [{"type": "ineq", "fun": (lambda x, c=c: float(c(**dict(zip(names, x)))))} for c in constraints]
+        r = minimize(fun, x0, jac=grad, bounds=bounds, constraints=cons, method="SLSQP",
+                     options={"maxiter": 200, "ftol": 1e-12})
+    else:
+        r = minimize(fun, x0, jac=grad, bounds=bounds, method="L-BFGS-B", options={"maxiter": 500})
+    return np.clip(r.x, lo, hi)
+
+
+def optimize(
+    system: PolynomialSystem,
+    excitation: Excitation,
+    space: Mapping[str, tuple[float, float]],
+    *,
+    output: str | None = None,
+    harmonic: int = 1,
+    surrogate: Any = None,
+    method: str = "lbfgs",
+    constraints: Mapping[str, Constraint] | None = None,
+    stability_margin: float = 0.05,
+    starts: int = 32,
+    local_starts: int = 4,
+    tol: float = 1e-3,
+    max_refinements: int = 3,
+    seed: int = 0,
+    fit_options: Mapping[str, Any] | None = None,
+) -> DesignResult:
+    """Minimise the amplitude of an output harmonic over a box, verified by HB and the time domain.
+
+    Parameters
+    ----------
+    system
+        The model.
+    excitation
+        One excitation point.
+    space
+        Parameter → ``(lo, hi)`` bounds.
+    output
+        Output (default: the first).
+    harmonic
+        Harmonic whose amplitude is minimised (1 = fundamental, 0 = mean).
+    surrogate
+        An OFRF (analytic or fitted) of that output harmonic to use; default:
+        fit one over ``space`` (``fit_options`` passed to
+        :func:`~ofrf.ofrf_fit.fit_ofrf`).
+    method
+        Local optimiser: ``"lbfgs"`` (scipy L-BFGS-B; SLSQP when there are
+        constraints) or ``"steepest"`` (steepest descent with line search).
+    constraints
+        Name → callable ``g(**params) ≥ 0`` (e.g. a realisability margin).
+    stability_margin
+        Admissible designs have Floquet multipliers ``|μ| ≤ 1 - margin`` (a
+        design on the stability boundary is not robust, and the time domain
+        settles on it only very slowly).
+    starts
+        Sobol starts of the global search on the surrogate.
+    local_starts
+        How many of the best starts are refined locally.
+    tol
+        Relative surrogate/solver agreement required at the optimum.
+    max_refinements
+        Local refits allowed when the surrogate and the solver disagree.
+    seed
+        Seed of the designs.
+    fit_options
+        Options for the surrogate fit.
+
+    Returns
+    -------
+    DesignResult
+    """
+    from ..ofrf_fit.fit import fit_ofrf
+    from ..solve import steady_state
+
+    box = check_space(space)
+    system.check_parameter_names(box)
+    names = tuple(box)
+    output = system.output(output).name
+    if method not in ("lbfgs", "steepest"):
+        raise OfrfError(f"method must be 'lbfgs' or 'steepest', got {method!r}")
+    if method == "steepest" and constraints:
+        raise OfrfError("method='steepest' handles bounds only; use method='lbfgs' (SLSQP) with constraints")
+    cons = dict(constraints or {})
+    for name, c in cons.items():
+        if not callable(c):
+            raise OfrfError(f"constraint {name}: expected a callable g(**params) >= 0")
+    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
+        raise OfrfError(f"starts must be a positive integer, got {starts!r}")
+    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
+        raise OfrfError(f"tol must be in (0, 1), got {tol!r}")
+    if not (isinstance(stability_margin, (int, float)) and 0 <= stability_margin < 1):
+        raise OfrfError(f"stability_margin must be in [0, 1), got {stability_margin!r}")
+    lo = np.array([box[p][0] for p in names])
+    hi = np.array([box[p][1] for p in names])
+    k = 1.0 if harmonic == 0 else 2.0
+    history: list[str] = []
+    fit_opts = {"tol": max(tol, 1e-3), "seed": seed, **dict(fit_options or {})}
+
+    def feasible(x: np.ndarray) -> bool:
+        return all(float(c(**dict(zip(names, x)))) >= -1e-12 for c in cons.values())
+
+    def verify(X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+        """HB at rows of X: amplitude, admissible (stable with margin), max |μ|."""
+        res = steady_state(system, excitation, values={p: X[:, i] for i, p in enumerate(names)}, method="hb")
+        amp = res.amplitude(output, harmonic) if harmonic else np.abs(res.mean(output))
+        mu = np.abs(res.floquet_multipliers).max(axis=1) if res.floquet_multipliers is not None else np.zeros(len(X))
+        ok = (res.status == Status.CONVERGED) & (mu <= 1.0 - stability_margin)
+        return np.asarray(amp, dtype=float), ok, mu, res
+
+    def surrogate_amp(sur_: Any, x: np.ndarray) -> float:
+        try:
+            return float(k * abs(sur_(**dict(zip(names, x)))))
+        except OfrfError:
+            return float("nan")
+
+    sur = surrogate
+    if sur is None:
+        sur = fit_ofrf(system, excitation, box, output=output, harmonic=harmonic, **fit_opts)
+        history.append(f"surrogate over the box: {sur.message}")
+    sampled = _sampled_points(sur, names)
+    best_sampled: dict[str, float] = {}
+
+    cur_box, cur_sur, refinements = box, sur, 0
+    best_x, best_amp, best_mu = None, np.inf, np.nan
+    gap = np.inf
+    while True:
+        clo = np.array([cur_box[p][0] for p in names])
+        chi = np.array([cur_box[p][1] for p in names])
+        fun, grad = _amplitude_and_grad(cur_sur, names, harmonic)
+        pts = design_points(cur_box, starts, kind="sobol", seed=seed + refinements)
+        X = np.stack([pts[p] for p in names], axis=1)
+        vals = k * np.abs(cur_sur(**{p: X[:, i] for i, p in enumerate(names)}))
+        cands = [_local(method, fun, grad, X[i], clo, chi, list(cons.values()), names)
+                 for i in np.argsort(vals)[: max(1, local_starts)]]
+        cands = [x for x in cands if feasible(x)]
+        # the best stable points the solver computed so far join the candidates
+        if sampled.shape[0]:
+            inside = np.all((sampled[:, :-1].real >= clo) & (sampled[:, :-1].real <= chi), axis=1)
+            sp = sampled[inside]
+            for j in np.argsort(k * np.abs(sp[:, -1]))[:8]:
+                if feasible(sp[j, :-1].real):
+                    cands.append(sp[j, :-1].real)
+        if not cands:
+            raise OfrfError("no candidate satisfies the constraints")
+        C = np.array(cands)
+        amp, ok, mu, _ = verify(C)
+        sur_vals = np.array([fun(x) for x in C])
+        n_bad = int(np.sum(~ok))
+        if n_bad:
+            history.append(f"{n_bad} of {len(C)} candidates rejected by HB "
+                           f"(unstable, or |μ| > {1 - stability_margin:g})")
+        if np.any(ok):
+            i = int(np.flatnonzero(ok)[np.argmin(amp[ok])])
+            if amp[i] < best_amp:
+                best_x, best_amp, best_mu = C[i], float(amp[i]), float(mu[i])
+        # the surrogate's favourite is inadmissible but better: the optimum is on the admissible boundary
+        j = int(np.argmin(sur_vals))
+        if not ok[j] and best_x is not None and sur_vals[j] < best_amp:
+            xb, ab, mb = _boundary_search(verify, best_x, C[j])
+            history.append(f"surrogate optimum {_fmt(names, C[j])} is inadmissible (|μ| = {mu[j]:.3g}); "
+                           f"boundary search from {_fmt(names, best_x)} → {_fmt(names, xb)}, HB {ab:.6g}")
+            if ab < best_amp:
+                best_x, best_amp, best_mu = xb, ab, mb
+        if best_x is None:
+            raise OfrfError("no admissible (stable, feasible) point found in the box")
+        s_amp = surrogate_amp(cur_sur, best_x)
+        gap = abs(s_amp - best_amp) / max(best_amp, 1e-300) if np.isfinite(s_amp) else np.inf
+        history.append(f"best admissible {_fmt(names, best_x)}: HB {best_amp:.6g}, surrogate {s_amp:.6g} "
+                       f"(gap {gap:.2g}), max |μ| {best_mu:.3g}")
+        if gap <= tol or refinements >= max_refinements or getattr(cur_sur, "source", "fit") != "fit":
+            break
+        refinements += 1
+        half = 0.5 * 0.25**refinements * (hi - lo)
+        new_box = {p: (max(box[p][0], float(best_x[i] - half[i])), min(box[p][1], float(best_x[i] + half[i])))
+                   for i, p in enumerate(names)}
+        try:
+            local = fit_ofrf(system, excitation, new_box, output=output, harmonic=harmonic,
+                             **{**fit_opts, "tol": min(fit_opts["tol"], tol)})
+        except OfrfError as exc:
+            history.append(f"gap {gap:.2g} > {tol:g}: no local surrogate on [{_box(new_box)}] ({exc})")
+            break
+        cur_box, cur_sur = new_box, local
+        history.append(f"gap {gap:.2g} > {tol:g}: local surrogate on [{_box(cur_box)}] ({local.message})")
+        sampled = np.concatenate([sampled, _sampled_points(local, names)])
+
+    if sampled.shape[0]:
+        j = int(np.argmin(k * np.abs(sampled[:, -1])))
+        best_sampled = {**dict(zip(names, sampled[j, :-1].real.tolist())),
+                        "hb_amplitude": float(k * abs(sampled[j, -1]))}
+
+    xi = best_x
+    res = verify(xi[None, :])[3]
+    td = steady_state(system, excitation, values={p: np.array([v]) for p, v in zip(names, xi)}, method="time",
+                      tol=1e-10, steps_per_period=256)
+    td_amp = float(td.amplitude(output, harmonic)[0]) if harmonic else float(abs(td.mean(output)[0]))
+    solver_gap = abs(td_amp - best_amp) / max(best_amp, 1e-300)
+    margins = {name: float(c(**dict(zip(names, xi)))) for name, c in cons.items()}
+    margins["stability (1 - max |μ|)"] = 1.0 - best_mu
+    for i, p in enumerate(names):
+        margins[f"{p} lower"] = float(xi[i] - lo[i])
+        margins[f"{p} upper"] = float(hi[i] - xi[i])
+    s_amp = surrogate_amp(cur_sur, xi)
+    if str(td.status[0].value) != "converged" or solver_gap > 1e-4:
+        status = Status.FAILED
+        msg = (f"time domain from rest does not confirm HB at the optimum (time {td_amp:.6g} vs HB {best_amp:.6g}, "
+               f"status {td.status[0].value}): coexisting orbits or a slow transient")
+    elif gap > tol:
+        status = Status.CONVERGED
+        msg = (f"verified by HB {best_amp:.6g} and time domain {td_amp:.6g}; the surrogate is off by {gap:.2g} "
+               f"(> {tol:g}) there after {refinements} local refits — the solver values are the answer")
+    else:
+        status = Status.CONVERGED
+        msg = (f"verified: HB {best_amp:.6g}, time domain {td_amp:.6g} (differ {solver_gap:.1g}), surrogate gap "
+               f"{gap:.1g}; stable (max |μ| = {best_mu:.3g})")
+    return DesignResult(dict(zip(names, (float(v) for v in xi))), s_amp, best_amp, td_amp, float(gap),
+                        float(solver_gap), res.status[0], best_mu, margins, best_sampled, refinements, status, msg,
+                        tuple(history), cur_sur)
+
+
+def _boundary_search(verify: Callable, good: np.ndarray, bad: np.ndarray, rounds: int = 3,
+                     n: int = 33) -> tuple[np.ndarray, float, float]:
+    """Best admissible point on the segment from an admissible point towards an inadmissible one."""
+    x0, x1 = np.asarray(good, dtype=float), np.asarray(bad, dtype=float)
+    amp0, _, mu0, _ = verify(x0[None, :])
+    best = (x0, float(amp0[0]), float(mu0[0]))
+    for _ in range(rounds):
+        T = np.linspace(0.0, 1.0, n)
+        X = x0 + T[:, None] * (x1 - x0)
+        amp, ok, mu, _ = verify(X)
+        if not np.any(ok):
+            break
+        i = int(np.flatnonzero(ok)[np.argmin(amp[ok])])
+        if amp[i] < best[1]:
+            best = (X[i], float(amp[i]), float(mu[i]))
+        x0, x1 = X[i], X[min(i + 1, n - 1)]
+        if np.allclose(x0, x1):
+            break
+    return best
+
+
+def _sampled_points(sur: Any, names: Sequence[str]) -> np.ndarray:
+    """Stable solver points a fitted surrogate saw, as rows ``(θ…, F)``."""
+    samples = getattr(sur, "samples", None)
+    if samples is None or list(samples["params"]) != list(names):
+        return np.zeros((0, len(names) + 1), dtype=complex)
+    ok = samples["status"] == Status.CONVERGED
+    return np.concatenate([samples["values"][ok].astype(complex), samples["F"][ok, None]], axis=1)
+
+
+def _fmt(names: Sequence[str], x: np.ndarray) -> str:
+    return "(" + ", ".join(f"{p}={v:.6g}" for p, v in zip(names, x)) + ")"
+
+
+def _box(box: Mapping[str, tuple[float, float]]) -> str:
+    return ", ".join(f"{p} ∈ [{lo:.6g}, {hi:.6g}]" for p, (lo, hi) in box.items())
+

@@ -1,0 +1,158 @@
+"""Transmissibility curves: output amplitude over input amplitude across a frequency band.
+
+The band is swept up and down by natural continuation (each point starts
+from its neighbour's harmonic-balance solution, as in a measured sweep).
+Where the two sweeps end on different orbits the curve has several periodic
+solutions (a fold: the response jumps); those frequencies are flagged, and
+so are unstable points.
+
+Examples
+--------
+>>> from ofrf.model import sdof_nondimensional
+>>> from ofrf.excitation import Sine
+>>> curve = transmissibility(sdof_nondimensional(xi=0.25), Sine(0.2, 1.0), [0.5, 1.0, 2.0])
+>>> [round(float(v), 4) for v in curve.ratio]
+[1.3254, 4.1231, 0.3676]
+>>> bool(curve.multiple.any())
+False
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+import numpy as np
+
+from ..errors import OfrfError
+from ..status import Status
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..excitation.signals import Excitation
+    from ..model.system import PolynomialSystem
+
+__all__ = ["TransmissibilityCurve", "transmissibility"]
+
+
+@dataclass(frozen=True, repr=False)
+class TransmissibilityCurve:
+    """A transmissibility curve.
+
+    Attributes
+    ----------
+    frequency
+        Angular frequencies, rad/s (or the model's non-dimensional Ω), ``(N,)``, ascending.
+    ratio
+        Output amplitude / input amplitude along the upward sweep, ``(N,)``.
+    ratio_down
+        The same along the downward sweep.
+    status, status_down
+        Point statuses of the two sweeps (object arrays).
+    multiple
+        ``True`` where the two sweeps found different orbits (coexisting
+        periodic solutions).
+    output
+        Output name; ``harmonic`` the harmonic used (1 = fundamental).
+    """
+
+    frequency: np.ndarray
+    ratio: np.ndarray
+    ratio_down: np.ndarray
+    status: np.ndarray
+    status_down: np.ndarray
+    multiple: np.ndarray
+    output: str
+    harmonic: int
+
+    def area(self, *, axis: Literal["linear", "log"] = "linear", branch: Literal["up", "down"] = "up") -> float:
+        """Area under the curve by the trapezoidal rule over ``frequency`` (``"log"``: over log10 frequency)."""
+        if axis not in ("linear", "log"):
+            raise OfrfError(f"axis must be 'linear' or 'log', got {axis!r}")
+        y = self.ratio if branch == "up" else self.ratio_down
+        x = self.frequency if axis == "linear" else np.log10(self.frequency)
+        return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
+
+    def peaks(self) -> list[tuple[float, float]]:
+        """Local maxima ``(frequency, ratio)`` of the upward curve (interior points)."""
+        y = self.ratio
+        idx = np.flatnonzero((y[1:-1] > y[:-2]) & (y[1:-1] >= y[2:])) + 1
+        return [(float(self.frequency[i]), float(y[i])) for i in idx]
+
+    @property
+    def unstable(self) -> np.ndarray:
+        """``True`` where the upward sweep's orbit is unstable."""
+        return self.status == Status.UNSTABLE
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"output": self.output, "harmonic": self.harmonic, "frequency": self.frequency.tolist(),
+                "ratio": self.ratio.tolist(), "ratio_down": self.ratio_down.tolist(),
+                "status": [s.value for s in self.status], "multiple": self.multiple.tolist(),
+                "area_linear": self.area(), "area_log": self.area(axis="log")}
+
+    def __repr__(self) -> str:
+        return (f"TransmissibilityCurve({self.output}, {self.frequency.size} points, "
+                f"multiple solutions at {int(self.multiple.sum())}, unstable {int(self.unstable.sum())})")
+
+
+def transmissibility(
+    system: PolynomialSystem,
+    excitation: Excitation,
+    frequencies: Sequence[float] | np.ndarray | None = None,
+    *,
+    output: str | None = None,
+    harmonic: int = 1,
+    rtol: float = 1e-3,
+    **options: Any,
+) -> TransmissibilityCurve:
+    """Transmissibility of one output over a frequency band.
+
+    Parameters
+    ----------
+    system
+        The model.
+    excitation
+        A :class:`~ofrf.excitation.Sine` or :class:`~ofrf.excitation.BaseSine`
+        (its frequency is replaced by the band).
+    frequencies
+        Angular frequencies (rad/s, or Ω for a non-dimensional model);
+        default 200 log-spaced values over [0.1, 10].
+    output
+        Output name (default: the first).
+    harmonic
+        Harmonic of the output (1 = fundamental).
+    rtol
+        Relative difference above which the up and down sweeps count as
+        different orbits.
+    **options
+        Harmonic-balance options.
+
+    Returns
+    -------
+    TransmissibilityCurve
+    """
+    from ..excitation.signals import Sine
+    from .api import steady_state
+
+    if not isinstance(excitation, Sine):
+        raise OfrfError("transmissibility needs a single-tone excitation (Sine or BaseSine)")
+    amp = np.asarray(excitation.amplitude, dtype=float).reshape(-1)
+    if amp.size != 1 or amp[0] <= 0:
+        raise OfrfError("transmissibility needs one positive input amplitude")
+    w = np.geomspace(0.1, 10.0, 200) if frequencies is None else np.asarray(frequencies, dtype=float).reshape(-1)
+    if w.size < 2 or not np.all(np.isfinite(w)) or np.any(w <= 0):
+        raise OfrfError("frequencies: at least two positive, finite values are needed")
+    w = np.sort(w)
+    output = system.output(output).name
+    chain = np.ones(w.size, dtype=bool)
+    chain[0] = False
+    up = steady_state(system, excitation.with_fields(frequency=w), chain=chain, **options)
+    down = steady_state(system, excitation.with_fields(frequency=w[::-1].copy()), chain=chain, **options)
+    r_up = up.amplitude(output, harmonic) / amp[0]
+    r_dn = down.amplitude(output, harmonic)[::-1] / amp[0]
+    st_dn = down.status[::-1]
+    both = (up.status == Status.CONVERGED) | (up.status == Status.UNSTABLE)
+    both &= (st_dn == Status.CONVERGED) | (st_dn == Status.UNSTABLE)
+    multiple = both & (np.abs(r_up - r_dn) > rtol * np.maximum(np.abs(r_up), np.abs(r_dn)))
+    return TransmissibilityCurve(w, r_up, r_dn, up.status, st_dn, multiple, output, int(harmonic))
