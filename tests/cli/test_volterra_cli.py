@@ -64,3 +64,38 @@ def test_bad_input_one_line_errors(monkeypatch, capsys, args, message):
     code, _, err = run(monkeypatch, capsys, *args)
     assert code == 2
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_fit_ofrf_writes_json_that_reloads(monkeypatch, capsys, tmp_path):
+    out = tmp_path / "ofrf.json"
+    code, stdout, _ = run(monkeypatch, capsys, "fit-ofrf", M2, "--space", "a=0:4000", "--space", "b=0:4000",
+                          "--amplitude", "0.002", "--tol", "1e-4", "--out", str(out), "--json")
+    assert code == 0
+    data = json.loads(stdout)
+    assert data["status"] == "converged" and data["validation"]["max_rel_error"] <= 1e-4
+    back = OFRF.from_dict(json.loads(out.read_text()))
+    lib = OFRF.analytic(quarter_car_1dof(a=1882.0, b=1641.0), BaseSine(0.002, 7.6), params=["a", "b"], order=11)
+    assert abs(back(a=1882.0, b=1641.0) - lib()) < 1e-4 * abs(lib())
+
+
+def test_design_command_on_a_small_study(monkeypatch, capsys, tmp_path):
+    from ..studies.test_design_study import SMALL
+
+    f = tmp_path / "s.toml"
+    f.write_text(SMALL.replace("[transmissibility]", "[transmissibility_unused]").split("[transmissibility_unused]")[0])
+    code, out, _ = run(monkeypatch, capsys, "design", str(f), "--out", str(tmp_path / "o"))
+    assert code == 0 and "optimum" in out and "thesis optimum: 0.250426" in out
+    assert (tmp_path / "o" / "summary.md").exists()
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["fit-ofrf", M2, "--space", "a=0", "--out", "x.json"], "expected name=lo:hi"),
+        (["fit-ofrf", M2, "--space", "a=0:1", "--out", "/nonexistent/x.json"], "does not exist"),
+        (["design", "nope.toml", "--out", "o"], "no such file"),
+    ],
+)
+def test_fit_and_design_errors(monkeypatch, capsys, args, message):
+    code, _, err = run(monkeypatch, capsys, *args)
+    assert code == 2 and message in err and err.count("\n") == 1

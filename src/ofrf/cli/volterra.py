@@ -1,4 +1,4 @@
-"""Commands ``ofrf gfrf`` and ``ofrf ofrf`` (Volterra-series analysis)."""
+"""Commands ``ofrf gfrf``, ``ofrf ofrf`` (Volterra series), ``ofrf fit-ofrf`` (numerical OFRF) and ``ofrf design``."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from .app import (
     parse_assignments,
 )
 
-__all__ = ["gfrf_command", "ofrf_command"]
+__all__ = ["gfrf_command", "ofrf_command", "fit_ofrf_command", "design_command"]
 
 
 def _float_list(text: str, what: str) -> list[float]:
@@ -55,6 +55,9 @@ def _complex_json(z: complex) -> dict[str, float]:
 
 
 OutputOpt = Annotated[Optional[str], typer.Option("--output", help="Output (default: the model's first).")]
+HarmonicOpt = Annotated[
+    int, typer.Option("--harmonic", help="Harmonic of the fundamental (1 = fundamental, 0 = mean).")
+]
 ParamsOpt = Annotated[
     Optional[str], typer.Option("--params", help="Nonlinear parameters kept symbolic, comma-separated (e.g. a,b).")
 ]
@@ -131,9 +134,7 @@ def ofrf_command(
     order: Annotated[int, typer.Option("--order", help="Truncation order of the Volterra series.")] = 7,
     params: ParamsOpt = None,
     output: OutputOpt = None,
-    harmonic: Annotated[
-        int, typer.Option("--harmonic", help="Harmonic of the fundamental (1 = fundamental, 0 = mean).")
-    ] = 1,
+    harmonic: HarmonicOpt = 1,
     tol: Annotated[float, typer.Option("--tol", help="Relative tolerance of the convergence check.")] = 1e-6,
     set_: SetOpt = None,
     amplitude: AmpOpt = None,
@@ -147,7 +148,7 @@ def ofrf_command(
 
     _check_choice(convention, ("physical", "thesis"), "--convention")
     if not analytic:
-        raise OfrfError("give --analytic (the OFRF from the Volterra series); the fitted OFRF is not available yet")
+        raise OfrfError("give --analytic (the OFRF from the Volterra series); the fitted OFRF is 'ofrf fit-ofrf'")
     system, exc = load_problem(model, set_, amplitude, frequency, convention)
     o = OFRF.analytic(system, exc, params=_name_list(params), order=order, output=output, harmonic=harmonic,
                       tol=tol)
@@ -188,3 +189,76 @@ def _print_ofrf(o: Any, data: dict[str, Any]) -> None:
         c = complex(t.coefficient)
         table.add_row(str(t.order), t.text(o.params), f"{c.real:.8g}", f"{c.imag:.8g}", f"{abs(c):.8g}")
     con.print(table)
+
+
+@app.command("fit-ofrf")
+def fit_ofrf_command(
+    model: ModelArg,
+    space: Annotated[list[str], typer.Option("--space", help="Parameter range name=lo:hi (repeatable).")],
+    out: Annotated[Path, typer.Option("--out", help="JSON file for the fitted OFRF.")],
+    tol: Annotated[float, typer.Option("--tol", help="Requested held-out relative error.")] = 0.01,
+    output: OutputOpt = None,
+    harmonic: HarmonicOpt = 1,
+    budget: Annotated[int, typer.Option("--budget", help="Most solver points.")] = 8192,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the designs of experiments.")] = 0,
+    set_: SetOpt = None,
+    amplitude: AmpOpt = None,
+    frequency: FreqOpt = None,
+    convention: ConvOpt = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Numerical OFRF over a box of parameters (least squares of harmonic-balance results), written as JSON."""
+    from ..errors import OfrfError
+    from ..ofrf_fit import fit_ofrf
+
+    _check_choice(convention, ("physical", "thesis"), "--convention")
+    box: dict[str, tuple[float, float]] = {}
+    for item in space:
+        name, sep, rng = item.partition("=")
+        parts = rng.split(":")
+        if not sep or len(parts) != 2:
+            raise OfrfError(f"--space {item!r}: expected name=lo:hi")
+        lo, hi = _float_list(",".join(parts), f"--space {name.strip()}")
+        box[name.strip()] = (lo, hi)
+    if not out.parent.exists():
+        raise OfrfError(f"--out {out}: folder {out.parent} does not exist")
+    system, exc = load_problem(model, set_, amplitude, frequency, convention)
+    fit = fit_ofrf(system, exc, box, output=output, harmonic=harmonic, tol=tol, budget=budget, seed=seed)
+    out.write_text(fit.to_json(), encoding="utf-8")
+    v = fit.validation
+    data = {"out": str(out), "status": str(fit.status.value), "message": fit.message,
+            "pieces": len(getattr(fit, "pieces", [fit])), "validation": v.to_dict()}
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        typer.echo(f"{fit!r} → {out}")
+        typer.echo(f"status: {data['status']} — {fit.message}")
+        typer.echo(f"held-out max relative error {v.max_rel_error:.3g} (rms {v.rms_rel_error:.3g}) on "
+                   f"{v.points_holdout} points; fitted on {v.points_fit}; solver points {v.points_solved}; "
+                   f"excluded {v.excluded or 'none'}")
+        typer.echo(f"regression matrix condition number: {v.cond_unscaled:.3g} unscaled → {v.cond_scaled:.3g} "
+                   "with α-scaling (worst piece)")
+    raise typer.Exit(0 if data["status"] == "converged" else 1)
+
+
+@app.command("design")
+def design_command(
+    study: Annotated[Path, typer.Argument(help="Design study file (TOML, version 1).", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created).")],
+    as_json: JsonOpt = False,
+) -> None:
+    """Run a design study: OFRF fits, the verified optimum, reference points, transmissibility, surfaces."""
+    from ..studies.design_study import run_design_study
+
+    summary = run_design_study(study, out)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2, default=str))
+    else:
+        d = summary["design"]
+        typer.echo(f"{summary['study']} → {out}/summary.md")
+        typer.echo(f"optimum {d['x']}: HB {d['hb_amplitude']:.6g}, time domain {d['time_amplitude']:.6g}; "
+                   f"{d['status']} — {d['message']}")
+        for r in summary.get("references", []):
+            pub = "" if r.get("published") is None else f" (published {r['published']:g}, {r.get('verdict', '')})"
+            typer.echo(f"  {r['name']}: {r['hb']:.6g}{pub}")
+    raise typer.Exit(0 if summary["design"]["status"] == "converged" else 1)

@@ -203,6 +203,7 @@ def optimize(
     method: str = "lbfgs",
     constraints: Mapping[str, Constraint] | None = None,
     stability_margin: float = 0.05,
+    band: Sequence[float] | np.ndarray | None = None,
     starts: int = 32,
     local_starts: int = 4,
     tol: float = 1e-3,
@@ -237,6 +238,12 @@ def optimize(
         Admissible designs have Floquet multipliers ``|μ| ≤ 1 - margin`` (a
         design on the stability boundary is not robust, and the time domain
         settles on it only very slowly).
+    band
+        Frequencies (rad/s, or Ω) at which an admissible design must also have
+        a converged, stable periodic response (HB swept upwards by
+        continuation): the design is then checked across the input range,
+        not only where it is optimised (a softening spring that cannot carry
+        the quasi-static load fails at low frequency).
     starts
         Sobol starts of the global search on the surrogate.
     local_starts
@@ -275,6 +282,15 @@ def optimize(
         raise OfrfError(f"tol must be in (0, 1), got {tol!r}")
     if not (isinstance(stability_margin, (int, float)) and 0 <= stability_margin < 1):
         raise OfrfError(f"stability_margin must be in [0, 1), got {stability_margin!r}")
+    band_w = None
+    if band is not None:
+        from ..excitation.signals import Sine
+
+        if not isinstance(excitation, Sine):
+            raise OfrfError("band: needs a single-tone excitation (Sine or BaseSine)")
+        band_w = np.sort(np.asarray(band, dtype=float).reshape(-1))
+        if band_w.size < 1 or not np.all(np.isfinite(band_w)) or np.any(band_w <= 0):
+            raise OfrfError("band: expected positive, finite frequencies")
     lo = np.array([box[p][0] for p in names])
     hi = np.array([box[p][1] for p in names])
     k = 1.0 if harmonic == 0 else 2.0
@@ -284,12 +300,26 @@ def optimize(
     def feasible(x: np.ndarray) -> bool:
         return all(float(c(**dict(zip(names, x)))) >= -1e-12 for c in cons.values())
 
+    def band_ok(X: np.ndarray) -> np.ndarray:
+        """Each row has a converged, stable periodic response at every band frequency (swept upwards)."""
+        if band_w is None:
+            return np.ones(len(X), dtype=bool)
+        nb = band_w.size
+        vals = {p: np.repeat(X[:, i], nb) for i, p in enumerate(names)}
+        chain = np.ones(len(X) * nb, dtype=bool)
+        chain[::nb] = False
+        r = steady_state(system, excitation.with_fields(frequency=np.tile(band_w, len(X))), values=vals,
+                         method="hb", chain=chain)
+        return np.all((r.status == Status.CONVERGED).reshape(len(X), nb), axis=1)
+
     def verify(X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
-        """HB at rows of X: amplitude, admissible (stable with margin), max |μ|."""
+        """HB at rows of X: amplitude, admissible (stable with margin, and over the band), max |μ|."""
         res = steady_state(system, excitation, values={p: X[:, i] for i, p in enumerate(names)}, method="hb")
         amp = res.amplitude(output, harmonic) if harmonic else np.abs(res.mean(output))
         mu = np.abs(res.floquet_multipliers).max(axis=1) if res.floquet_multipliers is not None else np.zeros(len(X))
         ok = (res.status == Status.CONVERGED) & (mu <= 1.0 - stability_margin)
+        if band_w is not None and np.any(ok):
+            ok[ok] = band_ok(X[ok])
         return np.asarray(amp, dtype=float), ok, mu, res
 
     def surrogate_amp(sur_: Any, x: np.ndarray) -> float:
@@ -332,8 +362,24 @@ def optimize(
         sur_vals = np.array([fun(x) for x in C])
         n_bad = int(np.sum(~ok))
         if n_bad:
-            history.append(f"{n_bad} of {len(C)} candidates rejected by HB "
-                           f"(unstable, or |μ| > {1 - stability_margin:g})")
+            history.append(f"{n_bad} of {len(C)} candidates rejected by HB (unstable, |μ| > "
+                           f"{1 - stability_margin:g}" + (", or no stable response over the band)" if band_w is not None
+                                                          else ")"))
+        if not np.any(ok) and best_x is None and sampled.shape[0]:
+            # walk down the solver's own points, best first, until one is admissible
+            order_s = np.argsort(k * np.abs(sampled[:, -1]))
+            for start in range(0, order_s.size, 32):
+                S = sampled[order_s[start:start + 32], :-1].real
+                S = S[[feasible(x) for x in S]]
+                if not S.shape[0]:
+                    continue
+                a_s, ok_s, mu_s, _ = verify(S)
+                if np.any(ok_s):
+                    C = np.concatenate([C, S])
+                    amp, ok, mu = np.concatenate([amp, a_s]), np.concatenate([ok, ok_s]), np.concatenate([mu, mu_s])
+                    sur_vals = np.concatenate([sur_vals, [fun(x) for x in S]])
+                    history.append(f"admissible start found among the solver's points (rank {start + 1}…)")
+                    break
         if np.any(ok):
             i = int(np.flatnonzero(ok)[np.argmin(amp[ok])])
             if amp[i] < best_amp:
@@ -381,6 +427,8 @@ def optimize(
     solver_gap = abs(td_amp - best_amp) / max(best_amp, 1e-300)
     margins = {name: float(c(**dict(zip(names, xi)))) for name, c in cons.items()}
     margins["stability (1 - max |μ|)"] = 1.0 - best_mu
+    if band_w is not None:
+        margins["band checked (frequencies)"] = float(band_w.size)
     for i, p in enumerate(names):
         margins[f"{p} lower"] = float(xi[i] - lo[i])
         margins[f"{p} upper"] = float(hi[i] - xi[i])

@@ -65,11 +65,35 @@ class TransmissibilityCurve:
     output: str
     harmonic: int
 
-    def area(self, *, axis: Literal["linear", "log"] = "linear", branch: Literal["up", "down"] = "up") -> float:
-        """Area under the curve by the trapezoidal rule over ``frequency`` (``"log"``: over log10 frequency)."""
+    def solved(self) -> tuple[np.ndarray, np.ndarray]:
+        """The upward curve with points it could not solve taken from the downward sweep.
+
+        Returns
+        -------
+        ratio : numpy.ndarray
+            ``(N,)``.
+        ok : numpy.ndarray
+            ``True`` where either sweep found a periodic solution (stable or not).
+        """
+        good = {Status.CONVERGED, Status.UNSTABLE}
+        up = np.array([s in good for s in self.status])
+        down = np.array([s in good for s in self.status_down])
+        return np.where(up, self.ratio, self.ratio_down), up | down
+
+    def area(self, *, axis: Literal["linear", "log"] = "linear") -> float:
+        """Area under :meth:`solved` by the trapezoidal rule over frequency (``"log"``: over log10 frequency).
+
+        Raises
+        ------
+        OfrfError
+            When some frequency has no periodic solution in either sweep (the
+            area would be meaningless).
+        """
         if axis not in ("linear", "log"):
             raise OfrfError(f"axis must be 'linear' or 'log', got {axis!r}")
-        y = self.ratio if branch == "up" else self.ratio_down
+        y, ok = self.solved()
+        if not ok.all():
+            raise OfrfError(f"no periodic solution at {int((~ok).sum())} of {ok.size} frequencies: area undefined")
         x = self.frequency if axis == "linear" else np.log10(self.frequency)
         return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(x)))
 
@@ -85,11 +109,14 @@ class TransmissibilityCurve:
         return self.status == Status.UNSTABLE
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
+        """JSON-ready dictionary (areas ``None`` where undefined)."""
+        _, ok = self.solved()
         return {"output": self.output, "harmonic": self.harmonic, "frequency": self.frequency.tolist(),
                 "ratio": self.ratio.tolist(), "ratio_down": self.ratio_down.tolist(),
-                "status": [s.value for s in self.status], "multiple": self.multiple.tolist(),
-                "area_linear": self.area(), "area_log": self.area(axis="log")}
+                "status": [s.value for s in self.status], "status_down": [s.value for s in self.status_down],
+                "multiple": self.multiple.tolist(),
+                "area_linear": self.area() if ok.all() else None,
+                "area_log": self.area(axis="log") if ok.all() else None}
 
     def __repr__(self) -> str:
         return (f"TransmissibilityCurve({self.output}, {self.frequency.size} points, "

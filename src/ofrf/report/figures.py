@@ -1,0 +1,100 @@
+"""Figures (matplotlib, non-interactive backend): one style, axis labels with units.
+
+Every function writes PNG (and SVG when asked) and returns the path(s).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["plot_transmissibility", "plot_surfaces"]
+
+
+def _plt() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9})
+    return plt
+
+
+def _save(fig: Any, path: Path, svg: bool) -> list[Path]:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    out = [path.with_suffix(".png")]
+    fig.savefig(out[0], bbox_inches="tight")
+    if svg:
+        out.append(path.with_suffix(".svg"))
+        fig.savefig(out[1], bbox_inches="tight")
+    _plt().close(fig)
+    return out
+
+
+def plot_transmissibility(curves: Mapping[str, Any], path: str | Path, *, xlabel: str = "frequency",
+                          ylabel: str = "transmissibility", svg: bool = False) -> list[Path]:
+    """Transmissibility curves on log–log axes; unstable points marked with crosses.
+
+    Parameters
+    ----------
+    curves
+        Label → :class:`~ofrf.solve.transmissibility.TransmissibilityCurve`.
+    path
+        Output file (the suffix is replaced by ``.png`` / ``.svg``).
+    xlabel, ylabel
+        Axis labels (with units).
+    svg
+        Also write SVG.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for label, c in curves.items():
+        solved = np.array([s.value in ("converged", "unstable") for s in c.status])
+        line, = ax.loglog(np.where(solved, c.frequency, np.nan), np.where(solved, c.ratio, np.nan), label=label,
+                          lw=1.4)
+        if c.unstable.any():
+            ax.loglog(c.frequency[c.unstable], c.ratio[c.unstable], "x", color=line.get_color(), ms=4)
+        if c.multiple.any() or not solved.all():
+            down = np.array([s.value in ("converged", "unstable") for s in c.status_down])
+            ax.loglog(np.where(down, c.frequency, np.nan), np.where(down, c.ratio_down, np.nan), ":",
+                      color=line.get_color(), lw=1.0)
+        if not solved.all():
+            ax.plot(c.frequency[~solved], np.full((~solved).sum(), ax.get_ylim()[0]), "|", color=line.get_color(),
+                    ms=8, clip_on=False)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+    ax.set_title("× unstable orbit; dotted: downward sweep; | on the axis: no periodic solution found (upward)",
+                 fontsize=8)
+    return _save(fig, Path(path), svg)
+
+
+def plot_surfaces(surfaces: Mapping[str, Mapping[str, np.ndarray]], path: str | Path, *,
+                  velocity_label: str = "velocity", displacement_label: str = "displacement",
+                  force_label: str = "force", svg: bool = False) -> list[Path]:
+    """Damping-force and spring-force surfaces of one or more designs (filled contours).
+
+    Parameters
+    ----------
+    surfaces
+        Label → ``{"v": (nv,), "x": (nx,), "damping": (nx, nv), "spring": (nx, nv)}``.
+    path
+        Output file.
+    """
+    plt = _plt()
+    n = len(surfaces)
+    fig, axes = plt.subplots(n, 2, figsize=(8.0, 3.0 * n), squeeze=False)
+    for row, (label, s) in enumerate(surfaces.items()):
+        for col, key in enumerate(("damping", "spring")):
+            ax = axes[row, col]
+            cs = ax.contourf(s["v"], s["x"], s[key], levels=21, cmap="viridis")
+            fig.colorbar(cs, ax=ax, label=force_label)
+            ax.set_xlabel(velocity_label)
+            ax.set_ylabel(displacement_label)
+            ax.set_title(f"{label}: {key} force", fontsize=9)
+    fig.tight_layout()
+    return _save(fig, Path(path), svg)
