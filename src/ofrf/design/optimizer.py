@@ -255,7 +255,9 @@ def optimize(
     seed
         Seed of the designs.
     fit_options
-        Options for the surrogate fit.
+        Options for the surrogate fit (default held-out tolerance 1 %: the
+        surrogate guides the search; the optimum's value comes from the
+        solvers, and local refits close any gap larger than ``tol``).
 
     Returns
     -------
@@ -295,7 +297,7 @@ def optimize(
     hi = np.array([box[p][1] for p in names])
     k = 1.0 if harmonic == 0 else 2.0
     history: list[str] = []
-    fit_opts = {"tol": max(tol, 1e-3), "seed": seed, **dict(fit_options or {})}
+    fit_opts = {"tol": 0.01, "seed": seed, **dict(fit_options or {})}
 
     def feasible(x: np.ndarray) -> bool:
         return all(float(c(**dict(zip(names, x)))) >= -1e-12 for c in cons.values())
