@@ -105,3 +105,48 @@ def test_hardening_duffing_fold_is_flagged():
         from ofrf.excitation import Multitone
 
         transmissibility(duff, Multitone([0.1, 0.1], [1.0, 2.0]))
+
+
+def test_worst_case_over_input_amplitudes_is_verified():
+    """M2 at ω = 7.6 rad/s, Yb ∈ {0.01, 0.05, 0.1}: minimise the worst transmitted-force amplitude over b."""
+    from ofrf.design import optimize_conditions
+
+    qc = quarter_car_1dof()
+    conds = [BaseSine(A, 7.6) for A in (0.01, 0.05, 0.1)]
+    res = optimize_conditions(qc, conds, {"b": (0.0, 4000.0)}, combine="max", normalise=False, starts=8,
+                              local_starts=1, seed=1)
+    assert str(res.status) == "converged", res.message
+    per = [v for k, v in res.margins.items() if k.startswith("condition")]
+    assert res.hb_amplitude == pytest.approx(max(per), rel=1e-12)
+    # the worst case is the largest input; more cubic damping lowers it, so the optimum sits at the bound
+    assert res.x["b"] == pytest.approx(4000.0, rel=1e-6)
+    hb = steady_state(qc.with_values(b=res.x["b"]), BaseSine(0.1, 7.6))
+    assert hb.amplitude("transmitted_force")[0] == pytest.approx(res.hb_amplitude, rel=1e-9)
+
+
+def test_band_area_objective_on_a_linear_damper():
+    """Area under the transmissibility of M1 over a band, as a function of linear ξ only: interior optimum."""
+    from ofrf.design import optimize_conditions
+
+    m1 = sdof_nondimensional(xi=0.2)
+    band = [Sine(0.2, W) for W in np.geomspace(0.2, 5.0, 12)]
+    res = optimize_conditions(m1, band, {"xi": (0.05, 2.0)}, combine="area", starts=8, local_starts=1, seed=0)
+    assert str(res.status) == "converged"
+    xs = np.linspace(0.05, 2.0, 400)
+    w = np.geomspace(0.2, 5.0, 12)
+    T = np.sqrt((1 + (xs[:, None] * w) ** 2) / ((1 - w**2) ** 2 + (xs[:, None] * w) ** 2))
+    area = np.sum(0.5 * (T[:, 1:] + T[:, :-1]) * np.diff(np.log10(w)), axis=1)
+    assert res.hb_amplitude <= area.min() * (1 + 1e-4)
+    assert abs(res.x["xi"] - xs[np.argmin(area)]) < 0.02
+
+
+def test_conditions_errors():
+    from ofrf.design import optimize_conditions
+
+    qc = quarter_car_1dof()
+    with pytest.raises(OfrfError, match="single-tone"):
+        optimize_conditions(qc, [], {"b": (0.0, 1.0)})
+    with pytest.raises(OfrfError, match="combine"):
+        optimize_conditions(qc, [BaseSine(0.01, 7.6)], {"b": (0.0, 1.0)}, combine="median")
+    with pytest.raises(OfrfError, match="at least two"):
+        optimize_conditions(qc, [BaseSine(0.01, 7.6)], {"b": (0.0, 1.0)}, combine="area")

@@ -43,7 +43,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
     from ..model.system import PolynomialSystem
 
-__all__ = ["DesignResult", "optimize", "steepest_descent"]
+__all__ = ["DesignResult", "optimize", "optimize_conditions", "steepest_descent"]
 
 Constraint = Callable[..., Any]
 
@@ -489,3 +489,169 @@ def _fmt(names: Sequence[str], x: np.ndarray) -> str:
 def _box(box: Mapping[str, tuple[float, float]]) -> str:
     return ", ".join(f"{p} ∈ [{lo:.6g}, {hi:.6g}]" for p, (lo, hi) in box.items())
 
+
+
+def optimize_conditions(
+    system: PolynomialSystem,
+    conditions: Sequence[Excitation],
+    space: Mapping[str, tuple[float, float]],
+    *,
+    combine: str = "max",
+    weights: Sequence[float] | None = None,
+    axis: str = "log",
+    output: str | None = None,
+    harmonic: int = 1,
+    normalise: bool = True,
+    starts: int = 32,
+    local_starts: int = 3,
+    max_iter: int = 100,
+    seed: int = 0,
+) -> DesignResult:
+    """Minimise an objective over several excitations (a band, a set of amplitudes) directly with the solver.
+
+    The objective at parameters ``θ`` combines the output harmonic's
+    amplitude ``A_c(θ)`` under each condition ``c`` (divided by the input
+    amplitude when ``normalise``: the transmissibility):
+
+    * ``"max"``: worst case ``max_c w_c A_c``;
+    * ``"weighted"``: ``Σ_c w_c A_c``;
+    * ``"area"``: area under ``A_c`` against frequency (``axis="log"``: log10
+      frequency) — the conditions then form a band.
+
+    Every evaluation is a batched harmonic balance over all conditions
+    (continuation along the frequencies), gradients are batched finite
+    differences, the search is Sobol multistart plus projected steepest
+    descent; a point is admissible only when every condition has a stable
+    periodic response (all Floquet multipliers inside the unit circle; a
+    margin on ``|μ|`` would not be comparable across frequencies, since
+    ``|μ| = e^{σT}`` grows towards 1 as the period ``T`` shrinks). The optimum
+    is verified by the time domain at every condition.
+
+    Parameters
+    ----------
+    system
+        The model.
+    conditions
+        Single-tone excitations (:class:`~ofrf.excitation.Sine` or
+        :class:`~ofrf.excitation.BaseSine`, scalar fields), at least one.
+    space
+        Parameter → ``(lo, hi)``.
+    combine, weights, axis
+        The objective (see above); weights default to 1.
+    output, harmonic
+        Output and harmonic (default: first output, fundamental).
+    normalise
+        Divide each amplitude by its input amplitude.
+    starts, local_starts, max_iter, seed
+        Search settings.
+
+    Returns
+    -------
+    DesignResult
+        ``hb_amplitude`` and ``time_amplitude`` hold the objective by each
+        solver; ``margins`` include the objective's per-condition values.
+    """
+    from ..excitation.signals import Sine
+    from ..solve import steady_state
+
+    box = check_space(space)
+    system.check_parameter_names(box)
+    names = tuple(box)
+    output = system.output(output).name
+    conds = list(conditions)
+    if not conds or not all(isinstance(c, Sine) and c.size == 1 for c in conds):
+        raise OfrfError("conditions: expected one or more single-tone excitations with scalar fields")
+    if len({(type(c), getattr(c, "convention", None), c.input) for c in conds}) != 1:
+        raise OfrfError("conditions: all must be of the same kind (type, convention, input)")
+    if combine not in ("max", "weighted", "area"):
+        raise OfrfError(f"combine must be 'max', 'weighted' or 'area', got {combine!r}")
+    if axis not in ("linear", "log"):
+        raise OfrfError(f"axis must be 'linear' or 'log', got {axis!r}")
+    amps = np.array([float(np.asarray(c.amplitude).reshape(-1)[0]) for c in conds])
+    freqs = np.array([float(np.asarray(c.frequency).reshape(-1)[0]) for c in conds])
+    if np.any(amps <= 0):
+        raise OfrfError("conditions: amplitudes must be positive")
+    order = np.lexsort((amps, freqs))
+    amps, freqs = amps[order], freqs[order]
+    w = np.ones(len(conds)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)[order]
+    if w.size != len(conds) or np.any(w < 0):
+        raise OfrfError(f"weights: expected {len(conds)} non-negative numbers")
+    if combine == "area" and len(conds) < 2:
+        raise OfrfError("combine='area' needs at least two frequencies")
+    base = conds[0]
+    C = len(conds)
+    lo = np.array([box[p][0] for p in names])
+    hi = np.array([box[p][1] for p in names])
+
+    def evaluate(X: np.ndarray, method: str = "hb") -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+        n = X.shape[0]
+        vals = {p: np.repeat(X[:, i], C) for i, p in enumerate(names)}
+        chain = np.ones(n * C, dtype=bool)
+        chain[::C] = False
+        exc = base.with_fields(amplitude=np.tile(amps, n), frequency=np.tile(freqs, n))
+        opts = {"chain": chain} if method == "hb" else {"tol": 1e-10, "steps_per_period": 256}
+        r = steady_state(system, exc, values=vals, method=method, **opts)
+        a = (r.amplitude(output, harmonic) if harmonic else np.abs(r.mean(output))).reshape(n, C)
+        ratio = a / amps if normalise else a
+        if combine == "max":
+            J = np.max(w * ratio, axis=1)
+        elif combine == "weighted":
+            J = np.sum(w * ratio, axis=1)
+        else:
+            x = freqs if axis == "linear" else np.log10(freqs)
+            J = np.sum(0.5 * (ratio[:, 1:] + ratio[:, :-1]) * np.diff(x), axis=1)
+        ok = np.all(r.status.reshape(n, C) == Status.CONVERGED, axis=1)
+        return J, ok, ratio, r
+
+    span = hi - lo
+    h = 1e-6 * span
+
+    def fun(x: np.ndarray) -> float:
+        J, ok, _, _ = evaluate(x[None, :])
+        return float(J[0]) if ok[0] else float("inf")
+
+    def grad(x: np.ndarray) -> np.ndarray:
+        X = np.repeat(x[None, :], len(names) + 1, axis=0)
+        for i in range(len(names)):
+            step = h[i] if x[i] + h[i] <= hi[i] else -h[i]
+            X[i + 1, i] += step
+        J, ok, _, _ = evaluate(X)
+        if not np.all(ok):
+            return np.zeros(len(names))
+        steps = np.diag(X[1:] - X[0])
+        return (J[1:] - J[0]) / steps
+
+    pts = design_points(box, starts, kind="sobol", seed=seed)
+    X = np.stack([pts[p] for p in names], axis=1)
+    J, ok, _, _ = evaluate(X)
+    history = [f"{ok.sum()} of {len(X)} starts admissible over {C} conditions"]
+    if not np.any(ok):
+        raise OfrfError(f"no admissible start: no Sobol start has a stable response under all {C} conditions")
+    best_x, best_J = None, np.inf
+    for i in np.flatnonzero(ok)[np.argsort(J[ok])][:local_starts]:
+        xi = steepest_descent(fun, grad, X[i], lo, hi, max_iter=max_iter, tol=1e-9)
+        fi = fun(xi)
+        history.append(f"start {_fmt(names, X[i])} ({J[i]:.6g}) → {_fmt(names, xi)} ({fi:.6g})")
+        if fi < best_J:
+            best_x, best_J = xi, fi
+    assert best_x is not None
+    Jh, okh, ratio_h, rh = evaluate(best_x[None, :])
+    Jt, okt, ratio_t, rt = evaluate(best_x[None, :], method="time")
+    gap = abs(float(Jt[0]) - float(Jh[0])) / max(float(Jh[0]), 1e-300)
+    mu = np.abs(rh.floquet_multipliers).max() if rh.floquet_multipliers is not None else float("nan")
+    margins = {f"condition {freqs[c]:g} rad/s, amplitude {amps[c]:g}": float(ratio_h[0, c]) for c in range(C)}
+    margins["stability (1 - max |μ| over the conditions)"] = 1.0 - float(mu)
+    for i, p in enumerate(names):
+        margins[f"{p} lower"] = float(best_x[i] - lo[i])
+        margins[f"{p} upper"] = float(hi[i] - best_x[i])
+    if not okt[0] or gap > 1e-4:
+        status = Status.FAILED
+        msg = (f"time domain does not confirm HB at the optimum (objective {float(Jt[0]):.6g} vs {float(Jh[0]):.6g}; "
+               "a condition settles on another orbit or slowly)")
+    else:
+        status = Status.CONVERGED
+        msg = (f"verified: objective ({combine}) HB {float(Jh[0]):.6g}, time domain {float(Jt[0]):.6g} "
+               f"(differ {gap:.1g}); stable under all {C} conditions (max |μ| = {mu:.3g})")
+    return DesignResult(dict(zip(names, (float(v) for v in best_x))), float("nan"), float(Jh[0]), float(Jt[0]),
+                        float("nan"), gap, Status.CONVERGED if okh[0] else Status.UNSTABLE, float(mu), margins, {},
+                        0, status, msg, tuple(history), None)
