@@ -199,7 +199,7 @@ def fit_ofrf_command(
     tol: Annotated[float, typer.Option("--tol", help="Requested held-out relative error.")] = 0.01,
     output: OutputOpt = None,
     harmonic: HarmonicOpt = 1,
-    budget: Annotated[int, typer.Option("--budget", help="Most solver points.")] = 8192,
+    budget: Annotated[int, typer.Option("--budget", help="Most solver points.")] = 16384,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the designs of experiments.")] = 0,
     set_: SetOpt = None,
     amplitude: AmpOpt = None,
