@@ -8,7 +8,7 @@ import numpy as np
 
 from .errors import OfrfError
 
-__all__ = ["as_batch_array"]
+__all__ = ["as_batch_array", "as_int"]
 
 
 def as_batch_array(value: Any, what: str, error: type[OfrfError] = OfrfError) -> np.ndarray:
@@ -43,3 +43,19 @@ def as_batch_array(value: Any, what: str, error: type[OfrfError] = OfrfError) ->
     if not np.all(np.isfinite(a)):
         raise error(f"{what} must be finite")
     return a
+
+
+def as_int(value: Any, what: str, error: type[OfrfError] = OfrfError, *, minimum: int | None = None,
+           maximum: int | None = None) -> int:
+    """An integer option (``True``/``1.5``/``"x"`` rejected) within optional bounds."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        if isinstance(value, (float, np.floating)) and float(value).is_integer():
+            value = int(value)
+        else:
+            raise error(f"{what} must be an integer, got {value!r}")
+    v = int(value)
+    if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
+        lo = "" if minimum is None else f"{minimum}"
+        hi = "" if maximum is None else f"{maximum}"
+        raise error(f"{what} must be in {lo}…{hi}, got {v}")
+    return v

@@ -52,6 +52,8 @@ def test_ofrf_diverging_series_exits_1_with_report(monkeypatch, capsys):
     [
         (["gfrf", M2, "--order", "5", "--at", "7.6,7.6,-7.6"], "--order 5 needs 5 frequencies"),
         (["gfrf", M2, "--at", "7.6,x"], "--at: 'x' is not a number"),
+        (["gfrf", M2, "--at", "1,,2"], "without empty items"),
+        (["gfrf", M2, "--at", "1", "--params", ""], "--params: expected comma-separated"),
         (["gfrf", M2, "--at", "7.6", "--params", "k"], "parameter 'k' occurs in"),
         (["gfrf", M2, "--at", "7.6", "--output", "nope"], "unknown output"),
         (["ofrf", M2, "--order", "5"], "give --analytic"),
@@ -99,3 +101,9 @@ def test_design_command_on_a_small_study(monkeypatch, capsys, tmp_path):
 def test_fit_and_design_errors(monkeypatch, capsys, args, message):
     code, _, err = run(monkeypatch, capsys, *args)
     assert code == 2 and message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("args", [["gfrf", M2, "--at", "1", "--order", "2.5"], ["response"], ["nonsense"]])
+def test_usage_errors_are_one_line(monkeypatch, capsys, args):
+    code, _, err = run(monkeypatch, capsys, *args)
+    assert code == 2 and err.startswith("error: ") and err.count("\n") == 1

@@ -246,3 +246,16 @@ def test_singular_combination_frequency_is_flagged():
         outputs=(Output("y", displacement={"y": 1}),), parameters=(Parameter("k2", 1.0),))
     g = gfrf(free, [[1.0, -1.0], [1.0, 0.5]])
     assert str(g.status[0]) == "ill-conditioned" and str(g.status[1]) == "converged"
+
+
+def test_evaluate_and_batch_broadcast():
+    qc = quarter_car_1dof(a=1882.0, b=1641.0)
+    g = gfrf(qc, [[7.6, -7.6], [3.0, 1.0]], params=["a"])
+    with pytest.raises(ModelError, match="finite"):
+        g.evaluate(a=np.nan)
+    with pytest.raises(ModelError, match="3 values for 2"):
+        g.evaluate(a=[1.0, 2.0, 3.0])
+    one = gfrf(qc, [7.6, 3.0], values={"a": [100.0, 200.0]}, output="relative_displacement")
+    assert one.value.shape == (2,)
+    want = gfrf(qc.with_values(a=200.0), [7.6, 3.0], output="relative_displacement").value[0]
+    assert want != 0 and abs(one.value[1] - want) < 1e-12 * abs(want)

@@ -129,3 +129,43 @@ def test_errors(m1_ofrf):
         OFRF.analytic(qc, BaseSine(0.01, [5.0, 6.0]), order=3)
     with pytest.raises(ModelError, match="occurs in"):
         OFRF.analytic(qc, BaseSine(0.01, 5.0), params=["k"], order=3)
+
+
+def test_singular_combination_frequency_makes_the_ofrf_ill_conditioned():
+    from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term
+
+    free = PolynomialSystem(dofs=("y",), mass=1.0, damping=0.2, stiffness=0.0, inputs=(Input("u", forcing={"y": 1}),),
+                            terms=(Term("g", velocity={"y": 2}),), outputs=(Output("y", displacement={"y": 1}),),
+                            parameters=(Parameter("g", 1.0),))
+    o = OFRF.analytic(free, Sine(0.05, 1.0), order=5, harmonic=0)
+    assert str(o.status) == "ill-conditioned"
+
+
+def test_default_params_leave_out_parameters_of_the_linear_part():
+    from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term
+
+    s = PolynomialSystem(dofs=("y",), mass=1.0, damping="c", stiffness=1.0, inputs=(Input("u", forcing={"y": 1}),),
+                         terms=(Term("c*g", velocity={"y": 3}),), outputs=(Output("y", displacement={"y": 1}),),
+                         parameters=(Parameter("c", 0.2), Parameter("g", 0.01)))
+    o = OFRF.analytic(s, Sine(0.05, 1.0), order=5)
+    assert o.params == ("g",)
+    assert parametric_characteristics(s, order=3).params == ("g",)
+
+
+@pytest.mark.parametrize("harmonic", [1.5, "x", None, -1])
+def test_bad_harmonic_is_a_clear_error(harmonic):
+    with pytest.raises(ModelError, match="harmonic"):
+        OFRF.analytic(quarter_car_1dof(a=1.0), BaseSine(0.01, 7.6), order=3, harmonic=harmonic)
+    if harmonic is not None:  # None means every order for the characteristics
+        with pytest.raises(ModelError, match="harmonic"):
+            parametric_characteristics(quarter_car_1dof(a=1.0), order=3, harmonic=harmonic)
+
+
+def test_cost_guard():
+    from ofrf.excitation import Multitone
+    from ofrf.volterra import output_spectrum
+
+    with pytest.raises(ModelError, match="too costly"):
+        output_spectrum(sdof_nondimensional(), Sine(0.01, 1.0), order=40, params=["xi1", "xi2", "xi3", "xi4"])
+    with pytest.raises(ModelError, match="too costly"):
+        output_spectrum(quarter_car_1dof(a=1.0), Multitone([0.01] * 3, [1.0, 2.0, 3.0]), order=17)

@@ -97,7 +97,7 @@ def test_linear_system_is_exact_at_order_one():
     hb = steady_state(lin, BaseSine(0.05, [5.0, 7.6, 10.0]), **HB)
     assert all(str(s) == "converged" for s in spec.status)
     assert np.max(np.abs(spec.harmonics("transmitted_force")[:, 1] - hb.harmonics("transmitted_force")[:, 1])) < 1e-9
-    assert "linear response" in spec.message[0]
+    assert "linear" in spec.message[0] and spec.convergence["transmitted_force"].truncation_error[0] == 0
 
 
 def test_batch_over_frequency_and_thesis_convention():
@@ -133,3 +133,55 @@ def test_errors():
     spec = output_spectrum(qc, BaseSine(0.01, 7.6), order=3)
     with pytest.raises(ModelError, match="harmonic"):
         spec.amplitude("transmitted_force", harmonic=7)
+
+
+def _duffing(k2, k3, k4=0.0):
+    from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term
+
+    return PolynomialSystem(
+        dofs=("y",), mass=1, damping=0.2, stiffness=1, inputs=(Input("u", forcing={"y": 1}),),
+        terms=(Term("k2", displacement={"y": 2}), Term("k3", displacement={"y": 3}),
+               Term("k4", displacement={"y": 4})),
+        outputs=(Output("y", displacement={"y": 1}),),
+        parameters=(Parameter("k2", k2), Parameter("k3", k3), Parameter("k4", k4)))
+
+
+def _rms_err(spec, hb):
+    F, G = spec.harmonics("y")[0], hb.harmonics("y")[0]
+    H = min(F.size, G.size)
+    return float(np.sqrt(np.sum(np.abs(F[:H] - G[:H]) ** 2) / np.sum(np.abs(G[:H]) ** 2)))
+
+
+@pytest.mark.parametrize(
+    "k, amplitude, omega, order, tol",
+    [
+        ((0.0, 1.0), 0.3, 0.9, 1, 1e-6),          # below the cubic term's degree
+        ((1e-7, 1.0), 0.05, 0.8, 2, 1e-6),        # the quadratic order says nothing about the cubic one
+        ((0.0, 0.01, 1.0), 0.05, 0.8, 3, 1e-6),   # quartic term first contributes at order 4
+        ((0.05, 1.0), 0.05, 1.4, 4, 1e-6),        # even orders decay fast, odd ones do not
+        ((0.0, 0.01, 1.0), 0.05, 0.8, 9, 1e-9),   # orders in steps of three: order 10 exceeds order 8
+    ],
+)
+def test_converged_is_never_claimed_beyond_the_tolerance(k, amplitude, omega, order, tol):
+    """Cases where a naive last-two-orders ratio claims convergence: converged only if really within tol."""
+    sysd = _duffing(*k)
+    exc = Sine(amplitude, omega)
+    spec = output_spectrum(sysd, exc, order=order, tol=tol)
+    hb = steady_state(sysd, exc, **HB)
+    err = _rms_err(spec, hb)
+    if str(spec.status[0]) == "converged":
+        assert err <= tol, (spec.message[0], err)
+    else:
+        assert err > 0.1 * tol or "raise the order" in spec.message[0]
+
+
+def test_truncation_estimate_tracks_the_actual_error():
+    sysd = _duffing(0.05, 1.0)
+    exc = Sine(0.05, 1.4)
+    hb = steady_state(sysd, exc, **HB)
+    for order in (5, 7, 9):
+        spec = output_spectrum(sysd, exc, order=order, tol=1e-6)
+        est = spec.convergence["y"].truncation_error[0]
+        err = _rms_err(spec, hb)
+        assert str(spec.status[0]) == "converged"
+        assert err < 10 * est and est < 1e3 * max(err, 1e-16), (order, est, err)

@@ -32,10 +32,13 @@ def main() -> None:
         sys.exit(130)
     except Exception as exc:
         # usage errors of the command-line parser (click, vendored or not, depending on the typer version)
-        show = getattr(exc, "show", None)
+        fmt = getattr(exc, "format_message", None)
         code = getattr(exc, "exit_code", None)
-        if callable(show) and isinstance(code, int):
-            show()
+        if callable(fmt) and isinstance(code, int):
+            ctx = getattr(exc, "ctx", None)
+            where = f"{ctx.command_path}: " if ctx is not None and getattr(ctx, "command_path", None) else ""
+            msg = " ".join(str(fmt()).split())
+            print(f"error: {where}{msg} (see --help)", file=sys.stderr)
             sys.exit(code)
         if type(exc).__name__ == "Abort":
             print("aborted", file=sys.stderr)

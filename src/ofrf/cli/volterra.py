@@ -28,9 +28,9 @@ __all__ = ["gfrf_command", "ofrf_command", "fit_ofrf_command", "design_command"]
 def _float_list(text: str, what: str) -> list[float]:
     from ..errors import OfrfError
 
-    items = [t.strip() for t in text.split(",") if t.strip()]
-    if not items:
-        raise OfrfError(f"{what}: expected comma-separated numbers, got {text!r}")
+    items = [t.strip() for t in text.split(",")]
+    if not text.strip() or any(not t for t in items):
+        raise OfrfError(f"{what}: expected comma-separated numbers without empty items, got {text!r}")
     out = []
     for t in items:
         try:
@@ -44,9 +44,14 @@ def _float_list(text: str, what: str) -> list[float]:
 
 
 def _name_list(text: str | None) -> list[str] | None:
+    from ..errors import OfrfError
+
     if text is None:
         return None
-    return [t.strip() for t in text.split(",") if t.strip()]
+    names = [t.strip() for t in text.split(",")]
+    if any(not n for n in names):
+        raise OfrfError(f"--params: expected comma-separated parameter names, got {text!r}")
+    return names
 
 
 def _complex_json(z: complex) -> dict[str, float]:
@@ -72,6 +77,7 @@ def gfrf_command(
     ] = None,
     output: OutputOpt = None,
     params: ParamsOpt = None,
+    input_: Annotated[Optional[str], typer.Option("--input", help="Input (default: the model's only one).")] = None,
     set_: SetOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
@@ -87,7 +93,7 @@ def gfrf_command(
     values = parse_assignments(set_)
     if values:
         system = system.with_values(**values)
-    res = gfrf(system, freqs, output=output, params=_name_list(params) or ())
+    res = gfrf(system, freqs, output=output, params=_name_list(params) or (), input=input_)
     value = complex(res.value[0])
     terms = [{"monomial": m, "coefficient": _complex_json(c[0])}
              for m, c in zip(res.monomials(), res.polynomial.values())]

@@ -29,10 +29,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import ModelError
 from ..model.system import PolynomialSystem
 from .polynomial import Monomial, monomial_str
-from .probing import ProbeModel, probe, state_set
+from .probing import ProbeModel, default_polynomial_parameters, probe, state_set
 
 __all__ = ["ParametricCharacteristics", "parametric_characteristics"]
 
@@ -96,9 +97,10 @@ def parametric_characteristics(system: PolynomialSystem, *, order: int, params: 
     -------
     ParametricCharacteristics
     """
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or order < 1:
-        raise ModelError(f"order must be a positive integer, got {order!r}")
-    params = tuple(system.nonlinear_parameters if params is None else params)
+    order = as_int(order, "order", ModelError, minimum=1, maximum=40)
+    if harmonic is not None:
+        harmonic = as_int(harmonic, "harmonic", ModelError, minimum=0)
+    params = tuple(default_polynomial_parameters(system) if params is None else params)
     output = system.output(output).name
     model = ProbeModel(system, params=params, input=input)
     # the sets are structural: any frequency gives the same ones

@@ -23,6 +23,8 @@ Examples
 >>> c = series_convergence(np.array([[1.0, 0, 1e-4, 0, 1e-8]]), np.array([1.0]), tol=1e-6)
 >>> str(c.status[0]), float(np.round(c.rate[0], 6))
 ('converged', 0.01)
+>>> str(series_convergence(np.array([[1.0, 0.0]]), np.array([1.0]), min_order=3).status[0])
+'diverging'
 >>> str(series_convergence(np.array([[1.0, 0, 0.5, 0, 0.9]]), np.array([1.0])).status[0])
 'diverging'
 """
@@ -92,7 +94,35 @@ class SeriesConvergence:
         }
 
 
-def series_convergence(magnitudes: np.ndarray, total: np.ndarray, *, tol: float = 1e-6) -> SeriesConvergence:
+def _parity_rates(a: np.ndarray, nz: np.ndarray, parity: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per point, for the orders of one parity: rate per order, last magnitude, number of non-zero orders.
+
+    The rate is the larger of the last two same-parity ratios ``(a_n/a_{n-2})^{1/2}`` and
+    ``(a_{n-2}/a_{n-4})^{1/2}``: conservative while the decay is not yet geometric (a transient rise
+    reads as divergence, never as convergence); 0 where no ratio can be formed.
+    """
+    B, N = a.shape
+    idx = np.arange(parity, N, 2)  # column indices of orders parity+1, parity+3, …
+    if idx.size == 0:
+        return np.zeros(B), np.zeros(B), np.zeros(B, dtype=np.int64)
+    sub, snz = a[:, idx], nz[:, idx]
+    cnt = snz.sum(axis=1)
+    cols = np.arange(idx.size)
+    j2 = np.where(snz, cols, -1).max(axis=1, initial=-1)
+    rows = np.arange(B)
+    last = np.where(j2 >= 0, sub[rows, np.maximum(j2, 0)], 0.0)
+    rate = np.zeros(B)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for back in (1, 2):
+            j1, j0 = j2 - back + 1, j2 - back
+            okr = (j0 >= 0) & snz[rows, np.maximum(j0, 0)] & snz[rows, np.maximum(j1, 0)]
+            r = np.where(okr, (sub[rows, np.maximum(j1, 0)] / sub[rows, np.maximum(j0, 0)]) ** 0.5, 0.0)
+            rate = np.maximum(rate, r)
+    return rate, last, cnt
+
+
+def series_convergence(magnitudes: np.ndarray, total: np.ndarray, *, tol: float = 1e-6,
+                       min_order: int | None = None) -> SeriesConvergence:
     """Diagnose truncated series from their per-order magnitudes.
 
     Parameters
@@ -103,66 +133,76 @@ def series_convergence(magnitudes: np.ndarray, total: np.ndarray, *, tol: float 
         ``(B,)`` magnitude of the summed series (the scale of the answer).
     tol
         Relative tolerance on the estimated truncation error.
+    min_order
+        Order below which the series cannot be judged (the largest degree of
+        the model's nonlinear terms: a term of degree ``d`` first contributes
+        at order ``d``).
 
     Returns
     -------
     SeriesConvergence
+
+    Notes
+    -----
+    Odd and even orders are treated as two sequences (quadratic terms feed the
+    even harmonics and the mean with their own decay): each gets a rate from
+    its last orders, the series' rate is the slower one, and the truncation
+    error is the sum of both geometric tails.
     """
     a = np.asarray(magnitudes, dtype=float)
     total = np.asarray(total, dtype=float)
     B, N = a.shape
-    cols = np.arange(N)
     scale = np.maximum(total, a.max(axis=1, initial=0.0))
     nz = (a > 1e-300) & (a > 1e-15 * scale[:, None])
     count = nz.sum(axis=1)
-    i2 = np.where(nz, cols, -1).max(axis=1, initial=-1)  # index of the last non-zero order (order i2 + 1)
-    same = (i2 >= 2) & nz[np.arange(B), np.maximum(i2 - 2, 0)]
-    prev = np.where(nz & (cols < i2[:, None]), cols, -1).max(axis=1, initial=-1)
-    i1 = np.where(same, i2 - 2, prev)
-    ok = (count >= 2) & (i1 >= 0)
-    j1, j2 = np.maximum(i1, 0), np.maximum(i2, 0)
-    step = np.where(ok, j2 - j1, 1)
+    rates, lasts, counts = zip(*(_parity_rates(a, nz, p) for p in (0, 1)))  # parity 0: odd orders (1, 3, …)
+    rate = np.maximum(rates[0], rates[1])
+    judged = (rates[0] > 0) | (rates[1] > 0)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        rho = np.where(ok, (a[np.arange(B), j2] / a[np.arange(B), j1]) ** (1.0 / step), 0.0)
-        q = rho**step
-        cs = np.cumsum(a, axis=1)
-        window = cs[np.arange(B), j2] - cs[np.arange(B), j1]  # orders i1+2 … i2+1 (the last `step` orders)
-        tail = np.where(ok & (q < 1), window * q / (1.0 - q), np.inf)
-        err = np.where(ok, tail / np.maximum(total, 1e-300), 0.0)
-        limit = np.where(ok & (rho > 0), 1.0 / rho, np.inf)
-        steps = np.ceil(np.log(tol * (1.0 - q) * np.maximum(total, 1e-300) / window) / np.log(q))
+        q = rate**2
+        tail = np.where(judged & (q < 1), (lasts[0] + lasts[1]) * q / (1.0 - q), np.inf)
+        err = tail / np.maximum(total, 1e-300)
+        limit = np.where(rate > 0, 1.0 / rate, np.inf)
+        steps = np.ceil(np.log(tol * (1.0 - q) * np.maximum(total, 1e-300) / (lasts[0] + lasts[1])) / np.log(q))
     status = np.empty(B, dtype=object)
     status.fill(Status.CONVERGED)
-    needed = np.ones(B, dtype=np.int64)
-    rate = np.where(ok, rho, 0.0)
+    needed = np.full(B, N, dtype=np.int64)
     messages = []
+    linear_only = (count == 1) & nz[:, 0]
     for b in range(B):
-        n1, n2 = int(i1[b]) + 1, int(i2[b]) + 1
-        if scale[b] == 0 or count[b] == 0:
-            messages.append("zero response")
-        elif count[b] == 1 and n2 == 1:
-            messages.append("linear response: the first order is exact")
-        elif count[b] == 1:
+        if min_order is not None and N < min_order and not (scale[b] == 0):
             status[b] = Status.DIVERGING
             rate[b], limit[b], err[b], needed[b] = np.nan, np.nan, np.inf, -1
-            messages.append(f"only order {n2} contributes up to order {N}: convergence cannot be judged; "
-                            "raise the order")
+            messages.append(f"order {N} is below the degree {min_order} of the nonlinear terms (they first "
+                            f"contribute at order {min_order}): convergence cannot be judged; raise the order")
+        elif scale[b] == 0 or count[b] == 0:
+            err[b], rate[b] = 0.0, 0.0
+            messages.append("zero response")
+        elif linear_only[b] and min_order is not None:
+            err[b], rate[b], limit[b] = 0.0, 0.0, np.inf
+            messages.append(f"only the first order contributes up to order {N}: the response is linear here")
+        elif linear_only[b]:
+            err[b], rate[b], limit[b] = 0.0, 0.0, np.inf
+            messages.append("linear response: the first order is exact")
+        elif not judged[b]:
+            status[b] = Status.DIVERGING
+            rate[b], limit[b], err[b], needed[b] = np.nan, np.nan, np.inf, -1
+            messages.append(f"too few non-zero orders up to order {N} to judge convergence; raise the order")
         elif q[b] >= 1.0:
             status[b] = Status.DIVERGING
             err[b], needed[b] = np.inf, -1
             messages.append(
-                f"series diverges: contributions grow by ×{rho[b]:.3g} per order (orders {n1} → {n2}); the input "
-                f"would have to shrink by about ×{rho[b]:.3g} for the Volterra series to converge"
+                f"series diverges: contributions grow by ×{rate[b]:.3g} per order (last orders up to {N}); the "
+                f"input would have to shrink by about ×{rate[b]:.3g} for the Volterra series to converge"
             )
         elif err[b] <= tol:
-            needed[b] = n2
-            messages.append(f"converged: estimated truncation error {err[b]:.2g} (rate {rho[b]:.3g} per order; "
+            messages.append(f"converged: estimated truncation error {err[b]:.2g} (rate {rate[b]:.3g} per order; "
                             f"converges up to about ×{limit[b]:.3g} the input amplitude)")
         else:
-            needed[b] = n2 + int(step[b]) * max(int(steps[b]) - 1, 1)
+            needed[b] = N + 2 * max(int(steps[b]) - 1, 1)
             status[b] = Status.DIVERGING
             messages.append(
                 f"partial sums not settled at order {N}: estimated truncation error {err[b]:.2g} > {tol:g} "
-                f"(rate {rho[b]:.3g} per order); about order {needed[b]} would be needed"
+                f"(rate {rate[b]:.3g} per order); about order {needed[b]} would be needed"
             )
     return SeriesConvergence(a, rate, limit, err, needed, status, tuple(messages), float(tol))

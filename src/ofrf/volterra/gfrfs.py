@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from .._arrays import as_batch_array
 from ..errors import ModelError
 from ..model.system import PolynomialSystem
 from ..status import Status
@@ -89,6 +90,12 @@ class GFRF:
         missing = [p for p in self.params if p not in values]
         if missing:
             raise ModelError(f"no value for parameter '{missing[0]}'")
+        B = self.frequencies.shape[0]
+        for p in self.params:
+            a = as_batch_array(values[p], f"parameter {p}", ModelError)
+            if a.size not in (1, B):
+                raise ModelError(f"parameter {p}: {a.size} values for {B} frequency tuples")
+            values = {**values, p: a if a.size == B else a[0]}
         exps = np.array(list(self.polynomial), dtype=np.int64).reshape(len(self.polynomial), len(self.params))
         mv = monomial_values(exps, [values[p] for p in self.params])
         if mv.ndim == 1:
@@ -166,6 +173,8 @@ def gfrf(
         raise ModelError(f"order {n}: GFRFs at general tuples are limited to order 12 (cost grows like 3^n)")
     output = system.output(output).name
     model = ProbeModel(system, params=params, input=input, values=values)
+    if w.shape[0] == 1 and model.size > 1:  # one tuple for a batch of parameter points
+        w = np.repeat(w, model.size, axis=0)
     res = probe(model, w, all_subsets(n))
     out = res.output(output)
     B = w.shape[0]

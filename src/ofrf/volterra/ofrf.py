@@ -31,10 +31,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import ModelError
 from ..status import Status
 from .convergence import SeriesConvergence, series_convergence
 from .polynomial import Monomial, monomial_latex, monomial_str, monomial_values
+from .probing import default_polynomial_parameters
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
@@ -164,8 +166,9 @@ class OFRF:
         """
         from .spectrum import output_spectrum
 
+        harmonic = as_int(harmonic, "harmonic", ModelError, minimum=0)
         if params is None:
-            params = system.nonlinear_parameters
+            params = default_polynomial_parameters(system)
         output = system.output(output).name
         spec = output_spectrum(system, excitation, order=order, outputs=[output], params=params, tol=tol)
         if spec.size != 1:
@@ -174,13 +177,17 @@ class OFRF:
         if not terms:
             terms = [OFRFTerm((0,) * len(spec.params), 0j, 1)]
         defaults = dict(zip(spec.params, spec.param_values[:, 0]))
+        min_order = system.max_degree if system.terms else None
         obj = cls(params=spec.params, terms=terms, output=output, harmonic=harmonic,
                   frequency=float(spec.frequency[0]), source="analytic", defaults=defaults,
-                  status=Status.CONVERGED, message="", info={"order": int(order), "tol": float(tol)})
+                  status=Status.CONVERGED, message="",
+                  info={"order": int(order), "tol": float(tol), "min_order": min_order})
         conv = obj.check()
         obj.convergence = conv
         obj.status = conv.status[0]
         obj.message = conv.message[0]
+        if spec.status[0] == Status.ILL_CONDITIONED:  # a singular L(jΩ) makes every coefficient unreliable
+            obj.status, obj.message = Status.ILL_CONDITIONED, spec.message[0]
         return obj
 
     @classmethod
@@ -266,7 +273,8 @@ class OFRF:
         contrib = self.by_order(**values)
         N = contrib.shape[-1]
         flat = contrib.reshape(-1, N)
-        return series_convergence(np.abs(flat), np.abs(flat.sum(axis=1)), tol=float(self.info.get("tol", 1e-6)))
+        return series_convergence(np.abs(flat), np.abs(flat.sum(axis=1)), tol=float(self.info.get("tol", 1e-6)),
+                                  min_order=self.info.get("min_order"))
 
     # ------------------------------------------------------------------
     def combined(self) -> dict[Monomial, complex]:

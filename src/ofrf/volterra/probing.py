@@ -215,6 +215,15 @@ class ProbeModel:
         self.terms = tuple(terms)
 
 
+def default_polynomial_parameters(system: PolynomialSystem) -> tuple[str, ...]:
+    """Parameters of nonlinear-term coefficients that occur nowhere else (the default symbolic set)."""
+    linear: set[str] = set()
+    for where, e in system._expressions():
+        if not (where.startswith("terms[") and where.endswith(".coefficient")):
+            linear |= e.symbols()
+    return tuple(p for p in system.nonlinear_parameters if p not in linear)
+
+
 def check_polynomial_parameters(system: PolynomialSystem, params: Sequence[str]) -> None:
     """Raise :class:`ModelError` if a parameter of ``params`` occurs outside nonlinear-term coefficients."""
     chosen = set(params)
@@ -334,6 +343,11 @@ def probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) -> 
     -------
     ProbeResult
     """
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        return _probe(model, type_frequencies, states)
+
+
+def _probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) -> ProbeResult:
     W_freq = np.asarray(type_frequencies, dtype=float)
     B = W_freq.shape[0]
     if model.size not in (1, B):
@@ -441,6 +455,38 @@ def probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) -> 
             ids, rhs = _sum_pieces(basis, pieces)
             dofs[m] = (ids, solve(m, rhs))
     return ProbeResult(model, states, W_freq, dofs, term_out, cond)
+
+
+#: Largest number of (state, split) pairs and of monomial-pair products a probing run may need.
+MAX_SPLITS = 2_000_000
+MAX_WORK = 2_000_000_000
+
+
+def check_cost(n_types: int, order: int, model: ProbeModel) -> None:
+    """Raise :class:`ModelError` when a probing run would take minutes or more.
+
+    The number of (state, split) pairs of all count vectors up to ``order``
+    over ``n_types`` types is ``C(order + 2 r, 2 r)``; each costs about
+    ``k²`` monomial products for ``k`` monomials of the symbolic parameters,
+    bounded here by all monomials up to the largest degree the terms can
+    reach at that order.
+    """
+    import math
+
+    splits = math.comb(order + 2 * n_types, 2 * n_types)
+    d_min = min((sum(p for _, p in t.displacement) + sum(p for _, p in t.velocity) for t in model.system.terms),
+                default=2)
+    coef_deg = max((sum(m) for t in model.terms for m in (model.basis.monomial(i) for i in t.coef_ids)), default=0)
+    degree = coef_deg * max(order - 1, 0) // max(d_min - 1, 1)
+    k = math.comb(degree + len(model.params), len(model.params)) if model.params else 1
+    work = splits * k * k
+    if splits > MAX_SPLITS or work > MAX_WORK:
+        tones = n_types // 2
+        raise ModelError(
+            f"order {order} with {tones} tone(s) and {len(model.params)} symbolic parameter(s) needs about "
+            f"{splits:.2g} state splits × {k}² monomial products: too costly (limits {MAX_SPLITS:.0e}, "
+            f"{MAX_WORK:.0e}); lower the order, the number of tones or of symbolic parameters"
+        )
 
 
 @functools.lru_cache(maxsize=64)

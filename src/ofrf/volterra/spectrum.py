@@ -33,12 +33,13 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import ExcitationError, ModelError
 from ..model.system import PolynomialSystem
 from ..status import Status
 from .convergence import SeriesConvergence, series_convergence
 from .polynomial import Monomial, monomial_str, monomial_values
-from .probing import _COND_LIMIT, ProbeModel, probe, state_set
+from .probing import _COND_LIMIT, ProbeModel, check_cost, probe, state_set
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
@@ -135,7 +136,7 @@ class OutputSpectrum:
         return self.harmonics(output)[:, 0].real
 
     def _harmonic(self, harmonic: int) -> int:
-        h = int(harmonic)
+        h = as_int(harmonic, "harmonic", ModelError)
         if not 0 <= h <= self.max_harmonic:
             raise ModelError(f"harmonic {harmonic} outside 0…{self.max_harmonic}")
         return h
@@ -148,6 +149,7 @@ class OutputSpectrum:
         """
         name = self._name(output)
         h = self._harmonic(harmonic)
+        point = as_int(point, "point", ModelError, minimum=0, maximum=self.size - 1)
         C = self.coefficients[name][:, :, point, h]
         out = []
         monos = self.monomial_table[name]
@@ -237,6 +239,8 @@ def output_spectrum(
     if not (isinstance(tol, (int, float)) and 0 < tol < 1):
         raise ModelError(f"tol must be in (0, 1), got {tol!r}")
     order = int(order)
+    if isinstance(outputs, str):
+        outputs = [outputs]
     names = tuple(outputs) if outputs is not None else system.output_names
     if not names:
         raise ModelError("the model has no outputs")
@@ -247,6 +251,7 @@ def output_spectrum(
     spectrum = excitation.spectrum(model.numeric)
     B = spectrum.size
     harm, type_freqs, eps = _types(spectrum.U, spectrum.omega, model.input_index)
+    check_cost(len(harm), order, model)
     states = state_set(len(harm), order)
     res = probe(model, type_freqs, states)
     H = order * spectrum.max_harmonic
@@ -270,6 +275,7 @@ def output_spectrum(
                 C[m - 1, :, :, hv] = contrib[h == hv].sum(axis=0)
         coefficients[name] = C
         table[name] = tuple(model.basis.monomial(i) for i in ids)
+    min_order = system.max_degree if system.terms else None
     partial = OutputSpectrum(system, excitation, order, model.params, spectrum.omega.copy(), names, table,
                              coefficients, pvals, {}, np.array([]), ())
     worst = np.empty(B, dtype=object)
@@ -280,7 +286,7 @@ def output_spectrum(
         w = np.where(np.arange(H + 1) == 0, 1.0, 2.0)
         mags = np.sqrt(np.sum(w * np.abs(Fo) ** 2, axis=2))
         total = np.sqrt(np.sum(w * np.abs(Fo.sum(axis=1)) ** 2, axis=1))
-        conv = series_convergence(mags, total, tol=tol)
+        conv = series_convergence(mags, total, tol=tol, min_order=min_order)
         convergence[name] = conv
         for b in range(B):
             if conv.status[b] != Status.CONVERGED and worst[b] == Status.CONVERGED:

@@ -81,6 +81,8 @@ def gfrf_symbolic(system: PolynomialSystem, order: int, *, output: str | None = 
             (name, system.parameter(name).value) for name in substitute]
         for name, value in items:
             system.check_parameter_names([name])
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
+                raise ModelError(f"substitute.{name}: expected a number, got {value!r}")
             subs[sympy.Symbol(name, real=True)] = sympy.nsimplify(float(value), rational=True)
 
     def sym(e: Any) -> Any:
