@@ -114,7 +114,7 @@ def test_thesis_chapter2_example(tmp_path):
     s = run_design_study(EXAMPLES / "thesis_chapter2.toml", tmp_path)
     d = s["design"]
     assert d["status"] == "converged" and d["hb_amplitude"] < 0.251
-    assert all(r.get("verdict", "reproduced") == "reproduced" for r in s["references"])
+    assert all(r["verdict"] == "reproduced" for r in s["references"] if r["published"] is not None)
     point = s["design_point_only"]
     assert point["hb_amplitude"] < d["hb_amplitude"]  # better at Ω = 1 ...
     areas = {a["curve"]: a for a in s["transmissibility"]["areas"]}
