@@ -107,3 +107,22 @@ def test_fit_and_design_errors(monkeypatch, capsys, args, message):
 def test_usage_errors_are_one_line(monkeypatch, capsys, args):
     code, _, err = run(monkeypatch, capsys, *args)
     assert code == 2 and err.startswith("error: ") and err.count("\n") == 1
+
+
+def test_fit_damper_and_check_damper(monkeypatch, capsys):
+    from ..conftest import SHARED
+
+    curve = str(SHARED / "data" / "eberhard1999_comfort_damper.csv")
+    code, out, _ = run(monkeypatch, capsys, "fit-damper", curve, "--order", "3", "--window", "-0.51:0.51",
+                       "--no-intercept", "--pixels", "--json")
+    assert code == 0
+    c = json.loads(out)["coefficients"]
+    assert c == pytest.approx([937.2, 1882.0, 1641.0], rel=1e-3)
+    code, out, _ = run(monkeypatch, capsys, "check-damper", "937.2*v + 4000*v**2 + 4000*v**3", "--range",
+                       "-0.5:0.5", "--json")
+    data = json.loads(out)
+    assert code == 1 and not data["ok"] and data["checks"][0]["violations"][0][1] == pytest.approx(-0.3747, abs=1e-4)
+    code, out, _ = run(monkeypatch, capsys, "check-damper", "937.2*v + 1882*v**2 + 1641*v**3")
+    assert code == 0 and "monotone: ok" in out
+    code, _, err = run(monkeypatch, capsys, "check-damper", "937.2*v + exp(v)")
+    assert code == 2 and "function calls" in err

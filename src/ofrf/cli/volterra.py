@@ -22,7 +22,8 @@ from .app import (
     parse_assignments,
 )
 
-__all__ = ["gfrf_command", "ofrf_command", "fit_ofrf_command", "design_command"]
+__all__ = ["gfrf_command", "ofrf_command", "fit_ofrf_command", "design_command", "fit_damper_command",
+           "check_damper_command"]
 
 
 def _float_list(text: str, what: str) -> list[float]:
@@ -268,3 +269,75 @@ def design_command(
             pub = "" if r.get("published") is None else f" (published {r['published']:g}, {r.get('verdict', '')})"
             typer.echo(f"  {r['name']}: {r['hb']:.6g}{pub}")
     raise typer.Exit(0 if summary["design"]["status"] == "converged" else 1)
+
+
+@app.command("fit-damper")
+def fit_damper_command(
+    data: Annotated[Path, typer.Argument(help="Curve CSV (velocity_m_s, force_N; or x_px, y_px with --pixels).",
+                                         show_default=False)],
+    order: Annotated[int, typer.Option("--order", help="Polynomial order.")] = 3,
+    window: Annotated[str, typer.Option("--window", help="Velocity window lo:hi, m/s.")] = "-0.51:0.51",
+    no_intercept: Annotated[bool, typer.Option("--no-intercept", help="Fit without a constant term (F(0) = 0).")]
+    = False,
+    intercept: Annotated[bool, typer.Option("--intercept", help="Fit a constant term.")] = False,
+    pixels: Annotated[bool, typer.Option("--pixels", help="Convert the pixel columns with the thesis's transforms.")]
+    = False,
+    compare: Annotated[Optional[str], typer.Option("--compare", help="Also fit these orders, e.g. 2,3,4,5.")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Least-squares polynomial damper law from a measured or digitised curve, with shape checks."""
+    from ..components import THESIS_CALIBRATION, compare_orders, read_curve
+    from ..errors import OfrfError
+
+    if intercept and no_intercept:
+        raise OfrfError("give --intercept or --no-intercept, not both")
+    lo_hi = window.split(":")
+    if len(lo_hi) != 2:
+        raise OfrfError(f"--window {window!r}: expected lo:hi")
+    lo, hi = _float_list(",".join(lo_hi), "--window")
+    v, f = read_curve(data, calibration=THESIS_CALIBRATION if pixels else None)
+    orders = [order] if compare is None else [int(x) for x in _float_list(compare, "--compare")]
+    reports = compare_orders(v, f, orders, window=(lo, hi), intercept=intercept)
+    out = [r.to_dict() for r in reports]
+    if as_json:
+        typer.echo(json.dumps(out if compare else out[0], indent=2))
+    else:
+        for r in reports:
+            verdict = "shape ok" if r.shape_ok else "REJECT: " + "; ".join(r.problems)
+            sens = ", ".join(f"{s:.1%}" for s in r.sensitivity)
+            infl = ", ".join(f"{x:.3g}" for x in r.inflections) or "none"
+            typer.echo(f"order {r.order}: F = {r.damper.text()}  (rms {r.rms:.4g} N over {r.points} points; "
+                       f"inflections at {infl} m/s; window-edge sensitivity {sens}) — {verdict}")
+    raise typer.Exit(0)
+
+
+@app.command("check-damper")
+def check_damper_command(
+    law: Annotated[str, typer.Argument(help="Damper law in v (m/s) and x (m), e.g. \"937.2*v + 3800*v**2\".",
+                                       show_default=False)],
+    range_: Annotated[str, typer.Option("--range", help="Working velocity range lo:hi, m/s.")] = "-0.5:0.5",
+    x: Annotated[float, typer.Option("--x", help="Displacement at which to check, m.")] = 0.0,
+    force_max: Annotated[Optional[float], typer.Option("--force-max", help="Force limit, N.")] = None,
+    power_max: Annotated[Optional[float], typer.Option("--power-max", help="Power limit, W.")] = None,
+    as_json: JsonOpt = False,
+) -> None:
+    """Realisability of a damper law: dissipative, monotone, force and power limits, with the worst points."""
+    from ..components import PolynomialDamper, check_all
+    from ..errors import OfrfError
+
+    parts = range_.split(":")
+    if len(parts) != 2:
+        raise OfrfError(f"--range {range_!r}: expected lo:hi")
+    lo, hi = _float_list(",".join(parts), "--range")
+    damper = PolynomialDamper.parse(law)
+    checks = check_all(damper, (lo, hi), x=x, force_max=force_max, power_max=power_max)
+    data = {"law": damper.text(), "range": [lo, hi], "x": x, "checks": [c.to_dict() for c in checks],
+            "ok": all(c.ok for c in checks)}
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        typer.echo(f"F = {damper.text()} on v ∈ [{lo:g}, {hi:g}] m/s (x = {x:g} m)")
+        for c in checks:
+            typer.echo(f"  {c.name}: {'ok' if c.ok else 'FAILS'} — {c.detail}; margin {c.margin:.4g} at "
+                       f"v = {c.worst[0]:.4g} m/s")
+    raise typer.Exit(0 if data["ok"] else 1)

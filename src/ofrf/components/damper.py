@@ -1,0 +1,140 @@
+"""Polynomial damper (and spring) characteristics ``F(v, x) = Σ c_{rp} v^r x^p``.
+
+A characteristic is written as an expression of ``v`` (relative velocity,
+m/s) and ``x`` (relative displacement, m) through the whitelisted parser —
+``"937.2*v + 3800*v**2 + 4000*v**3"`` — or given as coefficients. It
+evaluates the force and its derivatives, finds its zeros and turning points
+exactly (polynomial roots), and turns into model terms for the solvers and
+the Volterra engine.
+
+Examples
+--------
+>>> d = PolynomialDamper.parse("937.2*v + 1882*v**2 + 1641*v**3")
+>>> round(float(d.force(0.1)), 6)
+114.181
+>>> d.text()
+'937.2*v + 1882*v^2 + 1641*v^3'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import ModelError
+from ..model.expr import parse_expression
+
+__all__ = ["PolynomialDamper"]
+
+
+@dataclass(frozen=True)
+class PolynomialDamper:
+    """``F(v, x) = Σ c[(r, p)] v^r x^p`` (N; v in m/s, x in m).
+
+    Parameters
+    ----------
+    coefficients
+        ``(velocity power r, displacement power p)`` → coefficient.
+    """
+
+    coefficients: Mapping[tuple[int, int], float]
+
+    def __post_init__(self) -> None:
+        clean: dict[tuple[int, int], float] = {}
+        for key, c in dict(self.coefficients).items():
+            try:
+                r, p = (int(k) for k in key)
+                val = float(c)
+            except (TypeError, ValueError):
+                raise ModelError(f"damper coefficient {key!r}: expected (velocity power, displacement power) → "
+                                 "number") from None
+            if r < 0 or p < 0 or not np.isfinite(val):
+                raise ModelError(f"damper coefficient {key!r}: powers must be ≥ 0 and the value finite")
+            if val != 0.0:
+                clean[(r, p)] = clean.get((r, p), 0.0) + val
+        object.__setattr__(self, "coefficients", dict(sorted(clean.items(), key=lambda kv: (kv[0][1], kv[0][0]))))
+
+    @classmethod
+    def parse(cls, text: str) -> PolynomialDamper:
+        """From an expression of ``v`` and ``x`` (numbers, ``+ - * / **``, parentheses)."""
+        from ..volterra.polynomial import expr_polynomial
+
+        expr = parse_expression(text)
+        unknown = expr.symbols() - {"v", "x"}
+        if unknown:
+            raise ModelError(f"damper law '{text}': unknown symbol '{sorted(unknown)[0]}' (use v and x)")
+        poly = expr_polynomial(expr, ("v", "x"), {}, 1)
+        return cls({(m[0], m[1]): float(c[0]) for m, c in poly.items()})
+
+    @classmethod
+    def cubic(cls, c: float, a: float = 0.0, b: float = 0.0) -> PolynomialDamper:
+        """The thesis's ``c v + a v² + b v³``."""
+        return cls({(1, 0): c, (2, 0): a, (3, 0): b})
+
+    # ------------------------------------------------------------------
+    def derivative(self, v: Any, x: Any = 0.0, *, dv: int = 0, dx: int = 0) -> np.ndarray:
+        """``∂^{dv+dx} F / ∂v^{dv} ∂x^{dx}`` (arrays broadcast); ``dv = dx = 0`` is the force, N."""
+        v, x = np.asarray(v, dtype=float), np.asarray(x, dtype=float)
+        out = np.zeros(np.broadcast(v, x).shape)
+        for (r, p), c in self.coefficients.items():
+            if r < dv or p < dx:
+                continue
+            k = c * np.prod(np.arange(r - dv + 1, r + 1)) * np.prod(np.arange(p - dx + 1, p + 1))
+            out = out + k * v ** (r - dv) * x ** (p - dx)
+        return out
+
+    def force(self, v: Any, x: Any = 0.0) -> np.ndarray:
+        """Force, N (arrays broadcast)."""
+        return self.derivative(v, x)
+
+    def dforce_dv(self, v: Any, x: Any = 0.0) -> np.ndarray:
+        """``∂F/∂v``, N·s/m."""
+        return self.derivative(v, x, dv=1)
+
+    def dforce_dx(self, v: Any, x: Any = 0.0) -> np.ndarray:
+        """``∂F/∂x``, N/m."""
+        return self.derivative(v, x, dx=1)
+
+    def velocity_polynomial(self, x: float = 0.0) -> np.polynomial.Polynomial:
+        """``F(·, x)`` as a numpy polynomial in ``v``."""
+        deg = max((r for r, _ in self.coefficients), default=0)
+        c = np.zeros(deg + 1)
+        for (r, p), val in self.coefficients.items():
+            c[r] += val * x**p
+        return np.polynomial.Polynomial(c)
+
+    @property
+    def degree(self) -> int:
+        """Largest total degree."""
+        return max((r + p for r, p in self.coefficients), default=0)
+
+    def linear_damping(self) -> float:
+        """Coefficient of ``v`` (N·s/m)."""
+        return float(self.coefficients.get((1, 0), 0.0))
+
+    def nonlinear_terms(self) -> dict[tuple[int, int], float]:
+        """Coefficients of total degree ≥ 2 (what goes into model terms)."""
+        return {k: c for k, c in self.coefficients.items() if sum(k) >= 2}
+
+    def linear_stiffness(self) -> float:
+        """Coefficient of ``x`` (N/m)."""
+        return float(self.coefficients.get((0, 1), 0.0))
+
+    def text(self) -> str:
+        """The law as text, e.g. ``937.2*v + 1882*v^2``."""
+        parts = []
+        for (r, p), c in self.coefficients.items():
+            mono = "*".join(s for s in ((f"v^{r}" if r > 1 else "v") if r else "",
+                                        (f"x^{p}" if p > 1 else "x") if p else "") if s)
+            num = f"{abs(c):.10g}"
+            term = num if not mono else f"{num}*{mono}"
+            parts.append(("- " if c < 0 else "+ ") + term)
+        s = " ".join(parts) or "0"
+        return s[2:] if s.startswith("+ ") else "-" + s[2:]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``{"law": text, "coefficients": [[r, p, c], …]}``."""
+        return {"law": self.text(), "coefficients": [[r, p, c] for (r, p), c in self.coefficients.items()]}

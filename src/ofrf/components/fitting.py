@@ -1,0 +1,221 @@
+"""From a published figure to a damper: axis calibration, least-squares polynomial fits, shape checks.
+
+Examples
+--------
+>>> import numpy as np
+>>> v = np.linspace(-0.5, 0.5, 41)
+>>> rep = fit_damper(v, 900 * v + 2000 * v**2 + 1500 * v**3, order=3, window=(-0.5, 0.5))
+>>> [round(c, 6) for c in rep.coefficients]
+[900.0, 2000.0, 1500.0]
+>>> rep.shape_ok
+True
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import OfrfError
+from .damper import PolynomialDamper
+from .realisability import Check, dissipative, monotone
+
+__all__ = ["AxisCalibration", "THESIS_CALIBRATION", "read_curve", "fit_damper", "FitReport", "compare_orders"]
+
+
+@dataclass(frozen=True)
+class AxisCalibration:
+    """Affine pixel → physical maps from two reference points per axis.
+
+    Parameters
+    ----------
+    x_pixels, x_values
+        Two pixel abscissae and their velocities (m/s).
+    y_pixels, y_values
+        Two pixel ordinates and their forces (N).
+    """
+
+    x_pixels: tuple[float, float]
+    x_values: tuple[float, float]
+    y_pixels: tuple[float, float]
+    y_values: tuple[float, float]
+
+    def __post_init__(self) -> None:
+        for name in ("x_pixels", "y_pixels"):
+            a, b = getattr(self, name)
+            if a == b:
+                raise OfrfError(f"calibration {name}: the two reference pixels must differ")
+
+    def velocity(self, x_px: Any) -> np.ndarray:
+        """Velocity (m/s) of pixel abscissae."""
+        (p0, p1), (v0, v1) = self.x_pixels, self.x_values
+        return v0 + (np.asarray(x_px, dtype=float) - p0) * (v1 - v0) / (p1 - p0)
+
+    def force(self, y_px: Any) -> np.ndarray:
+        """Force (N) of pixel ordinates."""
+        (p0, p1), (f0, f1) = self.y_pixels, self.y_values
+        return f0 + (np.asarray(y_px, dtype=float) - p0) * (f1 - f0) / (p1 - p0)
+
+
+#: The thesis's transforms v = (x_px − 108)/103.25 − 2, F = (308 − y_px)/303·3895 (method.md §6).
+THESIS_CALIBRATION = AxisCalibration((108.0, 211.25), (-2.0, -1.0), (308.0, 5.0), (0.0, 3895.0))
+
+
+def read_curve(path: str | Path, *, calibration: AxisCalibration | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Read a digitised curve (CSV; ``#`` comments).
+
+    Columns ``velocity_m_s, force_N`` are used directly; with ``calibration``
+    the pixel columns ``x_px, y_px`` are converted instead.
+
+    Returns
+    -------
+    velocity, force : numpy.ndarray
+        Sorted by velocity, shape ``(M,)``.
+    """
+    p = Path(path)
+    try:
+        lines = [ln for ln in p.read_text(encoding="utf-8").splitlines() if ln.strip() and not ln.startswith("#")]
+    except FileNotFoundError:
+        raise OfrfError(f"{p}: no such file") from None
+    rows = list(csv.reader(lines))
+    if not rows:
+        raise OfrfError(f"{p.name}: no data")
+    header = [h.strip() for h in rows[0]]
+    need = ("x_px", "y_px") if calibration is not None else ("velocity_m_s", "force_N")
+    for col in need:
+        if col not in header:
+            raise OfrfError(f"{p.name}: column '{col}' missing (columns: {', '.join(header)})")
+    i, j = header.index(need[0]), header.index(need[1])
+    try:
+        a = np.array([[float(r[i]), float(r[j])] for r in rows[1:]])
+    except (ValueError, IndexError):
+        raise OfrfError(f"{p.name}: non-numeric or missing values in columns {need[0]}, {need[1]}") from None
+    if a.size == 0 or not np.all(np.isfinite(a)):
+        raise OfrfError(f"{p.name}: expected finite numbers")
+    v, f = (a[:, 0], a[:, 1]) if calibration is None else (calibration.velocity(a[:, 0]), calibration.force(a[:, 1]))
+    order = np.argsort(v, kind="stable")
+    return v[order], f[order]
+
+
+@dataclass(frozen=True)
+class FitReport:
+    """A least-squares polynomial fit of a damper curve and its problems.
+
+    Attributes
+    ----------
+    damper
+        The fitted law.
+    coefficients
+        Coefficients of ``v^k`` (k from 0 with an intercept, else from 1).
+    order, intercept, window, points
+        Fit settings and the number of points in the window.
+    rms, max_abs
+        Residuals on the window, N.
+    inflections
+        Velocities (m/s) inside the window where ``∂²F/∂v² = 0``.
+    checks
+        Dissipativity and monotonicity on the window.
+    sensitivity
+        Relative change of each coefficient when each window edge moves by
+        ``±edge_step`` (the largest over the four moves).
+    problems
+        One line per shape problem (negative slope, energy injection).
+    """
+
+    damper: PolynomialDamper
+    coefficients: list[float]
+    order: int
+    intercept: bool
+    window: tuple[float, float]
+    points: int
+    rms: float
+    max_abs: float
+    inflections: list[float]
+    checks: list[Check]
+    sensitivity: list[float] = field(default_factory=list)
+    problems: list[str] = field(default_factory=list)
+
+    @property
+    def shape_ok(self) -> bool:
+        """No negative slope and no energy injection inside the window."""
+        return not self.problems
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"law": self.damper.text(), "coefficients": self.coefficients, "order": self.order,
+                "intercept": self.intercept, "window": list(self.window), "points": self.points, "rms": self.rms,
+                "max_abs": self.max_abs, "inflections": self.inflections,
+                "checks": [c.to_dict() for c in self.checks], "window_sensitivity": self.sensitivity,
+                "problems": self.problems, "shape_ok": self.shape_ok}
+
+
+def _lstsq(v: np.ndarray, f: np.ndarray, order: int, intercept: bool) -> np.ndarray:
+    k0 = 0 if intercept else 1
+    A = np.stack([v**k for k in range(k0, order + 1)], axis=1)
+    if A.shape[0] < A.shape[1]:
+        raise OfrfError(f"{A.shape[0]} points in the window for {A.shape[1]} coefficients")
+    c, *_ = np.linalg.lstsq(A, f, rcond=None)
+    return c
+
+
+def fit_damper(v: Any, force: Any, *, order: int = 3, window: Sequence[float] = (-0.51, 0.51),
+               intercept: bool = False, edge_step: float = 0.01) -> FitReport:
+    """Least-squares polynomial fit ``F = Σ c_k v^k`` over a velocity window, with shape checks.
+
+    Parameters
+    ----------
+    v, force
+        Curve points, m/s and N.
+    order
+        Polynomial order (1…9).
+    window
+        Velocity window ``(lo, hi)``, m/s; points with ``lo ≤ v ≤ hi`` are fitted.
+    intercept
+        Fit a constant term (default: ``F(0) = 0``).
+    edge_step
+        Window-edge move (m/s) for the coefficient sensitivity.
+
+    Returns
+    -------
+    FitReport
+    """
+    v = np.asarray(v, dtype=float).reshape(-1)
+    f = np.asarray(force, dtype=float).reshape(-1)
+    if v.size != f.size or v.size == 0:
+        raise OfrfError("velocity and force need the same, non-zero number of points")
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 9:
+        raise OfrfError(f"order must be an integer in 1…9, got {order!r}")
+    lo, hi = (float(w) for w in window)
+    if not lo < hi:
+        raise OfrfError(f"window: expected lo < hi, got ({lo:g}, {hi:g})")
+    m = (v >= lo) & (v <= hi)
+    c = _lstsq(v[m], f[m], int(order), intercept)
+    k0 = 0 if intercept else 1
+    damper = PolynomialDamper({(k0 + i, 0): float(ci) for i, ci in enumerate(c)})
+    P = np.polynomial.Polynomial(np.r_[np.zeros(k0), c])
+    res = P(v[m]) - f[m]
+    infl = sorted(float(r.real) for r in P.deriv(2).roots() if abs(r.imag) < 1e-12 and lo < r.real < hi)
+    span = (max(lo, float(v[m].min())), min(hi, float(v[m].max())))
+    checks = [dissipative(damper, span), monotone(damper, span)]
+    problems = [ch.detail for ch in checks if not ch.ok]
+    sens = np.zeros(c.size)
+    for dlo, dhi in ((-edge_step, 0), (edge_step, 0), (0, -edge_step), (0, edge_step)):
+        mm = (v >= lo + dlo) & (v <= hi + dhi)
+        try:
+            c2 = _lstsq(v[mm], f[mm], int(order), intercept)
+        except OfrfError:
+            continue
+        sens = np.maximum(sens, np.abs(c2 - c) / np.maximum(np.abs(c), 1e-300))
+    return FitReport(damper, [float(x) for x in c], int(order), bool(intercept), (lo, hi), int(m.sum()),
+                     float(np.sqrt(np.mean(res**2))), float(np.abs(res).max()), infl, checks,
+                     [float(x) for x in sens], problems)
+
+
+def compare_orders(v: Any, force: Any, orders: Sequence[int] = (1, 2, 3, 4, 5), **options: Any) -> list[FitReport]:
+    """:func:`fit_damper` for several orders (for order selection: residual *and* shape)."""
+    return [fit_damper(v, force, order=o, **options) for o in orders]

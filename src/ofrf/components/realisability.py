@@ -1,0 +1,170 @@
+"""Realisability checks of damper characteristics: dissipative, monotone, force and power limits.
+
+Each check returns a :class:`Check` with a verdict, a margin (≥ 0 when
+satisfied; the design layer uses it as a constraint ``g ≥ 0``), the worst
+point and, for polynomial laws at fixed displacement, the exact violation
+intervals from the polynomial's real roots.
+
+Examples
+--------
+>>> from ofrf.components.damper import PolynomialDamper
+>>> c = dissipative(PolynomialDamper.cubic(937.2, 4000.0, 4000.0), (-0.5, 0.5))
+>>> c.ok, [tuple(round(x, 4) for x in i) for i in c.violations]
+(False, [(-0.5, -0.3747)])
+>>> monotone(PolynomialDamper.cubic(937.2, 3800.0, 4000.0), (-0.5, 0.5)).ok
+False
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import OfrfError
+from .damper import PolynomialDamper
+
+__all__ = ["Check", "dissipative", "monotone", "force_limit", "power_limit", "check_all"]
+
+
+@dataclass(frozen=True)
+class Check:
+    """Outcome of one realisability check.
+
+    Attributes
+    ----------
+    name
+        ``"dissipative"``, ``"monotone"``, ``"force limit"``, ``"power limit"``.
+    ok
+        Verdict.
+    margin
+        Smallest value of the checked quantity over the range (secant damping
+        ``F/v`` and slope ``∂F/∂v`` in N·s/m, ``limit - |F|`` in N,
+        ``limit - |F v|`` in W); negative when violated.
+    worst
+        ``(v, x)`` where the margin is attained.
+    violations
+        Velocity intervals (m/s) where the check fails, at the checked
+        displacement (exact for polynomial laws).
+    detail
+        One line.
+    """
+
+    name: str
+    ok: bool
+    margin: float
+    worst: tuple[float, float]
+    violations: list[tuple[float, float]] = field(default_factory=list)
+    detail: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dictionary."""
+        return {"name": self.name, "ok": self.ok, "margin": self.margin, "worst": list(self.worst),
+                "violations": [list(v) for v in self.violations], "detail": self.detail}
+
+
+def _range(v_range: Any) -> tuple[float, float]:
+    try:
+        lo, hi = (float(x) for x in v_range)
+    except (TypeError, ValueError):
+        raise OfrfError(f"velocity range: expected (lo, hi), got {v_range!r}") from None
+    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        raise OfrfError(f"velocity range: expected finite lo < hi, got ({lo:g}, {hi:g})")
+    return lo, hi
+
+
+def _negative_intervals(poly: np.polynomial.Polynomial, lo: float, hi: float) -> list[tuple[float, float]]:
+    """Sub-intervals of [lo, hi] where ``poly < 0`` (exact, from its real roots)."""
+    roots = poly.roots()
+    cuts = sorted({lo, hi, *[float(r.real) for r in roots if abs(r.imag) < 1e-12 and lo < r.real < hi]})
+    out: list[tuple[float, float]] = []
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if poly(0.5 * (a + b)) < 0:
+            if out and abs(out[-1][1] - a) < 1e-15:
+                out[-1] = (out[-1][0], b)
+            else:
+                out.append((a, b))
+    return out
+
+
+def _worst(values: np.ndarray, v: np.ndarray, x: float) -> tuple[float, tuple[float, float]]:
+    i = int(np.argmin(values))
+    return float(values[i]), (float(v[i]), float(x))
+
+
+def _grid(lo: float, hi: float, crit: list[float], n: int = 2001) -> np.ndarray:
+    return np.unique(np.r_[np.linspace(lo, hi, n), [c for c in crit if lo <= c <= hi]])
+
+
+def dissipative(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Check:
+    """``F(v, x)·v ≥ 0`` on the velocity range: the damper never injects energy.
+
+    The margin is the smallest secant damping ``F(v, x)/v`` (N·s/m) over the
+    range — positive when the law is dissipative everywhere (``F·v`` itself is
+    always 0 at ``v = 0`` and would make a useless margin). A force at
+    ``v = 0`` (``F(0, x) ≠ 0``) injects energy on one side of zero.
+    """
+    lo, hi = _range(v_range)
+    P = damper.velocity_polynomial(x)
+    f0 = float(P.coef[0]) if P.coef.size else 0.0
+    if f0 != 0.0 and lo < 0 < hi:
+        side = (lo, 0.0) if f0 > 0 else (0.0, hi)
+        return Check("dissipative", False, -np.inf, (0.0, float(x)), [side],
+                     f"F(0) = {f0:.4g} N ≠ 0: injects energy for v in [{side[0]:.4g}, {side[1]:.4g}] m/s")
+    Q = np.polynomial.Polynomial(P.coef[1:] if P.coef.size > 1 else [0.0])  # F(v)/v (F(0) = 0 or 0 ∉ range)
+    if f0 != 0.0:
+        Q = None
+    if Q is None:  # 0 outside the range: check F·v directly
+        power = P * np.polynomial.Polynomial([0.0, 1.0])
+        v = _grid(lo, hi, [float(r.real) for r in power.deriv().roots() if abs(r.imag) < 1e-12])
+        margin, worst = _worst(power(v) / np.abs(v) ** 2, v, x)
+        bad = _negative_intervals(power, lo, hi)
+    else:
+        v = _grid(lo, hi, [float(r.real) for r in Q.deriv().roots() if abs(r.imag) < 1e-12])
+        margin, worst = _worst(Q(v), v, x)
+        bad = _negative_intervals(Q, lo, hi)
+    detail = ("dissipative on the range" if not bad else
+              "injects energy (F·v < 0) for v in " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad) + " m/s")
+    return Check("dissipative", not bad, margin, worst, bad, detail)
+
+
+def monotone(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Check:
+    """``∂F/∂v ≥ 0`` on the velocity range: no negative force–velocity slope."""
+    lo, hi = _range(v_range)
+    dP = damper.velocity_polynomial(x).deriv()
+    crit = [float(r.real) for r in dP.deriv().roots() if abs(r.imag) < 1e-12]
+    v = _grid(lo, hi, crit)
+    margin, worst = _worst(dP(v), v, x)
+    bad = _negative_intervals(dP, lo, hi)
+    detail = ("monotone on the range" if not bad else
+              "negative slope for v in " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad) +
+              f" m/s (worst ∂F/∂v = {margin:.4g} N·s/m at v = {worst[0]:.4g} m/s)")
+    return Check("monotone", not bad, margin, worst, bad, detail)
+
+
+def force_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: float = 0.0) -> Check:
+    """``|F| ≤ limit`` (N) on the velocity range."""
+    lo, hi = _range(v_range)
+    v = np.linspace(lo, hi, 2001)
+    margin, worst = _worst(limit - np.abs(damper.force(v, x)), v, x)
+    return Check("force limit", margin >= 0, margin, worst, [], f"|F| ≤ {limit:g} N: margin {margin:.4g} N")
+
+
+def power_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: float = 0.0) -> Check:
+    """``|F v| ≤ limit`` (W) on the velocity range."""
+    lo, hi = _range(v_range)
+    v = np.linspace(lo, hi, 2001)
+    margin, worst = _worst(limit - np.abs(damper.force(v, x) * v), v, x)
+    return Check("power limit", margin >= 0, margin, worst, [], f"|F v| ≤ {limit:g} W: margin {margin:.4g} W")
+
+
+def check_all(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0, force_max: float | None = None,
+              power_max: float | None = None) -> list[Check]:
+    """Dissipativity, monotonicity and the optional limits."""
+    out = [dissipative(damper, v_range, x=x), monotone(damper, v_range, x=x)]
+    if force_max is not None:
+        out.append(force_limit(damper, v_range, force_max, x=x))
+    if power_max is not None:
+        out.append(power_limit(damper, v_range, power_max, x=x))
+    return out

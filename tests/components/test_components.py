@@ -1,0 +1,145 @@
+"""Damper laws, fits to the digitised Eberhard et al. curve (thesis eq. 3.7), realisability, export/import."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ofrf.components import (
+    THESIS_CALIBRATION,
+    PolynomialDamper,
+    check_all,
+    compare_orders,
+    dissipative,
+    fit_damper,
+    monotone,
+    read_curve,
+    read_spline,
+    write_csv,
+    write_spline,
+)
+from ofrf.components.io import read_csv
+from ofrf.errors import OfrfError
+
+from ..conftest import SHARED
+
+CURVE = SHARED / "data" / "eberhard1999_comfort_damper.csv"
+EQ_3_7 = (937.2, 1882.0, 1641.0)  # thesis eq. 3.7
+
+
+def test_pixel_calibration_matches_the_tabulated_values():
+    v, f = read_curve(CURVE)
+    vp, fp = read_curve(CURVE, calibration=THESIS_CALIBRATION)
+    assert np.max(np.abs(v - vp)) < 5e-4 and np.max(np.abs(f - fp)) < 5e-4  # the table rounds to 3 decimals
+
+
+@pytest.mark.parametrize("pixels", [False, True])
+def test_equation_3_7_reproduced(pixels):
+    """Cubic without constant term on [-0.51, 0.51] m/s: each coefficient within 1 % (reference-results.md).
+
+    From the exact pixel conversion: 937.24, 1882.16, 1641.24 (≤ 0.015 %); from the table's rounded values:
+    938.17, 1881.93, 1635.99 (0.3 %).
+    """
+    v, f = read_curve(CURVE, calibration=THESIS_CALIBRATION if pixels else None)
+    rep = fit_damper(v, f, order=3, window=(-0.51, 0.51))
+    for got, want in zip(rep.coefficients, EQ_3_7):
+        assert abs(got / want - 1) < (2e-4 if pixels else 0.005)
+    assert rep.points == 32 and rep.shape_ok
+    # the window edge matters: the cubic coefficient moves by ~20 % for a 0.01 m/s change of an edge
+    assert 0.1 < rep.sensitivity[2] < 0.3
+    narrow = fit_damper(v, f, order=3, window=(-0.50, 0.50))  # drops the -0.508 m/s point
+    assert abs(narrow.coefficients[2] / EQ_3_7[2] - 1) > 0.03
+
+
+def test_order_selection_checks_shape_not_only_residual():
+    v, f = read_curve(CURVE, calibration=THESIS_CALIBRATION)
+    reps = {r.order: r for r in compare_orders(v, f, (2, 3, 4, 5), window=(-0.51, 0.51))}
+    assert reps[5].rms < reps[4].rms < reps[3].rms < reps[2].rms  # residual alone would pick order 5
+    assert not reps[2].shape_ok and not reps[5].shape_ok  # negative slope near -0.5 m/s
+    assert reps[3].shape_ok
+    assert any("negative slope" in p for p in reps[5].problems)
+    # inflection points inside the window are reported: cubic at -0.38 m/s, quartic at -0.25 m/s
+    assert reps[3].inflections == pytest.approx([-0.382], abs=2e-3)
+    assert reps[4].inflections == pytest.approx([-0.246], abs=2e-3)
+    assert max(reps[4].sensitivity) > 2 * max(reps[3].sensitivity)  # and the quartic is far less robust
+
+
+def test_thesis_design_rejection_and_pick():
+    """(4000, 4000): F_d > 0 on [-0.5, -0.375] m/s (the thesis says [-0.5, -0.4]); (3800, 4000) is dissipative
+    but not monotone: negative slope on [-0.466, -0.168] m/s, worst at -0.317 m/s."""
+    bad = dissipative(PolynomialDamper.cubic(937.2, 4000.0, 4000.0), (-0.5, 0.5))
+    assert not bad.ok and bad.violations[0] == pytest.approx((-0.5, -0.3747), abs=1e-4)
+    pick = PolynomialDamper.cubic(937.2, 3800.0, 4000.0)
+    d, m = dissipative(pick, (-0.5, 0.5)), monotone(pick, (-0.5, 0.5))
+    assert d.ok and d.margin == pytest.approx(34.7, abs=1e-6)
+    assert not m.ok and m.worst[0] == pytest.approx(-19 / 60) and m.margin == pytest.approx(937.2 - 3800**2 / 12000)
+    assert m.violations[0] == pytest.approx((-0.46559, -0.16774), abs=1e-5)
+    fitted = PolynomialDamper.cubic(*EQ_3_7)
+    assert all(c.ok for c in check_all(fitted, (-0.5, 0.5)))
+
+
+def test_parse_and_terms():
+    d = PolynomialDamper.parse("937.2*v + 3800*v**2 + 4000*v**3 + 50*v**2*x - 2*(v - x)**2")
+    assert d.coefficients[(2, 1)] == 50.0 and d.coefficients[(1, 1)] == 4.0 and d.coefficients[(0, 2)] == -2.0
+    assert d.linear_damping() == 937.2 and set(d.nonlinear_terms()) == {(2, 0), (3, 0), (2, 1), (1, 1), (0, 2)}
+    v, x = 0.3, -0.02
+    h = 1e-6
+    assert d.dforce_dv(v, x) == pytest.approx((d.force(v + h, x) - d.force(v - h, x)) / (2 * h), rel=1e-7)
+    assert d.dforce_dx(v, x) == pytest.approx((d.force(v, x + h) - d.force(v, x - h)) / (2 * h), rel=1e-6)
+    with pytest.raises(OfrfError, match="unknown symbol 'y'"):
+        PolynomialDamper.parse("3*y")
+    with pytest.raises(OfrfError, match="function calls"):
+        PolynomialDamper.parse("exp(v)")
+
+
+@settings(max_examples=20, deadline=None)
+@given(coefs=st.lists(st.floats(-5000, 5000, allow_nan=False), min_size=1, max_size=4))
+def test_export_import_round_trips_exactly(tmp_path_factory, coefs):
+    d = PolynomialDamper({(k + 1, 0): c for k, c in enumerate(coefs)})
+    t = tmp_path_factory.mktemp("io")
+    v0, f0 = read_csv(write_csv(d, t / "d.csv", (-0.5, 0.5), points=21))
+    v1, f1 = read_spline(write_spline(d, t / "d.spl", (-0.5, 0.5), points=21))
+    vv = np.linspace(-0.5, 0.5, 21)
+    assert np.array_equal(v0, vv) and np.array_equal(f0, d.force(vv))
+    assert np.allclose(v1, vv, rtol=0, atol=1e-15) and np.array_equal(f1, d.force(vv))
+
+
+def test_bad_files(tmp_path):
+    p = tmp_path / "bad.csv"
+    p.write_text("velocity_m_s,force_N\n0.1,abc\n")
+    with pytest.raises(OfrfError, match="non-numeric"):
+        read_curve(p)
+    p.write_text("v,F\n0.1,2\n")
+    with pytest.raises(OfrfError, match="column 'velocity_m_s' missing"):
+        read_curve(p)
+    q = tmp_path / "bad.spl"
+    q.write_text("[SPLINE]\n{ velocity force }\n1 2 3\n")
+    with pytest.raises(OfrfError, match="line 3"):
+        read_spline(q)
+
+
+def test_m2_design_with_dissipative_and_monotone_constraints():
+    """Our constrained optimum on (a, b) ∈ [0, 4000]² at Yb = 0.05 m, ω = 7.6 rad/s: realisable, verified, stable.
+
+    Monotonicity of c v + a v² + b v³ needs a² ≤ 3 b c, so the optimum sits on that boundary at b = 4000.
+    """
+    from ofrf.design import optimize
+    from ofrf.excitation import BaseSine
+    from ofrf.model import quarter_car_1dof
+
+    def law(a, b):
+        return PolynomialDamper.cubic(937.2, a, b)
+
+    cons = {"dissipative": lambda a, b: dissipative(law(a, b), (-0.5, 0.5)).margin,
+            "monotone": lambda a, b: monotone(law(a, b), (-0.5, 0.5)).margin}
+    res = optimize(quarter_car_1dof(), BaseSine(0.05, 7.6), {"a": (0.0, 4000.0), "b": (0.0, 4000.0)},
+                   constraints=cons, seed=0)
+    assert str(res.status) == "converged", res.message
+    a, b = res.x["a"], res.x["b"]
+    assert b == pytest.approx(4000.0, rel=1e-6) and a == pytest.approx(np.sqrt(3 * 937.2 * b), rel=1e-4)
+    assert res.margins["dissipative"] > 0 and res.margins["monotone"] > -1e-6
+    assert res.solver_disagreement < 1e-4
+    # between the thesis's (non-monotone) pick, 1270.43 N, and the fitted damper, 1526.86 N
+    assert 1270.43 < res.hb_amplitude < 1526.86
