@@ -110,9 +110,9 @@ def test_usage_errors_are_one_line(monkeypatch, capsys, args):
 
 
 def test_fit_damper_and_check_damper(monkeypatch, capsys):
-    from ..conftest import SHARED
+    from ofrf.components import EBERHARD_CURVE
 
-    curve = str(SHARED / "data" / "eberhard1999_comfort_damper.csv")
+    curve = str(EBERHARD_CURVE)
     code, out, _ = run(monkeypatch, capsys, "fit-damper", curve, "--order", "3", "--window", "-0.51:0.51",
                        "--no-intercept", "--pixels", "--json")
     assert code == 0

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from ofrf.components import EBERHARD_CURVE as CURVE
 from ofrf.components import (
     THESIS_CALIBRATION,
     PolynomialDamper,
@@ -23,9 +24,6 @@ from ofrf.components import (
 from ofrf.components.io import read_csv
 from ofrf.errors import OfrfError
 
-from ..conftest import SHARED
-
-CURVE = SHARED / "data" / "eberhard1999_comfort_damper.csv"
 EQ_3_7 = (937.2, 1882.0, 1641.0)  # thesis eq. 3.7
 
 

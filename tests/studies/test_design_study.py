@@ -121,3 +121,25 @@ def test_thesis_chapter2_example(tmp_path):
     assert areas["optimum at the design frequency only"]["unsolved_up"] > 0  # ... but fails off resonance
     assert areas["thesis optimum"]["area_log"] < areas["linear, xi = 0.25"]["area_log"] < \
         areas["linear, xi = 0.01"]["area_log"]
+
+
+def test_thesis_chapter3_example(tmp_path):
+    """Thesis ch. 3: eq. 3.7, tables 3.1, 3.2, 3.4–3.7, the realisability verdicts and our realisable optimum."""
+    s = run_design_study(EXAMPLES / "thesis_chapter3.toml", tmp_path)
+    fits = {r["order"]: r for r in s["damper_fit"]}
+    assert fits[3]["shape"] == "ok" and "negative slope" in fits[5]["shape"] and "negative slope" in fits[2]["shape"]
+    assert fits[3]["law"].startswith("937.24") and fits[4]["inflections_m_s"] == "-0.246"
+    pub = s["published"]
+    assert len(pub) == 18 and all(r["verdict"] == "reproduced" for r in pub)
+    real = {r["design"]: r for r in s["realisability"]}
+    assert not real["rejected (4000, 4000)"]["dissipative"]
+    assert real["OFRF-designed"]["dissipative"] and not real["OFRF-designed"]["monotone"]
+    assert real["OFRF-designed"]["worst_slope_at_v"] == pytest.approx(-0.3167, abs=1e-4)
+    assert real["optimum"]["dissipative"] and real["optimum"]["monotone"]
+    d = s["design"]
+    assert d["status"] == "converged" and d["stability"] == "converged"
+    assert 1270.43 < d["hb_amplitude"] < 1526.86  # between the thesis's non-monotone pick and the fitted damper
+    assert all(r["winner among realisable"] == "optimum" for r in s["grid"])
+    assert {r["winner"] for r in s["grid"]} == {"optimum", "OFRF-designed"}
+    for name in ("amplitude_sweep.png", "time_histories.png", "transmissibility.png"):
+        assert _png_not_blank(tmp_path / name), name

@@ -1,14 +1,30 @@
 """Suspension components: polynomial damper laws, fits to published curves, realisability checks, export."""
 
 from .damper import PolynomialDamper
-from .fitting import THESIS_CALIBRATION, AxisCalibration, FitReport, compare_orders, fit_damper, read_curve
+from .fitting import (
+    EBERHARD_CURVE,
+    THESIS_CALIBRATION,
+    AxisCalibration,
+    FitReport,
+    compare_orders,
+    fit_damper,
+    read_curve,
+)
 from .io import read_spline, write_csv, write_spline
-from .realisability import Check, check_all, dissipative, force_limit, monotone, power_limit
+from .realisability import (
+    Check,
+    check_all,
+    dissipative,
+    force_limit,
+    monotone,
+    power_limit,
+)
 
 __all__ = [
     "PolynomialDamper",
     "AxisCalibration",
     "THESIS_CALIBRATION",
+    "EBERHARD_CURVE",
     "read_curve",
     "fit_damper",
     "compare_orders",

@@ -25,7 +25,8 @@ from ..errors import OfrfError
 from .damper import PolynomialDamper
 from .realisability import Check, dissipative, monotone
 
-__all__ = ["AxisCalibration", "THESIS_CALIBRATION", "read_curve", "fit_damper", "FitReport", "compare_orders"]
+__all__ = ["AxisCalibration", "THESIS_CALIBRATION", "EBERHARD_CURVE", "read_curve", "fit_damper", "FitReport",
+           "compare_orders"]
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,9 @@ class AxisCalibration:
         (p0, p1), (f0, f1) = self.y_pixels, self.y_values
         return f0 + (np.asarray(y_px, dtype=float) - p0) * (f1 - f0) / (p1 - p0)
 
+
+#: The digitised comfort-optimal damper curve of Eberhard, Piram & Bestle (1999), shipped with the package.
+EBERHARD_CURVE = Path(__file__).resolve().parent.parent / "data" / "eberhard1999_comfort_damper.csv"
 
 #: The thesis's transforms v = (x_px − 108)/103.25 − 2, F = (308 − y_px)/303·3895 (method.md §6).
 THESIS_CALIBRATION = AxisCalibration((108.0, 211.25), (-2.0, -1.0), (308.0, 5.0), (0.0, 3895.0))

@@ -75,12 +75,19 @@ def _range(v_range: Any) -> tuple[float, float]:
 
 
 def _negative_intervals(poly: np.polynomial.Polynomial, lo: float, hi: float) -> list[tuple[float, float]]:
-    """Sub-intervals of [lo, hi] where ``poly < 0`` (exact, from its real roots)."""
+    """Sub-intervals of [lo, hi] where ``poly < 0`` (exact, from its real roots).
+
+    A value within rounding of zero (``1e-9`` of the polynomial's scale on the range) is not a violation,
+    so a law that touches the limit — a double root, as for a design on the boundary — passes.
+    """
     roots = poly.roots()
-    cuts = sorted({lo, hi, *[float(r.real) for r in roots if abs(r.imag) < 1e-12 and lo < r.real < hi]})
+    cuts = sorted({lo, hi, *[float(r.real) for r in roots if abs(r.imag) < 1e-6 and lo < r.real < hi]})
+    grid = np.linspace(lo, hi, 201)
+    tol = 1e-9 * max(float(np.max(np.abs(poly(grid)))), 1e-300)
     out: list[tuple[float, float]] = []
     for a, b in zip(cuts[:-1], cuts[1:]):
-        if poly(0.5 * (a + b)) < 0:
+        mid = np.linspace(a, b, 7)[1:-1]
+        if b - a > 1e-9 * (hi - lo) and float(np.min(poly(mid))) < -tol:
             if out and abs(out[-1][1] - a) < 1e-15:
                 out[-1] = (out[-1][0], b)
             else:

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_transmissibility", "plot_surfaces"]
+__all__ = ["plot_transmissibility", "plot_surfaces", "plot_lines"]
 
 
 def _plt() -> Any:
@@ -97,4 +97,19 @@ def plot_surfaces(surfaces: Mapping[str, Mapping[str, np.ndarray]], path: str | 
             ax.set_ylabel(displacement_label)
             ax.set_title(f"{label}: {key} force", fontsize=9)
     fig.tight_layout()
+    return _save(fig, Path(path), svg)
+
+
+def plot_lines(lines: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | Path, *, xlabel: str, ylabel: str,
+               title: str = "", logx: bool = False, svg: bool = False) -> list[Path]:
+    """Several curves ``label → (x, y)`` on one axes (NaN gaps where a point has no solution)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for label, (x, y) in lines.items():
+        (ax.semilogx if logx else ax.plot)(x, y, label=label, lw=1.4)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
     return _save(fig, Path(path), svg)

@@ -65,6 +65,22 @@ from ..model.io import (
     load_model,
 )
 from ..status import Status
+from .sections import (
+    ConstraintSpec,
+    DamperFitSpec,
+    GridSpec,
+    HistorySpec,
+    PublishedSpec,
+    RealisabilitySpec,
+    SweepSpec,
+    constraint_functions,
+    run_amplitude_sweep,
+    run_damper_fit,
+    run_grid,
+    run_histories,
+    run_published,
+    run_realisability,
+)
 
 __all__ = ["DesignStudy", "load_design_study", "run_design_study"]
 
@@ -96,6 +112,7 @@ class DesignSpec(_Strict):
     seed: int = 0
     band: list[float] | None = None
     compare_point_only: bool = False
+    constraint: list[ConstraintSpec] = []
 
     _box = field_validator("space")(_check_box)
 
@@ -156,6 +173,12 @@ class DesignStudy(_Strict):
     reference: list[ReferenceSpec] = []
     transmissibility: TransmissibilitySpec | None = None
     surfaces: SurfacesSpec | None = None
+    realisability: RealisabilitySpec | None = None
+    damper_fit: DamperFitSpec | None = None
+    published: list[PublishedSpec] = []
+    grid: GridSpec | None = None
+    amplitude_sweep: SweepSpec | None = None
+    histories: HistorySpec | None = None
 
 
 def _build_model(spec: str | dict[str, Any], base: Path, source: str, where: str) -> tuple[Any, Any]:
@@ -220,7 +243,12 @@ def load_design_study(path: str | Path) -> tuple[DesignStudy, Any, Any]:
     if study.design.compare_point_only:
         known.append("optimum at the design frequency only")
     for where, names in (("transmissibility.curves", study.transmissibility.curves if study.transmissibility else []),
-                         ("surfaces.designs", study.surfaces.designs if study.surfaces else [])):
+                         ("surfaces.designs", study.surfaces.designs if study.surfaces else []),
+                         ("realisability.designs", study.realisability.designs if study.realisability else []),
+                         ("grid.designs", study.grid.designs if study.grid else []),
+                         ("amplitude_sweep.designs", study.amplitude_sweep.designs if study.amplitude_sweep else []),
+                         ("histories.designs", study.histories.designs if study.histories else []),
+                         ("published.values", [n for p_ in study.published for n in p_.values])):
         for n in names:
             if n not in known:
                 raise ModelError(f"{p.name}: {where}: unknown curve '{n}' (known: {', '.join(known)})")
@@ -327,8 +355,9 @@ def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
     # the verified design
     band = None if d.band is None else np.geomspace(d.band[0], d.band[1], int(d.band[2]))
     box = {k: tuple(v) for k, v in d.space.items()}
+    cons = constraint_functions(d.constraint, system, src.name)
     common = {"output": output, "harmonic": d.harmonic, "method": d.method, "stability_margin": d.stability_margin,
-              "starts": d.starts, "tol": d.tol, "seed": d.seed}
+              "starts": d.starts, "tol": d.tol, "seed": d.seed, "constraints": cons or None}
     td0 = time.perf_counter()
     surrogate = fit_ofrf(system, exc, box, output=output, harmonic=d.harmonic, tol=d.fit_tol, seed=d.seed)
     res = optimize(system, exc, box, surrogate=surrogate, band=band, **common)
@@ -426,6 +455,41 @@ def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
                                    "spring_range": [float(s["spring"].min()), float(s["spring"].max())]}
                                for n, s in surfaces.items()}
 
+    # chapter-3 style sections
+    if study.damper_fit is not None:
+        summary["damper_fit"] = run_damper_fit(study.damper_fit, src.parent)
+        _write_csv(outdir / "damper_fit.csv", summary["damper_fit"])
+    if study.realisability is not None:
+        summary["realisability"] = run_realisability(study.realisability, system, refs_opt)
+        _write_csv(outdir / "realisability.csv", summary["realisability"])
+    if study.published:
+        summary["published"] = run_published(study.published, system, exc, refs_opt, output)
+        _write_csv(outdir / "published.csv", summary["published"])
+    if study.grid is not None:
+        summary["grid"] = run_grid(study.grid, system, exc, refs_opt, output)
+        if summary.get("realisability"):
+            ok = {r["design"] for r in summary["realisability"] if r["dissipative"] and r["monotone"]}
+            for row in summary["grid"]:
+                cand = [(row[n], n) for n in study.grid.designs if n in ok and row[f"{n} status"] == "converged"]
+                row["winner among realisable"] = min(cand)[1] if cand else "none"
+        _write_csv(outdir / "grid.csv", summary["grid"])
+    if study.amplitude_sweep is not None:
+        from ..report.figures import plot_lines
+
+        amps, curves_a, status_a = run_amplitude_sweep(study.amplitude_sweep, system, exc, refs_opt, output)
+        _write_csv(outdir / "amplitude_sweep.csv",
+                   [{"amplitude": float(A), **{n: float(c[i]) for n, c in curves_a.items()},
+                     **{f"{n} status": status_a[n][i].value for n in curves_a}} for i, A in enumerate(amps)])
+        plot_lines({n: (amps, np.where(status_a[n] == Status.CONVERGED, c, np.nan)) for n, c in curves_a.items()},
+                   outdir / "amplitude_sweep.png", xlabel="input amplitude", ylabel=f"{output} amplitude",
+                   title=f"ω = {study.amplitude_sweep.frequency:g} rad/s")
+    if study.histories is not None:
+        from ..report.figures import plot_lines
+
+        hist = run_histories(study.histories, system, exc, refs_opt, output)
+        plot_lines(hist, outdir / "time_histories.png", xlabel="time (s)",
+                   ylabel=study.histories.output or output, title="steady state (two periods)")
+
     summary["fits"] = [{k: v for k, v in f.items() if k != "ofrf"} for f in fits]
     summary["seconds"] = time.perf_counter() - t0
     (outdir / "fits.json").write_text(json.dumps(fits, indent=2, default=str), encoding="utf-8")
@@ -458,4 +522,9 @@ def _summary_md(summary: dict[str, Any], res: Any, rows: list, fits: list, curve
         lines += ["", "## Transmissibility", "", _md_table(curves["areas"]), "", "![](transmissibility.png)"]
     if "surfaces" in summary:
         lines += ["", "## Force surfaces", "", "![](surfaces.png)"]
+    for key, title in (("damper_fit", "Damper fits"), ("realisability", "Realisability"),
+                       ("published", "Published tables"), ("grid", "Amplitude × frequency grid")):
+        if summary.get(key):
+            lines += ["", f"## {title}", "", _md_table(summary[key])]
+
     return "\n".join(lines) + "\n"
