@@ -141,3 +141,63 @@ def test_m2_design_with_dissipative_and_monotone_constraints():
     assert res.solver_disagreement < 1e-4
     # between the thesis's (non-monotone) pick, 1270.43 N, and the fitted damper, 1526.86 N
     assert 1270.43 < res.hb_amplitude < 1526.86
+
+
+def test_non_polynomial_characteristics():
+    from ofrf.components import AsymmetricDamper, PiecewiseLinearDamper, ProgressiveSpring, TableDamper, check_curve
+
+    pl = PiecewiseLinearDamper(knees=(-0.1, 0.1), slopes=(800.0, 3000.0, 1000.0))
+    v = np.linspace(-0.5, 0.5, 101)
+    assert np.allclose(pl.force(v), np.where(np.abs(v) <= 0.1, 3000 * v,
+                                             np.where(v > 0, 300 + 1000 * (v - 0.1), -300 + 800 * (v + 0.1))))
+    assert check_curve(pl, (-0.5, 0.5))["monotone"]["ok"]
+    digressive_wrong = PiecewiseLinearDamper(knees=(-0.1, 0.1), slopes=(800.0, 3000.0, -100.0))
+    c = check_curve(digressive_wrong, (-0.5, 0.5))
+    assert not c["monotone"]["ok"] and c["monotone"]["worst"] > 0.1
+    asym = AsymmetricDamper(PolynomialDamper.cubic(1500.0, 0.0, 500.0), PolynomialDamper.cubic(600.0, 0.0, 100.0))
+    assert float(asym.force(0.2)) == pytest.approx(1500 * 0.2 + 500 * 0.008)
+    assert float(asym.force(-0.2)) == pytest.approx(-600 * 0.2 - 100 * 0.008)
+    spring = ProgressiveSpring(16812.0, 1e5, gap=0.05, bump_stiffness=2e5, bump_power=2)
+    x = np.array([0.03, 0.08, -0.08])
+    want = 16812 * x + 1e5 * x**3 + np.sign(x) * 2e5 * np.maximum(np.abs(x) - 0.05, 0) ** 2
+    assert np.allclose(spring.force(x), want)
+    h = 1e-7
+    fd = float((spring.force(0.08 + h) - spring.force(0.08 - h)) / (2 * h))
+    assert float(spring.dforce(0.08)) == pytest.approx(fd, rel=1e-6)
+    t = TableDamper([-1.0, 0.0, 1.0], [-500.0, 0.0, 900.0], extrapolate="error")
+    with pytest.raises(OfrfError, match="outside the table"):
+        t.force(1.5)
+    with pytest.raises(OfrfError, match="strictly ascending"):
+        TableDamper([0.0, 0.0], [1.0, 2.0])
+
+
+def test_table_damper_from_polynomial_samples_reproduces_its_steady_state():
+    """A lookup table sampled from the fitted law, taken to the solvers through its cubic fit (error stated),
+    gives the same transmitted force as the law itself."""
+    from ofrf.components import TableDamper, quarter_car_with
+    from ofrf.excitation import BaseSine
+    from ofrf.solve import steady_state
+
+    law = PolynomialDamper.cubic(*EQ_3_7)
+    vv = np.linspace(-1.0, 1.0, 201)
+    table = TableDamper(vv, law.force(vv))
+    rep = table.to_polynomial(3, (-1.0, 1.0))
+    assert rep.rms < 1e-3 * float(np.abs(law.force(vv)).max())
+    exc = BaseSine(0.05, 7.6)
+    a = steady_state(quarter_car_with(law), exc).amplitude("transmitted_force")[0]
+    b = steady_state(quarter_car_with(rep.damper), exc).amplitude("transmitted_force")[0]
+    assert a == pytest.approx(1526.859773, rel=1e-8)  # table 3.1's fitted damper, pinned
+    assert abs(b - a) < 1e-5 * a
+
+
+def test_quarter_car_with_extra_terms_matches_the_builder():
+    from ofrf.components import quarter_car_with
+    from ofrf.excitation import BaseSine
+    from ofrf.model import quarter_car_1dof
+    from ofrf.solve import steady_state
+
+    d = PolynomialDamper.parse("937.2*v + 1882*v**2 + 1641*v**3 + 300*v**2*x")
+    exc = BaseSine(0.03, 7.6)
+    got = steady_state(quarter_car_with(d), exc).amplitude("transmitted_force")[0]
+    want = steady_state(quarter_car_1dof(a=1882.0, b=1641.0, extra_terms={"e": (2, 1, 300.0)}), exc)
+    assert got == pytest.approx(want.amplitude("transmitted_force")[0], rel=1e-12)

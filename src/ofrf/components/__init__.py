@@ -1,6 +1,7 @@
-"""Suspension components: polynomial damper laws, fits to published curves, realisability checks, export."""
+"""Suspension components: damper and spring characteristics, fits to published curves, realisability, export."""
 
-from .damper import PolynomialDamper
+from .characteristics import AsymmetricDamper, PiecewiseLinearDamper, ProgressiveSpring, TableDamper, check_curve
+from .damper import PolynomialDamper, quarter_car_with
 from .fitting import (
     EBERHARD_CURVE,
     THESIS_CALIBRATION,
@@ -22,6 +23,12 @@ from .realisability import (
 
 __all__ = [
     "PolynomialDamper",
+    "quarter_car_with",
+    "AsymmetricDamper",
+    "PiecewiseLinearDamper",
+    "TableDamper",
+    "ProgressiveSpring",
+    "check_curve",
     "AxisCalibration",
     "THESIS_CALIBRATION",
     "EBERHARD_CURVE",

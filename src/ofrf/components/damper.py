@@ -27,7 +27,7 @@ import numpy as np
 from ..errors import ModelError
 from ..model.expr import parse_expression
 
-__all__ = ["PolynomialDamper"]
+__all__ = ["PolynomialDamper", "quarter_car_with"]
 
 
 @dataclass(frozen=True)
@@ -138,3 +138,23 @@ class PolynomialDamper:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: ``{"law": text, "coefficients": [[r, p, c], …]}``."""
         return {"law": self.text(), "coefficients": [[r, p, c] for (r, p), c in self.coefficients.items()]}
+
+
+def quarter_car_with(damper: PolynomialDamper, **options: Any) -> Any:
+    """M2 (:func:`~ofrf.model.builders.quarter_car_1dof`) with this damper law.
+
+    ``v`` is the relative velocity and ``x`` the relative displacement; the ``v``, ``v²``, ``v³``
+    coefficients become ``c``, ``a``, ``b`` and every other term an extra damper term ``e_<r>_<p>``
+    (``r`` velocity and ``p`` displacement power). A linear ``x`` term adds to the spring ``k``.
+    """
+    from ..model.builders import quarter_car_1dof
+
+    coefs = dict(damper.coefficients)
+    if (0, 0) in coefs:
+        raise ModelError("quarter_car_with: the damper law has a constant force F(0, 0) ≠ 0")
+    extra = {f"e_{r}_{p}": (r, p, c) for (r, p), c in coefs.items() if (r, p) not in ((1, 0), (2, 0), (3, 0), (0, 1))}
+    kwargs = dict(options)
+    kwargs.setdefault("stiffness", 16812.0)
+    kwargs["stiffness"] += coefs.get((0, 1), 0.0)
+    return quarter_car_1dof(damping=coefs.get((1, 0), 0.0), a=coefs.get((2, 0), 0.0), b=coefs.get((3, 0), 0.0),
+                            extra_terms=extra or None, **kwargs)

@@ -1,0 +1,242 @@
+"""Non-polynomial damper and spring characteristics of one variable.
+
+* :class:`AsymmetricDamper` — separate polynomial laws in rebound (``v > 0``) and compression (``v < 0``);
+* :class:`PiecewiseLinearDamper` — the classic digressive damper: slopes between knee velocities;
+* :class:`TableDamper` — a lookup table from measured points, monotone cubic (PCHIP) interpolation, and an
+  explicit extrapolation rule;
+* :class:`ProgressiveSpring` — linear + cubic stiffness with bump stops beyond a free gap.
+
+Each evaluates ``force(z)`` and ``dforce(z)`` (``z`` = velocity for dampers, displacement for springs),
+takes the realisability checks of :mod:`ofrf.components.realisability` through :func:`check_curve`, and
+converts to a polynomial (:meth:`to_polynomial`) with the fit's error stated — the form the harmonic
+balance, time-domain and Volterra solvers take today.
+
+Examples
+--------
+>>> d = PiecewiseLinearDamper(knees=(-0.1, 0.1), slopes=(800.0, 3000.0, 1000.0))
+>>> [float(d.force(v)) for v in (-0.2, 0.05, 0.2)]
+[-380.0, 150.0, 400.0]
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+from ..errors import OfrfError
+from .damper import PolynomialDamper
+
+__all__ = ["AsymmetricDamper", "PiecewiseLinearDamper", "TableDamper", "ProgressiveSpring", "check_curve"]
+
+
+class _Curve:
+    """Shared behaviour: polynomial conversion with a fit report."""
+
+    def force(self, z: Any) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def dforce(self, z: Any) -> np.ndarray:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def to_polynomial(self, order: int, window: Sequence[float], *, points: int = 201,
+                      intercept: bool = False) -> Any:
+        """Least-squares polynomial of ``order`` over ``window`` (a :class:`~ofrf.components.fitting.FitReport`:
+        ``.damper`` is the law, ``.rms``/``.max_abs`` its error in N)."""
+        from .fitting import fit_damper
+
+        lo, hi = (float(w) for w in window)
+        z = np.linspace(lo, hi, int(points))
+        return fit_damper(z, self.force(z), order=order, window=(lo, hi), intercept=intercept)
+
+
+@dataclass(frozen=True)
+class AsymmetricDamper(_Curve):
+    """``F = rebound(v)`` for ``v ≥ 0``, ``compression(v)`` for ``v < 0`` (polynomial laws in ``v``)."""
+
+    rebound: PolynomialDamper
+    compression: PolynomialDamper
+
+    def force(self, v: Any) -> np.ndarray:
+        """Force, N."""
+        v = np.asarray(v, dtype=float)
+        return np.where(v >= 0, self.rebound.force(v), self.compression.force(v))
+
+    def dforce(self, v: Any) -> np.ndarray:
+        """``dF/dv``, N·s/m (one-sided at 0: the rebound slope)."""
+        v = np.asarray(v, dtype=float)
+        return np.where(v >= 0, self.rebound.dforce_dv(v), self.compression.dforce_dv(v))
+
+
+@dataclass(frozen=True)
+class PiecewiseLinearDamper(_Curve):
+    """Continuous piecewise-linear ``F(v)`` through ``F(0) = 0``.
+
+    Parameters
+    ----------
+    knees
+        Knee velocities, m/s, ascending, with ``knees[i] < 0 < knees[i+1]`` for one pair around 0 allowed.
+    slopes
+        ``len(knees) + 1`` slopes, N·s/m, from the most negative interval to the most positive.
+    """
+
+    knees: Sequence[float]
+    slopes: Sequence[float]
+    _x: np.ndarray = field(default=None, init=False, repr=False, compare=False)  # type: ignore[assignment]
+    _f: np.ndarray = field(default=None, init=False, repr=False, compare=False)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        k = np.asarray(self.knees, dtype=float).reshape(-1)
+        s = np.asarray(self.slopes, dtype=float).reshape(-1)
+        if s.size != k.size + 1:
+            raise OfrfError(f"piecewise-linear damper: {k.size} knees need {k.size + 1} slopes, got {s.size}")
+        if k.size and (np.any(np.diff(k) <= 0) or not np.all(np.isfinite(k))):
+            raise OfrfError("piecewise-linear damper: knees must be finite and strictly ascending")
+        # breakpoints including 0, forces by integrating the slopes from F(0) = 0
+        x = np.unique(np.r_[k, 0.0])
+        f = np.zeros_like(x)
+        i0 = int(np.flatnonzero(x == 0.0)[0])
+        for i in range(i0 + 1, x.size):
+            f[i] = f[i - 1] + self._slope(s, k, 0.5 * (x[i - 1] + x[i])) * (x[i] - x[i - 1])
+        for i in range(i0 - 1, -1, -1):
+            f[i] = f[i + 1] - self._slope(s, k, 0.5 * (x[i] + x[i + 1])) * (x[i + 1] - x[i])
+        object.__setattr__(self, "knees", tuple(k.tolist()))
+        object.__setattr__(self, "slopes", tuple(s.tolist()))
+        object.__setattr__(self, "_x", x)
+        object.__setattr__(self, "_f", f)
+
+    @staticmethod
+    def _slope(s: np.ndarray, k: np.ndarray, v: Any) -> np.ndarray:
+        return s[np.searchsorted(k, v, side="right")]
+
+    def force(self, v: Any) -> np.ndarray:
+        """Force, N."""
+        v = np.asarray(v, dtype=float)
+        s, k = np.asarray(self.slopes), np.asarray(self.knees)
+        i = np.clip(np.searchsorted(self._x, v, side="right") - 1, 0, self._x.size - 1)
+        return self._f[i] + self._slope(s, k, v) * (v - self._x[i])
+
+    def dforce(self, v: Any) -> np.ndarray:
+        """Slope, N·s/m."""
+        return self._slope(np.asarray(self.slopes), np.asarray(self.knees), np.asarray(v, dtype=float))
+
+
+@dataclass(frozen=True)
+class TableDamper(_Curve):
+    """``F(v)`` from measured points: monotone cubic (PCHIP) interpolation.
+
+    Parameters
+    ----------
+    velocity, force
+        Table, m/s and N (sorted by velocity; at least 2 distinct points).
+    extrapolate
+        Outside the table: ``"linear"`` (end slopes), ``"constant"`` (end forces) or ``"error"``.
+    """
+
+    velocity: Sequence[float]
+    force_values: Sequence[float]
+    extrapolate: Literal["linear", "constant", "error"] = "linear"
+    _pchip: Any = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        from scipy.interpolate import PchipInterpolator
+
+        v = np.asarray(self.velocity, dtype=float).reshape(-1)
+        f = np.asarray(self.force_values, dtype=float).reshape(-1)
+        if v.size != f.size or v.size < 2:
+            raise OfrfError("table damper: velocity and force need the same length, at least 2")
+        if np.any(np.diff(v) <= 0) or not (np.all(np.isfinite(v)) and np.all(np.isfinite(f))):
+            raise OfrfError("table damper: velocities must be finite and strictly ascending; forces finite")
+        if self.extrapolate not in ("linear", "constant", "error"):
+            raise OfrfError(f"table damper: extrapolate must be linear, constant or error, got {self.extrapolate!r}")
+        object.__setattr__(self, "velocity", tuple(v.tolist()))
+        object.__setattr__(self, "force_values", tuple(f.tolist()))
+        object.__setattr__(self, "_pchip", PchipInterpolator(v, f, extrapolate=False))
+
+    def _ends(self) -> tuple[float, float]:
+        return self.velocity[0], self.velocity[-1]
+
+    def force(self, v: Any) -> np.ndarray:
+        """Force, N."""
+        v = np.asarray(v, dtype=float)
+        lo, hi = self._ends()
+        out = np.asarray(self._pchip(np.clip(v, lo, hi)), dtype=float)
+        outside = (v < lo) | (v > hi)
+        if np.any(outside):
+            if self.extrapolate == "error":
+                bad = v[outside].flat[0]
+                raise OfrfError(f"table damper: v = {bad:g} m/s outside the table [{lo:g}, {hi:g}]")
+            if self.extrapolate == "linear":
+                d = self._pchip.derivative()
+                out = np.where(v < lo, self.force_values[0] + float(d(lo)) * (v - lo), out)
+                out = np.where(v > hi, self.force_values[-1] + float(d(hi)) * (v - hi), out)
+        return out
+
+    def dforce(self, v: Any) -> np.ndarray:
+        """Slope, N·s/m."""
+        v = np.asarray(v, dtype=float)
+        lo, hi = self._ends()
+        d = self._pchip.derivative()
+        out = np.asarray(d(np.clip(v, lo, hi)), dtype=float)
+        if self.extrapolate == "constant":
+            out = np.where((v < lo) | (v > hi), 0.0, out)
+        return out
+
+
+@dataclass(frozen=True)
+class ProgressiveSpring(_Curve):
+    """``F(x) = k x + k3 x³`` plus bump stops ``k_b (|x| - gap)^p`` beyond ``|x| > gap`` (N; x in m)."""
+
+    stiffness: float
+    cubic: float = 0.0
+    gap: float | None = None
+    bump_stiffness: float = 0.0
+    bump_power: int = 1
+
+    def __post_init__(self) -> None:
+        if self.gap is not None and self.gap <= 0:
+            raise OfrfError(f"spring: the bump-stop gap must be positive, got {self.gap}")
+        if self.bump_power < 1:
+            raise OfrfError(f"spring: bump_power must be ≥ 1, got {self.bump_power}")
+
+    def force(self, x: Any) -> np.ndarray:
+        """Force, N."""
+        x = np.asarray(x, dtype=float)
+        f = self.stiffness * x + self.cubic * x**3
+        if self.gap is not None:
+            over = np.maximum(np.abs(x) - self.gap, 0.0)
+            f = f + np.sign(x) * self.bump_stiffness * over**self.bump_power
+        return f
+
+    def dforce(self, x: Any) -> np.ndarray:
+        """Stiffness ``dF/dx``, N/m."""
+        x = np.asarray(x, dtype=float)
+        d = self.stiffness + 3 * self.cubic * x**2
+        if self.gap is not None:
+            over = np.maximum(np.abs(x) - self.gap, 0.0)
+            p = self.bump_power
+            d = d + np.where(over > 0, self.bump_stiffness * p * over ** (p - 1), 0.0)
+        return d
+
+
+def check_curve(curve: Any, z_range: Sequence[float], *, points: int = 4001) -> dict[str, Any]:
+    """Dissipative (``F·z ≥ 0``) and monotone (``dF/dz ≥ 0``) checks of any characteristic on a grid.
+
+    Returns
+    -------
+    dict
+        ``{"dissipative": {ok, margin, worst}, "monotone": {ok, margin, worst}}`` with margins ``min F/z``
+        and ``min dF/dz`` and the worst ``z``.
+    """
+    lo, hi = (float(x) for x in z_range)
+    if not lo < hi:
+        raise OfrfError(f"range: expected lo < hi, got ({lo:g}, {hi:g})")
+    z = np.linspace(lo, hi, int(points))
+    z = z[z != 0.0]
+    secant = curve.force(z) / z
+    slope = curve.dforce(z)
+    i, j = int(np.argmin(secant)), int(np.argmin(slope))
+    return {"dissipative": {"ok": bool(secant[i] >= 0), "margin": float(secant[i]), "worst": float(z[i])},
+            "monotone": {"ok": bool(slope[j] >= 0), "margin": float(slope[j]), "worst": float(z[j])}}
