@@ -256,7 +256,7 @@ def sweep(
 # ---------------------------------------------------------------------------
 @app.command()
 def demo(as_json: JsonOpt = False) -> None:
-    """Thesis ch. 3: the three dampers at Yb = 0.05 m, ω = 7.6 rad/s, against the published table."""
+    """Thesis chapter 3: the three dampers at Yb = 0.05 m, ω = 7.6 rad/s, against the published table."""
     from ..studies.thesis import chapter3_damper_table
 
     rows = chapter3_damper_table()

@@ -74,7 +74,7 @@ def read_spline(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     rows, started = [], False
     for n, ln in enumerate(text.splitlines(), 1):
         s = ln.strip()
-        if not s or s.startswith("$") or s.startswith("!"):
+        if not s or s.startswith(("$", "!")):
             continue
         if s.startswith("{"):
             started = True

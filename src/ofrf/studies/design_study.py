@@ -456,6 +456,9 @@ def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
                                for n, s in surfaces.items()}
 
     # chapter-3 style sections
+    unit_out = f" ({system.output(output).unit})" if system.output(output).unit else ""
+    inp = system.input(getattr(exc, "input", None))
+    unit_in = f" ({inp.unit})" if inp.unit else ""
     if study.damper_fit is not None:
         summary["damper_fit"] = run_damper_fit(study.damper_fit, src.parent)
         _write_csv(outdir / "damper_fit.csv", summary["damper_fit"])
@@ -481,14 +484,19 @@ def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
                    [{"amplitude": float(A), **{n: float(c[i]) for n, c in curves_a.items()},
                      **{f"{n} status": status_a[n][i].value for n in curves_a}} for i, A in enumerate(amps)])
         plot_lines({n: (amps, np.where(status_a[n] == Status.CONVERGED, c, np.nan)) for n, c in curves_a.items()},
-                   outdir / "amplitude_sweep.png", xlabel="input amplitude", ylabel=f"{output} amplitude",
+                   outdir / "amplitude_sweep.png", xlabel=f"input amplitude{unit_in}",
+                   ylabel=f"{output} amplitude{unit_out}",
                    title=f"ω = {study.amplitude_sweep.frequency:g} rad/s")
+        summary.setdefault("figures", []).append("amplitude_sweep.png")
     if study.histories is not None:
         from ..report.figures import plot_lines
 
         hist = run_histories(study.histories, system, exc, refs_opt, output)
-        plot_lines(hist, outdir / "time_histories.png", xlabel="time (s)",
-                   ylabel=study.histories.output or output, title="steady state (two periods)")
+        hname = study.histories.output or output
+        hunit = f" ({system.output(hname).unit})" if system.output(hname).unit else ""
+        plot_lines(hist, outdir / "time_histories.png", xlabel="time (s)", ylabel=f"{hname}{hunit}",
+                   title="steady state (two periods)")
+        summary.setdefault("figures", []).append("time_histories.png")
 
     summary["fits"] = [{k: v for k, v in f.items() if k != "ofrf"} for f in fits]
     summary["seconds"] = time.perf_counter() - t0
@@ -526,5 +534,7 @@ def _summary_md(summary: dict[str, Any], res: Any, rows: list, fits: list, curve
                        ("published", "Published tables"), ("grid", "Amplitude × frequency grid")):
         if summary.get(key):
             lines += ["", f"## {title}", "", _md_table(summary[key])]
-
+    for fig, title in (("amplitude_sweep.png", "Amplitude sweep"), ("time_histories.png", "Time histories")):
+        if fig in summary.get("figures", []):
+            lines += ["", f"## {title}", "", f"![]({fig})"]
     return "\n".join(lines) + "\n"
