@@ -141,5 +141,8 @@ def test_thesis_chapter3_example(tmp_path):
     assert 1270.43 < d["hb_amplitude"] < 1526.86  # between the thesis's non-monotone pick and the fitted damper
     assert all(r["winner among realisable"] == "optimum" for r in s["grid"])
     assert {r["winner"] for r in s["grid"]} == {"optimum", "OFRF-designed"}
-    for name in ("amplitude_sweep.png", "time_histories.png", "transmissibility.png"):
+    m = s["realisability_map"]
+    assert m["points"] == 41 * 41 and m["dissipative_and_monotone"] > 0 and m["neither"] > 0
+    assert m["monotone_only"] == 0  # with b ≥ 0 and F(0) = 0, monotone implies dissipative
+    for name in ("amplitude_sweep.png", "time_histories.png", "transmissibility.png", "realisability_map.png"):
         assert _png_not_blank(tmp_path / name), name

@@ -70,6 +70,7 @@ from .sections import (
     DamperFitSpec,
     GridSpec,
     HistorySpec,
+    MapSpec,
     PublishedSpec,
     RealisabilitySpec,
     SweepSpec,
@@ -80,6 +81,7 @@ from .sections import (
     run_histories,
     run_published,
     run_realisability,
+    run_realisability_map,
 )
 
 __all__ = ["DesignStudy", "load_design_study", "run_design_study"]
@@ -179,6 +181,7 @@ class DesignStudy(_Strict):
     grid: GridSpec | None = None
     amplitude_sweep: SweepSpec | None = None
     histories: HistorySpec | None = None
+    realisability_map: MapSpec | None = None
 
 
 def _build_model(spec: str | dict[str, Any], base: Path, source: str, where: str) -> tuple[Any, Any]:
@@ -248,6 +251,8 @@ def load_design_study(path: str | Path) -> tuple[DesignStudy, Any, Any]:
                          ("grid.designs", study.grid.designs if study.grid else []),
                          ("amplitude_sweep.designs", study.amplitude_sweep.designs if study.amplitude_sweep else []),
                          ("histories.designs", study.histories.designs if study.histories else []),
+                         ("realisability_map.designs",
+                          study.realisability_map.designs if study.realisability_map else []),
                          ("published.values", [n for p_ in study.published for n in p_.values])):
         for n in names:
             if n not in known:
@@ -465,6 +470,10 @@ def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
     if study.realisability is not None:
         summary["realisability"] = run_realisability(study.realisability, system, refs_opt)
         _write_csv(outdir / "realisability.csv", summary["realisability"])
+    if study.realisability_map is not None:
+        summary["realisability_map"] = run_realisability_map(study.realisability_map, system, refs_opt,
+                                                             outdir / "realisability_map.png")
+        summary.setdefault("figures", []).append("realisability_map.png")
     if study.published:
         summary["published"] = run_published(study.published, system, exc, refs_opt, output)
         _write_csv(outdir / "published.csv", summary["published"])
@@ -534,7 +543,10 @@ def _summary_md(summary: dict[str, Any], res: Any, rows: list, fits: list, curve
                        ("published", "Published tables"), ("grid", "Amplitude × frequency grid")):
         if summary.get(key):
             lines += ["", f"## {title}", "", _md_table(summary[key])]
-    for fig, title in (("amplitude_sweep.png", "Amplitude sweep"), ("time_histories.png", "Time histories")):
+    if summary.get("realisability_map"):
+        lines += ["", "## Realisability map", "", _md_table([summary["realisability_map"]])]
+    for fig, title in (("realisability_map.png", "Realisability map (figure)"),
+                       ("amplitude_sweep.png", "Amplitude sweep"), ("time_histories.png", "Time histories")):
         if fig in summary.get("figures", []):
             lines += ["", f"## {title}", "", f"![]({fig})"]
     return "\n".join(lines) + "\n"

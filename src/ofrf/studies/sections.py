@@ -23,7 +23,8 @@ from ..volterra.polynomial import expr_polynomial
 
 __all__ = [
     "ConstraintSpec", "RealisabilitySpec", "DamperFitSpec", "PublishedSpec", "GridSpec", "SweepSpec",
-    "HistorySpec", "damper_law", "constraint_functions", "run_realisability", "run_damper_fit", "run_published",
+    "HistorySpec", "MapSpec", "damper_law", "run_realisability_map", "constraint_functions", "run_realisability",
+    "run_damper_fit", "run_published",
     "run_grid", "run_amplitude_sweep", "run_histories",
 ]
 
@@ -73,6 +74,17 @@ class SweepSpec(_Strict):
     amplitudes: list[float]  # start, stop, count
     frequency: float
     designs: list[str]
+
+
+class MapSpec(_Strict):
+    law: str
+    range: list[float] = [-0.5, 0.5]
+    x: str
+    y: str
+    x_range: list[float]
+    y_range: list[float]
+    points: int = 81
+    designs: list[str] = []
 
 
 class HistorySpec(_Strict):
@@ -238,3 +250,41 @@ def run_histories(spec: HistorySpec, system: Any, exc: Any, designs: Mapping[str
         t, y = res.time_history(spec.output or output, periods=spec.periods)
         out[n] = (t[0] if t.ndim > 1 else t, y[0])
     return out
+
+
+def run_realisability_map(spec: MapSpec, system: Any, designs: Mapping[str, Mapping[str, float]], path: Path
+                          ) -> dict[str, Any]:
+    """Where in a plane of two parameters the law is dissipative / monotone on the range; figure + counts."""
+    from ..report.figures import _plt, _save
+
+    xs = np.linspace(*spec.x_range, spec.points)
+    ys = np.linspace(*spec.y_range, spec.points)
+    rng = (float(spec.range[0]), float(spec.range[1]))
+    base = system.parameter_values
+    code = np.zeros((ys.size, xs.size), dtype=int)  # 0 both, 1 dissipative only, 2 monotone only, 3 neither
+    for i, yv in enumerate(ys):
+        for j, xv in enumerate(xs):
+            d = damper_law(spec.law, {**base, spec.x: xv, spec.y: yv}, "realisability_map")
+            dis, mon = dissipative(d, rng).ok, monotone(d, rng).ok
+            code[i, j] = 0 if dis and mon else 1 if dis else 2 if mon else 3
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.6, 4.4))
+    from matplotlib.colors import ListedColormap
+
+    cmap = ListedColormap(["#8fd18f", "#f3d37a", "#9ecae1", "#e88080"])
+    ax.pcolormesh(xs, ys, code, cmap=cmap, vmin=-0.5, vmax=3.5, shading="nearest")
+    for k, name in enumerate(spec.designs):
+        p = designs[name]
+        pt = (p.get(spec.x, base.get(spec.x)), p.get(spec.y, base.get(spec.y)))
+        ax.plot(*pt, "k^", ms=6)
+        ax.annotate(name, pt, fontsize=7, xytext=(-60, -12 - 10 * k), textcoords="offset points",
+                    arrowprops={"arrowstyle": "-", "lw": 0.5})
+    ax.set_xlabel(spec.x)
+    ax.set_ylabel(spec.y)
+    ax.set_title(f"{spec.law} on v in [{rng[0]:g}, {rng[1]:g}] m/s: green both, yellow dissipative only, "
+                 "red neither", fontsize=7)
+    _save(fig, path, False)
+    n = code.size
+    return {"points": int(n), "dissipative_and_monotone": int((code == 0).sum()),
+            "dissipative_only": int((code == 1).sum()), "monotone_only": int((code == 2).sum()),
+            "neither": int((code == 3).sum())}
