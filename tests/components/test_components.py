@@ -201,3 +201,100 @@ def test_quarter_car_with_extra_terms_matches_the_builder():
     got = steady_state(quarter_car_with(d), exc).amplitude("transmitted_force")[0]
     want = steady_state(quarter_car_1dof(a=1882.0, b=1641.0, extra_terms={"e": (2, 1, 300.0)}), exc)
     assert got == pytest.approx(want.amplitude("transmitted_force")[0], rel=1e-12)
+
+
+def _pieces_eval(curve, z):
+    out = np.full(z.shape, np.nan)
+    for lo, hi, P in curve.pieces():
+        m = (z >= lo) & (z < hi)
+        out[m] = P(z[m])
+    return out
+
+
+def test_pieces_reproduce_every_characteristic():
+    from ofrf.components import AsymmetricDamper, PiecewiseLinearDamper, ProgressiveSpring, TableDamper
+
+    z = np.linspace(-1.5, 1.5, 3001)
+    vv = np.linspace(-1.0, 1.0, 41)
+    curves = [
+        AsymmetricDamper(PolynomialDamper.cubic(1500.0, 0.0, 500.0), PolynomialDamper.cubic(600.0, 0.0, 100.0)),
+        PiecewiseLinearDamper(knees=(-0.3, -0.1, 0.1, 0.4), slopes=(500.0, 800.0, 3000.0, 1000.0, 400.0)),
+        TableDamper(vv, PolynomialDamper.cubic(*EQ_3_7).force(vv) + 30 * np.sin(5 * vv)),
+        TableDamper(vv, PolynomialDamper.cubic(*EQ_3_7).force(vv), extrapolate="constant"),
+        ProgressiveSpring(16812.0, 1e5, gap=0.05, bump_stiffness=2e5, bump_power=2),
+    ]
+    for c in curves:
+        f = c.force(z)
+        assert np.max(np.abs(_pieces_eval(c, z) - f)) < 1e-9 * np.max(np.abs(f)), type(c).__name__
+
+
+def test_table_damper_enters_the_solvers_exactly():
+    """A lookup table sampled from the fitted law (201 points) gives the law's steady state (to the PCHIP
+    interpolation error), by harmonic balance and by the time domain."""
+    from ofrf.components import TableDamper, quarter_car_with
+    from ofrf.excitation import BaseSine
+    from ofrf.solve import steady_state
+
+    law = PolynomialDamper.cubic(*EQ_3_7)
+    vv = np.linspace(-1.0, 1.0, 201)
+    qt = quarter_car_with(TableDamper(vv, law.force(vv)))
+    exc = BaseSine(0.05, 7.6)
+    hb = steady_state(qt, exc)
+    td = steady_state(qt, exc, method="time", tol=1e-10, steps_per_period=256)
+    want = 1526.859773  # the polynomial law's steady state (table 3.1), pinned elsewhere
+    assert str(hb.status[0]) == "converged" and str(td.status[0]) == "converged"
+    assert abs(hb.amplitude("transmitted_force")[0] / want - 1) < 1e-6
+    assert abs(td.amplitude("transmitted_force")[0] / hb.amplitude("transmitted_force")[0] - 1) < 1e-6
+
+
+@pytest.mark.parametrize("kind", ["knee", "asymmetric"])
+def test_non_smooth_dampers_hb_against_time_domain(kind):
+    from ofrf.components import AsymmetricDamper, PiecewiseLinearDamper, quarter_car_with
+    from ofrf.excitation import BaseSine
+    from ofrf.solve import steady_state
+
+    curve = (PiecewiseLinearDamper(knees=(-0.1, 0.1), slopes=(800.0, 3000.0, 1000.0)) if kind == "knee" else
+             AsymmetricDamper(PolynomialDamper.cubic(1500.0, 0.0, 500.0), PolynomialDamper.cubic(600.0, 0.0, 100.0)))
+    q = quarter_car_with(curve)
+    exc = BaseSine(0.05, 7.6)
+    hb = steady_state(q, exc, harmonic_tol=1e-7)  # kinks: harmonics decay slowly, the default 1e-9 needs H > 64
+    td = steady_state(q, exc, method="time", tol=1e-10, steps_per_period=512)
+    assert str(hb.status[0]) == "converged" and str(td.status[0]) == "converged"
+    a, b = hb.amplitude("transmitted_force")[0], td.amplitude("transmitted_force")[0]
+    assert abs(a / b - 1) < 1e-5
+
+
+def test_windowed_terms_are_validated_and_refused_by_the_volterra_engine():
+    from ofrf.components import PiecewiseLinearDamper, quarter_car_with
+    from ofrf.errors import ModelError
+    from ofrf.model import Term
+    from ofrf.volterra import gfrf
+
+    with pytest.raises(ModelError, match="kind must be"):
+        Term(1.0, velocity={"x": 1}, window=("x", "speed", 0.0, 1.0))
+    with pytest.raises(ModelError, match="lo < hi"):
+        Term(1.0, velocity={"x": 1}, window=("x", "velocity", 1.0, 0.0))
+    q = quarter_car_with(PiecewiseLinearDamper(knees=(-0.1, 0.1), slopes=(800.0, 3000.0, 1000.0)))
+    with pytest.raises(ModelError, match="piecewise"):
+        gfrf(q, [7.6, 7.6, -7.6])
+
+
+def test_windowed_model_saves_and_loads(tmp_path):
+    from ofrf.components import TableDamper, quarter_car_with
+    from ofrf.excitation import BaseSine
+    from ofrf.model.io import load_model, save_model
+    from ofrf.solve import steady_state
+
+    vv = np.linspace(-1.0, 1.0, 11)
+    q = quarter_car_with(TableDamper(vv, PolynomialDamper.cubic(*EQ_3_7).force(vv)))
+    path = save_model(q, tmp_path / "table.toml", excitation=BaseSine(0.03, 7.6))
+    back, exc = load_model(path)
+    assert [t.window for t in back.terms] == [t.window for t in q.terms]
+    a = steady_state(q, exc).amplitude("transmitted_force")[0]
+    assert steady_state(back, exc).amplitude("transmitted_force")[0] == pytest.approx(a, rel=1e-12)
+    text = path.read_text()
+    assert 'lo = "-inf"' in text
+    bad = text.replace('lo = "-inf"', 'lo = "minus infinity"', 1)
+    (tmp_path / "bad.toml").write_text(bad)
+    with pytest.raises(OfrfError, match="window"):
+        load_model(tmp_path / "bad.toml")

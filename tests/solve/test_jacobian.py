@@ -46,7 +46,7 @@ def residual(num, x, H, omega, want_jac):
     Fext = np.zeros((n, L))
     Fext[0, 1] = 1.0
     kern._hb_residual(np.ascontiguousarray(x), omega, H, num.M[0], num.C[0], num.K[0], num.W[0], num.coef[0],
-                      num.acts[0], num.pd, num.pv, Fext, cosT, sinT, want_jac, R, J, scratch)
+                      num.acts[0], num.pd, num.pv, num.win, Fext, cosT, sinT, want_jac, R, J, scratch)
     return R.copy(), J.copy()
 
 

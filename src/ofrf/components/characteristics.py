@@ -7,9 +7,10 @@
 * :class:`ProgressiveSpring` — linear + cubic stiffness with bump stops beyond a free gap.
 
 Each evaluates ``force(z)`` and ``dforce(z)`` (``z`` = velocity for dampers, displacement for springs),
-takes the realisability checks of :mod:`ofrf.components.realisability` through :func:`check_curve`, and
-converts to a polynomial (:meth:`to_polynomial`) with the fit's error stated — the form the harmonic
-balance, time-domain and Volterra solvers take today.
+takes the realisability checks of :mod:`ofrf.components.realisability` through :func:`check_curve`,
+becomes exact piecewise-polynomial model terms (:meth:`terms`: windowed monomials, which the harmonic
+balance and the time domain evaluate as they are), and converts to one polynomial (:meth:`to_polynomial`)
+with the fit's error stated, for the Volterra engine.
 
 Examples
 --------
@@ -29,11 +30,60 @@ import numpy as np
 from ..errors import OfrfError
 from .damper import PolynomialDamper
 
-__all__ = ["AsymmetricDamper", "PiecewiseLinearDamper", "TableDamper", "ProgressiveSpring", "check_curve"]
+__all__ = ["AsymmetricDamper", "PiecewiseLinearDamper", "TableDamper", "ProgressiveSpring", "check_curve",
+           "piecewise_terms"]
+
+
+def piecewise_terms(pieces: Sequence[tuple[float, float, np.polynomial.Polynomial]], coordinate: str, kind: str,
+                    name: str) -> list[Any]:
+    """Model terms (windowed monomials) of a piecewise polynomial ``F(z)``: one term per monomial and piece.
+
+    Parameters
+    ----------
+    pieces
+        ``(lo, hi, polynomial in z)`` with the polynomial in global powers of ``z``; the piece acts on
+        ``lo ≤ z < hi``.
+    coordinate, kind
+        The coordinate and whether ``z`` is its ``"velocity"`` or ``"displacement"``.
+    name
+        Term name (outputs refer to the characteristic by it).
+    """
+    from ..model.system import Term
+
+    terms = []
+    for lo, hi, poly in pieces:
+        for k, c in enumerate(poly.coef):
+            if c == 0.0:
+                continue
+            powers = {coordinate: k} if k else None
+            terms.append(Term(float(c), velocity=powers if kind == "velocity" else None,
+                              displacement=powers if kind == "displacement" else None, acts_on=coordinate,
+                              name=name, window=(coordinate, kind, lo, hi)))
+    return terms
+
+
+def _shifted(local: Sequence[float], origin: float) -> np.polynomial.Polynomial:
+    """``Σ c_k (z - origin)^k`` in global powers of ``z``."""
+    P = np.polynomial.Polynomial([0.0])
+    shift = np.polynomial.Polynomial([-origin, 1.0])
+    for k, c in enumerate(local):
+        P = P + c * shift**k
+    return P
 
 
 class _Curve:
-    """Shared behaviour: polynomial conversion with a fit report."""
+    """Shared behaviour: polynomial conversion with a fit report, pieces for the solvers."""
+
+    kind = "velocity"
+
+    def pieces(self) -> list[tuple[float, float, np.polynomial.Polynomial]]:  # pragma: no cover - overridden
+        """The characteristic as ``(lo, hi, polynomial)`` pieces covering the real line."""
+        raise NotImplementedError
+
+    def terms(self, coordinate: str, *, name: str = "damper", subtract_linear: float = 0.0) -> list[Any]:
+        """Windowed model terms for ``F(z) - subtract_linear · z`` (the linear part can go in C or K)."""
+        pieces = [(lo, hi, P - np.polynomial.Polynomial([0.0, subtract_linear])) for lo, hi, P in self.pieces()]
+        return piecewise_terms(pieces, coordinate, self.kind, name)
 
     def force(self, z: Any) -> np.ndarray:  # pragma: no cover - overridden
         raise NotImplementedError
@@ -68,6 +118,11 @@ class AsymmetricDamper(_Curve):
         """``dF/dv``, N·s/m (one-sided at 0: the rebound slope)."""
         v = np.asarray(v, dtype=float)
         return np.where(v >= 0, self.rebound.dforce_dv(v), self.compression.dforce_dv(v))
+
+    def pieces(self) -> list[tuple[float, float, np.polynomial.Polynomial]]:
+        """Compression on ``(-inf, 0)``, rebound on ``[0, inf)``."""
+        return [(-np.inf, 0.0, self.compression.velocity_polynomial()),
+                (0.0, np.inf, self.rebound.velocity_polynomial())]
 
 
 @dataclass(frozen=True)
@@ -121,6 +176,16 @@ class PiecewiseLinearDamper(_Curve):
     def dforce(self, v: Any) -> np.ndarray:
         """Slope, N·s/m."""
         return self._slope(np.asarray(self.slopes), np.asarray(self.knees), np.asarray(v, dtype=float))
+
+    def pieces(self) -> list[tuple[float, float, np.polynomial.Polynomial]]:
+        """One linear piece per interval between knees."""
+        edges = [-np.inf, *self.knees, np.inf]
+        out = []
+        for i, s_i in enumerate(self.slopes):
+            lo, hi = edges[i], edges[i + 1]
+            z0 = lo if np.isfinite(lo) else (hi if np.isfinite(hi) else 0.0)
+            out.append((lo, hi, _shifted([float(self.force(z0)), s_i], z0)))
+        return out
 
 
 @dataclass(frozen=True)
@@ -184,6 +249,19 @@ class TableDamper(_Curve):
             out = np.where((v < lo) | (v > hi), 0.0, out)
         return out
 
+    def pieces(self) -> list[tuple[float, float, np.polynomial.Polynomial]]:
+        """The PCHIP cubics between table points and the extrapolation beyond (``"error"`` → linear)."""
+        x = np.asarray(self.velocity)
+        c = self._pchip.c  # (4, n-1): powers 3, 2, 1, 0 of (v - x_i)
+        out = []
+        for i in range(x.size - 1):
+            out.append((float(x[i]), float(x[i + 1]), _shifted(c[::-1, i], float(x[i]))))
+        d = self._pchip.derivative()
+        s0, s1 = (0.0, 0.0) if self.extrapolate == "constant" else (float(d(x[0])), float(d(x[-1])))
+        out.insert(0, (-np.inf, float(x[0]), _shifted([self.force_values[0], s0], float(x[0]))))
+        out.append((float(x[-1]), np.inf, _shifted([self.force_values[-1], s1], float(x[-1]))))
+        return out
+
 
 @dataclass(frozen=True)
 class ProgressiveSpring(_Curve):
@@ -209,6 +287,18 @@ class ProgressiveSpring(_Curve):
             over = np.maximum(np.abs(x) - self.gap, 0.0)
             f = f + np.sign(x) * self.bump_stiffness * over**self.bump_power
         return f
+
+    kind = "displacement"
+
+    def pieces(self) -> list[tuple[float, float, np.polynomial.Polynomial]]:
+        """``k x + k3 x³`` everywhere, plus the bump stops beyond ``±gap``."""
+        base = np.polynomial.Polynomial([0.0, self.stiffness, 0.0, self.cubic])
+        if self.gap is None or self.bump_stiffness == 0.0:
+            return [(-np.inf, np.inf, base)]
+        g, kb, p = self.gap, self.bump_stiffness, self.bump_power
+        up = base + kb * np.polynomial.Polynomial([-g, 1.0]) ** p
+        down = base - kb * np.polynomial.Polynomial([-g, -1.0]) ** p  # -kb (-x - g)^p
+        return [(-np.inf, -g, down), (-g, g, base), (g, np.inf, up)]
 
     def dforce(self, x: Any) -> np.ndarray:
         """Stiffness ``dF/dx``, N/m."""

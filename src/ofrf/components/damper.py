@@ -140,8 +140,11 @@ class PolynomialDamper:
         return {"law": self.text(), "coefficients": [[r, p, c] for (r, p), c in self.coefficients.items()]}
 
 
-def quarter_car_with(damper: PolynomialDamper, **options: Any) -> Any:
+def quarter_car_with(damper: Any, **options: Any) -> Any:
     """M2 (:func:`~ofrf.model.builders.quarter_car_1dof`) with this damper law.
+
+    A non-polynomial characteristic (:mod:`ofrf.components.characteristics`) enters exactly, as windowed
+    terms; its slope at ``v = 0`` becomes the linear damping ``c`` and the rest the terms.
 
     ``v`` is the relative velocity and ``x`` the relative displacement; the ``v``, ``v²``, ``v³``
     coefficients become ``c``, ``a``, ``b`` and every other term an extra damper term ``e_<r>_<p>``
@@ -149,6 +152,15 @@ def quarter_car_with(damper: PolynomialDamper, **options: Any) -> Any:
     """
     from ..model.builders import quarter_car_1dof
 
+    if not isinstance(damper, PolynomialDamper):
+        import dataclasses
+
+        c0 = float(damper.dforce(0.0))
+        base = quarter_car_1dof(damping=c0, **options)
+        terms = tuple(damper.terms("x", name="damper", subtract_linear=c0))
+        return dataclasses.replace(base, terms=terms, parameters=tuple(p for p in base.parameters
+                                                                       if p.name not in ("a", "b")),
+                                   description=f"M2 with a {type(damper).__name__} damper")
     coefs = dict(damper.coefficients)
     if (0, 0) in coefs:
         raise ModelError("quarter_car_with: the damper law has a constant force F(0, 0) ≠ 0")

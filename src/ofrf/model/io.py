@@ -116,6 +116,7 @@ class TermSpec(_Strict):
     displacement: dict[str, Power] = {}
     velocity: dict[str, Power] = {}
     acts_on: str | dict[str, NumExpr] | None = None
+    window: dict[str, Any] | None = None  # {coordinate, kind, lo, hi}; "-inf"/"inf" strings for open ends
 
 
 class OutputSpec(_Strict):
@@ -221,7 +222,8 @@ def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[Pol
                 for u in spec.inputs
             ),
             terms=tuple(
-                Term(t.coefficient, displacement=t.displacement, velocity=t.velocity, acts_on=t.acts_on, name=t.name)
+                Term(t.coefficient, displacement=t.displacement, velocity=t.velocity, acts_on=t.acts_on, name=t.name,
+                     window=_window_in(t.window))
                 for t in spec.terms
             ),
             outputs=tuple(
@@ -247,6 +249,35 @@ def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[Pol
         except OfrfError as exc:
             raise ModelError(f"{source}: excitation: {exc}") from None
     return system, excitation
+
+
+def _bound_out(v: float) -> Any:
+    return v if math.isfinite(v) else ("inf" if v > 0 else "-inf")
+
+
+def _window_in(w: dict[str, Any] | None) -> Any:
+    """A term window table ``{coordinate, kind, lo, hi}`` (TOML has no infinity literal here: "inf"/"-inf")."""
+    if w is None:
+        return None
+    unknown = set(w) - {"coordinate", "kind", "lo", "hi"}
+    if unknown:
+        raise ModelError(f"window: unknown key '{sorted(unknown)[0]}' (keys: coordinate, kind, lo, hi)")
+    try:
+        bounds = []
+        for key in ("lo", "hi"):
+            v = w[key]
+            if isinstance(v, str):
+                if v.strip() not in ("inf", "-inf", "+inf"):
+                    raise ValueError(f"{key}: expected a number, 'inf' or '-inf', got {v!r}")
+                v = float(v)
+            elif isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"{key}: expected a number, got {v!r}")
+            bounds.append(float(v))
+        return (str(w["coordinate"]), str(w["kind"]), bounds[0], bounds[1])
+    except KeyError as exc:
+        raise ModelError(f"window: required key {exc} is missing") from None
+    except ValueError as exc:
+        raise ModelError(f"window: {exc}") from None
 
 
 def _excitation_from_spec(e: ExcitationSpec, source: str) -> Any:
@@ -350,6 +381,9 @@ def model_to_dict(system: PolynomialSystem, excitation: Any = None) -> dict[str,
         if t.velocity:
             entry["velocity"] = dict(t.velocity)
         entry["acts_on"] = _map_out(t.acts_on)
+        if t.window is not None:
+            c, kind, lo, hi = t.window
+            entry["window"] = {"coordinate": c, "kind": kind, "lo": _bound_out(lo), "hi": _bound_out(hi)}
         terms.append(entry)
     if terms:
         out["terms"] = terms

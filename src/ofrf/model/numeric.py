@@ -13,6 +13,8 @@ name               shape                   meaning
 ``coef``           ``(B, nt)``             term coefficients
 ``acts``           ``(B, nt, n)``          generalised-force direction of each term
 ``pd, pv``         ``(nt, nc)``            displacement / velocity powers (int64)
+``win``            ``(nt, 4)``             window of each term: coordinate index (-1: none),
+                                           kind (0 displacement, 1 velocity), lo, hi
 ``out_q`` etc.     ``(B, no, n)``          output weights on q, q̇, q̈
 ``out_u``          ``(B, no, 3, m)``       output weights on u, u̇, ü
 ``out_terms``      ``(B, no, nt)``         output weights on the terms
@@ -87,6 +89,7 @@ class NumericSystem:
     acts: np.ndarray
     pd: np.ndarray
     pv: np.ndarray
+    win: np.ndarray
     out_q: np.ndarray
     out_dq: np.ndarray
     out_ddq: np.ndarray
@@ -140,7 +143,12 @@ class NumericSystem:
         acts = np.zeros((B, nt, n))
         pd = np.zeros((nt, nc), dtype=np.int64)
         pv = np.zeros((nt, nc), dtype=np.int64)
+        win = np.zeros((nt, 4))
+        win[:, 0] = -1.0
         for t_i, t in enumerate(system.terms):
+            if t.window is not None:
+                c_name, kind, lo, hi = t.window
+                win[t_i] = (coord_index[c_name], 1.0 if kind == "velocity" else 0.0, lo, hi)
             coef[:, t_i] = ev(t.coefficient, f"term {t.name}.coefficient")
             for d, e in t.acts_on:
                 acts[:, t_i, dof_index[d]] += ev(e, f"term {t.name}.acts_on")
@@ -180,6 +188,7 @@ class NumericSystem:
             acts=acts,
             pd=pd,
             pv=pv,
+            win=win,
             out_q=out_q,
             out_dq=out_dq,
             out_ddq=out_ddq,
@@ -197,7 +206,11 @@ class NumericSystem:
         """Largest total degree of the terms (1 when linear)."""
         if self.pd.shape[0] == 0:
             return 1
-        return int((self.pd + self.pv).sum(axis=1).max())
+        degree = int((self.pd + self.pv).sum(axis=1).max())
+        if np.any(self.win[:, 0] >= 0):
+            # piecewise terms are not band-limited: sample as if of degree 15 (16 samples per harmonic)
+            degree = max(degree, 15)
+        return degree
 
     def take(self, index: np.ndarray) -> NumericSystem:
         """The sub-batch at ``index`` (integer array)."""
@@ -211,6 +224,7 @@ class NumericSystem:
             size=int(idx.size),
             pd=self.pd,
             pv=self.pv,
+            win=self.win,
             **kw,
         )
 

@@ -200,6 +200,13 @@ class Term:
     name
         Label; several terms may share one (a damper with a v² and a v³
         term), outputs refer to terms by it.
+    window
+        ``(coordinate, "displacement" | "velocity", lo, hi)``: the term acts
+        only where ``lo ≤ z < hi`` for that coordinate's displacement or
+        velocity ``z`` (bounds may be ``±inf``). Sums of windowed terms make
+        piecewise-polynomial characteristics (knee dampers, lookup tables,
+        bump stops); windowed terms may have any degree. The Volterra engine
+        does not take them (the series needs analytic terms).
     """
 
     coefficient: Any
@@ -207,6 +214,7 @@ class Term:
     velocity: Any = None
     acts_on: Any = None
     name: str = "term"
+    window: Any = None
 
     def __post_init__(self) -> None:
         _check_name(self.name, "term")
@@ -216,6 +224,18 @@ class Term:
             raise ModelError(f"term {self.name}: coefficient: {exc}") from None
         object.__setattr__(self, "displacement", _power_map(self.displacement, f"term {self.name}.displacement"))
         object.__setattr__(self, "velocity", _power_map(self.velocity, f"term {self.name}.velocity"))
+        if self.window is not None:
+            try:
+                coord, kind, lo, hi = self.window
+                lo, hi = float(lo), float(hi)
+            except (TypeError, ValueError):
+                raise ModelError(f"term {self.name}.window: expected (coordinate, kind, lo, hi), got "
+                                 f"{self.window!r}") from None
+            if kind not in ("displacement", "velocity"):
+                raise ModelError(f"term {self.name}.window: kind must be displacement or velocity, got {kind!r}")
+            if not lo < hi or np.isnan(lo) or np.isnan(hi):
+                raise ModelError(f"term {self.name}.window: expected lo < hi, got [{lo:g}, {hi:g})")
+            object.__setattr__(self, "window", (str(coord), kind, lo, hi))
         if self.acts_on is not None and not isinstance(self.acts_on, str):
             object.__setattr__(self, "acts_on", _expr_map(self.acts_on, f"term {self.name}.acts_on"))
 
@@ -433,7 +453,10 @@ class PolynomialSystem:
         for c, _ in t.displacement + t.velocity:
             if c not in coord_names:
                 raise ModelError(f"{where}: unknown coordinate '{c}' (coordinates: {', '.join(coord_names)})")
-        if t.degree < 2:
+        if t.window is not None and t.window[0] not in coord_names:
+            raise ModelError(f"{where}: window: unknown coordinate '{t.window[0]}' "
+                             f"(coordinates: {', '.join(coord_names)})")
+        if t.degree < 2 and t.window is None:
             raise ModelError(
                 f"{where}: total degree {t.degree} is not nonlinear; put linear parts in the damping or stiffness matrix"
             )

@@ -14,7 +14,7 @@ __all__ = ["output_samples", "nonlinear_forces"]
 def nonlinear_forces(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     """Generalised nonlinear forces at samples; ``q, dq`` and the result have shape ``(B, N, n)``."""
     return nonlinear_forces_batch(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef,
-                                  numeric.acts, numeric.pd, numeric.pv)
+                                  numeric.acts, numeric.pd, numeric.pv, numeric.win)
 
 
 def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.ndarray, q: np.ndarray,
@@ -42,7 +42,7 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
     Minv = np.linalg.inv(numeric.M) if solve_acc else numeric.M
     y = output_kernel(
         np.ascontiguousarray(q), np.ascontiguousarray(dq), acc, u, numeric.W, numeric.coef, numeric.acts, numeric.pd,
-        numeric.pv, numeric.out_q, numeric.out_dq, numeric.out_ddq, numeric.out_u, numeric.out_terms, Minv,
+        numeric.pv, numeric.win, numeric.out_q, numeric.out_dq, numeric.out_ddq, numeric.out_u, numeric.out_terms, Minv,
         numeric.C, numeric.K, numeric.forcing, solve_acc,
     )
     return y, acc

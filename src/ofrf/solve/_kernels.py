@@ -6,9 +6,10 @@ Real harmonic coefficients of a signal, ``x = [a0, a1, b1, ..., aH, bH]``
 (length ``2H+1``): ``q(θ) = a0 + Σ a_k cos kθ + b_k sin kθ``, ``θ = ωt``.
 
 Nonlinear terms are described by ``coef (nt,)``, powers ``pd, pv (nt, nc)``,
-coordinate weights ``W (nc, n)`` and generalised-force directions
-``acts (nt, n)`` (see :mod:`ofrf.model.numeric`). Monomials are evaluated
-in one place, :func:`_monomial_times`, whatever the loop layout.
+windows ``win (nt, 4)``, coordinate weights ``W (nc, n)`` and generalised-force
+directions ``acts (nt, n)`` (see :mod:`ofrf.model.numeric`). Monomials are
+evaluated in one place, :func:`_monomial_times`, and restricted to their
+windows by :func:`_window_times`, whatever the loop layout.
 
 Integer status codes never leave this module's callers: they are mapped to
 :class:`ofrf.status.Status` in the Python layer.
@@ -53,8 +54,32 @@ def _monomial_times(val, Z, V, ed, ev, L):
                 val[i] *= V[c, i]
 
 
+@njit(cache=True, inline="always")
+def _window_times(val, Z, V, w, L):
+    """Zero ``val[i]`` where the term's window excludes sample ``i``.
+
+    ``w = (coordinate index or -1, kind (0 displacement, 1 velocity), lo, hi)``: the term acts where
+    ``lo ≤ z < hi``.
+    """
+    c = int(w[0])
+    if c < 0:
+        return
+    lo = w[2]
+    hi = w[3]
+    if w[1] > 0.5:
+        for i in range(L):
+            z = V[c, i]
+            if not (z >= lo and z < hi):
+                val[i] = 0.0
+    else:
+        for i in range(L):
+            z = Z[c, i]
+            if not (z >= lo and z < hi):
+                val[i] = 0.0
+
+
 @njit(cache=True, parallel=True)
-def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv):
+def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv, win):
     """Generalised nonlinear forces at samples, ``q, dq (B, N, n)`` → ``(B, N, n)``."""
     B, N, n = q.shape
     nt, nc = pd.shape
@@ -65,12 +90,12 @@ def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv):
         val = np.empty(N)
         dval = np.empty(N)
         Gq = np.empty((1, 1, 1))
-        _nl_at_samples(q[b], dq[b], W[b], coef[b], acts[b], pd, pv, False, Z, V, val, dval, out[b], Gq, Gq)
+        _nl_at_samples(q[b], dq[b], W[b], coef[b], acts[b], pd, pv, win, False, Z, V, val, dval, out[b], Gq, Gq)
     return out
 
 
 @njit(cache=True)
-def nonlinear_force_point(q, dq, W, coef, acts, pd, pv):
+def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     """Generalised nonlinear force for one state, ``q, dq (n,)`` → ``(n,)`` (used by the scipy reference)."""
     n = q.shape[0]
     nt, nc = pd.shape
@@ -79,12 +104,12 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv):
     V = np.empty((nc, 1))
     val = np.empty(1)
     Gq = np.empty((1, 1, 1))
-    _nl_at_samples(q.reshape(1, n), dq.reshape(1, n), W, coef, acts, pd, pv, False, Z, V, val, val, f, Gq, Gq)
+    _nl_at_samples(q.reshape(1, n), dq.reshape(1, n), W, coef, acts, pd, pv, win, False, Z, V, val, val, f, Gq, Gq)
     return f[0]
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
-def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, out_q, out_dq, out_ddq, out_u, out_terms, Minv, C, K,
+def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_ddq, out_u, out_terms, Minv, C, K,
                   forcing, solve_acc):
     """Outputs (and, with ``solve_acc``, accelerations from the equations of motion) at samples.
 
@@ -122,6 +147,7 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, out_q, out_dq, out_ddq, 
             for i in range(N):
                 vals[t, i] = coef[b, t]
             _monomial_times(vals[t], Z, V, pd[t], pv[t], N)
+            _window_times(vals[t], Z, V, win[t], N)
         if solve_acc:
             for i in range(N):
                 for j in range(n):
@@ -157,7 +183,7 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, out_q, out_dq, out_ddq, 
 # harmonic balance
 # ---------------------------------------------------------------------------
 @njit(cache=True, fastmath=_FAST)
-def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, Gq, Gv):
+def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval, f, Gq, Gv):
     """Generalised nonlinear forces at ``N`` samples of one point (loops vectorised over the samples).
 
     Parameters
@@ -196,6 +222,7 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, 
         for i in range(N):
             val[i] = coef[t]
         _monomial_times(val, Z, V, pd[t], pv[t], N)
+        _window_times(val, Z, V, win[t], N)
         for j in range(n):
             a_tj = acts[t, j]
             if a_tj != 0.0:
@@ -219,6 +246,7 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, 
                 for i in range(N):
                     dval[i] = coef[t] * p0
                 _monomial_times(dval, Z, V, ed, ev, N)
+                _window_times(dval, Z, V, win[t], N)
                 for j in range(n):
                     a_tj = acts[t, j]
                     if a_tj == 0.0:
@@ -257,7 +285,7 @@ def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
 
 
 @njit(cache=True, fastmath=_FAST)
-def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, want_jac, R, J, scratch):
+def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, want_jac, R, J, scratch):
     """Residual ``R (n*(2H+1),)`` and (when ``want_jac``) Jacobian ``J`` of the AFT harmonic balance."""
     n = x.shape[0]
     N = cosT.shape[1]
@@ -265,7 +293,7 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, 
     L = 2 * H + 1
     qs, vs, f, Gq, Gv, Z, V, val, dval, Gc, Gs, Vc, Vs = scratch
     _hb_samples(x, omega, H, cosT, sinT, qs, vs)
-    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, want_jac, Z, V, val, dval, f, Gq, Gv)
+    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval, f, Gq, Gv)
     # residual: linear part + projected nonlinear force - external force
     for j in range(n):
         base = j * L
@@ -438,7 +466,7 @@ def _lu_solve(A, b, out):
 
 
 @njit(cache=True)
-def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, tol, max_iter):
+def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, tol, max_iter):
     """Damped Newton for one point (``x`` updated in place).
 
     Each iteration evaluates residual and Jacobian once at the trial point;
@@ -466,7 +494,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, si
             scale = max(scale, abs(Fext[j, r]))
     if scale == 0.0:
         scale = 1.0
-    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, True, R, J, scratch)
+    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, J, scratch)
     rnorm = _maxabs(R)
     p_ratio = 1.0
     it = 0
@@ -487,7 +515,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, si
         for j in range(n):
             for r in range(L):
                 xt[j, r] = x[j, r] + dx[j * L + r]
-        _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, True, R, J, scratch)
+        _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, J, scratch)
         rt = _maxabs(R)
         if np.isfinite(rt) and (rt < (1.0 - 1e-4) * rnorm or rt <= tol * scale):
             x[:, :] = xt
@@ -500,7 +528,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, si
             for j in range(n):
                 for r in range(L):
                     xt[j, r] = x[j, r] + alpha * dx[j * L + r]
-            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, False, R, J, scratch)
+            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, False, R, J, scratch)
             rt = _maxabs(R)
             if np.isfinite(rt) and (rt < (1.0 - 1e-4 * alpha) * rnorm or rt <= tol * scale):
                 accepted = True
@@ -512,7 +540,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, si
                 return HB_CONVERGED, rnorm / scale, it, p_ratio
             return HB_NO_DESCENT, rnorm / scale, it, p_ratio
         x[:, :] = xt
-        _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, True, R, J, scratch)
+        _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, J, scratch)
         rnorm = _maxabs(R)
 
 
@@ -527,7 +555,7 @@ def _maxabs(R):
 
 
 @njit(cache=True, parallel=True)
-def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, H, tol, max_iter, blocks):
+def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks):
     """Damped Newton on the AFT harmonic-balance equations, in parallel over blocks of points.
 
     Within a block (``blocks[i] … blocks[i+1]-1``, e.g. one row of a sweep
@@ -565,11 +593,11 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, H, to
                 if b - 1 > blocks[blk] and code[b - 2] == HB_CONVERGED:
                     x_out[b] += x_out[b - 1] - x_out[b - 2]
             c, r, it, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd, pv,
-                                           Fext[b], cosT, sinT, tol, max_iter)
+                                           win, Fext[b], cosT, sinT, tol, max_iter)
             if warm and c != HB_CONVERGED:
                 x_out[b] = x0[b]
                 c, r, it2, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd,
-                                                pv, Fext[b], cosT, sinT, tol, max_iter)
+                                                pv, win, Fext[b], cosT, sinT, tol, max_iter)
                 it += it2
             code[b] = c
             res[b] = r
@@ -582,7 +610,7 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, Fext, cosT, sinT, H, to
 # Floquet monodromy matrix
 # ---------------------------------------------------------------------------
 @njit(cache=True, parallel=True, fastmath=_FAST)
-def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, H, cosT, sinT):
+def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT):
     """Monodromy matrix of the variational equation about the periodic orbit ``x``.
 
     RK4 over one period ``2π/ω`` with ``S`` steps, where the tables
@@ -612,7 +640,7 @@ def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, H, cosT, sinT):
         val = np.empty(P)
         dval = np.empty(P)
         _hb_samples(x[b], omega[b], H, cosT, sinT, qs, vs)
-        _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, True, Z, V, val, dval, f, Gq, Gv)
+        _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, win, True, Z, V, val, dval, f, Gq, Gv)
         for i in range(P):
             for j in range(n):
                 A[i, j, n + j] = 1.0
@@ -668,7 +696,7 @@ def _matmul(A, X, out):
 # time domain: fixed-step RK4, vectorised across the batch
 # ---------------------------------------------------------------------------
 @njit(cache=True, fastmath=_FAST)
-def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, Lc, z, v, val, f, acc):
+def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, win, Lc, z, v, val, f, acc):
     """Accelerations of the first ``Lc`` points (chunk-local, batch-last arrays), written to ``acc (n, ·)``."""
     n = q.shape[0]
     nt, nc = pd.shape
@@ -692,6 +720,7 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, Lc, z, v, val, f, ac
             for b in range(Lc):
                 val[b] = coef[t, b]
             _monomial_times(val, z, v, pd[t], pv[t], Lc)
+            _window_times(val, z, v, win[t], Lc)
             for j in range(n):
                 for b in range(Lc):
                     f[j, b] -= acts[t, j, b] * val[b]
@@ -704,7 +733,7 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, Lc, z, v, val, f, ac
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
-def td_period(q, dq, Ftab, Minv, C, K, W, coef, acts, pd, pv, h, record, samples, chunk):
+def td_period(q, dq, Ftab, Minv, C, K, W, coef, acts, pd, pv, win, h, record, samples, chunk):
     """Advance every point by one period of ``S`` RK4 steps (``S = Ftab.shape[0] // 2``), in place.
 
     Arrays are batch-last (the point index is the last axis) so that the
@@ -767,20 +796,20 @@ def td_period(q, dq, Ftab, Minv, C, K, W, coef, acts, pd, pv, h, record, samples
             for j in range(n):
                 for b in range(Lc):
                     Fi[j, b] = Ftab[2 * s, j, lo + b]
-            _td_deriv(ql, dql, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k1v)
+            _td_deriv(ql, dql, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k1v)
             for j in range(n):
                 for b in range(Lc):
                     k1q[j, b] = dql[j, b]
                     qt[j, b] = ql[j, b] + 0.5 * hl[b] * dql[j, b]
                     dqt[j, b] = dql[j, b] + 0.5 * hl[b] * k1v[j, b]
                     Fi[j, b] = Ftab[2 * s + 1, j, lo + b]
-            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k2v)
+            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k2v)
             for j in range(n):
                 for b in range(Lc):
                     k2q[j, b] = dqt[j, b]
                     qt[j, b] = ql[j, b] + 0.5 * hl[b] * k2q[j, b]
                     dqt[j, b] = dql[j, b] + 0.5 * hl[b] * k2v[j, b]
-            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k3v)
+            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k3v)
             i2 = (2 * s + 2) % (2 * S)
             for j in range(n):
                 for b in range(Lc):
@@ -788,7 +817,7 @@ def td_period(q, dq, Ftab, Minv, C, K, W, coef, acts, pd, pv, h, record, samples
                     qt[j, b] = ql[j, b] + hl[b] * k3q[j, b]
                     dqt[j, b] = dql[j, b] + hl[b] * k3v[j, b]
                     Fi[j, b] = Ftab[i2, j, lo + b]
-            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, Lc, z, v, val, f, k4v)
+            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k4v)
             for j in range(n):
                 for b in range(Lc):
                     hb6 = hl[b] / 6.0

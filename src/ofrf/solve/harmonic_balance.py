@@ -164,8 +164,8 @@ class HarmonicBalance:
                 blocks = np.insert(blocks, 0, 0)
         return kern.hb_newton(
             np.ascontiguousarray(x0), spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef,
-            numeric.acts, numeric.pd, numeric.pv, np.ascontiguousarray(Fext), cosT, sinT, H, float(self.tol),
-            int(self.max_iter if max_iter is None else max_iter), blocks.astype(np.int64),
+            numeric.acts, numeric.pd, numeric.pv, numeric.win, np.ascontiguousarray(Fext), cosT, sinT, H,
+            float(self.tol), int(self.max_iter if max_iter is None else max_iter), blocks.astype(np.int64),
         )
 
     def _continuation(self, numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> tuple[np.ndarray, ...]:
@@ -424,5 +424,5 @@ class HarmonicBalance:
         sinT = np.ascontiguousarray(np.sin(k * theta))
         x = np.ascontiguousarray(complex_to_real(Q))
         Phi = kern.monodromy(x, spectrum.omega, np.linalg.inv(numeric.M), numeric.C, numeric.K, numeric.W, numeric.coef,
-                             numeric.acts, numeric.pd, numeric.pv, H, cosT, sinT)
+                             numeric.acts, numeric.pd, numeric.pv, numeric.win, H, cosT, sinT)
         return np.linalg.eigvals(Phi)

@@ -226,7 +226,8 @@ class TimeDomain:
             rec = recording.any()
             out = np.zeros((idx.size, S, 2 * n)) if rec else scratch
             maxq, maxv = kern.td_period(q, dq, arrays["F"], arrays["Minv"], arrays["C"], arrays["K"], arrays["W"],
-                                        arrays["coef"], arrays["acts"], numeric.pd, numeric.pv, h, rec, out, chunk)
+                                        arrays["coef"], arrays["acts"], numeric.pd, numeric.pv, numeric.win, h, rec,
+                                        out, chunk)
             if rec:
                 samples[idx[recording]] = out[recording]
             periods[idx[alive]] = p + 1
@@ -271,13 +272,13 @@ class TimeDomain:
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
         samples = np.zeros((B, S, 2 * n))
-        pd, pv = numeric.pd, numeric.pv
+        pd, pv, win = numeric.pd, numeric.pv, numeric.win
 
         def rhs(t, y, Fc, w, Cb, Kb, Wb, cb, ab, Minv):
             q, dq = y[:n], y[n:]
             f = np.real(Fc @ np.exp(1j * k * w * t)) - Cb @ dq - Kb @ q
             if nt:
-                f -= kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv)
+                f -= kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv, win)
             return np.concatenate([dq, Minv @ f])
 
         for b in range(B):

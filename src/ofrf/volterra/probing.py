@@ -183,6 +183,10 @@ class ProbeModel:
         if len(set(params)) != len(params):
             raise ModelError(f"params: repeated name in {', '.join(params)}")
         check_polynomial_parameters(system, params)
+        windowed = [t.name for t in system.terms if t.window is not None]
+        if windowed:
+            raise ModelError(f"term '{windowed[0]}' is piecewise (it has a window): the Volterra series needs "
+                             "polynomial terms; use the harmonic balance or the time domain")
         self.system = system
         self.params = params
         self.basis = MonomialBasis(params)
