@@ -20,6 +20,7 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 
 demo: $(VENV)/.installed
 	$(BIN)/ofrf demo
+	$(BIN)/ofrf reproduce thesis --out ofrf-report
 
 test: $(VENV)/.installed-test
 	$(BIN)/python -m pytest

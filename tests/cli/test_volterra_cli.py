@@ -126,3 +126,8 @@ def test_fit_damper_and_check_damper(monkeypatch, capsys):
     assert code == 0 and "monotone: ok" in out
     code, _, err = run(monkeypatch, capsys, "check-damper", "937.2*v + exp(v)")
     assert code == 2 and "function calls" in err
+
+
+def test_reproduce_unknown_target(monkeypatch, capsys):
+    code, _, err = run(monkeypatch, capsys, "reproduce", "everything")
+    assert code == 2 and "unknown target 'everything'" in err

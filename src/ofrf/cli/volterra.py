@@ -23,7 +23,7 @@ from .app import (
 )
 
 __all__ = ["gfrf_command", "ofrf_command", "fit_ofrf_command", "design_command", "fit_damper_command",
-           "check_damper_command"]
+           "check_damper_command", "reproduce_command"]
 
 
 def _float_list(text: str, what: str) -> list[float]:
@@ -341,3 +341,24 @@ def check_damper_command(
             typer.echo(f"  {c.name}: {'ok' if c.ok else 'FAILS'} — {c.detail}; margin {c.margin:.4g} at "
                        f"v = {c.worst[0]:.4g} m/s")
     raise typer.Exit(0 if data["ok"] else 1)
+
+
+@app.command("reproduce")
+def reproduce_command(
+    what: Annotated[str, typer.Argument(help="What to reproduce: thesis.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created).")] = Path("ofrf-report"),
+    as_json: JsonOpt = False,
+) -> None:
+    """Recompute the thesis's chapters 2 and 3 and write report.html with every table and a verdict."""
+    from ..errors import OfrfError
+    from ..studies.reproduce import reproduce_thesis
+
+    if what != "thesis":
+        raise OfrfError(f"reproduce: unknown target {what!r} (known: thesis)")
+    res = reproduce_thesis(out)
+    if as_json:
+        typer.echo(json.dumps(res, indent=2))
+    else:
+        counts = ", ".join(f"{k} {v}" for k, v in res["verdicts"].items())
+        typer.echo(f"report: {res['report']} ({res['rows']} thesis values: {counts}; {res['seconds']:.1f} s)")
+    raise typer.Exit(0)

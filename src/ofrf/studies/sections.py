@@ -155,7 +155,8 @@ def run_damper_fit(spec: DamperFitSpec, base: Path) -> list[dict[str, Any]]:
     v, f = read_curve(path, calibration=THESIS_CALIBRATION if spec.pixels else None)
     rows = []
     for r in compare_orders(v, f, spec.orders, window=tuple(spec.window), intercept=spec.intercept):
-        rows.append({"order": r.order, "law": r.damper.text(), "rms_N": r.rms, "points": r.points,
+        rows.append({"order": r.order, "law": r.damper.text(), "coefficients": r.coefficients, "rms_N": r.rms,
+                     "points": r.points,
                      "inflections_m_s": "; ".join(f"{x:.3g}" for x in r.inflections),
                      "max_window_sensitivity": max(r.sensitivity) if r.sensitivity else 0.0,
                      "shape": "ok" if r.shape_ok else "; ".join(r.problems)})

@@ -1,0 +1,143 @@
+"""``ofrf reproduce thesis``: chapters 2 and 3 of the thesis recomputed, one HTML report with verdicts.
+
+Every published number sits next to ours with the difference and a verdict: *reproduced* (within the
+stated tolerance), *source error explained* (the thesis is wrong and we say why), or *not reproducible*
+(the thesis's definition cannot be recomputed).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+from ..errors import OfrfError
+
+__all__ = ["examples_dir", "reproduce_thesis"]
+
+EQ_3_7 = {"v": 937.2, "v^2": 1882.0, "v^3": 1641.0}
+
+
+def examples_dir() -> Path:
+    """The repository's ``examples/`` folder (the thesis study files live there)."""
+    here = Path(__file__).resolve()
+    for parent in here.parents:
+        cand = parent / "examples" / "thesis_chapter2.toml"
+        if cand.exists():
+            return cand.parent
+    raise OfrfError("the thesis study files (examples/thesis_chapter2.toml, thesis_chapter3.toml) were not found "
+                    "next to the installed package; run from a source checkout")
+
+
+def _rows_ch2(s: dict[str, Any]) -> list[dict[str, Any]]:
+    rows = []
+    for r in s["references"]:
+        if r.get("published") is None:
+            continue
+        rows.append({"thesis": "table 2.1", "quantity": f"amplitude of F, {r['name']}", "thesis value": r["published"],
+                     "ours": r["hb"], "difference": r["diff"], "verdict": r["verdict"]})
+    d, p = s["design"], s.get("design_point_only", {})
+    best = p.get("hb_amplitude", d["hb_amplitude"])
+    rows.append({"thesis": "§2 optimum", "quantity": "best amplitude in a ∈ [0, 10], b ∈ [−1, 0] (Ω = 1)",
+                 "thesis value": 0.251, "ours": best, "difference": (0.251 - best) / best,
+                 "verdict": "source error explained: (3.89, −0.77) is not the box's optimum; "
+                            f"{_pt(p.get('x', d['x']))} is better (verified), stable at Ω = 1 only"})
+    band = d["hb_amplitude"]
+    rows.append({"thesis": "§2 optimum", "quantity": "… requiring a stable response over Ω ∈ [0.1, 10]",
+                 "thesis value": 0.251, "ours": band, "difference": (0.251 - band) / band,
+                 "verdict": f"source error explained: {_pt(d['x'])} is better and stable over the band"})
+    rows.append({"thesis": "table 2.2", "quantity": "areas under the transmissibility curves", "thesis value": None,
+                 "ours": None, "difference": None,
+                 "verdict": "not reproducible (the printed areas do not follow from the stated definition); "
+                            "the ranking is reproduced, see the transmissibility table"})
+    rows.append({"thesis": "eqs 2.32, 2.37", "quantity": "printed OFRF polynomials", "thesis value": None, "ours": None,
+                 "difference": None, "verdict": "source error explained: garbled (method.md, known misprints: eq. 2.37 "
+                                                "gives 0.773 at the reported optimum, not 0.251); not used"})
+    return rows
+
+
+def _pt(x: dict[str, float]) -> str:
+    return "(" + ", ".join(f"{k} = {v:.4g}" for k, v in x.items()) + ")"
+
+
+def _rows_ch3(s: dict[str, Any]) -> list[dict[str, Any]]:
+    rows = []
+    fit3 = next(r for r in s["damper_fit"] if r["order"] == 3)
+    for (name, want), got in zip(EQ_3_7.items(), fit3["coefficients"]):
+        rows.append({"thesis": "eq. 3.7", "quantity": f"coefficient of {name}", "thesis value": want, "ours": got,
+                     "difference": (want - got) / got,
+                     "verdict": "reproduced" if abs(want / got - 1) <= 0.01 else "differs beyond tolerance"})
+    for r in s["published"]:
+        rows.append({"thesis": f"table {r['table']}", "quantity": f"{r['design']}, Yb = {r['amplitude']:g} m, "
+                     f"ω = {r['frequency']:g} rad/s", "thesis value": r["published"], "ours": r["ours"],
+                     "difference": r["diff"], "verdict": r["verdict"] + (
+                         " (thesis read a leaky FFT window: +0.5…0.7 %)" if r["frequency"] == 7.6 else "")})
+    real = {r["design"]: r for r in s["realisability"]}
+    rej = real.get("rejected (4000, 4000)")
+    if rej is not None:
+        rows.append({"thesis": "§3 design", "quantity": "(4000, 4000) rejected as non-dissipative on [−0.5, −0.4] m/s",
+                     "thesis value": None, "ours": None, "difference": None,
+                     "verdict": f"reproduced: {rej['dissipative_detail']}"})
+    pick = real.get("OFRF-designed")
+    if pick is not None:
+        rows.append({"thesis": "§3 design", "quantity": "(3800, 4000) picked as the realisable design",
+                     "thesis value": None, "ours": None, "difference": None,
+                     "verdict": f"source error explained: dissipative but {pick['monotone_detail']}"})
+    return rows
+
+
+def reproduce_thesis(out: str | Path) -> dict[str, Any]:
+    """Run the chapter-2 and chapter-3 studies into ``out`` and write ``out/report.html``.
+
+    Returns
+    -------
+    dict
+        ``{"report": path, "verdicts": {verdict: count}, "seconds": …}``.
+    """
+    from ..report.html import Section, write_report
+    from .design_study import run_design_study
+
+    t0 = time.perf_counter()
+    ex = examples_dir()
+    outdir = Path(out)
+    outdir.mkdir(parents=True, exist_ok=True)
+    s2 = run_design_study(ex / "thesis_chapter2.toml", outdir / "chapter2")
+    s3 = run_design_study(ex / "thesis_chapter3.toml", outdir / "chapter3")
+    rows = _rows_ch2(s2) + _rows_ch3(s3)
+    (outdir / "thesis_tables.json").write_text(json.dumps(rows, indent=2, default=str), encoding="utf-8")
+    verdicts: dict[str, int] = {}
+    for r in rows:
+        key = r["verdict"].split(":")[0].split(" (")[0]
+        verdicts[key] = verdicts.get(key, 0) + 1
+
+    def figs(d: Path, names: list[str]) -> list[Path]:
+        return [d / n for n in names if (d / n).exists()]
+
+    c2, c3 = outdir / "chapter2", outdir / "chapter3"
+    warn2 = [f"{a['curve']}: no periodic solution at {a['unsolved_both']} of the band's frequencies"
+             for a in s2["transmissibility"]["areas"] if a["unsolved_both"]]
+    warn2 += [f"{a['curve']}: unstable orbits at {a['unstable_points']} frequencies"
+              for a in s2["transmissibility"]["areas"] if a["unstable_points"]]
+    sections = [
+        Section("Thesis values against ours", text=[
+            "Each published number next to ours (harmonic balance, checked by the time domain), the relative "
+            "difference (thesis − ours)/ours and a verdict."], rows=rows),
+        Section("Chapter 2 — verified optimum of M1", warnings=warn2,
+                text=[s2["design"]["message"], "Search: " + " | ".join(s2["design"]["history"])],
+                rows=s2["references"], figures=figs(c2, ["transmissibility.png", "surfaces.png"])),
+        Section("Chapter 2 — transmissibility areas", rows=s2["transmissibility"]["areas"]),
+        Section("Chapter 3 — damper fit of the Eberhard et al. curve", rows=s3["damper_fit"]),
+        Section("Chapter 3 — realisability", rows=s3["realisability"], figures=figs(c3, ["realisability_map.png"])),
+        Section("Chapter 3 — realisable optimum and comparisons", text=[s3["design"]["message"]],
+                rows=s3["references"], figures=figs(c3, ["transmissibility.png", "amplitude_sweep.png",
+                                                         "time_histories.png"])),
+        Section("Chapter 3 — amplitude × frequency grid", rows=s3["grid"]),
+        Section("Study files", code=[(p.name, p.read_text(encoding="utf-8")) for p in
+                                      (ex / "thesis_chapter2.toml", ex / "thesis_chapter3.toml",
+                                       ex / "m1_nondimensional.toml")]),
+    ]
+    report = write_report(outdir / "report.html", "ofrf — the thesis reproduced", sections,
+                          subtitle="Nonlinear frequency-domain analysis and design of vehicle suspensions, "
+                                   "chapters 2 and 3")
+    return {"report": str(report), "verdicts": verdicts, "rows": len(rows), "seconds": time.perf_counter() - t0}
