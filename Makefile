@@ -31,6 +31,8 @@ test-slow: $(VENV)/.installed-test
 bench: $(VENV)/.installed
 	$(BIN)/python benchmarks/steady_state.py
 	$(BIN)/python benchmarks/volterra.py
+	$(BIN)/python benchmarks/ofrf_fit.py
+	$(BIN)/python benchmarks/cli_startup.py
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache

@@ -131,3 +131,14 @@ def test_fit_damper_and_check_damper(monkeypatch, capsys):
 def test_reproduce_unknown_target(monkeypatch, capsys):
     code, _, err = run(monkeypatch, capsys, "reproduce", "everything")
     assert code == 2 and "unknown target 'everything'" in err
+
+
+def test_cli_import_is_light():
+    """``import ofrf.cli`` loads no numerical stack (numba, xarray, matplotlib, scipy, numpy, sympy)."""
+    import subprocess
+    import sys as _sys
+
+    probe = ("import sys, ofrf.cli; heavy = ('numba', 'xarray', 'matplotlib', 'scipy', 'numpy', 'sympy');"
+             "print(','.join(m for m in heavy if m in sys.modules))")
+    out = subprocess.run([_sys.executable, "-c", probe], check=True, capture_output=True, text=True).stdout.strip()
+    assert out == ""
