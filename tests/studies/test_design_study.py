@@ -108,7 +108,6 @@ def test_example_file_validates():
     assert system.parameter("xi").value == 0.01 and float(exc.amplitude) == 0.2
 
 
-@pytest.mark.slow
 def test_thesis_chapter2_example(tmp_path):
     """The full study: optimum better than the thesis's 0.251 and stable over the band; table 2.1 reproduced."""
     s = run_design_study(EXAMPLES / "thesis_chapter2.toml", tmp_path)
