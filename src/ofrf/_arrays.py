@@ -47,15 +47,19 @@ def as_batch_array(value: Any, what: str, error: type[OfrfError] = OfrfError) ->
 
 def as_int(value: Any, what: str, error: type[OfrfError] = OfrfError, *, minimum: int | None = None,
            maximum: int | None = None) -> int:
-    """An integer option (``True``/``1.5``/``"x"`` rejected) within optional bounds."""
+    """An integer option (``True``/``1.5``/``"x"`` rejected; ``3.0`` accepted) within optional bounds."""
+    if minimum is not None and maximum is not None:
+        rule = f"an integer in {minimum}…{maximum}"
+    elif minimum is not None:
+        rule = f"an integer ≥ {minimum}"
+    else:
+        rule = "an integer"
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         if isinstance(value, (float, np.floating)) and float(value).is_integer():
             value = int(value)
         else:
-            raise error(f"{what} must be an integer, got {value!r}")
+            raise error(f"{what} must be {rule}, got {value!r}")
     v = int(value)
     if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
-        lo = "" if minimum is None else f"{minimum}"
-        hi = "" if maximum is None else f"{maximum}"
-        raise error(f"{what} must be in {lo}…{hi}, got {v}")
+        raise error(f"{what} must be {rule}, got {v}")
     return v

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import OfrfError
 from .damper import PolynomialDamper
 from .realisability import Check, dissipative, monotone
@@ -192,8 +193,7 @@ def fit_damper(v: Any, force: Any, *, order: int = 3, window: Sequence[float] = 
     f = np.asarray(force, dtype=float).reshape(-1)
     if v.size != f.size or v.size == 0:
         raise OfrfError("velocity and force need the same, non-zero number of points")
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= 9:
-        raise OfrfError(f"order must be an integer in 1…9, got {order!r}")
+    order = as_int(order, "order", minimum=1, maximum=9)
     lo, hi = (float(w) for w in window)
     if not lo < hi:
         raise OfrfError(f"window: expected lo < hi, got ({lo:g}, {hi:g})")

@@ -35,8 +35,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import OfrfError
-from ..ofrf_fit.doe import check_space, design_points
+from ..ofrf_fit.doe import box_text, check_space, design_points
 from ..status import Status
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -278,8 +279,7 @@ def optimize(
     for name, c in cons.items():
         if not callable(c):
             raise OfrfError(f"constraint {name}: expected a callable g(**params) >= 0")
-    if isinstance(starts, bool) or not isinstance(starts, int) or starts < 1:
-        raise OfrfError(f"starts must be a positive integer, got {starts!r}")
+    starts = as_int(starts, "starts", minimum=1)
     if not (isinstance(tol, (int, float)) and 0 < tol < 1):
         raise OfrfError(f"tol must be in (0, 1), got {tol!r}")
     if not (isinstance(stability_margin, (int, float)) and 0 <= stability_margin < 1):
@@ -410,10 +410,10 @@ def optimize(
             local = fit_ofrf(system, excitation, new_box, output=output, harmonic=harmonic,
                              **{**fit_opts, "tol": min(fit_opts["tol"], tol)})
         except OfrfError as exc:
-            history.append(f"gap {gap:.2g} > {tol:g}: no local surrogate on [{_box(new_box)}] ({exc})")
+            history.append(f"gap {gap:.2g} > {tol:g}: no local surrogate on [{box_text(new_box)}] ({exc})")
             break
         cur_box, cur_sur = new_box, local
-        history.append(f"gap {gap:.2g} > {tol:g}: local surrogate on [{_box(cur_box)}] ({local.message})")
+        history.append(f"gap {gap:.2g} > {tol:g}: local surrogate on [{box_text(cur_box)}] ({local.message})")
         sampled = np.concatenate([sampled, _sampled_points(local, names)])
 
     if sampled.shape[0]:
@@ -485,9 +485,6 @@ def _sampled_points(sur: Any, names: Sequence[str]) -> np.ndarray:
 def _fmt(names: Sequence[str], x: np.ndarray) -> str:
     return "(" + ", ".join(f"{p}={v:.6g}" for p, v in zip(names, x)) + ")"
 
-
-def _box(box: Mapping[str, tuple[float, float]]) -> str:
-    return ", ".join(f"{p} ∈ [{lo:.6g}, {hi:.6g}]" for p, (lo, hi) in box.items())
 
 
 

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import OfrfError
 from ..volterra.polynomial import Monomial, monomial_str, monomial_values
 
@@ -66,8 +67,7 @@ class Basis:
 
 def total_degree_basis(params: Sequence[str], degree: int) -> Basis:
     """All monomials of total degree ≤ ``degree``."""
-    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or degree < 0:
-        raise OfrfError(f"degree must be a non-negative integer, got {degree!r}")
+    degree = as_int(degree, "degree", minimum=0)
     P = len(params)
     monos = [m for m in itertools.product(range(int(degree) + 1), repeat=P) if sum(m) <= degree]
     monos.sort(key=_rank)

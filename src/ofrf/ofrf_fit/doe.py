@@ -20,9 +20,10 @@ from typing import Literal
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import OfrfError
 
-__all__ = ["Box", "check_space", "design_points", "DESIGNS"]
+__all__ = ["Box", "check_space", "design_points", "box_text", "DESIGNS"]
 
 Box = dict[str, tuple[float, float]]
 DESIGNS = ("sobol", "lhs", "grid", "random")
@@ -42,6 +43,11 @@ def check_space(space: Mapping[str, tuple[float, float]], what: str = "space") -
             raise OfrfError(f"{what}.{name}: expected [lo, hi] with finite lo < hi, got [{lo:g}, {hi:g}]")
         out[str(name)] = (lo, hi)
     return out
+
+
+def box_text(box: Mapping[str, tuple[float, float]]) -> str:
+    """A box as text, ``"a ∈ [0, 10], b ∈ [-1, 0]"``."""
+    return ", ".join(f"{p} ∈ [{lo:g}, {hi:g}]" for p, (lo, hi) in box.items())
 
 
 def design_points(space: Mapping[str, tuple[float, float]], n: int, *,
@@ -66,8 +72,7 @@ def design_points(space: Mapping[str, tuple[float, float]], n: int, *,
         Parameter → array ``(M,)``.
     """
     box = check_space(space)
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise OfrfError(f"points must be a positive integer, got {n!r}")
+    n = as_int(n, "points", minimum=1)
     if kind not in DESIGNS:
         raise OfrfError(f"design must be one of {', '.join(DESIGNS)}, got {kind!r}")
     d = len(box)

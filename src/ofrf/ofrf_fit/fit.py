@@ -37,11 +37,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .._arrays import as_int
 from ..errors import OfrfError
 from ..status import Status
 from ..volterra.ofrf import OFRF, OFRFTerm
 from .basis import Basis, characteristic_basis, regression_matrix, total_degree_basis
-from .doe import DESIGNS, Box, check_space, design_points
+from .doe import DESIGNS, Box, box_text, check_space, design_points
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
@@ -244,9 +245,9 @@ def _fit_box(ctx: _Context, box: Box, rng: np.random.Generator, history: list[st
     while level <= ctx.max_level:
         att = _attempt(ctx, box, level, rng)
         if att is None:
-            history.append(f"{_box_str(box)}: level {level} needs more stable points than the budget allows")
+            history.append(f"{box_text(box)}: level {level} needs more stable points than the budget allows")
             break
-        history.append(f"{_box_str(box)}: {att.basis.label} ({att.basis.size} terms), {att.n_fit} points: "
+        history.append(f"{box_text(box)}: {att.basis.label} ({att.basis.size} terms), {att.n_fit} points: "
                        f"held-out max error {att.max_err:.3g}")
         if best is None or att.max_err < best.max_err:
             stalls = 0 if best is None or att.max_err < 0.5 * best.max_err else stalls + 1
@@ -260,10 +261,6 @@ def _fit_box(ctx: _Context, box: Box, rng: np.random.Generator, history: list[st
             nxt += ctx.step
         level = nxt
     return best
-
-
-def _box_str(box: Box) -> str:
-    return ", ".join(f"{p} ∈ [{lo:g}, {hi:g}]" for p, (lo, hi) in box.items())
 
 
 def _split_candidates(lo: float, hi: float) -> list[float]:
@@ -347,7 +344,7 @@ class PiecewiseOFRF:
         met = all(o.validation.met for o in self.pieces)
         self.status = Status.CONVERGED if met else Status.FAILED
         self.message = (f"{len(self.pieces)} pieces; worst held-out max relative error "
-                        f"{worst.validation.max_rel_error:.3g} ({_box_str(worst.domain)})")
+                        f"{worst.validation.max_rel_error:.3g} ({box_text(worst.domain)})")
         self.info = dict(first.info, pieces=len(self.pieces))
 
     @property
@@ -392,7 +389,7 @@ class PiecewiseOFRF:
         if np.any(which < 0):
             bad = np.flatnonzero(which.reshape(-1) < 0)[0]
             point = ", ".join(f"{p}={vals[p].reshape(-1)[bad]:g}" for p in self.params)
-            raise OfrfError(f"({point}) is outside the fitted space ({_box_str(self.domain)})")
+            raise OfrfError(f"({point}) is outside the fitted space ({box_text(self.domain)})")
         out: Any = None
         for i, o in enumerate(self.pieces):
             sel = which == i
@@ -425,13 +422,13 @@ class PiecewiseOFRF:
         """Markdown table of every piece's terms, with its box."""
         parts = []
         for i, o in enumerate(self.pieces):
-            parts.append(f"piece {i}: {_box_str(o.domain)} — held-out max error {o.validation.max_rel_error:.3g}")
+            parts.append(f"piece {i}: {box_text(o.domain)} — held-out max error {o.validation.max_rel_error:.3g}")
             parts.append(o.to_table(digits=digits))
         return "\n\n".join(parts)
 
     def to_latex(self, *, digits: int = 6) -> str:
         """One LaTeX line per piece, with its box."""
-        return "\n".join(f"{o.to_latex(digits=digits)} \\quad ({_box_str(o.domain)})" for o in self.pieces)
+        return "\n".join(f"{o.to_latex(digits=digits)} \\quad ({box_text(o.domain)})" for o in self.pieces)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description; :meth:`from_dict` reads it back."""
@@ -550,10 +547,8 @@ def fit_ofrf(
         raise OfrfError(f"tol must be in (0, 1), got {tol!r}")
     if not (isinstance(holdout, (int, float)) and 0.05 <= holdout <= 0.5):
         raise OfrfError(f"holdout must be in [0.05, 0.5], got {holdout!r}")
-    if isinstance(budget, bool) or not isinstance(budget, (int, np.integer)) or budget < 16:
-        raise OfrfError(f"budget must be an integer ≥ 16, got {budget!r}")
-    if isinstance(harmonic, bool) or not isinstance(harmonic, (int, np.integer)) or harmonic < 0:
-        raise OfrfError(f"harmonic must be a non-negative integer, got {harmonic!r}")
+    budget = as_int(budget, "budget", minimum=16)
+    harmonic = as_int(harmonic, "harmonic", minimum=0)
     if basis == "characteristics":
         kind, start, step = "characteristics", 3 if order is None else int(order), 1
         from ..volterra.probing import check_polynomial_parameters
@@ -584,7 +579,7 @@ def fit_ofrf(
         hist: list[str] = []
         att = _fit_box(ctx, b, rng, hist)
         if att is None:
-            raise OfrfError(f"{_box_str(b)}: too few stable points to fit even the starting basis "
+            raise OfrfError(f"{box_text(b)}: too few stable points to fit even the starting basis "
                             f"within the budget of {ctx.budget} solver points")
         done.append((b, att, hist))
     # subsections: split the worst piece while it misses the tolerance
@@ -594,7 +589,7 @@ def fit_ofrf(
         if att.max_err <= ctx.tol:
             break
         h1, h2 = _split(ctx, b, att, rng)
-        note = f"{_box_str(b)}: error {att.max_err:.3g} > {ctx.tol:g}: split into [{_box_str(h1)}] and [{_box_str(h2)}]"
+        note = f"{box_text(b)}: error {att.max_err:.3g} > {ctx.tol:g}: split into [{box_text(h1)}] and [{box_text(h2)}]"
         new = []
         for h in (h1, h2):
             hh = hist + [note]
@@ -603,7 +598,7 @@ def fit_ofrf(
                 break
             new.append((h, a2, hh))
         if len(new) < 2:
-            hist.append(f"{_box_str(b)}: not split further (too few stable points within the budget)")
+            hist.append(f"{box_text(b)}: not split further (too few stable points within the budget)")
             break
         done[worst:worst + 1] = new
 

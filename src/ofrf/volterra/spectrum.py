@@ -234,8 +234,7 @@ def output_spectrum(
     -------
     OutputSpectrum
     """
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 1 <= order <= MAX_ORDER:
-        raise ModelError(f"order must be an integer in 1…{MAX_ORDER}, got {order!r}")
+    order = as_int(order, "order", ModelError, minimum=1, maximum=MAX_ORDER)
     if not (isinstance(tol, (int, float)) and 0 < tol < 1):
         raise ModelError(f"tol must be in (0, 1), got {tol!r}")
     order = int(order)

@@ -23,6 +23,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from .._arrays import as_int
 from ..errors import ModelError
 from ..model.system import PolynomialSystem
 
@@ -69,8 +70,7 @@ def gfrf_symbolic(system: PolynomialSystem, order: int, *, output: str | None = 
     """
     import sympy
 
-    if isinstance(order, bool) or not isinstance(order, int) or not 1 <= order <= MAX_SYMBOLIC_ORDER:
-        raise ModelError(f"symbolic GFRFs are available for orders 1…{MAX_SYMBOLIC_ORDER}, got {order!r}")
+    order = as_int(order, "order of a symbolic GFRF", ModelError, minimum=1, maximum=MAX_SYMBOLIC_ORDER)
     output = system.output(output).name
     out = system.output(output)
     u = system.input(input)
