@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 
-.PHONY: demo test test-slow bench clean
+.PHONY: demo test test-slow bench clean browser
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -22,8 +22,17 @@ demo: $(VENV)/.installed
 	$(BIN)/ofrf demo
 	$(BIN)/ofrf reproduce thesis --out ofrf-report
 
-test: $(VENV)/.installed-test
+test: $(VENV)/.installed-test browser
 	$(BIN)/python -m pytest
+
+# Headless Chromium for the report's browser test (Debian packages; best effort: without it that test skips)
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing Chromium for the browser test (apt-get install chromium chromium-driver)"; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
+	      chromium chromium-driver) >/dev/null 2>&1 || echo "note: Chromium could not be installed; the browser test will skip"; \
+	  else echo "note: Chromium not installed (needs root and apt-get); the browser test will skip"; fi; }
 
 test-slow: $(VENV)/.installed-test
 	$(BIN)/python -m pytest -m slow

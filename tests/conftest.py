@@ -39,3 +39,25 @@ def two_dof():
     from .helpers import two_dof_system
 
     return two_dof_system()
+
+
+def render_in_browser(html: Path, shot: Path, *, height: int = 2400) -> str:
+    """Render ``html`` in headless Chromium: write a screenshot to ``shot`` and return the DOM after load.
+
+    Skips the test, saying why, when no Chromium is installed (``make test`` installs Debian's where it
+    can: packages chromium and chromium-driver).
+    """
+    import shutil
+    import subprocess
+
+    browser = next((b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
+    if browser is None:
+        pytest.skip("Chromium not installed (Debian: apt install chromium chromium-driver; make test does it "
+                    "where apt-get is usable): the report was not rendered")
+    flags = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={shot.parent / 'chromium-profile'}", f"--window-size=1200,{height}"]
+    subprocess.run([*flags, f"--screenshot={shot}", html.as_uri()], check=True, timeout=120, capture_output=True)
+    dom = subprocess.run([*flags, "--dump-dom", html.as_uri()], check=True, timeout=120, capture_output=True,
+                         text=True).stdout
+    return dom

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 from html.parser import HTMLParser
 
 import numpy as np
 import pytest
 
 from ofrf.report.html import Section, render_report, write_report
+
+from ..conftest import render_in_browser
 
 
 class _Tags(HTMLParser):
@@ -65,13 +65,9 @@ def test_reproduce_thesis_report(tmp_path):
     p = _Tags()
     p.feed((tmp_path / "report.html").read_text())
     assert p.tags["table"] >= 6 and p.tags["img"] >= 5
-    browser = next((b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
-    if browser is None:
-        pytest.skip("Chromium not installed (Debian: apt install chromium chromium-driver): report not rendered")
     shot = tmp_path / "shot.png"
-    subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", f"--screenshot={shot}",
-                    "--window-size=1200,2000", (tmp_path / "report.html").as_uri()], check=True, timeout=120,
-                   capture_output=True)
+    dom = render_in_browser(tmp_path / "report.html", shot)
+    assert "Thesis" in dom and dom.count("<table") >= 6
     import matplotlib.image as mpimg
 
     img = mpimg.imread(shot)

@@ -85,7 +85,7 @@ def test_reduced_study_runs_and_writes_everything(tmp_path):
     "edit, message",
     [
         (("space = { a = [1.0, 10.0], b = [-0.6, 0.0] }", "space = { a = [10.0, 1.0] }"),
-         r"design.space: a: expected \[lo, hi\] with lo < hi"),
+         r"design.space.a: expected \[lo, hi\] with lo < hi"),
         (("starts = 8", "startz = 8"), "design.startz: unknown key"),
         (("version = 1", "version = 2"), "version: expected version = 1"),
         (('builder = "sdof_nondimensional"', 'builder = "os.system"'), "model.builder: expected one of"),

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import sys
 
+from . import study as _study  # noqa: F401  (registers run)
 from . import volterra as _volterra  # noqa: F401  (registers the gfrf and ofrf commands)
 from .app import app
 

@@ -8,10 +8,32 @@ from pathlib import Path
 from typing import Annotated, Any, Optional
 
 import typer
+import typer.core
 
 from .. import __version__
 
+# command groups of ``ofrf --help``, in this order
+PANELS = ("Steady state", "Volterra series and OFRF", "Design and components", "Studies and reports")
+
+
+class _GroupedHelp(typer.core.TyperGroup):
+    """Plain-text help with the commands listed by task (no rich rendering: ``--help`` stays fast)."""
+
+    def format_commands(self, ctx: Any, formatter: Any) -> None:
+        groups: dict[str, list[tuple[str, str]]] = {}
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is None or cmd.hidden:
+                continue
+            panel = getattr(cmd, "rich_help_panel", None) or "Other"
+            groups.setdefault(panel, []).append((name, cmd.get_short_help_str(limit=formatter.width - 20)))
+        for panel in [p for p in PANELS if p in groups] + [p for p in groups if p not in PANELS]:
+            with formatter.section(panel):
+                formatter.write_dl(groups[panel])
+
+
 app = typer.Typer(
+    cls=_GroupedHelp,
     name="ofrf",
     help=(
         "Nonlinear frequency-domain analysis and design of vehicle suspensions.\n\n"
@@ -127,7 +149,7 @@ def _check_choice(value: str | None, allowed: tuple[str, ...], what: str) -> Non
 
 
 # ---------------------------------------------------------------------------
-@app.command()
+@app.command(rich_help_panel="Steady state")
 def response(
     model: ModelArg,
     set_: SetOpt = None,
@@ -178,7 +200,7 @@ def _print_response(s: dict[str, Any]) -> None:
 
 
 # ---------------------------------------------------------------------------
-@app.command()
+@app.command(rich_help_panel="Steady state")
 def sweep(
     model: ModelArg,
     grid: Annotated[list[str], typer.Option("--grid", help="Axis name=start:stop:count or name=v1,v2 (repeatable).")],
@@ -254,7 +276,7 @@ def sweep(
 
 
 # ---------------------------------------------------------------------------
-@app.command()
+@app.command(rich_help_panel="Studies and reports")
 def demo(as_json: JsonOpt = False) -> None:
     """Thesis chapter 3: the three dampers at Yb = 0.05 m, ω = 7.6 rad/s, against the published table."""
     from ..studies.thesis import chapter3_damper_table

@@ -69,7 +69,7 @@ ParamsOpt = Annotated[
 ]
 
 
-@app.command("gfrf")
+@app.command("gfrf", rich_help_panel="Volterra series and OFRF")
 def gfrf_command(
     model: ModelArg,
     at: Annotated[str, typer.Option("--at", help="Frequencies ω1,…,ωn in rad/s (signed); n is the order.")],
@@ -132,7 +132,7 @@ def gfrf_command(
     raise typer.Exit(0 if data["status"] == "converged" else 1)
 
 
-@app.command("ofrf")
+@app.command("ofrf", rich_help_panel="Volterra series and OFRF")
 def ofrf_command(
     model: ModelArg,
     analytic: Annotated[
@@ -198,7 +198,7 @@ def _print_ofrf(o: Any, data: dict[str, Any]) -> None:
     con.print(table)
 
 
-@app.command("fit-ofrf")
+@app.command("fit-ofrf", rich_help_panel="Volterra series and OFRF")
 def fit_ofrf_command(
     model: ModelArg,
     space: Annotated[list[str], typer.Option("--space", help="Parameter range name=lo:hi (repeatable).")],
@@ -248,7 +248,7 @@ def fit_ofrf_command(
     raise typer.Exit(0 if data["status"] == "converged" else 1)
 
 
-@app.command("design")
+@app.command("design", rich_help_panel="Design and components")
 def design_command(
     study: Annotated[Path, typer.Argument(help="Design study file (TOML, version 1).", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="Output folder (created).")],
@@ -271,7 +271,7 @@ def design_command(
     raise typer.Exit(0 if summary["design"]["status"] == "converged" else 1)
 
 
-@app.command("fit-damper")
+@app.command("fit-damper", rich_help_panel="Design and components")
 def fit_damper_command(
     data: Annotated[Path, typer.Argument(help="Curve CSV (velocity_m_s, force_N; or x_px, y_px with --pixels).",
                                          show_default=False)],
@@ -311,7 +311,7 @@ def fit_damper_command(
     raise typer.Exit(0)
 
 
-@app.command("check-damper")
+@app.command("check-damper", rich_help_panel="Design and components")
 def check_damper_command(
     law: Annotated[str, typer.Argument(help="Damper law in v (m/s) and x (m), e.g. \"937.2*v + 3800*v**2\".",
                                        show_default=False)],
@@ -343,7 +343,7 @@ def check_damper_command(
     raise typer.Exit(0 if data["ok"] else 1)
 
 
-@app.command("reproduce")
+@app.command("reproduce", rich_help_panel="Studies and reports")
 def reproduce_command(
     what: Annotated[str, typer.Argument(help="What to reproduce: thesis.", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="Output folder (created).")] = Path("ofrf-report"),

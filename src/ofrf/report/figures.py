@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_transmissibility", "plot_surfaces", "plot_lines"]
+__all__ = ["plot_transmissibility", "plot_surfaces", "plot_lines", "plot_map"]
 
 
 def _plt() -> Any:
@@ -20,17 +20,19 @@ def _plt() -> Any:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9})
+    plt.rcParams.update({"figure.dpi": 110, "axes.grid": True, "grid.alpha": 0.3, "font.size": 9,
+                         "svg.hashsalt": "ofrf"})  # deterministic SVG ids
     return plt
 
 
 def _save(fig: Any, path: Path, svg: bool) -> list[Path]:
     path.parent.mkdir(parents=True, exist_ok=True)
     out = [path.with_suffix(".png")]
-    fig.savefig(out[0], bbox_inches="tight")
+    # no dates or software versions in the files: the same figure is the same bytes
+    fig.savefig(out[0], bbox_inches="tight", metadata={"Software": None})
     if svg:
         out.append(path.with_suffix(".svg"))
-        fig.savefig(out[1], bbox_inches="tight")
+        fig.savefig(out[1], bbox_inches="tight", metadata={"Date": None, "Creator": None})
     _plt().close(fig)
     return out
 
@@ -112,4 +114,34 @@ def plot_lines(lines: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | P
     if title:
         ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8)
+    return _save(fig, Path(path), svg)
+
+
+def plot_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, path: str | Path, *, xlabel: str, ylabel: str,
+             zlabel: str, marks: np.ndarray | None = None, title: str = "", svg: bool = False) -> list[Path]:
+    """A quantity over a 2-D grid (colour map); ``marks`` flags points without a valid value.
+
+    Parameters
+    ----------
+    x, y
+        Axis values, ``(nx,)`` and ``(ny,)``.
+    z
+        Values, ``(nx, ny)`` (first index along ``x``); NaN where undefined.
+    marks
+        Boolean ``(nx, ny)``: points drawn as small crosses (e.g. not converged).
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    zz = np.ma.masked_invalid(np.asarray(z, dtype=float))
+    if zz.count():
+        mesh = ax.pcolormesh(x, y, zz.T, shading="nearest", cmap="viridis")
+        fig.colorbar(mesh, ax=ax, label=zlabel)
+    if marks is not None and np.any(marks):
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        ax.plot(X[marks], Y[marks], "x", color="#c0392b", ms=4, label="not converged")
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=9)
     return _save(fig, Path(path), svg)

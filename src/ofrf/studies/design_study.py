@@ -66,14 +66,16 @@ from ..model.io import (
 )
 from ..status import Status
 from .sections import (
-    ConstraintSpec,
     DamperFitSpec,
+    DesignOptions,
     GridSpec,
     HistorySpec,
     MapSpec,
     PublishedSpec,
+    Range,
     RealisabilitySpec,
     SweepSpec,
+    check_box,
     constraint_functions,
     run_amplitude_sweep,
     run_damper_fit,
@@ -93,49 +95,20 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-def _check_box(v: dict[str, list[float]]) -> dict[str, list[float]]:
-    if not v:
-        raise ValueError("expected at least one parameter = [lo, hi]")
-    for k, r in v.items():
-        if len(r) != 2 or not r[0] < r[1]:
-            raise ValueError(f"{k}: expected [lo, hi] with lo < hi, got {r}")
-    return v
-
-
-class DesignSpec(_Strict):
-    space: dict[str, list[float]]
-    output: str | None = None
-    harmonic: int = 1
-    tol: float = 1e-3
-    fit_tol: float = 0.01
-    stability_margin: float = 0.05
-    method: Literal["lbfgs", "steepest"] = "lbfgs"
-    starts: int = 32
-    seed: int = 0
-    band: list[float] | None = None
+class DesignSpec(DesignOptions):
     compare_point_only: bool = False
-    constraint: list[ConstraintSpec] = []
-
-    _box = field_validator("space")(_check_box)
-
-    @field_validator("band")
-    @classmethod
-    def _band(cls, v: list[float] | None) -> list[float] | None:
-        if v is not None and (len(v) != 3 or not 0 < v[0] < v[1] or v[2] < 1 or v[2] != int(v[2])):
-            raise ValueError(f"expected [start, stop, count] with 0 < start < stop and an integer count, got {v}")
-        return v
 
 
 class FitSpec(_Strict):
     name: str
-    space: dict[str, list[float]]
+    space: dict[str, Range]
     model: str | dict[str, Any] | None = None
     set: dict[str, float] = {}
     output: str | None = None
     tol: float = 0.01
     seed: int = 0
 
-    _box = field_validator("space")(_check_box)
+    _box = field_validator("space")(check_box)
 
 
 class ReferenceSpec(_Strict):
@@ -360,7 +333,7 @@ def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
     # the verified design
     band = None if d.band is None else np.geomspace(d.band[0], d.band[1], int(d.band[2]))
     box = {k: tuple(v) for k, v in d.space.items()}
-    cons = constraint_functions(d.constraint, system, src.name)
+    cons = constraint_functions(d.constraint, system, f"{src.name}: design")
     common = {"output": output, "harmonic": d.harmonic, "method": d.method, "stability_margin": d.stability_margin,
               "starts": d.starts, "tol": d.tol, "seed": d.seed, "constraints": cons or None}
     td0 = time.perf_counter()

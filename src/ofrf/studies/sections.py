@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+from pydantic import AfterValidator, BaseModel, ConfigDict, field_validator
 
 from ..components.damper import PolynomialDamper
 from ..components.realisability import dissipative, force_limit, monotone, power_limit
@@ -22,7 +22,8 @@ from ..model.expr import parse_expression
 from ..volterra.polynomial import expr_polynomial
 
 __all__ = [
-    "ConstraintSpec", "RealisabilitySpec", "DamperFitSpec", "PublishedSpec", "GridSpec", "SweepSpec",
+    "Range", "DesignOptions", "ConstraintSpec", "RealisabilitySpec",
+    "DamperFitSpec", "PublishedSpec", "GridSpec", "SweepSpec",
     "HistorySpec", "MapSpec", "damper_law", "run_realisability_map", "constraint_functions", "run_realisability",
     "run_damper_fit", "run_published",
     "run_grid", "run_amplitude_sweep", "run_histories",
@@ -33,11 +34,54 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
+def _range(r: list[float]) -> list[float]:
+    if len(r) != 2 or not r[0] < r[1]:
+        raise ValueError(f"expected [lo, hi] with lo < hi, got {r}")
+    return r
+
+
+Range = Annotated[list[float], AfterValidator(_range)]
+"""``[lo, hi]`` with ``lo < hi`` (an error names the key holding it)."""
+
+
+def check_box(v: dict[str, list[float]]) -> dict[str, list[float]]:
+    """A parameter box: at least one ``name = [lo, hi]``."""
+    if not v:
+        raise ValueError("expected at least one parameter = [lo, hi]")
+    return v
+
+
+def check_band(v: list[float] | None) -> list[float] | None:
+    """``[start, stop, count]`` of log-spaced frequencies, or ``None``."""
+    if v is not None and (len(v) != 3 or not 0 < v[0] < v[1] or v[2] < 1 or v[2] != int(v[2])):
+        raise ValueError(f"expected [start, stop, count] with 0 < start < stop and an integer count, got {v}")
+    return v
+
+
 class ConstraintSpec(_Strict):
     kind: Literal["dissipative", "monotone", "force_limit", "power_limit"]
     law: str
     range: list[float] = [-0.5, 0.5]
     limit: float | None = None
+
+
+class DesignOptions(_Strict):
+    """Options of a verified design (``[design]`` of a design study, a ``kind = "design"`` step of a study)."""
+
+    space: dict[str, Range]
+    output: str | None = None
+    harmonic: int = 1
+    tol: float = 1e-3
+    fit_tol: float = 0.01
+    stability_margin: float = 0.05
+    method: Literal["lbfgs", "steepest"] = "lbfgs"
+    starts: int = 32
+    seed: int = 0
+    band: list[float] | None = None
+    constraint: list[ConstraintSpec] = []
+
+    _box = field_validator("space")(check_box)
+    _band = field_validator("band")(check_band)
 
 
 class RealisabilitySpec(_Strict):
@@ -116,15 +160,20 @@ def _check(kind: str, d: PolynomialDamper, rng: tuple[float, float], limit: floa
     return force_limit(d, rng, limit) if kind == "force_limit" else power_limit(d, rng, limit)
 
 
-def constraint_functions(specs: list[ConstraintSpec], system: Any, source: str) -> dict[str, Any]:
-    """Design-layer constraints ``g(**params) ≥ 0`` from constraint tables."""
+def constraint_functions(specs: list[ConstraintSpec], system: Any, where: str) -> dict[str, Any]:
+    """Design-layer constraints ``g(**params) ≥ 0`` from constraint tables.
+
+    ``where`` prefixes error messages (e.g. ``"study.toml: design"``).
+    """
     base = system.parameter_values
     out = {}
     for i, c in enumerate(specs):
         rng = (float(c.range[0]), float(c.range[1]))
-        damper_law(c.law, base, f"{source}: design.constraint[{i}]")  # validate now
+        if not rng[0] < rng[1]:
+            raise ModelError(f"{where}.constraint[{i}].range: expected [lo, hi] with lo < hi, got {list(rng)}")
+        damper_law(c.law, base, f"{where}.constraint[{i}]")  # validate now
         if c.kind in ("force_limit", "power_limit") and c.limit is None:
-            raise ModelError(f"{source}: design.constraint[{i}]: {c.kind} needs limit = …")
+            raise ModelError(f"{where}.constraint[{i}]: {c.kind} needs limit = …")
 
         def g(c: ConstraintSpec = c, rng: tuple[float, float] = rng, **params: float) -> float:
             return float(_check(c.kind, damper_law(c.law, {**base, **params}, "constraint"), rng, c.limit).margin)

@@ -1,0 +1,87 @@
+"""Command ``ofrf run STUDY.toml --out DIR``: every step of a study file, cached, with a manifest and report."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+from .app import JsonOpt, app
+
+__all__ = ["run_command"]
+
+PANEL = "Studies and reports"
+
+
+@app.command("run", rich_help_panel=PANEL)
+def run_command(
+    study: Annotated[Path, typer.Argument(help="Study file (TOML, version = 1).", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created; re-runs resume in it).")],
+    force: Annotated[bool, typer.Option("--force", help="Recompute every step, cached or not.")] = False,
+    no_report: Annotated[bool, typer.Option("--no-report", help="Do not write report.html.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress display.")] = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Run a study's steps (steady state, sweep, GFRF, OFRF, design, transmissibility) into DIR.
+
+    Finished steps are cached by content hash: a re-run (after an interruption
+    or a change to the file) recomputes only the steps whose inputs changed.
+    DIR holds manifest.json, report.html and steps/<name>/ with tables (CSV,
+    Markdown), datasets (NetCDF) and figures (PNG, SVG). Exit code 1 when a
+    step ends failed, ill-conditioned, diverging or not-periodic.
+    """
+    from ..studies.runner import run_study
+
+    show = not (quiet or as_json) and sys.stderr.isatty()
+    if show:
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+        progress = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                            TextColumn("{task.fields[state]}"), TimeElapsedColumn(),
+                            console=Console(stderr=True), transient=False)
+        tasks: dict[str, Any] = {}
+
+        def hook(event: str, name: str, done: int, total: int) -> None:
+            if name not in tasks:
+                tasks[name] = progress.add_task(name, total=max(total, 1), state="")
+            t = tasks[name]
+            if event == "cached":
+                progress.update(t, completed=1, total=1, state="cached")
+            elif event == "start":
+                progress.update(t, state="running")
+            elif event == "progress":
+                progress.update(t, completed=done, total=max(total, 1))
+            elif event == "done":
+                progress.update(t, completed=progress.tasks[t].total, state="done")
+
+    else:
+        hook = None
+    try:
+        if show:
+            with progress:
+                res = run_study(study, out, force=force, report=not no_report, progress=hook)
+        else:
+            res = run_study(study, out, force=force, report=not no_report)
+    except KeyboardInterrupt:
+        typer.echo(f"interrupted: finished steps are kept in {out}; run the same command again to resume",
+                   err=True)
+        raise typer.Exit(130) from None
+    bad = [s for s in res.steps if s.status.value not in ("converged", "unstable")]
+    if as_json:
+        typer.echo(json.dumps({"out": str(res.out), "report": None if res.report is None else str(res.report),
+                               "status": res.status.value, "computed": res.computed,
+                               "steps": [s.to_dict() for s in res.steps]}, indent=2))
+    else:
+        for s in res.steps:
+            how = "cached" if s.cached else f"{s.seconds:.2f} s"
+            typer.echo(f"{s.name:<24} {s.kind:<17} {s.status.value:<15} {how:>9}  {s.message}")
+            for w in s.warnings[:3]:
+                typer.echo(f"{'':<24} warning: {w}")
+        where = f"report: {res.report}" if res.report is not None else f"results: {res.out}"
+        typer.echo(f"{where} ({len(res.steps) - len(res.computed)} of {len(res.steps)} steps cached; "
+                   f"manifest: {res.out / 'manifest.json'})")
+    raise typer.Exit(1 if bad else 0)

@@ -1,0 +1,434 @@
+"""``ofrf run``: a study's steps, cached by content hash, with a manifest and a self-contained HTML report.
+
+Layout of the output folder::
+
+    DIR/manifest.json          versions, inputs, timings and the status of every step
+    DIR/report.html            tables, embedded figures, warnings and the study file (opens offline)
+    DIR/study.toml             the study file as run
+    DIR/steps/<name>/          one folder per step: result.json, tables (.csv, .md), datasets (.nc),
+                               figures (.png, .svg) and step.json (the cache record)
+
+A step's *key* is the SHA-256 of everything its result depends on: the
+schema and package versions, the step's options, the model with its
+parameter values, the excitation, and the keys of the design steps it uses.
+A step folder is trusted only when its ``step.json`` carries the same key
+and every file it lists has the recorded SHA-256. Steps are computed in a
+temporary folder and renamed into place, so an interrupted run (SIGINT,
+SIGKILL, power loss aside) never leaves a folder that a later run trusts;
+the re-run recomputes exactly the steps that were not finished.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import platform
+import shutil
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..errors import OfrfError
+from ..status import Status
+from .study import SCHEMA_VERSION, LoadedStudy, load_study
+
+__all__ = ["StepRecord", "RunResult", "run_study", "step_key"]
+
+MANIFEST_SCHEMA = "ofrf.run-manifest"
+_TABLE_ROWS_IN_RECORD = 400  # rows per table kept in step.json for the report
+
+
+@dataclass(frozen=True)
+class StepRecord:
+    """One step of a run.
+
+    Attributes
+    ----------
+    name, kind
+        As in the study file.
+    key
+        Content hash (hex SHA-256) of the step's inputs.
+    status, message
+        The step's worst point status and a one-line message.
+    cached
+        ``True`` when the result was reused from an earlier run.
+    seconds
+        Time spent on the step in this run, s (≈ 0 when cached).
+    compute_seconds
+        Time the computation took when it was done, s.
+    folder
+        The step's folder.
+    files
+        File name → SHA-256.
+    warnings
+        Lines for the report.
+    summary
+        JSON-ready key results.
+    """
+
+    name: str
+    kind: str
+    key: str
+    status: Status
+    message: str
+    cached: bool
+    seconds: float
+    compute_seconds: float
+    folder: Path
+    files: dict[str, str] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    summary: dict[str, Any] = field(default_factory=dict)
+    tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict, repr=False)
+    figures: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The manifest entry."""
+        return {"name": self.name, "kind": self.kind, "key": self.key, "status": self.status.value,
+                "message": self.message, "cached": self.cached, "seconds": self.seconds,
+                "compute_seconds": self.compute_seconds, "folder": str(self.folder), "files": self.files,
+                "warnings": list(self.warnings)}
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of :func:`run_study`.
+
+    Attributes
+    ----------
+    steps
+        One record per step, in study order.
+    manifest
+        The manifest as written.
+    out
+        The output folder; ``report`` the HTML report (``None`` when not written).
+    """
+
+    steps: tuple[StepRecord, ...]
+    manifest: dict[str, Any]
+    out: Path
+    report: Path | None
+
+    @property
+    def status(self) -> Status:
+        """The worst step status."""
+        from .steps import worst_status
+
+        return worst_status(s.status for s in self.steps)
+
+    @property
+    def computed(self) -> list[str]:
+        """Names of the steps computed in this run (not taken from the cache)."""
+        return [s.name for s in self.steps if not s.cached]
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _versions() -> dict[str, str]:
+    from importlib import metadata
+
+    out = {"ofrf": __version__, "python": platform.python_version()}
+    for pkg in ("numpy", "scipy", "numba", "xarray", "matplotlib", "pydantic"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:  # pragma: no cover - all are dependencies
+            out[pkg] = "not installed"
+    return out
+
+
+def step_key(study: LoadedStudy, index: int, dep_keys: dict[str, str]) -> str:
+    """Content hash of step ``index``: what its result depends on, canonically serialised.
+
+    Parameters
+    ----------
+    study
+        The loaded study.
+    index
+        Step index.
+    dep_keys
+        Keys of the (earlier) design steps, by name.
+    """
+    from ..excitation.signals import excitation_fields
+    from ..model.io import model_to_dict
+
+    step = study.steps[index]
+    versions = _versions()
+    payload = {
+        "schema": SCHEMA_VERSION,
+        "versions": {k: versions[k] for k in ("ofrf", "numpy", "scipy")},
+        "kind": step.spec.kind,
+        "spec": step.spec.model_dump(mode="json", exclude={"name"}),
+        "model": model_to_dict(step.system),
+        "excitation": None if step.excitation is None else excitation_fields(step.excitation),
+        "uses": {u: dep_keys[u] for u in step.uses},
+    }
+    text = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _write_json_atomic(path: Path, data: Any) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def _read_record(folder: Path, key: str) -> dict[str, Any] | None:
+    """The cache record of a finished step, or ``None`` when absent, stale or damaged."""
+    try:
+        rec = json.loads((folder / "step.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rec, dict) or rec.get("key") != key or not isinstance(rec.get("files"), dict):
+        return None
+    for name, digest in rec["files"].items():
+        f = folder / name
+        if not f.is_file() or _sha256(f) != digest:
+            return None
+    return rec
+
+
+@contextlib.contextmanager
+def _lock(out: Path) -> Iterator[None]:
+    """One run per output folder (an advisory lock, released when the process ends, however it ends)."""
+    fh = (out / ".lock").open("a+")
+    try:
+        try:
+            import fcntl
+
+            fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:  # pragma: no cover - non-POSIX
+            pass
+        except OSError:
+            raise OfrfError(f"{out}: another 'ofrf run' is writing to this folder") from None
+        yield
+    finally:
+        fh.close()
+
+
+def _clean_stale(steps_dir: Path) -> None:
+    for p in steps_dir.glob(".*-*"):
+        if p.is_dir() and (p.name.startswith(".tmp-") or p.name.startswith(".old-")):
+            shutil.rmtree(p, ignore_errors=True)
+
+
+def _record(rec: dict[str, Any], folder: Path, cached: bool, seconds: float) -> StepRecord:
+    return StepRecord(name=rec["name"], kind=rec["kind"], key=rec["key"], status=Status(rec["status"]),
+                      message=rec["message"], cached=cached, seconds=seconds,
+                      compute_seconds=float(rec.get("compute_seconds", 0.0)), folder=folder,
+                      files=dict(rec["files"]), warnings=tuple(rec.get("warnings", ())),
+                      summary=dict(rec.get("summary", {})), tables=dict(rec.get("tables", {})),
+                      figures=tuple(rec.get("figures", ())))
+
+
+ProgressHook = Callable[[str, str, int, int], None]
+"""``hook(event, step_name, done, total)``; events ``"start"``, ``"progress"``, ``"cached"``, ``"done"``."""
+
+
+def run_study(path: str | Path, out: str | Path, *, force: bool = False, report: bool = True,
+              progress: ProgressHook | None = None) -> RunResult:
+    """Run a study file into ``out``, reusing every step whose inputs have not changed.
+
+    Parameters
+    ----------
+    path
+        The study file (TOML, ``version = 1``; :mod:`ofrf.studies.study`).
+    out
+        Output folder (created if needed).
+    force
+        Recompute every step.
+    report
+        Write ``report.html``.
+    progress
+        Progress hook (see :data:`ProgressHook`).
+
+    Returns
+    -------
+    RunResult
+
+    Raises
+    ------
+    ModelError
+        The study file is invalid (nothing is computed).
+    OfrfError
+        The output folder cannot be used.
+
+    Notes
+    -----
+    A step that raises an unexpected error is recorded as ``failed`` with the
+    error, is not cached, and the run goes on; steps that use a design step
+    that did not converge are recorded as ``failed`` without being run. On
+    ``KeyboardInterrupt`` the manifest is written with ``state =
+    "interrupted"`` and the interrupt propagates.
+    """
+    from .steps import run_step
+
+    hook = progress or (lambda event, name, done, total: None)
+    study = load_study(path)
+    outdir = Path(out)
+    if outdir.exists() and not outdir.is_dir():
+        raise OfrfError(f"--out {outdir}: exists and is not a folder")
+    try:
+        outdir.mkdir(parents=True, exist_ok=True)
+        steps_dir = outdir / "steps"
+        steps_dir.mkdir(exist_ok=True)
+    except OSError as exc:
+        raise OfrfError(f"--out {outdir}: cannot create the folder ({exc.strerror})") from None
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    t_run = time.perf_counter()
+    records: list[StepRecord] = []
+    manifest: dict[str, Any] = {}
+
+    def write_manifest(state: str) -> None:
+        from .steps import worst_status
+
+        manifest.clear()
+        manifest.update({
+            "schema": MANIFEST_SCHEMA, "schema_version": 1, "state": state,
+            "status": worst_status(r.status for r in records).value if records else None,
+            "study": {"file": str(study.path), "name": study.spec.name, "sha256": study.sha256,
+                      "steps": len(study.steps)},
+            "inputs": [{"file": str(p), "sha256": _sha256(p)} for p in study.inputs if p.is_file()],
+            "versions": _versions(), "platform": platform.platform(), "command": sys.argv[:1] + sys.argv[1:],
+            "started": started,
+            "finished": None if state == "running" else datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "seconds": time.perf_counter() - t_run,
+            "steps": [r.to_dict() for r in records],
+        })
+        _write_json_atomic(outdir / "manifest.json", manifest)
+
+    with _lock(outdir):
+        _clean_stale(steps_dir)
+        (outdir / "study.toml").write_text(study.text, encoding="utf-8")
+        keys: dict[str, str] = {}
+        designs: dict[str, dict[str, float]] = {}
+        state = "running"
+        try:
+            for i, step in enumerate(study.steps):
+                name, kind = step.spec.name, step.spec.kind
+                key = step_key(study, i, keys)
+                keys[name] = key
+                folder = steps_dir / name
+                t0 = time.perf_counter()
+                rec = None if force else _read_record(folder, key)
+                if rec is not None:
+                    records.append(_record(rec, folder, True, time.perf_counter() - t0))
+                    hook("cached", name, 1, 1)
+                else:
+                    missing = [u for u in step.uses if u not in designs]
+                    if missing:
+                        records.append(StepRecord(name, kind, key, Status.FAILED,
+                                                  f"not run: design step '{missing[0]}' did not converge", False,
+                                                  0.0, 0.0, folder))
+                        hook("done", name, 1, 1)
+                        write_manifest("running")
+                        continue
+                    hook("start", name, 0, 1)
+                    records.append(_compute(step, key, folder, steps_dir, designs, hook, run_step))
+                    hook("done", name, 1, 1)
+                r = records[-1]
+                if kind == "design" and r.status == Status.CONVERGED and "x" in r.summary:
+                    designs[name] = {k: float(v) for k, v in r.summary["x"].items()}
+                write_manifest("running")
+            state = "complete"
+        except KeyboardInterrupt:
+            state = "interrupted"
+            raise
+        finally:
+            write_manifest(state)
+            report_path = None
+            if report and state == "complete":
+                report_path = _write_report(study, outdir, records, manifest)
+    return RunResult(tuple(records), dict(manifest), outdir, report_path)
+
+
+def _compute(step: Any, key: str, folder: Path, steps_dir: Path, designs: dict[str, dict[str, float]],
+             hook: ProgressHook, run_step: Any) -> StepRecord:
+    name, kind = step.spec.name, step.spec.kind
+    tmp = steps_dir / f".tmp-{name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir()
+    t0 = time.perf_counter()
+    try:
+        try:
+            outcome = run_step(step, tmp, designs=designs,
+                               progress=lambda done, total: hook("progress", name, done, total))
+        except (KeyboardInterrupt, SystemExit):
+            raise
+        except Exception as exc:  # recorded, not cached; the run goes on
+            if _interrupted(exc):
+                raise KeyboardInterrupt from exc
+            msg = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+            return StepRecord(name, kind, key, Status.FAILED, msg, False, time.perf_counter() - t0,
+                              time.perf_counter() - t0, folder, warnings=(f"step failed: {msg}",))
+        seconds = time.perf_counter() - t0
+        files = {f: _sha256(tmp / f) for f in outcome.files}
+        tables = {k: v[:_TABLE_ROWS_IN_RECORD] for k, v in outcome.tables.items()}
+        rec = {"name": name, "kind": kind, "key": key, "status": outcome.status.value, "message": outcome.message,
+               "summary": outcome.summary, "files": files, "tables": tables, "figures": outcome.figures,
+               "warnings": outcome.warnings, "compute_seconds": seconds,
+               "computed_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+        (tmp / "step.json").write_text(json.dumps(rec, indent=2, default=str) + "\n", encoding="utf-8")
+        old = None
+        if folder.exists():
+            old = steps_dir / f".old-{name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+            folder.rename(old)
+        tmp.rename(folder)
+        tmp = None  # published
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+        rec = json.loads(json.dumps(rec, default=str))
+        return _record(rec, folder, False, time.perf_counter() - t0)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` stands for a Ctrl-C: compiled code hit by SIGINT returns a ``SystemError`` whose
+    context is the ``KeyboardInterrupt``."""
+    seen = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
+    return False
+
+
+def _write_report(study: LoadedStudy, outdir: Path, records: list[StepRecord], manifest: dict[str, Any]) -> Path:
+    from ..report.html import Section, write_report
+
+    overview = [{"step": r.name, "kind": r.kind, "status": r.status.value, "result": r.message,
+                 "cached": r.cached, "compute time (s)": round(r.compute_seconds, 3)} for r in records]
+    warnings = [f"{r.name}: {w}" for r in records for w in r.warnings]
+    v = manifest["versions"]
+    sections = [Section("Steps", rows=overview, warnings=warnings[:50] + (
+        [f"… and {len(warnings) - 50} more warnings (see manifest.json)"] if len(warnings) > 50 else []),
+        text=[study.spec.description] if study.spec.description else [])]
+    for r in records:
+        text = [f"{r.kind}: {r.message}", f"files: steps/{r.name}/ — " + ", ".join(sorted(r.files))]
+        tables = list(r.tables.items())
+        sections.append(Section(f"{r.name} ({r.kind})", text=text, rows=tables[0][1] if tables else [],
+                                figures=[r.folder / f for f in r.figures], warnings=list(r.warnings)))
+        sections += [Section(f"{r.name}: {tname}", rows=rows) for tname, rows in tables[1:]]
+    sections.append(Section("Run", rows=[{"item": k, "value": val} for k, val in v.items()] + [
+        {"item": "study sha256", "value": study.sha256}, {"item": "started", "value": manifest["started"]},
+        {"item": "seconds", "value": round(manifest["seconds"], 3)}],
+        code=[(study.path.name, study.text)]))
+    title = study.spec.name or study.path.stem
+    return write_report(outdir / "report.html", title, sections,
+                        subtitle=f"ofrf {__version__} — {len(records)} steps, status "
+                                 f"{manifest['status']}; every figure and table below is in this file")
