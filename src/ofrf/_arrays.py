@@ -47,7 +47,29 @@ def as_batch_array(value: Any, what: str, error: type[OfrfError] = OfrfError) ->
 
 def as_int(value: Any, what: str, error: type[OfrfError] = OfrfError, *, minimum: int | None = None,
            maximum: int | None = None) -> int:
-    """An integer option (``True``/``1.5``/``"x"`` rejected; ``3.0`` accepted) within optional bounds."""
+    """An integer option (``True``/``1.5``/``"x"`` rejected; ``3.0`` accepted) within optional bounds.
+
+    Parameters
+    ----------
+    value
+        Value to check: an integer, or a float with an integral value.
+    what
+        Name used in the error message (``"harmonics"``, ``"order"``).
+    error
+        Exception class to raise.
+    minimum, maximum
+        Inclusive bounds; ``None`` for no bound.
+
+    Returns
+    -------
+    int
+        The value as a Python ``int``.
+
+    Raises
+    ------
+    OfrfError
+        (of class ``error``) for booleans, non-integers and values outside the bounds.
+    """
     if minimum is not None and maximum is not None:
         rule = f"an integer in {minimum}…{maximum}"
     elif minimum is not None:

@@ -110,12 +110,24 @@ class AsymmetricDamper(_Curve):
     compression: PolynomialDamper
 
     def force(self, v: Any) -> np.ndarray:
-        """Force, N."""
+        """Force, N (same shape as ``v``).
+
+        Parameters
+        ----------
+        v
+            Velocity, m/s: a scalar or an array of any shape.
+        """
         v = np.asarray(v, dtype=float)
         return np.where(v >= 0, self.rebound.force(v), self.compression.force(v))
 
     def dforce(self, v: Any) -> np.ndarray:
-        """``dF/dv``, N·s/m (one-sided at 0: the rebound slope)."""
+        """``dF/dv``, N·s/m (one-sided at 0: the rebound slope).
+
+        Parameters
+        ----------
+        v
+            Velocity, m/s: a scalar or an array of any shape.
+        """
         v = np.asarray(v, dtype=float)
         return np.where(v >= 0, self.rebound.dforce_dv(v), self.compression.dforce_dv(v))
 
@@ -167,14 +179,26 @@ class PiecewiseLinearDamper(_Curve):
         return s[np.searchsorted(k, v, side="right")]
 
     def force(self, v: Any) -> np.ndarray:
-        """Force, N."""
+        """Force, N (same shape as ``v``).
+
+        Parameters
+        ----------
+        v
+            Velocity, m/s: a scalar or an array of any shape.
+        """
         v = np.asarray(v, dtype=float)
         s, k = np.asarray(self.slopes), np.asarray(self.knees)
         i = np.clip(np.searchsorted(self._x, v, side="right") - 1, 0, self._x.size - 1)
         return self._f[i] + self._slope(s, k, v) * (v - self._x[i])
 
     def dforce(self, v: Any) -> np.ndarray:
-        """Slope, N·s/m."""
+        """Slope ``dF/dv``, N·s/m (same shape as ``v``).
+
+        Parameters
+        ----------
+        v
+            Velocity, m/s: a scalar or an array of any shape.
+        """
         return self._slope(np.asarray(self.slopes), np.asarray(self.knees), np.asarray(v, dtype=float))
 
     def pieces(self) -> list[tuple[float, float, np.polynomial.Polynomial]]:
@@ -224,7 +248,18 @@ class TableDamper(_Curve):
         return self.velocity[0], self.velocity[-1]
 
     def force(self, v: Any) -> np.ndarray:
-        """Force, N."""
+        """Force, N (same shape as ``v``).
+
+        Parameters
+        ----------
+        v
+            Velocity, m/s: a scalar or an array of any shape.
+
+        Raises
+        ------
+        OfrfError
+            With ``extrapolate="error"``, for a velocity outside the table.
+        """
         v = np.asarray(v, dtype=float)
         lo, hi = self._ends()
         out = np.asarray(self._pchip(np.clip(v, lo, hi)), dtype=float)
@@ -240,7 +275,13 @@ class TableDamper(_Curve):
         return out
 
     def dforce(self, v: Any) -> np.ndarray:
-        """Slope, N·s/m."""
+        """Slope ``dF/dv``, N·s/m (same shape as ``v``; 0 outside the table with ``"constant"``).
+
+        Parameters
+        ----------
+        v
+            Velocity, m/s: a scalar or an array of any shape.
+        """
         v = np.asarray(v, dtype=float)
         lo, hi = self._ends()
         d = self._pchip.derivative()
@@ -280,7 +321,13 @@ class ProgressiveSpring(_Curve):
             raise OfrfError(f"spring: bump_power must be ≥ 1, got {self.bump_power}")
 
     def force(self, x: Any) -> np.ndarray:
-        """Force, N."""
+        """Force, N (same shape as ``x``).
+
+        Parameters
+        ----------
+        x
+            Displacement, m: a scalar or an array of any shape.
+        """
         x = np.asarray(x, dtype=float)
         f = self.stiffness * x + self.cubic * x**3
         if self.gap is not None:
@@ -301,7 +348,13 @@ class ProgressiveSpring(_Curve):
         return [(-np.inf, -g, down), (-g, g, base), (g, np.inf, up)]
 
     def dforce(self, x: Any) -> np.ndarray:
-        """Stiffness ``dF/dx``, N/m."""
+        """Stiffness ``dF/dx``, N/m (same shape as ``x``).
+
+        Parameters
+        ----------
+        x
+            Displacement, m: a scalar or an array of any shape.
+        """
         x = np.asarray(x, dtype=float)
         d = self.stiffness + 3 * self.cubic * x**2
         if self.gap is not None:
@@ -313,6 +366,15 @@ class ProgressiveSpring(_Curve):
 
 def check_curve(curve: Any, z_range: Sequence[float], *, points: int = 4001) -> dict[str, Any]:
     """Dissipative (``F·z ≥ 0``) and monotone (``dF/dz ≥ 0``) checks of any characteristic on a grid.
+
+    Parameters
+    ----------
+    curve
+        Characteristic with ``force(z)`` and ``dforce(z)`` (a damper or a spring of this module).
+    z_range
+        ``(lo, hi)`` range of ``z``: velocity in m/s for dampers, displacement in m for springs.
+    points
+        Number of grid points over ``z_range`` (``z = 0`` is left out).
 
     Returns
     -------

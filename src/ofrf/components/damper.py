@@ -59,7 +59,20 @@ class PolynomialDamper:
 
     @classmethod
     def parse(cls, text: str) -> PolynomialDamper:
-        """From an expression of ``v`` and ``x`` (numbers, ``+ - * / **``, parentheses)."""
+        """From an expression of ``v`` and ``x`` (numbers, ``+ - * / **``, parentheses).
+
+        Parameters
+        ----------
+        text
+            The law, e.g. ``"937.2*v + 3800*v**2"``: ``v`` in m/s, ``x`` in m, force in N.
+
+        Raises
+        ------
+        ExpressionError
+            For invalid expression text.
+        ModelError
+            For a symbol other than ``v`` and ``x``, or an expression that is not a polynomial.
+        """
         from ..volterra.polynomial import expr_polynomial
 
         expr = parse_expression(text)
@@ -71,12 +84,32 @@ class PolynomialDamper:
 
     @classmethod
     def cubic(cls, c: float, a: float = 0.0, b: float = 0.0) -> PolynomialDamper:
-        """The thesis's ``c v + a v² + b v³``."""
+        """The thesis's ``c v + a v² + b v³``.
+
+        Parameters
+        ----------
+        c
+            Linear damping, N·s/m.
+        a
+            Coefficient of ``v²``, N·s²/m².
+        b
+            Coefficient of ``v³``, N·s³/m³.
+        """
         return cls({(1, 0): c, (2, 0): a, (3, 0): b})
 
     # ------------------------------------------------------------------
     def derivative(self, v: Any, x: Any = 0.0, *, dv: int = 0, dx: int = 0) -> np.ndarray:
-        """``∂^{dv+dx} F / ∂v^{dv} ∂x^{dx}`` (arrays broadcast); ``dv = dx = 0`` is the force, N."""
+        """``∂^{dv+dx} F / ∂v^{dv} ∂x^{dx}`` (arrays broadcast); ``dv = dx = 0`` is the force, N.
+
+        Parameters
+        ----------
+        v
+            Relative velocity, m/s (scalar or array).
+        x
+            Relative displacement, m (scalar or array; broadcasts with ``v``).
+        dv, dx
+            Orders of the derivative in ``v`` and in ``x`` (≥ 0).
+        """
         v, x = np.asarray(v, dtype=float), np.asarray(x, dtype=float)
         out = np.zeros(np.broadcast(v, x).shape)
         for (r, p), c in self.coefficients.items():
@@ -87,19 +120,49 @@ class PolynomialDamper:
         return out
 
     def force(self, v: Any, x: Any = 0.0) -> np.ndarray:
-        """Force, N (arrays broadcast)."""
+        """Force, N (arrays broadcast).
+
+        Parameters
+        ----------
+        v
+            Relative velocity, m/s (scalar or array).
+        x
+            Relative displacement, m (scalar or array; broadcasts with ``v``).
+        """
         return self.derivative(v, x)
 
     def dforce_dv(self, v: Any, x: Any = 0.0) -> np.ndarray:
-        """``∂F/∂v``, N·s/m."""
+        """``∂F/∂v``, N·s/m.
+
+        Parameters
+        ----------
+        v
+            Relative velocity, m/s (scalar or array).
+        x
+            Relative displacement, m (scalar or array; broadcasts with ``v``).
+        """
         return self.derivative(v, x, dv=1)
 
     def dforce_dx(self, v: Any, x: Any = 0.0) -> np.ndarray:
-        """``∂F/∂x``, N/m."""
+        """``∂F/∂x``, N/m.
+
+        Parameters
+        ----------
+        v
+            Relative velocity, m/s (scalar or array).
+        x
+            Relative displacement, m (scalar or array; broadcasts with ``v``).
+        """
         return self.derivative(v, x, dx=1)
 
     def velocity_polynomial(self, x: float = 0.0) -> np.polynomial.Polynomial:
-        """``F(·, x)`` as a numpy polynomial in ``v``."""
+        """``F(·, x)`` as a numpy polynomial in ``v``.
+
+        Parameters
+        ----------
+        x
+            Relative displacement at which the law is taken, m.
+        """
         deg = max((r for r, _ in self.coefficients), default=0)
         c = np.zeros(deg + 1)
         for (r, p), val in self.coefficients.items():
@@ -149,6 +212,25 @@ def quarter_car_with(damper: Any, **options: Any) -> Any:
     ``v`` is the relative velocity and ``x`` the relative displacement; the ``v``, ``v²``, ``v³``
     coefficients become ``c``, ``a``, ``b`` and every other term an extra damper term ``e_<r>_<p>``
     (``r`` velocity and ``p`` displacement power). A linear ``x`` term adds to the spring ``k``.
+
+    Parameters
+    ----------
+    damper
+        A :class:`PolynomialDamper`, or a characteristic of :mod:`ofrf.components.characteristics`
+        (``force``/``dforce``/``terms``).
+    **options
+        Further keyword arguments of :func:`~ofrf.model.builders.quarter_car_1dof` (``mass`` in kg,
+        ``stiffness`` in N/m, …).
+
+    Returns
+    -------
+    PolynomialSystem
+        The quarter-car model with this damper.
+
+    Raises
+    ------
+    ModelError
+        For a polynomial law with a constant force ``F(0, 0) ≠ 0``.
     """
     from ..model.builders import quarter_car_1dof
 

@@ -54,12 +54,24 @@ class AxisCalibration:
                 raise OfrfError(f"calibration {name}: the two reference pixels must differ")
 
     def velocity(self, x_px: Any) -> np.ndarray:
-        """Velocity (m/s) of pixel abscissae."""
+        """Velocity (m/s) of pixel abscissae.
+
+        Parameters
+        ----------
+        x_px
+            Pixel abscissae (scalar or array); the result has the same shape.
+        """
         (p0, p1), (v0, v1) = self.x_pixels, self.x_values
         return v0 + (np.asarray(x_px, dtype=float) - p0) * (v1 - v0) / (p1 - p0)
 
     def force(self, y_px: Any) -> np.ndarray:
-        """Force (N) of pixel ordinates."""
+        """Force (N) of pixel ordinates.
+
+        Parameters
+        ----------
+        y_px
+            Pixel ordinates (scalar or array); the result has the same shape.
+        """
         (p0, p1), (f0, f1) = self.y_pixels, self.y_values
         return f0 + (np.asarray(y_px, dtype=float) - p0) * (f1 - f0) / (p1 - p0)
 
@@ -76,6 +88,13 @@ def read_curve(path: str | Path, *, calibration: AxisCalibration | None = None) 
 
     Columns ``velocity_m_s, force_N`` are used directly; with ``calibration``
     the pixel columns ``x_px, y_px`` are converted instead.
+
+    Parameters
+    ----------
+    path
+        CSV file with a header row.
+    calibration
+        Pixel → physical axis maps; ``None`` reads ``velocity_m_s, force_N`` (m/s, N) directly.
 
     Returns
     -------
@@ -221,5 +240,20 @@ def fit_damper(v: Any, force: Any, *, order: int = 3, window: Sequence[float] = 
 
 
 def compare_orders(v: Any, force: Any, orders: Sequence[int] = (1, 2, 3, 4, 5), **options: Any) -> list[FitReport]:
-    """:func:`fit_damper` for several orders (for order selection: residual *and* shape)."""
+    """:func:`fit_damper` for several orders (for order selection: residual *and* shape).
+
+    Parameters
+    ----------
+    v, force
+        Curve points, m/s and N, shape ``(M,)``.
+    orders
+        Polynomial orders to fit (each 1…9).
+    **options
+        Further keyword arguments of :func:`fit_damper` (``window``, ``intercept``, ``edge_step``).
+
+    Returns
+    -------
+    list of FitReport
+        One report per order, in the order of ``orders``.
+    """
     return [fit_damper(v, force, order=o, **options) for o in orders]

@@ -34,7 +34,24 @@ def _samples(damper: Any, v_range: Any, points: int) -> tuple[np.ndarray, np.nda
 
 
 def write_csv(damper: Any, path: str | Path, v_range: Any = (-1.0, 1.0), *, points: int = 101) -> Path:
-    """Samples ``velocity_m_s, force_N`` as CSV (values written with 17 significant digits)."""
+    """Samples ``velocity_m_s, force_N`` as CSV (values written with 17 significant digits).
+
+    Parameters
+    ----------
+    damper
+        Characteristic with ``force(v)`` (N, ``v`` in m/s).
+    path
+        Output file.
+    v_range
+        Velocity range ``(lo, hi)`` sampled, m/s.
+    points
+        Number of equally spaced samples (≥ 2).
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
     v, f = _samples(damper, v_range, points)
     p = Path(path)
     with p.open("w", newline="", encoding="utf-8") as fh:
@@ -46,7 +63,18 @@ def write_csv(damper: Any, path: str | Path, v_range: Any = (-1.0, 1.0), *, poin
 
 
 def read_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read what :func:`write_csv` writes (or any ``velocity_m_s, force_N`` CSV)."""
+    """Read what :func:`write_csv` writes (or any ``velocity_m_s, force_N`` CSV).
+
+    Parameters
+    ----------
+    path
+        CSV file.
+
+    Returns
+    -------
+    velocity, force : numpy.ndarray
+        m/s and N, sorted by velocity, shape ``(M,)``.
+    """
     from .fitting import read_curve
 
     return read_curve(path)
@@ -54,7 +82,26 @@ def read_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
 
 def write_spline(damper: Any, path: str | Path, v_range: Any = (-1.0, 1.0), *, points: int = 101,
                  name: str = "damper") -> Path:
-    """An Adams-style spline block: ``$SPLINE`` header, then ``velocity (mm/s), force (N)`` rows."""
+    """An Adams-style spline block: ``$SPLINE`` header, then ``velocity (mm/s), force (N)`` rows.
+
+    Parameters
+    ----------
+    damper
+        Characteristic with ``force(v)`` (N, ``v`` in m/s).
+    path
+        Output file.
+    v_range
+        Velocity range ``(lo, hi)`` sampled, m/s.
+    points
+        Number of equally spaced samples (≥ 2).
+    name
+        Spline name written to the ``NAME`` line.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
     v, f = _samples(damper, v_range, points)
     p = Path(path)
     lines = ["$---------------------------------------------------------------SPLINE", "[SPLINE]",
@@ -65,7 +112,18 @@ def write_spline(damper: Any, path: str | Path, v_range: Any = (-1.0, 1.0), *, p
 
 
 def read_spline(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a spline table (velocity mm/s → m/s, force N)."""
+    """Read a spline table (velocity mm/s → m/s, force N).
+
+    Parameters
+    ----------
+    path
+        Spline file as written by :func:`write_spline`.
+
+    Returns
+    -------
+    velocity, force : numpy.ndarray
+        m/s and N, in file order, shape ``(M,)``.
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")

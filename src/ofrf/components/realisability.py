@@ -111,6 +111,19 @@ def dissipative(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Ch
     range — positive when the law is dissipative everywhere (``F·v`` itself is
     always 0 at ``v = 0`` and would make a useless margin). A force at
     ``v = 0`` (``F(0, x) ≠ 0``) injects energy on one side of zero.
+
+    Parameters
+    ----------
+    damper
+        The damper law (force in N).
+    v_range
+        Velocity range ``(lo, hi)``, m/s.
+    x
+        Relative displacement at which the law is checked, m.
+
+    Returns
+    -------
+    Check
     """
     lo, hi = _range(v_range)
     P = damper.velocity_polynomial(x)
@@ -137,7 +150,21 @@ def dissipative(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Ch
 
 
 def monotone(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Check:
-    """``∂F/∂v ≥ 0`` on the velocity range: no negative force–velocity slope."""
+    """``∂F/∂v ≥ 0`` on the velocity range: no negative force–velocity slope.
+
+    Parameters
+    ----------
+    damper
+        The damper law (force in N).
+    v_range
+        Velocity range ``(lo, hi)``, m/s.
+    x
+        Relative displacement at which the law is checked, m.
+
+    Returns
+    -------
+    Check
+    """
     lo, hi = _range(v_range)
     dP = damper.velocity_polynomial(x).deriv()
     crit = [float(r.real) for r in dP.deriv().roots() if abs(r.imag) < 1e-12]
@@ -151,7 +178,23 @@ def monotone(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Check
 
 
 def force_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: float = 0.0) -> Check:
-    """``|F| ≤ limit`` (N) on the velocity range."""
+    """``|F| ≤ limit`` (N) on the velocity range.
+
+    Parameters
+    ----------
+    damper
+        The damper law (force in N).
+    v_range
+        Velocity range ``(lo, hi)``, m/s.
+    limit
+        Largest allowed force magnitude, N.
+    x
+        Relative displacement at which the law is checked, m.
+
+    Returns
+    -------
+    Check
+    """
     lo, hi = _range(v_range)
     v = np.linspace(lo, hi, 2001)
     margin, worst = _worst(limit - np.abs(damper.force(v, x)), v, x)
@@ -159,7 +202,23 @@ def force_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: floa
 
 
 def power_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: float = 0.0) -> Check:
-    """``|F v| ≤ limit`` (W) on the velocity range."""
+    """``|F v| ≤ limit`` (W) on the velocity range.
+
+    Parameters
+    ----------
+    damper
+        The damper law (force in N).
+    v_range
+        Velocity range ``(lo, hi)``, m/s.
+    limit
+        Largest allowed power magnitude, W.
+    x
+        Relative displacement at which the law is checked, m.
+
+    Returns
+    -------
+    Check
+    """
     lo, hi = _range(v_range)
     v = np.linspace(lo, hi, 2001)
     margin, worst = _worst(limit - np.abs(damper.force(v, x) * v), v, x)
@@ -168,7 +227,26 @@ def power_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: floa
 
 def check_all(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0, force_max: float | None = None,
               power_max: float | None = None) -> list[Check]:
-    """Dissipativity, monotonicity and the optional limits."""
+    """Dissipativity, monotonicity and the optional limits.
+
+    Parameters
+    ----------
+    damper
+        The damper law (force in N).
+    v_range
+        Velocity range ``(lo, hi)``, m/s.
+    x
+        Relative displacement at which the law is checked, m.
+    force_max
+        Force limit, N (:func:`force_limit`); ``None`` skips it.
+    power_max
+        Power limit, W (:func:`power_limit`); ``None`` skips it.
+
+    Returns
+    -------
+    list of Check
+        In the order dissipative, monotone, force limit, power limit.
+    """
     out = [dissipative(damper, v_range, x=x), monotone(damper, v_range, x=x)]
     if force_max is not None:
         out.append(force_limit(damper, v_range, force_max, x=x))

@@ -112,6 +112,68 @@ class DesignResult:
             "history": list(self.history),
         }
 
+    def to_xarray(self) -> Any:
+        """The optimum as an :class:`xarray.Dataset`: ``x`` and ``best_sampled`` over ``param``, ``margin`` over
+        ``constraint``; amplitudes, multiplier, status and message as attributes."""
+        import xarray as xr
+
+        names = list(self.x)
+        data: dict[str, Any] = {"x": ("param", np.array([self.x[p] for p in names], dtype=float)),
+                                "best_sampled": ("param", np.array([self.best_sampled.get(p, np.nan)
+                                                                    for p in names], dtype=float))}
+        if self.margins:
+            data["margin"] = ("constraint", np.array(list(self.margins.values()), dtype=float))
+        coords: dict[str, Any] = {"param": names}
+        if self.margins:
+            coords["constraint"] = list(self.margins)
+        attrs = {k: v for k, v in self.to_dict().items()
+                 if isinstance(v, str | float | int) and not isinstance(v, bool)}
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def plot(self, *, points: int = 101, ax: Any = None) -> Any:
+        """The surrogate objective through the optimum along each design variable (unit-scaled over its bound),
+        with the optimum's harmonic-balance value marked.
+
+        Parameters
+        ----------
+        points
+            Samples per variable.
+        ax
+            Matplotlib axes (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ..report.notebook import figure_axes
+
+        if self.surrogate is None:
+            raise OfrfError("this design result carries no surrogate to plot (read back from JSON?)")
+        _, ax = figure_axes(ax)
+        dom = getattr(self.surrogate, "domain", None) or {}
+        t = np.linspace(0.0, 1.0, int(points))
+        for p, v in self.x.items():
+            lo, hi = dom.get(p, (min(0.0, 2 * v), max(0.0, 2 * v) or 1.0))
+            vals = {q: (lo + t * (hi - lo) if q == p else np.full_like(t, self.x[q])) for q in self.x}
+            for q in self.surrogate.params:
+                vals.setdefault(q, np.full_like(t, self.surrogate.defaults[q]))
+            ax.plot(t, self.surrogate.amplitude(**vals), lw=1.4, label=f"{p} ∈ [{lo:.4g}, {hi:.4g}]")
+            ax.plot([(v - lo) / (hi - lo) if hi > lo else 0.5], [self.hb_amplitude], "k*", ms=9)
+        ax.set_xlabel("design variable, scaled to its bounds")
+        ax.set_ylabel(f"{self.surrogate.output} amplitude (surrogate; ★ HB at the optimum)")
+        ax.set_title(f"{self.status.value}: {self.message}"[:110], fontsize=8)
+        ax.legend(fontsize=8)
+        return ax
+
+    def _repr_html_(self) -> str:
+        from ..report.notebook import repr_html
+
+        rows = [{**{k: float(v) for k, v in self.x.items()}, "HB": self.hb_amplitude,
+                 "time domain": self.time_amplitude, "surrogate": self.surrogate_amplitude,
+                 "max |μ|": self.max_multiplier, "status": self.status.value}]
+        return repr_html("DesignResult", rows, note=self.message)
+
+
 
 def steepest_descent(fun: Callable[[np.ndarray], float], grad: Callable[[np.ndarray], np.ndarray], x0: np.ndarray,
                      lo: np.ndarray, hi: np.ndarray, *, max_iter: int = 200, tol: float = 1e-10) -> np.ndarray:

@@ -47,6 +47,7 @@ class InputSpectrum:
 
     @property
     def size(self) -> int:
+        """Batch size ``B``."""
         return int(self.omega.shape[0])
 
     @property
@@ -55,14 +56,35 @@ class InputSpectrum:
         return self.U.shape[-1] - 1
 
     def take(self, index: np.ndarray) -> InputSpectrum:
+        """The spectrum of a subset of the batch.
+
+        Parameters
+        ----------
+        index
+            Integer indices or boolean mask into the batch axis (``B``).
+        """
         return InputSpectrum(self.omega[index], self.U[index])
 
     def scaled(self, factor: np.ndarray) -> InputSpectrum:
-        """Inputs multiplied by ``factor`` (shape ``(B,)``)."""
+        """Inputs multiplied by ``factor`` (shape ``(B,)``).
+
+        Parameters
+        ----------
+        factor
+            Scale factor per batch point, shape ``(B,)``.
+        """
         return InputSpectrum(self.omega, self.U * np.asarray(factor)[:, None, None])
 
     def derivative_coefficients(self, H: int, order: int) -> np.ndarray:
-        """Coefficients of ``d^order u/dt^order`` for k = 0…H, shape ``(B, m, H+1)``."""
+        """Coefficients of ``d^order u/dt^order`` for k = 0…H, shape ``(B, m, H+1)``.
+
+        Parameters
+        ----------
+        H
+            Highest harmonic returned (harmonics above ``K`` are zero).
+        order
+            Order of the time derivative (0: ``u``, 1: ``u̇``, 2: ``ü``).
+        """
         B, m, K1 = self.U.shape
         out = np.zeros((B, m, H + 1), dtype=complex)
         kk = min(H + 1, K1)
@@ -71,7 +93,15 @@ class InputSpectrum:
         return out
 
     def forcing_coefficients(self, numeric: NumericSystem, H: int) -> np.ndarray:
-        """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` per dof, k = 0…H, shape ``(B, n, H+1)``."""
+        """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` per dof, k = 0…H, shape ``(B, n, H+1)``.
+
+        Parameters
+        ----------
+        numeric
+            Evaluated model arrays (``forcing`` of shape ``(B, 3, n, m)``).
+        H
+            Highest harmonic returned.
+        """
         total = 0
         for order in range(3):
             coeff = self.derivative_coefficients(H, order)
@@ -79,14 +109,30 @@ class InputSpectrum:
         return np.asarray(total, dtype=complex)
 
     def forcing_samples(self, numeric: NumericSystem, theta: np.ndarray) -> np.ndarray:
-        """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` at phases ``theta``, shape ``(B, N, n)``."""
+        """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` at phases ``theta``, shape ``(B, N, n)``.
+
+        Parameters
+        ----------
+        numeric
+            Evaluated model arrays (``forcing`` of shape ``(B, 3, n, m)``).
+        theta
+            Phases ``ωt``, rad, shape ``(N,)``.
+        """
         total = 0
         for order in range(3):
             total = total + np.einsum("bnm,bsm->bsn", numeric.forcing[:, order], self.samples(theta, order))
         return np.asarray(total, dtype=float)
 
     def samples(self, theta: np.ndarray, order: int = 0) -> np.ndarray:
-        """``d^order u/dt^order`` at phases ``theta = ωt`` (rad), shape ``(B, N, m)``."""
+        """``d^order u/dt^order`` at phases ``theta = ωt`` (rad), shape ``(B, N, m)``.
+
+        Parameters
+        ----------
+        theta
+            Phases ``ωt``, rad, shape ``(N,)``.
+        order
+            Order of the time derivative (0: ``u``, 1: ``u̇``, 2: ``ü``).
+        """
         K = self.max_harmonic
         k = np.arange(K + 1)
         c = self.derivative_coefficients(K, order) * np.where(k == 0, 1.0, 2.0)  # (B, m, K+1)
@@ -104,6 +150,11 @@ class Excitation:
         """Resolve to an :class:`InputSpectrum` for the batch of ``numeric``.
 
         The batch sizes of the excitation and of ``numeric`` must be equal or 1.
+
+        Parameters
+        ----------
+        numeric
+            Evaluated model arrays for a batch of parameter points.
         """
         raise NotImplementedError
 
@@ -118,7 +169,18 @@ class Excitation:
         return ()
 
     def with_fields(self, **changes: Any) -> Excitation:
-        """A copy with some fields replaced (``amplitude=…``, ``frequency=…``)."""
+        """A copy with some fields replaced (``amplitude=…``, ``frequency=…``).
+
+        Parameters
+        ----------
+        **changes
+            Field name → new value; only the fields in :attr:`sweepable`.
+
+        Raises
+        ------
+        ExcitationError
+            For a field that is not sweepable.
+        """
         allowed = self.sweepable
         for k in changes:
             if k not in allowed:
@@ -128,7 +190,13 @@ class Excitation:
         return replace(self, **changes)
 
     def check(self, system: PolynomialSystem) -> None:
-        """Raise :class:`ExcitationError` if the excitation does not fit ``system``."""
+        """Raise :class:`ExcitationError` if the excitation does not fit ``system``.
+
+        Parameters
+        ----------
+        system
+            The model to be excited.
+        """
         self._input_index(system)
 
     def _input_index(self, system: PolynomialSystem) -> int:
@@ -198,10 +266,12 @@ class Sine(Excitation):
 
     @property
     def sweepable(self) -> tuple[str, ...]:
+        """Fields a sweep may vary: ``amplitude``, ``frequency``, ``phase``."""
         return ("amplitude", "frequency", "phase")
 
     @property
     def size(self) -> int:
+        """Batch size of ``amplitude`` and ``frequency`` broadcast together (1 for scalars)."""
         return _broadcast_sizes(
             _batch_field(self.amplitude, "amplitude").size, _batch_field(self.frequency, "frequency").size
         )
@@ -210,6 +280,13 @@ class Sine(Excitation):
         return np.ones_like(omega)
 
     def spectrum(self, numeric: NumericSystem) -> InputSpectrum:
+        """Resolve to an :class:`InputSpectrum` with the first harmonic only (``K = 1``).
+
+        Parameters
+        ----------
+        numeric
+            Evaluated model arrays; its batch size and the excitation's must be equal or 1.
+        """
         i = self._input_index(numeric.system)
         B = _broadcast_sizes(numeric.size, self.size)
         amp = _expand(_batch_field(self.amplitude, "amplitude"), B)
@@ -253,6 +330,13 @@ class BaseSine(Sine):
             raise ExcitationError(f"convention must be 'physical' or 'thesis', got {self.convention!r}")
 
     def check(self, system: PolynomialSystem) -> None:
+        """Raise :class:`ExcitationError` unless the excited input of ``system`` is a displacement input.
+
+        Parameters
+        ----------
+        system
+            The model to be excited.
+        """
         i = self._input_index(system)
         u = system.inputs[i]
         if u.kind != "displacement":
@@ -329,6 +413,13 @@ class Multitone(Excitation):
         return float(base / den), multiples
 
     def spectrum(self, numeric: NumericSystem) -> InputSpectrum:
+        """Resolve to an :class:`InputSpectrum` at the common fundamental (``K`` = largest multiple).
+
+        Parameters
+        ----------
+        numeric
+            Evaluated model arrays for a batch of ``B`` parameter points (the same tones for each).
+        """
         i = self._input_index(numeric.system)
         w, multiples = self.fundamental_and_multiples()
         B = numeric.size

@@ -481,6 +481,19 @@ def parse_expression(text: str) -> Expr:
 def as_expr(value: ExprLike) -> Expr:
     """Convert a number, an expression string or an :class:`Expr` to an :class:`Expr`.
 
+    Parameters
+    ----------
+    value
+        A number (not a boolean), an expression string (parsed with :func:`parse_expression`) or an
+        :class:`Expr` (returned as it is).
+
+    Raises
+    ------
+    ExpressionError
+        For a boolean, another type, or an invalid expression string.
+
+    Examples
+    --------
     >>> as_expr(2.5)
     Number(value=2.5)
     >>> str(as_expr("a + 1"))

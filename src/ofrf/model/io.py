@@ -167,6 +167,13 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
     """One line for the first error of a pydantic validation: ``source: key.path: what``.
 
     Unknown keys are reported before missing ones (a misspelt key causes both).
+
+    Parameters
+    ----------
+    exc
+        The pydantic validation error.
+    source
+        Name of the file or data being read, put first in the line.
     """
     errors = exc.errors()
     err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
@@ -193,6 +200,19 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
 
 def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[PolynomialSystem, Any]:
     """Build a model (and its default excitation, or ``None``) from parsed TOML data.
+
+    Parameters
+    ----------
+    data
+        The parsed model file (version-1 schema).
+    source
+        Name used in error messages (e.g. the file name).
+
+    Returns
+    -------
+    system : PolynomialSystem
+    excitation : Excitation or None
+        The ``[excitation]`` table, if any.
 
     Raises
     ------
@@ -301,6 +321,11 @@ def _excitation_from_spec(e: ExcitationSpec, source: str) -> Any:
 def load_model(path: str | Path) -> tuple[PolynomialSystem, Any]:
     """Read a model file.
 
+    Parameters
+    ----------
+    path
+        TOML model file (version-1 schema).
+
     Returns
     -------
     system : PolynomialSystem
@@ -339,7 +364,26 @@ def _map_out(pairs: Any) -> dict[str, Any]:
 
 
 def model_to_dict(system: PolynomialSystem, excitation: Any = None) -> dict[str, Any]:
-    """The model as plain data in the version-1 file schema."""
+    """The model as plain data in the version-1 file schema.
+
+    Parameters
+    ----------
+    system
+        The model.
+    excitation
+        Default excitation saved as the ``excitation`` table (scalar :class:`~ofrf.excitation.Sine`,
+        :class:`~ofrf.excitation.BaseSine` or :class:`~ofrf.excitation.Multitone`); ``None`` for none.
+
+    Returns
+    -------
+    dict
+        TOML-ready data.
+
+    Raises
+    ------
+    ModelError
+        For an excitation that cannot be saved (a batch, or another type).
+    """
     out: dict[str, Any] = {"version": SCHEMA_VERSION}
     if system.name:
         out["name"] = system.name
@@ -426,7 +470,22 @@ def _excitation_to_dict(exc: Any) -> dict[str, Any]:
 
 
 def save_model(system: PolynomialSystem, path: str | Path, *, excitation: Any = None) -> Path:
-    """Write ``system`` (and an optional default excitation) as a version-1 TOML model file."""
+    """Write ``system`` (and an optional default excitation) as a version-1 TOML model file.
+
+    Parameters
+    ----------
+    system
+        The model.
+    path
+        Output file (written through a temporary file, then replaced).
+    excitation
+        Default excitation to save with the model (see :func:`model_to_dict`); ``None`` for none.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+    """
     p = Path(path)
     text = tomli_w.dumps(model_to_dict(system, excitation))
     tmp = p.with_name(p.name + ".tmp")

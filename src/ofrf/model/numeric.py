@@ -42,6 +42,13 @@ __all__ = ["NumericSystem", "batch_values"]
 def batch_values(system: PolynomialSystem, values: Mapping[str, Any] | None) -> tuple[dict[str, np.ndarray], int]:
     """Merge batch overrides with the system's current values.
 
+    Parameters
+    ----------
+    system
+        The model; parameters not in ``values`` keep their current values.
+    values
+        Parameter name → scalar or 1-D array of shape ``(B,)``; ``None`` for none.
+
     Returns
     -------
     values : dict
@@ -98,6 +105,26 @@ class NumericSystem:
 
     @classmethod
     def build(cls, system: PolynomialSystem, values: Mapping[str, Any] | None = None) -> NumericSystem:
+        """Evaluate every expression of ``system`` for a batch of parameter points.
+
+        Parameters
+        ----------
+        system
+            The model.
+        values
+            Parameter name → scalar or 1-D array of shape ``(B,)`` (see :func:`batch_values`); parameters
+            left out keep their current values.
+
+        Returns
+        -------
+        NumericSystem
+            The arrays of the module docstring for ``B`` points.
+
+        Raises
+        ------
+        ModelError
+            For invalid parameter values or an expression that cannot be evaluated.
+        """
         vals, B = batch_values(system, values)
         n, m = system.n_dofs, len(system.inputs)
         dof_index = {d: i for i, d in enumerate(system.dofs)}
@@ -213,7 +240,13 @@ class NumericSystem:
         return degree
 
     def take(self, index: np.ndarray) -> NumericSystem:
-        """The sub-batch at ``index`` (integer array)."""
+        """The sub-batch at ``index`` (integer array).
+
+        Parameters
+        ----------
+        index
+            Integer indices into the batch axis ``B``, shape ``(B',)``.
+        """
         idx = np.asarray(index)
         kw = {}
         for f in ("M", "C", "K", "forcing", "W", "coef", "acts", "out_q", "out_dq", "out_ddq", "out_u", "out_terms"):
@@ -229,7 +262,13 @@ class NumericSystem:
         )
 
     def with_coefficients(self, coef: np.ndarray) -> NumericSystem:
-        """The same batch with other term coefficients, shape ``(B, nt)``."""
+        """The same batch with other term coefficients, shape ``(B, nt)``.
+
+        Parameters
+        ----------
+        coef
+            New term coefficients, shape ``(B, nt)`` (units of each term's force per unit monomial).
+        """
         from dataclasses import replace
 
         return replace(self, coef=np.asarray(coef, dtype=float))

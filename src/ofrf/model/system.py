@@ -564,12 +564,34 @@ class PolynomialSystem:
         return tuple(p for p in self.parameter_names if p in used)
 
     def parameter(self, name: str) -> Parameter:
-        """The parameter called ``name``."""
+        """The parameter called ``name``.
+
+        Parameters
+        ----------
+        name
+            Parameter name.
+
+        Raises
+        ------
+        ModelError
+            For an unknown name.
+        """
         self.check_parameter_names([name])
         return self.parameters[self._param_index[name]]
 
     def output(self, name: str | None = None) -> Output:
-        """The output called ``name`` (default: the first output)."""
+        """The output called ``name`` (default: the first output).
+
+        Parameters
+        ----------
+        name
+            Output name; ``None`` for the first output.
+
+        Raises
+        ------
+        ModelError
+            For an unknown name, or ``None`` when the model has no outputs.
+        """
         if name is None:
             if not self.outputs:
                 raise ModelError("the model has no outputs")
@@ -581,7 +603,18 @@ class PolynomialSystem:
         raise ModelError(f"unknown output '{name}' (outputs: {known})")
 
     def input(self, name: str | None = None) -> Input:
-        """The input called ``name`` (default: the only input)."""
+        """The input called ``name`` (default: the only input).
+
+        Parameters
+        ----------
+        name
+            Input name; ``None`` for the model's only input.
+
+        Raises
+        ------
+        ModelError
+            For an unknown name, or ``None`` when the model has more than one input.
+        """
         if name is None:
             if len(self.inputs) != 1:
                 raise ModelError(f"the model has {len(self.inputs)} inputs; name one ({', '.join(self.input_names)})")
@@ -592,7 +625,13 @@ class PolynomialSystem:
         raise ModelError(f"unknown input '{name}' (inputs: {', '.join(self.input_names)})")
 
     def check_parameter_names(self, names: Iterable[str]) -> None:
-        """Raise :class:`ModelError` if a name is not a parameter of the model."""
+        """Raise :class:`ModelError` if a name is not a parameter of the model.
+
+        Parameters
+        ----------
+        names
+            Parameter names to check.
+        """
         for name in names:
             if name not in self._param_index:
                 known = ", ".join(self.parameter_names) or "none"
@@ -600,6 +639,11 @@ class PolynomialSystem:
 
     def with_values(self, **values: float) -> PolynomialSystem:
         """A copy with new parameter values.
+
+        Parameters
+        ----------
+        **values
+            Parameter name → new value (in the parameter's unit).
 
         Raises
         ------

@@ -66,7 +66,20 @@ class Basis:
 
 
 def total_degree_basis(params: Sequence[str], degree: int) -> Basis:
-    """All monomials of total degree ≤ ``degree``."""
+    """All monomials of total degree ≤ ``degree``.
+
+    Parameters
+    ----------
+    params
+        Parameter names, ``P`` of them.
+    degree
+        Largest total degree (≥ 0).
+
+    Returns
+    -------
+    Basis
+        Monomials sorted by total degree.
+    """
     degree = as_int(degree, "degree", minimum=0)
     P = len(params)
     monos = [m for m in itertools.product(range(int(degree) + 1), repeat=P) if sum(m) <= degree]
@@ -76,7 +89,33 @@ def total_degree_basis(params: Sequence[str], degree: int) -> Basis:
 
 def characteristic_basis(system: Any, params: Sequence[str], order: int, *, output: str | None = None,
                          harmonic: int = 1, input: str | None = None) -> Basis:
-    """The parametric characteristics up to Volterra order ``order`` (the OFRF's monomial vector ψ)."""
+    """The parametric characteristics up to Volterra order ``order`` (the OFRF's monomial vector ψ).
+
+    Parameters
+    ----------
+    system
+        The model (a :class:`~ofrf.model.system.PolynomialSystem`).
+    params
+        Parameters of the monomials.
+    order
+        Highest Volterra order.
+    output
+        Output (default: the first).
+    harmonic
+        Keep only the orders that reach this harmonic of a single-tone input.
+    input
+        Input name (default: the only input).
+
+    Returns
+    -------
+    Basis
+        Monomials sorted by total degree, each with the lowest order at which it appears.
+
+    Raises
+    ------
+    OfrfError
+        When no order up to ``order`` reaches ``harmonic``.
+    """
     from ..volterra.characteristics import parametric_characteristics
 
     pc = parametric_characteristics(system, order=order, params=params, output=output, harmonic=harmonic,

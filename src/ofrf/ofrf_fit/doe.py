@@ -30,7 +30,20 @@ DESIGNS = ("sobol", "lhs", "grid", "random")
 
 
 def check_space(space: Mapping[str, tuple[float, float]], what: str = "space") -> Box:
-    """Validate ``name → (lo, hi)`` with finite ``lo < hi``; returns a plain dict of floats."""
+    """Validate ``name → (lo, hi)`` with finite ``lo < hi``; returns a plain dict of floats.
+
+    Parameters
+    ----------
+    space
+        Parameter name → ``(lo, hi)`` in the parameter's unit; at least one entry.
+    what
+        Name used in error messages (e.g. the key of a study file).
+
+    Raises
+    ------
+    OfrfError
+        For an empty or malformed space, or bounds that are not finite with ``lo < hi``.
+    """
     if not isinstance(space, Mapping) or not space:
         raise OfrfError(f"{what}: expected a table name = [lo, hi] with at least one parameter")
     out: Box = {}
@@ -46,7 +59,13 @@ def check_space(space: Mapping[str, tuple[float, float]], what: str = "space") -
 
 
 def box_text(box: Mapping[str, tuple[float, float]]) -> str:
-    """A box as text, ``"a ∈ [0, 10], b ∈ [-1, 0]"``."""
+    """A box as text, ``"a ∈ [0, 10], b ∈ [-1, 0]"``.
+
+    Parameters
+    ----------
+    box
+        Parameter name → ``(lo, hi)``.
+    """
     return ", ".join(f"{p} ∈ [{lo:g}, {hi:g}]" for p, (lo, hi) in box.items())
 
 

@@ -97,7 +97,13 @@ class FitValidation:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> FitValidation:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data
+            A mapping as written by :meth:`to_dict` (``history`` and ``excluded`` may be missing).
+        """
         d = dict(data)
         d["history"] = tuple(str(h) for h in d.get("history", ()))
         d["excluded"] = {str(k): int(v) for k, v in dict(d.get("excluded", {})).items()}
@@ -411,15 +417,45 @@ class PiecewiseOFRF:
         return self._dispatch("__call__", values)
 
     def amplitude(self, **values: Any) -> np.ndarray:
-        """Amplitude ``2|F|`` (``|F|`` for the mean)."""
+        """Amplitude ``2|F|`` (``|F|`` for the mean).
+
+        Parameters
+        ----------
+        **values
+            Parameter name → value (scalars or arrays, broadcast together); omitted parameters take
+            their ``defaults``. Every point must lie inside one piece's box.
+
+        Returns
+        -------
+        numpy.ndarray
+            Real amplitudes, in the output's unit, with the broadcast shape of ``values``.
+        """
         return np.abs(self(**values)) * (1.0 if self.harmonic == 0 else 2.0)
 
     def gradient(self, **values: Any) -> dict[str, np.ndarray]:
-        """``∂F/∂θ_i`` of the piece containing each point."""
+        """``∂F/∂θ_i`` of the piece containing each point.
+
+        Parameters
+        ----------
+        **values
+            Parameter name → value (scalars or arrays, broadcast together); omitted parameters take
+            their ``defaults``. Every point must lie inside one piece's box.
+
+        Returns
+        -------
+        dict of str to numpy.ndarray
+            Parameter name → complex derivative, with the broadcast shape of ``values``.
+        """
         return self._dispatch("gradient", values)
 
     def to_table(self, *, digits: int = 8) -> str:
-        """Markdown table of every piece's terms, with its box."""
+        """Markdown table of every piece's terms, with its box.
+
+        Parameters
+        ----------
+        digits
+            Significant digits of the coefficients.
+        """
         parts = []
         for i, o in enumerate(self.pieces):
             parts.append(f"piece {i}: {box_text(o.domain)} — held-out max error {o.validation.max_rel_error:.3g}")
@@ -427,7 +463,13 @@ class PiecewiseOFRF:
         return "\n\n".join(parts)
 
     def to_latex(self, *, digits: int = 6) -> str:
-        """One LaTeX line per piece, with its box."""
+        """One LaTeX line per piece, with its box.
+
+        Parameters
+        ----------
+        digits
+            Significant digits of the coefficients.
+        """
         return "\n".join(f"{o.to_latex(digits=digits)} \\quad ({box_text(o.domain)})" for o in self.pieces)
 
     def to_dict(self) -> dict[str, Any]:
@@ -442,11 +484,48 @@ class PiecewiseOFRF:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> PiecewiseOFRF:
-        """Inverse of :meth:`to_dict`."""
+        """Inverse of :meth:`to_dict`.
+
+        Parameters
+        ----------
+        data
+            A mapping as written by :meth:`to_dict`: ``"pieces"``, a list of
+            :meth:`OFRF.to_dict <ofrf.volterra.ofrf.OFRF.to_dict>` descriptions.
+        """
         try:
             return cls([OFRF.from_dict(p) for p in data["pieces"]])
         except (KeyError, TypeError) as exc:
             raise OfrfError(f"not a piecewise OFRF description: {exc}") from None
+
+    def plot(self, param: str | None = None, *, span: tuple[float, float] | None = None, points: int = 201,
+             ax: Any = None) -> Any:
+        """Amplitude along one parameter, the others at their defaults (:func:`~ofrf.volterra.ofrf.plot_ofrf`).
+
+        Parameters
+        ----------
+        param
+            Parameter to vary (default: the first).
+        span
+            Its range (default: the domain).
+        points
+            Samples.
+        ax
+            Matplotlib axes (default: a new figure).
+        """
+        from ..volterra.ofrf import plot_ofrf
+
+        return plot_ofrf(self, param, span=span, points=points, ax=ax)
+
+    def to_xarray(self) -> Any:
+        """Every piece's terms as one :class:`xarray.Dataset` (:func:`~ofrf.volterra.ofrf.ofrf_to_xarray`)."""
+        from ..volterra.ofrf import ofrf_to_xarray
+
+        return ofrf_to_xarray(self)
+
+    def _repr_html_(self) -> str:
+        from ..volterra.ofrf import ofrf_repr_html
+
+        return ofrf_repr_html(self)
 
     def __repr__(self) -> str:
         return (f"PiecewiseOFRF(output={self.output!r}, harmonic={self.harmonic}, params={list(self.params)}, "

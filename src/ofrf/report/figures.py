@@ -55,21 +55,7 @@ def plot_transmissibility(curves: Mapping[str, Any], path: str | Path, *, xlabel
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for label, c in curves.items():
-        solved = np.array([s.value in ("converged", "unstable") for s in c.status])
-        line, = ax.loglog(np.where(solved, c.frequency, np.nan), np.where(solved, c.ratio, np.nan), label=label,
-                          lw=1.4)
-        if c.unstable.any():
-            ax.loglog(c.frequency[c.unstable], c.ratio[c.unstable], "x", color=line.get_color(), ms=4)
-        if c.multiple.any() or not solved.all():
-            down = np.array([s.value in ("converged", "unstable") for s in c.status_down])
-            ax.loglog(np.where(down, c.frequency, np.nan), np.where(down, c.ratio_down, np.nan), ":",
-                      color=line.get_color(), lw=1.0)
-        if not solved.all():
-            ax.plot(c.frequency[~solved], np.full((~solved).sum(), ax.get_ylim()[0]), "|", color=line.get_color(),
-                    ms=8, clip_on=False)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    ax.legend(fontsize=8)
+        c.plot(ax=ax, label=label, xlabel=xlabel, ylabel=ylabel)
     ax.set_title("× unstable orbit; dotted: downward sweep; | on the axis: no periodic solution found (upward)",
                  fontsize=8)
     return _save(fig, Path(path), svg)
@@ -86,6 +72,10 @@ def plot_surfaces(surfaces: Mapping[str, Mapping[str, np.ndarray]], path: str | 
         Label → ``{"v": (nv,), "x": (nx,), "damping": (nx, nv), "spring": (nx, nv)}``.
     path
         Output file.
+    velocity_label, displacement_label, force_label
+        Labels (with units) of the velocity and displacement axes and of the force colour bar.
+    svg
+        Also write SVG.
     """
     plt = _plt()
     n = len(surfaces)
@@ -104,7 +94,28 @@ def plot_surfaces(surfaces: Mapping[str, Mapping[str, np.ndarray]], path: str | 
 
 def plot_lines(lines: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | Path, *, xlabel: str, ylabel: str,
                title: str = "", logx: bool = False, svg: bool = False) -> list[Path]:
-    """Several curves ``label → (x, y)`` on one axes (NaN gaps where a point has no solution)."""
+    """Several curves ``label → (x, y)`` on one axes (NaN gaps where a point has no solution).
+
+    Parameters
+    ----------
+    lines
+        Label → ``(x, y)``, two arrays of the same shape ``(M,)``.
+    path
+        Output file (the suffix is replaced by ``.png`` / ``.svg``).
+    xlabel, ylabel
+        Axis labels (with units).
+    title
+        Axes title (none when empty).
+    logx
+        Logarithmic ``x`` axis.
+    svg
+        Also write SVG.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG file, then the SVG file when asked.
+    """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for label, (x, y) in lines.items():
@@ -127,8 +138,21 @@ def plot_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, path: str | Path, *, x
         Axis values, ``(nx,)`` and ``(ny,)``.
     z
         Values, ``(nx, ny)`` (first index along ``x``); NaN where undefined.
+    path
+        Output file (the suffix is replaced by ``.png`` / ``.svg``).
+    xlabel, ylabel, zlabel
+        Labels (with units) of the axes and of the colour bar.
     marks
         Boolean ``(nx, ny)``: points drawn as small crosses (e.g. not converged).
+    title
+        Axes title (none when empty).
+    svg
+        Also write SVG.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG file, then the SVG file when asked.
     """
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))

@@ -84,7 +84,22 @@ def _figure(path: Path) -> str:
 
 
 def render_report(title: str, sections: Sequence[Section], *, subtitle: str = "") -> str:
-    """The report as one HTML string (figures inlined as base64 PNG)."""
+    """The report as one HTML string (figures inlined as base64 PNG).
+
+    Parameters
+    ----------
+    title
+        Page title and top heading.
+    sections
+        The report's parts, in order (figures whose file is missing are skipped).
+    subtitle
+        A paragraph under the heading (none when empty).
+
+    Returns
+    -------
+    str
+        A complete HTML document.
+    """
     parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{_html.escape(title)}</title>"
              f"<style>{_STYLE}</style></head><body><h1 id=\"title\">{_html.escape(title)}</h1>"]
     if subtitle:
@@ -104,7 +119,24 @@ def render_report(title: str, sections: Sequence[Section], *, subtitle: str = ""
 
 
 def write_report(path: str | Path, title: str, sections: Sequence[Section], *, subtitle: str = "") -> Path:
-    """Write :func:`render_report` to ``path`` atomically (a temporary file renamed into place)."""
+    """Write :func:`render_report` to ``path`` atomically (a temporary file renamed into place).
+
+    Parameters
+    ----------
+    path
+        The HTML file to write (its folder must exist).
+    title
+        Page title and top heading.
+    sections
+        The report's parts, in order.
+    subtitle
+        A paragraph under the heading (none when empty).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     p = Path(path)
     tmp = p.with_suffix(p.suffix + ".part")
     tmp.write_text(render_report(title, sections, subtitle=subtitle), encoding="utf-8")

@@ -12,7 +12,16 @@ __all__ = ["output_samples", "nonlinear_forces"]
 
 
 def nonlinear_forces(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """Generalised nonlinear forces at samples; ``q, dq`` and the result have shape ``(B, N, n)``."""
+    """Generalised nonlinear forces at samples; ``q, dq`` and the result have shape ``(B, N, n)``.
+
+    Parameters
+    ----------
+    numeric
+        Evaluated model arrays for a batch of ``B`` points.
+    q, dq
+        Displacements and velocities of the dofs at ``N`` samples (m, m/s for translational dofs),
+        shape ``(B, N, n)``.
+    """
     return nonlinear_forces_batch(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef,
                                   numeric.acts, numeric.pd, numeric.pv, numeric.win)
 
@@ -23,6 +32,12 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
 
     Parameters
     ----------
+    numeric
+        Evaluated model arrays for a batch of ``B`` points.
+    spectrum
+        The inputs' harmonic content for the same batch.
+    theta
+        Phases ``ωt`` of the samples, rad, shape ``(N,)``.
     q, dq
         States at the samples, shape ``(B, N, n)``.
     ddq

@@ -32,6 +32,18 @@ _METHODS: dict[str, type] = {
 def make_method(method: Method, options: Mapping[str, Any] | None = None) -> HarmonicBalance | TimeDomain:
     """Build the strategy object from a method name and options.
 
+    Parameters
+    ----------
+    method
+        ``"hb"``/``"harmonic_balance"``, ``"time"``/``"time_domain"``, or a ready
+        :class:`HarmonicBalance`/:class:`TimeDomain` object (returned as it is).
+    options
+        Fields of the method's dataclass (e.g. ``harmonics``); must be empty for a ready object.
+
+    Returns
+    -------
+    HarmonicBalance or TimeDomain
+
     Raises
     ------
     SolverOptionError

@@ -40,13 +40,31 @@ __all__ = ["HarmonicBalance", "dynamic_stiffness", "linear_response"]
 
 
 def dynamic_stiffness(numeric: NumericSystem, w: np.ndarray) -> np.ndarray:
-    """``K - w² M + j w C`` per batch point at angular frequencies ``w (B,)``, shape ``(B, n, n)``."""
+    """``K - w² M + j w C`` per batch point at angular frequencies ``w (B,)``, shape ``(B, n, n)``.
+
+    Parameters
+    ----------
+    numeric
+        Evaluated model arrays (``M``, ``C``, ``K`` of shape ``(B, n, n)``).
+    w
+        Angular frequency per batch point, rad/s, shape ``(B,)``.
+    """
     w = np.asarray(w, dtype=float)[:, None, None]
     return numeric.K - w**2 * numeric.M + 1j * w * numeric.C
 
 
 def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> np.ndarray:
-    """Steady state of the linear part, complex dof harmonics of shape ``(B, n, H+1)``."""
+    """Steady state of the linear part, complex dof harmonics of shape ``(B, n, H+1)``.
+
+    Parameters
+    ----------
+    numeric
+        Evaluated model arrays for a batch of ``B`` points.
+    spectrum
+        The inputs' harmonic content for the same batch.
+    H
+        Highest harmonic returned.
+    """
     F = spectrum.forcing_coefficients(numeric, H)
     B, n = numeric.size, numeric.n
     Q = np.zeros((B, n, H + 1), dtype=complex)
@@ -280,6 +298,29 @@ class HarmonicBalance:
 
         ``chain[b] = True`` lets point ``b`` start from the solution of point
         ``b-1`` (natural continuation along a sweep axis).
+
+        Parameters
+        ----------
+        numeric
+            Evaluated model arrays for a batch of ``B`` points.
+        spectrum
+            The inputs' harmonic content for the same batch.
+        initial
+            Starting complex dof harmonics, shape ``(B, n, H'+1)`` (padded or cut to ``H``); ``None`` starts
+            from the linear response.
+        chain
+            Boolean per point, shape ``(B,)``; ``None`` for no chaining.
+
+        Returns
+        -------
+        dict
+            ``Q`` (complex dof harmonics, shape ``(B, n, H+1)``), ``status``, ``message``, ``harmonics_used``,
+            ``residual``, ``iterations``, ``floquet_multipliers`` and ``details``.
+
+        Raises
+        ------
+        SolverOptionError
+            For fixed ``harmonics`` below the input's highest harmonic, or ``initial`` of the wrong shape.
         """
         t0 = time.perf_counter()
         B, n = numeric.size, numeric.n

@@ -43,18 +43,40 @@ def fourier_tables(max_harmonic: int, samples: int) -> tuple[np.ndarray, np.ndar
 
 
 def sample_phases(samples: int) -> np.ndarray:
-    """Uniform phases ``θ_i = 2πi/N`` over one period, shape ``(N,)``."""
+    """Uniform phases ``θ_i = 2πi/N`` over one period, shape ``(N,)``.
+
+    Parameters
+    ----------
+    samples
+        Number of samples ``N`` per period.
+    """
     return 2.0 * np.pi * np.arange(samples) / samples
 
 
 def aliasing_free_samples(harmonics: int, degree: int) -> int:
     """Smallest sample count for which the AFT projection of a degree-``degree``
-    polynomial of signals with ``harmonics`` harmonics is exact: ``(d+1)H + 1``."""
+    polynomial of signals with ``harmonics`` harmonics is exact: ``(d+1)H + 1``.
+
+    (At least ``2H + 2`` and 8.)
+
+    Parameters
+    ----------
+    harmonics
+        Highest harmonic ``H`` of the signals.
+    degree
+        Largest total degree ``d`` of the polynomial nonlinearity (1 for a linear system).
+    """
     return max((max(degree, 1) + 1) * harmonics + 1, 2 * harmonics + 2, 8)
 
 
 def complex_to_real(Q: np.ndarray) -> np.ndarray:
-    """``(..., H+1)`` complex → ``(..., 2H+1)`` real ``[a0, a1, b1, …]``."""
+    """``(..., H+1)`` complex → ``(..., 2H+1)`` real ``[a0, a1, b1, …]``.
+
+    Parameters
+    ----------
+    Q
+        Two-sided complex coefficients for k = 0…H, shape ``(..., H+1)``.
+    """
     H = Q.shape[-1] - 1
     x = np.empty(Q.shape[:-1] + (2 * H + 1,))
     x[..., 0] = Q[..., 0].real
@@ -64,7 +86,13 @@ def complex_to_real(Q: np.ndarray) -> np.ndarray:
 
 
 def real_to_complex(x: np.ndarray) -> np.ndarray:
-    """``(..., 2H+1)`` real → ``(..., H+1)`` complex."""
+    """``(..., 2H+1)`` real → ``(..., H+1)`` complex.
+
+    Parameters
+    ----------
+    x
+        Real coefficients ``[a0, a1, b1, …, aH, bH]``, shape ``(..., 2H+1)``.
+    """
     H = (x.shape[-1] - 1) // 2
     Q = np.empty(x.shape[:-1] + (H + 1,), dtype=complex)
     Q[..., 0] = x[..., 0]
@@ -83,6 +111,8 @@ def synthesize(Q: np.ndarray, theta: np.ndarray, omega: np.ndarray, order: int =
         Phases ``ωt`` (rad), shape ``(N,)``.
     omega
         Fundamental, rad/s, shape ``(B,)``.
+    order
+        Order of the time derivative (0: ``q``, 1: ``q̇``, 2: ``q̈``).
 
     Returns
     -------
@@ -113,6 +143,8 @@ def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
         Samples, the period along ``axis``.
     harmonics
         Highest harmonic ``H`` returned (``H < N/2``).
+    axis
+        Axis of ``y`` that holds the ``N`` samples of the period.
 
     Returns
     -------

@@ -96,6 +96,7 @@ class SteadyState:
 
     @property
     def output_names(self) -> tuple[str, ...]:
+        """Names of the outputs whose harmonics were computed."""
         return tuple(self.output_harmonics)
 
     @property
@@ -125,20 +126,48 @@ class SteadyState:
         return output
 
     def harmonics(self, output: str | None = None) -> np.ndarray:
-        """Complex harmonics k = 0…H of ``output`` (default: the first output), shape ``(B, H+1)``."""
+        """Complex harmonics k = 0…H of ``output`` (default: the first output), shape ``(B, H+1)``.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        """
         return self.output_harmonics[self._resolve_output(output)]
 
     def amplitude(self, output: str | None = None, harmonic: int = 1) -> np.ndarray:
-        """Amplitude of harmonic ``k`` (``2|Y_k|``; ``|Y_0|`` for k = 0), shape ``(B,)``."""
+        """Amplitude of harmonic ``k`` (``2|Y_k|``; ``|Y_0|`` for k = 0), shape ``(B,)``.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        harmonic
+            Harmonic order ``k`` (0 … H; 1 is the fundamental).
+        """
         Y = self._harmonic(output, harmonic)
         return np.abs(Y) * (1.0 if harmonic == 0 else 2.0)
 
     def phase(self, output: str | None = None, harmonic: int = 1) -> np.ndarray:
-        """Phase φ of harmonic ``k`` in ``A cos(kωt + φ)``, rad, shape ``(B,)``."""
+        """Phase φ of harmonic ``k`` in ``A cos(kωt + φ)``, rad, shape ``(B,)``.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        harmonic
+            Harmonic order ``k`` (0 … H; 1 is the fundamental).
+        """
         return np.angle(self._harmonic(output, harmonic))
 
     def mean(self, output: str | None = None) -> np.ndarray:
-        """Mean value (0-th harmonic), shape ``(B,)``."""
+        """Mean value (0-th harmonic), shape ``(B,)``.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        """
         return self.harmonics(output)[:, 0].real
 
     def _harmonic(self, output: str | None, harmonic: int) -> np.ndarray:
@@ -150,11 +179,25 @@ class SteadyState:
         return Y[:, harmonic]
 
     def rms(self, output: str | None = None) -> np.ndarray:
-        """Root mean square over one period (Parseval on the harmonics), shape ``(B,)``."""
+        """Root mean square over one period (Parseval on the harmonics), shape ``(B,)``.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        """
         return _parseval_rms(self.harmonics(output))
 
     def peak(self, output: str | None = None, *, points: int = 1024) -> np.ndarray:
-        """Largest absolute value over one period, shape ``(B,)``."""
+        """Largest absolute value over one period, shape ``(B,)``.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        points
+            Samples of the period rebuilt from the harmonics.
+        """
         _, y = self.time_history(output, points=points)
         return np.max(np.abs(y), axis=1)
 
@@ -217,7 +260,23 @@ class SteadyState:
         return xr.Dataset(data, coords=coords, attrs={"method": self.method, "model": self.system.name})
 
     def summary(self, index: int = 0, *, output: str | None = None, harmonics: int = 5) -> dict[str, Any]:
-        """Plain-data summary of one point (used by the CLI's ``--json``)."""
+        """Plain-data summary of one point (used by the CLI's ``--json``).
+
+        Parameters
+        ----------
+        index
+            The batch point, 0 … B-1.
+        output
+            Output name (default: the first).
+        harmonics
+            Most harmonics listed (k = 1 … ``harmonics``, fewer when the solution has fewer).
+
+        Returns
+        -------
+        dict
+            JSON-ready values: status, frequency (rad/s), mean, harmonics (amplitude, phase in rad),
+            rms, peak, parameter values and solver diagnostics.
+        """
         name = self._resolve_output(output)
         Y = self.output_harmonics[name][index]
         H = min(harmonics, Y.shape[0] - 1)
@@ -248,6 +307,52 @@ class SteadyState:
         if self.floquet_multipliers is not None:
             out["max_floquet_multiplier"] = float(np.max(np.abs(self.floquet_multipliers[index])))
         return out
+
+    def plot(self, output: str | None = None, *, index: int | None = None, periods: float = 2.0,
+             ax: Any = None) -> Any:
+        """Time histories of one output over ``periods`` periods (up to 8 points of the batch).
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        index
+            The batch point to draw (default: the first 8).
+        periods
+            Length drawn, periods of the fundamental.
+        ax
+            Matplotlib axes to draw into (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ..report.notebook import figure_axes
+
+        name = self._resolve_output(output)
+        _, ax = figure_axes(ax)
+        t, y = self.time_history(name, periods=periods)
+        idx = range(min(len(self), 8)) if index is None else [int(index)]
+        for i in idx:
+            label = ", ".join(f"{k} = {v[i]:.4g}" for k, v in self.values.items()) or f"point {i}"
+            ax.plot(t[i], y[i], lw=1.3, label=f"{label} ({self.status[i].value})")
+        unit = self.system.output(name).unit
+        ax.set_xlabel("time (s; τ for non-dimensional models)")
+        ax.set_ylabel(f"{name} ({unit})" if unit else name)
+        ax.set_title(f"steady state ({self.method})", fontsize=9)
+        ax.legend(fontsize=8)
+        return ax
+
+    def _repr_html_(self) -> str:
+        from ..report.notebook import repr_html
+
+        name = self.output_names[0]
+        rows = [{**{k: float(v[i]) for k, v in self.values.items()}, "ω (rad/s)": float(self.frequency[i]),
+                 f"{name} amplitude": float(2 * abs(self.output_harmonics[name][i, 1]))
+                 if self.output_harmonics[name].shape[1] > 1 else None,
+                 "status": self.status[i].value} for i in range(len(self))]
+        counts = ", ".join(f"{v} {k}" for k, v in self.status_counts().items())
+        return repr_html(f"SteadyState ({self.method})", rows, note=f"{len(self)} points: {counts}")
 
     def __repr__(self) -> str:
         counts = ", ".join(f"{k}: {v}" for k, v in self.status_counts().items())

@@ -20,6 +20,23 @@ __all__ = ["sweep", "grid_axis", "write_netcdf", "read_netcdf"]
 def grid_axis(spec: str) -> tuple[str, np.ndarray]:
     """Parse a grid axis ``name=start:stop:count`` (inclusive linspace) or ``name=v1,v2,…``.
 
+    Parameters
+    ----------
+    spec
+        The axis text; values in the unit of the named parameter or excitation field.
+
+    Returns
+    -------
+    name : str
+        Axis name.
+    values : numpy.ndarray
+        Axis values, shape ``(count,)``.
+
+    Raises
+    ------
+    OfrfError
+        For malformed text, a count below 1 or non-finite values.
+
     Examples
     --------
     >>> name, values = grid_axis("a=0:4000:5")
@@ -192,6 +209,18 @@ def write_netcdf(ds: Any, path: str | Path) -> Path:
 
     The file is written to a temporary name and renamed, so an interrupted
     write never leaves a truncated file under ``path``.
+
+    Parameters
+    ----------
+    ds
+        Dataset returned by :func:`sweep` (an :class:`xarray.Dataset`).
+    path
+        Output NetCDF file.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
     """
     p = Path(path)
     out = ds.copy()
@@ -208,7 +237,18 @@ def write_netcdf(ds: Any, path: str | Path) -> Path:
 
 
 def read_netcdf(path: str | Path) -> Any:
-    """Read a file written by :func:`write_netcdf`, restoring complex variables."""
+    """Read a file written by :func:`write_netcdf`, restoring complex variables.
+
+    Parameters
+    ----------
+    path
+        NetCDF file written by :func:`write_netcdf`.
+
+    Returns
+    -------
+    xarray.Dataset
+        The sweep dataset, loaded into memory.
+    """
     import xarray as xr
 
     ds = xr.open_dataset(path, engine="scipy").load()

@@ -128,7 +128,27 @@ class TimeDomain:
     def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
               initial: np.ndarray | None = None, chain: np.ndarray | None = None) -> dict[str, Any]:
         """Integrate every point; ``chain`` is accepted for interface compatibility and ignored
-        (each point integrates from its own start, so that the check stays independent)."""
+        (each point integrates from its own start, so that the check stays independent).
+
+        Parameters
+        ----------
+        numeric
+            Evaluated model arrays for a batch of ``B`` points.
+        spectrum
+            The inputs' harmonic content for the same batch.
+        initial
+            Complex dof harmonics, shape ``(B, n, H'+1)``, whose value at ``t = 0`` is the initial state;
+            ``None`` starts as set by ``start`` (rest or the linear response).
+        chain
+            Ignored.
+
+        Returns
+        -------
+        dict
+            ``Q`` (complex dof harmonics, shape ``(B, n, H+1)``), ``samples`` (``theta``, ``q``, ``dq`` over the
+            last period), ``status``, ``message``, ``harmonics_used``, ``residual``, ``iterations``,
+            ``floquet_multipliers`` (``None``) and ``details``.
+        """
         t0 = time.perf_counter()
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)

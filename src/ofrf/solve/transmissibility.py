@@ -83,6 +83,12 @@ class TransmissibilityCurve:
     def area(self, *, axis: Literal["linear", "log"] = "linear") -> float:
         """Area under :meth:`solved` by the trapezoidal rule over frequency (``"log"``: over log10 frequency).
 
+        Parameters
+        ----------
+        axis
+            ``"linear"``: integrate over frequency (the area is in rad/s × ratio);
+            ``"log"``: over ``log10`` of the frequency (decades × ratio).
+
         Raises
         ------
         OfrfError
@@ -117,6 +123,71 @@ class TransmissibilityCurve:
                 "multiple": self.multiple.tolist(),
                 "area_linear": self.area() if ok.all() else None,
                 "area_log": self.area(axis="log") if ok.all() else None}
+
+    def to_xarray(self) -> Any:
+        """The curve as an :class:`xarray.Dataset` over ``frequency``.
+
+        Variables ``ratio``, ``ratio_down`` (float), ``status``, ``status_down`` (strings) and
+        ``multiple`` (bool); attributes ``output`` and ``harmonic``.
+        """
+        import xarray as xr
+
+        return xr.Dataset(
+            {"ratio": ("frequency", self.ratio), "ratio_down": ("frequency", self.ratio_down),
+             "status": ("frequency", np.array([s.value for s in self.status])),
+             "status_down": ("frequency", np.array([s.value for s in self.status_down])),
+             "multiple": ("frequency", np.asarray(self.multiple, dtype=bool))},
+            coords={"frequency": self.frequency}, attrs={"output": self.output, "harmonic": self.harmonic})
+
+    def plot(self, *, ax: Any = None, label: str | None = None, xlabel: str = "frequency (rad/s or Ω)",
+             ylabel: str | None = None) -> Any:
+        """Draw the curve on log–log axes: unstable orbits as crosses, the downward sweep dotted where it
+        differs, ticks on the axis where no periodic solution was found.
+
+        Parameters
+        ----------
+        ax
+            Matplotlib axes to draw into (default: a new figure).
+        label
+            Legend label (default: the output name).
+        xlabel, ylabel
+            Axis labels (with units).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ..report.notebook import figure_axes
+
+        _, ax = figure_axes(ax)
+        good = {Status.CONVERGED, Status.UNSTABLE}
+        solved = np.array([s in good for s in self.status])
+        line, = ax.loglog(np.where(solved, self.frequency, np.nan), np.where(solved, self.ratio, np.nan),
+                          label=label or self.output, lw=1.4)
+        colour = line.get_color()
+        if self.unstable.any():
+            ax.loglog(self.frequency[self.unstable], self.ratio[self.unstable], "x", color=colour, ms=4)
+        if self.multiple.any() or not solved.all():
+            down = np.array([s in good for s in self.status_down])
+            ax.loglog(np.where(down, self.frequency, np.nan), np.where(down, self.ratio_down, np.nan), ":",
+                      color=colour, lw=1.0)
+        if not solved.all():
+            ax.plot(self.frequency[~solved], np.full((~solved).sum(), ax.get_ylim()[0]), "|", color=colour, ms=8,
+                    clip_on=False)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel(ylabel or f"{self.output} amplitude / input amplitude")
+        ax.legend(fontsize=8)
+        return ax
+
+    def _repr_html_(self) -> str:
+        from ..report.notebook import repr_html
+
+        _, ok = self.solved()
+        rows = [{"peak frequency": f, "peak ratio": r} for f, r in self.peaks()]
+        note = (f"{self.output}, {self.frequency.size} frequencies [{self.frequency[0]:.4g}, "
+                f"{self.frequency[-1]:.4g}]; unstable {int(self.unstable.sum())}, coexisting solutions "
+                f"{int(self.multiple.sum())}, unsolved {int((~ok).sum())}")
+        return repr_html("TransmissibilityCurve", rows, note=note)
 
     def __repr__(self) -> str:
         return (f"TransmissibilityCurve({self.output}, {self.frequency.size} points, "

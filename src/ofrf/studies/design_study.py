@@ -181,6 +181,11 @@ def _build_model(spec: str | dict[str, Any], base: Path, source: str, where: str
 def load_design_study(path: str | Path) -> tuple[DesignStudy, Any, Any]:
     """Read and validate a design study file.
 
+    Parameters
+    ----------
+    path
+        Design study TOML file; relative paths inside it are resolved against its folder.
+
     Returns
     -------
     study : DesignStudy
@@ -291,6 +296,13 @@ def _surface(system: Any, values: dict[str, float], spec: SurfacesSpec) -> dict[
 
 def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
     """Run a design study file and write its results to ``out`` (created if needed).
+
+    Parameters
+    ----------
+    path
+        Design study TOML file (see :func:`load_design_study`).
+    out
+        Output folder for ``design.json``, tables and figures.
 
     Returns
     -------

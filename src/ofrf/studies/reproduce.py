@@ -90,6 +90,11 @@ def _rows_ch3(s: dict[str, Any]) -> list[dict[str, Any]]:
 def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     """Run the chapter-2 and chapter-3 studies into ``out`` and write ``out/report.html``.
 
+    Parameters
+    ----------
+    out
+        Output folder (created if missing); the studies write into ``chapter2/`` and ``chapter3/`` below it.
+
     Returns
     -------
     dict

@@ -123,6 +123,13 @@ class RunResult:
 
         return worst_status(s.status for s in self.steps)
 
+    def _repr_html_(self) -> str:
+        from ..report.notebook import repr_html
+
+        rows = [{"step": s.name, "kind": s.kind, "status": s.status.value, "cached": "yes" if s.cached else "no",
+                 "result": s.message} for s in self.steps]
+        return repr_html("RunResult", rows, note=f"{self.out} — report: {self.report}")
+
     @property
     def computed(self) -> list[str]:
         """Names of the steps computed in this run (not taken from the cache)."""

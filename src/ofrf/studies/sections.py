@@ -138,7 +138,22 @@ class HistorySpec(_Strict):
 
 
 def damper_law(law: str, values: Mapping[str, float], where: str) -> PolynomialDamper:
-    """The law ``law`` (in v, x and parameters) at parameter ``values``."""
+    """The law ``law`` (in v, x and parameters) at parameter ``values``.
+
+    Parameters
+    ----------
+    law
+        Expression of ``v`` (m/s), ``x`` (m) and model parameters; the force in N.
+    values
+        Parameter name → value substituted into the law.
+    where
+        Prefix of error messages (e.g. ``"study.toml: design"``).
+
+    Raises
+    ------
+    ModelError
+        For an invalid expression, an unknown symbol or a law that is not polynomial in ``v`` and ``x``.
+    """
     try:
         expr = parse_expression(law)
         unknown = expr.symbols() - {"v", "x"} - set(values)
@@ -164,6 +179,25 @@ def constraint_functions(specs: list[ConstraintSpec], system: Any, where: str) -
     """Design-layer constraints ``g(**params) ≥ 0`` from constraint tables.
 
     ``where`` prefixes error messages (e.g. ``"study.toml: design"``).
+
+    Parameters
+    ----------
+    specs
+        The ``constraint`` tables.
+    system
+        The model (:class:`~ofrf.model.system.PolynomialSystem`); its current values fill unset parameters.
+    where
+        Prefix of error messages.
+
+    Returns
+    -------
+    dict
+        Constraint label → ``g(**params)``, the check's margin (N·s/m, N or W; ≥ 0 when satisfied).
+
+    Raises
+    ------
+    ModelError
+        For an invalid range or law, or a force/power limit without ``limit``.
     """
     base = system.parameter_values
     out = {}
@@ -184,7 +218,22 @@ def constraint_functions(specs: list[ConstraintSpec], system: Any, where: str) -
 
 def run_realisability(spec: RealisabilitySpec, system: Any, designs: Mapping[str, Mapping[str, float]]
                       ) -> list[dict[str, Any]]:
-    """Dissipativity and monotonicity verdicts of each design's damper law, with worst points."""
+    """Dissipativity and monotonicity verdicts of each design's damper law, with worst points.
+
+    Parameters
+    ----------
+    spec
+        The ``realisability`` table (law, velocity range in m/s, designs).
+    system
+        The model (:class:`~ofrf.model.system.PolynomialSystem`); its current values fill unset parameters.
+    designs
+        Design name → parameter values.
+
+    Returns
+    -------
+    list of dict
+        One row per design.
+    """
     rows = []
     rng = (float(spec.range[0]), float(spec.range[1]))
     for name in spec.designs:
@@ -197,7 +246,20 @@ def run_realisability(spec: RealisabilitySpec, system: Any, designs: Mapping[str
 
 
 def run_damper_fit(spec: DamperFitSpec, base: Path) -> list[dict[str, Any]]:
-    """Fits of the curve for several orders: coefficients, residual, inflections, shape verdict, sensitivity."""
+    """Fits of the curve for several orders: coefficients, residual, inflections, shape verdict, sensitivity.
+
+    Parameters
+    ----------
+    spec
+        The ``damper_fit`` table (data file, pixel calibration, window in m/s, orders).
+    base
+        Folder that a relative ``spec.data`` path is resolved against (the study file's folder).
+
+    Returns
+    -------
+    list of dict
+        One row per order.
+    """
     from ..components.fitting import EBERHARD_CURVE, THESIS_CALIBRATION, compare_orders, read_curve
 
     path = EBERHARD_CURVE if spec.data == "eberhard1999" else (base / spec.data).resolve()
@@ -231,7 +293,32 @@ def _amplitudes(system: Any, exc: Any, designs: Mapping[str, Mapping[str, float]
 
 def run_published(specs: list[PublishedSpec], system: Any, exc: Any, designs: Mapping[str, Mapping[str, float]],
                   output: str) -> list[dict[str, Any]]:
-    """Published table values next to ours (HB), the difference and a verdict."""
+    """Published table values next to ours (HB), the difference and a verdict.
+
+    Parameters
+    ----------
+    specs
+        The ``published`` tables (amplitude, frequency in rad/s, value per design, tolerance).
+    system
+        The model (:class:`~ofrf.model.system.PolynomialSystem`); its current values fill unset parameters.
+    exc
+        The excitation (:class:`~ofrf.excitation.Sine` or :class:`~ofrf.excitation.BaseSine`); its
+        amplitude and frequency are replaced per point.
+    designs
+        Design name → parameter values.
+    output
+        Name of the output whose first-harmonic amplitude is compared.
+
+    Returns
+    -------
+    list of dict
+        One row per table and design.
+
+    Raises
+    ------
+    ModelError
+        For a design not in ``designs``.
+    """
     import dataclasses
 
     rows = []
@@ -253,7 +340,27 @@ def run_published(specs: list[PublishedSpec], system: Any, exc: Any, designs: Ma
 
 def run_grid(spec: GridSpec, system: Any, exc: Any, designs: Mapping[str, Mapping[str, float]], output: str
              ) -> list[dict[str, Any]]:
-    """Each design over an amplitude × frequency grid; the winner (smallest stable amplitude) per point."""
+    """Each design over an amplitude × frequency grid; the winner (smallest stable amplitude) per point.
+
+    Parameters
+    ----------
+    spec
+        The ``grid`` table (amplitudes, frequencies in rad/s, designs, further outputs).
+    system
+        The model (:class:`~ofrf.model.system.PolynomialSystem`); its current values fill unset parameters.
+    exc
+        The excitation (:class:`~ofrf.excitation.Sine` or :class:`~ofrf.excitation.BaseSine`); its
+        amplitude and frequency are replaced per point.
+    designs
+        Design name → parameter values.
+    output
+        Name of the output whose first-harmonic amplitude is compared.
+
+    Returns
+    -------
+    list of dict
+        One row per (amplitude, frequency) point.
+    """
     amps, freqs = np.array(spec.amplitudes), np.array(spec.frequencies)
     r = _amplitudes(system, exc, designs, spec.designs, amps, freqs, output, spec.outputs)
     rows = []
@@ -280,7 +387,29 @@ def run_grid(spec: GridSpec, system: Any, exc: Any, designs: Mapping[str, Mappin
 
 def run_amplitude_sweep(spec: SweepSpec, system: Any, exc: Any, designs: Mapping[str, Mapping[str, float]],
                         output: str) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """Output amplitude over input amplitudes at one frequency, per design."""
+    """Output amplitude over input amplitudes at one frequency, per design.
+
+    Parameters
+    ----------
+    spec
+        The ``sweep`` table (``[start, stop, count]`` amplitudes, frequency in rad/s, designs).
+    system
+        The model (:class:`~ofrf.model.system.PolynomialSystem`); its current values fill unset parameters.
+    exc
+        The excitation (:class:`~ofrf.excitation.Sine` or :class:`~ofrf.excitation.BaseSine`); its
+        amplitude and frequency are replaced per point.
+    designs
+        Design name → parameter values.
+    output
+        Name of the output whose first-harmonic amplitude is compared.
+
+    Returns
+    -------
+    amplitudes : numpy.ndarray
+        Input amplitudes, shape ``(A,)``.
+    curves, status : dict
+        Design → output amplitudes and statuses, each of shape ``(A,)``.
+    """
     amps = np.linspace(spec.amplitudes[0], spec.amplitudes[1], int(spec.amplitudes[2]))
     r = _amplitudes(system, exc, designs, spec.designs, amps, np.array([spec.frequency]), output)
     n = amps.size
@@ -291,7 +420,26 @@ def run_amplitude_sweep(spec: SweepSpec, system: Any, exc: Any, designs: Mapping
 
 def run_histories(spec: HistorySpec, system: Any, exc: Any, designs: Mapping[str, Mapping[str, float]],
                   output: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Steady-state time histories (HB) of one output per design: ``(t, y)``."""
+    """Steady-state time histories (HB) of one output per design: ``(t, y)``.
+
+    Parameters
+    ----------
+    spec
+        The ``history`` table (designs, output, number of periods).
+    system
+        The model (:class:`~ofrf.model.system.PolynomialSystem`); its current values fill unset parameters.
+    exc
+        The excitation (scalar).
+    designs
+        Design name → parameter values.
+    output
+        Output used when ``spec.output`` is not set.
+
+    Returns
+    -------
+    dict
+        Design → ``(t, y)``: times in s and output samples, each of shape ``(N,)``.
+    """
     from ..solve import steady_state
 
     out = {}
@@ -304,7 +452,26 @@ def run_histories(spec: HistorySpec, system: Any, exc: Any, designs: Mapping[str
 
 def run_realisability_map(spec: MapSpec, system: Any, designs: Mapping[str, Mapping[str, float]], path: Path
                           ) -> dict[str, Any]:
-    """Where in a plane of two parameters the law is dissipative / monotone on the range; figure + counts."""
+    """Where in a plane of two parameters the law is dissipative / monotone on the range; figure + counts.
+
+    Parameters
+    ----------
+    spec
+        The ``realisability_map`` table (law, velocity range in m/s, the two parameters and their ranges,
+        points per axis, designs to mark).
+    system
+        The model (:class:`~ofrf.model.system.PolynomialSystem`); its current values fill unset parameters.
+    designs
+        Design name → parameter values.
+    path
+        Output figure (PNG).
+
+    Returns
+    -------
+    dict
+        Point counts: ``points``, ``dissipative_and_monotone``, ``dissipative_only``, ``monotone_only``,
+        ``neither``.
+    """
     from ..report.figures import _plt, _save
 
     xs = np.linspace(*spec.x_range, spec.points)

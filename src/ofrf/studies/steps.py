@@ -59,7 +59,13 @@ class StepOutcome:
 
 
 def worst_status(statuses: Iterable[Any]) -> Status:
-    """The most severe of ``statuses`` (``converged`` for none)."""
+    """The most severe of ``statuses`` (``converged`` for none).
+
+    Parameters
+    ----------
+    statuses
+        :class:`~ofrf.status.Status` members or their string values (``"converged"``, ``"failed"`` …).
+    """
     worst = 0
     for s in statuses:
         worst = max(worst, _SEVERITY.index(Status(s)))
@@ -83,7 +89,20 @@ def _fmt(v: Any, digits: int = 6) -> str:
 
 
 def md_table(rows: list[dict[str, Any]], digits: int = 6) -> str:
-    """Rows (dicts with the same keys) as a Markdown table."""
+    """Rows (dicts with the same keys) as a Markdown table.
+
+    Parameters
+    ----------
+    rows
+        One dict per row; the columns are the keys in first-seen order (missing cells are empty).
+    digits
+        Significant digits of float cells.
+
+    Returns
+    -------
+    str
+        The table, ending with a newline; ``""`` for no rows.
+    """
     if not rows:
         return ""
     keys = list(dict.fromkeys(k for r in rows for k in r))
@@ -384,15 +403,8 @@ def _transmissibility(step: Any, system: Any, exc: Any, out: _Writer, progress: 
         progress(i + 1, len(specs))
     output = next(iter(curves.values())).output
     names = list(curves)
-    ds = xr.Dataset(
-        {"ratio": (("curve", "frequency"), np.array([c.ratio for c in curves.values()])),
-         "ratio_down": (("curve", "frequency"), np.array([c.ratio_down for c in curves.values()])),
-         "status": (("curve", "frequency"), np.array([[x.value for x in c.status] for c in curves.values()])),
-         "status_down": (("curve", "frequency"),
-                         np.array([[x.value for x in c.status_down] for c in curves.values()])),
-         "multiple": (("curve", "frequency"), np.array([c.multiple for c in curves.values()]).astype(np.int8))},
-        coords={"curve": names, "frequency": w},
-        attrs={"output": output, "harmonic": s.harmonic})
+    ds = xr.concat([c.to_xarray() for c in curves.values()], dim=xr.DataArray(names, dims="curve", name="curve"))
+    ds["multiple"] = ds["multiple"].astype(np.int8)  # NetCDF has no bool
     out.dataset("transmissibility.nc", ds)
     out.table("transmissibility", [{"frequency": float(x), **{n_: float(curves[n_].ratio[i]) for n_ in names},
                                     **{f"{n_} status": curves[n_].status[i].value for n_ in names}}

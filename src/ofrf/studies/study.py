@@ -390,7 +390,29 @@ def _format(exc: ValidationError, source: str, data: dict[str, Any]) -> str:
 
 
 def damper_from_spec(spec: str | Any, base: Path, where: str) -> Any:
-    """A damper characteristic from a study-file entry (a law string or a ``type = …`` table)."""
+    """A damper characteristic from a study-file entry (a law string or a ``type = …`` table).
+
+    Parameters
+    ----------
+    spec
+        A polynomial law string of ``v`` (m/s) and ``x`` (m) giving the force in N, e.g.
+        ``"937.2*v + 1641*v**3"``, or a validated damper table (``polynomial``, ``asymmetric``,
+        ``piecewise_linear`` or ``table``).
+    base
+        Folder that a table's ``file`` (CSV of velocity m/s, force N) is relative to: the study file's.
+    where
+        Key path put in front of error messages (e.g. ``"damper"``).
+
+    Returns
+    -------
+    Any
+        The damper characteristic (:class:`~ofrf.components.PolynomialDamper`, ...).
+
+    Raises
+    ------
+    ModelError
+        When the entry does not describe a valid damper.
+    """
     from ..components import (
         AsymmetricDamper,
         PiecewiseLinearDamper,
@@ -476,7 +498,18 @@ class LoadedStudy:
     inputs: tuple[Path, ...] = field(default=())
 
     def step(self, name: str) -> LoadedStep:
-        """The step called ``name``."""
+        """The step called ``name``.
+
+        Parameters
+        ----------
+        name
+            The step's ``name`` in the study file.
+
+        Raises
+        ------
+        KeyError
+            When no step has that name.
+        """
         for s in self.steps:
             if s.spec.name == name:
                 return s
@@ -485,6 +518,11 @@ class LoadedStudy:
 
 def load_study(path: str | Path) -> LoadedStudy:
     """Read and validate a study file; every model, parameter, output and excitation it names is checked.
+
+    Parameters
+    ----------
+    path
+        The study file (TOML); model and data files it names are relative to its folder.
 
     Raises
     ------

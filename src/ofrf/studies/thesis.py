@@ -45,6 +45,11 @@ def chapter3_damper_table(table: str = "3.1") -> list[dict[str, Any]]:
     ``m·Yb·ω0²``, the time-domain check (physical forcing), the published value
     and the relative differences.
 
+    Parameters
+    ----------
+    table
+        Key of :data:`TABLE_3`: ``"3.1"``, ``"3.2"``, ``"3.4"`` … ``"3.7"``.
+
     Returns
     -------
     list of dict

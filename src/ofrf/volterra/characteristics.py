@@ -58,7 +58,13 @@ class ParametricCharacteristics:
     by_order: dict[int, tuple[Monomial, ...]]
 
     def strings(self, order: int) -> list[str]:
-        """The monomials of one order as text."""
+        """The monomials of one order as text.
+
+        Parameters
+        ----------
+        order
+            Volterra order ``n`` (an empty list when it does not contribute).
+        """
         return [monomial_str(m, self.params) for m in self.by_order.get(order, ())]
 
     def all(self) -> tuple[Monomial, ...]:

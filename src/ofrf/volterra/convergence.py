@@ -82,7 +82,13 @@ class SeriesConvergence:
         return f"SeriesConvergence(points={self.rate.size}, converged={n_conv}, tol={self.tol:g})"
 
     def summary(self, index: int = 0) -> dict:
-        """Plain-dictionary report of one point (for JSON and the CLI)."""
+        """Plain-dictionary report of one point (for JSON and the CLI).
+
+        Parameters
+        ----------
+        index
+            Batch index of the point.
+        """
         return {
             "status": str(self.status[index].value),
             "message": self.message[index],

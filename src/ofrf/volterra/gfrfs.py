@@ -82,7 +82,18 @@ class GFRF:
         return [monomial_str(m, self.params) for m in self.polynomial]
 
     def evaluate(self, **values: Any) -> np.ndarray:
-        """``H_n`` at other values of the symbolic parameters (scalars broadcast), complex ``(B,)``."""
+        """``H_n`` at other values of the symbolic parameters (scalars broadcast), complex ``(B,)``.
+
+        Parameters
+        ----------
+        **values
+            Value of every name in ``params`` (model units): a scalar, or one value per tuple ``(B,)``.
+
+        Raises
+        ------
+        ModelError
+            For an unknown or missing parameter, or a value array of the wrong length.
+        """
         unknown = set(values) - set(self.params)
         if unknown:
             known = ", ".join(self.params) or "none"
@@ -102,6 +113,58 @@ class GFRF:
             mv = mv[:, None]
         coef = np.array(list(self.polynomial.values()))
         return np.sum(coef * mv, axis=0)
+
+    def to_xarray(self) -> Any:
+        """The GFRF as an :class:`xarray.Dataset` over the batch of tuples (``point``).
+
+        Variables: ``value`` (complex, ``(point,)``), ``frequencies`` (rad/s, ``(point, n)``), ``status``,
+        ``message`` and, with symbolic parameters, ``coefficient`` (complex, ``(point, monomial)``).
+        """
+        import xarray as xr
+
+        data: dict[str, Any] = {"value": ("point", self.value),
+                                "frequencies": (("point", "n"), self.frequencies),
+                                "status": ("point", np.array([s.value for s in self.status])),
+                                "message": ("point", np.array(self.message))}
+        coords: dict[str, Any] = {"point": np.arange(self.frequencies.shape[0]),
+                                  "n": np.arange(1, self.order + 1)}
+        if self.params:
+            data["coefficient"] = (("point", "monomial"), np.array(list(self.polynomial.values())).T)
+            coords["monomial"] = self.monomials()
+        return xr.Dataset(data, coords=coords, attrs={"order": self.order, "output": self.output,
+                                                     "input": self.input, "params": ",".join(self.params)})
+
+    def plot(self, *, ax: Any = None) -> Any:
+        """``|H_n|`` over the batch, against the first frequency of each tuple (e.g. ``H1(jω)``, or
+        ``H2(jω, jω)`` along the diagonal).
+
+        Parameters
+        ----------
+        ax
+            Matplotlib axes (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ..report.notebook import figure_axes
+
+        _, ax = figure_axes(ax)
+        w = self.frequencies[:, 0]
+        order = np.argsort(w)
+        ax.semilogy(w[order], np.abs(self.value[order]), "-" if w.size > 1 else "o", lw=1.4)
+        ax.set_xlabel("ω1 (rad/s)")
+        ax.set_ylabel(f"|H{self.order}| of {self.output}")
+        return ax
+
+    def _repr_html_(self) -> str:
+        from ..report.notebook import repr_html
+
+        rows = [{"frequencies (rad/s)": ", ".join(f"{x:g}" for x in self.frequencies[i]),
+                 "value": complex(self.value[i]), "|H|": float(abs(self.value[i])), "status": self.status[i].value}
+                for i in range(self.frequencies.shape[0])]
+        poly = ", ".join(self.monomials()) if self.params else "no symbolic parameters"
+        return repr_html(f"GFRF H{self.order} of {self.output}", rows, note=f"polynomial in: {poly}")
 
     def __repr__(self) -> str:
         counts = {s.value: int(np.sum(self.status == s)) for s in Status if np.any(self.status == s)}

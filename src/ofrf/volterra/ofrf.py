@@ -42,7 +42,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
     from ..model.system import PolynomialSystem
 
-__all__ = ["OFRF", "OFRFTerm"]
+__all__ = ["OFRF", "OFRFTerm", "plot_ofrf", "ofrf_to_xarray", "ofrf_repr_html"]
 
 
 @dataclass(frozen=True)
@@ -69,7 +69,13 @@ class OFRFTerm:
     piece: int | None = None
 
     def text(self, params: Sequence[str]) -> str:
-        """The monomial as text (``"a*b^2"``)."""
+        """The monomial as text (``"a*b^2"``).
+
+        Parameters
+        ----------
+        params
+            The OFRF's parameter names, one per exponent of :attr:`monomial`.
+        """
         return monomial_str(self.monomial, params)
 
 
@@ -193,7 +199,24 @@ class OFRF:
     @classmethod
     def fit(cls, system: PolynomialSystem, excitation: Excitation, space: Mapping[str, tuple[float, float]],
             **options: Any) -> Any:
-        """The numerical OFRF over a box of parameters: see :func:`ofrf.ofrf_fit.fit_ofrf` (same options)."""
+        """The numerical OFRF over a box of parameters: see :func:`ofrf.ofrf_fit.fit_ofrf` (same options).
+
+        Parameters
+        ----------
+        system
+            The model.
+        excitation
+            One excitation point (scalar amplitude and frequency).
+        space
+            Parameter → ``(lo, hi)``: the box to fit over.
+        **options
+            Passed on to :func:`~ofrf.ofrf_fit.fit_ofrf` (``output``, ``harmonic``, ``basis``, ``tol``, …).
+
+        Returns
+        -------
+        OFRF or PiecewiseOFRF
+            The fitted polynomial (several pieces when one did not meet ``tol``).
+        """
         from ..ofrf_fit.fit import fit_ofrf
 
         return fit_ofrf(system, excitation, space, **options)
@@ -233,11 +256,30 @@ class OFRF:
         return np.tensordot(self._coef, mv, axes=(0, 0))
 
     def amplitude(self, **values: Any) -> np.ndarray:
-        """Amplitude of the harmonic, ``2|F|`` (``|F|`` for the mean)."""
+        """Amplitude of the harmonic, ``2|F|`` (``|F|`` for the mean).
+
+        Parameters
+        ----------
+        **values
+            Parameter name → value (scalars or arrays, broadcast together); parameters not given take
+            :attr:`defaults`.
+
+        Returns
+        -------
+        numpy.ndarray
+            Real amplitudes (unit of the output), broadcast shape of ``values``.
+        """
         return np.abs(self(**values)) * (1.0 if self.harmonic == 0 else 2.0)
 
     def gradient(self, **values: Any) -> dict[str, np.ndarray]:
-        """``∂F/∂θ_i`` for every parameter (complex arrays, broadcast shape of the values)."""
+        """``∂F/∂θ_i`` for every parameter (complex arrays, broadcast shape of the values).
+
+        Parameters
+        ----------
+        **values
+            Parameter name → value (scalars or arrays, broadcast together); parameters not given take
+            :attr:`defaults`.
+        """
         vals = self._values(values)
         out = {}
         for i, p in enumerate(self.params):
@@ -249,7 +291,14 @@ class OFRF:
         return out
 
     def by_order(self, **values: Any) -> np.ndarray:
-        """Contribution of each Volterra order, complex ``(*shape, N)`` (analytic OFRF)."""
+        """Contribution of each Volterra order, complex ``(*shape, N)`` (analytic OFRF).
+
+        Parameters
+        ----------
+        **values
+            Parameter name → value (scalars or arrays, broadcast together); parameters not given take
+            :attr:`defaults`. ``shape`` is their broadcast shape; ``N`` the highest order of the terms.
+        """
         vals = self._values(values)
         mv = self._monomials(vals)
         N = int(self._orders.max(initial=1))
@@ -262,6 +311,12 @@ class OFRF:
 
     def check(self, **values: Any) -> SeriesConvergence:
         """Convergence of the truncated series at parameter values (flattened batch).
+
+        Parameters
+        ----------
+        **values
+            Parameter name → value (scalars or arrays, broadcast together); parameters not given take
+            :attr:`defaults`.
 
         Raises
         ------
@@ -285,7 +340,13 @@ class OFRF:
         return out
 
     def to_table(self, *, digits: int = 8) -> str:
-        """The terms as a Markdown table (order, monomial, coefficient)."""
+        """The terms as a Markdown table (order, monomial, coefficient).
+
+        Parameters
+        ----------
+        digits
+            Significant digits of the coefficients.
+        """
         lines = ["| order | monomial | Re φ | Im φ | abs φ |", "|---:|---|---:|---:|---:|"]
         for t in self.terms:
             c = complex(t.coefficient)
@@ -295,7 +356,13 @@ class OFRF:
         return "\n".join(lines)
 
     def to_latex(self, *, digits: int = 6) -> str:
-        r"""The polynomial in LaTeX, ``F(j\omega) = (…) + (…)\,\xi_{1} + …``."""
+        r"""The polynomial in LaTeX, ``F(j\omega) = (…) + (…)\,\xi_{1} + …``.
+
+        Parameters
+        ----------
+        digits
+            Significant digits of the coefficients.
+        """
         parts = []
         for mono, c in self.combined().items():
             coef = "(" + _format_complex(c, digits).replace("j", r"\,j") + ")"
@@ -332,6 +399,12 @@ class OFRF:
     def from_dict(cls, data: Mapping[str, Any]) -> OFRF:
         """Rebuild an OFRF from :meth:`to_dict` output (plain data only; no code is run).
 
+        Parameters
+        ----------
+        data
+            A mapping as written by :meth:`to_dict` (``status``, ``message``, ``info``, ``domain`` and
+            ``validation`` may be missing).
+
         Raises
         ------
         ModelError
@@ -367,6 +440,125 @@ class OFRF:
         """:meth:`to_dict` as a JSON string."""
         return json.dumps(self.to_dict(), indent=2)
 
+    def plot(self, param: str | None = None, *, span: tuple[float, float] | None = None, points: int = 201,
+             ax: Any = None) -> Any:
+        """Amplitude along one parameter, the others at their defaults (see :func:`plot_ofrf`).
+
+        Parameters
+        ----------
+        param
+            Parameter to vary (default: the first).
+        span
+            Its range (default: the domain, or 0 … 2× its default).
+        points
+            Samples.
+        ax
+            Matplotlib axes (default: a new figure).
+        """
+        return plot_ofrf(self, param, span=span, points=points, ax=ax)
+
+    def to_xarray(self) -> Any:
+        """The terms as an :class:`xarray.Dataset` (see :func:`ofrf_to_xarray`)."""
+        return ofrf_to_xarray(self)
+
+    def _repr_html_(self) -> str:
+        return ofrf_repr_html(self)
+
     def __repr__(self) -> str:
         return (f"OFRF({self.source}, output={self.output!r}, harmonic={self.harmonic}, params={list(self.params)}, "
                 f"terms={len(self.terms)}, status={self.status.value})")
+
+
+def plot_ofrf(ofrf: Any, param: str | None = None, *, span: tuple[float, float] | None = None, points: int = 201,
+              ax: Any = None, label: str | None = None) -> Any:
+    """Amplitude of an OFRF along one parameter, the others at their defaults.
+
+    Parameters
+    ----------
+    ofrf
+        An :class:`OFRF` or :class:`~ofrf.ofrf_fit.PiecewiseOFRF`.
+    param
+        The parameter along which to draw (default: the first).
+    span
+        ``(lo, hi)`` of that parameter (default: the OFRF's domain, or 0 … 2× its default value).
+    points
+        Number of samples.
+    ax
+        Matplotlib axes to draw into (default: a new figure).
+    label
+        Legend label.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    from ..report.notebook import figure_axes
+
+    if not ofrf.params:
+        raise ModelError("the OFRF has no parameters to plot against")
+    p = ofrf.params[0] if param is None else param
+    if p not in ofrf.params:
+        raise ModelError(f"unknown parameter '{p}' (params: {', '.join(ofrf.params)})")
+    if span is None:
+        dom = getattr(ofrf, "domain", None)
+        d = float(ofrf.defaults[p])
+        span = tuple(dom[p]) if dom else (min(0.0, 2 * d), max(0.0, 2 * d) if d else 1.0)
+    x = np.linspace(float(span[0]), float(span[1]), int(points))
+    vals = {q: (x if q == p else np.full_like(x, float(ofrf.defaults[q]))) for q in ofrf.params}
+    _, ax = figure_axes(ax)
+    ax.plot(x, ofrf.amplitude(**vals), lw=1.4, label=label or f"{ofrf.source} OFRF")
+    others = ", ".join(f"{q} = {ofrf.defaults[q]:.4g}" for q in ofrf.params if q != p)
+    ax.set_xlabel(p)
+    ax.set_ylabel(f"{ofrf.output} amplitude (harmonic {ofrf.harmonic})")
+    ax.set_title(f"ω = {ofrf.frequency:g} rad/s" + (f"; {others}" if others else ""), fontsize=9)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def ofrf_to_xarray(ofrf: Any) -> Any:
+    """The terms of an OFRF (or of every piece of a piecewise one) as an :class:`xarray.Dataset`.
+
+    Dimension ``term`` (and ``param``): ``coefficient`` (complex), ``order`` (−1 when unknown), ``piece``
+    (−1 for a single polynomial), ``exponent`` ``(term, param)`` and ``monomial`` (text).
+
+    Parameters
+    ----------
+    ofrf
+        An :class:`OFRF` or :class:`~ofrf.ofrf_fit.PiecewiseOFRF`.
+    """
+    import xarray as xr
+
+    polys = list(getattr(ofrf, "pieces", [ofrf]))
+    rows = [(i if len(polys) > 1 else -1, t) for i, o in enumerate(polys) for t in o.terms]
+    P = len(ofrf.params)
+    return xr.Dataset(
+        {"coefficient": ("term", np.array([complex(t.coefficient) for _, t in rows], dtype=complex)),
+         "order": ("term", np.array([-1 if t.order is None else t.order for _, t in rows], dtype=np.int64)),
+         "piece": ("term", np.array([i for i, _ in rows], dtype=np.int64)),
+         "exponent": (("term", "param"), np.array([t.monomial for _, t in rows], dtype=np.int64).reshape(-1, P)),
+         "monomial": ("term", np.array([t.text(ofrf.params) for _, t in rows]))},
+        coords={"param": list(ofrf.params)},
+        attrs={"output": ofrf.output, "harmonic": ofrf.harmonic, "frequency_rad_s": ofrf.frequency,
+               "source": ofrf.source, "status": str(ofrf.status.value), "message": ofrf.message})
+
+
+def ofrf_repr_html(ofrf: Any) -> str:
+    """Notebook view of an OFRF: status and the first terms.
+
+    Parameters
+    ----------
+    ofrf
+        An :class:`OFRF` or :class:`~ofrf.ofrf_fit.PiecewiseOFRF`.
+
+    Returns
+    -------
+    str
+        An HTML fragment (see :func:`~ofrf.report.notebook.repr_html`).
+    """
+    from ..report.notebook import repr_html
+
+    polys = list(getattr(ofrf, "pieces", [ofrf]))
+    rows = [{"piece": i if len(polys) > 1 else "", "order": t.order, "monomial": t.text(ofrf.params),
+             "coefficient": complex(t.coefficient)} for i, o in enumerate(polys) for t in o.terms]
+    note = f"{ofrf.status.value}: {ofrf.message}"
+    return repr_html(f"OFRF ({ofrf.source}) of {ofrf.output}, harmonic {ofrf.harmonic}", rows, note=note)

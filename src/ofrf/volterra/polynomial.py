@@ -144,7 +144,15 @@ def expr_polynomial(expr: Expr, params: Sequence[str], values: Mapping[str, Any]
 
 
 def monomial_str(mono: Monomial, params: Sequence[str]) -> str:
-    """A monomial as text, ``"a*b^2"``; the empty monomial is ``"1"``."""
+    """A monomial as text, ``"a*b^2"``; the empty monomial is ``"1"``.
+
+    Parameters
+    ----------
+    mono
+        Exponent tuple, one exponent per parameter, shape ``(P,)``.
+    params
+        Parameter names, ``P`` of them.
+    """
     parts = [p + (f"^{e}" if e > 1 else "") for p, e in zip(params, mono) if e > 0]
     return "*".join(parts) or "1"
 
@@ -158,7 +166,15 @@ def _latex_name(name: str) -> str:
 
 
 def monomial_latex(mono: Monomial, params: Sequence[str]) -> str:
-    r"""A monomial in LaTeX, ``"\xi_{1}^{2} \xi_{3}"``; the empty monomial is ``"1"``."""
+    r"""A monomial in LaTeX, ``"\xi_{1}^{2} \xi_{3}"``; the empty monomial is ``"1"``.
+
+    Parameters
+    ----------
+    mono
+        Exponent tuple, one exponent per parameter, shape ``(P,)``.
+    params
+        Parameter names, ``P`` of them.
+    """
     parts = [_latex_name(p) + (f"^{{{e}}}" if e > 1 else "") for p, e in zip(params, mono) if e > 0]
     return " ".join(parts) or "1"
 
@@ -223,7 +239,13 @@ class MonomialBasis:
         return len(self._exps)
 
     def id(self, mono: Monomial) -> int:
-        """Id of a monomial (registered on first use)."""
+        """Id of a monomial (registered on first use).
+
+        Parameters
+        ----------
+        mono
+            Exponent tuple, one exponent per parameter.
+        """
         i = self._ids.get(mono)
         if i is None:
             i = len(self._exps)
@@ -232,15 +254,33 @@ class MonomialBasis:
         return i
 
     def exponents(self, ids: Sequence[int]) -> np.ndarray:
-        """Exponent array ``(k, P)`` of monomial ids."""
+        """Exponent array ``(k, P)`` of monomial ids.
+
+        Parameters
+        ----------
+        ids
+            ``k`` registered monomial ids.
+        """
         return np.array([self._exps[i] for i in ids], dtype=np.int64).reshape(len(ids), len(self.params))
 
     def monomial(self, i: int) -> Monomial:
-        """Exponent tuple of id ``i``."""
+        """Exponent tuple of id ``i``.
+
+        Parameters
+        ----------
+        i
+            A registered monomial id.
+        """
         return self._exps[i]
 
     def product_ids(self, a: tuple[int, ...], b: tuple[int, ...]) -> tuple[int, ...]:
-        """Sorted ids of all products of a monomial of ``a`` with one of ``b``."""
+        """Sorted ids of all products of a monomial of ``a`` with one of ``b``.
+
+        Parameters
+        ----------
+        a, b
+            Monomial ids of the two factors.
+        """
         return self._product(a, b).out
 
     def _product(self, a: tuple[int, ...], b: tuple[int, ...]) -> _Product:
@@ -288,7 +328,24 @@ class MonomialBasis:
 
     def embed(self, ids: tuple[int, ...], values: np.ndarray, out_ids: tuple[int, ...], *,
               axis: int = -2) -> np.ndarray:
-        """Re-express an array over monomial ids ``ids`` (along ``axis``) on the superset ``out_ids``."""
+        """Re-express an array over monomial ids ``ids`` (along ``axis``) on the superset ``out_ids``.
+
+        Parameters
+        ----------
+        ids
+            Monomial ids of ``values`` along ``axis``, ``k`` of them.
+        values
+            Array with ``k`` entries along ``axis``.
+        out_ids
+            Superset of ``ids``; monomials not in ``ids`` get zeros.
+        axis
+            Axis of ``values`` that runs over the monomials.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``values`` with ``len(out_ids)`` entries along ``axis``.
+        """
         if ids == out_ids:
             return values
         pos = {m: k for k, m in enumerate(out_ids)}

@@ -110,11 +110,22 @@ class StateSet:
         self._triples: dict[tuple[int, int], tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
 
     def count(self, m: int) -> int:
-        """Number of states of order ``m``."""
+        """Number of states of order ``m``.
+
+        Parameters
+        ----------
+        m
+            Total order ``|c|`` (0 outside ``1…order``).
+        """
         return self.by_order[m].shape[0] if m in self.by_order else 0
 
     def triples(self, ma: int, mb: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Splits ``c = a + b`` with ``|a| = ma``, ``|b| = mb``.
+
+        Parameters
+        ----------
+        ma, mb
+            Orders of the two parts (``ma + mb ≤ order``).
 
         Returns
         -------
@@ -276,11 +287,23 @@ class ProbeResult:
     _outputs: dict[str, dict[int, tuple[tuple[int, ...], np.ndarray]]] = field(default_factory=dict)
 
     def frequencies(self, m: int) -> np.ndarray:
-        """``c·ω`` of the states of order ``m``, shape ``(ns, B)``."""
+        """``c·ω`` of the states of order ``m``, shape ``(ns, B)``, rad/s.
+
+        Parameters
+        ----------
+        m
+            Order of the states.
+        """
         return self.states.by_order[m] @ self.type_frequencies.T
 
     def output(self, name: str) -> dict[int, tuple[tuple[int, ...], np.ndarray]]:
-        """order → ``(ids, values (ns, k, B))`` of the output ``name`` (orders with no contribution absent)."""
+        """order → ``(ids, values (ns, k, B))`` of the output ``name`` (orders with no contribution absent).
+
+        Parameters
+        ----------
+        name
+            Output name of the probed model (computed once, then cached).
+        """
         if name not in self._outputs:
             self._outputs[name] = self._compute_output(name)
         return self._outputs[name]

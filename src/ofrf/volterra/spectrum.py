@@ -114,7 +114,13 @@ class OutputSpectrum:
         return output
 
     def by_order(self, output: str | None = None) -> np.ndarray:
-        """Contribution of each order at :attr:`param_values`, complex ``(B, N, H+1)``."""
+        """Contribution of each order at :attr:`param_values`, complex ``(B, N, H+1)``.
+
+        Parameters
+        ----------
+        output
+            Output name (one of :attr:`outputs`; default: the first).
+        """
         name = self._name(output)
         monos = self.monomial_table[name]
         exps = np.array(monos, dtype=np.int64).reshape(len(monos), len(self.params))
@@ -123,16 +129,36 @@ class OutputSpectrum:
         return np.einsum("nkbh,kb->bnh", self.coefficients[name], mv)
 
     def harmonics(self, output: str | None = None) -> np.ndarray:
-        """Complex harmonics ``F(jhω)``, ``h = 0…H``, summed over orders, ``(B, H+1)``."""
+        """Complex harmonics ``F(jhω)``, ``h = 0…H``, summed over orders, ``(B, H+1)``.
+
+        Parameters
+        ----------
+        output
+            Output name (one of :attr:`outputs`; default: the first).
+        """
         return self.by_order(output).sum(axis=1)
 
     def amplitude(self, output: str | None = None, harmonic: int = 1) -> np.ndarray:
-        """Amplitude of harmonic ``h`` (``2|F|``; the mean's magnitude for ``h = 0``), ``(B,)``."""
+        """Amplitude of harmonic ``h`` (``2|F|``; the mean's magnitude for ``h = 0``), ``(B,)``.
+
+        Parameters
+        ----------
+        output
+            Output name (one of :attr:`outputs`; default: the first).
+        harmonic
+            Harmonic ``h`` of the fundamental, 0 … H (1 = fundamental, 0 = mean).
+        """
         F = self.harmonics(output)[:, self._harmonic(harmonic)]
         return np.abs(F) * (1.0 if harmonic == 0 else 2.0)
 
     def mean(self, output: str | None = None) -> np.ndarray:
-        """Mean value (harmonic 0), real ``(B,)``."""
+        """Mean value (harmonic 0), real ``(B,)``.
+
+        Parameters
+        ----------
+        output
+            Output name (one of :attr:`outputs`; default: the first).
+        """
         return self.harmonics(output)[:, 0].real
 
     def _harmonic(self, harmonic: int) -> int:
@@ -146,6 +172,21 @@ class OutputSpectrum:
         """Terms ``(monomial, coefficient, order)`` of ``F(jhω)`` at one point, non-zero ones only.
 
         Sorted by order, then by total degree of the monomial.
+
+        Parameters
+        ----------
+        output
+            Output name (one of :attr:`outputs`; default: the first).
+        harmonic
+            Harmonic ``h`` of the fundamental, 0 … H (1 = fundamental, 0 = mean).
+        point
+            Index of the excitation point, 0 … B-1.
+
+        Returns
+        -------
+        list of tuple
+            ``(monomial, coefficient, order)``: exponents over :attr:`params`, complex coefficient
+            (unit of the output), Volterra order 1 … N.
         """
         name = self._name(output)
         h = self._harmonic(harmonic)
@@ -161,7 +202,19 @@ class OutputSpectrum:
         return out
 
     def monomials(self, output: str | None = None, *, harmonic: int = 1, order: int | None = None) -> list[str]:
-        """Monomials (as text) with a non-zero coefficient at ``harmonic`` (at one ``order`` or any)."""
+        """Monomials (as text) with a non-zero coefficient at ``harmonic`` (at one ``order`` or any).
+
+        The coefficients are those of the first excitation point.
+
+        Parameters
+        ----------
+        output
+            Output name (one of :attr:`outputs`; default: the first).
+        harmonic
+            Harmonic ``h`` of the fundamental, 0 … H (1 = fundamental, 0 = mean).
+        order
+            Only monomials of this Volterra order (default: of any order).
+        """
         terms = self.polynomial(output, harmonic=harmonic)
         seen: list[str] = []
         for mono, _, n in terms:
@@ -169,6 +222,67 @@ class OutputSpectrum:
             if (order is None or n == order) and s not in seen:
                 seen.append(s)
         return seen
+
+    def to_xarray(self) -> Any:
+        """The spectrum as an :class:`xarray.Dataset`.
+
+        Per output: ``<output>`` (complex harmonics summed over orders, ``(point, harmonic)``) and
+        ``<output>_by_order`` (``(point, order, harmonic)``); ``frequency`` (rad/s), ``status``, ``message``.
+        """
+        import xarray as xr
+
+        data: dict[str, Any] = {"frequency": ("point", self.frequency),
+                                "status": ("point", np.array([s.value for s in self.status])),
+                                "message": ("point", np.array(self.message))}
+        for name in self.outputs:
+            bo = self.by_order(name)
+            data[name] = (("point", "harmonic"), bo.sum(axis=1))
+            data[f"{name}_by_order"] = (("point", "order", "harmonic"), bo)
+        coords = {"point": np.arange(self.size), "order": np.arange(1, self.order + 1),
+                  "harmonic": np.arange(self.max_harmonic + 1)}
+        return xr.Dataset(data, coords=coords, attrs={"order": self.order, "params": ",".join(self.params)})
+
+    def plot(self, output: str | None = None, *, point: int = 0, ax: Any = None) -> Any:
+        """Size of each order's contribution to each harmonic (log scale): how fast the series converges.
+
+        Parameters
+        ----------
+        output
+            Output name (default: the first).
+        point
+            Batch point.
+        ax
+            Matplotlib axes (default: a new figure).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        from ..report.notebook import figure_axes
+
+        name = self._name(output)
+        point = as_int(point, "point", ModelError, minimum=0, maximum=self.size - 1)
+        bo = np.abs(self.by_order(name)[point])  # (N, H+1)
+        _, ax = figure_axes(ax)
+        n = np.arange(1, bo.shape[0] + 1)
+        for h in range(min(bo.shape[1], 4)):
+            m = bo[:, h] > 0
+            if m.any():
+                ax.semilogy(n[m], bo[m, h], "o-", ms=3, lw=1.2, label="mean" if h == 0 else f"harmonic {h}")
+        ax.set_xlabel("order n of the Volterra series")
+        ax.set_ylabel(f"|contribution| to {name}")
+        ax.set_title(f"{self.status[point].value}: {self.message[point]}", fontsize=8)
+        ax.legend(fontsize=8)
+        return ax
+
+    def _repr_html_(self) -> str:
+        from ..report.notebook import repr_html
+
+        name = self.outputs[0]
+        amp = self.amplitude(name) if self.max_harmonic >= 1 else np.abs(self.mean(name))
+        rows = [{"ω (rad/s)": float(self.frequency[i]), f"{name} amplitude": float(amp[i]),
+                 "status": self.status[i].value, "message": self.message[i]} for i in range(self.size)]
+        return repr_html(f"OutputSpectrum to order {self.order}", rows, note=", ".join(self.outputs))
 
     def __repr__(self) -> str:
         counts = {s.value: int(np.sum(self.status == s)) for s in Status if np.any(self.status == s)}

@@ -33,7 +33,13 @@ MAX_SYMBOLIC_ORDER = 5
 
 
 def frequency_symbols(n: int) -> tuple[Any, ...]:
-    """The real sympy symbols ``w1 … wn`` used for the frequencies."""
+    """The real sympy symbols ``w1 … wn`` used for the frequencies.
+
+    Parameters
+    ----------
+    n
+        Number of frequency symbols (the GFRF order).
+    """
     import sympy
 
     return tuple(sympy.Symbol(f"w{i + 1}", real=True) for i in range(n))
