@@ -61,3 +61,16 @@ def render_in_browser(html: Path, shot: Path, *, height: int = 2400) -> str:
     dom = subprocess.run([*flags, "--dump-dom", html.as_uri()], check=True, timeout=120, capture_output=True,
                          text=True).stdout
     return dom
+
+
+def run_cli(monkeypatch, capsys, *args):
+    """Run ``ofrf ARGS`` in-process: ``(exit code, stdout, stderr)``."""
+    import sys
+
+    from ofrf.cli import main
+
+    monkeypatch.setattr(sys, "argv", ["ofrf", *args])
+    with pytest.raises(SystemExit) as info:
+        main()
+    out, err = capsys.readouterr()
+    return info.value.code, out, err

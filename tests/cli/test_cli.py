@@ -3,25 +3,17 @@
 from __future__ import annotations
 
 import json
-import sys
 
 import numpy as np
 import pytest
 
-from ofrf.cli import main
-
-from ..conftest import EXAMPLES
+from ..conftest import EXAMPLES, run_cli
 
 M2 = str(EXAMPLES / "m2_quarter_car.toml")
 M1 = str(EXAMPLES / "m1_nondimensional.toml")
 
 
-def run(monkeypatch, capsys, *args):
-    monkeypatch.setattr(sys, "argv", ["ofrf", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
+run = run_cli
 
 
 def test_version_and_help(monkeypatch, capsys):

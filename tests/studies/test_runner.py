@@ -13,11 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ofrf.cli import main
 from ofrf.studies.runner import run_study
 from ofrf.studies.study import load_study
 
-from ..conftest import EXAMPLES
+from ..conftest import EXAMPLES, run_cli
 
 M2 = (EXAMPLES / "m2_quarter_car.toml").as_posix()
 
@@ -39,12 +38,7 @@ def write(tmp_path: Path, body: str, head: str = HEAD, name: str = "study.toml")
     return p
 
 
-def cli(monkeypatch, capsys, *args):
-    monkeypatch.setattr(sys, "argv", ["ofrf", *args])
-    with pytest.raises(SystemExit) as info:
-        main()
-    out, err = capsys.readouterr()
-    return info.value.code, out, err
+cli = run_cli
 
 
 def hashes(out: Path) -> dict[str, dict[str, str]]:

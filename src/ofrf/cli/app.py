@@ -13,7 +13,7 @@ import typer.core
 from .. import __version__
 
 # command groups of ``ofrf --help``, in this order
-PANELS = ("Steady state", "Volterra series and OFRF", "Design and components", "Studies and reports")
+PANELS = ("Steady state", "Volterra series and OFRF", "Design and components", "Vehicles", "Studies and reports")
 
 
 class _GroupedHelp(typer.core.TyperGroup):

@@ -1,14 +1,20 @@
-"""Vehicle models and ride metrics (thesis chapter 4): quarter, half and full car; ISO 2631-1 weighting, VDV.
+"""Vehicle models, roads, tyres and ride metrics (thesis chapter 4).
 
-:mod:`ofrf.vehicle.models` builds the ride models as ordinary
-:class:`~ofrf.model.PolynomialSystem` objects, so harmonic balance, the time
-domain, sweeps, GFRFs and OFRF fitting all work on them;
-:mod:`ofrf.vehicle.comfort` weights accelerations as ISO 2631-1 (Wk, Wd) and
-BS 6841 (Wb) prescribe and computes RMS, VDV and crest factors.
+- :mod:`~ofrf.vehicle.models`: quarter, half and full car as ordinary :class:`~ofrf.model.PolynomialSystem`
+  objects (harmonic balance, time domain, sweeps, GFRFs and OFRF fitting all work on them);
+- :mod:`~ofrf.vehicle.roads`: the Adams sine road (.rdf), ISO 8608 random roads, bumps, speed profiles;
+- :mod:`~ofrf.vehicle.ride`: rides over a road with unilateral tyre contact (lift-off), ride metrics;
+- :mod:`~ofrf.vehicle.comfort`: ISO 2631-1 Wk/Wd and BS 6841 Wb weightings, weighted RMS, VDV, crest factor;
+- :mod:`~ofrf.vehicle.tyre`: the Fiala tyre (.tir) and its lateral force.
 """
 
 from .comfort import WEIGHTINGS, Weighting, crest_factor, vdv, weight_signal, weighted_rms, weighting_response
 from .models import CORNERS, VehicleGeometry, full_car, half_car, modal_frequencies, quarter_car_2dof
+from .ride import RideResult, simulate_ride, static_wheel_loads
+from .roads import Bump, RandomRoad, SineRoad, SpeedProfile, iso8608_psd, iso8608_road, read_rdf, wheel_inputs
+from .tyre import FialaTyre, read_tir
 
 __all__ = ["CORNERS", "VehicleGeometry", "quarter_car_2dof", "half_car", "full_car", "modal_frequencies",
-           "Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "weighted_rms", "vdv", "crest_factor"]
+           "Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "weighted_rms", "vdv", "crest_factor",
+           "RideResult", "simulate_ride", "static_wheel_loads", "SineRoad", "RandomRoad", "Bump", "SpeedProfile",
+           "iso8608_psd", "iso8608_road", "read_rdf", "wheel_inputs", "FialaTyre", "read_tir"]

@@ -1,0 +1,70 @@
+"""Commands ``ofrf road show FILE.rdf`` and ``ofrf tyre show FILE.tir`` (vehicle data files)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from .app import JsonOpt, app
+
+__all__ = ["road_show", "tyre_show"]
+
+PANEL = "Vehicles"
+road_app = typer.Typer(help="Road files (Adams .rdf sine roads).", no_args_is_help=True)
+tyre_app = typer.Typer(help="Tyre property files (Adams .tir, Fiala).", no_args_is_help=True)
+app.add_typer(road_app, name="road", rich_help_panel=PANEL)
+app.add_typer(tyre_app, name="tyre", rich_help_panel=PANEL)
+
+FileArg = Annotated[Path, typer.Argument(help="The file.", show_default=False)]
+
+
+@road_app.command("show")
+def road_show(path: FileArg, as_json: JsonOpt = False) -> None:
+    """The road in SI units, with the excitation frequency it gives at a few speeds."""
+    from ..vehicle.roads import read_rdf
+
+    road = read_rdf(path)
+    speeds = [1.0, 5.0, 10.0, 15.0]
+    data = {"file": str(path), "type": "sine", "amplitude_m": road.amplitude, "wavelength_m": road.wavelength,
+            "start_m": road.start, "offset_m": road.offset, "mu": road.mu,
+            "frequency_hz_at": {f"{v:g} m/s": v / road.wavelength for v in speeds}}
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        typer.echo(f"{path.name}: sine road, amplitude {road.amplitude:g} m, wavelength {road.wavelength:g} m, "
+                   f"from x = {road.start:g} m, offset {road.offset:g} m, μ = {road.mu:g}")
+        typer.echo("excitation: " + ", ".join(f"{v:g} m/s → {v / road.wavelength:.3g} Hz" for v in speeds))
+    raise typer.Exit(0)
+
+
+@tyre_app.command("show")
+def tyre_show(path: FileArg, as_json: JsonOpt = False) -> None:
+    """The Fiala tyre in SI units, with its lateral force at a few slip angles and loads."""
+    import math
+
+    from ..vehicle.tyre import read_tir
+
+    tyre = read_tir(path)
+    loads = [2000.0, 4000.0, 6000.0]
+    alphas = [1.0, 2.0, 4.0, 8.0]
+    table = {f"{fz:g} N": {f"{a:g} deg": float(tyre.lateral_force(math.radians(a), fz)) for a in alphas}
+             for fz in loads}
+    data = {"file": str(path), "model": "FIALA", "properties_si": tyre.to_dict(), "lateral_force_n": table,
+            "critical_slip_angle_deg": {f"{fz:g} N": math.degrees(float(tyre.critical_slip_angle(fz)))
+                                        for fz in loads}}
+    if as_json:
+        typer.echo(json.dumps(data, indent=2))
+    else:
+        t = tyre
+        typer.echo(f"{path.name}: Fiala tyre, radius {t.unloaded_radius:g} m, width {t.width:g} m, "
+                   f"kz {t.vertical_stiffness:g} N/m, cz {t.vertical_damping:g} N·s/m")
+        typer.echo(f"cornering stiffness {t.calpha:.6g} N/rad ({t.calpha * math.pi / 180:.6g} N/deg), "
+                   f"slip stiffness {t.cslip:g} N, μ {t.umin:g} … {t.umax:g}")
+        for fz, row in table.items():
+            crit = data["critical_slip_angle_deg"][fz]
+            typer.echo(f"  Fz {fz}: " + ", ".join(f"{a} → {f:.5g} N" for a, f in row.items())
+                       + f" (slides beyond {crit:.3g} deg)")
+    raise typer.Exit(0)

@@ -1,0 +1,400 @@
+"""Road profiles: the Adams sine road (.rdf), ISO 8608 random roads, bumps and potholes; vehicle speed.
+
+A road is a profile ``z(x)`` (m) along the travelled distance ``x`` (m), with a left and a right track.
+:func:`wheel_inputs` turns a road and a speed profile into the displacement under each wheel over time,
+the rear wheels following the front ones one wheelbase later.
+
+ISO 8608 (2016) describes a road by its displacement PSD ``Gd(n) = Gd(n0) (n/n0)^(−w)``, ``n`` the spatial
+frequency (cycles/m), ``n0 = 0.1 cycle/m``, waviness ``w = 2``; classes A–H have geometric-mean
+``Gd(n0)`` = 16, 64, 256, 1024, 4096, 16384, 65536, 262144 × 10⁻⁶ m³. In the angular convention
+(``Ω = 2πn`` rad/m) the same road has ``Φ(Ω) = Gd(n)/(2π)`` (m³/rad) with ``Ω0 = 1 rad/m``:
+``Φ(Ω0) = Gd(n0)·(n0/(Ω0/2π))^w / (2π)``. :func:`iso8608_psd` gives both; the profiles are the same.
+
+Examples
+--------
+>>> road = SineRoad(amplitude=0.05, wavelength=2.5, start=1.0)
+>>> float(road.profile(1.0 + 2.5 / 4)[0])
+0.05
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from ..errors import ModelError, OfrfError
+
+__all__ = ["SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road", "read_rdf",
+           "SpeedProfile", "wheel_inputs"]
+
+ISO8608_CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
+"""Class → geometric-mean ``Gd(n0)``, m³ (n0 = 0.1 cycle/m)."""
+N0 = 0.1  # cycle/m
+
+
+class _Road:
+    """Shared interface: ``profile(x, track)`` in m."""
+
+    mu: float = 1.0
+
+    def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:  # pragma: no cover
+        """Height ``z(x)``, m (overridden).
+
+        Parameters
+        ----------
+        x
+            Distance along the road, m.
+        track
+            ``"left"`` or ``"right"``.
+        """
+        raise NotImplementedError
+
+    def __add__(self, other: _Road) -> _Road:
+        return _Sum((self, other))
+
+
+@dataclass(frozen=True)
+class _Sum(_Road):
+    parts: tuple[_Road, ...]
+
+    def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:
+        return sum(p.profile(x, track) for p in self.parts)  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class SineRoad(_Road):
+    """``z = offset + amplitude · sin(2π (x − start)/wavelength)`` for ``x ≥ start``, ``offset`` before (both
+    tracks).
+
+    Parameters
+    ----------
+    amplitude
+        m.
+    wavelength
+        m.
+    start
+        Distance where the sine begins, m.
+    offset
+        Height of the road, m.
+    mu
+        Friction coefficient (for tyre models).
+    """
+
+    amplitude: float
+    wavelength: float
+    start: float = 0.0
+    offset: float = 0.0
+    mu: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.amplitude) and self.amplitude >= 0):
+            raise ModelError(f"sine road: amplitude must be ≥ 0 m, got {self.amplitude}")
+        if not (math.isfinite(self.wavelength) and self.wavelength > 0):
+            raise ModelError(f"sine road: wavelength must be > 0 m, got {self.wavelength}")
+
+    def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:
+        """Height, m.
+
+        Parameters
+        ----------
+        x
+            Distance, m (any shape).
+        track
+            Ignored (both tracks are the same).
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        s = self.amplitude * np.sin(2 * np.pi * (x - self.start) / self.wavelength)
+        return self.offset + np.where(x >= self.start, s, 0.0)
+
+
+@dataclass(frozen=True)
+class Bump(_Road):
+    """A cosine bump (``height > 0``) or pothole (``height < 0``) of ``length`` starting at ``start``.
+
+    Parameters
+    ----------
+    height
+        m (negative: a pothole).
+    length
+        m.
+    start
+        m.
+    tracks
+        ``"both"``, ``"left"`` or ``"right"``.
+    """
+
+    height: float
+    length: float
+    start: float = 0.0
+    tracks: Literal["both", "left", "right"] = "both"
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.length) and self.length > 0):
+            raise ModelError(f"bump: length must be > 0 m, got {self.length}")
+        if self.tracks not in ("both", "left", "right"):
+            raise ModelError(f"bump: tracks must be both, left or right, got {self.tracks!r}")
+
+    def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:
+        """Height, m.
+
+        Parameters
+        ----------
+        x
+            Distance, m.
+        track
+            ``"left"`` or ``"right"``.
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        if self.tracks != "both" and track != self.tracks:
+            return np.zeros_like(x)
+        u = (x - self.start) / self.length
+        return np.where((u >= 0) & (u <= 1), 0.5 * self.height * (1 - np.cos(2 * np.pi * u)), 0.0)
+
+
+@dataclass(frozen=True)
+class RandomRoad(_Road):
+    """A random profile as a sum of cosines (spectral synthesis), sampled on a grid and interpolated.
+
+    Attributes
+    ----------
+    x
+        Grid, m, ``(N,)``.
+    left, right
+        Heights, m, ``(N,)``.
+    road_class, gd_n0
+        ISO 8608 class and ``Gd(n0)`` (m³) it was drawn from.
+    seed
+        Seed of the phases.
+    """
+
+    x: np.ndarray = field(repr=False)
+    left: np.ndarray = field(repr=False)
+    right: np.ndarray = field(repr=False)
+    road_class: str = ""
+    gd_n0: float = 0.0
+    seed: int = 0
+    mu: float = 1.0
+
+    def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:
+        """Height, m (linear interpolation; 0 outside the generated length).
+
+        Parameters
+        ----------
+        x
+            Distance, m.
+        track
+            ``"left"`` or ``"right"``.
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        z = self.left if track == "left" else self.right
+        return np.interp(x, self.x, z, left=0.0, right=0.0)
+
+
+def iso8608_psd(n: Any, road_class: str = "C", *, convention: Literal["spatial", "angular"] = "spatial",
+                waviness: float = 2.0) -> np.ndarray:
+    """ISO 8608 displacement PSD of a class.
+
+    Parameters
+    ----------
+    n
+        ``"spatial"``: spatial frequency n, cycle/m; ``"angular"``: Ω, rad/m.
+    road_class
+        ``"A"`` … ``"H"``.
+    convention
+        ``"spatial"``: ``Gd(n)`` in m³ (m²/(cycle/m)); ``"angular"``: ``Φ(Ω) = Gd(Ω/2π)/(2π)`` in m³/rad.
+    waviness
+        Exponent ``w`` (ISO 8608: 2).
+
+    Returns
+    -------
+    numpy.ndarray
+        Same shape as ``n``.
+    """
+    gd0 = _class(road_class)
+    f = np.asarray(n, dtype=float)
+    if convention == "spatial":
+        return gd0 * (f / N0) ** (-waviness)
+    if convention == "angular":
+        return gd0 * ((f / (2 * np.pi)) / N0) ** (-waviness) / (2 * np.pi)
+    raise ModelError(f"convention must be 'spatial' or 'angular', got {convention!r}")
+
+
+def _class(c: str) -> float:
+    try:
+        return ISO8608_CLASSES[str(c).upper()]
+    except KeyError:
+        raise ModelError(f"ISO 8608 road class must be one of {', '.join(ISO8608_CLASSES)}, got {c!r}") from None
+
+
+def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.05, seed: int = 0,
+                 n_band: tuple[float, float] = (0.011, 2.83), coherence: float = 0.0, waviness: float = 2.0,
+                 mu: float = 1.0) -> RandomRoad:
+    """A random road of an ISO 8608 class: ``z(x) = Σ sqrt(2 Gd(n_k) Δn) cos(2π n_k x + φ_k)``.
+
+    Parameters
+    ----------
+    road_class
+        ``"A"`` … ``"H"``.
+    length
+        m.
+    dx
+        Grid spacing, m (the band's upper end must be below ``1/(2 dx)``).
+    seed
+        Seed of the random phases (same seed → same road).
+    n_band
+        Spatial-frequency band, cycle/m (ISO 8608's 0.011 … 2.83 by default).
+    coherence
+        Correlation of the right track with the left one, in [0, 1] (0: independent tracks, 1: the same):
+        ``right = c·left + sqrt(1 − c²)·independent``, same PSD on both.
+    waviness
+        PSD exponent.
+    mu
+        Friction coefficient.
+
+    Returns
+    -------
+    RandomRoad
+        Its variance equals ``∫ Gd(n) dn`` over the band (to the discretisation of the band).
+    """
+    gd0 = _class(road_class)
+    lo, hi = (float(v) for v in n_band)
+    if not 0 < lo < hi:
+        raise ModelError(f"n_band: expected 0 < lo < hi cycle/m, got {n_band}")
+    if not (length > 0 and dx > 0 and hi < 0.5 / dx):
+        raise ModelError(f"length, dx: need length > 0 and dx < 1/(2·{hi:g}) = {0.5 / hi:g} m, got {length}, {dx}")
+    if not 0.0 <= coherence <= 1.0:
+        raise ModelError(f"coherence: expected a number in [0, 1], got {coherence}")
+    npts = int(round(length / dx)) + 1
+    if npts > 5_000_000:
+        raise ModelError(f"the road has {npts} points (length/dx); at most 5e6")
+    x = np.linspace(0.0, length, npts)
+    k = 400
+    edges = np.geomspace(lo, hi, k + 1)
+    n = np.sqrt(edges[1:] * edges[:-1])
+    dn = np.diff(edges)
+    amp = np.sqrt(2 * gd0 * (n / N0) ** (-waviness) * dn)
+    rng = np.random.default_rng(seed)
+    phases = rng.uniform(0, 2 * np.pi, size=(2, k))
+    tracks = [np.sum(amp[:, None] * np.cos(2 * np.pi * n[:, None] * x[None, :] + phases[j][:, None]), axis=0)
+              for j in range(2)]
+    left = tracks[0]
+    right = coherence * left + math.sqrt(1 - coherence**2) * tracks[1]
+    return RandomRoad(x, left, right, road_class=str(road_class).upper(), gd_n0=gd0, seed=int(seed), mu=mu)
+
+
+def read_rdf(path: str | Path) -> SineRoad:
+    """An Adams road file (``.rdf``, TeimOrbit; the ARC901 2-D sine road) as a :class:`SineRoad` in SI units.
+
+    Parameters
+    ----------
+    path
+        The file. ``[UNITS] LENGTH`` is honoured (mm in the thesis's file).
+
+    Raises
+    ------
+    ModelError
+        Missing field, unknown unit, non-numeric value or a road type other than ``sine``.
+    """
+    from .teim import LENGTH_UNITS, read_teim
+
+    f = read_teim(path)
+    kind = f.string("MODEL", "ROAD_TYPE").strip().lower()
+    if kind != "sine":
+        raise ModelError(f"{f.source}: [MODEL] ROAD_TYPE: only 'sine' roads are supported, got {kind!r}")
+    m = f.unit("LENGTH", LENGTH_UNITS, "mm")
+    return SineRoad(amplitude=f.number("PARAMETERS", "AMPLITUDE") * m,
+                    wavelength=f.number("PARAMETERS", "WAVE_LENGTH") * m,
+                    start=f.number("PARAMETERS", "START", 0.0) * m, offset=f.number("PARAMETERS", "OFFSET", 0.0) * m,
+                    mu=f.number("PARAMETERS", "MU", 1.0))
+
+
+@dataclass(frozen=True)
+class SpeedProfile:
+    """Speed ramps linearly from 0 to ``speed`` in ``ramp`` seconds, then stays constant (the thesis's STEP).
+
+    Parameters
+    ----------
+    speed
+        Final speed, m/s.
+    ramp
+        Ramp time, s (0: constant speed from the start).
+    """
+
+    speed: float
+    ramp: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speed) and self.speed > 0):
+            raise ModelError(f"speed: expected a positive speed in m/s, got {self.speed}")
+        if not (math.isfinite(self.ramp) and self.ramp >= 0):
+            raise ModelError(f"ramp: expected a time ≥ 0 s, got {self.ramp}")
+
+    def velocity(self, t: Any) -> np.ndarray:
+        """Speed at times ``t``, m/s.
+
+        Parameters
+        ----------
+        t
+            Times, s.
+        """
+        t = np.asarray(t, dtype=float)
+        if self.ramp == 0:
+            return np.full_like(t, self.speed)
+        return self.speed * np.clip(t / self.ramp, 0.0, 1.0)
+
+    def distance(self, t: Any) -> np.ndarray:
+        """Distance travelled at times ``t``, m.
+
+        Parameters
+        ----------
+        t
+            Times, s.
+        """
+        t = np.asarray(t, dtype=float)
+        if self.ramp == 0:
+            return self.speed * t
+        r = self.ramp
+        return np.where(t < r, 0.5 * self.speed * t**2 / r, self.speed * (t - 0.5 * r))
+
+
+def wheel_inputs(road: Any, speed: SpeedProfile, t: Any, wheels: Sequence[tuple[str, float, str]],
+                 *, x0: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Road displacement and its rate under each wheel.
+
+    Parameters
+    ----------
+    road
+        A road (:class:`SineRoad`, :class:`RandomRoad`, :class:`Bump`, or a sum of them).
+    speed
+        The speed profile.
+    t
+        Times, s, ``(T,)``.
+    wheels
+        ``(input name, distance behind the front axle (m), track)`` per wheel.
+    x0
+        Position of the front axle at ``t = 0``, m.
+
+    Returns
+    -------
+    dict
+        Input name → ``(z, dz/dt)``, m and m/s, each ``(T,)`` (the rate by central differences of the
+        profile along ``x`` times the speed).
+    """
+    if not isinstance(speed, SpeedProfile):
+        raise OfrfError("speed: expected a SpeedProfile")
+    t = np.asarray(t, dtype=float)
+    x = x0 + speed.distance(t)
+    v = speed.velocity(t)
+    out = {}
+    h = 1e-4
+    for name, behind, track in wheels:
+        xi = x - behind
+        z = road.profile(xi, track)
+        slope = (road.profile(xi + h, track) - road.profile(xi - h, track)) / (2 * h)
+        out[name] = (z, slope * v)
+    return out

@@ -1,0 +1,99 @@
+"""TeimOrbit parsing, the Fiala tyre file and force law, and the road/tyre inspection commands."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from ofrf.errors import OfrfError
+from ofrf.vehicle.teim import parse_teim
+from ofrf.vehicle.tyre import FialaTyre, read_tir
+
+from ..conftest import SHARED, run_cli
+
+TIR = SHARED / "data" / "thesis_fiala.tir"
+RDF = SHARED / "data" / "thesis_sine_road.rdf"
+
+
+def test_thesis_tyre_in_si_units():
+    t = read_tir(TIR)
+    assert t.unloaded_radius == pytest.approx(0.3099) and t.width == pytest.approx(0.235)
+    assert t.vertical_stiffness == pytest.approx(310e3)  # 310 N/mm = thesis table 4.2's kt
+    assert t.vertical_damping == pytest.approx(3100.0)
+    assert t.calpha == pytest.approx(800.0 * 180 / math.pi)  # CALPHA per degree with ANGLE = 'degree'
+    assert (t.umin, t.umax, t.cslip) == (0.9, 1.0, 1000.0)
+
+
+@pytest.mark.parametrize("edit,match", [
+    (("ANGLE          = 'degree'", "ANGLE          = 'radian'"), None),
+    ((" CALPHA               = 800.0\n", ""), r"\[PARAMETER\] CALPHA: required field is missing"),
+    (("CALPHA               = 800.0", "CALPHA               = eight"), r"thesis_fiala.tir:\d+: expected a number"),
+    (("LENGTH         = 'mm'", "LENGTH         = 'parsec'"), "unknown unit 'parsec'"),
+    (("PROPERTY_FILE_FORMAT = 'FIALA'", "PROPERTY_FILE_FORMAT = 'PAC2002'"), "only 'FIALA'"),
+    (("UMIN                 = 0.9", "UMIN                 = 1.2"), "UMIN ≤ UMAX"),
+    (("[PARAMETER]", "PARAMETER]"), r"expected KEY = value"),
+])
+def test_tyre_file_units_and_errors(tmp_path, edit, match):
+    text = TIR.read_text()
+    assert edit[0] in text
+    p = tmp_path / "thesis_fiala.tir"
+    p.write_text(text.replace(edit[0], edit[1]))
+    if match is None:
+        assert read_tir(p).calpha == pytest.approx(800.0)  # radians: taken as given
+        return
+    with pytest.raises(OfrfError, match=match):
+        read_tir(p)
+
+
+def test_teim_parser_basics():
+    f = parse_teim("$ c\n[A]\n X = 1.5\n S = 'txt'\n(T)\n{a b}\n 1 2\n 3 4\n", source="f.x")
+    assert f.number("A", "x") == 1.5 and f.string("a", "S") == "txt" and f.tables["A"] == [[1, 2], [3, 4]]
+    with pytest.raises(OfrfError, match="f.x:2: expected a number or a quoted string"):
+        parse_teim("[A]\n X = 1.5 mm\n", source="f.x")
+    with pytest.raises(OfrfError, match="before the first"):
+        parse_teim("X = 1\n", source="f.x")
+    with pytest.raises(OfrfError, match=r"missing section \[B\]"):
+        f.number("B", "X")
+
+
+def test_fiala_lateral_force():
+    t = FialaTyre()
+    fz = 4000.0
+    small = 1e-4
+    assert float(t.lateral_force(small, fz)) == pytest.approx(t.calpha * math.tan(small), rel=1e-3)
+    a = np.radians(np.linspace(-30, 30, 601))
+    fy = t.lateral_force(a, fz)
+    np.testing.assert_allclose(fy, -t.lateral_force(-a, fz))  # odd
+    crit = float(t.critical_slip_angle(fz))
+    beyond = a > crit
+    np.testing.assert_allclose(fy[beyond], t.friction(a[beyond]) * fz)  # sliding: μ Fz
+    assert np.all(np.abs(fy) <= t.umax * fz + 1e-9)
+    # continuity at the critical angle
+    eps = 1e-7
+    assert float(t.lateral_force(crit - eps, fz)) == pytest.approx(float(t.lateral_force(crit + eps, fz)), rel=1e-5)
+    # load sensitivity: in the nonlinear range the force per unit load falls with the load
+    al = math.radians(6.0)
+    ratio = [float(t.lateral_force(al, f)) / f for f in (2000.0, 4000.0, 8000.0)]
+    assert ratio[0] > ratio[1] > ratio[2]
+    assert float(t.lateral_force(0.1, -100.0)) == 0.0  # no load, no force
+
+
+cli = run_cli
+
+
+def test_road_and_tyre_show(monkeypatch, capsys):
+    code, out, _ = cli(monkeypatch, capsys, "road", "show", str(RDF), "--json")
+    d = json.loads(out)
+    assert code == 0 and d["amplitude_m"] == 0.05 and d["frequency_hz_at"]["5 m/s"] == pytest.approx(2.0)
+    code, out, _ = cli(monkeypatch, capsys, "tyre", "show", str(TIR), "--json")
+    d = json.loads(out)
+    assert code == 0 and d["properties_si"]["calpha"] == pytest.approx(800 * 180 / math.pi)
+    code, out, _ = cli(monkeypatch, capsys, "tyre", "show", str(TIR))
+    assert code == 0 and "800 N/deg" in out
+    code, _, err = cli(monkeypatch, capsys, "tyre", "show", str(RDF))
+    assert code == 2 and err.count("\n") == 1 and "PROPERTY_FILE_FORMAT" in err
+    code, out, _ = cli(monkeypatch, capsys, "--help")
+    assert "Vehicles:" in out and "road" in out
