@@ -11,6 +11,7 @@ from ofrf.vehicle import full_car, quarter_car_2dof
 from ofrf.vehicle.ride import GRAVITY, simulate_ride, static_wheel_loads, wheel_layout
 from ofrf.vehicle.roads import (
     ISO8608_CLASSES,
+    THESIS_ROAD,
     Bump,
     SineRoad,
     SpeedProfile,
@@ -20,9 +21,7 @@ from ofrf.vehicle.roads import (
     wheel_inputs,
 )
 
-from ..conftest import SHARED
-
-RDF = SHARED / "data" / "thesis_sine_road.rdf"
+RDF = THESIS_ROAD
 
 
 def test_thesis_road_file_in_si_units():

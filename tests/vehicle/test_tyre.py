@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 
 from ofrf.errors import OfrfError
+from ofrf.vehicle.roads import THESIS_ROAD
 from ofrf.vehicle.teim import parse_teim
-from ofrf.vehicle.tyre import FialaTyre, read_tir
+from ofrf.vehicle.tyre import THESIS_TYRE, FialaTyre, read_tir
 
-from ..conftest import SHARED, run_cli
+from ..conftest import run_cli
 
-TIR = SHARED / "data" / "thesis_fiala.tir"
-RDF = SHARED / "data" / "thesis_sine_road.rdf"
+TIR = THESIS_TYRE
+RDF = THESIS_ROAD
 
 
 def test_thesis_tyre_in_si_units():

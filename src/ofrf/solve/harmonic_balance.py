@@ -255,6 +255,9 @@ class HarmonicBalance:
         Q = real_to_complex(x)
         mag = np.abs(Q[:, :, 1:])  # (B, n, H)
         ref = mag.max(axis=2)  # (B, n)
+        # a dof the excitation does not reach (e.g. roll under a symmetric road) holds rounding noise only:
+        # it has no spectrum to truncate
+        ref = np.where(ref > 1e-12 * ref.max(axis=1, keepdims=True), ref, 0.0)
         ref_safe = np.where(ref > 0, ref, 1.0)
         last = mag[:, :, -2:].max(axis=2) if H >= 2 else mag[:, :, -1]
         last_rel = np.where(ref > 0, last / ref_safe, 0.0).max(axis=1)
@@ -281,7 +284,8 @@ class HarmonicBalance:
         if H >= 4:
             tail = mag[:, :, -2:].sum(axis=2)
             before = mag[:, :, -4:-2].sum(axis=2)
-            rate = np.sqrt(np.where(before > 0, tail / np.where(before > 0, before, 1.0), 1.0)).max(axis=1)
+            ratio = np.where(before > 0, tail / np.where(before > 0, before, 1.0), 1.0)
+            rate = np.sqrt(np.where(ref > 0, ratio, 0.0)).max(axis=1)
         else:
             rate = np.full(Q.shape[0], 0.5)
         worst = np.maximum(last_rel, next_rel)

@@ -11,10 +11,21 @@
 from .comfort import WEIGHTINGS, Weighting, crest_factor, vdv, weight_signal, weighted_rms, weighting_response
 from .models import CORNERS, VehicleGeometry, full_car, half_car, modal_frequencies, quarter_car_2dof
 from .ride import RideResult, simulate_ride, static_wheel_loads
-from .roads import Bump, RandomRoad, SineRoad, SpeedProfile, iso8608_psd, iso8608_road, read_rdf, wheel_inputs
-from .tyre import FialaTyre, read_tir
+from .roads import (
+           THESIS_ROAD,
+           Bump,
+           RandomRoad,
+           SineRoad,
+           SpeedProfile,
+           iso8608_psd,
+           iso8608_road,
+           read_rdf,
+           wheel_inputs,
+)
+from .tyre import THESIS_TYRE, FialaTyre, read_tir
 
 __all__ = ["CORNERS", "VehicleGeometry", "quarter_car_2dof", "half_car", "full_car", "modal_frequencies",
            "Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "weighted_rms", "vdv", "crest_factor",
            "RideResult", "simulate_ride", "static_wheel_loads", "SineRoad", "RandomRoad", "Bump", "SpeedProfile",
-           "iso8608_psd", "iso8608_road", "read_rdf", "wheel_inputs", "FialaTyre", "read_tir"]
+           "iso8608_psd", "iso8608_road", "read_rdf", "wheel_inputs", "FialaTyre", "read_tir",
+           "THESIS_ROAD", "THESIS_TYRE"]

@@ -29,8 +29,12 @@ import numpy as np
 
 from ..errors import ModelError, OfrfError
 
-__all__ = ["SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road", "read_rdf",
+__all__ = ["THESIS_ROAD", "SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road",
+           "read_rdf",
            "SpeedProfile", "wheel_inputs"]
+
+THESIS_ROAD = Path(__file__).resolve().parent.parent / "data" / "thesis_sine_road.rdf"
+"""The thesis's Adams road file (appendix F: 2-D sine road, 50 mm, 2.5 m waves from x = 1 m), shipped."""
 
 ISO8608_CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
 """Class → geometric-mean ``Gd(n0)``, m³ (n0 = 0.1 cycle/m)."""

@@ -30,7 +30,10 @@ import numpy as np
 
 from ..errors import ModelError
 
-__all__ = ["FialaTyre", "read_tir"]
+__all__ = ["THESIS_TYRE", "FialaTyre", "read_tir"]
+
+THESIS_TYRE = Path(__file__).resolve().parent.parent / "data" / "thesis_fiala.tir"
+"""The thesis's Fiala tyre file (appendix E), shipped."""
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,143 @@
+"""Frequency-domain analysis of a vehicle on a sine road: the wheels' road inputs as one delayed input.
+
+At constant speed ``v`` on a sine road of wavelength ``λ`` every wheel sees the same sine,
+``ω = 2π v / λ``, the rear ones ``τ = wheelbase / v`` later. For a single tone a delay is exact as a
+combination of the signal and its rate: ``u(t − τ) = cos(ωτ) u − sin(ωτ)/ω · u̇``. So the vehicle becomes a
+one-input system whose forcing carries the delays, and every single-input tool — harmonic balance with
+stability, GFRFs, the analytic OFRF, OFRF fits and design — applies to it unchanged. (The identity holds
+at ``±ω`` only: the model is exact for this tone, which is all a single-tone excitation puts in; it is not
+a model for other input frequencies.)
+
+These models keep the bilateral tyre; check the design in the time domain with
+:func:`~ofrf.vehicle.ride.simulate_ride`, which says when the wheels would leave the ground.
+
+Examples
+--------
+>>> from ofrf.vehicle import full_car, SineRoad
+>>> car, exc = sine_road_excitation(full_car(), SineRoad(0.05, 2.5), speed=5.0)
+>>> [i.name for i in car.inputs], round(exc.frequency, 4)
+(['road'], 12.5664)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from ..errors import ModelError
+
+__all__ = ["delayed_single_input", "sine_road_excitation"]
+
+
+def _combine(maps: list[tuple[dict[str, Any], float]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for m, factor in maps:
+        if factor == 0.0:
+            continue
+        for k, e in m.items():
+            term = e * factor
+            out[k] = term if k not in out else out[k] + term
+    return out
+
+
+def delayed_single_input(system: Any, delays: Mapping[str, float], omega: float, *, name: str = "road") -> Any:
+    """Replace several inputs by one, each old input being the new one delayed (exact for a tone at ``ω``).
+
+    Parameters
+    ----------
+    system
+        A :class:`~ofrf.model.PolynomialSystem`.
+    delays
+        Old input name → delay τ, s (every input of the system must be listed).
+    omega
+        The tone's angular frequency, rad/s.
+    name
+        Name of the new input.
+
+    Returns
+    -------
+    PolynomialSystem
+        Same dofs, terms and outputs; one input ``name``.
+    """
+    from ..model.system import Input
+
+    if not (math.isfinite(omega) and omega > 0):
+        raise ModelError(f"omega: expected a positive angular frequency (rad/s), got {omega}")
+    names = [i.name for i in system.inputs]
+    missing = [n for n in names if n not in delays]
+    unknown = [n for n in delays if n not in names]
+    if missing or unknown:
+        raise ModelError(f"delays: every input needs one ({'missing ' + ', '.join(missing) if missing else ''}"
+                         f"{'unknown ' + ', '.join(unknown) if unknown else ''})")
+    kinds = {i.kind for i in system.inputs}
+    if len(kinds) != 1:
+        raise ModelError("delayed_single_input: the inputs must all be of one kind")
+    c = {n: math.cos(omega * delays[n]) for n in names}
+    s = {n: math.sin(omega * delays[n]) for n in names}
+    w = omega
+
+    # u_d = c u − (s/ω) u',  u_d' = c u' + ω s u,  u_d'' = −ω² c u + ω s u'
+    def to_u(f0: dict, f1: dict, f2: dict, n: str) -> list[tuple[dict[str, Any], float]]:
+        return [(f0, c[n]), (f1, w * s[n]), (f2, -w * w * c[n])]
+
+    def to_du(f0: dict, f1: dict, f2: dict, n: str) -> list[tuple[dict[str, Any], float]]:
+        return [(f0, -s[n] / w), (f1, c[n]), (f2, w * s[n])]
+
+    pieces_u, pieces_du = [], []
+    for inp in system.inputs:
+        f0, f1, f2 = dict(inp.forcing), dict(inp.forcing_rate), dict(inp.forcing_acceleration)
+        pieces_u += to_u(f0, f1, f2, inp.name)
+        pieces_du += to_du(f0, f1, f2, inp.name)
+    unit = system.inputs[0].unit
+    new_input = Input(name, kind=system.inputs[0].kind, forcing=_combine(pieces_u) or None,
+                      forcing_rate=_combine(pieces_du) or None, unit=unit)
+    outputs = []
+    for o in system.outputs:
+        e0, e1, e2 = dict(o.input), dict(o.input_rate), dict(o.input_acceleration)
+        pu, pdu = [], []
+        for n in names:
+            a0 = {name: e0[n]} if n in e0 else {}
+            a1 = {name: e1[n]} if n in e1 else {}
+            a2 = {name: e2[n]} if n in e2 else {}
+            pu += to_u(a0, a1, a2, n)
+            pdu += to_du(a0, a1, a2, n)
+        outputs.append(dataclasses.replace(o, input=_combine(pu) or None, input_rate=_combine(pdu) or None,
+                                           input_acceleration=None))
+    return dataclasses.replace(system, inputs=(new_input,), outputs=tuple(outputs),
+                               name=f"{system.name}, one delayed road input",
+                               description=f"{system.description}; road inputs delayed at ω = {omega:g} rad/s")
+
+
+def sine_road_excitation(system: Any, road: Any, speed: float, *, name: str = "road") -> tuple[Any, Any]:
+    """A vehicle model at constant speed on a sine road: the one-input model and its excitation.
+
+    Parameters
+    ----------
+    system
+        A model of :mod:`ofrf.vehicle.models`.
+    road
+        A :class:`~ofrf.vehicle.roads.SineRoad` (both tracks alike).
+    speed
+        m/s.
+    name
+        Name of the road input.
+
+    Returns
+    -------
+    system : PolynomialSystem
+        One input ``name`` (the road under the front wheels).
+    excitation : Sine
+        Amplitude of the road, ``ω = 2π v / λ``.
+    """
+    from ..excitation import Sine
+    from .ride import wheel_layout
+
+    if not (math.isfinite(speed) and speed > 0):
+        raise ModelError(f"speed: expected a positive speed in m/s, got {speed}")
+    if not hasattr(road, "wavelength") or not hasattr(road, "amplitude"):
+        raise ModelError("road: expected a SineRoad")
+    omega = 2 * math.pi * speed / road.wavelength
+    delays = {inp: behind / speed for inp, _, behind, _ in wheel_layout(system)}
+    return delayed_single_input(system, delays, omega, name=name), Sine(road.amplitude, omega, input=name)
