@@ -5,10 +5,14 @@
 - :mod:`~ofrf.vehicle.roads`: the Adams sine road (.rdf), ISO 8608 random roads, bumps, speed profiles;
 - :mod:`~ofrf.vehicle.ride`: rides over a road with unilateral tyre contact (lift-off), ride metrics;
 - :mod:`~ofrf.vehicle.comfort`: ISO 2631-1 Wk/Wd and BS 6841 Wb weightings, weighted RMS, VDV, crest factor;
-- :mod:`~ofrf.vehicle.tyre`: the Fiala tyre (.tir) and its lateral force.
+- :mod:`~ofrf.vehicle.tyre`: the Fiala tyre (.tir) and its lateral force;
+- :mod:`~ofrf.vehicle.handling`: a yaw–roll car on Fiala tyres with load transfer: steady circular test
+  (understeer gradient, characteristic speed) and step steer (where the dampers show);
+- :mod:`~ofrf.vehicle.frequency`: a car at constant speed on a sine road as a one-input model.
 """
 
 from .comfort import WEIGHTINGS, Weighting, crest_factor, vdv, weight_signal, weighted_rms, weighting_response
+from .handling import HandlingModel, handling_model, steady_circle, steady_turn, step_steer
 from .models import CORNERS, VehicleGeometry, full_car, half_car, modal_frequencies, quarter_car_2dof
 from .ride import RideResult, simulate_ride, static_wheel_loads
 from .roads import (
@@ -28,4 +32,5 @@ __all__ = ["CORNERS", "VehicleGeometry", "quarter_car_2dof", "half_car", "full_c
            "Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "weighted_rms", "vdv", "crest_factor",
            "RideResult", "simulate_ride", "static_wheel_loads", "SineRoad", "RandomRoad", "Bump", "SpeedProfile",
            "iso8608_psd", "iso8608_road", "read_rdf", "wheel_inputs", "FialaTyre", "read_tir",
-           "THESIS_ROAD", "THESIS_TYRE"]
+           "THESIS_ROAD", "THESIS_TYRE", "HandlingModel", "handling_model", "steady_circle", "steady_turn",
+           "step_steer"]
