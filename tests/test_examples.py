@@ -22,8 +22,9 @@ ELSEWHERE = {  # file → the test that runs it
     "m2_quarter_car.toml": "tests/model/test_io.py::test_examples_match_builders",
     "thesis_chapter2.toml": "tests/studies/test_design_study.py::test_thesis_chapter2_example",
     "thesis_chapter3.toml": "tests/studies/test_design_study.py::test_thesis_chapter3_example",
+    "thesis_chapter4.toml": "tests/studies/test_vehicle_study.py (reduced settings; the full file in the slow suite)",
 }
-KINDS = {"steady_state", "sweep", "gfrf", "ofrf", "design", "transmissibility"}
+KINDS = {"steady_state", "sweep", "gfrf", "ofrf", "design", "transmissibility"}  # ride, handling: chapter 4
 
 
 def test_every_example_is_run_somewhere():

@@ -24,7 +24,8 @@ def assert_same_numeric(s1, s2):
     assert s1.parameter_values == s2.parameter_values
 
 
-@pytest.mark.parametrize("system", [quarter_car_1dof(a=1882.0, b=1641.0), sdof_nondimensional(form="ab", a=3.89, b=-0.77)])
+@pytest.mark.parametrize("system", [quarter_car_1dof(a=1882.0, b=1641.0),
+                                    sdof_nondimensional(form="ab", a=3.89, b=-0.77)])
 def test_round_trip(tmp_path, system):
     path = save_model(system, tmp_path / "m.toml", excitation=BaseSine(0.05, 7.6) if system.n_dofs == 1 and
                       system.inputs[0].kind == "displacement" else Sine(0.2, 1.0))

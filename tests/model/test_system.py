@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from ofrf.errors import ModelError
-import dataclasses
-
-from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term, quarter_car_1dof, sdof_nondimensional
+from ofrf.model import (
+    Input,
+    Output,
+    Parameter,
+    PolynomialSystem,
+    Term,
+    quarter_car_1dof,
+    sdof_nondimensional,
+)
 
 
 def duffing(**kw):

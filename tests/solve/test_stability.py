@@ -44,7 +44,8 @@ def test_non_dissipative_damper_is_unstable(m2):
 
 
 def test_stable_points_are_marked_stable(m2):
-    res = steady_state(m2, BaseSine(0.05, 7.6), values={"a": np.array([1882.0, 3800.0]), "b": np.array([1641.0, 4000.0])})
+    res = steady_state(m2, BaseSine(0.05, 7.6),
+                       values={"a": np.array([1882.0, 3800.0]), "b": np.array([1641.0, 4000.0])})
     assert res.all_converged
     assert np.all(np.abs(res.floquet_multipliers).max(axis=1) < 1.0)
     assert all("stable" in m for m in res.message)

@@ -135,7 +135,8 @@ SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="Parameter va
 AmpOpt = Annotated[Optional[float], typer.Option("--amplitude", help="Input amplitude (m for base input).")]
 FreqOpt = Annotated[Optional[float], typer.Option("--frequency", help="Excitation frequency, rad/s.")]
 ConvOpt = Annotated[
-    Optional[str], typer.Option("--convention", help="Base forcing convention: physical (m·Yb·ω²) or thesis (m·Yb·ω0²).")
+    Optional[str],
+    typer.Option("--convention", help="Base forcing convention: physical (m·Yb·ω²) or thesis (m·Yb·ω0²)."),
 ]
 MethodOpt = Annotated[str, typer.Option("--method", help="hb (harmonic balance) or time (time domain).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")]
@@ -219,7 +220,8 @@ def sweep(
     _check_choice(method, ("hb", "time"), "--method")
     _check_choice(convention, ("physical", "thesis"), "--convention")
     from ..errors import OfrfError
-    from ..solve.sweep import grid_axis, sweep as run_sweep, write_netcdf
+    from ..solve.sweep import grid_axis, write_netcdf
+    from ..solve.sweep import sweep as run_sweep
 
     axes = dict(grid_axis(g) for g in grid)
     if len(axes) != len(grid):
@@ -241,7 +243,13 @@ def sweep(
     if as_json:
         ds = run_sweep(system, exc, axes, method=method)
     else:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+        )
 
         with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       transient=False) as bar:
@@ -270,7 +278,8 @@ def sweep(
         typer.echo("statuses: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
         if "fundamental_amplitude" in summary:
             fa = summary["fundamental_amplitude"]
-            typer.echo(f"{name} fundamental amplitude over converged points: {fa['min']:.6g} … {fa['max']:.6g} {fa['unit']}")
+            typer.echo(f"{name} fundamental amplitude over converged points: {fa['min']:.6g} … {fa['max']:.6g} "
+                       f"{fa['unit']}")
     failed = sum(counts.get(s, 0) for s in _FAILURE_STATUSES)
     raise typer.Exit(1 if failed else 0)
 

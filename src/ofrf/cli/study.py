@@ -11,31 +11,18 @@ import typer
 
 from .app import JsonOpt, app
 
-__all__ = ["run_command"]
+__all__ = ["run_command", "vehicle_ride", "vehicle_handling"]
 
 PANEL = "Studies and reports"
 
 
-@app.command("run", rich_help_panel=PANEL)
-def run_command(
-    study: Annotated[Path, typer.Argument(help="Study file (TOML, version = 1).", show_default=False)],
-    out: Annotated[Path, typer.Option("--out", help="Output folder (created; re-runs resume in it).")],
-    force: Annotated[bool, typer.Option("--force", help="Recompute every step, cached or not.")] = False,
-    no_report: Annotated[bool, typer.Option("--no-report", help="Do not write report.html.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress display.")] = False,
-    as_json: JsonOpt = False,
-) -> None:
-    """Run a study's steps (steady state, sweep, GFRF, OFRF, design, transmissibility) into DIR.
-
-    Finished steps are cached by content hash: a re-run (after an interruption
-    or a change to the file) recomputes only the steps whose inputs changed.
-    DIR holds manifest.json, report.html and steps/<name>/ with tables (CSV,
-    Markdown), datasets (NetCDF) and figures (PNG, SVG). Exit code 1 when a
-    step ends failed, ill-conditioned, diverging or not-periodic.
-    """
+def _run(study: Path, out: Path, force: bool, no_report: bool, quiet: bool, as_json: bool,
+         kinds: tuple[str, ...] | None) -> None:
     from ..studies.runner import run_study
 
     show = not (quiet or as_json) and sys.stderr.isatty()
+    hook = None
+    progress: Any = None
     if show:
         from rich.console import Console
         from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
@@ -58,14 +45,12 @@ def run_command(
             elif event == "done":
                 progress.update(t, completed=progress.tasks[t].total, state="done")
 
-    else:
-        hook = None
     try:
         if show:
             with progress:
-                res = run_study(study, out, force=force, report=not no_report, progress=hook)
+                res = run_study(study, out, force=force, report=not no_report, progress=hook, kinds=kinds)
         else:
-            res = run_study(study, out, force=force, report=not no_report)
+            res = run_study(study, out, force=force, report=not no_report, kinds=kinds)
     except KeyboardInterrupt:
         typer.echo(f"interrupted: finished steps are kept in {out}; run the same command again to resume",
                    err=True)
@@ -85,3 +70,47 @@ def run_command(
         typer.echo(f"{where} ({len(res.steps) - len(res.computed)} of {len(res.steps)} steps cached; "
                    f"manifest: {res.out / 'manifest.json'})")
     raise typer.Exit(1 if bad else 0)
+
+
+StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML, version = 1).", show_default=False)]
+OutOpt = Annotated[Path, typer.Option("--out", help="Output folder (created; re-runs resume in it).")]
+ForceOpt = Annotated[bool, typer.Option("--force", help="Recompute every step, cached or not.")]
+NoReportOpt = Annotated[bool, typer.Option("--no-report", help="Do not write report.html.")]
+QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress display.")]
+
+vehicle_app = typer.Typer(help="Vehicle studies: rides over roads and handling manoeuvres.", no_args_is_help=True)
+app.add_typer(vehicle_app, name="vehicle", rich_help_panel="Vehicles")
+
+
+@vehicle_app.command("ride")
+def vehicle_ride(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
+                 quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
+    """Run a study's ride steps (and the design steps they use): metrics per speed, lift-off warnings."""
+    _run(study, out, force, no_report, quiet, as_json, ("ride",))
+
+
+@vehicle_app.command("handling")
+def vehicle_handling(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
+                     quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
+    """Run a study's handling steps (steady circle, step steer) and the design steps they use."""
+    _run(study, out, force, no_report, quiet, as_json, ("handling",))
+
+
+@app.command("run", rich_help_panel=PANEL)
+def run_command(
+    study: Annotated[Path, typer.Argument(help="Study file (TOML, version = 1).", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created; re-runs resume in it).")],
+    force: Annotated[bool, typer.Option("--force", help="Recompute every step, cached or not.")] = False,
+    no_report: Annotated[bool, typer.Option("--no-report", help="Do not write report.html.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress display.")] = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Run a study's steps (steady state, sweep, GFRF, OFRF, design, transmissibility) into DIR.
+
+    Finished steps are cached by content hash: a re-run (after an interruption
+    or a change to the file) recomputes only the steps whose inputs changed.
+    DIR holds manifest.json, report.html and steps/<name>/ with tables (CSV,
+    Markdown), datasets (NetCDF) and figures (PNG, SVG). Exit code 1 when a
+    step ends failed, ill-conditioned, diverging or not-periodic.
+    """
+    _run(study, out, force, no_report, quiet, as_json, None)

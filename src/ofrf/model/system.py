@@ -458,7 +458,8 @@ class PolynomialSystem:
                              f"(coordinates: {', '.join(coord_names)})")
         if t.degree < 2 and t.window is None:
             raise ModelError(
-                f"{where}: total degree {t.degree} is not nonlinear; put linear parts in the damping or stiffness matrix"
+                f"{where}: total degree {t.degree} is not nonlinear; "
+                "put linear parts in the damping or stiffness matrix"
             )
         acts = t.acts_on
         if acts is None:

@@ -29,7 +29,7 @@ import shutil
 import sys
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -245,7 +245,7 @@ ProgressHook = Callable[[str, str, int, int], None]
 
 
 def run_study(path: str | Path, out: str | Path, *, force: bool = False, report: bool = True,
-              progress: ProgressHook | None = None) -> RunResult:
+              progress: ProgressHook | None = None, kinds: Sequence[str] | None = None) -> RunResult:
     """Run a study file into ``out``, reusing every step whose inputs have not changed.
 
     Parameters
@@ -260,6 +260,8 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
         Write ``report.html``.
     progress
         Progress hook (see :data:`ProgressHook`).
+    kinds
+        Run only the steps of these kinds (and the design steps they use); default all.
 
     Returns
     -------
@@ -284,6 +286,12 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
 
     hook = progress or (lambda event, name, done, total: None)
     study = load_study(path)
+    selected = {st.spec.name for st in study.steps}
+    if kinds is not None:
+        wanted = [st for st in study.steps if st.spec.kind in kinds]
+        if not wanted:
+            raise OfrfError(f"{study.path.name}: no step of kind {', '.join(kinds)}")
+        selected = {st.spec.name for st in wanted} | {u for st in wanted for u in st.uses}
     outdir = Path(out)
     if outdir.exists() and not outdir.is_dir():
         raise OfrfError(f"--out {outdir}: exists and is not a folder")
@@ -325,6 +333,8 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
         try:
             for i, step in enumerate(study.steps):
                 name, kind = step.spec.name, step.spec.kind
+                if name not in selected:
+                    continue
                 key = step_key(study, i, keys)
                 keys[name] = key
                 folder = steps_dir / name

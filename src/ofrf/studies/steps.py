@@ -463,4 +463,11 @@ def run_step(step: Any, folder: Path, *, designs: Mapping[str, Mapping[str, floa
     out = _Writer(folder)
     if spec.kind == "transmissibility":
         return _transmissibility(spec, system, step.excitation, out, progress, designs)
+    if spec.kind in ("ride", "handling"):
+        import dataclasses
+
+        from .vehicle_steps import run_handling, run_ride
+
+        run = run_ride if spec.kind == "ride" else run_handling
+        return run(dataclasses.replace(step, system=system), out, progress, designs)
     return _RUNNERS[spec.kind](spec, system, step.excitation, out, progress)

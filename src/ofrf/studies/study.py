@@ -150,7 +150,63 @@ class QuarterCarBuilderSpec(_Strict):
         return v
 
 
-ModelSpec = Annotated[Union[SdofBuilderSpec, QuarterCarBuilderSpec], Field(discriminator="builder")]
+class GeometrySpec(_Strict):
+    wheelbase: Number = 2.85
+    cg_to_front: Number = 1.40
+    track_front: Number = 1.62
+    track_rear: Number = 1.62
+    cg_height: Number = 0.70
+
+
+class _VehicleBuilder(_Strict):
+    unsprung_mass: Number = 29.2
+    stiffness: Number | list[Number] = 129.8e3
+    damping: Number | list[Number] = 1000.0
+    tyre_stiffness: Number = 310e3
+    tyre_damping: Number = 0.0
+    damper: str | DamperSpec | None = None
+
+
+class QuarterCar2BuilderSpec(_VehicleBuilder):
+    builder: Literal["quarter_car_2dof"]
+    sprung_mass: Number = 502.5
+
+
+class HalfCarBuilderSpec(_VehicleBuilder):
+    builder: Literal["half_car"]
+    geometry: GeometrySpec = GeometrySpec()
+    body_mass: Number = 1005.0
+    pitch_inertia: Number = 1140.0
+    damper_rear: str | DamperSpec | None = None
+
+
+class FullCarBuilderSpec(_VehicleBuilder):
+    builder: Literal["full_car"]
+    geometry: GeometrySpec = GeometrySpec()
+    body_mass: Number = 2010.0
+    pitch_inertia: Number = 2280.0
+    roll_inertia: Number = 1060.0
+    anti_roll: list[Number] = [0.0, 0.0]
+    damper_rear: str | DamperSpec | None = None
+
+
+VEHICLE_BUILDERS = (QuarterCar2BuilderSpec, HalfCarBuilderSpec, FullCarBuilderSpec)
+
+ModelSpec = Annotated[Union[SdofBuilderSpec, QuarterCarBuilderSpec, QuarterCar2BuilderSpec, HalfCarBuilderSpec,
+                            FullCarBuilderSpec], Field(discriminator="builder")]
+
+
+class SineRoadExcitationSpec(_Strict):
+    """A vehicle at constant speed on a sine road (frequency-domain steps: one delayed road input)."""
+
+    type: Literal["sine_road"]
+    speed: Number
+    road: str = "thesis"          # "thesis" (the shipped .rdf) or an .rdf file relative to the study
+    amplitude: Number | None = None   # override the file's, m
+    wavelength: Number | None = None  # m
+
+
+StudyExcitation = Annotated[Union[ExcitationSpec, SineRoadExcitationSpec], Field(discriminator="type")]
 
 
 # ---------------------------------------------------------------------------
@@ -158,8 +214,9 @@ ModelSpec = Annotated[Union[SdofBuilderSpec, QuarterCarBuilderSpec], Field(discr
 # ---------------------------------------------------------------------------
 class _Step(_Strict):
     name: str
+    model: str | ModelSpec | None = None
     set: dict[str, Number] = {}
-    excitation: ExcitationSpec | None = None
+    excitation: StudyExcitation | None = None
     use: str | None = None
 
     @field_validator("name")
@@ -299,9 +356,81 @@ class TransmissibilityStep(_Step):
     _freqs = field_validator("frequencies")(_frequencies)
 
 
-StepSpec = Annotated[Union[SteadyStateStep, SweepStep, GfrfStep, OfrfStep, DesignStep, TransmissibilityStep],
-                     Field(discriminator="kind")]
-STEP_KINDS = ("steady_state", "sweep", "gfrf", "ofrf", "design", "transmissibility")
+class RoadFileSpec(_Strict):
+    type: Literal["rdf"]
+    file: str = "thesis"  # "thesis" or a path relative to the study file
+
+
+class RoadSineSpec(_Strict):
+    type: Literal["sine"]
+    amplitude: Number
+    wavelength: Number
+    start: Number = 0.0
+
+
+class RoadIsoSpec(_Strict):
+    type: Literal["iso8608"]
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"]
+    length: Number = 300.0
+    dx: Number = 0.05
+    seed: int = 0
+    coherence: Number = 0.0
+    components: int = 400
+
+
+class RoadBumpSpec(_Strict):
+    type: Literal["bump"]
+    height: Number
+    length: Number
+    start: Number = 2.0
+    tracks: Literal["both", "left", "right"] = "both"
+
+
+RoadSpec = Annotated[Union[RoadFileSpec, RoadSineSpec, RoadIsoSpec, RoadBumpSpec], Field(discriminator="type")]
+
+
+class RideStep(_Step):
+    """Drive the vehicle over a road at several speeds (time domain, unilateral tyre contact)."""
+
+    kind: Literal["ride"]
+    road: RoadSpec
+    speeds: list[Number]
+    duration: Number = 6.0
+    window: list[Number] | None = None
+    ramp: Number = 0.1
+    contact: Literal["unilateral", "bilateral"] = "unilateral"
+    fs: Number = 200.0
+    rtol: Number = 1e-6          # integration tolerance (atol = rtol/100)
+    weighting: Literal["Wk", "Wd", "Wb"] = "Wk"
+    curve: list[CurveSpec] = []
+
+    @field_validator("speeds")
+    @classmethod
+    def _speeds(cls, v: list[float]) -> list[float]:
+        if not v or any(not x > 0 for x in v):
+            raise ValueError(f"expected positive speeds in m/s, got {v}")
+        return v
+
+
+class HandlingStep(_Step):
+    """Handling of the car on Fiala tyres: steady circular test or step steer, one row per damper design."""
+
+    kind: Literal["handling"]
+    test: Literal["steady_circle", "step_steer"]
+    damper_law: str = "1000*v"      # corner damper law in v and the model's parameters
+    radius0: Number = 15.0          # steady_circle, m
+    speeds: list[Number] | None = None  # steady_circle, m/s
+    speed: Number = 22.2            # step_steer, m/s
+    steer_deg: Number = 2.0         # step_steer, front wheel angle
+    duration: Number = 6.0          # step_steer, s
+    roll_axis_height: Number = 0.1
+    tyre: str = "thesis"            # "thesis" or a .tir file relative to the study
+    curve: list[CurveSpec] = []
+
+
+StepSpec = Annotated[Union[SteadyStateStep, SweepStep, GfrfStep, OfrfStep, DesignStep, TransmissibilityStep,
+                           RideStep, HandlingStep], Field(discriminator="kind")]
+STEP_KINDS = ("steady_state", "sweep", "gfrf", "ofrf", "design", "transmissibility", "ride", "handling")
 
 
 class Study(_Strict):
@@ -312,7 +441,7 @@ class Study(_Strict):
     description: str = ""
     model: str | ModelSpec
     set: dict[str, Number] = {}
-    excitation: ExcitationSpec | None = None
+    excitation: StudyExcitation | None = None
     step: list[StepSpec]
 
     @field_validator("step")
@@ -351,7 +480,8 @@ def _loc(loc: tuple[Any, ...], data: dict[str, Any]) -> str:
                 if kind in STEP_KINDS:
                     out += f" ({kind})"
         elif p in ("polynomial", "asymmetric", "piecewise_linear", "table", "sdof_nondimensional",
-                   "quarter_car_1dof") and i > 0:
+                   "quarter_car_1dof", "quarter_car_2dof", "half_car", "full_car", "sine_road", "rdf", "sine",
+                   "iso8608", "bump", "base_sine", "multitone") and i > 0:
             pass  # other discriminator tags
         elif p.startswith("function-") or p in ("str", "float", "int", "list[float]"):
             pass  # union member names
@@ -457,6 +587,8 @@ def _build(spec: str | Any, base: Path, source: str) -> tuple[Any, Any, list[Pat
     try:
         if isinstance(spec, SdofBuilderSpec):
             return builders.sdof_nondimensional(**spec.model_dump(exclude={"builder"})), None, []
+        if isinstance(spec, VEHICLE_BUILDERS):
+            return _vehicle(spec, base)
         opts = {k: v for k, v in spec.model_dump(exclude={"builder", "damper"}).items() if v is not None}
         files: list[Path] = []
         if spec.damper is None:
@@ -474,6 +606,47 @@ def _build(spec: str | Any, base: Path, source: str) -> tuple[Any, Any, list[Pat
         raise ModelError(f"{source}: model.{e}" if not str(e).startswith("model") else f"{source}: {e}") from None
 
 
+def _vehicle(spec: Any, base: Path) -> tuple[Any, Any, list[Path]]:
+    from .. import vehicle
+
+    opts = spec.model_dump(exclude={"builder", "damper", "damper_rear", "geometry"})
+    for k in ("stiffness", "damping", "anti_roll"):
+        if isinstance(opts.get(k), list):
+            if len(opts[k]) != 2:
+                raise ModelError(f"{k}: expected a number or [front, rear], got {opts[k]}")
+            opts[k] = tuple(opts[k])
+    if isinstance(spec, QuarterCar2BuilderSpec):
+        if isinstance(opts["stiffness"], tuple) or isinstance(opts["damping"], tuple):
+            raise ModelError("stiffness, damping: a quarter car takes one number each")
+    files: list[Path] = []
+    for key in ("damper", "damper_rear"):
+        d = getattr(spec, key, None)
+        if d is not None:
+            if isinstance(d, TableDamperSpec) and d.file is not None:
+                files.append((base / d.file).resolve())
+            opts[key] = damper_from_spec(d, base, key)
+    if hasattr(spec, "geometry"):
+        opts["geometry"] = vehicle.VehicleGeometry(**spec.geometry.model_dump())
+    build = {"quarter_car_2dof": vehicle.quarter_car_2dof, "half_car": vehicle.half_car,
+             "full_car": vehicle.full_car}[spec.builder]
+    return build(**opts), None, files
+
+
+def _road_excitation(spec: Any, system: Any, base: Path, where: str) -> tuple[Any, Any]:
+    """The one-input model and the sine of a ``sine_road`` excitation."""
+    from ..vehicle.frequency import sine_road_excitation
+    from ..vehicle.roads import THESIS_ROAD, SineRoad, read_rdf
+
+    try:
+        road = read_rdf(THESIS_ROAD if spec.road == "thesis" else (base / spec.road).resolve())
+        if spec.amplitude is not None or spec.wavelength is not None:
+            road = SineRoad(spec.amplitude if spec.amplitude is not None else road.amplitude,
+                            spec.wavelength if spec.wavelength is not None else road.wavelength, start=road.start)
+        return sine_road_excitation(system, road, spec.speed)
+    except OfrfError as e:
+        raise ModelError(f"{where}.excitation: {e}") from None
+
+
 @dataclass(frozen=True)
 class LoadedStep:
     """One step ready to run: its spec, the system (with ``set`` applied) and the excitation."""
@@ -482,6 +655,7 @@ class LoadedStep:
     system: Any
     excitation: Any
     uses: tuple[str, ...] = ()
+    base: Path = Path(".")
 
 
 @dataclass(frozen=True)
@@ -559,7 +733,10 @@ def load_study(path: str | Path) -> LoadedStudy:
         system = system.with_values(**study.set) if study.set else system
     except OfrfError as e:
         raise ModelError(f"{src}: set: {e}") from None
-    if study.excitation is not None:
+    road_exc = None
+    if isinstance(study.excitation, SineRoadExcitationSpec):
+        road_exc = study.excitation
+    elif study.excitation is not None:
         exc = _excitation_from_spec(study.excitation, src)
     names: dict[str, str] = {}
     steps: list[LoadedStep] = []
@@ -578,20 +755,38 @@ def load_study(path: str | Path) -> LoadedStudy:
                                  f"(earlier design steps: {', '.join(known) or 'none'})")
             uses.append(use)
         names[s.name] = s.kind
-        ssys = system
+        ssys, sexc = system, exc
+        if s.model is not None:
+            ssys, own, more = _build(s.model, p.parent, f"{where}")
+            inputs += more
+            sexc = own if own is not None and study.excitation is None else sexc
+            try:
+                ssys = ssys.with_values(**{k: v for k, v in study.set.items() if k in ssys.parameter_names})
+            except OfrfError as e:  # pragma: no cover - filtered to known names
+                raise ModelError(f"{where}.set: {e}") from None
         try:
             if s.set:
                 ssys = ssys.with_values(**s.set)
         except OfrfError as e:
             raise ModelError(f"{where}.set: {e}") from None
-        sexc = _excitation_from_spec(s.excitation, f"{where}") if s.excitation is not None else exc
-        if sexc is None and s.kind != "gfrf":
+        step_road = s.excitation if isinstance(s.excitation, SineRoadExcitationSpec) else (
+            road_exc if s.excitation is None else None)
+        if s.kind in ("ride", "handling"):
+            if not hasattr(ssys, "inputs") or not all(i.name.startswith("zr") for i in ssys.inputs):
+                raise ModelError(f"{where}: a {s.kind} step needs a vehicle model (builder quarter_car_2dof, "
+                                 "half_car or full_car)")
+            sexc = None
+        elif step_road is not None:
+            ssys, sexc = _road_excitation(step_road, ssys, p.parent, where)
+        elif s.excitation is not None:
+            sexc = _excitation_from_spec(s.excitation, f"{where}")
+        if sexc is None and s.kind not in ("gfrf", "ride", "handling"):
             raise ModelError(f"{where}: no excitation: the model has none; add an [excitation] table")
         try:
-            _check_step(s, ssys, sexc)
+            _check_step(s, ssys, sexc, p.parent.resolve())
         except OfrfError as e:
             raise ModelError(f"{where}.{e}") from None
-        steps.append(LoadedStep(s, ssys, sexc, tuple(uses)))
+        steps.append(LoadedStep(s, ssys, sexc, tuple(uses), base=p.parent.resolve()))
     return LoadedStudy(path=p.resolve(), spec=study, text=text, sha256=hashlib.sha256(raw).hexdigest(),
                        system=system, excitation=exc, steps=tuple(steps), inputs=tuple(inputs))
 
@@ -610,7 +805,7 @@ def _check_output(system: Any, name: str | None, key: str = "output") -> None:
         raise ModelError(f"{key}: {e}") from None
 
 
-def _check_step(s: Any, system: Any, exc: Any) -> None:
+def _check_step(s: Any, system: Any, exc: Any, base: Path = Path(".")) -> None:
     """Names and options a step uses, checked against its system before anything runs."""
     if exc is not None:
         try:
@@ -678,6 +873,10 @@ def _check_step(s: Any, system: Any, exc: Any) -> None:
             constraint_functions(list(s.constraint), system, "@")
         except OfrfError as e:
             raise ModelError(str(e).removeprefix("@.")) from None
+    elif s.kind in ("ride", "handling"):
+        from .vehicle_steps import check_vehicle_step
+
+        check_vehicle_step(s, system, base)
     elif s.kind == "transmissibility":
         _check_output(system, s.output)
         seen = set()

@@ -235,9 +235,24 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
     F0 = np.array([loads[name] for name, _, _, _ in wheels])
     has_terms = num.coef.shape[1] > 0
 
+    behind = np.array([b for _, b, _ in inputs])
+    groups = [(tr, np.array([j for j, (_, _, t_) in enumerate(inputs) if t_ == tr])) for tr in ("left", "right")]
+    groups = [(tr, idx) for tr, idx in groups if idx.size]
+    h = 1e-4
+
     def road_at(t: float) -> tuple[np.ndarray, np.ndarray]:
-        w = wheel_inputs(road, speed, np.array([t]), inputs)
-        return np.array([w[name][0][0] for name, _, _ in inputs]), np.array([w[name][1][0] for name, _, _ in inputs])
+        """Road height and rate under every wheel at time ``t`` (one profile call per track)."""
+        x = float(speed.distance(t))
+        v = float(speed.velocity(t))
+        z = np.empty(len(inputs))
+        dz = np.empty(len(inputs))
+        for track, idx in groups:
+            xi = x - behind[idx]
+            p = road.profile(np.concatenate([xi, xi + h, xi - h]), track)
+            k = idx.size
+            z[idx] = p[:k]
+            dz[idx] = (p[k:2 * k] - p[2 * k:]) / (2 * h) * v
+        return z, dz
 
     def tyre(q: np.ndarray, dq: np.ndarray, zr: np.ndarray, dzr: np.ndarray) -> np.ndarray:
         f = F0 + kt * (zr - q[iu]) + ct * (dzr - dq[iu])

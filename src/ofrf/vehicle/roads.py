@@ -162,30 +162,40 @@ class Bump(_Road):
 
 @dataclass(frozen=True)
 class RandomRoad(_Road):
-    """A random profile as a sum of cosines (spectral synthesis), sampled on a grid and interpolated.
+    """A random profile as a sum of cosines (spectral synthesis), evaluated exactly at any ``x`` (smooth: the
+    integrator is not slowed down by interpolation kinks).
 
     Attributes
     ----------
     x
-        Grid, m, ``(N,)``.
-    left, right
-        Heights, m, ``(N,)``.
-    road_class, gd_n0
-        ISO 8608 class and ``Gd(n0)`` (m³) it was drawn from.
-    seed
-        Seed of the phases.
+        Sample grid, m, ``(N,)``; ``left``, ``right`` the profile on it, m (for inspection and statistics).
+    n, amplitude, phase
+        Spatial frequencies (cycle/m, ``(k,)``), cosine amplitudes (m, ``(k,)``) and phases (rad, ``(2, k)``:
+        the left track's and an independent set).
+    coherence
+        The right track is ``c·left + sqrt(1 − c²)·independent``.
+    road_class, gd_n0, seed
+        ISO 8608 class, ``Gd(n0)`` (m³) and the seed of the phases.
     """
 
     x: np.ndarray = field(repr=False)
     left: np.ndarray = field(repr=False)
     right: np.ndarray = field(repr=False)
+    n: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    amplitude: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    phase: np.ndarray = field(repr=False, default=None)  # type: ignore[assignment]
+    coherence: float = 0.0
     road_class: str = ""
     gd_n0: float = 0.0
     seed: int = 0
     mu: float = 1.0
 
+    def _track(self, x: np.ndarray, j: int) -> np.ndarray:
+        arg = 2 * np.pi * self.n[:, None] * x.reshape(1, -1) + self.phase[j][:, None]
+        return (self.amplitude[:, None] * np.cos(arg)).sum(axis=0).reshape(x.shape)
+
     def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:
-        """Height, m (linear interpolation; 0 outside the generated length).
+        """Height, m.
 
         Parameters
         ----------
@@ -195,8 +205,10 @@ class RandomRoad(_Road):
             ``"left"`` or ``"right"``.
         """
         x = np.atleast_1d(np.asarray(x, dtype=float))
-        z = self.left if track == "left" else self.right
-        return np.interp(x, self.x, z, left=0.0, right=0.0)
+        left = self._track(x, 0)
+        if track == "left" or self.coherence == 1.0:
+            return left
+        return self.coherence * left + math.sqrt(1 - self.coherence**2) * self._track(x, 1)
 
 
 def iso8608_psd(n: Any, road_class: str = "C", *, convention: Literal["spatial", "angular"] = "spatial",
@@ -237,7 +249,7 @@ def _class(c: str) -> float:
 
 def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.05, seed: int = 0,
                  n_band: tuple[float, float] = (0.011, 2.83), coherence: float = 0.0, waviness: float = 2.0,
-                 mu: float = 1.0) -> RandomRoad:
+                 mu: float = 1.0, components: int = 400) -> RandomRoad:
     """A random road of an ISO 8608 class: ``z(x) = Σ sqrt(2 Gd(n_k) Δn) cos(2π n_k x + φ_k)``.
 
     Parameters
@@ -259,6 +271,8 @@ def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.
         PSD exponent.
     mu
         Friction coefficient.
+    components
+        Number of cosines (log-spaced over the band; fewer is faster to drive over, coarser in spectrum).
 
     Returns
     -------
@@ -276,19 +290,24 @@ def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.
     npts = int(round(length / dx)) + 1
     if npts > 5_000_000:
         raise ModelError(f"the road has {npts} points (length/dx); at most 5e6")
+    if not 10 <= components <= 5000:
+        raise ModelError(f"components: expected 10 … 5000 cosines, got {components}")
     x = np.linspace(0.0, length, npts)
-    k = 400
+    k = int(components)
     edges = np.geomspace(lo, hi, k + 1)
     n = np.sqrt(edges[1:] * edges[:-1])
     dn = np.diff(edges)
     amp = np.sqrt(2 * gd0 * (n / N0) ** (-waviness) * dn)
     rng = np.random.default_rng(seed)
     phases = rng.uniform(0, 2 * np.pi, size=(2, k))
-    tracks = [np.sum(amp[:, None] * np.cos(2 * np.pi * n[:, None] * x[None, :] + phases[j][:, None]), axis=0)
-              for j in range(2)]
-    left = tracks[0]
-    right = coherence * left + math.sqrt(1 - coherence**2) * tracks[1]
-    return RandomRoad(x, left, right, road_class=str(road_class).upper(), gd_n0=gd0, seed=int(seed), mu=mu)
+    road = RandomRoad(x, np.empty(0), np.empty(0), n=n, amplitude=amp, phase=phases, coherence=float(coherence),
+                      road_class=str(road_class).upper(), gd_n0=gd0, seed=int(seed), mu=mu)
+    chunks = [slice(i, min(i + 20000, npts)) for i in range(0, npts, 20000)]
+    left = np.concatenate([road.profile(x[c], "left") for c in chunks])
+    right = np.concatenate([road.profile(x[c], "right") for c in chunks])
+    object.__setattr__(road, "left", left)
+    object.__setattr__(road, "right", right)
+    return road
 
 
 def read_rdf(path: str | Path) -> SineRoad:

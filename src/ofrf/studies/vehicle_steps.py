@@ -1,0 +1,279 @@
+"""Study steps on vehicles: ``ride`` (a road at several speeds, unilateral tyre contact) and ``handling``.
+
+Both compare *curves*: named parameter sets (``set``) or an earlier design step's optimum (``use``), e.g.
+the linear damper against an OFRF-designed one.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ModelError, OfrfError
+from ..status import Status
+
+__all__ = ["check_vehicle_step", "make_road", "run_ride", "run_handling"]
+
+
+def make_road(spec: Any, base: Path) -> Any:
+    """The road of a ``ride`` step.
+
+    Parameters
+    ----------
+    spec
+        The step's ``road`` table.
+    base
+        Folder of the study file (road files are relative to it).
+    """
+    from ..vehicle.roads import THESIS_ROAD, Bump, SineRoad, iso8608_road, read_rdf
+
+    if spec.type == "rdf":
+        return read_rdf(THESIS_ROAD if spec.file == "thesis" else (base / spec.file).resolve())
+    if spec.type == "sine":
+        return SineRoad(spec.amplitude, spec.wavelength, start=spec.start)
+    if spec.type == "iso8608":
+        return iso8608_road(spec.road_class, length=spec.length, dx=spec.dx, seed=spec.seed,
+                            coherence=spec.coherence, components=spec.components)
+    return Bump(spec.height, spec.length, start=spec.start, tracks=spec.tracks)
+
+
+def _tyre(name: str, base: Path) -> Any:
+    from ..vehicle.tyre import THESIS_TYRE, read_tir
+
+    return read_tir(THESIS_TYRE if name == "thesis" else (base / name).resolve())
+
+
+def check_vehicle_step(s: Any, system: Any, base: Path) -> None:
+    """Everything a ride or handling step names, checked before anything runs.
+
+    Parameters
+    ----------
+    s
+        The step spec.
+    system
+        Its vehicle model.
+    base
+        Folder of the study file.
+    """
+    for j, c in enumerate(s.curve):
+        try:
+            system.check_parameter_names(list(c.set))
+        except OfrfError as e:
+            raise ModelError(f"curve[{j}].set: {e}") from None
+    if len({c.name for c in s.curve}) != len(s.curve):
+        raise ModelError("curve: two curves have the same name")
+    if s.kind == "ride":
+        if not 0 < s.duration <= 120:
+            raise ModelError(f"duration: expected a time in (0, 120] s, got {s.duration}")
+        if s.window is not None and (len(s.window) != 2 or not 0 <= s.window[0] < s.window[1] <= s.duration):
+            raise ModelError(f"window: expected [t0, t1] with 0 ≤ t0 < t1 ≤ duration, got {s.window}")
+        if not 50 <= s.fs <= 5000 or s.fs * s.duration > 2e5:
+            raise ModelError(f"fs: expected 50 … 5000 Hz with fs·duration ≤ 2e5, got {s.fs}")
+        if not 1e-12 <= s.rtol <= 1e-3:
+            raise ModelError(f"rtol: expected 1e-12 … 1e-3, got {s.rtol}")
+        if not 0 <= s.ramp < s.duration:
+            raise ModelError(f"ramp: expected 0 ≤ ramp < duration, got {s.ramp}")
+        try:
+            make_road(s.road, base)
+        except OfrfError as e:
+            raise ModelError(f"road: {e}") from None
+        return
+    if "stroke_fl" not in {c.name for c in system.coordinates}:
+        raise ModelError("a handling step needs the full car (builder = \"full_car\")")
+    _tyre_checked(s, base)
+    values = system.parameter_values
+    from .sections import damper_law
+
+    for j, c in enumerate(s.curve or [None]):
+        damper_law(s.damper_law, {**values, **(c.set if c else {})}, f"damper_law (curve {j})")
+    if s.test == "steady_circle" and not s.radius0 > 0:
+        raise ModelError(f"radius0: expected a radius in m, got {s.radius0}")
+    if s.test == "step_steer" and not (s.speed > 0 and 0 < s.steer_deg < 20 and 0 < s.duration <= 60):
+        raise ModelError("speed, steer_deg, duration: expected speed > 0, 0 < steer_deg < 20, 0 < duration ≤ 60")
+
+
+def _tyre_checked(s: Any, base: Path) -> Any:
+    try:
+        return _tyre(s.tyre, base)
+    except OfrfError as e:
+        raise ModelError(f"tyre: {e}") from None
+
+
+def _curves(spec: Any, designs: Mapping[str, Mapping[str, float]]) -> list[tuple[str, dict[str, float]]]:
+    if not spec.curve:
+        return [("model", {})]
+    return [(c.name, {**(designs[c.use] if c.use else {}), **c.set}) for c in spec.curve]
+
+
+def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
+             designs: Mapping[str, Mapping[str, float]]) -> Any:
+    """Every curve at every speed over the road; metrics table, figures and lift-off warnings.
+
+    Parameters
+    ----------
+    step
+        The :class:`~ofrf.studies.study.LoadedStep`.
+    out
+        The step's writer (:mod:`ofrf.studies.steps`).
+    progress
+        ``progress(done, total)``.
+    designs
+        Earlier design steps' optima.
+    """
+    from ..report.figures import plot_lines
+    from ..vehicle.ride import simulate_ride
+    from ..vehicle.roads import SpeedProfile
+    from .steps import worst_status
+
+    s = step.spec
+    road = make_road(s.road, step.base)
+    curves = _curves(s, designs)
+    rows, statuses, warnings = [], [], []
+    total = len(curves) * len(s.speeds)
+    done = 0
+    for name, values in curves:
+        for v in s.speeds:
+            win = tuple(s.window) if s.window is not None else None
+            r = simulate_ride(step.system, road, SpeedProfile(float(v), ramp=s.ramp), duration=s.duration,
+                              window=win, contact=s.contact, fs=s.fs, rtol=s.rtol, atol=s.rtol * 1e-2,
+                              values=values or None)
+            statuses.append(r.status)
+            row: dict[str, Any] = {"curve": name, "speed (m/s)": float(v), "status": r.status.value}
+            if r.status == Status.CONVERGED:
+                row.update({k: float(x) for k, x in r.metrics(weighting=s.weighting).items()})
+                lifted = {k: x for k, x in r.airborne.items() if x > 0}
+                if lifted:
+                    warnings.append(f"{name} at {v:g} m/s: wheels off the ground ("
+                                    + ", ".join(f"{k} {100 * x:.0f} %" for k, x in lifted.items())
+                                    + "); frequency-domain results do not apply there")
+            else:
+                warnings.append(f"{name} at {v:g} m/s: {r.message}")
+            rows.append(row)
+            done += 1
+            progress(done, total)
+    out.table("metrics", rows)
+    speeds = np.array([float(v) for v in s.speeds])
+    for key, label in (("body_acceleration_rms", "body acceleration RMS (m/s²)"),
+                       (f"body_acceleration_{s.weighting}_rms", f"{s.weighting}-weighted RMS (m/s²)")):
+        lines = {name: (speeds, np.array([r.get(key, np.nan) for r in rows if r["curve"] == name]))
+                 for name, _ in curves}
+        out.figure(plot_lines(lines, out.folder / f"{key}.png", xlabel="speed (m/s)", ylabel=label,
+                              title=f"{s.contact} tyre contact", svg=True))
+    strokes = sorted({k for r in rows for k in r if k.startswith("stroke") and k.endswith("_rms")})
+    if strokes:
+        lines = {name: (speeds, np.array([max(r.get(k, np.nan) for k in strokes) for r in rows
+                                          if r["curve"] == name])) for name, _ in curves}
+        out.figure(plot_lines(lines, out.folder / "stroke_rms.png", xlabel="speed (m/s)",
+                              ylabel="largest suspension stroke RMS (m)", svg=True))
+    worst = worst_status(statuses)
+    best = min((r for r in rows if "body_acceleration_rms" in r), key=lambda r: r["body_acceleration_rms"],
+               default=None)
+    msg = f"{len(rows)} rides ({len(curves)} curves × {len(s.speeds)} speeds)" + (
+        f"; lowest body acceleration RMS {best['body_acceleration_rms']:.4g} m/s² ({best['curve']}, "
+        f"{best['speed (m/s)']:g} m/s)" if best else "")
+    return out.outcome(worst, msg, {"rows": rows, "curves": [c for c, _ in curves]}, warnings)
+
+
+def run_handling(step: Any, out: Any, progress: Callable[[int, int], None],
+                 designs: Mapping[str, Mapping[str, float]]) -> Any:
+    """Steady circular test or step steer of every curve's damper on the study's car.
+
+    Parameters
+    ----------
+    step
+        The :class:`~ofrf.studies.study.LoadedStep`.
+    out
+        The step's writer.
+    progress
+        ``progress(done, total)``.
+    designs
+        Earlier design steps' optima.
+    """
+    from ..report.figures import plot_lines
+    from ..vehicle.handling import handling_model, steady_circle, step_steer
+    from .sections import damper_law
+    from .steps import worst_status
+
+    s = step.spec
+    system = step.system
+    tyre = _tyre(s.tyre, step.base)
+    geometry = _geometry(system)
+    curves = _curves(s, designs)
+    rows, statuses, warnings, lines, lines2 = [], [], [], {}, {}
+    for i, (name, values) in enumerate(curves):
+        law = damper_law(s.damper_law, {**system.parameter_values, **values}, f"curve {name}")
+        model = handling_model(geometry=geometry, damper=law, roll_axis_height=s.roll_axis_height, tyre=tyre,
+                               body_mass=_p(system, "ms", 2010.0), unsprung_mass=_p(system, "mu", 29.2),
+                               ixx=_p(system, "ixx", 1060.0),
+                               stiffness=(_p(system, "ks_f", 129.8e3), _p(system, "ks_r", 129.8e3)),
+                               anti_roll=(_p(system, "karb_f", 0.0), _p(system, "karb_r", 0.0)))
+        if s.test == "steady_circle":
+            sc = steady_circle(model, radius0=s.radius0, speeds=s.speeds)
+            ok = np.array([x == Status.CONVERGED for x in sc.status])
+            statuses.append(Status.CONVERGED if ok.any() else Status.FAILED)
+            rows.append({"curve": name, "damper": law.text(), "understeer gradient (deg/g)": sc.understeer_gradient,
+                         "characteristic speed (m/s)": sc.characteristic_speed,
+                         "max lateral acceleration (g)": float(np.nanmax(sc.lateral_acceleration) / 9.80665)
+                         if ok.any() else None,
+                         "speeds held": f"{int(ok.sum())} of {ok.size}"})
+            lines[name] = (sc.lateral_acceleration / 9.80665, sc.slip_difference)
+            lines2[name] = (sc.speed, sc.radius_ratio)
+            if not ok.all():
+                warnings.append(f"{name}: the tyres cannot hold the {s.radius0:g} m circle above "
+                                f"{float(sc.speed[ok][-1]) if ok.any() else 0:g} m/s")
+        else:
+            ss = step_steer(model, speed=s.speed, steer=math.radians(s.steer_deg), duration=s.duration)
+            statuses.append(ss.status)
+            rows.append({"curve": name, "damper": law.text(),
+                         **{f"response time {k} (s)": v for k, v in ss.response_time.items()},
+                         "peak roll angle (deg)": ss.peak.get("roll_angle"),
+                         "peak roll rate (deg/s)": ss.peak.get("roll_rate"),
+                         "yaw-rate overshoot": ss.peak.get("overshoot_yaw"),
+                         "steady lateral acceleration (m/s²)": ss.steady.get("lateral_acceleration"),
+                         "status": ss.status.value})
+            lines[name] = (ss.t, np.degrees(ss.roll_rate))
+            lines2[name] = (ss.t, ss.yaw_rate)
+            if ss.status != Status.CONVERGED:
+                warnings.append(f"{name}: {ss.message}")
+        progress(i + 1, len(curves))
+    out.table("handling", rows)
+    if s.test == "steady_circle":
+        out.figure(plot_lines(lines, out.folder / "slip_difference.png", xlabel="lateral acceleration (g)",
+                              ylabel="α1 − α2 (deg)", title=f"steady circle, R0 = {s.radius0:g} m", svg=True))
+        out.figure(plot_lines(lines2, out.folder / "radius_ratio.png", xlabel="speed (m/s)", ylabel="R/R0",
+                              svg=True))
+    else:
+        out.figure(plot_lines(lines, out.folder / "roll_rate.png", xlabel="time (s)", ylabel="roll rate (deg/s)",
+                              title=f"step steer {s.steer_deg:g}° at {s.speed:g} m/s", svg=True))
+        out.figure(plot_lines(lines2, out.folder / "yaw_rate.png", xlabel="time (s)", ylabel="yaw rate (rad/s)",
+                              svg=True))
+    msg = f"{s.test}: " + "; ".join(
+        f"{r['curve']}: " + (f"{r['understeer gradient (deg/g)']:.3g} deg/g" if s.test == "steady_circle"
+                             else f"peak roll rate {r['peak roll rate (deg/s)']:.3g} deg/s") for r in rows)
+    return out.outcome(worst_status(statuses), msg, {"rows": rows}, warnings)
+
+
+def _p(system: Any, name: str, default: float) -> float:
+    return float(system.parameter(name).value) if name in system.parameter_names else default
+
+
+def _geometry(system: Any) -> Any:
+    """The geometry of a half or full car model, read back from its stroke coordinates."""
+    from ..vehicle.models import VehicleGeometry
+    from ..vehicle.ride import _float
+
+    w = {c.name: dict(c.weights) for c in system.coordinates}
+    if "stroke_fl" in w:
+        a = _float(w["stroke_fl"]["theta"])
+        b = -_float(w["stroke_rl"]["theta"])
+        return VehicleGeometry(wheelbase=a + b, cg_to_front=a, track_front=2 * _float(w["stroke_fl"]["phi"]),
+                               track_rear=2 * _float(w["stroke_rl"]["phi"]))
+    if "stroke_f" in w:
+        a = _float(w["stroke_f"]["theta"])
+        b = -_float(w["stroke_r"]["theta"])
+        return VehicleGeometry(wheelbase=a + b, cg_to_front=a)
+    return VehicleGeometry()

@@ -1,0 +1,148 @@
+"""Vehicle studies: builders, sine-road excitation, ride and handling steps, the chapter-4 example."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import pytest
+
+from ofrf.studies.runner import run_study
+
+from ..conftest import EXAMPLES, run_cli
+
+CH4 = EXAMPLES / "thesis_chapter4.toml"
+
+
+def reduced_chapter4(tmp_path):
+    """The chapter-4 example with fewer speeds and shorter runs (the full file runs in the slow suite)."""
+    text = CH4.read_text()
+    text = text.replace("speeds = [1.0, 5.0, 5.1, 5.2, 5.5, 6.0]", "speeds = [1.0, 5.2]")
+    text = text.replace("speeds = [1.0, 5.0, 10.0, 15.0]", "speeds = [15.0]")
+    text = text.replace("speeds = [10.0, 20.0]", "speeds = [8.0]")
+    text = re.sub(r"duration = \d+\.0\nwindow = \[2\.0, \d+\.0\]", "duration = 3.0\nwindow = [1.5, 3.0]", text)
+    text = text.replace("length = 250.0", "length = 50.0, components = 60")
+    text = text.replace("starts = 8", "starts = 4")
+    text = re.sub(r"(name = \"steady-circle\"[^\[]*?radius0 = 15.0)", r"\1\nspeeds = [2.0, 6.0, 10.0]", text)
+    assert text.count("duration = 3.0") == 6
+    text = text.replace("duration = 10.0", "duration = 6.0")  # the step steer
+    p = tmp_path / "thesis_chapter4.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def ch4(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ch4")
+    return run_study(reduced_chapter4(tmp), tmp / "out")
+
+
+def _rows(res, name):
+    return next(s for s in res.steps if s.name == name).summary["rows"]
+
+
+def test_chapter4_example_runs(ch4):
+    st = {s.name: s.status.value for s in ch4.steps}
+    assert all(v == "converged" for v in st.values()), st
+    design = next(s for s in ch4.steps if s.name == "corner-design")
+    # the 4 kN force limit at 1 m/s binds: F(1) = 1000 + b ≤ 4000
+    assert design.summary["x"]["b"] == pytest.approx(3000.0, rel=1e-3)
+    lin = next(s for s in ch4.steps if s.name == "resonance-linear").summary["outputs"]["body_acceleration"]
+    des = next(s for s in ch4.steps if s.name == "resonance-design").summary["outputs"]["body_acceleration"]
+    # in the frequency domain (bilateral tyre) the design cuts the resonant body acceleration several-fold
+    assert des["harmonics"][0]["amplitude"] < 0.5 * lin["harmonics"][0]["amplitude"]
+
+
+def test_chapter4_lift_off_and_trends(ch4):
+    uni = {(r["curve"], r["speed (m/s)"]): r for r in _rows(ch4, "sine-road")}
+    bi = {(r["curve"], r["speed (m/s)"]): r for r in _rows(ch4, "sine-road-bilateral")}
+    near = uni[("linear", 5.2)]
+    assert max(v for k, v in near.items() if k.startswith("airborne")) > 0  # the wheels leave the ground
+    assert bi[("linear", 5.2)]["body_acceleration_rms"] > 2 * near["body_acceleration_rms"]  # the pulling tyre
+    # far from resonance the damper hardly matters and nothing lifts
+    slow_l, slow_d = uni[("linear", 1.0)], uni[("OFRF design", 1.0)]
+    assert all(v == 0 for k, v in slow_l.items() if k.startswith("airborne"))
+    assert slow_d["body_acceleration_rms"] == pytest.approx(slow_l["body_acceleration_rms"], rel=0.2)
+    sine = next(s for s in ch4.steps if s.name == "sine-road")
+    assert any("off the ground" in w for w in sine.warnings)
+    html = ch4.report.read_text()
+    assert "compare trends, not digits" in html and "off the ground" in html
+
+
+def test_chapter4_handling_dampers_invisible_in_steady_cornering(ch4):
+    circle = _rows(ch4, "steady-circle")
+    assert circle[0]["understeer gradient (deg/g)"] == pytest.approx(circle[1]["understeer gradient (deg/g)"],
+                                                                      rel=1e-9)
+    step = _rows(ch4, "step-steer")
+    assert step[0]["steady lateral acceleration (m/s²)"] == pytest.approx(
+        step[1]["steady lateral acceleration (m/s²)"], rel=1e-4)
+    assert step[1]["peak roll rate (deg/s)"] <= step[0]["peak roll rate (deg/s)"]
+
+
+@pytest.mark.slow
+def test_chapter4_example_full(tmp_path):
+    res = run_study(CH4, tmp_path / "out")
+    assert all(s.status.value == "converged" for s in res.steps)
+
+
+HEAD = """version = 1
+model = { builder = "full_car" }
+[excitation]
+type = "sine_road"
+speed = 5.0
+"""
+
+
+@pytest.mark.parametrize("body,match", [
+    ('[[step]]\nname = "r"\nkind = "ride"\nroad = { type = "iso8608", road_class = "Z" }\nspeeds = [5.0]\n',
+     r"step\[0\] \(ride\)\.road\.road_class: "),
+    ('[[step]]\nname = "r"\nkind = "ride"\nroad = { type = "rdf" }\nspeeds = [-5.0]\n',
+     r"step\[0\] \(ride\)\.speeds: expected positive speeds"),
+    ('[[step]]\nname = "r"\nkind = "ride"\nroad = { type = "rdf", file = "nope.rdf" }\nspeeds = [5.0]\n',
+     r"step\[0\] \(ride, 'r'\)\.road: .*nope.rdf: no such file"),
+    ('[[step]]\nname = "r"\nkind = "ride"\nroad = { type = "rdf" }\nspeeds = [5.0]\n'
+     'curve = [{ name = "x", set = { q = 1.0 } }]\n', r"curve\[0\]\.set: "),
+    ('[[step]]\nname = "h"\nkind = "handling"\ntest = "steady_circle"\nmodel = { builder = "quarter_car_2dof" }\n',
+     "needs the full car"),
+    ('[[step]]\nname = "h"\nkind = "handling"\ntest = "steady_circle"\ndamper_law = "1000*v + sin(v)"\n',
+     "function calls are not allowed"),
+    ('[[step]]\nname = "r"\nkind = "ride"\nmodel = { builder = "quarter_car_1dof" }\nroad = { type = "rdf" }\n'
+     'speeds = [5.0]\n', "needs a vehicle model"),
+])
+def test_bad_vehicle_steps(monkeypatch, capsys, tmp_path, body, match):
+    p = tmp_path / "study.toml"
+    p.write_text(HEAD + body)
+    code, _, err = run_cli(monkeypatch, capsys, "run", str(p), "--out", str(tmp_path / "o"))
+    assert code == 2 and err.count("\n") == 1 and re.search(match, err), err
+
+
+def test_vehicle_commands_run_only_their_steps(monkeypatch, capsys, tmp_path):
+    p = tmp_path / "v.toml"
+    p.write_text(HEAD + """
+[[step]]
+name = "d"
+kind = "design"
+model = { builder = "quarter_car_2dof", damper = "1000*v + 1641*v**3" }
+space = { b = [0.0, 3000.0] }
+output = "body_acceleration"
+starts = 2
+
+[[step]]
+name = "unused"
+kind = "steady_state"
+
+[[step]]
+name = "circle"
+kind = "handling"
+test = "steady_circle"
+damper_law = "1000*v + 500*v**3"
+speeds = [3.0]
+curve = [{ name = "designed", use = "d" }]
+""")
+    code, out, err = run_cli(monkeypatch, capsys, "vehicle", "handling", str(p), "--out", str(tmp_path / "o"),
+                             "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert [s["name"] for s in data["steps"]] == ["d", "circle"]  # the design it uses, not the unused step
+    code, _, err = run_cli(monkeypatch, capsys, "vehicle", "ride", str(p), "--out", str(tmp_path / "o"))
+    assert code == 2 and "no step of kind ride" in err
