@@ -20,12 +20,12 @@ def reduced_chapter4(tmp_path):
     text = text.replace("speeds = [1.0, 5.0, 5.1, 5.2, 5.5, 6.0]", "speeds = [1.0, 5.2]")
     text = text.replace("speeds = [1.0, 5.0, 10.0, 15.0]", "speeds = [15.0]")
     text = text.replace("speeds = [10.0, 20.0]", "speeds = [8.0]")
-    text = re.sub(r"duration = \d+\.0\nwindow = \[2\.0, \d+\.0\]", "duration = 3.0\nwindow = [1.5, 3.0]", text)
-    text = text.replace("length = 250.0", "length = 50.0, components = 60")
+    text = re.sub(r"duration = \d+\.0\nwindow = \[\d\.\d, \d+\.0\]", "duration = 3.0\nwindow = [1.5, 3.0]", text)
+    text = text.replace("length = 150.0", "length = 50.0").replace("components = 150", "components = 60")
     text = text.replace("starts = 8", "starts = 4")
     text = re.sub(r"(name = \"steady-circle\"[^\[]*?radius0 = 15.0)", r"\1\nspeeds = [2.0, 6.0, 10.0]", text)
     assert text.count("duration = 3.0") == 6
-    text = text.replace("duration = 10.0", "duration = 6.0")  # the step steer
+    text = text.replace("duration = 8.0", "duration = 6.0")  # the step steer
     p = tmp_path / "thesis_chapter4.toml"
     p.write_text(text)
     return p
@@ -65,6 +65,8 @@ def test_chapter4_lift_off_and_trends(ch4):
     assert slow_d["body_acceleration_rms"] == pytest.approx(slow_l["body_acceleration_rms"], rel=0.2)
     sine = next(s for s in ch4.steps if s.name == "sine-road")
     assert any("off the ground" in w for w in sine.warnings)
+    f = sine.summary["modal_frequencies_hz"]  # the default car's modes, reported with every ride
+    assert f[0] == pytest.approx(2.14, abs=0.01) and min(abs(x - 19.58) for x in f) < 0.1
     html = ch4.report.read_text()
     assert "compare trends, not digits" in html and "off the ground" in html
 

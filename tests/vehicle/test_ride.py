@@ -124,6 +124,7 @@ def test_lift_off_on_the_thesis_road_near_resonance():
     assert uni.airborne["zr"] > 0.1 and "off the ground" in uni.message
     assert mb["body_acceleration_rms"] > 3 * mu["body_acceleration_rms"]  # the bilateral tyre pulls the car down
     assert mb["body_acceleration_peak"] > 3 * 9.81  # several g: impossible for a real car
+    assert mb["stroke_on_stops"] > 0 and mb["stroke_peak"] > 0.08  # and far beyond any bump stop
     assert uni.tyre_force["zr"].min() >= 0.0 and bi.tyre_force["zr"].min() < 0.0
     slow = simulate_ride(qc, road, SpeedProfile(1.0), duration=4.0, fs=500.0)
     slow_b = simulate_ride(qc, road, SpeedProfile(1.0), duration=4.0, fs=500.0, contact="bilateral")
@@ -132,6 +133,7 @@ def test_lift_off_on_the_thesis_road_near_resonance():
                                atol=1e-9)  # in contact the two models are the same
     for k in ("body_acceleration_Wk_rms", "stroke_rms", "dynamic_tyre_load_zr"):
         assert np.isfinite(slow.metrics()[k])
+    assert slow.metrics()["stroke_on_stops"] == 0.0
 
 
 def test_full_car_ride_on_a_bump():

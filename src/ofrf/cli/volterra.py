@@ -349,7 +349,7 @@ def reproduce_command(
     out: Annotated[Path, typer.Option("--out", help="Output folder (created).")] = Path("ofrf-report"),
     as_json: JsonOpt = False,
 ) -> None:
-    """Recompute the thesis's chapters 2 and 3 and write report.html with every table and a verdict."""
+    """Recompute the thesis's chapters 2, 3 and 4 and write report.html with every table and a verdict."""
     from ..errors import OfrfError
     from ..studies.reproduce import reproduce_thesis
 

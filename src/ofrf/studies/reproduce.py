@@ -1,4 +1,4 @@
-"""``ofrf reproduce thesis``: chapters 2 and 3 of the thesis recomputed, one HTML report with verdicts.
+"""``ofrf reproduce thesis``: chapters 2, 3 and 4 of the thesis recomputed, one HTML report with verdicts.
 
 Every published number sits next to ours with the difference and a verdict: *reproduced* (within the
 stated tolerance), *source error explained* (the thesis is wrong and we say why), or *not reproducible*
@@ -87,13 +87,41 @@ def _rows_ch3(s: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
+def _rows_ch4(res: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Verdict rows and the trend table of the chapter-4 run (no published numbers: trends only)."""
+    steps = {s.name: s for s in res.steps}
+    verdict = ("not reproducible (the thesis's Adams model and its geometry are not given): trends compared, "
+               "see the chapter-4 tables")
+    rows = [{"thesis": "ch. 4", "quantity": q, "thesis value": None, "ours": None, "difference": None,
+             "verdict": verdict}
+            for q in ("sine road: body acceleration RMS and peak at 1, 5, 5.1, 5.2, 5.5, 6 m/s",
+                      "suspension stroke at 1, 5, 10, 15 m/s", "steady circular test (α1 − α2)")]
+    trend = []
+    sine = steps.get("sine-road")
+    if sine is not None and "rows" in sine.summary:
+        by = {(r["curve"], r["speed (m/s)"]): r for r in sine.summary["rows"]}
+        for v in sorted({r["speed (m/s)"] for r in sine.summary["rows"]}):
+            lin, des = by.get(("linear", v)), by.get(("OFRF design", v))
+            if not lin or not des or "body_acceleration_rms" not in lin or "body_acceleration_rms" not in des:
+                continue
+            air = max((x for k, x in lin.items() if k.startswith("airborne")), default=0.0)
+            trend.append({"speed (m/s)": v, "linear RMS (m/s²)": lin["body_acceleration_rms"],
+                          "designed RMS (m/s²)": des["body_acceleration_rms"],
+                          "designed / linear": des["body_acceleration_rms"] / lin["body_acceleration_rms"],
+                          "linear peak (m/s²)": lin["body_acceleration_peak"],
+                          "designed peak (m/s²)": des["body_acceleration_peak"],
+                          "linear: most airborne wheel": air})
+    return rows, trend
+
+
 def reproduce_thesis(out: str | Path) -> dict[str, Any]:
-    """Run the chapter-2 and chapter-3 studies into ``out`` and write ``out/report.html``.
+    """Run the chapter-2, -3 and -4 studies into ``out`` and write ``out/report.html``.
 
     Parameters
     ----------
     out
-        Output folder (created if missing); the studies write into ``chapter2/`` and ``chapter3/`` below it.
+        Output folder (created if missing); the studies write into ``chapter2/``, ``chapter3/`` and
+        ``chapter4/`` below it (chapter 4 is cached per step, so an interrupted run resumes).
 
     Returns
     -------
@@ -109,7 +137,11 @@ def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     outdir.mkdir(parents=True, exist_ok=True)
     s2 = run_design_study(ex / "thesis_chapter2.toml", outdir / "chapter2")
     s3 = run_design_study(ex / "thesis_chapter3.toml", outdir / "chapter3")
-    rows = _rows_ch2(s2) + _rows_ch3(s3)
+    from .runner import run_study
+
+    r4 = run_study(ex / "thesis_chapter4.toml", outdir / "chapter4")  # cached per step: a re-run resumes
+    rows4, trend4 = _rows_ch4(r4)
+    rows = _rows_ch2(s2) + _rows_ch3(s3) + rows4
     (outdir / "thesis_tables.json").write_text(json.dumps(rows, indent=2, default=str), encoding="utf-8")
     verdicts: dict[str, int] = {}
     for r in rows:
@@ -138,11 +170,21 @@ def reproduce_thesis(out: str | Path) -> dict[str, Any]:
                 rows=s3["references"], figures=figs(c3, ["transmissibility.png", "amplitude_sweep.png",
                                                          "time_histories.png"])),
         Section("Chapter 3 — amplitude × frequency grid", rows=s3["grid"]),
+        Section("Chapter 4 — linear vs OFRF-designed corner damper on the sine road (trends)", rows=trend4,
+                text=[next((s.message for s in r4.steps if s.name == "corner-design"), ""),
+                      "The thesis's chapter-4 numbers come from a multibody model whose geometry it does not give: "
+                      "compare trends, not digits. Time domain, tyres that cannot pull; the full chapter-4 report "
+                      "is chapter4/report.html."],
+                warnings=[w for s in r4.steps if s.name == "sine-road" for w in s.warnings][:8],
+                figures=[s.folder / f for s in r4.steps if s.name in ("sine-road", "stroke", "steady-circle",
+                                                                         "step-steer") for f in s.figures][:6]),
+        Section("Chapter 4 — handling", rows=[r for s in r4.steps if s.kind == "handling"
+                                               for r in s.summary.get("rows", [])]),
         Section("Study files", code=[(p.name, p.read_text(encoding="utf-8")) for p in
                                       (ex / "thesis_chapter2.toml", ex / "thesis_chapter3.toml",
-                                       ex / "m1_nondimensional.toml")]),
+                                       ex / "thesis_chapter4.toml", ex / "m1_nondimensional.toml")]),
     ]
     report = write_report(outdir / "report.html", "ofrf — the thesis reproduced", sections,
                           subtitle="Nonlinear frequency-domain analysis and design of vehicle suspensions, "
-                                   "chapters 2 and 3")
+                                   "chapters 2, 3 and 4")
     return {"report": str(report), "verdicts": verdicts, "rows": len(rows), "seconds": time.perf_counter() - t0}

@@ -401,6 +401,7 @@ class RideStep(_Step):
     contact: Literal["unilateral", "bilateral"] = "unilateral"
     fs: Number = 200.0
     rtol: Number = 1e-6          # integration tolerance (atol = rtol/100)
+    bump_stop: Number = 0.08     # free stroke to the stops, m (metric: fraction of time beyond it)
     weighting: Literal["Wk", "Wd", "Wb"] = "Wk"
     curve: list[CurveSpec] = []
 

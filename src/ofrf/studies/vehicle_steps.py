@@ -144,7 +144,11 @@ def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
             statuses.append(r.status)
             row: dict[str, Any] = {"curve": name, "speed (m/s)": float(v), "status": r.status.value}
             if r.status == Status.CONVERGED:
-                row.update({k: float(x) for k, x in r.metrics(weighting=s.weighting).items()})
+                row.update({k: float(x) for k, x in r.metrics(weighting=s.weighting, bump_stop=s.bump_stop).items()})
+                on_stops = [k for k, x in row.items() if k.endswith("_on_stops") and x > 0]
+                if on_stops:
+                    warnings.append(f"{name} at {v:g} m/s: stroke beyond ±{s.bump_stop:g} m (bump-stop contact) at "
+                                    + ", ".join(k.removesuffix("_on_stops") for k in on_stops))
                 lifted = {k: x for k, x in r.airborne.items() if x > 0}
                 if lifted:
                     warnings.append(f"{name} at {v:g} m/s: wheels off the ground ("
@@ -172,10 +176,14 @@ def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
     worst = worst_status(statuses)
     best = min((r for r in rows if "body_acceleration_rms" in r), key=lambda r: r["body_acceleration_rms"],
                default=None)
-    msg = f"{len(rows)} rides ({len(curves)} curves × {len(s.speeds)} speeds)" + (
+    from ..vehicle.models import modal_frequencies
+
+    modes = [round(f, 3) for f in modal_frequencies(step.system)]
+    msg = f"{len(rows)} rides ({len(curves)} curves × {len(s.speeds)} speeds); modes {modes} Hz" + (
         f"; lowest body acceleration RMS {best['body_acceleration_rms']:.4g} m/s² ({best['curve']}, "
         f"{best['speed (m/s)']:g} m/s)" if best else "")
-    return out.outcome(worst, msg, {"rows": rows, "curves": [c for c, _ in curves]}, warnings)
+    return out.outcome(worst, msg, {"rows": rows, "curves": [c for c, _ in curves], "modal_frequencies_hz": modes},
+                       warnings)
 
 
 def run_handling(step: Any, out: Any, progress: Callable[[int, int], None],

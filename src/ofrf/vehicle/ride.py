@@ -139,14 +139,18 @@ class RideResult:
         m = (self.t >= self.window[0]) & (self.t <= self.window[1])
         return self.outputs[name][m]
 
-    def metrics(self, *, weighting: str = "Wk") -> dict[str, float]:
+    def metrics(self, *, weighting: str = "Wk", bump_stop: float = 0.08) -> dict[str, float]:
         """Ride metrics over the window: body acceleration RMS, peak, weighted RMS, VDV and crest factor;
-        stroke RMS and peak per corner; dynamic tyre load RMS over the static load, airborne fractions.
+        stroke RMS and peak per corner and the fraction of time on the bump stops; dynamic tyre load RMS over
+        the static load, airborne fractions.
 
         Parameters
         ----------
         weighting
             Weighting for the body acceleration (``"Wk"``, ``"Wd"``, ``"Wb"``).
+        bump_stop
+            Free stroke from static equilibrium to the bump and rebound stops, m (the stroke beyond it counts
+            as stop contact; the model itself has no stops unless its spring has them).
         """
         from .comfort import crest_factor, vdv, weighted_rms
 
@@ -161,6 +165,7 @@ class RideResult:
                 s = self.in_window(name)
                 out[f"{name}_rms"] = float(np.sqrt(np.mean((s - s.mean()) ** 2)))
                 out[f"{name}_peak"] = float(np.abs(s).max())
+                out[f"{name}_on_stops"] = float(np.mean(np.abs(s) >= bump_stop))
         m = (self.t >= self.window[0]) & (self.t <= self.window[1])
         for i, f in self.tyre_force.items():
             dyn = f[m] - self.static_load[i]
