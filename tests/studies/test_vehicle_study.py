@@ -51,6 +51,9 @@ def test_chapter4_example_runs(ch4):
     des = next(s for s in ch4.steps if s.name == "resonance-design").summary["outputs"]["body_acceleration"]
     # in the frequency domain (bilateral tyre) the design cuts the resonant body acceleration several-fold
     assert des["harmonics"][0]["amplitude"] < 0.5 * lin["harmonics"][0]["amplitude"]
+    # … and says that the result assumes a tyre that pulls
+    lin_step = next(s for s in ch4.steps if s.name == "resonance-linear")
+    assert any("tyres would have to pull" in w for w in lin_step.warnings)
 
 
 def test_chapter4_lift_off_and_trends(ch4):

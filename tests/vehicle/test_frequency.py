@@ -52,6 +52,19 @@ def test_nonlinear_half_car_hb_equals_the_ride_in_the_time_domain():
         assert abs(c1) == pytest.approx(hb.amplitude(name)[0], rel=1e-4), name
 
 
+def test_frequency_domain_result_says_when_the_tyre_would_have_to_pull():
+    from ofrf.vehicle import THESIS_ROAD, read_rdf
+    from ofrf.vehicle.frequency import lift_off
+
+    road = read_rdf(THESIS_ROAD)
+    one, exc = sine_road_excitation(full_car(), road, 5.35)  # the body resonance
+    lifted = lift_off(steady_state(one, exc))
+    assert set(lifted) == {"tyre_force_fl", "tyre_force_fr", "tyre_force_rl", "tyre_force_rr"}
+    assert all(v < -1 for v in lifted.values())  # pulling with more than the static load
+    one, exc = sine_road_excitation(full_car(), road, 1.0)
+    assert lift_off(steady_state(one, exc)) == {}
+
+
 def test_delayed_input_errors():
     car = half_car()
     with pytest.raises(OfrfError, match="every input needs one"):

@@ -209,6 +209,15 @@ def _steady_state(step: Any, system: Any, exc: Any, out: _Writer, progress: Call
                               f"{s.periods:g} periods", svg=True))
     status = res.status[0]
     warnings = [] if status == Status.CONVERGED else [f"steady state: {status.value} — {res.message[0]}"]
+    if any(o.startswith("tyre_force") for o in res.output_names) and "kt" in system.parameter_names:
+        from ..vehicle.frequency import lift_off
+
+        lifted = lift_off(res)
+        if lifted:
+            summary_lift = ", ".join(f"{k} (dynamic load down to {100 * v:.0f} % of the static)"
+                                     for k, v in lifted.items())
+            warnings.append(f"the tyres would have to pull: {summary_lift}; with real, unilateral contact the "
+                            "wheels leave the ground and this frequency-domain result does not apply (run a ride)")
     summary = {"method": res.method, "outputs": summaries}
     if res.floquet_multipliers is not None:
         summary["max_floquet_multiplier"] = float(np.max(np.abs(res.floquet_multipliers[0])))

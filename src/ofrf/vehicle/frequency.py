@@ -28,7 +28,7 @@ from typing import Any
 
 from ..errors import ModelError
 
-__all__ = ["delayed_single_input", "sine_road_excitation"]
+__all__ = ["delayed_single_input", "sine_road_excitation", "lift_off"]
 
 
 def _combine(maps: list[tuple[dict[str, Any], float]]) -> dict[str, Any]:
@@ -141,3 +141,36 @@ def sine_road_excitation(system: Any, road: Any, speed: float, *, name: str = "r
     omega = 2 * math.pi * speed / road.wavelength
     delays = {inp: behind / speed for inp, _, behind, _ in wheel_layout(system)}
     return delayed_single_input(system, delays, omega, name=name), Sine(road.amplitude, omega, input=name)
+
+
+def lift_off(result: Any, index: int = 0) -> dict[str, float]:
+    """Wheels whose periodic dynamic tyre force would fall below minus the static load (the tyre would pull).
+
+    Parameters
+    ----------
+    result
+        A :class:`~ofrf.solve.SteadyState` of a vehicle model (bilateral tyre), with ``tyre_force…`` outputs.
+    index
+        Batch point.
+
+    Returns
+    -------
+    dict
+        Output name → the lowest total tyre load over the period as a fraction of the static load (negative:
+        pulling), for the wheels that would lift off; empty when every wheel keeps contact.
+    """
+    from .ride import static_wheel_loads
+
+    loads = static_wheel_loads(result.system)
+    out = {}
+    for name in result.output_names:
+        if not name.startswith("tyre_force"):
+            continue
+        key = "zr" + name[len("tyre_force"):]
+        if key not in loads:
+            continue
+        _, y = result.time_history(name, points=512)
+        lowest = (loads[key] + float(y[index].min())) / loads[key]
+        if lowest < 0:
+            out[name] = lowest
+    return out
