@@ -24,7 +24,7 @@ def reduced_chapter4(tmp_path):
     text = text.replace("length = 150.0", "length = 50.0").replace("components = 150", "components = 60")
     text = text.replace("starts = 8", "starts = 4")
     text = re.sub(r"(name = \"steady-circle\"[^\[]*?radius0 = 15.0)", r"\1\nspeeds = [2.0, 6.0, 10.0]", text)
-    assert text.count("duration = 3.0") == 6
+    assert text.count("window = [1.5, 3.0]") == 6  # every ride step shortened
     text = text.replace("duration = 8.0", "duration = 6.0")  # the step steer
     p = tmp_path / "thesis_chapter4.toml"
     p.write_text(text)
