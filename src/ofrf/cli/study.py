@@ -97,14 +97,8 @@ def vehicle_handling(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_r
 
 
 @app.command("run", rich_help_panel=PANEL)
-def run_command(
-    study: Annotated[Path, typer.Argument(help="Study file (TOML, version = 1).", show_default=False)],
-    out: Annotated[Path, typer.Option("--out", help="Output folder (created; re-runs resume in it).")],
-    force: Annotated[bool, typer.Option("--force", help="Recompute every step, cached or not.")] = False,
-    no_report: Annotated[bool, typer.Option("--no-report", help="Do not write report.html.")] = False,
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress display.")] = False,
-    as_json: JsonOpt = False,
-) -> None:
+def run_command(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
+                quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
     """Run a study's steps (steady state, sweep, GFRF, OFRF, design, transmissibility) into DIR.
 
     Finished steps are cached by content hash: a re-run (after an interruption

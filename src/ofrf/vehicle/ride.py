@@ -263,14 +263,18 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
         f = F0 + kt * (zr - q[iu]) + ct * (dzr - dq[iu])
         return np.maximum(f, 0.0) if contact == "unilateral" else f
 
+    def accel(q: np.ndarray, dq: np.ndarray, ftyre: np.ndarray) -> np.ndarray:
+        """Accelerations at states ``(T, n)`` with total tyre forces ``(T, wheels)``."""
+        f = -dq @ C.T - q @ K.T
+        f[:, iu] += ftyre - F0
+        if has_terms:
+            f -= nonlinear_forces(num, q[None], dq[None])[0]
+        return f @ Minv.T
+
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         q, dq = y[:n], y[n:]
         zr, dzr = road_at(t)
-        f = -C @ dq - K @ q
-        f[iu] += tyre(q, dq, zr, dzr) - F0
-        if has_terms:
-            f -= nonlinear_forces(num, q[None, None, :], dq[None, None, :])[0, 0]
-        return np.concatenate([dq, Minv @ f])
+        return np.concatenate([dq, accel(q[None], dq[None], tyre(q, dq, zr, dzr)[None])[0]])
 
     def run(rt: float, at: float) -> Any:
         return solve_ivp(rhs, (0.0, float(t_out[-1])), np.zeros(2 * n), method="DOP853", t_eval=t_out, rtol=rt, atol=at,
@@ -289,13 +293,7 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
     F = F0 + kt * (zr - q[:, iu]) + ct * (dzr - dq[:, iu])
     if contact == "unilateral":
         F = np.maximum(F, 0.0)
-    acc = np.empty_like(q)
-    for k in range(t_out.size):
-        f = -C @ dq[k] - K @ q[k]
-        f[iu] += F[k] - F0
-        if has_terms:
-            f -= nonlinear_forces(num, q[None, None, k], dq[None, None, k])[0, 0]
-        acc[k] = Minv @ f
+    acc = accel(q, dq, F)
     outputs: dict[str, np.ndarray] = {}
     U = np.zeros((t_out.size, 3, len(sysv.inputs)))
     names_in = [i.name for i in sysv.inputs]
