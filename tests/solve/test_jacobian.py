@@ -36,17 +36,15 @@ def residual(num, x, H, omega, want_jac):
     N = aliasing_free_samples(H, num.max_degree)
     cosT, sinT = fourier_tables(2 * H, N)
     L = 2 * H + 1
-    scratch = (
-        np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n, n)), np.empty((N, n, n)),
-        np.empty((nc, N)), np.empty((nc, N)), np.empty(N), np.empty(N),
-        np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1),
-    )
+    scratch = kern.hb_scratch(n, nc, N, H)
     R = np.empty(n * L)
     J = np.empty((n * L, n * L))
     Fext = np.zeros((n, L))
     Fext[0, 1] = 1.0
     kern._hb_residual(np.ascontiguousarray(x), omega, H, num.M[0], num.C[0], num.K[0], num.W[0], num.coef[0],
-                      num.acts[0], num.pd, num.pv, num.win, Fext, cosT, sinT, want_jac, R, J, scratch)
+                      num.acts[0], num.pd, num.pv, num.win, Fext, cosT, sinT, want_jac, R, scratch)
+    if want_jac:
+        kern._hb_jacobian(omega, H, num.M[0], num.C[0], num.K[0], cosT, sinT, nt, J, scratch)
     return R.copy(), J.copy()
 
 

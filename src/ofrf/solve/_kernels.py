@@ -37,19 +37,29 @@ _FAST = {"reassoc", "contract", "arcp", "nsz"}
 
 
 @njit(cache=True, inline="always")
-def _monomial_times(val, Z, V, ed, ev, L):
+def _monomial_times(val, Z, V, ed, ev, L, drop_c=-1, drop_kind=0):
     """``val[i] *= Π_c Z[c, i]^ed[c] · V[c, i]^ev[c]`` for columns ``i < L``.
 
     The one place where term monomials are evaluated: columns are time
     samples (harmonic balance, Floquet, outputs) or batch points (time
     domain). ``Z, V`` hold coordinate displacements and velocities, shape
-    ``(nc, ≥L)``; ``ed, ev`` are integer exponents per coordinate.
+    ``(nc, ≥L)``; ``ed, ev`` are integer exponents per coordinate. With
+    ``drop_c ≥ 0`` the factor of coordinate ``drop_c`` (displacement for
+    ``drop_kind = 0``, velocity for 1) has one power fewer: the monomial of a
+    partial derivative, up to its exponent.
     """
     for c in range(Z.shape[0]):
-        for _ in range(ed[c]):
+        pz = ed[c]
+        pw = ev[c]
+        if c == drop_c:
+            if drop_kind == 0:
+                pz -= 1
+            else:
+                pw -= 1
+        for _ in range(pz):
             for i in range(L):
                 val[i] *= Z[c, i]
-        for _ in range(ev[c]):
+        for _ in range(pw):
             for i in range(L):
                 val[i] *= V[c, i]
 
@@ -88,9 +98,11 @@ def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv, win):
         Z = np.empty((nc, N))
         V = np.empty((nc, N))
         val = np.empty(N)
-        dval = np.empty(N)
+        f = np.empty((n, N))
         Gq = np.empty((1, 1, 1))
-        _nl_at_samples(q[b], dq[b], W[b], coef[b], acts[b], pd, pv, win, False, Z, V, val, dval, out[b], Gq, Gq)
+        _nl_at_samples(q[b].T.copy(), dq[b].T.copy(), W[b], coef[b], acts[b], pd, pv, win, False, Z, V, val, val, f,
+                       Gq, Gq)
+        out[b] = f.T
     return out
 
 
@@ -99,13 +111,14 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     """Generalised nonlinear force for one state, ``q, dq (n,)`` → ``(n,)`` (used by the scipy reference)."""
     n = q.shape[0]
     nt, nc = pd.shape
-    f = np.zeros((1, n))
+    f = np.zeros((n, 1))
     Z = np.empty((nc, 1))
     V = np.empty((nc, 1))
     val = np.empty(1)
     Gq = np.empty((1, 1, 1))
-    _nl_at_samples(q.reshape(1, n), dq.reshape(1, n), W, coef, acts, pd, pv, win, False, Z, V, val, val, f, Gq, Gq)
-    return f[0]
+    _nl_at_samples(q.copy().reshape(n, 1), dq.copy().reshape(n, 1), W, coef, acts, pd, pv, win, False, Z, V, val, val,
+                   f, Gq, Gq)
+    return f[:, 0]
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
@@ -188,22 +201,22 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval
 
     Parameters
     ----------
-    qs, vs : (N, n) displacements and velocities at the samples
+    qs, vs : (n, N) displacements and velocities at the samples
     W : (nc, n); coef : (nt,); acts : (nt, n)
-    want_jac : also accumulate ``Gq = ∂f/∂q`` and ``Gv = ∂f/∂q̇``, shape (N, n, n)
-    Z, V : (nc, N) scratch; val, dval : (N,) scratch; f : (N, n) output
+    want_jac : also accumulate ``Gq = ∂f/∂q`` and ``Gv = ∂f/∂q̇``, shape (n, n, N)
+    Z, V : (nc, N) scratch; val, dval : (N,) scratch; f : (n, N) output
     """
-    N, n = qs.shape
+    n, N = qs.shape
     nt, nc = pd.shape
-    for i in range(N):
-        for j in range(n):
-            f[i, j] = 0.0
-    if want_jac:
+    for j in range(n):
         for i in range(N):
-            for j in range(n):
-                for l2 in range(n):
-                    Gq[i, j, l2] = 0.0
-                    Gv[i, j, l2] = 0.0
+            f[j, i] = 0.0
+    if want_jac:
+        for j in range(n):
+            for l2 in range(n):
+                for i in range(N):
+                    Gq[j, l2, i] = 0.0
+                    Gv[j, l2, i] = 0.0
     if nt == 0:
         return
     for c in range(nc):
@@ -214,10 +227,8 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval
             w = W[c, j]
             if w != 0.0:
                 for i in range(N):
-                    Z[c, i] += w * qs[i, j]
-                    V[c, i] += w * vs[i, j]
-    ed = np.empty(nc, dtype=np.int64)
-    ev = np.empty(nc, dtype=np.int64)
+                    Z[c, i] += w * qs[j, i]
+                    V[c, i] += w * vs[j, i]
     for t in range(nt):
         for i in range(N):
             val[i] = coef[t]
@@ -227,7 +238,7 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval
             a_tj = acts[t, j]
             if a_tj != 0.0:
                 for i in range(N):
-                    f[i, j] += a_tj * val[i]
+                    f[j, i] += a_tj * val[i]
         if not want_jac:
             continue
         for c in range(nc):
@@ -236,16 +247,9 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval
                 if p0 == 0:
                     continue
                 # partial derivative: the c-th factor loses one power
-                for c2 in range(nc):
-                    ed[c2] = pd[t, c2]
-                    ev[c2] = pv[t, c2]
-                if kind == 0:
-                    ed[c] -= 1
-                else:
-                    ev[c] -= 1
                 for i in range(N):
                     dval[i] = coef[t] * p0
-                _monomial_times(dval, Z, V, ed, ev, N)
+                _monomial_times(dval, Z, V, pd[t], pv[t], N, c, kind)
                 _window_times(dval, Z, V, win[t], N)
                 for j in range(n):
                     a_tj = acts[t, j]
@@ -257,56 +261,72 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval
                             continue
                         if kind == 0:
                             for i in range(N):
-                                Gq[i, j, l2] += w * dval[i]
+                                Gq[j, l2, i] += w * dval[i]
                         else:
                             for i in range(N):
-                                Gv[i, j, l2] += w * dval[i]
+                                Gv[j, l2, i] += w * dval[i]
 
 
 @njit(cache=True, fastmath=_FAST)
 def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
+    """Displacements and velocities ``qs, vs (n, N)`` at the table's phases from real coefficients ``x``."""
     n = x.shape[0]
-    N = qs.shape[0]
+    N = qs.shape[1]
     for j in range(n):
         a0 = x[j, 0]
         for i in range(N):
-            qs[i, j] = a0
-            vs[i, j] = 0.0
+            qs[j, i] = a0
+            vs[j, i] = 0.0
         for k in range(1, H + 1):
             a = x[j, 2 * k - 1]
             bb = x[j, 2 * k]
             for i in range(N):
                 c = cosT[k, i]
                 sn = sinT[k, i]
-                qs[i, j] += a * c + bb * sn
-                vs[i, j] += k * (bb * c - a * sn)
+                qs[j, i] += a * c + bb * sn
+                vs[j, i] += k * (bb * c - a * sn)
         for i in range(N):
-            vs[i, j] *= omega
+            vs[j, i] *= omega
+
+
+@njit(cache=True)
+def hb_scratch(n, nc, N, H):
+    """Work arrays of one harmonic-balance point (allocated once per thread and reused)."""
+    L = 2 * H + 1
+    return (
+        np.empty((n, N)), np.empty((n, N)), np.empty((n, N)), np.empty((n, n, N)), np.empty((n, n, N)),
+        np.empty((nc, N)), np.empty((nc, N)), np.empty(N), np.empty(N), np.empty(N),
+        np.empty(L), np.empty(L), np.empty(L), np.empty(L),
+    )
 
 
 @njit(cache=True, fastmath=_FAST)
-def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, want_jac, R, J, scratch):
-    """Residual ``R (n*(2H+1),)`` and (when ``want_jac``) Jacobian ``J`` of the AFT harmonic balance."""
+def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, want_derivs, R, scratch):
+    """Residual ``R (n*(2H+1),)`` of the AFT harmonic balance at ``x (n, 2H+1)``.
+
+    With ``want_derivs`` the samples of ``∂f/∂q`` and ``∂f/∂q̇`` are left in
+    ``scratch`` for :func:`_hb_jacobian`.
+    """
     n = x.shape[0]
     N = cosT.shape[1]
-    nt, nc = pd.shape
     L = 2 * H + 1
-    qs, vs, f, Gq, Gv, Z, V, val, dval, Gc, Gs, Vc, Vs = scratch
+    qs, vs, f, Gq, Gv, Z, V, val, dval = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], \
+        scratch[6], scratch[7], scratch[8]
     _hb_samples(x, omega, H, cosT, sinT, qs, vs)
-    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval, f, Gq, Gv)
+    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_derivs, Z, V, val, dval, f, Gq, Gv)
     # residual: linear part + projected nonlinear force - external force
     for j in range(n):
         base = j * L
         s0 = 0.0
         for i in range(N):
-            s0 += f[i, j]
+            s0 += f[j, i]
         R[base] = s0 / N - Fext[j, 0]
         for k in range(1, H + 1):
             sa = 0.0
             sb = 0.0
             for i in range(N):
-                sa += f[i, j] * cosT[k, i]
-                sb += f[i, j] * sinT[k, i]
+                sa += f[j, i] * cosT[k, i]
+                sb += f[j, i] * sinT[k, i]
             R[base + 2 * k - 1] = 2.0 * sa / N - Fext[j, 2 * k - 1]
             R[base + 2 * k] = 2.0 * sb / N - Fext[j, 2 * k]
         for l2 in range(n):
@@ -317,8 +337,46 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, s
                 Bm = k * omega * C[j, l2]
                 R[base + 2 * k - 1] += A * x[l2, 2 * k - 1] + Bm * x[l2, 2 * k]
                 R[base + 2 * k] += -Bm * x[l2, 2 * k - 1] + A * x[l2, 2 * k]
-    if not want_jac:
-        return
+
+
+@njit(cache=True, fastmath=_FAST)
+def _fourier_cs(G, j, l2, N, M2, cosT, sinT, c, s):
+    """``c_m, s_m = (1/N) Σ_i G[j, l2, i] (cos, sin)(mθ_i)`` for m = 0…M2; False (nothing written) if all zero."""
+    nz = False
+    for i in range(N):
+        if G[j, l2, i] != 0.0:
+            nz = True
+            break
+    if not nz:
+        return False
+    inv = 1.0 / N
+    for m in range(M2 + 1):
+        sc = 0.0
+        ss = 0.0
+        for i in range(N):
+            g = G[j, l2, i]
+            sc += g * cosT[m, i]
+            ss += g * sinT[m, i]
+        c[m] = sc * inv
+        s[m] = ss * inv
+    return True
+
+
+@njit(cache=True, fastmath=_FAST)
+def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
+    """Jacobian ``J (n(2H+1), n(2H+1))`` of :func:`_hb_residual` from the derivative samples it left in ``scratch``.
+
+    The nonlinear part of block ``(j, l)`` is ``P diag(g) E``: with
+    ``c_m, s_m`` the cosine/sine Fourier coefficients of ``g = ∂f_j/∂q_l``
+    (and ``∂f_j/∂q̇_l``, whose basis is differentiated), products of cosines
+    and sines give the entries in closed form (Toeplitz plus Hankel in
+    ``k ∓ l``).
+    """
+    n = M.shape[0]
+    N = cosT.shape[1]
+    L = 2 * H + 1
+    Gq, Gv = scratch[3], scratch[4]
+    cq, sq, cv, sv = scratch[10], scratch[11], scratch[12], scratch[13]
     nu = n * L
     for r in range(nu):
         for c in range(nu):
@@ -332,92 +390,48 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, s
             for k in range(1, H + 1):
                 kw = k * omega
                 A = K[j, l2] - kw * kw * M[j, l2]
-                Bm = k * omega * C[j, l2]
+                Bm = kw * C[j, l2]
                 J[r0 + 2 * k - 1, c0 + 2 * k - 1] += A
                 J[r0 + 2 * k - 1, c0 + 2 * k] += Bm
                 J[r0 + 2 * k, c0 + 2 * k - 1] += -Bm
                 J[r0 + 2 * k, c0 + 2 * k] += A
             if nt == 0:
                 continue
-            # Fourier coefficients G_m = (1/N) Σ g_i e^{-j m θ_i}, m = 0..2H
-            anyq = False
-            anyv = False
-            for m in range(2 * H + 1):
-                sc = 0.0
-                ss = 0.0
-                vc = 0.0
-                vsum = 0.0
-                for i in range(N):
-                    cm = cosT[m, i]
-                    sm = sinT[m, i]
-                    sc += Gq[i, j, l2] * cm
-                    ss -= Gq[i, j, l2] * sm
-                    vc += Gv[i, j, l2] * cm
-                    vsum -= Gv[i, j, l2] * sm
-                Gc[m] = sc / N
-                Gs[m] = ss / N
-                Vc[m] = vc / N
-                Vs[m] = vsum / N
-                if Gc[m] != 0.0 or Gs[m] != 0.0:
-                    anyq = True
-                if Vc[m] != 0.0 or Vs[m] != 0.0:
-                    anyv = True
-            if anyq:
-                _hb_fill_block(J, r0, c0, H, Gc, Gs, 0, 1.0)
-            if anyv:
-                _hb_fill_block(J, r0, c0, H, Vc, Vs, 1, omega)
-
-
-@njit(cache=True, inline="always")
-def _g_re(Gc, m):
-    return Gc[m if m >= 0 else -m]
-
-
-@njit(cache=True, inline="always")
-def _g_im(Gs, m):
-    return Gs[m] if m >= 0 else -Gs[-m]
-
-
-@njit(cache=True, fastmath=_FAST)
-def _hb_fill_block(J, r0, c0, H, Gc, Gs, velocity, omega):
-    """Add ``P diag(g) E`` (displacement, ``velocity=0``) or ``ω P diag(g) E'`` to block (r0, c0)."""
-    # contribution of basis function "cos lθ" (l >= 0) and "sin lθ" to every row
-    for l in range(0, H + 1):
-        for kind in range(2):  # 0: column a_l, 1: column b_l
-            if l == 0 and kind == 1:
-                continue
-            if velocity == 0:
-                col = c0 + (0 if l == 0 else (2 * l - 1 if kind == 0 else 2 * l))
-                # displacement: basis is cos lθ (kind 0) or sin lθ (kind 1), factor 1
-                basis = kind
-                fac = 1.0
-            else:
-                if l == 0:
-                    continue
-                col = c0 + (2 * l - 1 if kind == 0 else 2 * l)
-                # d/dt of a_l cos lθ = -l ω a_l sin lθ ; of b_l sin lθ = l ω b_l cos lθ
-                basis = 1 - kind
-                fac = -l * omega if kind == 0 else l * omega
-            for k in range(0, H + 1):
-                if basis == 0:
-                    # basis cos lθ: P_k = (G_{k-l} + G_{k+l})/2 (l>0), G_k (l=0)
-                    if l == 0:
-                        pre = _g_re(Gc, k)
-                        pim = _g_im(Gs, k)
-                    else:
-                        pre = 0.5 * (_g_re(Gc, k - l) + _g_re(Gc, k + l))
-                        pim = 0.5 * (_g_im(Gs, k - l) + _g_im(Gs, k + l))
-                else:
-                    # basis sin lθ: P_k = -j/2 (G_{k-l} - G_{k+l})
-                    dre = _g_re(Gc, k - l) - _g_re(Gc, k + l)
-                    dim = _g_im(Gs, k - l) - _g_im(Gs, k + l)
-                    pre = 0.5 * dim
-                    pim = -0.5 * dre
-                if k == 0:
-                    J[r0, col] += fac * pre
-                else:
-                    J[r0 + 2 * k - 1, col] += fac * 2.0 * pre
-                    J[r0 + 2 * k, col] += -fac * 2.0 * pim
+            hq = _fourier_cs(Gq, j, l2, N, 2 * H, cosT, sinT, cq, sq)
+            hv = _fourier_cs(Gv, j, l2, N, 2 * H, cosT, sinT, cv, sv)
+            if hq:
+                # displacement: columns a_l (basis cos lθ) and b_l (sin lθ)
+                J[r0, c0] += cq[0]
+                for l in range(1, H + 1):
+                    J[r0, c0 + 2 * l - 1] += cq[l]
+                    J[r0, c0 + 2 * l] += sq[l]
+                for k in range(1, H + 1):
+                    J[r0 + 2 * k - 1, c0] += 2.0 * cq[k]
+                    J[r0 + 2 * k, c0] += 2.0 * sq[k]
+                    for l in range(1, H + 1):
+                        d = k - l
+                        cd = cq[d] if d >= 0 else cq[-d]
+                        sd = sq[d] if d >= 0 else -sq[-d]
+                        J[r0 + 2 * k - 1, c0 + 2 * l - 1] += cd + cq[k + l]
+                        J[r0 + 2 * k - 1, c0 + 2 * l] += sq[k + l] - sd
+                        J[r0 + 2 * k, c0 + 2 * l - 1] += sq[k + l] + sd
+                        J[r0 + 2 * k, c0 + 2 * l] += cd - cq[k + l]
+            if hv:
+                # velocity: ∂q̇/∂a_l = -lω sin lθ, ∂q̇/∂b_l = lω cos lθ
+                for l in range(1, H + 1):
+                    lw = l * omega
+                    J[r0, c0 + 2 * l - 1] -= lw * sv[l]
+                    J[r0, c0 + 2 * l] += lw * cv[l]
+                for k in range(1, H + 1):
+                    for l in range(1, H + 1):
+                        lw = l * omega
+                        d = k - l
+                        cd = cv[d] if d >= 0 else cv[-d]
+                        sd = sv[d] if d >= 0 else -sv[-d]
+                        J[r0 + 2 * k - 1, c0 + 2 * l - 1] -= lw * (sv[k + l] - sd)
+                        J[r0 + 2 * k - 1, c0 + 2 * l] += lw * (cd + cv[k + l])
+                        J[r0 + 2 * k, c0 + 2 * l - 1] -= lw * (cd - cv[k + l])
+                        J[r0 + 2 * k, c0 + 2 * l] += lw * (sv[k + l] + sd)
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -466,35 +480,27 @@ def _lu_solve(A, b, out):
 
 
 @njit(cache=True)
-def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, tol, max_iter):
-    """Damped Newton for one point (``x`` updated in place).
+def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, tol, max_iter, R, J, dx,
+                     xt, scratch):
+    """Damped Newton for one point (``x`` updated in place; ``R, J, dx, xt, scratch`` are work arrays).
 
-    Each iteration evaluates residual and Jacobian once at the trial point;
-    only when the full step does not reduce the residual are cheaper
-    residual-only evaluations used to backtrack.
+    Each iteration evaluates the residual at the full step; the Jacobian is
+    assembled only when the step is accepted and the point has not yet
+    converged, and cheaper residual-only evaluations backtrack when the full
+    step does not reduce the residual.
 
     Returns (status, relative residual, iterations, pivot ratio).
     """
     n, L = x.shape
-    nt, nc = pd.shape
-    N = cosT.shape[1]
+    nt = pd.shape[0]
     nu = n * L
-    scratch = (
-        np.empty((N, n)), np.empty((N, n)), np.empty((N, n)), np.empty((N, n, n)), np.empty((N, n, n)),
-        np.empty((nc, N)), np.empty((nc, N)), np.empty(N), np.empty(N),
-        np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1), np.empty(2 * H + 1),
-    )
-    R = np.empty(nu)
-    J = np.empty((nu, nu))
-    dx = np.empty(nu)
-    xt = np.empty_like(x)
     scale = 0.0
     for j in range(n):
         for r in range(L):
             scale = max(scale, abs(Fext[j, r]))
     if scale == 0.0:
         scale = 1.0
-    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, J, scratch)
+    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, scratch)
     rnorm = _maxabs(R)
     p_ratio = 1.0
     it = 0
@@ -506,29 +512,20 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cos
         if it == max_iter:
             return HB_MAX_ITER, rnorm / scale, it, p_ratio
         it += 1
+        _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch)
         for r in range(nu):
             R[r] = -R[r]
         p_ratio = _lu_solve(J, R, dx)
         if p_ratio < 1e-15:
             return HB_SINGULAR, rnorm / scale, it, p_ratio
-        # full step, with residual and Jacobian at the trial point
-        for j in range(n):
-            for r in range(L):
-                xt[j, r] = x[j, r] + dx[j * L + r]
-        _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, J, scratch)
-        rt = _maxabs(R)
-        if np.isfinite(rt) and (rt < (1.0 - 1e-4) * rnorm or rt <= tol * scale):
-            x[:, :] = xt
-            rnorm = rt
-            continue
-        # backtracking on the residual only
-        alpha = 0.5
+        # full step first, then backtracking on the residual
+        alpha = 1.0
         accepted = False
-        for _ in range(11):
+        for _ in range(12):
             for j in range(n):
                 for r in range(L):
                     xt[j, r] = x[j, r] + alpha * dx[j * L + r]
-            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, False, R, J, scratch)
+            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, scratch)
             rt = _maxabs(R)
             if np.isfinite(rt) and (rt < (1.0 - 1e-4 * alpha) * rnorm or rt <= tol * scale):
                 accepted = True
@@ -540,8 +537,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cos
                 return HB_CONVERGED, rnorm / scale, it, p_ratio
             return HB_NO_DESCENT, rnorm / scale, it, p_ratio
         x[:, :] = xt
-        _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, J, scratch)
-        rnorm = _maxabs(R)
+        rnorm = rt
 
 
 @njit(cache=True, inline="always")
@@ -563,7 +559,7 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, 
     (secant prediction from the two previous points when both converged):
     natural continuation along the row. A point whose warm start fails is
     retried from its own ``x0``. With ``blocks = arange(B+1)`` every point
-    starts from ``x0``.
+    starts from ``x0``. Work arrays are allocated once per group of blocks.
 
     Parameters
     ----------
@@ -578,31 +574,41 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, 
     x : (B, n, 2H+1); code : (B,) int; residual : (B,) relative; iterations : (B,);
     pivot : (B,) smallest/largest pivot ratio of the last Jacobian
     """
-    B = x0.shape[0]
+    B, n, L = x0.shape
+    nc = pd.shape[1]
+    N = cosT.shape[1]
     x_out = x0.copy()
     code = np.zeros(B, dtype=np.int64)
     res = np.zeros(B)
     iters = np.zeros(B, dtype=np.int64)
     piv = np.zeros(B)
     nblk = blocks.shape[0] - 1
-    for blk in prange(nblk):
-        for b in range(blocks[blk], blocks[blk + 1]):
-            warm = b > blocks[blk] and code[b - 1] == HB_CONVERGED
-            if warm:
-                x_out[b] = x_out[b - 1]
-                if b - 1 > blocks[blk] and code[b - 2] == HB_CONVERGED:
-                    x_out[b] += x_out[b - 1] - x_out[b - 2]
-            c, r, it, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd, pv,
-                                           win, Fext[b], cosT, sinT, tol, max_iter)
-            if warm and c != HB_CONVERGED:
-                x_out[b] = x0[b]
-                c, r, it2, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd,
-                                                pv, win, Fext[b], cosT, sinT, tol, max_iter)
-                it += it2
-            code[b] = c
-            res[b] = r
-            iters[b] = it
-            piv[b] = p
+    ngroups = min(nblk, 256)
+    for grp in prange(ngroups):
+        scratch = hb_scratch(n, nc, N, H)
+        R = np.empty(n * L)
+        J = np.empty((n * L, n * L))
+        dx = np.empty(n * L)
+        xt = np.empty((n, L))
+        for blk in range(grp * nblk // ngroups, (grp + 1) * nblk // ngroups):
+            for b in range(blocks[blk], blocks[blk + 1]):
+                warm = b > blocks[blk] and code[b - 1] == HB_CONVERGED
+                if warm:
+                    x_out[b] = x_out[b - 1]
+                    if b - 1 > blocks[blk] and code[b - 2] == HB_CONVERGED:
+                        x_out[b] += x_out[b - 1] - x_out[b - 2]
+                c, r, it, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd,
+                                               pv, win, Fext[b], cosT, sinT, tol, max_iter, R, J, dx, xt, scratch)
+                if warm and c != HB_CONVERGED:
+                    x_out[b] = x0[b]
+                    c, r, it2, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b],
+                                                    pd, pv, win, Fext[b], cosT, sinT, tol, max_iter, R, J, dx, xt,
+                                                    scratch)
+                    it += it2
+                code[b] = c
+                res[b] = r
+                iters[b] = it
+                piv[b] = p
     return x_out, code, res, iters, piv
 
 
@@ -615,7 +621,10 @@ def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sin
 
     RK4 over one period ``2π/ω`` with ``S`` steps, where the tables
     ``cosT, sinT`` of shape ``(H+1, 2S+1)`` hold ``cos kθ, sin kθ`` at the
-    half-step phases ``θ_i = πi/S``.
+    half-step phases ``θ_i = πi/S``. The state matrix is
+    ``[[0, I], [-M⁻¹(K + ∂f/∂q), -M⁻¹(C + ∂f/∂q̇)]]``; only its lower blocks
+    are stored. Points are integrated in chunks, batch-last, so that the
+    small matrix products vectorise across points.
 
     Returns
     -------
@@ -627,69 +636,94 @@ def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sin
     S = (P - 1) // 2
     ns = 2 * n
     Phi_out = np.zeros((B, ns, ns))
-    for b in prange(B):
-        Minv = Minv_all[b]
-        A = np.zeros((P, ns, ns))
-        qs = np.empty((P, n))
-        vs = np.empty((P, n))
-        f = np.empty((P, n))
-        Gq = np.empty((P, n, n))
-        Gv = np.empty((P, n, n))
+    chunk = max(4, min(64, 524288 // (2 * P * n * n)))
+    nchunks = (B + chunk - 1) // chunk
+    for ch in prange(nchunks):
+        lo = ch * chunk
+        hi = min(B, lo + chunk)
+        Lc = hi - lo
+        Aq = np.empty((P, n, n, Lc))
+        Av = np.empty((P, n, n, Lc))
+        hl = np.empty(Lc)
+        qs = np.empty((n, P))
+        vs = np.empty((n, P))
+        f = np.empty((n, P))
+        Gq = np.empty((n, n, P))
+        Gv = np.empty((n, n, P))
         Z = np.empty((nc, P))
         V = np.empty((nc, P))
         val = np.empty(P)
         dval = np.empty(P)
-        _hb_samples(x[b], omega[b], H, cosT, sinT, qs, vs)
-        _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, win, True, Z, V, val, dval, f, Gq, Gv)
-        for i in range(P):
-            for j in range(n):
-                A[i, j, n + j] = 1.0
+        for bl in range(Lc):
+            b = lo + bl
+            hl[bl] = 2.0 * np.pi / omega[b] / S
+            _hb_samples(x[b], omega[b], H, cosT, sinT, qs, vs)
+            _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, win, True, Z, V, val, dval, f, Gq, Gv)
+            Minv = Minv_all[b]
             for j in range(n):
                 for l2 in range(n):
-                    sq = 0.0
-                    sv2 = 0.0
-                    for r in range(n):
-                        sq += Minv[j, r] * (K[b, r, l2] + Gq[i, r, l2])
-                        sv2 += Minv[j, r] * (C[b, r, l2] + Gv[i, r, l2])
-                    A[i, n + j, l2] = -sq
-                    A[i, n + j, n + l2] = -sv2
-        h = 2.0 * np.pi / omega[b] / S
-        Phi = np.eye(ns)
-        T = np.empty((ns, ns))
-        k1 = np.empty((ns, ns))
-        k2 = np.empty((ns, ns))
-        k3 = np.empty((ns, ns))
-        k4 = np.empty((ns, ns))
+                    for i in range(P):
+                        sq = 0.0
+                        sv2 = 0.0
+                        for r in range(n):
+                            sq += Minv[j, r] * (K[b, r, l2] + Gq[r, l2, i])
+                            sv2 += Minv[j, r] * (C[b, r, l2] + Gv[r, l2, i])
+                        Aq[i, j, l2, bl] = -sq
+                        Av[i, j, l2, bl] = -sv2
+        Phi = np.zeros((ns, ns, Lc))
+        for r in range(ns):
+            for bl in range(Lc):
+                Phi[r, r, bl] = 1.0
+        T = np.empty((ns, ns, Lc))
+        k = np.empty((ns, ns, Lc))
+        acc = np.empty((ns, ns, Lc))
         for s in range(S):
-            _matmul(A[2 * s], Phi, k1)
+            # stage 1
+            _state_matmul(Aq, Av, 2 * s, Phi, k, n, Lc)
             for r in range(ns):
                 for c in range(ns):
-                    T[r, c] = Phi[r, c] + 0.5 * h * k1[r, c]
-            _matmul(A[2 * s + 1], T, k2)
+                    for bl in range(Lc):
+                        acc[r, c, bl] = k[r, c, bl]
+                        T[r, c, bl] = Phi[r, c, bl] + 0.5 * hl[bl] * k[r, c, bl]
+            # stage 2
+            _state_matmul(Aq, Av, 2 * s + 1, T, k, n, Lc)
             for r in range(ns):
                 for c in range(ns):
-                    T[r, c] = Phi[r, c] + 0.5 * h * k2[r, c]
-            _matmul(A[2 * s + 1], T, k3)
+                    for bl in range(Lc):
+                        acc[r, c, bl] += 2.0 * k[r, c, bl]
+                        T[r, c, bl] = Phi[r, c, bl] + 0.5 * hl[bl] * k[r, c, bl]
+            # stage 3
+            _state_matmul(Aq, Av, 2 * s + 1, T, k, n, Lc)
             for r in range(ns):
                 for c in range(ns):
-                    T[r, c] = Phi[r, c] + h * k3[r, c]
-            _matmul(A[2 * s + 2], T, k4)
+                    for bl in range(Lc):
+                        acc[r, c, bl] += 2.0 * k[r, c, bl]
+                        T[r, c, bl] = Phi[r, c, bl] + hl[bl] * k[r, c, bl]
+            # stage 4
+            _state_matmul(Aq, Av, 2 * s + 2, T, k, n, Lc)
             for r in range(ns):
                 for c in range(ns):
-                    Phi[r, c] += (h / 6.0) * (k1[r, c] + 2.0 * k2[r, c] + 2.0 * k3[r, c] + k4[r, c])
-        Phi_out[b] = Phi
+                    for bl in range(Lc):
+                        Phi[r, c, bl] += (hl[bl] / 6.0) * (acc[r, c, bl] + k[r, c, bl])
+        for bl in range(Lc):
+            for r in range(ns):
+                for c in range(ns):
+                    Phi_out[lo + bl, r, c] = Phi[r, c, bl]
     return Phi_out
 
 
 @njit(cache=True, inline="always")
-def _matmul(A, X, out):
-    m = A.shape[0]
-    for r in range(m):
-        for c in range(m):
-            s = 0.0
-            for k in range(m):
-                s += A[r, k] * X[k, c]
-            out[r, c] = s
+def _state_matmul(Aq, Av, i, X, out, n, Lc):
+    """``out = A_i X`` for the state matrix ``A_i = [[0, I], [Aq_i, Av_i]]``, batch-last ``(2n, 2n, Lc)``."""
+    ns = 2 * n
+    for r in range(n):
+        for c in range(ns):
+            for bl in range(Lc):
+                out[r, c, bl] = X[n + r, c, bl]
+                out[n + r, c, bl] = 0.0
+            for l2 in range(n):
+                for bl in range(Lc):
+                    out[n + r, c, bl] += Aq[i, r, l2, bl] * X[l2, c, bl] + Av[i, r, l2, bl] * X[n + l2, c, bl]
 
 
 # ---------------------------------------------------------------------------
