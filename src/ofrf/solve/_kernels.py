@@ -366,11 +366,11 @@ def _fourier_cs(G, j, l2, N, M2, cosT, sinT, c, s):
 def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
     """Jacobian ``J (n(2H+1), n(2H+1))`` of :func:`_hb_residual` from the derivative samples it left in ``scratch``.
 
-    The nonlinear part of block ``(j, l)`` is ``P diag(g) E``: with
+    The nonlinear part of the block of dofs ``(j, l2)`` is ``P diag(g) E``: with
     ``c_m, s_m`` the cosine/sine Fourier coefficients of ``g = ∂f_j/∂q_l``
     (and ``∂f_j/∂q̇_l``, whose basis is differentiated), products of cosines
     and sines give the entries in closed form (Toeplitz plus Hankel in
-    ``k ∓ l``).
+    ``k ∓ p`` for row harmonic ``k`` and column harmonic ``p``).
     """
     n = M.shape[0]
     N = cosT.shape[1]
@@ -402,36 +402,36 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
             if hq:
                 # displacement: columns a_l (basis cos lθ) and b_l (sin lθ)
                 J[r0, c0] += cq[0]
-                for l in range(1, H + 1):
-                    J[r0, c0 + 2 * l - 1] += cq[l]
-                    J[r0, c0 + 2 * l] += sq[l]
+                for p in range(1, H + 1):
+                    J[r0, c0 + 2 * p - 1] += cq[p]
+                    J[r0, c0 + 2 * p] += sq[p]
                 for k in range(1, H + 1):
                     J[r0 + 2 * k - 1, c0] += 2.0 * cq[k]
                     J[r0 + 2 * k, c0] += 2.0 * sq[k]
-                    for l in range(1, H + 1):
-                        d = k - l
+                    for p in range(1, H + 1):
+                        d = k - p
                         cd = cq[d] if d >= 0 else cq[-d]
                         sd = sq[d] if d >= 0 else -sq[-d]
-                        J[r0 + 2 * k - 1, c0 + 2 * l - 1] += cd + cq[k + l]
-                        J[r0 + 2 * k - 1, c0 + 2 * l] += sq[k + l] - sd
-                        J[r0 + 2 * k, c0 + 2 * l - 1] += sq[k + l] + sd
-                        J[r0 + 2 * k, c0 + 2 * l] += cd - cq[k + l]
+                        J[r0 + 2 * k - 1, c0 + 2 * p - 1] += cd + cq[k + p]
+                        J[r0 + 2 * k - 1, c0 + 2 * p] += sq[k + p] - sd
+                        J[r0 + 2 * k, c0 + 2 * p - 1] += sq[k + p] + sd
+                        J[r0 + 2 * k, c0 + 2 * p] += cd - cq[k + p]
             if hv:
                 # velocity: ∂q̇/∂a_l = -lω sin lθ, ∂q̇/∂b_l = lω cos lθ
-                for l in range(1, H + 1):
-                    lw = l * omega
-                    J[r0, c0 + 2 * l - 1] -= lw * sv[l]
-                    J[r0, c0 + 2 * l] += lw * cv[l]
+                for p in range(1, H + 1):
+                    lw = p * omega
+                    J[r0, c0 + 2 * p - 1] -= lw * sv[p]
+                    J[r0, c0 + 2 * p] += lw * cv[p]
                 for k in range(1, H + 1):
-                    for l in range(1, H + 1):
-                        lw = l * omega
-                        d = k - l
+                    for p in range(1, H + 1):
+                        lw = p * omega
+                        d = k - p
                         cd = cv[d] if d >= 0 else cv[-d]
                         sd = sv[d] if d >= 0 else -sv[-d]
-                        J[r0 + 2 * k - 1, c0 + 2 * l - 1] -= lw * (sv[k + l] - sd)
-                        J[r0 + 2 * k - 1, c0 + 2 * l] += lw * (cd + cv[k + l])
-                        J[r0 + 2 * k, c0 + 2 * l - 1] -= lw * (cd - cv[k + l])
-                        J[r0 + 2 * k, c0 + 2 * l] += lw * (sv[k + l] + sd)
+                        J[r0 + 2 * k - 1, c0 + 2 * p - 1] -= lw * (sv[k + p] - sd)
+                        J[r0 + 2 * k - 1, c0 + 2 * p] += lw * (cd + cv[k + p])
+                        J[r0 + 2 * k, c0 + 2 * p - 1] -= lw * (cd - cv[k + p])
+                        J[r0 + 2 * k, c0 + 2 * p] += lw * (sv[k + p] + sd)
 
 
 @njit(cache=True, fastmath=_FAST)
