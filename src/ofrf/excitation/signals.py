@@ -133,12 +133,10 @@ class InputSpectrum:
         order
             Order of the time derivative (0: ``u``, 1: ``u̇``, 2: ``ü``).
         """
-        K = self.max_harmonic
-        k = np.arange(K + 1)
-        c = self.derivative_coefficients(K, order) * np.where(k == 0, 1.0, 2.0)  # (B, m, K+1)
-        arg = np.outer(k, theta)  # (K+1, N)
-        y = c.real @ np.cos(arg) - c.imag @ np.sin(arg)  # (B, m, N)
-        return np.ascontiguousarray(y.transpose(0, 2, 1))
+        from ..solve.harmonics import synthesize
+
+        # the inputs' coefficients are harmonics like any others: (B, m, K+1) → samples (B, N, m)
+        return synthesize(self.U, np.asarray(theta, dtype=float), self.omega, order)
 
 
 class Excitation:

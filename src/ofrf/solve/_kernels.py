@@ -31,6 +31,7 @@ HB_NONFINITE = 4
 TD_CONVERGED = 0
 TD_DIVERGED = 1
 TD_MAX_PERIODS = 2
+TD_SLOW = 3  # contracting, but too slowly to settle within the period budget
 
 # fast-math flags that allow reassociation/vectorisation but keep NaN and inf semantics
 _FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -88,6 +89,26 @@ def _window_times(val, Z, V, w, L):
                 val[i] = 0.0
 
 
+@njit(cache=True, parallel=True, fastmath=_FAST)
+def matmul_rows(A, T):
+    """``A @ T`` for many rows ``A (R, K)`` and a small table ``T (K, M)``, in parallel over the rows.
+
+    Used instead of a BLAS call for the short synthesis/projection products:
+    BLAS worker threads that spin after a call would compete with the
+    parallel kernels for the same cores.
+    """
+    R, K = A.shape
+    M = T.shape[1]
+    out = np.zeros((R, M))
+    for r in prange(R):
+        for k in range(K):
+            a = A[r, k]
+            if a != 0.0:
+                for c in range(M):
+                    out[r, c] += a * T[k, c]
+    return out
+
+
 @njit(cache=True, parallel=True)
 def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv, win):
     """Generalised nonlinear forces at samples, ``q, dq (B, N, n)`` → ``(B, N, n)``."""
@@ -143,52 +164,82 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
     m = u.shape[3]
     y = np.zeros((B, no, N))
     for b in prange(B):
-        Z = np.empty((nc, N))
-        V = np.empty((nc, N))
-        f = np.empty((N, n))
-        vals = np.empty((nt, N))
+        # sample-last copies so that every loop below runs over the samples
+        qT = np.empty((n, N))
+        dqT = np.empty((n, N))
+        aT = np.empty((n, N))
+        uT = np.empty((3, m, N))
+        for i in range(N):
+            for j in range(n):
+                qT[j, i] = q[b, i, j]
+                dqT[j, i] = dq[b, i, j]
+                aT[j, i] = ddq[b, i, j]
+            for d in range(3):
+                for k in range(m):
+                    uT[d, k, i] = u[d, b, i, k]
+        Z = np.zeros((nc, N))
+        V = np.zeros((nc, N))
         for c in range(nc):
-            for i in range(N):
-                sz = 0.0
-                sv = 0.0
-                for j in range(n):
-                    sz += W[b, c, j] * q[b, i, j]
-                    sv += W[b, c, j] * dq[b, i, j]
-                Z[c, i] = sz
-                V[c, i] = sv
+            for j in range(n):
+                w = W[b, c, j]
+                if w != 0.0:
+                    for i in range(N):
+                        Z[c, i] += w * qT[j, i]
+                        V[c, i] += w * dqT[j, i]
+        vals = np.empty((nt, N))
         for t in range(nt):
             for i in range(N):
                 vals[t, i] = coef[b, t]
             _monomial_times(vals[t], Z, V, pd[t], pv[t], N)
             _window_times(vals[t], Z, V, win[t], N)
         if solve_acc:
-            for i in range(N):
-                for j in range(n):
-                    rhs = 0.0
-                    for d in range(3):
-                        for k in range(m):
-                            rhs += forcing[b, d, j, k] * u[d, b, i, k]
-                    for l2 in range(n):
-                        rhs -= C[b, j, l2] * dq[b, i, l2] + K[b, j, l2] * q[b, i, l2]
-                    for t in range(nt):
-                        rhs -= acts[b, t, j] * vals[t, i]
-                    f[i, j] = rhs
-                for j in range(n):
-                    a = 0.0
-                    for l2 in range(n):
-                        a += Minv[b, j, l2] * f[i, l2]
-                    ddq[b, i, j] = a
-        for o in range(no):
-            for i in range(N):
-                acc = 0.0
-                for j in range(n):
-                    acc += out_q[b, o, j] * q[b, i, j] + out_dq[b, o, j] * dq[b, i, j] + out_ddq[b, o, j] * ddq[b, i, j]
+            f = np.zeros((n, N))
+            for j in range(n):
                 for d in range(3):
                     for k in range(m):
-                        acc += out_u[b, o, d, k] * u[d, b, i, k]
+                        w = forcing[b, d, j, k]
+                        if w != 0.0:
+                            for i in range(N):
+                                f[j, i] += w * uT[d, k, i]
+                for l2 in range(n):
+                    wc = C[b, j, l2]
+                    wk = K[b, j, l2]
+                    for i in range(N):
+                        f[j, i] -= wc * dqT[l2, i] + wk * qT[l2, i]
                 for t in range(nt):
-                    acc += out_terms[b, o, t] * vals[t, i]
-                y[b, o, i] = acc
+                    w = acts[b, t, j]
+                    if w != 0.0:
+                        for i in range(N):
+                            f[j, i] -= w * vals[t, i]
+            for j in range(n):
+                for i in range(N):
+                    aT[j, i] = 0.0
+                for l2 in range(n):
+                    w = Minv[b, j, l2]
+                    for i in range(N):
+                        aT[j, i] += w * f[l2, i]
+                for i in range(N):
+                    ddq[b, i, j] = aT[j, i]
+        for o in range(no):
+            acc = y[b, o]
+            for j in range(n):
+                w1 = out_q[b, o, j]
+                w2 = out_dq[b, o, j]
+                w3 = out_ddq[b, o, j]
+                if w1 != 0.0 or w2 != 0.0 or w3 != 0.0:
+                    for i in range(N):
+                        acc[i] += w1 * qT[j, i] + w2 * dqT[j, i] + w3 * aT[j, i]
+            for d in range(3):
+                for k in range(m):
+                    w = out_u[b, o, d, k]
+                    if w != 0.0:
+                        for i in range(N):
+                            acc[i] += w * uT[d, k, i]
+            for t in range(nt):
+                w = out_terms[b, o, t]
+                if w != 0.0:
+                    for i in range(N):
+                        acc[i] += w * vals[t, i]
     return y
 
 

@@ -8,6 +8,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from .._threads import with_single_blas_thread
 from ..errors import ExcitationError, SolverOptionError
 from ..excitation.signals import Excitation
 from ..model.system import PolynomialSystem
@@ -69,6 +70,7 @@ def make_method(method: Method, options: Mapping[str, Any] | None = None) -> Har
     return cls(**options)
 
 
+@with_single_blas_thread
 def steady_state(
     system: PolynomialSystem,
     excitation: Excitation,

@@ -120,14 +120,39 @@ def synthesize(Q: np.ndarray, theta: np.ndarray, omega: np.ndarray, order: int =
         Shape ``(B, N, n)``.
     """
     B, n, K1 = Q.shape
-    k = np.arange(K1)
-    c = Q * np.where(k == 0, 1.0, 2.0)
+    table = _synthesis_table(K1 - 1, np.asarray(theta, dtype=float).tobytes(), order)  # (2(H+1), N)
+    # Re(Σ w_k (jk)^d Q_k e^{jkθ}) with the complex coefficients viewed as interleaved (re, im) pairs
+    from ._kernels import matmul_rows
+
+    flat = np.ascontiguousarray(Q, dtype=complex).reshape(B * n, K1).view(float)
+    y = matmul_rows(flat, table).reshape(B, n, -1)
     if order:
-        c = c * ((1j * k)[None, :] * omega[:, None])[:, None, :] ** order
-    arg = np.outer(k, theta)  # (H+1, N)
-    # Re(c e^{jkθ}) = Re(c) cos kθ - Im(c) sin kθ, as two real matrix products
-    y = c.real.reshape(B * n, K1) @ np.cos(arg) - c.imag.reshape(B * n, K1) @ np.sin(arg)
-    return np.ascontiguousarray(y.reshape(B, n, -1).transpose(0, 2, 1))
+        y *= (np.asarray(omega, dtype=float) ** order)[:, None, None]
+    return np.ascontiguousarray(y.transpose(0, 2, 1))
+
+
+@lru_cache(maxsize=64)
+def _synthesis_table(H: int, theta_bytes: bytes, order: int) -> np.ndarray:
+    """Rows ``Re, -Im`` of ``w_k (jk)^order e^{jkθ}`` (``w_0 = 1``, else 2), interleaved per ``k``: ``(2(H+1), N)``."""
+    theta = np.frombuffer(theta_bytes, dtype=float)
+    k = np.arange(H + 1)
+    t = (np.where(k == 0, 1.0, 2.0) * (1j * k) ** order)[:, None] * np.exp(1j * np.outer(k, theta))
+    table = np.empty((2 * (H + 1), theta.size))
+    table[0::2] = t.real
+    table[1::2] = -t.imag
+    table.flags.writeable = False
+    return table
+
+
+@lru_cache(maxsize=64)
+def _projection_table(H: int, N: int) -> np.ndarray:
+    """Columns ``cos kθ_i / N, -sin kθ_i / N`` interleaved per ``k``: ``(N, 2(H+1))``."""
+    c, s = fourier_tables(H, N)
+    table = np.empty((N, 2 * (H + 1)))
+    table[:, 0::2] = c.T / N
+    table[:, 1::2] = -s.T / N
+    table.flags.writeable = False
+    return table
 
 
 def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
@@ -156,8 +181,10 @@ def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
     N = y.shape[-1]
     if 2 * harmonics >= N:
         raise ValueError(f"{N} samples per period resolve harmonics below {N // 2}, asked for {harmonics}")
-    c, s = fourier_tables(harmonics, N)
-    # (1/N) Σ y_i e^{-jkθ_i} as two real matrix products (many short transforms: faster than an FFT call)
-    flat = y.reshape(-1, N)
-    out = (flat @ c.T - 1j * (flat @ s.T)) / N
+    # (1/N) Σ y_i e^{-jkθ_i} as one real matrix product whose (re, im) columns are read as complex numbers
+    # (many short transforms: faster than an FFT call)
+    from ._kernels import matmul_rows
+
+    flat = np.ascontiguousarray(y.reshape(-1, N))
+    out = matmul_rows(flat, _projection_table(harmonics, N)).view(complex)
     return out.reshape(y.shape[:-1] + (harmonics + 1,))

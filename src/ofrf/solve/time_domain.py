@@ -34,14 +34,18 @@ def _batch_last(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.moveaxis(a, 0, -1))
 
 
-def _orbit_distance(q, dq, prev_q, prev_dq, maxq, maxv, d_prev):
+def _orbit_distance(q, dq, prev_q, prev_dq, maxq, maxv, d_prev, rho_measured=None):
     """Distance between successive Poincaré points and the extrapolated distance to the orbit.
 
     All arguments are arrays over points (``q, dq, prev_*`` of shape ``(n, P)``).
     The difference is relative to the orbit's size over the last period; the
     remaining distance assumes geometric convergence with the observed ratio
     ``ρ = d_p / d_{p-1}``: ``d ρ/(1-ρ)``, floored at ``0.05 d``, infinite
-    when ``ρ ≥ 0.95``.
+    when ``ρ ≥ 0.95`` (too slow to estimate from two differences).
+    ``rho_measured`` (NaN where unknown) is a contraction rate measured over
+    several periods before an extrapolation step (the largest root of the
+    extrapolation polynomial): where it is known, ``ρ`` is the larger of the
+    two, and rates up to 0.999 are trusted.
 
     Returns
     -------
@@ -53,9 +57,87 @@ def _orbit_distance(q, dq, prev_q, prev_dq, maxq, maxv, d_prev):
         dvn = np.where(maxv > 0, np.abs(dq - prev_dq).max(0) / maxv, 0.0)
         d = np.maximum(dqn, dvn)
         rho = np.where(d_prev > 0, d / d_prev, 0.0)
-        e = np.where(rho < 0.95, d * rho / (1.0 - rho), np.inf)
+        limit = np.full(rho.shape, 0.95)
+        if rho_measured is not None:
+            known = np.isfinite(rho_measured)
+            rho = np.where(known, np.maximum(rho, np.where(known, rho_measured, 0.0)), rho)
+            limit = np.where(known, 0.999, limit)
+        e = np.where(rho < limit, d * rho / (1.0 - rho), np.inf)
         e = np.where(d == 0.0, 0.0, np.where(np.isfinite(e), np.maximum(e, 0.05 * d), np.inf))
     return d, e
+
+
+def _rre_step(hist: np.ndarray, scale: np.ndarray, max_rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reduced-rank extrapolation of converging Poincaré sequences to their fixed points.
+
+    For a linear map ``x_{i+1} = A x_i + b`` and ``k+2`` iterates, the
+    combination ``Σ γ_i x_i`` (``i = 0…k``) with ``Σ γ_i = 1`` that
+    minimises ``‖Σ γ_i (x_{i+1} - x_i)‖`` is the fixed point once ``k`` is at
+    least the degree of the minimal polynomial; for the nonlinear Poincaré map
+    near an attracting orbit it is a quasi-Newton step. The roots of
+    ``Σ γ_i z^i`` estimate the dominant Floquet multipliers: a step is taken
+    only where all lie inside ``|z| < max_rate`` (an attracting orbit), so
+    that a sequence moving away from an unstable orbit is never pulled onto
+    it, and only where the combination cancels the differences to 1e-3 of
+    their size (a sequence that is linear to that accuracy: near rounding
+    level, or far from the orbit, it is not, and neither the step nor the
+    rate is trusted).
+
+    Parameters
+    ----------
+    hist
+        Iterates, shape ``(k+2, s, P)`` (oldest first) for ``P`` points of state size ``s``.
+    scale
+        Per-component scale of each point's state, shape ``(s, P)`` (positive).
+    max_rate
+        Largest accepted multiplier estimate.
+
+    Returns
+    -------
+    x_star : numpy.ndarray
+        Extrapolated states, shape ``(s, P)``.
+    rate : numpy.ndarray
+        Largest root modulus per point, shape ``(P,)`` (infinite where the fit is not trusted).
+    ok : numpy.ndarray
+        Boolean per point: the step is valid.
+    """
+    P = hist.shape[2]
+    x_star = np.zeros(hist.shape[1:])
+    rate = np.full(P, np.inf)
+    ok = np.zeros(P, dtype=bool)
+    todo = np.arange(P)
+    # the lowest polynomial degree that cancels the differences: after the fast modes have died out the
+    # sequence lives in fewer dimensions than the state, and a higher degree would add spurious roots
+    for m in range(1, hist.shape[0] - 1):
+        if todo.size == 0:
+            break
+        Hm = hist[-(m + 2):, :, todo]
+        U = np.diff(Hm, axis=0) / scale[None, :, todo]  # (m+1, s, p)
+        # Σ γ_i u_i with γ_m = 1 - Σ_{i<m} γ_i is u_m + D c, D = [u_i - u_m]: least squares on D itself
+        # (not on its Gram matrix, whose condition number is squared)
+        D = np.transpose(U[:-1] - U[-1:], (2, 1, 0))  # (p, s, m)
+        um = U[-1].T[:, :, None]  # (p, s, 1)
+        with np.errstate(all="ignore"):
+            try:
+                c = -(np.linalg.pinv(D, rcond=1e-13) @ um)[..., 0]  # (p, m)
+            except np.linalg.LinAlgError:
+                continue
+            gamma = np.concatenate([c, 1.0 - c.sum(axis=1, keepdims=True)], axis=1)  # (p, m+1)
+            resid = np.sqrt(((um[..., 0] + (D @ c[..., None])[..., 0]) ** 2).sum(axis=1))
+            fit = resid / np.sqrt((U**2).sum(axis=1)).max(axis=0)
+            clean = np.all(np.isfinite(gamma), axis=1) & (np.abs(gamma[:, -1]) > 1e-12) & (fit <= 1e-3)
+            if not clean.any():
+                continue
+            g = gamma[clean]
+            comp = np.zeros((g.shape[0], m, m))
+            comp[:, 0, :] = -g[:, -2::-1] / g[:, -1:]
+            comp[:, np.arange(1, m), np.arange(m - 1)] = 1.0
+            got = todo[clean]
+            rate[got] = np.abs(np.linalg.eigvals(comp)).max(axis=1)
+            x_star[:, got] = np.einsum("pi,isp->sp", g, Hm[:-1, :, clean])
+        ok[got] = (rate[got] < max_rate) & np.all(np.isfinite(x_star[:, got]), axis=0)
+        todo = todo[~clean]
+    return x_star, rate, ok
 
 
 @dataclass(frozen=True)
@@ -87,6 +169,14 @@ class TimeDomain:
         Relative tolerance of the scipy integrator.
     chunk
         Points integrated together by one thread (inner loops vectorise across them).
+    extrapolate
+        Accelerate slowly settling transients (RK4 only): every ``2n+2``
+        periods the Poincaré points are extrapolated to the fixed point
+        (reduced-rank extrapolation), where the sequence is seen to contract
+        (see :func:`_rre_step`). The final period is still integrated and its
+        distance to the orbit checked, so the result is the integrator's own
+        periodic orbit; a sequence that does not contract is never
+        extrapolated, so an unstable orbit is not reached from rest.
     """
 
     steps_per_period: int = 128
@@ -99,6 +189,7 @@ class TimeDomain:
     integrator: Literal["rk4", "scipy"] = "rk4"
     rtol: float = 1e-11
     chunk: int = 128
+    extrapolate: bool = True
 
     name = "time"
 
@@ -115,6 +206,8 @@ class TimeDomain:
             )
         if self.start not in ("rest", "linear"):
             raise SolverOptionError(f"start must be 'rest' or 'linear', got {self.start!r}")
+        if not isinstance(self.extrapolate, bool):
+            raise SolverOptionError(f"extrapolate must be true or false, got {self.extrapolate!r}")
         if self.integrator not in ("rk4", "scipy"):
             raise SolverOptionError(f"integrator must be 'rk4' or 'scipy', got {self.integrator!r}")
         for f in ("tol", "rtol"):
@@ -168,9 +261,10 @@ class TimeDomain:
             y0 = np.zeros((B, 2 * n))
 
         if self.integrator == "rk4":
-            code, periods, err, samples = self._rk4(numeric, spectrum, y0, qscale)
+            code, periods, err, samples, slow = self._rk4(numeric, spectrum, y0, qscale)
         else:
             code, periods, err, samples = self._scipy(numeric, spectrum, y0, qscale)
+            slow = (np.full(B, np.nan), np.full(B, np.nan))
         t1 = time.perf_counter()
 
         theta = 2.0 * np.pi * np.arange(S) / S
@@ -188,6 +282,13 @@ class TimeDomain:
             status[b] = Status.DIVERGING
             messages[b] = (
                 f"response exceeded {self.escape:g}× the linear amplitude within {periods[b]} periods: diverging"
+            )
+        for b in np.flatnonzero(code == kern.TD_SLOW):
+            status[b] = Status.NOT_PERIODIC
+            messages[b] = (
+                f"transient settling too slowly: contraction {slow[0][b]:.6f} per period, about "
+                f"{slow[1][b]:.3g} periods needed for tol={self.tol:g} (max_periods={self.max_periods}); "
+                "the orbit is close to losing stability"
             )
         for b in np.flatnonzero(code == kern.TD_MAX_PERIODS):
             status[b] = Status.NOT_PERIODIC
@@ -236,6 +337,13 @@ class TimeDomain:
         d_prev = np.full(B, np.inf)
         recording = np.zeros(B, dtype=bool)
         scratch = np.zeros((1, S, 2 * n))
+        # extrapolation: the last 2n+2 Poincaré points of each point since its last step
+        depth = 2 * n + 2 if self.extrapolate else 0
+        hist = np.zeros((depth, 2 * n, B))
+        count = np.zeros(B, dtype=np.int64)
+        rho_meas = np.full(B, np.nan)
+        slow_rate = np.full(B, np.nan)
+        slow_needed = np.full(B, np.nan)
         # a point is "alive" while transient or recording; finished points are integrated on (harmlessly)
         # until the arrays are compacted
         chunk = int(self.chunk)
@@ -256,7 +364,7 @@ class TimeDomain:
             done = recording & ~escaped
             code[idx[escaped]] = kern.TD_DIVERGED
             code[idx[done]] = kern.TD_CONVERGED
-            d, e = _orbit_distance(q, dq, prev[:n], prev[n:], maxq, maxv, d_prev)
+            d, e = _orbit_distance(q, dq, prev[:n], prev[n:], maxq, maxv, d_prev, rho_meas if depth else None)
             transient = alive & ~recording & ~escaped
             err[idx[transient]] = e[transient]
             start_rec = transient & (p + 1 >= self.min_periods) & (e <= self.tol)
@@ -266,17 +374,47 @@ class TimeDomain:
             # escaped points would overflow; park them at rest until the next compaction
             q[:, escaped] = 0.0
             dq[:, escaped] = 0.0
+            if depth:
+                hist[:-1] = hist[1:]
+                hist[-1, :n] = q
+                hist[-1, n:] = dq
+                count = np.minimum(count + 1, depth)
+                cand = np.flatnonzero(alive & ~recording & (count == depth))
+                if cand.size:
+                    scale = np.concatenate([np.broadcast_to(np.where(maxq[cand] > 0, maxq[cand], 1.0), (n, cand.size)),
+                                            np.broadcast_to(np.where(maxv[cand] > 0, maxv[cand], 1.0), (n, cand.size))])
+                    x_star, rate, ok = _rre_step(hist[:, :, cand], scale, 0.999)
+                    # contracting, but too slowly to settle within max_periods: say so now
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        dist = d[cand] * rate / (1.0 - rate)
+                        needed = np.log(self.tol / dist) / np.log(rate)
+                    slow = ~ok & (rate >= 0.999) & (rate < 1.0) & (p + 1 + needed > self.max_periods)
+                    if slow.any():
+                        gone = cand[slow]
+                        code[idx[gone]] = kern.TD_SLOW
+                        err[idx[gone]] = dist[slow]
+                        slow_rate[idx[gone]] = rate[slow]
+                        slow_needed[idx[gone]] = p + 1 + needed[slow]
+                        alive[gone] = False
+                    jump = cand[ok]
+                    q[:, jump] = x_star[:n, ok]
+                    dq[:, jump] = x_star[n:, ok]
+                    rho_meas[jump] = rate[ok]
+                    d_prev[jump] = np.inf
+                    hist[-1, :, jump] = x_star[:, ok].T
+                    count[cand] = 1  # a failed step restarts the window too (fresh, more linear data)
             prev = np.concatenate([q, dq])
             if alive.sum() < 0.8 * alive.size:
                 keep = alive
                 alive, recording, d_prev = alive[keep], recording[keep], d_prev[keep]
+                hist, count, rho_meas = np.ascontiguousarray(hist[:, :, keep]), count[keep], rho_meas[keep]
                 q, dq = np.ascontiguousarray(q[:, keep]), np.ascontiguousarray(dq[:, keep])
                 prev = np.concatenate([q, dq])
                 h = h[keep]
                 idx = idx[keep]
                 for name in arrays:
                     arrays[name] = np.ascontiguousarray(arrays[name][..., keep])
-        return code, periods, err, samples
+        return code, periods, err, samples, (slow_rate, slow_needed)
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
                qscale: np.ndarray) -> tuple[np.ndarray, ...]:
