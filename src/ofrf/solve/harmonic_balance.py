@@ -470,4 +470,22 @@ class HarmonicBalance:
         x = np.ascontiguousarray(complex_to_real(Q))
         Phi = kern.monodromy(x, spectrum.omega, np.linalg.inv(numeric.M), numeric.C, numeric.K, numeric.W, numeric.coef,
                              numeric.acts, numeric.pd, numeric.pv, numeric.win, H, cosT, sinT)
+        if Phi.shape[-1] == 2:
+            return _eigvals_2x2(Phi)
         return np.linalg.eigvals(Phi)
+
+
+def _eigvals_2x2(A: np.ndarray) -> np.ndarray:
+    """Eigenvalues of a stack of real 2×2 matrices ``(B, 2, 2)`` in closed form, shape ``(B, 2)``.
+
+    The larger root is taken on the side of the half-trace that avoids
+    cancellation and the smaller one from the determinant, as for a
+    quadratic's roots.
+    """
+    half = 0.5 * (A[:, 0, 0] + A[:, 1, 1])
+    det = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
+    disc = np.sqrt((half * half - det).astype(complex))
+    big = np.where((half * disc).real >= 0, half + disc, half - disc)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        small = np.where(big != 0, det / big, 0.0)
+    return np.stack([big, small], axis=1)
