@@ -89,3 +89,17 @@ def test_hardening_duffing_three_branches():
     Qu[0, 0, 1] = 0.95 * r.harmonics("y")[top, 1]
     upper = steady_state(duff, exc, method="time", initial=Qu, tol=1e-10)
     assert upper.amplitude("y")[0] == pytest.approx(amps[2], rel=1e-6)
+
+
+def test_closed_form_2x2_eigenvalues_match_lapack():
+    """The one-dof fast path: real, complex, repeated and nearly singular 2×2 monodromy matrices."""
+    from ofrf.solve.harmonic_balance import _eigvals_2x2
+
+    rng = np.random.default_rng(0)
+    A = rng.normal(size=(2000, 2, 2))
+    A[:5] = [[1.0, 0.0], [0.0, 1e-17]]
+    A[5:10] = [[0.3, 1.0], [-1e-3, 0.3]]
+    A[10:15] = [[0.5, 0.0], [0.0, 0.5]]
+    got, ref = _eigvals_2x2(A), np.linalg.eigvals(A)
+    err = np.minimum(np.abs(got - ref).max(axis=1), np.abs(got - ref[:, ::-1]).max(axis=1))
+    assert err.max() < 1e-12 * np.abs(ref).max()
