@@ -102,11 +102,16 @@ class InputSpectrum:
         H
             Highest harmonic returned.
         """
-        total = 0
+        B, _, n, m = numeric.forcing.shape
+        total = np.zeros((B, n, H + 1), dtype=complex)
         for order in range(3):
-            coeff = self.derivative_coefficients(H, order)
-            total = total + np.einsum("bnm,bmk->bnk", numeric.forcing[:, order], coeff)
-        return np.asarray(total, dtype=complex)
+            Bd = numeric.forcing[:, order]  # (B, n, m)
+            if not Bd.any():
+                continue
+            coeff = self.derivative_coefficients(H, order)  # (B, m, H+1)
+            for j in range(m):
+                total += Bd[:, :, j, None] * coeff[:, None, j, :]
+        return total
 
     def forcing_samples(self, numeric: NumericSystem, theta: np.ndarray) -> np.ndarray:
         """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` at phases ``theta``, shape ``(B, N, n)``.

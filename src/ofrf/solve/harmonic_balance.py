@@ -73,6 +73,10 @@ def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> 
         if not np.any(F[:, :, k]):
             continue
         Z = dynamic_stiffness(numeric, k * w)
+        if n == 1:  # (a batched solve of 1×1 systems costs a LAPACK call per point)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                Q[:, 0, k] = np.where(Z[:, 0, 0] != 0, F[:, 0, k] / np.where(Z[:, 0, 0] != 0, Z[:, 0, 0], 1.0), 0.0)
+            continue
         try:
             Q[:, :, k] = np.linalg.solve(Z, F[:, :, k, None])[..., 0]
         except np.linalg.LinAlgError:
