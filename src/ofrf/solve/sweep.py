@@ -159,11 +159,15 @@ def sweep(
     H = max(r.dof_harmonics.shape[-1] for r in chunks) - 1
 
     def padded(arr: np.ndarray) -> np.ndarray:
+        if arr.shape[-1] == H + 1:
+            return arr
         out = np.zeros(arr.shape[:-1] + (H + 1,), dtype=complex)
         out[..., : arr.shape[-1]] = arr
         return out
 
     def cat(f: Callable[[Any], np.ndarray]) -> np.ndarray:
+        if len(chunks) == 1:
+            return np.asarray(f(chunks[0]))
         return np.concatenate([f(r) for r in chunks], axis=0)
 
     dims = tuple(names)
