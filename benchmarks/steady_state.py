@@ -149,6 +149,9 @@ def main() -> None:
             "max_rel_error": err_of(amp, ok, ref_amp),
             "statuses": {str(k): int(v) for k, v in zip(*np.unique(st, return_counts=True))},
             "target": 1e-4 if "1e-4" in label else 1e-6,
+            # Newton iterations (HB) or integrated periods (time domain) per stable point
+            "iterations": {"mean": float(np.mean(res.iterations)), "median": float(np.median(res.iterations)),
+                           "p99": float(np.percentile(res.iterations, 99)), "max": int(np.max(res.iterations))},
         })
 
     rng = np.random.default_rng(args.seed)
@@ -199,7 +202,11 @@ def main() -> None:
     for r in rows:
         print(f"{r['run']:55s} {r['grid_seconds']:8.3f} {r['grid_us_per_point']:11.1f} "
               f"{r['stable_us_per_point']:13.1f} {r['max_rel_error']:9.1e} {r['speedup_vs_solve_ivp']:12.0f}")
+        it = r["iterations"]
+        what = "periods" if r["run"].startswith("RK4") else "Newton iterations"
         print(f"{'':55s} statuses: {r['statuses']}")
+        print(f"{'':55s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
+              f"99th percentile {it['p99']:.0f}, max {it['max']}")
     print("\n× solve_ivp = baseline time per point at the same accuracy target / ours per stable point.")
 
 
