@@ -342,11 +342,16 @@ def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
 
 @njit(cache=True)
 def hb_scratch(n, nc, N, H):
-    """Work arrays of one harmonic-balance point (allocated once per thread and reused)."""
+    """Work arrays of one harmonic-balance point (allocated once per thread and reused).
+
+    ``(qs, vs, f, Gq, Gv, Z, V, val, dval, cq, sq, cv, sv)``: samples of the dof displacements, velocities
+    and nonlinear forces ``(n, N)``, of their derivatives ``(n, n, N)``, coordinate samples ``(nc, N)``,
+    two monomial buffers ``(N,)`` and the cosine/sine coefficients of one derivative series ``(2H+1,)``.
+    """
     L = 2 * H + 1
     return (
         np.empty((n, N)), np.empty((n, N)), np.empty((n, N)), np.empty((n, n, N)), np.empty((n, n, N)),
-        np.empty((nc, N)), np.empty((nc, N)), np.empty(N), np.empty(N), np.empty(N),
+        np.empty((nc, N)), np.empty((nc, N)), np.empty(N), np.empty(N),
         np.empty(L), np.empty(L), np.empty(L), np.empty(L),
     )
 
@@ -361,8 +366,8 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, s
     n = x.shape[0]
     N = cosT.shape[1]
     L = 2 * H + 1
-    qs, vs, f, Gq, Gv, Z, V, val, dval = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], \
-        scratch[6], scratch[7], scratch[8]
+    qs, vs, f, Gq, Gv = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    Z, V, val, dval = scratch[5], scratch[6], scratch[7], scratch[8]
     _hb_samples(x, omega, H, cosT, sinT, qs, vs)
     _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_derivs, Z, V, val, dval, f, Gq, Gv)
     # residual: linear part + projected nonlinear force - external force
@@ -427,7 +432,7 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
     N = cosT.shape[1]
     L = 2 * H + 1
     Gq, Gv = scratch[3], scratch[4]
-    cq, sq, cv, sv = scratch[10], scratch[11], scratch[12], scratch[13]
+    cq, sq, cv, sv = scratch[9], scratch[10], scratch[11], scratch[12]
     nu = n * L
     for r in range(nu):
         for c in range(nu):

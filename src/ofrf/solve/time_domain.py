@@ -5,10 +5,12 @@ given orbit), runs whole periods with an integer number of steps per period,
 and watches the Poincaré points ``x(pT)``: when the estimated distance to the
 periodic orbit (geometric extrapolation of successive differences) falls
 below ``tol``, one more period is recorded and the harmonics are obtained by
-projection onto that exact period (no window, no leakage). A response that
+projection onto that exact period (no window, no leakage). Slowly settling
+transients are accelerated by reduced-rank extrapolation of the Poincaré
+points where they are seen to contract (:func:`_rre_step`). A response that
 exceeds ``escape`` times the linear response amplitude is reported
-``diverging``; one that does not settle within ``max_periods`` is
-``not-periodic``.
+``diverging``; one that does not settle within ``max_periods`` (or, from its
+measured contraction, would not) is ``not-periodic``.
 """
 
 from __future__ import annotations
