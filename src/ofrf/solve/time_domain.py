@@ -173,9 +173,10 @@ class TimeDomain:
         Points integrated together by one thread (inner loops vectorise across them).
     extrapolate
         Accelerate slowly settling transients (RK4 only): every ``2n+2``
-        periods the Poincaré points are extrapolated to the fixed point
-        (reduced-rank extrapolation), where the sequence is seen to contract
-        (see :func:`_rre_step`). The final period is still integrated and its
+        periods, points that plain iteration would need more than another
+        ``2n+2`` periods to settle are extrapolated to the fixed point of
+        their Poincaré points (reduced-rank extrapolation), where the sequence
+        is seen to contract (see :func:`_rre_step`). The final period is still integrated and its
         distance to the orbit checked, so the result is the integrator's own
         periodic orbit; a sequence that does not contract is never
         extrapolated, so an unstable orbit is not reached from rest.
@@ -372,6 +373,12 @@ class TimeDomain:
             start_rec = transient & (p + 1 >= self.min_periods) & (e <= self.tol)
             alive = transient
             recording = start_rec
+            if depth:
+                # extrapolate only where plain iteration would need more than another window of periods
+                with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                    ratio = np.where(np.isfinite(rho_meas), rho_meas, d / d_prev)
+                    ahead = np.log(self.tol / e) / np.log(ratio)
+                slowly = ~np.isfinite(e) | ~(ahead <= depth)
             d_prev = np.where(start_rec, d_prev, d)
             # escaped points would overflow; park them at rest until the next compaction
             q[:, escaped] = 0.0
@@ -381,7 +388,7 @@ class TimeDomain:
                 hist[-1, :n] = q
                 hist[-1, n:] = dq
                 count = np.minimum(count + 1, depth)
-                cand = np.flatnonzero(alive & ~recording & (count == depth))
+                cand = np.flatnonzero(alive & ~recording & (count == depth) & slowly)
                 if cand.size:
                     scale = np.concatenate([np.broadcast_to(np.where(maxq[cand] > 0, maxq[cand], 1.0), (n, cand.size)),
                                             np.broadcast_to(np.where(maxv[cand] > 0, maxv[cand], 1.0), (n, cand.size))])
