@@ -79,3 +79,26 @@ def test_newton_converges_quadratically(two_dof):
     again = steady_state(two_dof, exc, harmonics=9, initial=start)
     assert again.all_converged
     assert again.iterations[0] <= 3
+
+
+@pytest.mark.parametrize("H", [5, 30])
+def test_singular_jacobian_is_reported_by_both_linear_solvers(H):
+    """An undamped oscillator driven at its natural frequency (c3 = 0): the k = 1 block is singular.
+    H = 5 (11 unknowns) goes through the compiled LU, H = 30 (61) through LAPACK; both say so."""
+    from ofrf.excitation import Sine
+    from ofrf.solve import steady_state
+    from ofrf.status import Status
+
+    assert (2 * 5 + 1) <= kern._LAPACK_UNKNOWNS < 2 * 30 + 1
+    s = PolynomialSystem(
+        dofs=("y",), mass=1.0, damping=0.0, stiffness=4.0, inputs=(Input("u", forcing={"y": 1.0}),),
+        terms=(Term("c3", velocity={"y": 3}, name="cubic"),), outputs=(Output("y", displacement={"y": 1}),),
+        parameters=(Parameter("c3", 0.0),),
+    )
+    r = steady_state(s, Sine(1.0, 2.0), harmonics=H, stability=False)
+    assert r.status[0] is Status.ILL_CONDITIONED
+    assert "singular Jacobian" in r.message[0]
+    # away from resonance the same large system solves, with a sensible conditioning indicator
+    ok = steady_state(s.with_values(c3=0.1), Sine(1.0, 1.5), harmonics=H, stability=False)
+    assert ok.status[0] is Status.CONVERGED
+    assert 1e-12 < ok.details["min_pivot_ratio"][0] <= 1.0

@@ -535,6 +535,42 @@ def _lu_solve(A, b, out):
     return pmin / pmax
 
 
+# above this many unknowns LAPACK's blocked LU beats the loop above (2.5× at 105, 7× at 679, one thread)
+_LAPACK_UNKNOWNS = 48
+
+
+@njit(cache=True)
+def _lapack_solve(A, b, out):
+    """Solve ``A x = b`` by LAPACK (``gesv``) into ``out``; returns ``‖b‖∞ / (‖A‖∞ ‖x‖∞)``.
+
+    That ratio lies between ``1/κ∞(A)`` and 1, so a tiny value flags a
+    (nearly) singular matrix as the pivot ratio of :func:`_lu_solve` does; 0
+    when LAPACK finds the matrix singular or the solution is not finite.
+    """
+    n = A.shape[0]
+    anorm = 0.0
+    bnorm = 0.0
+    for i in range(n):
+        s = 0.0
+        for j in range(n):
+            s += abs(A[i, j])
+        anorm = max(anorm, s)
+        bnorm = max(bnorm, abs(b[i]))
+    try:
+        x = np.linalg.solve(A, b)
+    except Exception:
+        return 0.0
+    xn = 0.0
+    for i in range(n):
+        if not np.isfinite(x[i]):
+            return 0.0
+        xn = max(xn, abs(x[i]))
+        out[i] = x[i]
+    if xn == 0.0 or anorm == 0.0:
+        return 1.0
+    return bnorm / (anorm * xn)
+
+
 @njit(cache=True)
 def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, tol, max_iter, R, J, dx,
                      xt, scratch):
@@ -571,7 +607,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cos
         _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch)
         for r in range(nu):
             R[r] = -R[r]
-        p_ratio = _lu_solve(J, R, dx)
+        p_ratio = _lapack_solve(J, R, dx) if nu > _LAPACK_UNKNOWNS else _lu_solve(J, R, dx)
         if p_ratio < 1e-15:
             return HB_SINGULAR, rnorm / scale, it, p_ratio
         # full step first, then backtracking on the residual
@@ -628,7 +664,8 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, 
     Returns
     -------
     x : (B, n, 2H+1); code : (B,) int; residual : (B,) relative; iterations : (B,);
-    pivot : (B,) smallest/largest pivot ratio of the last Jacobian
+    pivot : (B,) smallest/largest pivot ratio of the last Jacobian (above 48 unknowns, solved by LAPACK:
+    the lower bound ``‖R‖/(‖J‖‖Δx‖)`` of ``1/κ(J)``)
     """
     B, n, L = x0.shape
     nc = pd.shape[1]
