@@ -51,8 +51,8 @@ def _orbit_distance(q, dq, prev_q, prev_dq, maxq, maxv, d_prev, rho_measured=Non
 
     Returns
     -------
-    d, estimate : numpy.ndarray
-        Shape ``(P,)`` each.
+    d, estimate, rho : numpy.ndarray
+        Shape ``(P,)`` each; ``rho`` is the contraction rate used.
     """
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         dqn = np.where(maxq > 0, np.abs(q - prev_q).max(0) / maxq, 0.0)
@@ -66,7 +66,7 @@ def _orbit_distance(q, dq, prev_q, prev_dq, maxq, maxv, d_prev, rho_measured=Non
             limit = np.where(known, 0.999, limit)
         e = np.where(rho < limit, d * rho / (1.0 - rho), np.inf)
         e = np.where(d == 0.0, 0.0, np.where(np.isfinite(e), np.maximum(e, 0.05 * d), np.inf))
-    return d, e
+    return d, e, rho
 
 
 def _rre_step(hist: np.ndarray, scale: np.ndarray, max_rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -367,7 +367,7 @@ class TimeDomain:
             done = recording & ~escaped
             code[idx[escaped]] = kern.TD_DIVERGED
             code[idx[done]] = kern.TD_CONVERGED
-            d, e = _orbit_distance(q, dq, prev[:n], prev[n:], maxq, maxv, d_prev, rho_meas if depth else None)
+            d, e, rho = _orbit_distance(q, dq, prev[:n], prev[n:], maxq, maxv, d_prev, rho_meas if depth else None)
             transient = alive & ~recording & ~escaped
             err[idx[transient]] = e[transient]
             start_rec = transient & (p + 1 >= self.min_periods) & (e <= self.tol)
@@ -376,8 +376,7 @@ class TimeDomain:
             if depth:
                 # extrapolate only where plain iteration would need more than another window of periods
                 with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                    ratio = np.where(np.isfinite(rho_meas), rho_meas, d / d_prev)
-                    ahead = np.log(self.tol / e) / np.log(ratio)
+                    ahead = np.log(self.tol / e) / np.log(rho)
                 slowly = ~np.isfinite(e) | ~(ahead <= depth)
             d_prev = np.where(start_rec, d_prev, d)
             # escaped points would overflow; park them at rest until the next compaction
@@ -468,9 +467,9 @@ class TimeDomain:
                 if not np.all(np.isfinite(y)) or np.abs(traj[:n]).max() > self.escape * qscale[b]:
                     code[b] = kern.TD_DIVERGED
                     break
-                d, e = _orbit_distance(y[:n, None], y[n:, None], prev[:n, None], prev[n:, None],
-                                       np.abs(traj[:n]).max().reshape(1), np.abs(traj[n:]).max().reshape(1),
-                                       d_prev)
+                d, e, _ = _orbit_distance(y[:n, None], y[n:, None], prev[:n, None], prev[n:, None],
+                                          np.abs(traj[:n]).max().reshape(1), np.abs(traj[n:]).max().reshape(1),
+                                          d_prev)
                 err[b] = e[0]
                 if p + 1 >= self.min_periods and e[0] <= self.tol:
                     rec = solve_ivp(rhs, (t, t + T), y, t_eval=t + T * np.arange(S) / S, **opts)
