@@ -456,7 +456,7 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
             hq = _fourier_cs(Gq, j, l2, N, 2 * H, cosT, sinT, cq, sq)
             hv = _fourier_cs(Gv, j, l2, N, 2 * H, cosT, sinT, cv, sv)
             if hq:
-                # displacement: columns a_l (basis cos lθ) and b_l (sin lθ)
+                # displacement: columns a_p (basis cos pθ) and b_p (sin pθ)
                 J[r0, c0] += cq[0]
                 for p in range(1, H + 1):
                     J[r0, c0 + 2 * p - 1] += cq[p]
@@ -473,7 +473,7 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
                         J[r0 + 2 * k, c0 + 2 * p - 1] += sq[k + p] + sd
                         J[r0 + 2 * k, c0 + 2 * p] += cd - cq[k + p]
             if hv:
-                # velocity: ∂q̇/∂a_l = -lω sin lθ, ∂q̇/∂b_l = lω cos lθ
+                # velocity: ∂q̇/∂a_p = -pω sin pθ, ∂q̇/∂b_p = pω cos pθ
                 for p in range(1, H + 1):
                     lw = p * omega
                     J[r0, c0 + 2 * p - 1] -= lw * sv[p]
