@@ -86,3 +86,83 @@ def test_orbit_close_to_a_fold_is_reported_as_settling_too_slowly(m2):
 def test_extrapolate_option_is_checked():
     with pytest.raises(SolverOptionError, match="extrapolate"):
         TimeDomain(extrapolate="yes")
+
+
+def test_fused_single_dof_step_matches_the_generic_step(monkeypatch):
+    """M2's fused RK4 step (one polynomial in (q, q̇)) and the generic term-by-term step give the same
+    orbits, periods and verdicts, diverging points included."""
+    from ofrf.model import quarter_car_1dof
+    from ofrf.solve import time_domain
+
+    qc = quarter_car_1dof()
+    vals = {"a": np.array([0.0, 1882.0, 4000.0, 3000.0, 4000.0]), "b": np.array([0.0, 1641.0, 4000.0, 0.0, 0.0])}
+    opts = dict(method="time", steps_per_period=64, tol=1e-8, max_periods=300)
+    exc = BaseSine(0.05, 7.6)
+    fused = steady_state(qc, exc, values=vals, **opts)
+    assert time_domain._cubic_polynomial(qc.numeric(vals), qc.numeric(vals).Minv) is not None
+    monkeypatch.setattr(time_domain, "_cubic_polynomial", lambda numeric, Minv: None)
+    generic = steady_state(qc, exc, values=vals, **opts)
+    assert list(fused.status) == list(generic.status)
+    assert Status.DIVERGING in list(fused.status) and Status.CONVERGED in list(fused.status)
+    assert np.array_equal(fused.iterations, generic.iterations)
+    ok = fused.converged
+    assert rel_err(fused.harmonics("transmitted_force")[ok], generic.harmonics("transmitted_force")[ok]) < 1e-10
+
+
+def test_fused_step_is_used_only_for_single_dof_cubic_models_without_windows():
+    from ofrf.solve.time_domain import _cubic_polynomial
+
+    def check(system):
+        num = system.numeric()
+        return _cubic_polynomial(num, num.Minv)
+
+    assert check(light_oscillator(0.1)) is not None
+    quartic = PolynomialSystem(
+        dofs=("y",), mass=1.0, damping=0.2, stiffness=1.0, inputs=(Input("u", forcing={"y": 1.0}),),
+        terms=(Term(0.1, displacement={"y": 2}, velocity={"y": 2}),), outputs=(Output("y", displacement={"y": 1}),))
+    assert check(quartic) is None
+    windowed = PolynomialSystem(
+        dofs=("y",), mass=1.0, damping=0.2, stiffness=1.0, inputs=(Input("u", forcing={"y": 1.0}),),
+        terms=(Term(10.0, displacement={"y": 1}, window=("y", "displacement", 0.5, np.inf)),),
+        outputs=(Output("y", displacement={"y": 1}),))
+    assert check(windowed) is None
+    two = PolynomialSystem(
+        dofs=("x", "y"), mass=[[1.0, 0.0], [0.0, 1.0]], damping=[[0.2, 0.0], [0.0, 0.2]],
+        stiffness=[[2.0, -1.0], [-1.0, 2.0]], inputs=(Input("u", forcing={"x": 1.0}),),
+        terms=(Term(0.1, velocity={"x": 3}),), outputs=(Output("y", displacement={"y": 1}),))
+    assert check(two) is None
+
+
+def test_extrapolation_roots_and_fixed_point_of_a_linear_map():
+    """Reduced-rank extrapolation on a linear 2-D map lands on its fixed point, and the root moduli used
+    for the contraction rate agree with numpy's polynomial roots."""
+    from ofrf.solve import _kernels as kern
+
+    rng = np.random.default_rng(3)
+    for m in range(1, 5):
+        for _ in range(20):
+            gamma = rng.normal(size=m + 1)
+            expect = np.abs(np.roots(gamma[::-1])).max()
+            assert abs(kern._max_root_modulus(gamma, m) - expect) < 1e-9 * max(1.0, expect)
+    V = np.array([[1.0, 0.3], [0.2, 1.0]])
+    A = V @ np.diag([0.9, -0.5]) @ np.linalg.inv(V)
+    c = np.array([0.4, -1.0])
+    x_fix = np.linalg.solve(np.eye(2) - A, c)
+    x = [np.array([2.0, 3.0])]
+    for _ in range(5):
+        x.append(A @ x[-1] + c)
+    hist = np.ascontiguousarray(np.array(x[-4:])[:, :, None])  # (depth 4, 2, 1 point)
+    xs = np.empty(2)
+    rate, ok = kern._rre_point(hist, 0, np.ones(2), 0.999, xs, np.empty((4, 2)), np.empty((2, 4)),
+                               np.zeros((4, 4)), np.empty(4), np.empty(5))
+    assert ok and abs(rate - 0.9) < 1e-9
+    assert np.abs(xs - x_fix).max() < 1e-9
+    # an expanding map (multiplier 1.2) is never extrapolated
+    A2 = V @ np.diag([1.2, 0.5]) @ np.linalg.inv(V)
+    x = [np.array([2.0, 3.0])]
+    for _ in range(4):
+        x.append(A2 @ x[-1] + c)
+    hist = np.ascontiguousarray(np.array(x[-4:])[:, :, None])
+    rate, ok = kern._rre_point(hist, 0, np.ones(2), 0.999, xs, np.empty((4, 2)), np.empty((2, 4)),
+                               np.zeros((4, 4)), np.empty(4), np.empty(5))
+    assert not ok and abs(rate - 1.2) < 1e-9

@@ -123,10 +123,11 @@ class InputSpectrum:
         theta
             Phases ``ωt``, rad, shape ``(N,)``.
         """
-        total = 0
-        for order in range(3):
-            total = total + np.einsum("bnm,bsm->bsn", numeric.forcing[:, order], self.samples(theta, order))
-        return np.asarray(total, dtype=float)
+        from ..solve.harmonics import synthesize
+
+        # one synthesis of the forcing's own harmonics (derivative orders and input directions combined)
+        return synthesize(self.forcing_coefficients(numeric, self.max_harmonic), np.asarray(theta, dtype=float),
+                          self.omega, 0)
 
     def samples(self, theta: np.ndarray, order: int = 0) -> np.ndarray:
         """``d^order u/dt^order`` at phases ``theta = ωt`` (rad), shape ``(B, N, m)``.

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -227,6 +228,13 @@ class NumericSystem:
     def n(self) -> int:
         """Number of dofs."""
         return self.M.shape[-1]
+
+    @cached_property
+    def Minv(self) -> np.ndarray:
+        """Inverse mass matrices, shape ``(B, n, n)`` (computed once)."""
+        if self.n == 1:
+            return 1.0 / self.M
+        return np.linalg.inv(self.M)
 
     @property
     def max_degree(self) -> int:

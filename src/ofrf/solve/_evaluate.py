@@ -51,10 +51,14 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
     ddq : numpy.ndarray
         The accelerations used, shape ``(B, N, n)``.
     """
-    u = np.ascontiguousarray(np.stack([spectrum.samples(theta, d) for d in range(3)]))
     solve_acc = ddq is None
+    # u and its derivatives, (3, B, N, m); orders that neither an output nor the forcing uses stay zero
+    u = np.zeros((3, numeric.size, np.size(theta), spectrum.U.shape[1]))
+    for d in range(3):
+        if numeric.out_u[:, :, d].any() or (solve_acc and numeric.forcing[:, d].any()):
+            u[d] = spectrum.samples(theta, d)
     acc = np.zeros_like(q) if solve_acc else np.ascontiguousarray(ddq, dtype=float)
-    Minv = np.linalg.inv(numeric.M) if solve_acc else numeric.M
+    Minv = numeric.Minv if solve_acc else numeric.M
     y = output_kernel(
         np.ascontiguousarray(q), np.ascontiguousarray(dq), acc, u, numeric.W, numeric.coef, numeric.acts, numeric.pd,
         numeric.pv, numeric.win, numeric.out_q, numeric.out_dq, numeric.out_ddq, numeric.out_u, numeric.out_terms, Minv,

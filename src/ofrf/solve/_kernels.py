@@ -142,6 +142,9 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     return f[:, 0]
 
 
+_OUT_BLOCK = 64  # points per work-array allocation in output_kernel
+
+
 @njit(cache=True, parallel=True, fastmath=_FAST)
 def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_ddq, out_u, out_terms, Minv, C, K,
                   forcing, solve_acc):
@@ -163,83 +166,88 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
     no = out_q.shape[1]
     m = u.shape[3]
     y = np.zeros((B, no, N))
-    for b in prange(B):
-        # sample-last copies so that every loop below runs over the samples
+    nblocks = (B + _OUT_BLOCK - 1) // _OUT_BLOCK
+    for blk in prange(nblocks):
+        # work arrays once per block of points; sample-last copies so that every loop runs over the samples
         qT = np.empty((n, N))
         dqT = np.empty((n, N))
         aT = np.empty((n, N))
         uT = np.empty((3, m, N))
-        for i in range(N):
-            for j in range(n):
-                qT[j, i] = q[b, i, j]
-                dqT[j, i] = dq[b, i, j]
-                aT[j, i] = ddq[b, i, j]
-            for d in range(3):
-                for k in range(m):
-                    uT[d, k, i] = u[d, b, i, k]
-        Z = np.zeros((nc, N))
-        V = np.zeros((nc, N))
-        for c in range(nc):
-            for j in range(n):
-                w = W[b, c, j]
-                if w != 0.0:
-                    for i in range(N):
-                        Z[c, i] += w * qT[j, i]
-                        V[c, i] += w * dqT[j, i]
+        Z = np.empty((nc, N))
+        V = np.empty((nc, N))
         vals = np.empty((nt, N))
-        for t in range(nt):
+        f = np.empty((n, N))
+        for b in range(blk * _OUT_BLOCK, min(B, (blk + 1) * _OUT_BLOCK)):
             for i in range(N):
-                vals[t, i] = coef[b, t]
-            _monomial_times(vals[t], Z, V, pd[t], pv[t], N)
-            _window_times(vals[t], Z, V, win[t], N)
-        if solve_acc:
-            f = np.zeros((n, N))
-            for j in range(n):
+                for j in range(n):
+                    qT[j, i] = q[b, i, j]
+                    dqT[j, i] = dq[b, i, j]
+                    aT[j, i] = ddq[b, i, j]
                 for d in range(3):
                     for k in range(m):
-                        w = forcing[b, d, j, k]
+                        uT[d, k, i] = u[d, b, i, k]
+            Z.fill(0.0)
+            V.fill(0.0)
+            for c in range(nc):
+                for j in range(n):
+                    w = W[b, c, j]
+                    if w != 0.0:
+                        for i in range(N):
+                            Z[c, i] += w * qT[j, i]
+                            V[c, i] += w * dqT[j, i]
+            for t in range(nt):
+                for i in range(N):
+                    vals[t, i] = coef[b, t]
+                _monomial_times(vals[t], Z, V, pd[t], pv[t], N)
+                _window_times(vals[t], Z, V, win[t], N)
+            if solve_acc:
+                f.fill(0.0)
+                for j in range(n):
+                    for d in range(3):
+                        for k in range(m):
+                            w = forcing[b, d, j, k]
+                            if w != 0.0:
+                                for i in range(N):
+                                    f[j, i] += w * uT[d, k, i]
+                    for l2 in range(n):
+                        wc = C[b, j, l2]
+                        wk = K[b, j, l2]
+                        for i in range(N):
+                            f[j, i] -= wc * dqT[l2, i] + wk * qT[l2, i]
+                    for t in range(nt):
+                        w = acts[b, t, j]
                         if w != 0.0:
                             for i in range(N):
-                                f[j, i] += w * uT[d, k, i]
-                for l2 in range(n):
-                    wc = C[b, j, l2]
-                    wk = K[b, j, l2]
+                                f[j, i] -= w * vals[t, i]
+                for j in range(n):
                     for i in range(N):
-                        f[j, i] -= wc * dqT[l2, i] + wk * qT[l2, i]
+                        aT[j, i] = 0.0
+                    for l2 in range(n):
+                        w = Minv[b, j, l2]
+                        for i in range(N):
+                            aT[j, i] += w * f[l2, i]
+                    for i in range(N):
+                        ddq[b, i, j] = aT[j, i]
+            for o in range(no):
+                acc = y[b, o]
+                for j in range(n):
+                    w1 = out_q[b, o, j]
+                    w2 = out_dq[b, o, j]
+                    w3 = out_ddq[b, o, j]
+                    if w1 != 0.0 or w2 != 0.0 or w3 != 0.0:
+                        for i in range(N):
+                            acc[i] += w1 * qT[j, i] + w2 * dqT[j, i] + w3 * aT[j, i]
+                for d in range(3):
+                    for k in range(m):
+                        w = out_u[b, o, d, k]
+                        if w != 0.0:
+                            for i in range(N):
+                                acc[i] += w * uT[d, k, i]
                 for t in range(nt):
-                    w = acts[b, t, j]
+                    w = out_terms[b, o, t]
                     if w != 0.0:
                         for i in range(N):
-                            f[j, i] -= w * vals[t, i]
-            for j in range(n):
-                for i in range(N):
-                    aT[j, i] = 0.0
-                for l2 in range(n):
-                    w = Minv[b, j, l2]
-                    for i in range(N):
-                        aT[j, i] += w * f[l2, i]
-                for i in range(N):
-                    ddq[b, i, j] = aT[j, i]
-        for o in range(no):
-            acc = y[b, o]
-            for j in range(n):
-                w1 = out_q[b, o, j]
-                w2 = out_dq[b, o, j]
-                w3 = out_ddq[b, o, j]
-                if w1 != 0.0 or w2 != 0.0 or w3 != 0.0:
-                    for i in range(N):
-                        acc[i] += w1 * qT[j, i] + w2 * dqT[j, i] + w3 * aT[j, i]
-            for d in range(3):
-                for k in range(m):
-                    w = out_u[b, o, d, k]
-                    if w != 0.0:
-                        for i in range(N):
-                            acc[i] += w * uT[d, k, i]
-            for t in range(nt):
-                w = out_terms[b, o, t]
-                if w != 0.0:
-                    for i in range(N):
-                        acc[i] += w * vals[t, i]
+                            acc[i] += w * vals[t, i]
     return y
 
 
@@ -859,104 +867,505 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, win, Lc, z, v, val, 
                 acc[j, b] += Minv[j, l2, b] * f[l2, b]
 
 
-@njit(cache=True, parallel=True, fastmath=_FAST)
-def td_period(q, dq, Ftab, Minv, C, K, W, coef, acts, pd, pv, win, h, record, samples, chunk):
-    """Advance every point by one period of ``S`` RK4 steps (``S = Ftab.shape[0] // 2``), in place.
+# monomials q^i q̇^j of a single-dof polynomial of total degree ≤ 3, in the order of ``P`` in
+# :func:`_rk4_step_cubic` (the fused step of one-dof models: the thesis's M1 and M2 families)
+CUBIC_MONOMIALS = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
 
-    Arrays are batch-last (the point index is the last axis) so that the
-    inner loops vectorise across points; chunks of ``chunk`` points run in
-    parallel.
 
-    Parameters
-    ----------
-    q, dq : (n, B) state, updated in place
-    Ftab : (2S, n, B) generalised forcing at the half-step phases of one period
-    Minv, C, K : (n, n, B); W : (nc, n, B); coef : (nt, B); acts : (nt, n, B)
-    h : (B,) step size
-    record : if true, the state at each step start is written to ``samples (B, S, 2n)``
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _cubic(P, b, x, y):
+    """``Σ_m P[m, b] x^i y^j`` over :data:`CUBIC_MONOMIALS`."""
+    x2 = x * x
+    y2 = y * y
+    return (P[0, b] + P[1, b] * x + P[2, b] * y + P[3, b] * x2 + P[4, b] * (x * y) + P[5, b] * y2
+            + P[6, b] * (x2 * x) + P[7, b] * (x2 * y) + P[8, b] * (x * y2) + P[9, b] * (y2 * y))
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv):
+    """One RK4 step of the first ``L`` single-dof points, ``q̈ = F(t) + Σ_m P_m q^i q̇^j``, in place.
+
+    One fused loop over the points (it vectorises): ``F (2S, 1, ·)`` is the
+    forcing already divided by the mass at the half-step phases, ``P (10, ·)``
+    the polynomial of :data:`CUBIC_MONOMIALS` with the linear spring and
+    damper included (divided by the mass, sign of an acceleration).
+    ``mq, mv`` accumulate the largest ``|q|, |q̇|``.
+    """
+    i0 = 2 * s
+    i1 = 2 * s + 1
+    i2 = (2 * s + 2) % (2 * S)
+    for b in range(L):
+        hb = h[b]
+        x = q[0, b]
+        y = dq[0, b]
+        a1 = F[i0, 0, b] + _cubic(P, b, x, y)
+        x2 = x + 0.5 * hb * y
+        y2 = y + 0.5 * hb * a1
+        a2 = F[i1, 0, b] + _cubic(P, b, x2, y2)
+        x3 = x + 0.5 * hb * y2
+        y3 = y + 0.5 * hb * a2
+        a3 = F[i1, 0, b] + _cubic(P, b, x3, y3)
+        x4 = x + hb * y3
+        y4 = y + hb * a3
+        a4 = F[i2, 0, b] + _cubic(P, b, x4, y4)
+        hb6 = hb / 6.0
+        xn = x + hb6 * (y + 2.0 * y2 + 2.0 * y3 + y4)
+        yn = y + hb6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        q[0, b] = xn
+        dq[0, b] = yn
+        mq[b] = max(mq[b], abs(xn))
+        mv[b] = max(mv[b], abs(yn))
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _rk4_stage(q, dq, vel, acc, kq, qt, dqt, c, h, L):
+    """Store the stage slope ``kq = vel`` and form the next stage state ``q + c h vel, q̇ + c h acc``.
+
+    ``vel`` may be ``dqt`` itself (read before it is overwritten).
+    """
+    for j in range(q.shape[0]):
+        for b in range(L):
+            kq[j, b] = vel[j, b]
+            dqt[j, b] = dq[j, b] + c * h[b] * acc[j, b]
+            qt[j, b] = q[j, b] + c * h[b] * kq[j, b]
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _rk4_step(q, dq, F, s, S, Minv, C, K, W, coef, acts, pd, pv, win, h, L, work, z, v, val, mq, mv):
+    """One RK4 step of the first ``L`` points of any model (batch-last arrays), in place.
+
+    ``F (2S, n, ·)`` is the generalised forcing at the half-step phases;
+    ``work (10, n, ·)``, ``z, v (nc, ·)`` and ``val (·)`` are scratch. ``mq,
+    mv`` accumulate the largest ``|q_j|, |q̇_j|``.
+    """
+    n = q.shape[0]
+    qt, dqt, k1q, k1v, k2q, k2v = work[0], work[1], work[2], work[3], work[4], work[5]
+    k3q, k3v, k4v, f = work[6], work[7], work[8], work[9]
+    i1 = 2 * s + 1
+    i2 = (2 * s + 2) % (2 * S)
+    _td_deriv(q, dq, F[2 * s], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k1v)
+    _rk4_stage(q, dq, dq, k1v, k1q, qt, dqt, 0.5, h, L)
+    _td_deriv(qt, dqt, F[i1], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k2v)
+    _rk4_stage(q, dq, dqt, k2v, k2q, qt, dqt, 0.5, h, L)
+    _td_deriv(qt, dqt, F[i1], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k3v)
+    _rk4_stage(q, dq, dqt, k3v, k3q, qt, dqt, 1.0, h, L)
+    _td_deriv(qt, dqt, F[i2], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k4v)
+    for j in range(n):
+        for b in range(L):
+            hb6 = h[b] / 6.0
+            q[j, b] += hb6 * (k1q[j, b] + 2.0 * k2q[j, b] + 2.0 * k3q[j, b] + dqt[j, b])
+            dq[j, b] += hb6 * (k1v[j, b] + 2.0 * k2v[j, b] + 2.0 * k3v[j, b] + k4v[j, b])
+            mq[b] = max(mq[b], abs(q[j, b]))
+            mv[b] = max(mv[b], abs(dq[j, b]))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def orbit_estimate(d, d_prev, rho_measured):
+    """Remaining distance to the periodic orbit from two successive Poincaré differences.
+
+    ``d, d_prev`` are the relative distances between the last two pairs of
+    successive Poincaré points. The estimate assumes geometric convergence
+    with ratio ``ρ = d / d_prev``: ``d ρ/(1-ρ)``, floored at ``0.05 d``,
+    infinite when ``ρ ≥ 0.95`` (too slow to estimate from two differences).
+    ``rho_measured`` (NaN where unknown) is a contraction rate measured over
+    several periods (the largest root of an extrapolation polynomial): where
+    it is known, ``ρ`` is the larger of the two and rates up to 0.999 are
+    trusted.
 
     Returns
     -------
-    maxq, maxv : (B,) largest |q| and |q̇| over the period
+    estimate, rho : float
     """
-    n, B = q.shape
+    rho = d / d_prev if d_prev > 0 else 0.0
+    known = np.isfinite(rho_measured)
+    rho = max(rho, rho_measured) if known else rho
+    limit = 0.999 if known else 0.95
+    e = max(d * rho / (1.0 - rho), 0.05 * d) if rho < limit else np.inf
+    return (0.0 if d == 0.0 else e), rho
+
+
+@njit(cache=True, error_model="numpy")
+def _max_root_modulus(gamma, m):
+    """Largest ``|z|`` over the roots of ``Σ_{i≤m} γ_i z^i`` (``γ_m ≠ 0``)."""
+    if m == 1:
+        return abs(gamma[0] / gamma[1])
+    if m == 2:
+        a, bb, c = gamma[2], gamma[1], gamma[0]
+        disc = bb * bb - 4.0 * a * c
+        if disc < 0.0:
+            return np.sqrt(c / a)  # complex pair: |z|² = c / a
+        r1 = (-bb - np.sqrt(disc)) / (2.0 * a) if bb >= 0.0 else (-bb + np.sqrt(disc)) / (2.0 * a)
+        if r1 == 0.0:
+            return 0.0
+        return max(abs(r1), abs(c / (a * r1)))
+    comp = np.zeros((m, m), dtype=np.complex128)
+    for i in range(m):
+        comp[0, i] = -gamma[m - 1 - i] / gamma[m]
+    for i in range(1, m):
+        comp[i, i - 1] = 1.0
+    return np.abs(np.linalg.eigvals(comp)).max()
+
+
+@njit(cache=True, error_model="numpy")
+def _rre_point(hist, b, scale, max_rate, xs, U, Dm, R, y, c):
+    """Reduced-rank extrapolation of one point's Poincaré sequence to its fixed point.
+
+    For a linear map ``x_{i+1} = A x_i + b`` and ``m+2`` iterates, the
+    combination ``Σ γ_i x_i`` (``i = 0…m``, ``Σ γ_i = 1``) that minimises
+    ``‖Σ γ_i (x_{i+1} - x_i)‖`` is the fixed point once ``m`` is at least
+    the degree of the minimal polynomial; for the nonlinear Poincaré map near
+    an attracting orbit it is a quasi-Newton step. The lowest degree ``m``
+    whose combination cancels the (scaled) differences to 1e-3 of their size
+    is used: after the fast modes have died out the sequence lives in fewer
+    dimensions than the state, and a higher degree would add spurious roots;
+    near rounding level, or far from the orbit, no degree does, and neither
+    the step nor the rate is trusted. The roots of ``Σ γ_i z^i`` estimate the
+    dominant Floquet multipliers: the step is valid only where all lie
+    inside ``|z| < max_rate`` (an attracting orbit), so that a sequence moving
+    away from an unstable orbit is never pulled onto it.
+
+    ``hist (depth, s, ·)`` holds the iterates of point ``b`` (oldest first),
+    ``scale (s,)`` the size of each state component; ``xs (s,)`` receives
+    the extrapolated state. ``U, Dm, R, y, c`` are scratch.
+
+    Returns
+    -------
+    rate : float
+        Largest root modulus (infinite where no degree fits).
+    ok : bool
+        The step is valid.
+    """
+    depth, ns = hist.shape[0], hist.shape[1]
+    for m in range(1, depth - 1):
+        base = depth - (m + 2)
+        size = 0.0
+        for i in range(m + 1):
+            nrm = 0.0
+            for k in range(ns):
+                U[i, k] = (hist[base + i + 1, k, b] - hist[base + i, k, b]) / scale[k]
+                nrm += U[i, k] * U[i, k]
+            size = max(size, np.sqrt(nrm))
+        if not size > 0.0:
+            return np.inf, False
+        # Σ γ_i u_i with γ_m = 1 - Σ_{i<m} γ_i is u_m + D c, D = [u_i - u_m]: least squares on D itself
+        # (modified Gram-Schmidt, not normal equations, whose condition number is squared)
+        for i in range(m):
+            for k in range(ns):
+                Dm[k, i] = U[i, k] - U[m, k]
+        for i in range(m):
+            for jj in range(i):
+                r = 0.0
+                for k in range(ns):
+                    r += Dm[k, jj] * Dm[k, i]
+                R[jj, i] = r
+                for k in range(ns):
+                    Dm[k, i] -= r * Dm[k, jj]
+            nrm = 0.0
+            for k in range(ns):
+                nrm += Dm[k, i] * Dm[k, i]
+            nrm = np.sqrt(nrm)
+            R[i, i] = nrm
+            if nrm > 1e-13 * abs(R[0, 0]) and nrm > 0.0:
+                for k in range(ns):
+                    Dm[k, i] /= nrm
+            else:  # a dependent column: dropped (its coefficient is zero)
+                R[i, i] = 0.0
+                for k in range(ns):
+                    Dm[k, i] = 0.0
+        for i in range(m):
+            r = 0.0
+            for k in range(ns):
+                r -= Dm[k, i] * U[m, k]
+            y[i] = r
+        for i in range(m - 1, -1, -1):
+            if R[i, i] == 0.0:
+                c[i] = 0.0
+                continue
+            r = y[i]
+            for jj in range(i + 1, m):
+                r -= R[i, jj] * c[jj]
+            c[i] = r / R[i, i]
+        # γ = (c, 1 - Σ c); the fit residual ‖Σ γ_i u_i‖ relative to the largest difference
+        last = 1.0
+        for i in range(m):
+            last -= c[i]
+        resid = 0.0
+        for k in range(ns):
+            r = last * U[m, k]
+            for i in range(m):
+                r += c[i] * U[i, k]
+            resid += r * r
+        fit = np.sqrt(resid) / size
+        finite = np.isfinite(last)
+        for i in range(m):
+            finite = finite and np.isfinite(c[i])
+        if not (finite and abs(last) > 1e-12 and fit <= 1e-3):
+            continue
+        c[m] = last
+        rate = _max_root_modulus(c, m)
+        ok = rate < max_rate
+        for k in range(ns):
+            x = 0.0
+            for i in range(m + 1):
+                x += c[i] * hist[base + i, k, b]
+            xs[k] = x
+            ok = ok and np.isfinite(x)
+        return rate, ok
+    return np.inf, False
+
+
+@njit(cache=True, inline="always")
+def _move1(a, dst, src):
+    a[dst] = a[src]
+
+
+@njit(cache=True, inline="always")
+def _move2(a, dst, src):
+    for i in range(a.shape[0]):
+        a[i, dst] = a[i, src]
+
+
+@njit(cache=True, inline="always")
+def _move3(a, dst, src):
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            a[i, j, dst] = a[i, j, src]
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
+              min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed):
+    """:func:`td_run` for the points ``lo:hi`` (one thread)."""
+    n = q0.shape[0]
     nt, nc = pd.shape
-    S = Ftab.shape[0] // 2
-    maxq = np.zeros(B)
-    maxv = np.zeros(B)
+    S = F.shape[1] // 2
+    ns = 2 * n
+    hd = max(depth, 1)
+    L = hi - lo
+    ql = q0[:, lo:hi].copy()
+    dql = dq0[:, lo:hi].copy()
+    Fl = np.empty((2 * S, n, L))  # batch-last copy of the forcing
+    for b in range(L):
+        for k in range(2 * S):
+            for j in range(n):
+                Fl[k, j, b] = F[lo + b, k, j]
+    Ml = Minv[:, :, lo:hi].copy()
+    Cl = C[:, :, lo:hi].copy()
+    Kl = K[:, :, lo:hi].copy()
+    Wl = W[:, :, lo:hi].copy()
+    cl = coef[:, lo:hi].copy()
+    al = acts[:, :, lo:hi].copy()
+    Pl = P[:, lo:hi].copy() if fused else P[:, 0:0].copy()
+    hl = h[lo:hi].copy()
+    sl = qscale[lo:hi].copy()
+    g = np.arange(lo, hi)
+    prev = np.empty((ns, L))
+    for j in range(n):
+        for b in range(L):
+            prev[j, b] = ql[j, b]
+            prev[n + j, b] = dql[j, b]
+    d_prev = np.full(L, np.inf)
+    hist = np.zeros((hd, ns, L))
+    cnt = np.zeros(L, dtype=np.int64)
+    rho_m = np.full(L, np.nan)
+    rec = np.zeros(L, dtype=np.bool_)
+    remove = np.zeros(L, dtype=np.bool_)
+    recl = np.empty(L, dtype=np.int64)
+    nrec = 0
+    mq = np.empty(L)
+    mv = np.empty(L)
+    work = np.empty((10, n, L))
+    z = np.empty((nc, L))
+    v = np.empty((nc, L))
+    val = np.empty(L)
+    scale = np.empty(ns)
+    xs = np.empty(ns)
+    U = np.empty((hd, ns))
+    Dm = np.empty((ns, hd))
+    R = np.zeros((hd, hd))
+    yv = np.empty(hd)
+    cv = np.empty(hd + 1)
+    t1 = np.empty(L)
+    t2 = np.empty(L)
+    el = np.full(L, np.inf)  # latest estimate of the distance to the orbit
+    dl = np.empty(L)
+    rl = np.empty(L)
+    fin = np.zeros(L, dtype=np.bool_)
+    st = np.zeros(L, dtype=np.bool_)
+    ev = np.zeros(L, dtype=np.bool_)
+    done = 0
+    for p in range(max_periods + 1):
+        if L == 0 or (p == max_periods and nrec == 0):
+            break
+        for b in range(L):
+            mq[b] = 0.0
+            mv[b] = 0.0
+        for s in range(S):
+            for r in range(nrec):
+                b = recl[r]
+                for j in range(n):
+                    samples[g[b], s, j] = ql[j, b]
+                    samples[g[b], s, n + j] = dql[j, b]
+            if fused:
+                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv)
+            else:
+                _rk4_step(ql, dql, Fl, s, S, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, hl, L, work, z, v, val,
+                          mq, mv)
+        # per-point bookkeeping in branch-free passes that vectorise ...
+        for b in range(L):
+            t1[b] = 0.0
+            t2[b] = 0.0
+            fin[b] = np.isfinite(mq[b]) and np.isfinite(mv[b])
+        for j in range(n):
+            for b in range(L):
+                t1[b] = max(t1[b], abs(ql[j, b] - prev[j, b]))
+                t2[b] = max(t2[b], abs(dql[j, b] - prev[n + j, b]))
+                fin[b] = fin[b] and np.isfinite(ql[j, b]) and np.isfinite(dql[j, b])
+        for b in range(L):
+            d = max(t1[b] / mq[b] if mq[b] > 0 else 0.0, t2[b] / mv[b] if mv[b] > 0 else 0.0)
+            e, rho = orbit_estimate(d, d_prev[b], rho_m[b])
+            escaped = not fin[b] or not mq[b] <= escape * sl[b]
+            el[b] = el[b] if escaped or rec[b] else e
+            dl[b] = d
+            rl[b] = rho
+            st[b] = p + 1 >= min_periods and e <= tol
+            d_prev[b] = d_prev[b] if st[b] else d
+            fin[b] = not escaped
+            cnt[b] = min(cnt[b] + 1, depth)
+            ev[b] = escaped or rec[b] or (depth > 0 and cnt[b] == depth and not st[b])
+        if depth > 0:
+            for i in range(hd - 1):
+                for k in range(ns):
+                    for b in range(L):
+                        hist[i, k, b] = hist[i + 1, k, b]
+            for j in range(n):
+                for b in range(L):
+                    hist[hd - 1, j, b] = ql[j, b]
+                    hist[hd - 1, n + j, b] = dql[j, b]
+        for j in range(n):
+            for b in range(L):
+                prev[j, b] = ql[j, b]
+                prev[n + j, b] = dql[j, b]
+        # ... and the rare events (finished, diverged, extrapolation due) one by one
+        for b in range(L):
+            remove[b] = False
+            if not ev[b]:
+                continue
+            gb = g[b]
+            if not fin[b] or rec[b]:
+                code[gb] = TD_CONVERGED if fin[b] else TD_DIVERGED
+                periods[gb] = p + 1
+                err[gb] = el[b]
+                remove[b] = True
+                continue
+            # extrapolation due: only where plain iteration would need more than another window of periods
+            e = el[b]
+            if e * rl[b] ** depth <= tol:
+                continue
+            for j in range(n):
+                scale[j] = mq[b] if mq[b] > 0 else 1.0
+                scale[n + j] = mv[b] if mv[b] > 0 else 1.0
+            rate, ok = _rre_point(hist, b, scale, 0.999, xs, U, Dm, R, yv, cv)
+            dist = dl[b] * rate / (1.0 - rate)
+            needed = np.log(tol / dist) / np.log(rate)
+            if not ok and rate >= 0.999 and rate < 1.0 and p + 1 + needed > max_periods:
+                # contracting, but too slowly to settle within max_periods: say so now
+                code[gb] = TD_SLOW
+                periods[gb] = p + 1
+                err[gb] = dist
+                slow_rate[gb] = rate
+                slow_needed[gb] = p + 1 + needed
+                remove[b] = True
+                continue
+            if ok:
+                for j in range(n):
+                    ql[j, b] = xs[j]
+                    dql[j, b] = xs[n + j]
+                for k in range(ns):
+                    hist[hd - 1, k, b] = xs[k]
+                    prev[k, b] = xs[k]
+                rho_m[b] = rate
+                d_prev[b] = np.inf
+            cnt[b] = 1  # a failed step restarts the window too (fresh, more linear data)
+        for b in range(L):
+            rec[b] = st[b]
+        done = p + 1
+        # compaction: finished points leave, the last active point takes the place
+        b = 0
+        while b < L:
+            if not remove[b]:
+                b += 1
+                continue
+            last = L - 1
+            if b != last:
+                _move2(ql, b, last)
+                _move2(dql, b, last)
+                _move3(Fl, b, last)
+                if fused:
+                    _move2(Pl, b, last)
+                else:
+                    _move3(Ml, b, last)
+                    _move3(Cl, b, last)
+                    _move3(Kl, b, last)
+                    _move3(Wl, b, last)
+                    _move2(cl, b, last)
+                    _move3(al, b, last)
+                _move1(hl, b, last)
+                _move1(sl, b, last)
+                _move1(g, b, last)
+                _move2(prev, b, last)
+                _move1(d_prev, b, last)
+                _move3(hist, b, last)
+                _move1(cnt, b, last)
+                _move1(rho_m, b, last)
+                _move1(rec, b, last)
+                _move1(el, b, last)
+                _move1(remove, b, last)
+            L -= 1
+        nrec = 0
+        for b in range(L):
+            if rec[b]:
+                recl[nrec] = b
+                nrec += 1
+    for b in range(L):  # still transient after max_periods
+        periods[g[b]] = done
+        err[g[b]] = el[b]
+
+
+@njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+def td_run(q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
+           max_periods, depth, chunk, samples, code, periods, err, slow_rate, slow_needed):
+    """Integrate every point period by period until it settles on a periodic orbit, diverges or runs out.
+
+    Arrays are batch-last (the point index is the last axis) so that the
+    inner loops vectorise across points; chunks of ``chunk`` points run in
+    parallel, each compacted as its points finish. Per period and point: the
+    relative distance ``d`` between successive Poincaré points and the
+    estimate of the remaining distance (:func:`orbit_estimate`); once it is
+    below ``tol`` (after ``min_periods``), one more period is integrated and
+    recorded. With ``depth > 0``, every ``depth`` periods a point that plain
+    iteration would need more than another ``depth`` periods to settle is
+    extrapolated (:func:`_rre_point`); one that contracts too slowly to
+    settle within ``max_periods`` is stopped with ``TD_SLOW``. A point whose
+    ``|q|`` exceeds ``escape · qscale`` or turns non-finite is ``TD_DIVERGED``.
+
+    Parameters
+    ----------
+    q0, dq0 : (n, B) initial state
+    F : (B, 2S, n) generalised forcing at the half-step phases of one period (``S`` steps); for a fused
+        single-dof model (``P.shape[1] == B``), the forcing divided by the mass
+    Minv, C, K : (n, n, B); W : (nc, n, B); coef : (nt, B); acts : (nt, n, B); pd, pv, win : term tables
+        (the batch-last arrays may have zero width for a fused model, which does not use them)
+    P : (10, B) single-dof polynomial of :data:`CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
+    h, qscale : (B,) step size and linear response amplitude
+    samples : (B, S, 2n) output: the recorded period's states at the step starts
+    code, periods, err, slow_rate, slow_needed : (B,) outputs (``code`` preset to ``TD_MAX_PERIODS``)
+    """
+    B = q0.shape[1]
+    fused = P.shape[1] == B and B > 0
     nchunks = (B + chunk - 1) // chunk
     for ch in prange(nchunks):
         lo = ch * chunk
         hi = min(B, lo + chunk)
-        Lc = hi - lo
-        ql = q[:, lo:hi].copy()
-        dql = dq[:, lo:hi].copy()
-        Ml = Minv[:, :, lo:hi].copy()
-        Cl = C[:, :, lo:hi].copy()
-        Kl = K[:, :, lo:hi].copy()
-        Wl = W[:, :, lo:hi].copy()
-        cl = coef[:, lo:hi].copy()
-        al = acts[:, :, lo:hi].copy()
-        hl = h[lo:hi].copy()
-        Fi = np.empty((n, Lc))
-        qt = np.empty((n, Lc))
-        dqt = np.empty((n, Lc))
-        k1q = np.empty((n, Lc))
-        k1v = np.empty((n, Lc))
-        k2q = np.empty((n, Lc))
-        k2v = np.empty((n, Lc))
-        k3q = np.empty((n, Lc))
-        k3v = np.empty((n, Lc))
-        k4v = np.empty((n, Lc))
-        z = np.empty((nc, Lc))
-        v = np.empty((nc, Lc))
-        val = np.empty(Lc)
-        f = np.empty((n, Lc))
-        mq = np.zeros(Lc)
-        mv = np.zeros(Lc)
-        for s in range(S):
-            if record:
-                for b in range(Lc):
-                    for j in range(n):
-                        samples[lo + b, s, j] = ql[j, b]
-                        samples[lo + b, s, n + j] = dql[j, b]
-            for j in range(n):
-                for b in range(Lc):
-                    Fi[j, b] = Ftab[2 * s, j, lo + b]
-            _td_deriv(ql, dql, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k1v)
-            for j in range(n):
-                for b in range(Lc):
-                    k1q[j, b] = dql[j, b]
-                    qt[j, b] = ql[j, b] + 0.5 * hl[b] * dql[j, b]
-                    dqt[j, b] = dql[j, b] + 0.5 * hl[b] * k1v[j, b]
-                    Fi[j, b] = Ftab[2 * s + 1, j, lo + b]
-            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k2v)
-            for j in range(n):
-                for b in range(Lc):
-                    k2q[j, b] = dqt[j, b]
-                    qt[j, b] = ql[j, b] + 0.5 * hl[b] * k2q[j, b]
-                    dqt[j, b] = dql[j, b] + 0.5 * hl[b] * k2v[j, b]
-            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k3v)
-            i2 = (2 * s + 2) % (2 * S)
-            for j in range(n):
-                for b in range(Lc):
-                    k3q[j, b] = dqt[j, b]
-                    qt[j, b] = ql[j, b] + hl[b] * k3q[j, b]
-                    dqt[j, b] = dql[j, b] + hl[b] * k3v[j, b]
-                    Fi[j, b] = Ftab[i2, j, lo + b]
-            _td_deriv(qt, dqt, Fi, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, Lc, z, v, val, f, k4v)
-            for j in range(n):
-                for b in range(Lc):
-                    hb6 = hl[b] / 6.0
-                    ql[j, b] += hb6 * (k1q[j, b] + 2.0 * k2q[j, b] + 2.0 * k3q[j, b] + dqt[j, b])
-                    dql[j, b] += hb6 * (k1v[j, b] + 2.0 * k2v[j, b] + 2.0 * k3v[j, b] + k4v[j, b])
-                    mq[b] = max(mq[b], abs(ql[j, b]))
-                    mv[b] = max(mv[b], abs(dql[j, b]))
-        for j in range(n):
-            for b in range(Lc):
-                q[j, lo + b] = ql[j, b]
-                dq[j, lo + b] = dql[j, b]
-        for b in range(Lc):
-            maxq[lo + b] = mq[b]
-            maxv[lo + b] = mv[b]
-    return maxq, maxv
+        _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
+                  min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed)

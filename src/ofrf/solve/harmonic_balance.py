@@ -472,7 +472,7 @@ class HarmonicBalance:
         cosT = np.ascontiguousarray(np.cos(k * theta))
         sinT = np.ascontiguousarray(np.sin(k * theta))
         x = np.ascontiguousarray(complex_to_real(Q))
-        Phi = kern.monodromy(x, spectrum.omega, np.linalg.inv(numeric.M), numeric.C, numeric.K, numeric.W, numeric.coef,
+        Phi = kern.monodromy(x, spectrum.omega, numeric.Minv, numeric.C, numeric.K, numeric.W, numeric.coef,
                              numeric.acts, numeric.pd, numeric.pv, numeric.win, H, cosT, sinT)
         if Phi.shape[-1] == 2:
             return _eigvals_2x2(Phi)
