@@ -166,3 +166,43 @@ def test_extrapolation_roots_and_fixed_point_of_a_linear_map():
     rate, ok = kern._rre_point(hist, 0, np.ones(2), 0.999, xs, np.empty((4, 2)), np.empty((2, 4)),
                                np.zeros((4, 4)), np.empty(4), np.empty(5))
     assert not ok and abs(rate - 1.2) < 1e-9
+
+
+def test_output_harmonics_equal_the_projection_of_the_output_samples():
+    """Outputs are formed in the harmonic domain (only the terms are evaluated at samples); that must
+    equal projecting every output sampled over the period, for HB and time-domain states alike, with
+    windowed terms, input-weighted outputs and accelerations from the equations of motion."""
+    from ofrf.excitation import Multitone
+    from ofrf.solve._evaluate import output_harmonics, output_samples
+    from ofrf.solve.harmonics import project, synthesize
+
+    two = PolynomialSystem(
+        dofs=("x", "y"), mass=[[2.0, 0.0], [0.0, 1.0]], damping=[[0.3, -0.1], [-0.1, 0.2]],
+        stiffness=[[3.0, -1.0], [-1.0, 2.0]],
+        inputs=(Input("u", kind="displacement", forcing={"x": 3.0}, forcing_rate={"x": 0.3}),),
+        terms=(Term(0.4, velocity={"x": 2}, name="sq"),
+               Term(0.2, displacement={"x": 1, "y": 2}, acts_on="y", name="mix"),
+               Term(1.0, displacement={"y": 1}, window=("y", "displacement", 0.0, np.inf), name="stop")),
+        outputs=(Output("force", displacement={"x": 3.0}, velocity={"x": 0.3}, input={"u": -3.0},
+                        input_rate={"u": -0.3}, terms={"sq": 1.0}),
+                 Output("acc", acceleration={"y": 1.0}, input_acceleration={"u": 0.5}, terms={"*": 1.0}),
+                 Output("rel", displacement={"x": 1.0, "y": -1.0})),
+    )
+    exc = Multitone([0.1, 0.03], [0.8, 1.6], [0.0, 0.5], input="u")
+    num = two.numeric()
+    spec = exc.spectrum(num)
+    H = 9
+    for method in ("hb", "time"):
+        res = steady_state(two, exc, method=method, harmonics=H)
+        assert res.all_converged
+        Q = res.dof_harmonics[:, :, :H + 1]
+        theta = 2 * np.pi * np.arange(64) / 64
+        q, dq, ddq = (synthesize(Q, theta, spec.omega, d) for d in range(3))
+        jkw = 1j * np.arange(H + 1)[None, None, :] * spec.omega[:, None, None]
+        direct = project(output_samples(num, spec, theta, q, dq, ddq)[0], H, axis=2)
+        fast = output_harmonics(num, spec, H, Q, jkw * Q, jkw**2 * Q, theta, q, dq)
+        assert np.abs(fast - direct).max() < 1e-12 * np.abs(direct).max()
+        # accelerations from the equations of motion (time-domain samples)
+        direct = project(output_samples(num, spec, theta, q, dq)[0], H, axis=2)
+        fast = output_harmonics(num, spec, H, Q, project(dq, H, axis=1), None, theta, q, dq)
+        assert np.abs(fast - direct).max() < 1e-12 * np.abs(direct).max()

@@ -6,9 +6,16 @@ import numpy as np
 
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
-from ._kernels import nonlinear_forces_batch, output_kernel
+from ._kernels import (
+    harmonic_acceleration,
+    nonlinear_forces_batch,
+    output_combination,
+    output_kernel,
+    term_values,
+)
+from .harmonics import project
 
-__all__ = ["output_samples", "nonlinear_forces"]
+__all__ = ["output_samples", "output_harmonics", "nonlinear_forces"]
 
 
 def nonlinear_forces(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -65,3 +72,45 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
         numeric.C, numeric.K, numeric.forcing, solve_acc,
     )
     return y, acc
+
+
+def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, Q: np.ndarray, dQ: np.ndarray,
+                     ddQ: np.ndarray | None, theta: np.ndarray, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    """Harmonics k = 0…H of every output.
+
+    An output is linear in ``q, q̇, q̈``, the inputs and the term values, so
+    its harmonics are the same combination of theirs: only the nonlinear
+    terms are evaluated at the samples and projected. The result equals the
+    projection of :func:`output_samples` (projection is linear) without
+    forming every output at every sample.
+
+    Parameters
+    ----------
+    numeric, spectrum
+        Evaluated model arrays and input harmonics for a batch of ``B`` points.
+    H
+        Highest harmonic returned (``2H < N``).
+    Q, dQ, ddQ
+        Complex harmonics of ``q, q̇, q̈``, shape ``(B, n, H+1)``; ``ddQ = None``
+        takes them from the equations of motion (time-domain samples).
+    theta, q, dq
+        Phases (rad, ``(N,)``, one period) and the states there, ``(B, N, n)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, shape ``(B, no, H+1)``.
+    """
+    T = project(term_values(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef,
+                            numeric.pd, numeric.pv, numeric.win), H, axis=2)  # (B, nt, H+1)
+    Q, dQ = np.ascontiguousarray(Q, dtype=complex), np.ascontiguousarray(dQ, dtype=complex)
+    if ddQ is None:
+        ddQ = harmonic_acceleration(np.ascontiguousarray(spectrum.forcing_coefficients(numeric, H)), Q, dQ, T,
+                                    numeric.C, numeric.K, numeric.acts, numeric.Minv)
+    m = spectrum.U.shape[1]
+    UD = np.zeros((3, numeric.size, m, H + 1), dtype=complex)
+    for d in range(3):
+        if numeric.out_u[:, :, d].any():
+            UD[d] = spectrum.derivative_coefficients(H, d)
+    return output_combination(Q, dQ, np.ascontiguousarray(ddQ, dtype=complex), T, UD, numeric.out_q,
+                              numeric.out_dq, numeric.out_ddq, numeric.out_terms, numeric.out_u)

@@ -142,7 +142,114 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     return f[:, 0]
 
 
-_OUT_BLOCK = 64  # points per work-array allocation in output_kernel
+_OUT_BLOCK = 64  # points per work-array allocation in output_kernel and term_values
+
+
+@njit(cache=True, inline="always")
+def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
+    """``vals[t, i]``: every term of one point at its samples (states sample-last, ``qT, dqT (n, N)``).
+
+    ``W (nc, n)`` and ``coef (nt,)`` are the point's; ``Z, V (nc, N)`` receive the coordinates.
+    """
+    nc, n = W.shape
+    Z.fill(0.0)
+    V.fill(0.0)
+    for c in range(nc):
+        for j in range(n):
+            w = W[c, j]
+            if w != 0.0:
+                for i in range(N):
+                    Z[c, i] += w * qT[j, i]
+                    V[c, i] += w * dqT[j, i]
+    for t in range(pd.shape[0]):
+        for i in range(N):
+            vals[t, i] = coef[t]
+        _monomial_times(vals[t], Z, V, pd[t], pv[t], N)
+        _window_times(vals[t], Z, V, win[t], N)
+
+
+@njit(cache=True, parallel=True, fastmath=_FAST)
+def term_values(q, dq, W, coef, pd, pv, win):
+    """Value of every nonlinear term at samples, ``q, dq (B, N, n)`` → ``(B, nt, N)``."""
+    B, N, n = q.shape
+    nt, nc = pd.shape
+    out = np.empty((B, nt, N))
+    nblocks = (B + _OUT_BLOCK - 1) // _OUT_BLOCK
+    for blk in prange(nblocks):
+        qT = np.empty((n, N))
+        dqT = np.empty((n, N))
+        Z = np.empty((nc, N))
+        V = np.empty((nc, N))
+        for b in range(blk * _OUT_BLOCK, min(B, (blk + 1) * _OUT_BLOCK)):
+            for i in range(N):
+                for j in range(n):
+                    qT[j, i] = q[b, i, j]
+                    dqT[j, i] = dq[b, i, j]
+            _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, out[b])
+    return out
+
+
+@njit(cache=True, parallel=True)
+def harmonic_acceleration(Fk, Q, dQ, T, C, K, acts, Minv):
+    """Harmonics of ``q̈`` from the equations of motion, ``M⁻¹(F − C q̇ − K q − Σ_t acts_t T_t)``.
+
+    ``Fk, Q, dQ (B, n, K)`` and ``T (B, nt, K)`` are complex harmonics; ``C, K, Minv (B, n, n)``,
+    ``acts (B, nt, n)``. Returns ``(B, n, K)``.
+    """
+    B, n, nk = Q.shape
+    nt = T.shape[1]
+    out = np.empty((B, n, nk), dtype=np.complex128)
+    for b in prange(B):
+        rhs = np.empty(n, dtype=np.complex128)
+        for k in range(nk):
+            for j in range(n):
+                r = Fk[b, j, k]
+                for l2 in range(n):
+                    r -= C[b, j, l2] * dQ[b, l2, k] + K[b, j, l2] * Q[b, l2, k]
+                for t in range(nt):
+                    r -= acts[b, t, j] * T[b, t, k]
+                rhs[j] = r
+            for j in range(n):
+                r = 0.0j
+                for l2 in range(n):
+                    r += Minv[b, j, l2] * rhs[l2]
+                out[b, j, k] = r
+    return out
+
+
+@njit(cache=True, parallel=True)
+def output_combination(Q, dQ, ddQ, T, UD, out_q, out_dq, out_ddq, out_terms, out_u):
+    """Harmonics of every output as the linear combination of its ingredients' harmonics.
+
+    ``Q, dQ, ddQ (B, n, K)``, ``T (B, nt, K)``, ``UD (3, B, m, K)`` (inputs and their derivatives) are
+    complex; the weights are those of :mod:`ofrf.model.numeric`. Returns ``(B, no, K)``.
+    """
+    B, n, nk = Q.shape
+    nt = T.shape[1]
+    no = out_q.shape[1]
+    m = UD.shape[2]
+    Y = np.zeros((B, no, nk), dtype=np.complex128)
+    for b in prange(B):
+        for o in range(no):
+            for j in range(n):
+                w1 = out_q[b, o, j]
+                w2 = out_dq[b, o, j]
+                w3 = out_ddq[b, o, j]
+                if w1 != 0.0 or w2 != 0.0 or w3 != 0.0:
+                    for k in range(nk):
+                        Y[b, o, k] += w1 * Q[b, j, k] + w2 * dQ[b, j, k] + w3 * ddQ[b, j, k]
+            for t in range(nt):
+                w = out_terms[b, o, t]
+                if w != 0.0:
+                    for k in range(nk):
+                        Y[b, o, k] += w * T[b, t, k]
+            for d in range(3):
+                for i in range(m):
+                    w = out_u[b, o, d, i]
+                    if w != 0.0:
+                        for k in range(nk):
+                            Y[b, o, k] += w * UD[d, b, i, k]
+    return Y
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
@@ -186,20 +293,7 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
                 for d in range(3):
                     for k in range(m):
                         uT[d, k, i] = u[d, b, i, k]
-            Z.fill(0.0)
-            V.fill(0.0)
-            for c in range(nc):
-                for j in range(n):
-                    w = W[b, c, j]
-                    if w != 0.0:
-                        for i in range(N):
-                            Z[c, i] += w * qT[j, i]
-                            V[c, i] += w * dqT[j, i]
-            for t in range(nt):
-                for i in range(N):
-                    vals[t, i] = coef[b, t]
-                _monomial_times(vals[t], Z, V, pd[t], pv[t], N)
-                _window_times(vals[t], Z, V, win[t], N)
+            _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
             if solve_acc:
                 f.fill(0.0)
                 for j in range(n):

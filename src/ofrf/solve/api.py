@@ -12,7 +12,7 @@ from .._threads import with_single_blas_thread
 from ..errors import ExcitationError, SolverOptionError
 from ..excitation.signals import Excitation
 from ..model.system import PolynomialSystem
-from ._evaluate import output_samples
+from ._evaluate import output_harmonics
 from .harmonic_balance import HarmonicBalance
 from .harmonics import aliasing_free_samples, project, sample_phases, synthesize
 from .result import SteadyState
@@ -159,12 +159,12 @@ def steady_state(
     H = Q.shape[-1] - 1
     if "samples" in raw:
         theta, q, dq = raw["samples"]
-        y, _ = output_samples(numeric, spectrum, theta, q, dq)
+        Y = output_harmonics(numeric, spectrum, H, Q, project(dq, H, axis=1), None, theta, q, dq)
     else:
         theta = sample_phases(aliasing_free_samples(H, numeric.max_degree))
-        q, dq, ddq = (synthesize(Q, theta, spectrum.omega, d) for d in range(3))
-        y, _ = output_samples(numeric, spectrum, theta, q, dq, ddq)
-    Y = project(y, H, axis=2)  # (B, no, H+1)
+        q, dq = (synthesize(Q, theta, spectrum.omega, d) for d in range(2))
+        jkw = 1j * np.arange(H + 1)[None, None, :] * spectrum.omega[:, None, None]
+        Y = output_harmonics(numeric, spectrum, H, Q, jkw * Q, jkw**2 * Q, theta, q, dq)  # (B, no, H+1)
     # harmonics above a point's own truncation order are not part of its solution
     above = np.arange(H + 1)[None, :] > np.asarray(raw["harmonics_used"])[:, None]
     Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0
