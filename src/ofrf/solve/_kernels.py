@@ -1264,8 +1264,8 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
     rho_m = np.full(L, np.nan)
     rec = np.zeros(L, dtype=np.bool_)
     remove = np.zeros(L, dtype=np.bool_)
-    recl = np.empty(L, dtype=np.int64)
     nrec = 0
+    buf = np.empty((S, ns, L))  # the current period's states at the step starts, batch-last
     mq = np.empty(L)
     mv = np.empty(L)
     work = np.empty((10, n, L))
@@ -1286,6 +1286,7 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
     rl = np.empty(L)
     fin = np.zeros(L, dtype=np.bool_)
     st = np.zeros(L, dtype=np.bool_)
+    own = np.zeros(L, dtype=np.bool_)
     ev = np.zeros(L, dtype=np.bool_)
     done = 0
     for p in range(max_periods + 1):
@@ -1295,11 +1296,10 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
             mq[b] = 0.0
             mv[b] = 0.0
         for s in range(S):
-            for r in range(nrec):
-                b = recl[r]
-                for j in range(n):
-                    samples[g[b], s, j] = ql[j, b]
-                    samples[g[b], s, n + j] = dql[j, b]
+            for j in range(n):
+                for b in range(L):
+                    buf[s, j, b] = ql[j, b]
+                    buf[s, n + j, b] = dql[j, b]
             if fused:
                 _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv)
             else:
@@ -1318,15 +1318,19 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
         for b in range(L):
             d = max(t1[b] / mq[b] if mq[b] > 0 else 0.0, t2[b] / mv[b] if mv[b] > 0 else 0.0)
             e, rho = orbit_estimate(d, d_prev[b], rho_m[b])
+            # the period's own start was already this close to the orbit (geometric series of the differences)
+            e0 = d / (1.0 - rho) if e < np.inf else np.inf
             escaped = not fin[b] or not mq[b] <= escape * sl[b]
-            el[b] = el[b] if escaped or rec[b] else e
+            ok_p = p + 1 >= min_periods and not escaped and not rec[b]
+            own[b] = ok_p and e0 <= tol
+            st[b] = ok_p and e <= tol and not own[b]
+            el[b] = e0 if own[b] else (el[b] if escaped or rec[b] else e)
             dl[b] = d
             rl[b] = rho
-            st[b] = p + 1 >= min_periods and e <= tol
             d_prev[b] = d_prev[b] if st[b] else d
             fin[b] = not escaped
             cnt[b] = min(cnt[b] + 1, depth)
-            ev[b] = escaped or rec[b] or (depth > 0 and cnt[b] == depth and not st[b])
+            ev[b] = escaped or rec[b] or own[b] or (depth > 0 and cnt[b] == depth and not st[b])
         if depth > 0:
             for i in range(hd - 1):
                 for k in range(ns):
@@ -1346,16 +1350,17 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
             if not ev[b]:
                 continue
             gb = g[b]
-            if not fin[b] or rec[b]:
+            if not fin[b] or rec[b] or own[b]:
                 code[gb] = TD_CONVERGED if fin[b] else TD_DIVERGED
                 periods[gb] = p + 1
                 err[gb] = el[b]
                 remove[b] = True
+                if fin[b]:  # this period is the recorded one
+                    for s in range(S):
+                        for k in range(ns):
+                            samples[gb, s, k] = buf[s, k, b]
                 continue
-            # extrapolation due: only where plain iteration would need more than another window of periods
-            e = el[b]
-            if e * rl[b] ** depth <= tol:
-                continue
+            # extrapolation due (the window is full)
             for j in range(n):
                 scale[j] = mq[b] if mq[b] > 0 else 1.0
                 scale[n + j] = mv[b] if mv[b] > 0 else 1.0
@@ -1380,7 +1385,9 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
                     prev[k, b] = xs[k]
                 rho_m[b] = rate
                 d_prev[b] = np.inf
-            cnt[b] = 1  # a failed step restarts the window too (fresh, more linear data)
+                cnt[b] = 1  # the window restarts at the extrapolated state
+            else:
+                cnt[b] = depth - 1  # slides: tried again next period on fresher, more linear data
         for b in range(L):
             rec[b] = st[b]
         done = p + 1
@@ -1410,6 +1417,7 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
                 _move2(prev, b, last)
                 _move1(d_prev, b, last)
                 _move3(hist, b, last)
+                _move3(buf, b, last)
                 _move1(cnt, b, last)
                 _move1(rho_m, b, last)
                 _move1(rec, b, last)
@@ -1418,9 +1426,7 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
             L -= 1
         nrec = 0
         for b in range(L):
-            if rec[b]:
-                recl[nrec] = b
-                nrec += 1
+            nrec += rec[b]
     for b in range(L):  # still transient after max_periods
         periods[g[b]] = done
         err[g[b]] = el[b]
@@ -1435,12 +1441,14 @@ def td_run(q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, esc
     inner loops vectorise across points; chunks of ``chunk`` points run in
     parallel, each compacted as its points finish. Per period and point: the
     relative distance ``d`` between successive Poincaré points and the
-    estimate of the remaining distance (:func:`orbit_estimate`); once it is
-    below ``tol`` (after ``min_periods``), one more period is integrated and
-    recorded. With ``depth > 0``, every ``depth`` periods a point that plain
-    iteration would need more than another ``depth`` periods to settle is
-    extrapolated (:func:`_rre_point`); one that contracts too slowly to
-    settle within ``max_periods`` is stopped with ``TD_SLOW``. A point whose
+    estimate of the remaining distance (:func:`orbit_estimate`). Every
+    period's states are kept: where the period's own start was already within
+    ``tol`` of the orbit (``d/(1-ρ)``, after ``min_periods``) it is the
+    recorded period; where only its end is (``dρ/(1-ρ)``), one more period is
+    integrated and recorded. With ``depth > 0``, each time ``depth`` Poincaré
+    points have gathered since the last attempt,
+    the point is extrapolated (:func:`_rre_point`); one that contracts too
+    slowly to settle within ``max_periods`` is stopped with ``TD_SLOW``. A point whose
     ``|q|`` exceeds ``escape · qscale`` or turns non-finite is ``TD_DIVERGED``.
 
     Parameters

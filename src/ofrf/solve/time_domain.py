@@ -2,10 +2,12 @@
 
 The integration starts from rest (or from the linear steady state, or from a
 given orbit), runs whole periods with an integer number of steps per period,
-and watches the Poincaré points ``x(pT)``: when the estimated distance to the
-periodic orbit (geometric extrapolation of successive differences) falls
-below ``tol``, one more period is recorded and the harmonics are obtained by
-projection onto that exact period (no window, no leakage). Slowly settling
+and watches the Poincaré points ``x(pT)``: the distance to the periodic
+orbit is estimated by geometric extrapolation of successive differences. A
+period whose start was already within ``tol`` of the orbit is the recorded
+one; a period that only ends within ``tol`` is followed by one more, recorded.
+The harmonics are obtained by projection onto that exact period (no window,
+no leakage). Slowly settling
 transients are accelerated by reduced-rank extrapolation of the Poincaré
 points where they are seen to contract (:func:`~._kernels._rre_point`). A response that
 exceeds ``escape`` times the linear response amplitude is reported
@@ -77,8 +79,8 @@ class TimeDomain:
         Fixed RK4 steps per excitation period ``S`` (also the samples of the
         recorded period). RK4's relative error scales as ``(2π/S)^4``.
     tol
-        Steady-state tolerance: estimated relative distance of the state to
-        the periodic orbit.
+        Steady-state tolerance: estimated relative distance to the periodic
+        orbit of the state that starts the recorded period.
     min_periods, max_periods
         Bounds on the number of integrated periods.
     start
@@ -97,14 +99,15 @@ class TimeDomain:
     chunk
         Points integrated together by one thread (inner loops vectorise across them).
     extrapolate
-        Accelerate slowly settling transients (RK4 only): every ``2n+2``
-        periods, points that plain iteration would need more than another
-        ``2n+2`` periods to settle are extrapolated to the fixed point of
-        their Poincaré points (reduced-rank extrapolation), where the sequence
-        is seen to contract (see :func:`~._kernels._rre_point`). The final period is still integrated and its
-        distance to the orbit checked, so the result is the integrator's own
-        periodic orbit; a sequence that does not contract is never
-        extrapolated, so an unstable orbit is not reached from rest.
+        Accelerate the transients (RK4 only): each time ``2n+2`` Poincaré
+        points have gathered, a point not yet settled is extrapolated to the
+        fixed point of its Poincaré map (reduced-rank extrapolation) where the
+        sequence is seen to contract (see :func:`~._kernels._rre_point`);
+        where it is not, the attempt is repeated a period later. The recorded
+        period is still integrated and its distance to the orbit checked, so
+        the result is the integrator's own periodic orbit; a sequence that
+        does not contract is never extrapolated, so an unstable orbit is not
+        reached from rest.
     """
 
     steps_per_period: int = 128
