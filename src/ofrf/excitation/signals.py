@@ -89,7 +89,10 @@ class InputSpectrum:
         out = np.zeros((B, m, H + 1), dtype=complex)
         kk = min(H + 1, K1)
         k = np.arange(kk)
-        out[:, :, :kk] = self.U[:, :, :kk] * (1j * k[None, :] * self.omega[:, None])[:, None, :] ** order
+        factor = np.ones((B, kk), dtype=complex)
+        for _ in range(order):  # (jkω)^order by repeated products (a complex power is far slower)
+            factor = factor * (1j * k[None, :] * self.omega[:, None])
+        out[:, :, :kk] = self.U[:, :, :kk] * factor[:, None, :]
         return out
 
     def forcing_coefficients(self, numeric: NumericSystem, H: int) -> np.ndarray:

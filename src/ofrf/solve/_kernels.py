@@ -1227,32 +1227,33 @@ def _move3(a, dst, src):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
+def _td_chunk(g, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
               min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed):
-    """:func:`td_run` for the points ``lo:hi`` (one thread)."""
+    """:func:`td_run` for the points ``g`` (global indices; one thread)."""
     n = q0.shape[0]
     nt, nc = pd.shape
     S = F.shape[1] // 2
     ns = 2 * n
     hd = max(depth, 1)
-    L = hi - lo
-    ql = q0[:, lo:hi].copy()
-    dql = dq0[:, lo:hi].copy()
+    L = g.size
+    ql = q0[:, g]
+    dql = dq0[:, g]
     Fl = np.empty((2 * S, n, L))  # batch-last copy of the forcing
     for b in range(L):
         for k in range(2 * S):
             for j in range(n):
-                Fl[k, j, b] = F[lo + b, k, j]
-    Ml = Minv[:, :, lo:hi].copy()
-    Cl = C[:, :, lo:hi].copy()
-    Kl = K[:, :, lo:hi].copy()
-    Wl = W[:, :, lo:hi].copy()
-    cl = coef[:, lo:hi].copy()
-    al = acts[:, :, lo:hi].copy()
-    Pl = P[:, lo:hi].copy() if fused else P[:, 0:0].copy()
-    hl = h[lo:hi].copy()
-    sl = qscale[lo:hi].copy()
-    g = np.arange(lo, hi)
+                Fl[k, j, b] = F[g[b], k, j]
+    if fused:
+        Pl = P[:, g]
+        Ml, Cl, Kl, Wl, al = Minv[:, :, :0].copy(), C[:, :, :0].copy(), K[:, :, :0].copy(), W[:, :, :0].copy(), \
+            acts[:, :, :0].copy()
+        cl = coef[:, :0].copy()
+    else:
+        Pl = P[:, :0].copy()
+        Ml, Cl, Kl, Wl, al = Minv[:, :, g], C[:, :, g], K[:, :, g], W[:, :, g], acts[:, :, g]
+        cl = coef[:, g]
+    hl = h[g]
+    sl = qscale[g]
     prev = np.empty((ns, L))
     for j in range(n):
         for b in range(L):
@@ -1358,7 +1359,7 @@ def _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fus
                 if fin[b]:  # this period is the recorded one
                     for s in range(S):
                         for k in range(ns):
-                            samples[gb, s, k] = buf[s, k, b]
+                            samples[gb, k, s] = buf[s, k, b]
                 continue
             # extrapolation due (the window is full)
             for j in range(n):
@@ -1438,8 +1439,9 @@ def td_run(q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, esc
     """Integrate every point period by period until it settles on a periodic orbit, diverges or runs out.
 
     Arrays are batch-last (the point index is the last axis) so that the
-    inner loops vectorise across points; chunks of ``chunk`` points run in
-    parallel, each compacted as its points finish. Per period and point: the
+    inner loops vectorise across points; chunks of about ``chunk`` points
+    (every ``B/chunk``-th point, so that the threads share the costly regions
+    of a grid evenly) run in parallel, each compacted as its points finish. Per period and point: the
     relative distance ``d`` between successive Poincaré points and the
     estimate of the remaining distance (:func:`orbit_estimate`). Every
     period's states are kept: where the period's own start was already within
@@ -1460,14 +1462,14 @@ def td_run(q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, esc
         (the batch-last arrays may have zero width for a fused model, which does not use them)
     P : (10, B) single-dof polynomial of :data:`CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
     h, qscale : (B,) step size and linear response amplitude
-    samples : (B, S, 2n) output: the recorded period's states at the step starts
+    samples : (B, 2n, S) output: the recorded period's states ``(q, q̇)`` at the step starts
     code, periods, err, slow_rate, slow_needed : (B,) outputs (``code`` preset to ``TD_MAX_PERIODS``)
     """
     B = q0.shape[1]
     fused = P.shape[1] == B and B > 0
     nchunks = (B + chunk - 1) // chunk
     for ch in prange(nchunks):
-        lo = ch * chunk
-        hi = min(B, lo + chunk)
-        _td_chunk(lo, hi, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
+        # strided chunks: neighbouring points (alike in cost) spread over the threads
+        g = np.arange(ch, B, nchunks)
+        _td_chunk(g, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
                   min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed)

@@ -159,7 +159,8 @@ def steady_state(
     H = Q.shape[-1] - 1
     if "samples" in raw:
         theta, q, dq = raw["samples"]
-        Y = output_harmonics(numeric, spectrum, H, Q, project(dq, H, axis=1), None, theta, q, dq)
+        dQ = raw["dQ"] if "dQ" in raw else project(dq, H, axis=1)
+        Y = output_harmonics(numeric, spectrum, H, Q, dQ, None, theta, q, dq)
     else:
         theta = sample_phases(aliasing_free_samples(H, numeric.max_degree))
         q, dq = (synthesize(Q, theta, spectrum.omega, d) for d in range(2))

@@ -169,8 +169,9 @@ class TimeDomain:
         Returns
         -------
         dict
-            ``Q`` (complex dof harmonics, shape ``(B, n, H+1)``), ``samples`` (``theta``, ``q``, ``dq`` over the
-            last period), ``status``, ``message``, ``harmonics_used``, ``residual``, ``iterations``,
+            ``Q`` and ``dQ`` (complex harmonics of the dofs and their rates, shape ``(B, n, H+1)``),
+            ``samples`` (``theta``, ``q``, ``dq`` over the last period, ``q, dq`` of shape ``(B, S, n)``),
+            ``status``, ``message``, ``harmonics_used``, ``residual``, ``iterations``,
             ``floquet_multipliers`` (``None``) and ``details``.
         """
         t0 = time.perf_counter()
@@ -199,10 +200,10 @@ class TimeDomain:
         t1 = time.perf_counter()
 
         theta = 2.0 * np.pi * np.arange(S) / S
-        q = samples[:, :, :n]
-        dq = samples[:, :, n:]
         Hout = int(self.harmonics)
-        Q = project(q, Hout, axis=1)  # (B, n, Hout+1)
+        X = project(samples, Hout, axis=2)  # (B, 2n, Hout+1): harmonics of q and q̇ in one product
+        q = samples[:, :n].transpose(0, 2, 1)
+        dq = samples[:, n:].transpose(0, 2, 1)
         status = np.empty(B, dtype=object)
         status.fill(Status.CONVERGED)
         what = "RK4" if self.integrator == "rk4" else "DOP853"
@@ -229,7 +230,8 @@ class TimeDomain:
             )
         messages = tuple(messages.tolist())
         return {
-            "Q": Q,
+            "Q": X[:, :n],
+            "dQ": X[:, n:],
             "samples": (theta, q, dq),
             "status": status,
             "message": messages,
@@ -261,7 +263,7 @@ class TimeDomain:
         code = np.full(B, kern.TD_MAX_PERIODS)
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
-        samples = np.zeros((B, S, 2 * n))
+        samples = np.zeros((B, 2 * n, S))
         slow_rate = np.full(B, np.nan)
         slow_needed = np.full(B, np.nan)
         depth = 2 * n + 2 if self.extrapolate else 0
@@ -285,7 +287,7 @@ class TimeDomain:
         code = np.full(B, kern.TD_MAX_PERIODS)
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
-        samples = np.zeros((B, S, 2 * n))
+        samples = np.zeros((B, 2 * n, S))
         pd, pv, win = numeric.pd, numeric.pv, numeric.win
 
         def rhs(t, y, Fc, w, Cb, Kb, Wb, cb, ab, Minv):
@@ -322,7 +324,7 @@ class TimeDomain:
                 err[b] = e
                 if p + 1 >= self.min_periods and e <= self.tol:
                     rec = solve_ivp(rhs, (t, t + T), y, t_eval=t + T * np.arange(S) / S, **opts)
-                    samples[b] = rec.y.T
+                    samples[b] = rec.y
                     code[b] = kern.TD_CONVERGED
                     break
                 prev, d_prev = y.copy(), d
