@@ -99,8 +99,8 @@ def test_fused_single_dof_step_matches_the_generic_step(monkeypatch):
     opts = dict(method="time", steps_per_period=64, tol=1e-8, max_periods=300)
     exc = BaseSine(0.05, 7.6)
     fused = steady_state(qc, exc, values=vals, **opts)
-    assert time_domain._cubic_polynomial(qc.numeric(vals), qc.numeric(vals).Minv) is not None
-    monkeypatch.setattr(time_domain, "_cubic_polynomial", lambda numeric, Minv: None)
+    assert time_domain._cubic_polynomial(qc.numeric(vals)) is not None
+    monkeypatch.setattr(time_domain, "_cubic_polynomial", lambda numeric: None)
     generic = steady_state(qc, exc, values=vals, **opts)
     assert list(fused.status) == list(generic.status)
     assert Status.DIVERGING in list(fused.status) and Status.CONVERGED in list(fused.status)
@@ -113,8 +113,7 @@ def test_fused_step_is_used_only_for_single_dof_cubic_models_without_windows():
     from ofrf.solve.time_domain import _cubic_polynomial
 
     def check(system):
-        num = system.numeric()
-        return _cubic_polynomial(num, num.Minv)
+        return _cubic_polynomial(system.numeric())
 
     assert check(light_oscillator(0.1)) is not None
     quartic = PolynomialSystem(

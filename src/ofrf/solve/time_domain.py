@@ -7,12 +7,12 @@ orbit is estimated by geometric extrapolation of successive differences. A
 period whose start was already within ``tol`` of the orbit is the recorded
 one; a period that only ends within ``tol`` is followed by one more, recorded.
 The harmonics are obtained by projection onto that exact period (no window,
-no leakage). Slowly settling
-transients are accelerated by reduced-rank extrapolation of the Poincaré
-points where they are seen to contract (:func:`~._kernels._rre_point`). A response that
-exceeds ``escape`` times the linear response amplitude is reported
-``diverging``; one that does not settle within ``max_periods`` (or, from its
-measured contraction, would not) is ``not-periodic``.
+no leakage). Transients are accelerated by reduced-rank extrapolation of
+the Poincaré points where they are seen to contract
+(:func:`~._kernels._rre_point`). A response that exceeds ``escape`` times
+the linear response amplitude is reported ``diverging``; one that does not
+settle within ``max_periods`` (or, from its measured contraction, would not)
+is ``not-periodic``.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def _batch_last(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(np.moveaxis(a, 0, -1))
 
 
-def _cubic_polynomial(numeric: NumericSystem, Minv: np.ndarray) -> np.ndarray | None:
+def _cubic_polynomial(numeric: NumericSystem) -> np.ndarray | None:
     """The acceleration of a single-dof model as a polynomial in ``(q, q̇)`` for the fused RK4 step.
 
     ``q̈ = F/m + Σ_m P_m q^i q̇^j`` over :data:`~._kernels.CUBIC_MONOMIALS`,
@@ -55,7 +55,7 @@ def _cubic_polynomial(numeric: NumericSystem, Minv: np.ndarray) -> np.ndarray | 
         return None
     index = {mono: i for i, mono in enumerate(kern.CUBIC_MONOMIALS)}
     B = numeric.size
-    minv = Minv[:, 0, 0]
+    minv = numeric.Minv[:, 0, 0]
     P = np.zeros((len(kern.CUBIC_MONOMIALS), B))
     P[index[(1, 0)]] -= minv * numeric.K[:, 0, 0]
     P[index[(0, 1)]] -= minv * numeric.C[:, 0, 0]
@@ -251,7 +251,7 @@ class TimeDomain:
         half = np.pi * np.arange(2 * S) / S
         F = spectrum.forcing_samples(numeric, half)  # (B, 2S, n)
         Minv = numeric.Minv
-        P = _cubic_polynomial(numeric, Minv)
+        P = _cubic_polynomial(numeric)
         if P is None:
             P = np.zeros((len(kern.CUBIC_MONOMIALS), 0))
             generic = [_batch_last(a) for a in (Minv, numeric.C, numeric.K, numeric.W, numeric.coef, numeric.acts)]
