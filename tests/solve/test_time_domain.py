@@ -173,7 +173,7 @@ def test_output_harmonics_equal_the_projection_of_the_output_samples():
     windowed terms, input-weighted outputs and accelerations from the equations of motion."""
     from ofrf.excitation import Multitone
     from ofrf.solve._evaluate import output_harmonics, output_samples
-    from ofrf.solve.harmonics import project, synthesize
+    from ofrf.solve.harmonics import aliasing_free_samples, project, sample_phases, synthesize
 
     two = PolynomialSystem(
         dofs=("x", "y"), mass=[[2.0, 0.0], [0.0, 1.0]], damping=[[0.3, -0.1], [-0.1, 0.2]],
@@ -195,13 +195,17 @@ def test_output_harmonics_equal_the_projection_of_the_output_samples():
         res = steady_state(two, exc, method=method, harmonics=H)
         assert res.all_converged
         Q = res.dof_harmonics[:, :, :H + 1]
-        theta = 2 * np.pi * np.arange(64) / 64
+        # harmonic-balance states: sampled at the aliasing-free count, q̈ = −(kω)²Q
+        theta = sample_phases(aliasing_free_samples(H, num.max_degree))
         q, dq, ddq = (synthesize(Q, theta, spec.omega, d) for d in range(3))
-        jkw = 1j * np.arange(H + 1)[None, None, :] * spec.omega[:, None, None]
         direct = project(output_samples(num, spec, theta, q, dq, ddq)[0], H, axis=2)
-        fast = output_harmonics(num, spec, H, Q, jkw * Q, jkw**2 * Q, theta, q, dq)
+        Qf, fast = output_harmonics(num, spec, H, Q=res.dof_harmonics)
+        assert np.array_equal(Qf, Q)
         assert np.abs(fast - direct).max() < 1e-12 * np.abs(direct).max()
-        # accelerations from the equations of motion (time-domain samples)
+        # time-domain samples: the dof harmonics are projected, q̈ comes from the equations of motion
+        theta = sample_phases(64)
+        q, dq = (synthesize(Q, theta, spec.omega, d) for d in range(2))
         direct = project(output_samples(num, spec, theta, q, dq)[0], H, axis=2)
-        fast = output_harmonics(num, spec, H, Q, project(dq, H, axis=1), None, theta, q, dq)
+        Qf, fast = output_harmonics(num, spec, H, samples=np.concatenate([q, dq], axis=2).transpose(0, 2, 1))
+        assert np.abs(Qf - project(q, H, axis=1)).max() < 1e-14 * np.abs(Q).max()
         assert np.abs(fast - direct).max() < 1e-12 * np.abs(direct).max()

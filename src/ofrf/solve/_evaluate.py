@@ -6,14 +6,8 @@ import numpy as np
 
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
-from ._kernels import (
-    harmonic_acceleration,
-    nonlinear_forces_batch,
-    output_combination,
-    output_kernel,
-    term_values,
-)
-from .harmonics import project
+from ._kernels import nonlinear_forces_batch, output_kernel, spectral_outputs
+from .harmonics import aliasing_free_samples, projection_table, synthesis_table
 
 __all__ = ["output_samples", "output_harmonics", "nonlinear_forces"]
 
@@ -74,43 +68,59 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
     return y, acc
 
 
-def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, Q: np.ndarray, dQ: np.ndarray,
-                     ddQ: np.ndarray | None, theta: np.ndarray, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-    """Harmonics k = 0…H of every output.
+def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *, Q: np.ndarray | None = None,
+                     samples: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Harmonics k = 0…H of the dofs and of every output, from HB harmonics or time-domain samples.
 
     An output is linear in ``q, q̇, q̈``, the inputs and the term values, so
     its harmonics are the same combination of theirs: only the nonlinear
-    terms are evaluated at the samples and projected. The result equals the
-    projection of :func:`output_samples` (projection is linear) without
-    forming every output at every sample.
+    terms are evaluated at samples and projected (one compiled pass per point,
+    :func:`~._kernels.spectral_outputs`). The result equals the projection of
+    :func:`output_samples` (projection is linear) without forming every
+    output at every sample.
 
     Parameters
     ----------
     numeric, spectrum
         Evaluated model arrays and input harmonics for a batch of ``B`` points.
     H
-        Highest harmonic returned (``2H < N``).
-    Q, dQ, ddQ
-        Complex harmonics of ``q, q̇, q̈``, shape ``(B, n, H+1)``; ``ddQ = None``
-        takes them from the equations of motion (time-domain samples).
-    theta, q, dq
-        Phases (rad, ``(N,)``, one period) and the states there, ``(B, N, n)``.
+        Highest harmonic returned.
+    Q
+        Complex dof harmonics of a harmonic-balance solution, shape ``(B, n, H'+1)`` with ``H' ≥ H``
+        (those above ``H`` are ignored): the terms are sampled at the aliasing-free count for ``H``,
+        ``q̇ = jkωQ`` and ``q̈ = −(kω)²Q``.
+    samples
+        Time-domain states ``(q, q̇)`` at ``θ_i = 2πi/N`` over one exact period, shape ``(B, 2n, N)``
+        with ``2H < N``: the dof harmonics are their projection and ``q̈``'s come from the equations of
+        motion. Exactly one of ``Q`` and ``samples`` is given.
 
     Returns
     -------
-    numpy.ndarray
-        Complex, shape ``(B, no, H+1)``.
+    Q : numpy.ndarray
+        Complex dof harmonics, shape ``(B, n, H+1)``.
+    Y : numpy.ndarray
+        Complex output harmonics, shape ``(B, no, H+1)``.
     """
-    T = project(term_values(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef,
-                            numeric.pd, numeric.pv, numeric.win), H, axis=2)  # (B, nt, H+1)
-    Q, dQ = np.ascontiguousarray(Q, dtype=complex), np.ascontiguousarray(dQ, dtype=complex)
-    if ddQ is None:
-        ddQ = harmonic_acceleration(np.ascontiguousarray(spectrum.forcing_coefficients(numeric, H)), Q, dQ, T,
-                                    numeric.C, numeric.K, numeric.acts, numeric.Minv)
-    m = spectrum.U.shape[1]
-    UD = np.zeros((3, numeric.size, m, H + 1), dtype=complex)
-    for d in range(3):
-        if numeric.out_u[:, :, d].any():
-            UD[d] = spectrum.derivative_coefficients(H, d)
-    return output_combination(Q, dQ, np.ascontiguousarray(ddQ, dtype=complex), T, UD, numeric.out_q,
-                              numeric.out_dq, numeric.out_ddq, numeric.out_terms, numeric.out_u)
+    if (Q is None) == (samples is None):
+        raise ValueError("give exactly one of Q and samples")
+    B, n = numeric.size, numeric.n
+    if samples is not None:
+        X = np.ascontiguousarray(samples, dtype=float)
+        N = X.shape[-1]
+        if 2 * H >= N:
+            raise ValueError(f"{N} samples per period resolve harmonics below {N // 2}, asked for {H}")
+        Qout = np.empty((B, n, 2 * (H + 1)))
+        St = np.zeros((2 * (H + 1), N))
+    else:
+        X = np.zeros((B, 2 * n, 0))
+        N = aliasing_free_samples(H, numeric.max_degree)
+        Qout = np.ascontiguousarray(np.asarray(Q)[:, :, :H + 1], dtype=complex).view(float)
+        St = synthesis_table(H, N)
+    # complex coefficients as interleaved (re, im) pairs inside the kernel
+    Y = np.empty((B, numeric.out_q.shape[1], 2 * (H + 1)))
+    U = np.ascontiguousarray(spectrum.U, dtype=complex).view(float)
+    spectral_outputs(X, samples is not None, projection_table(H, N), St, np.asarray(spectrum.omega, dtype=float), U,
+                     numeric.forcing, numeric.W, numeric.coef, numeric.pd, numeric.pv, numeric.win, numeric.C,
+                     numeric.K, numeric.acts, numeric.Minv, numeric.out_q, numeric.out_dq, numeric.out_ddq,
+                     numeric.out_terms, numeric.out_u, Qout, Y)
+    return Qout.view(complex), Y.view(complex)

@@ -142,7 +142,7 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     return f[:, 0]
 
 
-_OUT_BLOCK = 64  # points per work-array allocation in output_kernel and term_values
+_OUT_BLOCK = 64  # points per work-array allocation in output_kernel and spectral_outputs
 
 
 @njit(cache=True, inline="always")
@@ -168,88 +168,184 @@ def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
         _window_times(vals[t], Z, V, win[t], N)
 
 
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
+    """``acc = M⁻¹(F − C q̇ − K q − Σ_t acts_t vals_t)`` of point ``b`` along a last axis of length ``L``.
+
+    The axis holds samples or interleaved harmonics alike (the relation is
+    linear): ``u (3, m, ·)`` the inputs and their rates and accelerations,
+    ``q, dq (n, ·)``, ``vals (nt, ·)`` the terms; ``f (n, ·)`` is scratch,
+    ``acc (n, ·)`` is written.
+    """
+    n = q.shape[0]
+    m = u.shape[1]
+    nt = vals.shape[0]
+    for j in range(n):
+        for i in range(L):
+            f[j, i] = 0.0
+        for d in range(3):
+            for k in range(m):
+                w = forcing[b, d, j, k]
+                if w != 0.0:
+                    for i in range(L):
+                        f[j, i] += w * u[d, k, i]
+        for l2 in range(n):
+            wc = C[b, j, l2]
+            wk = K[b, j, l2]
+            for i in range(L):
+                f[j, i] -= wc * dq[l2, i] + wk * q[l2, i]
+        for t in range(nt):
+            w = acts[b, t, j]
+            if w != 0.0:
+                for i in range(L):
+                    f[j, i] -= w * vals[t, i]
+    for j in range(n):
+        for i in range(L):
+            acc[j, i] = 0.0
+        for l2 in range(n):
+            w = Minv[b, j, l2]
+            for i in range(L):
+                acc[j, i] += w * f[l2, i]
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq, vals, u, L, y):
+    """``y[o] = Σ`` weights of point ``b`` × ``q, q̇, q̈ (n, ·)``, terms ``vals (nt, ·)`` and inputs
+    ``u (3, m, ·)``, along a last axis of length ``L`` (samples or interleaved harmonics); ``y (no, ·)``."""
+    n = q.shape[0]
+    nt = vals.shape[0]
+    m = u.shape[1]
+    for o in range(y.shape[0]):
+        acc = y[o]
+        for i in range(L):
+            acc[i] = 0.0
+        for j in range(n):
+            w1 = out_q[b, o, j]
+            w2 = out_dq[b, o, j]
+            w3 = out_ddq[b, o, j]
+            if w1 != 0.0 or w2 != 0.0 or w3 != 0.0:
+                for i in range(L):
+                    acc[i] += w1 * q[j, i] + w2 * dq[j, i] + w3 * ddq[j, i]
+        for d in range(3):
+            for k in range(m):
+                w = out_u[b, o, d, k]
+                if w != 0.0:
+                    for i in range(L):
+                        acc[i] += w * u[d, k, i]
+        for t in range(nt):
+            w = out_terms[b, o, t]
+            if w != 0.0:
+                for i in range(L):
+                    acc[i] += w * vals[t, i]
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _project_rows(X, rows, Pt, N, out):
+    """``out[r] = X[r] @ Pt`` for the first ``rows`` rows: the complex coefficients k = 0…H of each row
+    of ``N`` samples as interleaved ``(re, im)`` pairs (``Pt (N, 2(H+1))``, ``out (·, 2(H+1))``)."""
+    M2 = Pt.shape[1]
+    for r in range(rows):
+        for c in range(M2):
+            out[r, c] = 0.0
+        for i in range(N):
+            x = X[r, i]
+            for c in range(M2):
+                out[r, c] += x * Pt[i, c]
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _times_jkw(src, dst, w, M2):
+    """``dst = (jkω) src`` for interleaved complex coefficients k = 0…M2/2−1."""
+    for k in range(M2 // 2):
+        re = src[2 * k]
+        dst[2 * k] = -k * w * src[2 * k + 1]
+        dst[2 * k + 1] = k * w * re
+
+
 @njit(cache=True, parallel=True, fastmath=_FAST)
-def term_values(q, dq, W, coef, pd, pv, win):
-    """Value of every nonlinear term at samples, ``q, dq (B, N, n)`` → ``(B, nt, N)``."""
-    B, N, n = q.shape
+def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv, win, C, K, acts, Minv, out_q,
+                     out_dq, out_ddq, out_terms, out_u, Q, Y):
+    """Harmonics k = 0…H of every output, one pass per point.
+
+    An output is linear in ``q, q̇, q̈``, the inputs and the term values, so
+    its harmonics are the same combination of theirs: only the nonlinear
+    terms are evaluated at samples (:func:`_term_samples`) and projected.
+    Complex coefficients are held as interleaved ``(re, im)`` pairs, so that
+    every combination is a real loop over ``2(H+1)`` numbers.
+
+    Parameters
+    ----------
+    X : (B, 2n, N) real
+        With ``from_samples``: the states ``(q, q̇)`` at ``θ_i = 2πi/N`` over one period (time domain);
+        their harmonics are projected (``Q`` is written) and ``q̈``'s come from the equations of motion.
+        Otherwise unused (may have zero size).
+    from_samples : bool
+        Otherwise ``Q`` holds the harmonics (harmonic balance): the states are synthesised at the ``N``
+        phases of ``St``, ``q̇ = jkωQ``, ``q̈ = −(kω)²Q``.
+    Pt : (N, 2(H+1))
+        Projection table (``Re, Im`` of ``e^{-jkθ_i}/N`` interleaved per ``k``).
+    St : (2(H+1), N)
+        Synthesis table (rows ``Re, −Im`` of ``w_k e^{jkθ_i}``, ``w_0 = 1``, else 2); used without ``from_samples``.
+    omega : (B,); U : (B, m, 2(K+1)) input harmonics (interleaved); forcing : (B, 3, n, m)
+    W, coef, pd, pv, win, C, K, acts, Minv
+        Model arrays (see :mod:`ofrf.model.numeric`), batch-first.
+    out_q, out_dq, out_ddq, out_terms, out_u
+        Output weights.
+    Q : (B, n, 2(H+1))
+        Dof harmonics (interleaved): input, or output with ``from_samples``.
+    Y : (B, no, 2(H+1))
+        Output harmonics (interleaved, written).
+    """
+    B, n, M2 = Q.shape
+    N = Pt.shape[0]
     nt, nc = pd.shape
-    out = np.empty((B, nt, N))
+    m = U.shape[1]
+    KU = min(U.shape[2], M2)
     nblocks = (B + _OUT_BLOCK - 1) // _OUT_BLOCK
     for blk in prange(nblocks):
         qT = np.empty((n, N))
         dqT = np.empty((n, N))
         Z = np.empty((nc, N))
         V = np.empty((nc, N))
+        vals = np.empty((nt, N))
+        Xc = np.empty((3 * n, M2))  # q, q̇, q̈
+        T = np.empty((nt, M2))
+        ud = np.zeros((3, m, M2))
+        rhs = np.empty((n, M2))
         for b in range(blk * _OUT_BLOCK, min(B, (blk + 1) * _OUT_BLOCK)):
-            for i in range(N):
+            w = omega[b]
+            for i in range(m):  # inputs and their first two derivatives, (jkω)^d U_k
+                for c in range(KU):
+                    ud[0, i, c] = U[b, i, c]
+                _times_jkw(ud[0, i], ud[1, i], w, KU)
+                _times_jkw(ud[1, i], ud[2, i], w, KU)
+            if from_samples:
+                _project_rows(X[b], 2 * n, Pt, N, Xc)
                 for j in range(n):
-                    qT[j, i] = q[b, i, j]
-                    dqT[j, i] = dq[b, i, j]
-            _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, out[b])
-    return out
-
-
-@njit(cache=True, parallel=True)
-def harmonic_acceleration(Fk, Q, dQ, T, C, K, acts, Minv):
-    """Harmonics of ``q̈`` from the equations of motion, ``M⁻¹(F − C q̇ − K q − Σ_t acts_t T_t)``.
-
-    ``Fk, Q, dQ (B, n, K)`` and ``T (B, nt, K)`` are complex harmonics; ``C, K, Minv (B, n, n)``,
-    ``acts (B, nt, n)``. Returns ``(B, n, K)``.
-    """
-    B, n, nk = Q.shape
-    nt = T.shape[1]
-    out = np.empty((B, n, nk), dtype=np.complex128)
-    for b in prange(B):
-        rhs = np.empty(n, dtype=np.complex128)
-        for k in range(nk):
-            for j in range(n):
-                r = Fk[b, j, k]
-                for l2 in range(n):
-                    r -= C[b, j, l2] * dQ[b, l2, k] + K[b, j, l2] * Q[b, l2, k]
-                for t in range(nt):
-                    r -= acts[b, t, j] * T[b, t, k]
-                rhs[j] = r
-            for j in range(n):
-                r = 0.0j
-                for l2 in range(n):
-                    r += Minv[b, j, l2] * rhs[l2]
-                out[b, j, k] = r
-    return out
-
-
-@njit(cache=True, parallel=True)
-def output_combination(Q, dQ, ddQ, T, UD, out_q, out_dq, out_ddq, out_terms, out_u):
-    """Harmonics of every output as the linear combination of its ingredients' harmonics.
-
-    ``Q, dQ, ddQ (B, n, K)``, ``T (B, nt, K)``, ``UD (3, B, m, K)`` (inputs and their derivatives) are
-    complex; the weights are those of :mod:`ofrf.model.numeric`. Returns ``(B, no, K)``.
-    """
-    B, n, nk = Q.shape
-    nt = T.shape[1]
-    no = out_q.shape[1]
-    m = UD.shape[2]
-    Y = np.zeros((B, no, nk), dtype=np.complex128)
-    for b in prange(B):
-        for o in range(no):
-            for j in range(n):
-                w1 = out_q[b, o, j]
-                w2 = out_dq[b, o, j]
-                w3 = out_ddq[b, o, j]
-                if w1 != 0.0 or w2 != 0.0 or w3 != 0.0:
-                    for k in range(nk):
-                        Y[b, o, k] += w1 * Q[b, j, k] + w2 * dQ[b, j, k] + w3 * ddQ[b, j, k]
-            for t in range(nt):
-                w = out_terms[b, o, t]
-                if w != 0.0:
-                    for k in range(nk):
-                        Y[b, o, k] += w * T[b, t, k]
-            for d in range(3):
-                for i in range(m):
-                    w = out_u[b, o, d, i]
-                    if w != 0.0:
-                        for k in range(nk):
-                            Y[b, o, k] += w * UD[d, b, i, k]
-    return Y
+                    for c in range(M2):
+                        Q[b, j, c] = Xc[j, c]
+                _term_samples(W[b], coef[b], pd, pv, win, X[b, :n], X[b, n:], N, Z, V, vals)
+            else:
+                for j in range(n):
+                    for c in range(M2):
+                        Xc[j, c] = Q[b, j, c]
+                    _times_jkw(Xc[j], Xc[n + j], w, M2)
+                    _times_jkw(Xc[n + j], Xc[2 * n + j], w, M2)
+                    for i in range(N):
+                        qT[j, i] = 0.0
+                        dqT[j, i] = 0.0
+                    for c in range(M2):
+                        a = Xc[j, c]
+                        e = Xc[n + j, c]
+                        for i in range(N):
+                            qT[j, i] += a * St[c, i]
+                            dqT[j, i] += e * St[c, i]
+                _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
+            _project_rows(vals, nt, Pt, N, T)
+            if from_samples:  # q̈ from the equations of motion, harmonic by harmonic
+                _eom_acceleration(b, forcing, ud, Xc[:n], Xc[n:2 * n], T, C, K, acts, Minv, M2, rhs, Xc[2 * n:])
+            _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, Xc[:n], Xc[n:2 * n], Xc[2 * n:], T, ud,
+                                M2, Y[b])
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
@@ -295,53 +391,11 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
                         uT[d, k, i] = u[d, b, i, k]
             _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
             if solve_acc:
-                f.fill(0.0)
+                _eom_acceleration(b, forcing, uT, qT, dqT, vals, C, K, acts, Minv, N, f, aT)
                 for j in range(n):
-                    for d in range(3):
-                        for k in range(m):
-                            w = forcing[b, d, j, k]
-                            if w != 0.0:
-                                for i in range(N):
-                                    f[j, i] += w * uT[d, k, i]
-                    for l2 in range(n):
-                        wc = C[b, j, l2]
-                        wk = K[b, j, l2]
-                        for i in range(N):
-                            f[j, i] -= wc * dqT[l2, i] + wk * qT[l2, i]
-                    for t in range(nt):
-                        w = acts[b, t, j]
-                        if w != 0.0:
-                            for i in range(N):
-                                f[j, i] -= w * vals[t, i]
-                for j in range(n):
-                    for i in range(N):
-                        aT[j, i] = 0.0
-                    for l2 in range(n):
-                        w = Minv[b, j, l2]
-                        for i in range(N):
-                            aT[j, i] += w * f[l2, i]
                     for i in range(N):
                         ddq[b, i, j] = aT[j, i]
-            for o in range(no):
-                acc = y[b, o]
-                for j in range(n):
-                    w1 = out_q[b, o, j]
-                    w2 = out_dq[b, o, j]
-                    w3 = out_ddq[b, o, j]
-                    if w1 != 0.0 or w2 != 0.0 or w3 != 0.0:
-                        for i in range(N):
-                            acc[i] += w1 * qT[j, i] + w2 * dqT[j, i] + w3 * aT[j, i]
-                for d in range(3):
-                    for k in range(m):
-                        w = out_u[b, o, d, k]
-                        if w != 0.0:
-                            for i in range(N):
-                                acc[i] += w * uT[d, k, i]
-                for t in range(nt):
-                    w = out_terms[b, o, t]
-                    if w != 0.0:
-                        for i in range(N):
-                            acc[i] += w * vals[t, i]
+            _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, qT, dqT, aT, vals, uT, N, y[b])
     return y
 
 

@@ -14,7 +14,6 @@ from ..excitation.signals import Excitation
 from ..model.system import PolynomialSystem
 from ._evaluate import output_harmonics
 from .harmonic_balance import HarmonicBalance
-from .harmonics import aliasing_free_samples, project, sample_phases, synthesize
 from .result import SteadyState
 from .time_domain import TimeDomain
 
@@ -155,17 +154,13 @@ def steady_state(
         if chain.size != numeric.size:
             raise SolverOptionError(f"chain must have one entry per point ({numeric.size}), got {chain.size}")
     raw = strategy.solve(numeric, spectrum, init, chain)
-    Q = raw["Q"]
-    H = Q.shape[-1] - 1
-    if "samples" in raw:
-        theta, q, dq = raw["samples"]
-        dQ = raw["dQ"] if "dQ" in raw else project(dq, H, axis=1)
-        Y = output_harmonics(numeric, spectrum, H, Q, dQ, None, theta, q, dq)
+    if "samples" in raw:  # time domain: the recorded period's states
+        H = int(raw["harmonics"])
+        Q, Y = output_harmonics(numeric, spectrum, H, samples=raw["samples"])
     else:
-        theta = sample_phases(aliasing_free_samples(H, numeric.max_degree))
-        q, dq = (synthesize(Q, theta, spectrum.omega, d) for d in range(2))
-        jkw = 1j * np.arange(H + 1)[None, None, :] * spectrum.omega[:, None, None]
-        Y = output_harmonics(numeric, spectrum, H, Q, jkw * Q, jkw**2 * Q, theta, q, dq)  # (B, no, H+1)
+        Q = raw["Q"]
+        H = Q.shape[-1] - 1
+        _, Y = output_harmonics(numeric, spectrum, H, Q=Q)  # (B, no, H+1)
     # harmonics above a point's own truncation order are not part of its solution
     above = np.arange(H + 1)[None, :] > np.asarray(raw["harmonics_used"])[:, None]
     Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0

@@ -24,6 +24,8 @@ __all__ = [
     "synthesize",
     "project",
     "sample_phases",
+    "projection_table",
+    "synthesis_table",
     "aliasing_free_samples",
 ]
 
@@ -144,9 +146,36 @@ def _synthesis_table(H: int, theta_bytes: bytes, order: int) -> np.ndarray:
     return table
 
 
+def synthesis_table(H: int, N: int) -> np.ndarray:
+    """Synthesis rows ``Re, -Im`` of ``w_k e^{jkθ_i}`` (``w_0 = 1``, else 2) at ``θ_i = 2πi/N``: ``(2(H+1), N)``.
+
+    ``Σ_k Re(Q_k) row_{2k} + Im(Q_k) row_{2k+1}`` is the signal of the
+    two-sided coefficients ``Q_k``, k = 0…H (read-only, cached).
+
+    Parameters
+    ----------
+    H
+        Highest harmonic.
+    N
+        Samples per period.
+    """
+    return _synthesis_table(H, sample_phases(N).tobytes(), 0)
+
+
 @lru_cache(maxsize=64)
-def _projection_table(H: int, N: int) -> np.ndarray:
-    """Columns ``cos kθ_i / N, -sin kθ_i / N`` interleaved per ``k``: ``(N, 2(H+1))``."""
+def projection_table(H: int, N: int) -> np.ndarray:
+    """Columns ``cos kθ_i / N, -sin kθ_i / N`` interleaved per ``k`` at ``θ_i = 2πi/N``: ``(N, 2(H+1))``.
+
+    A row of ``N`` samples times this table gives the complex coefficients
+    k = 0…H as interleaved ``(re, im)`` pairs (read-only, cached).
+
+    Parameters
+    ----------
+    H
+        Highest harmonic.
+    N
+        Samples per period.
+    """
     c, s = fourier_tables(H, N)
     table = np.empty((N, 2 * (H + 1)))
     table[:, 0::2] = c.T / N
@@ -186,5 +215,5 @@ def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
     from ._kernels import matmul_rows
 
     flat = np.ascontiguousarray(y.reshape(-1, N))
-    out = matmul_rows(flat, _projection_table(harmonics, N)).view(complex)
+    out = matmul_rows(flat, projection_table(harmonics, N)).view(complex)
     return out.reshape(y.shape[:-1] + (harmonics + 1,))

@@ -29,7 +29,7 @@ from ..model.numeric import NumericSystem
 from ..status import Status
 from . import _kernels as kern
 from .harmonic_balance import linear_response
-from .harmonics import project, synthesize
+from .harmonics import synthesize
 
 __all__ = ["TimeDomain"]
 
@@ -169,9 +169,10 @@ class TimeDomain:
         Returns
         -------
         dict
-            ``Q`` and ``dQ`` (complex harmonics of the dofs and their rates, shape ``(B, n, H+1)``),
-            ``samples`` (``theta``, ``q``, ``dq`` over the last period, ``q, dq`` of shape ``(B, S, n)``),
-            ``status``, ``message``, ``harmonics_used``, ``residual``, ``iterations``,
+            ``samples`` (the states ``(q, q̇)`` at the ``S`` step starts of the recorded period,
+            ``θ_i = 2πi/S``, shape ``(B, 2n, S)``; their harmonics are projected by
+            :func:`~._evaluate.output_harmonics`), ``harmonics`` (``H`` reported), ``status``, ``message``,
+            ``harmonics_used``, ``residual``, ``iterations``,
             ``floquet_multipliers`` (``None``) and ``details``.
         """
         t0 = time.perf_counter()
@@ -199,11 +200,7 @@ class TimeDomain:
             slow = (np.full(B, np.nan), np.full(B, np.nan))
         t1 = time.perf_counter()
 
-        theta = 2.0 * np.pi * np.arange(S) / S
         Hout = int(self.harmonics)
-        X = project(samples, Hout, axis=2)  # (B, 2n, Hout+1): harmonics of q and q̇ in one product
-        q = samples[:, :n].transpose(0, 2, 1)
-        dq = samples[:, n:].transpose(0, 2, 1)
         status = np.empty(B, dtype=object)
         status.fill(Status.CONVERGED)
         what = "RK4" if self.integrator == "rk4" else "DOP853"
@@ -230,9 +227,8 @@ class TimeDomain:
             )
         messages = tuple(messages.tolist())
         return {
-            "Q": X[:, :n],
-            "dQ": X[:, n:],
-            "samples": (theta, q, dq),
+            "samples": samples,
+            "harmonics": Hout,
             "status": status,
             "message": messages,
             "harmonics_used": np.full(B, Hout),
