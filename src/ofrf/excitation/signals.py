@@ -88,11 +88,12 @@ class InputSpectrum:
         B, m, K1 = self.U.shape
         out = np.zeros((B, m, H + 1), dtype=complex)
         kk = min(H + 1, K1)
-        k = np.arange(kk)
-        factor = np.ones((B, kk), dtype=complex)
-        for _ in range(order):  # (jkω)^order by repeated products (a complex power is far slower)
-            factor = factor * (1j * k[None, :] * self.omega[:, None])
-        out[:, :, :kk] = self.U[:, :, :kk] * factor[:, None, :]
+        jk = np.ones(kk, dtype=complex)
+        for _ in range(order):  # (jk)^order ω^order by repeated products (exact for integer k)
+            jk = jk * (1j * np.arange(kk))
+        out[:, :, :kk] = self.U[:, :, :kk] * jk
+        if order:
+            out[:, :, :kk] *= (self.omega**order)[:, None, None]
         return out
 
     def forcing_coefficients(self, numeric: NumericSystem, H: int) -> np.ndarray:

@@ -1281,22 +1281,25 @@ def _move3(a, dst, src):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _td_chunk(g, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
+def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
               min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed):
     """:func:`td_run` for the points ``g`` (global indices; one thread)."""
     n = q0.shape[0]
     nt, nc = pd.shape
-    S = F.shape[1] // 2
+    S = Tf.shape[0] // 2
     ns = 2 * n
     hd = max(depth, 1)
     L = g.size
     ql = q0[:, g]
     dql = dq0[:, g]
-    Fl = np.empty((2 * S, n, L))  # batch-last copy of the forcing
+    Fl = np.zeros((2 * S, n, L))  # the forcing at the half-step phases, synthesised batch-last
     for b in range(L):
-        for k in range(2 * S):
-            for j in range(n):
-                Fl[k, j, b] = F[g[b], k, j]
+        for j in range(n):
+            for c in range(Fk.shape[2]):
+                a = Fk[g[b], j, c] * fscale[g[b]]
+                if a != 0.0:
+                    for k in range(2 * S):
+                        Fl[k, j, b] += a * Tf[k, c]
     if fused:
         Pl = P[:, g]
         Ml, Cl, Kl, Wl, al = Minv[:, :, :0].copy(), C[:, :, :0].copy(), K[:, :, :0].copy(), W[:, :, :0].copy(), \
@@ -1488,7 +1491,7 @@ def _td_chunk(g, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
-def td_run(q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
+def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
            max_periods, depth, chunk, samples, code, periods, err, slow_rate, slow_needed):
     """Integrate every point period by period until it settles on a periodic orbit, diverges or runs out.
 
@@ -1510,8 +1513,10 @@ def td_run(q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, esc
     Parameters
     ----------
     q0, dq0 : (n, B) initial state
-    F : (B, 2S, n) generalised forcing at the half-step phases of one period (``S`` steps); for a fused
-        single-dof model (``P.shape[1] == B``), the forcing divided by the mass
+    Fk : (B, n, 2(K+1)) generalised forcing harmonics k = 0…K, interleaved ``(re, im)``
+    Tf : (2S, 2(K+1)) synthesis table at the half-step phases ``πi/S`` of one period (``S`` steps)
+        (:func:`~ofrf.solve.harmonics.synthesis_table` for ``2S`` samples, transposed)
+    fscale : (B,) factor on the forcing (the inverse mass for a fused single-dof model, else 1)
     Minv, C, K : (n, n, B); W : (nc, n, B); coef : (nt, B); acts : (nt, n, B); pd, pv, win : term tables
         (the batch-last arrays may have zero width for a fused model, which does not use them)
     P : (10, B) single-dof polynomial of :data:`CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
@@ -1525,5 +1530,5 @@ def td_run(q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, esc
     for ch in prange(nchunks):
         # strided chunks: neighbouring points (alike in cost) spread over the threads
         g = np.arange(ch, B, nchunks)
-        _td_chunk(g, q0, dq0, F, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
+        _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
                   min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed)

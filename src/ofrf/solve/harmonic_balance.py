@@ -53,7 +53,8 @@ def dynamic_stiffness(numeric: NumericSystem, w: np.ndarray) -> np.ndarray:
     return numeric.K - w**2 * numeric.M + 1j * w * numeric.C
 
 
-def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> np.ndarray:
+def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
+                    forcing: np.ndarray | None = None) -> np.ndarray:
     """Steady state of the linear part, complex dof harmonics of shape ``(B, n, H+1)``.
 
     Parameters
@@ -64,8 +65,10 @@ def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> 
         The inputs' harmonic content for the same batch.
     H
         Highest harmonic returned.
+    forcing
+        ``spectrum.forcing_coefficients(numeric, H)`` where already at hand, shape ``(B, n, H+1)``.
     """
-    F = spectrum.forcing_coefficients(numeric, H)
+    F = spectrum.forcing_coefficients(numeric, H) if forcing is None else forcing
     B, n = numeric.size, numeric.n
     Q = np.zeros((B, n, H + 1), dtype=complex)
     w = spectrum.omega

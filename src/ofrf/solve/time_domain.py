@@ -29,7 +29,7 @@ from ..model.numeric import NumericSystem
 from ..status import Status
 from . import _kernels as kern
 from .harmonic_balance import linear_response
-from .harmonics import synthesize
+from .harmonics import synthesis_table, synthesize
 
 __all__ = ["TimeDomain"]
 
@@ -178,7 +178,8 @@ class TimeDomain:
         t0 = time.perf_counter()
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
-        Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic)
+        Fk = spectrum.forcing_coefficients(numeric, spectrum.max_harmonic)  # (B, n, K+1)
+        Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic, forcing=Fk)
         bound = np.abs(Q_lin[:, :, 0]) + 2.0 * np.abs(Q_lin[:, :, 1:]).sum(axis=2)  # (B, n)
         qscale = bound.max(axis=1)
         qscale = np.where(qscale > 0, qscale, 1.0)
@@ -194,7 +195,7 @@ class TimeDomain:
             y0 = np.zeros((B, 2 * n))
 
         if self.integrator == "rk4":
-            code, periods, err, samples, slow = self._rk4(numeric, spectrum, y0, qscale)
+            code, periods, err, samples, slow = self._rk4(numeric, spectrum, Fk, y0, qscale)
         else:
             code, periods, err, samples = self._scipy(numeric, spectrum, y0, qscale)
             slow = (np.full(B, np.nan), np.full(B, np.nan))
@@ -239,20 +240,24 @@ class TimeDomain:
         }
 
     # ------------------------------------------------------------------
-    def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
+    def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, Fk: np.ndarray, y0: np.ndarray,
              qscale: np.ndarray) -> tuple[np.ndarray, ...]:
-        """Period-by-period integration of every point in one compiled loop (:func:`~._kernels.td_run`)."""
+        """Period-by-period integration of every point in one compiled loop (:func:`~._kernels.td_run`).
+
+        ``Fk (B, n, K+1)`` are the generalised forcing harmonics, ``y0 (B, 2n)`` the initial states.
+        """
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
-        half = np.pi * np.arange(2 * S) / S
-        F = spectrum.forcing_samples(numeric, half)  # (B, 2S, n)
+        Fk = np.ascontiguousarray(Fk, dtype=complex).view(float)  # (B, n, 2(K+1)), synthesised in the kernel
+        Tf = np.ascontiguousarray(synthesis_table(Fk.shape[2] // 2 - 1, 2 * S).T)  # at the half-step phases πi/S
         Minv = numeric.Minv
         P = _cubic_polynomial(numeric)
         if P is None:
             P = np.zeros((len(kern.CUBIC_MONOMIALS), 0))
+            fscale = np.ones(B)
             generic = [_batch_last(a) for a in (Minv, numeric.C, numeric.K, numeric.W, numeric.coef, numeric.acts)]
         else:
-            F = F * Minv[:, :, 0][:, None, :]  # forcing per unit mass
+            fscale = Minv[:, 0, 0]  # forcing per unit mass
             generic = [np.zeros(a.shape[1:] + (0,)) for a in (Minv, numeric.C, numeric.K, numeric.W, numeric.coef,
                                                               numeric.acts)]
         h = 2.0 * np.pi / spectrum.omega / S
@@ -263,11 +268,11 @@ class TimeDomain:
         slow_rate = np.full(B, np.nan)
         slow_needed = np.full(B, np.nan)
         depth = 2 * n + 2 if self.extrapolate else 0
-        kern.td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), np.ascontiguousarray(F),
-                    *generic, numeric.pd, numeric.pv, numeric.win, P, np.ascontiguousarray(h, dtype=float),
-                    np.ascontiguousarray(qscale, dtype=float), float(self.escape), float(self.tol),
-                    int(self.min_periods), int(self.max_periods), depth, int(self.chunk), samples, code, periods, err,
-                    slow_rate, slow_needed)
+        kern.td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
+                    np.ascontiguousarray(fscale, dtype=float), *generic, numeric.pd, numeric.pv, numeric.win, P,
+                    np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
+                    float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods), depth,
+                    int(self.chunk), samples, code, periods, err, slow_rate, slow_needed)
         return code, periods, err, samples, (slow_rate, slow_needed)
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
