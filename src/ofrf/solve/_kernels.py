@@ -1184,22 +1184,28 @@ def _rre_point(hist, b, scale, max_rate, xs, U, Dm, R, y, c):
         The step is valid.
     """
     depth, ns = hist.shape[0], hist.shape[1]
+    # the scaled differences u_i = (x_{i+1} - x_i) / scale, once for every degree; their largest norm
+    top = depth - 2  # the newest difference
+    for k in range(ns):
+        xs[k] = 1.0 / scale[k]
+    for i in range(depth - 1):
+        for k in range(ns):
+            U[i, k] = (hist[i + 1, k, b] - hist[i, k, b]) * xs[k]
+    size2 = 0.0
     for m in range(1, depth - 1):
-        base = depth - (m + 2)
-        size = 0.0
-        for i in range(m + 1):
+        base = depth - (m + 2)  # degree m combines x_base … x_{base+m}, i.e. u_base … u_top
+        for i in range(base, base + 2 if m == 1 else base + 1):  # the differences new to this degree
             nrm = 0.0
             for k in range(ns):
-                U[i, k] = (hist[base + i + 1, k, b] - hist[base + i, k, b]) / scale[k]
                 nrm += U[i, k] * U[i, k]
-            size = max(size, np.sqrt(nrm))
-        if not size > 0.0:
+            size2 = max(size2, nrm)
+        if not size2 > 0.0:
             return np.inf, False
-        # Σ γ_i u_i with γ_m = 1 - Σ_{i<m} γ_i is u_m + D c, D = [u_i - u_m]: least squares on D itself
+        # Σ γ_i u_i with γ_m = 1 - Σ_{i<m} γ_i is u_top + D c, D = [u_{base+i} - u_top]: least squares on D itself
         # (modified Gram-Schmidt, not normal equations, whose condition number is squared)
         for i in range(m):
             for k in range(ns):
-                Dm[k, i] = U[i, k] - U[m, k]
+                Dm[k, i] = U[base + i, k] - U[top, k]
         for i in range(m):
             for jj in range(i):
                 r = 0.0
@@ -1214,8 +1220,9 @@ def _rre_point(hist, b, scale, max_rate, xs, U, Dm, R, y, c):
             nrm = np.sqrt(nrm)
             R[i, i] = nrm
             if nrm > 1e-13 * abs(R[0, 0]) and nrm > 0.0:
+                inv = 1.0 / nrm
                 for k in range(ns):
-                    Dm[k, i] /= nrm
+                    Dm[k, i] *= inv
             else:  # a dependent column: dropped (its coefficient is zero)
                 R[i, i] = 0.0
                 for k in range(ns):
@@ -1223,7 +1230,7 @@ def _rre_point(hist, b, scale, max_rate, xs, U, Dm, R, y, c):
         for i in range(m):
             r = 0.0
             for k in range(ns):
-                r -= Dm[k, i] * U[m, k]
+                r -= Dm[k, i] * U[top, k]
             y[i] = r
         for i in range(m - 1, -1, -1):
             if R[i, i] == 0.0:
@@ -1239,15 +1246,14 @@ def _rre_point(hist, b, scale, max_rate, xs, U, Dm, R, y, c):
             last -= c[i]
         resid = 0.0
         for k in range(ns):
-            r = last * U[m, k]
+            r = last * U[top, k]
             for i in range(m):
-                r += c[i] * U[i, k]
+                r += c[i] * U[base + i, k]
             resid += r * r
-        fit = np.sqrt(resid) / size
         finite = np.isfinite(last)
         for i in range(m):
             finite = finite and np.isfinite(c[i])
-        if not (finite and abs(last) > 1e-12 and fit <= 1e-3):
+        if not (finite and abs(last) > 1e-12 and resid <= 1e-6 * size2):  # fit ≤ 1e-3
             continue
         c[m] = last
         rate = _max_root_modulus(c, m)
