@@ -110,12 +110,11 @@ def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
         if 2 * H >= N:
             raise ValueError(f"{N} samples per period resolve harmonics below {N // 2}, asked for {H}")
         Qout = np.empty((B, n, 2 * (H + 1)))
-        St = np.zeros((2 * (H + 1), N))
     else:
         X = np.zeros((B, 2 * n, 0))
         N = aliasing_free_samples(H, numeric.max_degree)
         Qout = np.ascontiguousarray(np.asarray(Q)[:, :, :H + 1], dtype=complex).view(float)
-        St = synthesis_table(H, N)
+    St = synthesis_table(H, N)  # (read-only, as the projection table: one compiled signature for both uses)
     # complex coefficients as interleaved (re, im) pairs inside the kernel
     Y = np.empty((B, numeric.out_q.shape[1], 2 * (H + 1)))
     U = np.ascontiguousarray(spectrum.U, dtype=complex).view(float)

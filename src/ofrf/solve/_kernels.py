@@ -324,7 +324,9 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
                 for j in range(n):
                     for c in range(M2):
                         Q[b, j, c] = Xc[j, c]
-                _term_samples(W[b], coef[b], pd, pv, win, X[b, :n], X[b, n:], N, Z, V, vals)
+                    for i in range(N):
+                        qT[j, i] = X[b, j, i]
+                        dqT[j, i] = X[b, n + j, i]
             else:
                 for j in range(n):
                     for c in range(M2):
@@ -340,7 +342,7 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
                         for i in range(N):
                             qT[j, i] += a * St[c, i]
                             dqT[j, i] += e * St[c, i]
-                _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
+            _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
             _project_rows(vals, nt, Pt, N, T)
             if from_samples:  # q̈ from the equations of motion, harmonic by harmonic
                 _eom_acceleration(b, forcing, ud, Xc[:n], Xc[n:2 * n], T, C, K, acts, Minv, M2, rhs, Xc[2 * n:])
