@@ -117,22 +117,6 @@ class InputSpectrum:
                 total += Bd[:, :, j, None] * coeff[:, None, j, :]
         return total
 
-    def forcing_samples(self, numeric: NumericSystem, theta: np.ndarray) -> np.ndarray:
-        """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` at phases ``theta``, shape ``(B, N, n)``.
-
-        Parameters
-        ----------
-        numeric
-            Evaluated model arrays (``forcing`` of shape ``(B, 3, n, m)``).
-        theta
-            Phases ``ωt``, rad, shape ``(N,)``.
-        """
-        from ..solve.harmonics import synthesize
-
-        # one synthesis of the forcing's own harmonics (derivative orders and input directions combined)
-        return synthesize(self.forcing_coefficients(numeric, self.max_harmonic), np.asarray(theta, dtype=float),
-                          self.omega, 0)
-
     def samples(self, theta: np.ndarray, order: int = 0) -> np.ndarray:
         """``d^order u/dt^order`` at phases ``theta = ωt`` (rad), shape ``(B, N, m)``.
 
