@@ -11,7 +11,10 @@ Baseline (what a user would otherwise write): for each point,
 ``t_eval`` on the last period, exact-period DFT of the transmitted force. For
 each accuracy target the benchmark picks, on a random subsample of the stable
 points, the cheapest (rtol, periods) pair whose measured error meets the
-target, and reports its time per point.
+target. Each run (on the stable points, as one batch) and its baseline are
+then timed in alternating rounds, and the ratio is that of the fastest round
+of each: the machine's speed drifts over minutes, and alternating keeps both
+sides of a ratio in the same minutes.
 
 Run: ``python benchmarks/steady_state.py`` (``--grid 50`` for a quicker run).
 """
@@ -87,6 +90,7 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=100, help="points per axis (default 100 → 10⁴ points)")
     ap.add_argument("--baseline-points", type=int, default=16, help="solve_ivp subsample size")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--rounds", type=int, default=3, help="alternating rounds of each run and its baseline")
     ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     args = ap.parse_args()
@@ -139,13 +143,12 @@ def main() -> None:
         amp = 2 * np.abs(ds["transmitted_force"].values[..., 1]).ravel()
         st = ds["status"].values.ravel()
         ok = (st == "converged") & stable
-        # stable points only, as one batch (comparable with the baseline's subsample)
-        t_stable, res = best_of(lambda meth=meth: steady_state(qc, exc, values=stable_vals, method=meth))
+        # stable points only, as one batch (comparable with the baseline's subsample; timed below)
+        res = steady_state(qc, exc, values=stable_vals, method=meth)
         rows.append({
             "run": label,
             "grid_seconds": t_grid,
             "grid_us_per_point": 1e6 * t_grid / n_pts,
-            "stable_us_per_point": 1e6 * t_stable / stable.sum(),
             "max_rel_error": err_of(amp, ok, ref_amp),
             "statuses": {str(k): int(v) for k, v in zip(*np.unique(st, return_counts=True))},
             "target": 1e-4 if "1e-4" in label else 1e-6,
@@ -170,9 +173,22 @@ def main() -> None:
                 best = {"rtol": rtol, "periods": periods, "ms_per_point": 1e3 * per_point, "max_rel_error": err,
                         "points": int(pick.size)}
         baselines[target] = best
-    for r in rows:
+    # the machine's speed drifts over minutes: time each run and its baseline alternately (same minutes),
+    # and take the ratio of the fastest of each
+    for r, (_kind, meth) in zip(rows, runs.values()):
         base = baselines[r["target"]]
-        r["speedup_vs_solve_ivp"] = base["ms_per_point"] * 1e3 / r["stable_us_per_point"]
+        t_base, t_ours = [], []
+        for _ in range(args.rounds):
+            t = time.perf_counter()
+            for i in pick:
+                baseline_point(vals["a"][i], vals["b"][i], base["rtol"], base["periods"])
+            t_base.append((time.perf_counter() - t) / pick.size)
+            t = time.perf_counter()
+            steady_state(qc, exc, values=stable_vals, method=meth)
+            t_ours.append((time.perf_counter() - t) / stable.sum())
+        r["stable_us_per_point"] = 1e6 * min(t_ours)
+        r["baseline_ms_per_point"] = 1e3 * min(t_base)
+        r["speedup_vs_solve_ivp"] = min(t_base) / min(t_ours)
 
     summary = {
         "machine": {"cpus": os.cpu_count(), "numba_threads": numba.get_num_threads()},
@@ -204,10 +220,12 @@ def main() -> None:
               f"{r['stable_us_per_point']:13.1f} {r['max_rel_error']:9.1e} {r['speedup_vs_solve_ivp']:12.0f}")
         it = r["iterations"]
         what = "periods" if r["run"].startswith("RK4") else "Newton iterations"
-        print(f"{'':55s} statuses: {r['statuses']}")
+        print(f"{'':55s} statuses: {r['statuses']}; "
+              f"baseline timed alongside: {r['baseline_ms_per_point']:.1f} ms/point")
         print(f"{'':55s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
               f"99th percentile {it['p99']:.0f}, max {it['max']}")
-    print("\n× solve_ivp = baseline time per point at the same accuracy target / ours per stable point.")
+    print(f"\n× solve_ivp = baseline time per point at the same accuracy target / ours per stable point, each the "
+          f"fastest of {args.rounds} alternating rounds (the machine's speed drifts over minutes).")
 
 
 if __name__ == "__main__":
