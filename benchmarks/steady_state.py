@@ -90,7 +90,7 @@ def main() -> None:
     ap.add_argument("--grid", type=int, default=100, help="points per axis (default 100 → 10⁴ points)")
     ap.add_argument("--baseline-points", type=int, default=16, help="solve_ivp subsample size")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--rounds", type=int, default=3, help="alternating rounds of each run and its baseline")
+    ap.add_argument("--rounds", type=int, default=5, help="alternating rounds of each run and its baseline")
     ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     args = ap.parse_args()
