@@ -89,23 +89,42 @@ def _window_times(val, Z, V, w, L):
                 val[i] = 0.0
 
 
+_OUT_BLOCK = 64  # rows or points per block (work arrays, parallel tasks) in the batched kernels
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _rows_times(X, rows, T, out):
+    """``out[r] = X[r] @ T`` for the first ``rows`` rows (``T (K, M)`` a small table, ``out (·, M)``).
+
+    Projection (``T`` a projection table: the complex coefficients as
+    interleaved ``(re, im)`` pairs) and synthesis alike.
+    """
+    K, M = T.shape
+    for r in range(rows):
+        for c in range(M):
+            out[r, c] = 0.0
+        for k in range(K):
+            x = X[r, k]
+            if x != 0.0:  # (synthesis coefficients above a point's truncation are zero)
+                for c in range(M):
+                    out[r, c] += x * T[k, c]
+
+
 @njit(cache=True, parallel=True, fastmath=_FAST)
 def matmul_rows(A, T):
-    """``A @ T`` for many rows ``A (R, K)`` and a small table ``T (K, M)``, in parallel over the rows.
+    """``A @ T`` for many rows ``A (R, K)`` and a small table ``T (K, M)``, in parallel over blocks of rows.
 
     Used instead of a BLAS call for the short synthesis/projection products:
     BLAS worker threads that spin after a call would compete with the
     parallel kernels for the same cores.
     """
-    R, K = A.shape
-    M = T.shape[1]
-    out = np.zeros((R, M))
-    for r in prange(R):
-        for k in range(K):
-            a = A[r, k]
-            if a != 0.0:
-                for c in range(M):
-                    out[r, c] += a * T[k, c]
+    R = A.shape[0]
+    out = np.empty((R, T.shape[1]))
+    nblocks = (R + _OUT_BLOCK - 1) // _OUT_BLOCK
+    for blk in prange(nblocks):
+        lo = blk * _OUT_BLOCK
+        hi = min(R, lo + _OUT_BLOCK)
+        _rows_times(A[lo:hi], hi - lo, T, out[lo:hi])
     return out
 
 
@@ -142,7 +161,6 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     return f[:, 0]
 
 
-_OUT_BLOCK = 64  # points per work-array allocation in output_kernel and spectral_outputs
 
 
 @njit(cache=True, inline="always")
@@ -240,20 +258,6 @@ def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq,
 
 
 @njit(cache=True, inline="always", fastmath=_FAST)
-def _project_rows(X, rows, Pt, N, out):
-    """``out[r] = X[r] @ Pt`` for the first ``rows`` rows: the complex coefficients k = 0…H of each row
-    of ``N`` samples as interleaved ``(re, im)`` pairs (``Pt (N, 2(H+1))``, ``out (·, 2(H+1))``)."""
-    M2 = Pt.shape[1]
-    for r in range(rows):
-        for c in range(M2):
-            out[r, c] = 0.0
-        for i in range(N):
-            x = X[r, i]
-            for c in range(M2):
-                out[r, c] += x * Pt[i, c]
-
-
-@njit(cache=True, inline="always", fastmath=_FAST)
 def _times_jkw(src, dst, w, M2):
     """``dst = (jkω) src`` for interleaved complex coefficients k = 0…M2/2−1."""
     for k in range(M2 // 2):
@@ -320,7 +324,7 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
                 _times_jkw(ud[0, i], ud[1, i], w, KU)
                 _times_jkw(ud[1, i], ud[2, i], w, KU)
             if from_samples:
-                _project_rows(X[b], 2 * n, Pt, N, Xc)
+                _rows_times(X[b], 2 * n, Pt, Xc)
                 for j in range(n):
                     for c in range(M2):
                         Q[b, j, c] = Xc[j, c]
@@ -343,7 +347,7 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
                             qT[j, i] += a * St[c, i]
                             dqT[j, i] += e * St[c, i]
             _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
-            _project_rows(vals, nt, Pt, N, T)
+            _rows_times(vals, nt, Pt, T)
             if from_samples:  # q̈ from the equations of motion, harmonic by harmonic
                 _eom_acceleration(b, forcing, ud, Xc[:n], Xc[n:2 * n], T, C, K, acts, Minv, M2, rhs, Xc[2 * n:])
             _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, Xc[:n], Xc[n:2 * n], Xc[2 * n:], T, ud,
