@@ -67,6 +67,31 @@ def test_unstable_orbit_is_not_reached_by_extrapolation(m2):
         assert td.status[0] is Status.DIVERGING, (start, td.message[0])
 
 
+def test_extrapolated_state_that_escapes_is_undone(m2):
+    """M2 with a strong v² term (stable orbits with a bounded basin): an extrapolation from a window that
+    still holds the first period from rest lands outside the basin and the response escapes within a
+    period. The state it replaced is restored, and the point settles on the same orbit as plain
+    integration. (From rest the first period is left out of the window, so this window is built here by
+    starting from a zero state given as an orbit.)"""
+    from ofrf.solve.harmonic_balance import linear_response
+
+    vals = {"a": np.array([3070.7, 3313.1, 3515.2, 4000.0]), "b": np.array([727.3, 1010.1, 1252.5, 1858.6])}
+    numeric = m2.numeric(vals)
+    spectrum = BaseSine(0.05, 7.6).spectrum(numeric)
+    Fk = spectrum.forcing_coefficients(numeric, spectrum.max_harmonic)
+    Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic, forcing=Fk)
+    qscale = (np.abs(Q_lin[:, :, 0]) + 2.0 * np.abs(Q_lin[:, :, 1:]).sum(axis=2)).max(axis=1)
+    opts = dict(steps_per_period=32, tol=1e-7, harmonics=8, max_periods=300)
+    y0 = np.zeros((4, 2))
+    code, periods, _, samples, _ = TimeDomain(**opts)._rk4(numeric, spectrum, Fk, y0, qscale, rest=False)
+    code_p, periods_p, _, samples_p, _ = TimeDomain(extrapolate=False, **opts)._rk4(numeric, spectrum, Fk, y0,
+                                                                                    qscale, rest=False)
+    assert np.all(code == 0) and np.all(code_p == 0), (code, code_p)
+    assert np.all(periods < periods_p)
+    size = np.abs(samples_p).max(axis=2, keepdims=True)
+    assert np.all(np.abs(samples - samples_p) < 1e-5 * size)  # (q, q̇) each relative to its own size
+
+
 def test_orbit_close_to_a_fold_is_reported_as_settling_too_slowly(m2):
     """At a = 3232, b = 808 the HB orbit is stable with a multiplier 0.99979: from rest it would need
     ~10⁴ periods. The time domain says so early, with the contraction it measured."""
@@ -132,39 +157,72 @@ def test_fused_step_is_used_only_for_single_dof_cubic_models_without_windows():
     assert check(two) is None
 
 
-def test_extrapolation_roots_and_fixed_point_of_a_linear_map():
-    """Reduced-rank extrapolation on a linear 2-D map lands on its fixed point, and the root moduli used
-    for the contraction rate agree with numpy's polynomial roots."""
+def _secant(kern, X, F, first=0, scale=None, max_rate=0.999):
+    """Call the general multisecant step on pairs ``X, F (depth, s)`` of one point."""
+    depth, ns = X.shape
+    xs = np.empty(ns)
+    rate, ok = kern._secant_point(np.ascontiguousarray(X[:, :, None]), np.ascontiguousarray(F[:, :, None]), first,
+                                  depth, 0, np.ones(ns) if scale is None else scale, max_rate, xs,
+                                  np.empty((depth, 2 * ns)), np.empty((ns, 2 * depth)), np.zeros((depth, depth)),
+                                  np.zeros((3, depth, depth)), np.empty(depth), np.empty(depth))
+    return rate, ok, xs
+
+
+def test_secant_extrapolation_lands_on_the_fixed_point_of_a_linear_map():
+    """The multisecant step on an affine map lands on its fixed point, from consecutive iterates or from
+    unrelated pairs alike, and its rate is the map's spectral radius; an expanding map is never
+    extrapolated. The closed form for a single dof makes the same decisions with the same numbers."""
     from ofrf.solve import _kernels as kern
 
     rng = np.random.default_rng(3)
     for m in range(1, 5):
         for _ in range(20):
-            gamma = rng.normal(size=m + 1)
-            expect = np.abs(np.roots(gamma[::-1])).max()
-            assert abs(kern._max_root_modulus(gamma, m) - expect) < 1e-9 * max(1.0, expect)
-    V = np.array([[1.0, 0.3], [0.2, 1.0]])
-    A = V @ np.diag([0.9, -0.5]) @ np.linalg.inv(V)
-    c = np.array([0.4, -1.0])
-    x_fix = np.linalg.solve(np.eye(2) - A, c)
-    x = [np.array([2.0, 3.0])]
-    for _ in range(5):
-        x.append(A @ x[-1] + c)
-    hist = np.ascontiguousarray(np.array(x[-4:])[:, :, None])  # (depth 4, 2, 1 point)
-    xs = np.empty(2)
-    rate, ok = kern._rre_point(hist, 0, np.ones(2), 0.999, xs, np.empty((4, 2)), np.empty((2, 4)),
-                               np.zeros((4, 4)), np.empty(4), np.empty(5))
-    assert ok and abs(rate - 0.9) < 1e-9
-    assert np.abs(xs - x_fix).max() < 1e-9
-    # an expanding map (multiplier 1.2) is never extrapolated
-    A2 = V @ np.diag([1.2, 0.5]) @ np.linalg.inv(V)
-    x = [np.array([2.0, 3.0])]
-    for _ in range(4):
-        x.append(A2 @ x[-1] + c)
-    hist = np.ascontiguousarray(np.array(x[-4:])[:, :, None])
-    rate, ok = kern._rre_point(hist, 0, np.ones(2), 0.999, xs, np.empty((4, 2)), np.empty((2, 4)),
-                               np.zeros((4, 4)), np.empty(4), np.empty(5))
-    assert not ok and abs(rate - 1.2) < 1e-9
+            A = rng.normal(size=(m, m))
+            expect = np.abs(np.linalg.eigvals(A)).max()
+            rate = kern._spectral_radius(A.copy(), m, np.empty((m, m)), 1e-10)
+            assert expect <= rate * (1 + 1e-12) and rate - expect < 1e-8 * max(1.0, expect)  # an upper bound
+    for ns, multipliers in ((2, [0.9, -0.5]), (4, [0.8, -0.6, 0.3, 0.1])):
+        V = np.eye(ns) + 0.3 * rng.normal(size=(ns, ns))
+        A = V @ np.diag(multipliers) @ np.linalg.inv(V)
+        c = rng.normal(size=ns)
+        x_fix = np.linalg.solve(np.eye(ns) - A, c)
+        x = [rng.normal(size=ns)]
+        for _ in range(ns + 1):
+            x.append(A @ x[-1] + c)
+        x = np.array(x)
+        # the rate: closed form for 2 states; above, an upper bound to 1e-5 (:func:`_spectral_radius`)
+        rtol = 1e-9 if ns == 2 else 1e-4
+        rate, ok, xs = _secant(kern, x[:-1], np.diff(x, axis=0))  # consecutive iterates (reduced-rank extrap.)
+        assert ok and abs(rate - max(np.abs(multipliers))) < rtol
+        assert np.abs(xs - x_fix).max() < 1e-9 * np.abs(x_fix).max()
+        X = rng.normal(size=(ns + 1, ns))  # unrelated starts: the pairs stay valid across jumps
+        F = X @ A.T + c - X
+        rate, ok, xs = _secant(kern, X, F)
+        assert ok and abs(rate - max(np.abs(multipliers))) < rtol
+        assert np.abs(xs - x_fix).max() < 1e-9 * np.abs(x_fix).max()
+        A2 = V @ np.diag([1.2] + multipliers[1:]) @ np.linalg.inv(V)  # one multiplier outside the unit circle
+        F2 = X @ A2.T + c - X
+        rate, ok, _ = _secant(kern, X, F2)
+        assert not ok and abs(rate - 1.2) < 1e-9
+    # single dof: closed form against the general routine, ring order included, on well-conditioned pairs
+    xs2 = np.empty(2)
+    for trial in range(200):
+        X = rng.normal(size=(3, 2))
+        F = rng.normal(size=(3, 2)) * 10.0 ** rng.uniform(-6, 0)
+        if trial % 2:  # the newest two residuals nearly parallel: degree 1 fits
+            F[1] = F[2] * rng.uniform(1.5, 5.0) + 1e-6 * np.abs(F[2]).max() * rng.normal(size=2)
+        scale = rng.uniform(0.5, 2.0, size=2)
+        first = int(rng.integers(0, 3))
+        order = [(first + i) % 3 for i in range(3)]
+        Xr, Fr = np.empty_like(X), np.empty_like(F)
+        Xr[order], Fr[order] = X, F  # ring slots, oldest at ``first``
+        rate, ok, xs = _secant(kern, Xr, Fr, first, scale)
+        rate2, ok2 = kern._secant_point2(np.ascontiguousarray(Xr[:, :, None]), np.ascontiguousarray(Fr[:, :, None]),
+                                         first, 0, scale, 0.999, xs2)
+        assert ok == ok2 and np.isfinite(rate) == np.isfinite(rate2)
+        if np.isfinite(rate):
+            assert abs(rate2 - rate) <= 1e-9 * max(1.0, rate)
+            assert np.abs(xs2 - xs).max() <= 1e-9 * np.abs(xs).max()
 
 
 def test_output_harmonics_equal_the_projection_of_the_output_samples():

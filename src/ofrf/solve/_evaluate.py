@@ -7,7 +7,7 @@ import numpy as np
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
 from ._kernels import nonlinear_forces_batch, output_kernel, spectral_outputs
-from .harmonics import aliasing_free_samples, projection_table, synthesis_table
+from .harmonics import aliasing_free_samples, synthesis_table
 
 __all__ = ["output_samples", "output_harmonics", "nonlinear_forces"]
 
@@ -114,11 +114,11 @@ def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
         X = np.zeros((B, 2 * n, 0))
         N = aliasing_free_samples(H, numeric.max_degree)
         Qout = np.ascontiguousarray(np.asarray(Q)[:, :, :H + 1], dtype=complex).view(float)
-    St = synthesis_table(H, N)  # (read-only, as the projection table: one compiled signature for both uses)
+    St = synthesis_table(H, N)  # synthesises and projects
     # complex coefficients as interleaved (re, im) pairs inside the kernel
     Y = np.empty((B, numeric.out_q.shape[1], 2 * (H + 1)))
     U = np.ascontiguousarray(spectrum.U, dtype=complex).view(float)
-    spectral_outputs(X, samples is not None, projection_table(H, N), St, np.asarray(spectrum.omega, dtype=float), U,
+    spectral_outputs(X, samples is not None, St, np.asarray(spectrum.omega, dtype=float), U,
                      numeric.forcing, numeric.W, numeric.coef, numeric.pd, numeric.pv, numeric.win, numeric.C,
                      numeric.K, numeric.acts, numeric.Minv, numeric.out_q, numeric.out_dq, numeric.out_ddq,
                      numeric.out_terms, numeric.out_u, Qout, Y)

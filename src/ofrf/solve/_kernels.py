@@ -110,6 +110,23 @@ def _rows_times(X, rows, T, out):
                     out[r, c] += x * T[k, c]
 
 
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _project_rows(X, rows, St, out):
+    """Harmonics ``out[r]`` (interleaved ``(re, im)``, k = 0…H) of the first ``rows`` rows of samples ``X``.
+
+    The projection table is the synthesis table ``St (2(H+1), N)`` transposed and divided by ``N w_k``
+    (``w_0 = 1``, else 2), so each coefficient is one dot product along the samples: a reduction over
+    contiguous memory, about twice as fast here as the row-times-table update of :func:`_rows_times`.
+    """
+    M, N = St.shape
+    for r in range(rows):
+        for c in range(M):
+            acc = 0.0
+            for i in range(N):
+                acc += X[r, i] * St[c, i]
+            out[r, c] = acc / (N if c < 2 else 2 * N)
+
+
 @njit(cache=True, parallel=True, fastmath=_FAST)
 def matmul_rows(A, T):
     """``A @ T`` for many rows ``A (R, K)`` and a small table ``T (K, M)``, in parallel over blocks of rows.
@@ -267,7 +284,7 @@ def _times_jkw(src, dst, w, M2):
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
-def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv, win, C, K, acts, Minv, out_q,
+def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, win, C, K, acts, Minv, out_q,
                      out_dq, out_ddq, out_terms, out_u, Q, Y):
     """Harmonics k = 0…H of every output, one pass per point.
 
@@ -286,10 +303,9 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
     from_samples : bool
         Otherwise ``Q`` holds the harmonics (harmonic balance): the states are synthesised at the ``N``
         phases of ``St``, ``q̇ = jkωQ``, ``q̈ = −(kω)²Q``.
-    Pt : (N, 2(H+1))
-        Projection table (``Re, Im`` of ``e^{-jkθ_i}/N`` interleaved per ``k``).
     St : (2(H+1), N)
-        Synthesis table (rows ``Re, −Im`` of ``w_k e^{jkθ_i}``, ``w_0 = 1``, else 2); used without ``from_samples``.
+        Synthesis table (rows ``Re, −Im`` of ``w_k e^{jkθ_i}``, ``w_0 = 1``, else 2); also projects
+        (:func:`_project_rows`).
     omega : (B,); U : (B, m, 2(K+1)) input harmonics (interleaved); forcing : (B, 3, n, m)
     W, coef, pd, pv, win, C, K, acts, Minv
         Model arrays (see :mod:`ofrf.model.numeric`), batch-first.
@@ -301,7 +317,7 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
         Output harmonics (interleaved, written).
     """
     B, n, M2 = Q.shape
-    N = Pt.shape[0]
+    N = St.shape[1]
     nt, nc = pd.shape
     m = U.shape[1]
     KU = min(U.shape[2], M2)
@@ -324,7 +340,7 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
                 _times_jkw(ud[0, i], ud[1, i], w, KU)
                 _times_jkw(ud[1, i], ud[2, i], w, KU)
             if from_samples:
-                _rows_times(X[b], 2 * n, Pt, Xc)
+                _project_rows(X[b], 2 * n, St, Xc)
                 for j in range(n):
                     for c in range(M2):
                         Q[b, j, c] = Xc[j, c]
@@ -347,7 +363,7 @@ def spectral_outputs(X, from_samples, Pt, St, omega, U, forcing, W, coef, pd, pv
                             qT[j, i] += a * St[c, i]
                             dqT[j, i] += e * St[c, i]
             _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
-            _rows_times(vals, nt, Pt, T)
+            _project_rows(vals, nt, St, T)
             if from_samples:  # q̈ from the equations of motion, harmonic by harmonic
                 _eom_acceleration(b, forcing, ud, Xc[:n], Xc[n:2 * n], T, C, K, acts, Minv, M2, rhs, Xc[2 * n:])
             _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, Xc[:n], Xc[n:2 * n], Xc[2 * n:], T, ud,
@@ -1138,140 +1154,302 @@ def orbit_estimate(d, d_prev, rho_measured):
     return (0.0 if d == 0.0 else e), rho
 
 
-@njit(cache=True, error_model="numpy")
-def _max_root_modulus(gamma, m):
-    """Largest ``|z|`` over the roots of ``Σ_{i≤m} γ_i z^i`` (``γ_m ≠ 0``)."""
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _spectral_radius(A, m, Q, rtol):
+    """Largest eigenvalue modulus ``ρ`` of the leading ``m × m`` block of the real matrix ``A``.
+
+    Closed forms for ``m ≤ 2``. Above, by repeated squaring (``A`` is
+    overwritten; ``Q`` of at least the same size is scratch): the Frobenius
+    norm is submultiplicative, so ``‖A^k‖^{1/k}`` (``k = 2^j``) never falls
+    below ``ρ`` and decreases to it, its excess about halving with every
+    squaring; it is stopped when a squaring lowers it by less than ``rtol``
+    of itself (at most 60 squarings), so its excess is about ``rtol``. Each
+    power is normalised, so nothing under- or overflows. The estimate is an
+    upper bound: a contraction is never overstated.
+    """
     if m == 1:
-        return abs(gamma[0] / gamma[1])
+        return abs(A[0, 0])
     if m == 2:
-        a, bb, c = gamma[2], gamma[1], gamma[0]
-        disc = bb * bb - 4.0 * a * c
+        tr = A[0, 0] + A[1, 1]
+        det = A[0, 0] * A[1, 1] - A[0, 1] * A[1, 0]
+        disc = 0.25 * tr * tr - det
         if disc < 0.0:
-            return np.sqrt(c / a)  # complex pair: |z|² = c / a
-        r1 = (-bb - np.sqrt(disc)) / (2.0 * a) if bb >= 0.0 else (-bb + np.sqrt(disc)) / (2.0 * a)
-        if r1 == 0.0:
-            return 0.0
-        return max(abs(r1), abs(c / (a * r1)))
-    comp = np.zeros((m, m), dtype=np.complex128)
-    for i in range(m):
-        comp[0, i] = -gamma[m - 1 - i] / gamma[m]
-    for i in range(1, m):
-        comp[i, i - 1] = 1.0
-    return np.abs(np.linalg.eigvals(comp)).max()
+            return np.sqrt(det)  # complex pair: |λ|² = det
+        r = np.sqrt(disc)
+        return max(abs(0.5 * tr + r), abs(0.5 * tr - r))
+    log_est = 0.0  # log ‖A^k‖^{1/k} = Σ_i 2^{-i} log s_i over the norms s_i of the normalised powers
+    weight = 1.0
+    for it in range(60):
+        s2 = 0.0
+        for i in range(m):
+            for j in range(m):
+                s2 += A[i, j] * A[i, j]
+        if not s2 > 0.0:
+            return 0.0  # nilpotent
+        if not np.isfinite(s2):
+            return np.inf
+        step = 0.5 * weight * np.log(s2)
+        log_est += step
+        if it > 0 and -step <= rtol:  # (the steps after the first are ≤ 0)
+            break
+        weight *= 0.5
+        inv2 = 1.0 / s2
+        for i in range(m):
+            for j in range(m):
+                r = 0.0
+                for k in range(m):
+                    r += A[i, k] * A[k, j]
+                Q[i, j] = r * inv2
+        for i in range(m):
+            for j in range(m):
+                A[i, j] = Q[i, j]
+    return np.exp(log_est)
 
 
-@njit(cache=True, error_model="numpy")
-def _rre_point(hist, b, scale, max_rate, xs, U, Dm, R, y, c):
-    """Reduced-rank extrapolation of one point's Poincaré sequence to its fixed point.
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
+    """Multisecant extrapolation of one point's Poincaré map to its fixed point.
 
-    For a linear map ``x_{i+1} = A x_i + b`` and ``m+2`` iterates, the
-    combination ``Σ γ_i x_i`` (``i = 0…m``, ``Σ γ_i = 1``) that minimises
-    ``‖Σ γ_i (x_{i+1} - x_i)‖`` is the fixed point once ``m`` is at least
-    the degree of the minimal polynomial; for the nonlinear Poincaré map near
-    an attracting orbit it is a quasi-Newton step. The lowest degree ``m``
-    whose combination cancels the (scaled) differences to 1e-3 of their size
-    is used: after the fast modes have died out the sequence lives in fewer
-    dimensions than the state, and a higher degree would add spurious roots;
-    near rounding level, or far from the orbit, no degree does, and neither
-    the step nor the rate is trusted. The roots of ``Σ γ_i z^i`` estimate the
-    dominant Floquet multipliers: the step is valid only where all lie
-    inside ``|z| < max_rate`` (an attracting orbit), so that a sequence moving
-    away from an unstable orbit is never pulled onto it.
+    The map ``x ↦ P(x)`` (one period of integration) is known at ``count``
+    pairs: starts ``X_i`` and residuals ``F_i = P(X_i) - X_i`` (slot
+    ``(first + i) mod depth`` of ``X, F (depth, s, ·)``, oldest first; point
+    ``b``). They need not be consecutive iterates: the pairs from before an
+    earlier extrapolation stay valid. For an affine map and ``m + 1`` pairs
+    the combination ``Σ γ_i (X_i + F_i)`` (``Σ γ_i = 1``) whose residual
+    ``‖Σ γ_i F_i‖`` is least is the fixed point once the pairs span the
+    map's active directions; for the nonlinear map near an attracting orbit
+    it is a quasi-Newton step (Anderson mixing). For consecutive iterates,
+    ``X_{i+1} = X_i + F_i``, it is reduced-rank extrapolation.
 
-    ``hist (depth, s, ·)`` holds the iterates of point ``b`` (oldest first),
-    ``scale (s,)`` the size of each state component; ``xs (s,)`` receives
-    the extrapolated state. ``U, Dm, R, y, c`` are scratch.
+    The lowest degree ``m`` (newest ``m + 1`` pairs) whose combination
+    cancels the newest residual to 1e-3 is used: once the fast modes have
+    died out the pairs live in fewer dimensions than the state, and a higher
+    degree would fit rounding noise. The least-squares problems of all
+    degrees share one QR factorisation, grown by a column (an older pair) per
+    degree. The secant model of the map on the span of the start
+    differences, ``Ã = I + ΔX⁺ ΔF``, estimates the dominant Floquet
+    multipliers: the step is valid only where its spectral radius
+    (:func:`_spectral_radius`) is below ``max_rate`` (an attracting orbit),
+    so that a sequence moving away from an unstable orbit is never pulled
+    onto it.
+
+    ``scale (s,)`` is the size of each state component; ``xs (s,)``
+    receives the extrapolated state; ``U (depth, 2s)``, ``D (s, 2·depth)``,
+    ``R (depth, depth)``, ``A (3, depth, depth)``, ``y (depth)``, ``c (depth)`` are scratch.
 
     Returns
     -------
     rate : float
-        Largest root modulus (infinite where no degree fits).
+        Spectral radius of the secant model (infinite where no degree fits).
     ok : bool
         The step is valid.
     """
-    depth, ns = hist.shape[0], hist.shape[1]
-    # the scaled differences u_i = (x_{i+1} - x_i) / scale, once for every degree; their largest norm
-    top = depth - 2  # the newest difference
+    depth, ns = X.shape[0], X.shape[1]
+    top = count - 1
+    # scaled residuals U[i, :s] and starts U[i, s:], once for every degree
     for k in range(ns):
         xs[k] = 1.0 / scale[k]
-    for i in range(depth - 1):
+    for i in range(count):
+        slot = (first + i) % depth
         for k in range(ns):
-            U[i, k] = (hist[i + 1, k, b] - hist[i, k, b]) * xs[k]
+            U[i, k] = F[slot, k, b] * xs[k]
+            U[i, ns + k] = X[slot, k, b] * xs[k]
     size2 = 0.0
-    for m in range(1, depth - 1):
-        base = depth - (m + 2)  # degree m combines x_base … x_{base+m}, i.e. u_base … u_top
-        for i in range(base, base + 2 if m == 1 else base + 1):  # the differences new to this degree
-            nrm = 0.0
-            for k in range(ns):
-                nrm += U[i, k] * U[i, k]
-            size2 = max(size2, nrm)
-        if not size2 > 0.0:
-            return np.inf, False
-        # Σ γ_i u_i with γ_m = 1 - Σ_{i<m} γ_i is u_top + D c, D = [u_{base+i} - u_top]: least squares on D itself
-        # (modified Gram-Schmidt, not normal equations, whose condition number is squared)
-        for i in range(m):
-            for k in range(ns):
-                Dm[k, i] = U[base + i, k] - U[top, k]
-        for i in range(m):
-            for jj in range(i):
-                r = 0.0
-                for k in range(ns):
-                    r += Dm[k, jj] * Dm[k, i]
-                R[jj, i] = r
-                for k in range(ns):
-                    Dm[k, i] -= r * Dm[k, jj]
-            nrm = 0.0
-            for k in range(ns):
-                nrm += Dm[k, i] * Dm[k, i]
-            nrm = np.sqrt(nrm)
-            R[i, i] = nrm
-            if nrm > 1e-13 * abs(R[0, 0]) and nrm > 0.0:
-                inv = 1.0 / nrm
-                for k in range(ns):
-                    Dm[k, i] *= inv
-            else:  # a dependent column: dropped (its coefficient is zero)
-                R[i, i] = 0.0
-                for k in range(ns):
-                    Dm[k, i] = 0.0
-        for i in range(m):
+    for k in range(ns):
+        size2 += U[top, k] * U[top, k]
+    if not size2 > 0.0:
+        return np.inf, False
+    # Σ γ_i F_i with γ_top = 1 - Σ_{i<m} γ_i is F_top + ΔF c, ΔF = [F_{top-1-i} - F_top] (column i: the i-th
+    # pair back): least squares on ΔF = Q R itself (modified Gram-Schmidt, not normal equations)
+    proj2 = 0.0  # ‖Qᵀ F_top‖²: the residual of degree m is ‖F_top‖² - proj2
+    for m in range(1, count):
+        i = m - 1
+        for k in range(ns):
+            D[k, i] = U[top - m, k] - U[top, k]
+        for jj in range(i):
             r = 0.0
             for k in range(ns):
-                r -= Dm[k, i] * U[top, k]
-            y[i] = r
-        for i in range(m - 1, -1, -1):
-            if R[i, i] == 0.0:
-                c[i] = 0.0
-                continue
-            r = y[i]
-            for jj in range(i + 1, m):
-                r -= R[i, jj] * c[jj]
-            c[i] = r / R[i, i]
-        # γ = (c, 1 - Σ c); the fit residual ‖Σ γ_i u_i‖ relative to the largest difference
-        last = 1.0
-        for i in range(m):
-            last -= c[i]
-        resid = 0.0
+                r += D[k, jj] * D[k, i]
+            R[jj, i] = r
+            for k in range(ns):
+                D[k, i] -= r * D[k, jj]
+        nrm = 0.0
         for k in range(ns):
-            r = last * U[top, k]
-            for i in range(m):
-                r += c[i] * U[base + i, k]
-            resid += r * r
-        finite = np.isfinite(last)
-        for i in range(m):
-            finite = finite and np.isfinite(c[i])
-        if not (finite and abs(last) > 1e-12 and resid <= 1e-6 * size2):  # fit ≤ 1e-3
+            nrm += D[k, i] * D[k, i]
+        nrm = np.sqrt(nrm)
+        R[i, i] = nrm
+        if nrm > 1e-13 * abs(R[0, 0]) and nrm > 0.0:
+            inv = 1.0 / nrm
+            r = 0.0
+            for k in range(ns):
+                D[k, i] *= inv
+                r -= D[k, i] * U[top, k]
+            y[i] = r
+        else:  # a dependent column: dropped (its coefficient is zero)
+            R[i, i] = 0.0
+            y[i] = 0.0
+            for k in range(ns):
+                D[k, i] = 0.0
+        proj2 += y[i] * y[i]
+        if not size2 - proj2 <= 1e-6 * size2:  # fit ≤ 1e-3 of the newest residual
             continue
-        c[m] = last
-        rate = _max_root_modulus(c, m)
+        for i2 in range(m - 1, -1, -1):
+            if R[i2, i2] == 0.0:
+                c[i2] = 0.0
+                continue
+            r = y[i2]
+            for jj in range(i2 + 1, m):
+                r -= R[i2, jj] * c[jj]
+            c[i2] = r / R[i2, i2]
+        last = 1.0
+        finite = True
+        for i2 in range(m):
+            last -= c[i2]
+            finite = finite and np.isfinite(c[i2])
+        if not (finite and np.isfinite(last) and abs(last) > 1e-12):
+            continue
+        # the secant model on span ΔX: Ã = I + R_x⁻¹ Q_xᵀ ΔF (ΔX = Q_x R_x in columns m…2m-1 of D, R_x in A[0])
+        Rx = A[0]
+        for i2 in range(m):
+            for k in range(ns):
+                D[k, m + i2] = U[top - 1 - i2, ns + k] - U[top, ns + k]
+            for jj in range(i2):
+                r = 0.0
+                for k in range(ns):
+                    r += D[k, m + jj] * D[k, m + i2]
+                Rx[jj, i2] = r
+                for k in range(ns):
+                    D[k, m + i2] -= r * D[k, m + jj]
+            nrm = 0.0
+            for k in range(ns):
+                nrm += D[k, m + i2] * D[k, m + i2]
+            nrm = np.sqrt(nrm)
+            Rx[i2, i2] = nrm
+            if not (nrm > 1e-13 * Rx[0, 0] and nrm > 0.0):
+                return np.inf, False  # coincident starts: the model is not determined
+            for k in range(ns):
+                D[k, m + i2] /= nrm
+        At = A[1]
+        for jc in range(m):  # column jc of Q_xᵀ ΔF, then back substitution
+            for i2 in range(m):
+                r = 0.0
+                for k in range(ns):
+                    r += D[k, m + i2] * (U[top - 1 - jc, k] - U[top, k])
+                y[i2] = r
+            for i2 in range(m - 1, -1, -1):
+                r = y[i2]
+                for jj in range(i2 + 1, m):
+                    r -= Rx[i2, jj] * At[jj, jc]
+                At[i2, jc] = r / Rx[i2, i2]
+        for i2 in range(m):
+            At[i2, i2] += 1.0
+        for i2 in range(m):  # (squared in place: a copy in A[0], R_x is no longer needed)
+            for jj in range(m):
+                Rx[i2, jj] = At[i2, jj]
+        rate = _spectral_radius(Rx, m, A[2], 1e-5)
+        if rate >= max_rate:  # not taken, perhaps slow: the precise rate decides (TD_SLOW)
+            rate = _spectral_radius(At, m, A[2], 1e-10)
         ok = rate < max_rate
         for k in range(ns):
-            x = 0.0
-            for i in range(m + 1):
-                x += c[i] * hist[base + i, k, b]
+            slot = (first + top) % depth
+            x = last * (X[slot, k, b] + F[slot, k, b])
+            for i2 in range(m):
+                slot = (first + top - 1 - i2) % depth
+                x += c[i2] * (X[slot, k, b] + F[slot, k, b])
             xs[k] = x
             ok = ok and np.isfinite(x)
         return rate, ok
     return np.inf, False
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
+def _lsq2(d0, d1, e0, e1, u0, u1):
+    """Least squares ``min ‖u + c₀ d + c₁ e‖`` over two columns of a 2-vector problem, as :func:`_mgs`
+    and back substitution do it (a dependent second column gets ``c₁ = 0``); ``d`` must be non-zero.
+
+    Returns ``c0, c1, q``: ``q`` is whether the columns are independent.
+    """
+    r00 = np.sqrt(d0 * d0 + d1 * d1)
+    a0, a1 = d0 / r00, d1 / r00
+    r01 = a0 * e0 + a1 * e1
+    b0, b1 = e0 - r01 * a0, e1 - r01 * a1
+    r11 = np.sqrt(b0 * b0 + b1 * b1)
+    indep = r11 > 1e-13 * r00 and r11 > 0.0
+    c1 = 0.0
+    if indep:
+        b0, b1 = b0 / r11, b1 / r11
+        c1 = -(b0 * u0 + b1 * u1) / r11
+    c0 = (-(a0 * u0 + a1 * u1) - r01 * c1) / r00
+    return c0, c1, indep
+
+
+@njit(cache=True, fastmath=_FAST, error_model="numpy")
+def _secant_point2(X, F, first, b, scale, max_rate, xs):
+    """:func:`_secant_point` for a single-dof model (state of 2, three pairs), in closed form.
+
+    Same arithmetic and the same decisions as the general routine, which it
+    replaces in the time-domain kernel where ``s = 2``: that one spends most
+    of its time on loop control over these tiny sizes.
+    """
+    i0, i1, i2 = first % 3, (first + 1) % 3, (first + 2) % 3
+    s0, s1 = 1.0 / scale[0], 1.0 / scale[1]
+    f00, f01 = F[i0, 0, b] * s0, F[i0, 1, b] * s1
+    f10, f11 = F[i1, 0, b] * s0, F[i1, 1, b] * s1
+    f20, f21 = F[i2, 0, b] * s0, F[i2, 1, b] * s1
+    x00, x01 = X[i0, 0, b] * s0, X[i0, 1, b] * s1
+    x10, x11 = X[i1, 0, b] * s0, X[i1, 1, b] * s1
+    x20, x21 = X[i2, 0, b] * s0, X[i2, 1, b] * s1
+    size2 = f20 * f20 + f21 * f21
+    if not size2 > 0.0:
+        return np.inf, False
+    # degree 1: the newest two pairs
+    d0, d1 = f10 - f20, f11 - f21
+    dd = d0 * d0 + d1 * d1
+    c = -(d0 * f20 + d1 * f21) / dd if dd > 0.0 else 0.0
+    last = 1.0 - c
+    r0, r1 = last * f20 + c * f10, last * f21 + c * f11
+    if np.isfinite(last) and np.isfinite(c) and abs(last) > 1e-12 and r0 * r0 + r1 * r1 <= 1e-6 * size2:
+        e0, e1 = x10 - x20, x11 - x21
+        ee = e0 * e0 + e1 * e1
+        if ee > 0.0:
+            rate = abs(1.0 + (e0 * d0 + e1 * d1) / ee)
+            xs[0] = c * (X[i1, 0, b] + F[i1, 0, b]) + last * (X[i2, 0, b] + F[i2, 0, b])
+            xs[1] = c * (X[i1, 1, b] + F[i1, 1, b]) + last * (X[i2, 1, b] + F[i2, 1, b])
+            return rate, rate < max_rate and np.isfinite(xs[0]) and np.isfinite(xs[1])
+    # degree 2: all three pairs
+    d0, d1 = f00 - f20, f01 - f21
+    g0, g1 = f10 - f20, f11 - f21
+    if not d0 * d0 + d1 * d1 > 0.0:
+        return np.inf, False
+    cb, ca, _ = _lsq2(g0, g1, d0, d1, f20, f21)  # columns newest first, as in the general routine
+    last = 1.0 - ca - cb
+    r0, r1 = last * f20 + ca * f00 + cb * f10, last * f21 + ca * f01 + cb * f11
+    if not (np.isfinite(last) and np.isfinite(ca) and np.isfinite(cb) and abs(last) > 1e-12
+            and r0 * r0 + r1 * r1 <= 1e-6 * size2):
+        return np.inf, False
+    # the secant model Ã = I + ΔX⁻¹ ΔF (ΔX, ΔF: 2 × 2, columns the start and residual differences)
+    e0, e1 = x00 - x20, x01 - x21
+    h0, h1 = x10 - x20, x11 - x21
+    det = e0 * h1 - h0 * e1
+    nx = max(e0 * e0 + e1 * e1, h0 * h0 + h1 * h1)
+    if not (nx > 0.0 and abs(det) > 1e-13 * nx):
+        return np.inf, False
+    a00 = 1.0 + (h1 * d0 - h0 * d1) / det
+    a01 = (h1 * g0 - h0 * g1) / det
+    a10 = (e0 * d1 - e1 * d0) / det
+    a11 = 1.0 + (e0 * g1 - e1 * g0) / det
+    tr = a00 + a11
+    dt = a00 * a11 - a01 * a10
+    disc = 0.25 * tr * tr - dt
+    if disc < 0.0:
+        rate = np.sqrt(dt)
+    else:
+        rr = np.sqrt(disc)
+        rate = max(abs(0.5 * tr + rr), abs(0.5 * tr - rr))
+    for k in range(2):
+        xs[k] = ca * (X[i0, k, b] + F[i0, k, b]) + cb * (X[i1, k, b] + F[i1, k, b]) + \
+            last * (X[i2, k, b] + F[i2, k, b])
+    return rate, rate < max_rate and np.isfinite(xs[0]) and np.isfinite(xs[1])
 
 
 @njit(cache=True, inline="always")
@@ -1294,7 +1472,7 @@ def _move3(a, dst, src):
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
-              min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed):
+              min_periods, max_periods, depth, skip, samples, code, periods, err, slow_rate, slow_needed):
     """:func:`td_run` for the points ``g`` (global indices; one thread)."""
     n = q0.shape[0]
     nt, nc = pd.shape
@@ -1329,8 +1507,10 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             prev[j, b] = ql[j, b]
             prev[n + j, b] = dql[j, b]
     d_prev = np.full(L, np.inf)
-    hist = np.zeros((hd, ns, L))
-    cnt = np.zeros(L, dtype=np.int64)
+    Xr = np.zeros((hd, ns, L))  # ring of the last ``depth`` pairs: period starts and residuals P(x) - x
+    Fr = np.zeros((hd, ns, L))
+    head = 0  # the ring slot written next (every active point adds one pair per period)
+    cnt = np.full(L, -skip, dtype=np.int64)  # pairs in the window (the first ``skip`` periods do not count)
     rho_m = np.full(L, np.nan)
     rec = np.zeros(L, dtype=np.bool_)
     remove = np.zeros(L, dtype=np.bool_)
@@ -1344,11 +1524,12 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     val = np.empty(L)
     scale = np.empty(ns)
     xs = np.empty(ns)
-    U = np.empty((hd, ns))
-    Dm = np.empty((ns, hd))
+    U = np.empty((hd, 2 * ns))
+    Dm = np.empty((ns, 2 * hd))
     R = np.zeros((hd, hd))
+    Am = np.zeros((3, hd, hd))
     yv = np.empty(hd)
-    cv = np.empty(hd + 1)
+    cv = np.empty(hd)
     t1 = np.empty(L)
     t2 = np.empty(L)
     el = np.full(L, np.inf)  # latest estimate of the distance to the orbit
@@ -1358,6 +1539,11 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     st = np.zeros(L, dtype=np.bool_)
     own = np.zeros(L, dtype=np.bool_)
     ev = np.zeros(L, dtype=np.bool_)
+    jx = np.empty((ns, L))  # the state an extrapolation replaced, restored if the jump escapes
+    jumped = np.zeros(L, dtype=np.bool_)  # this period started from an extrapolated state
+    back = np.zeros(L, dtype=np.bool_)
+    fl = np.empty(L, dtype=np.int64)  # the points whose recorded period ends now
+    since = np.zeros(L, dtype=np.int64)  # consecutive iterates among the pairs (since the last jump)
     done = 0
     for p in range(max_periods + 1):
         if L == 0 or (p == max_periods and nrec == 0):
@@ -1391,6 +1577,9 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             # the period's own start was already this close to the orbit (geometric series of the differences)
             e0 = d / (1.0 - rho) if e < np.inf else np.inf
             escaped = not fin[b] or not mq[b] <= escape * sl[b]
+            back[b] = escaped and jumped[b]
+            jumped[b] = False
+            since[b] = min(since[b] + 1, depth)
             ok_p = p + 1 >= min_periods and not escaped and not rec[b]
             own[b] = ok_p and e0 <= tol
             st[b] = ok_p and e <= tol and not own[b]
@@ -1402,42 +1591,56 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             cnt[b] = min(cnt[b] + 1, depth)
             ev[b] = escaped or rec[b] or own[b] or (depth > 0 and cnt[b] == depth and not st[b])
         if depth > 0:
-            for i in range(hd - 1):
-                for k in range(ns):
-                    for b in range(L):
-                        hist[i, k, b] = hist[i + 1, k, b]
             for j in range(n):
                 for b in range(L):
-                    hist[hd - 1, j, b] = ql[j, b]
-                    hist[hd - 1, n + j, b] = dql[j, b]
+                    Xr[head, j, b] = prev[j, b]
+                    Xr[head, n + j, b] = prev[n + j, b]
+                    Fr[head, j, b] = ql[j, b] - prev[j, b]
+                    Fr[head, n + j, b] = dql[j, b] - prev[n + j, b]
+            head = (head + 1) % depth
         for j in range(n):
             for b in range(L):
                 prev[j, b] = ql[j, b]
                 prev[n + j, b] = dql[j, b]
         # ... and the rare events (finished, diverged, extrapolation due) one by one
+        nf = 0
         for b in range(L):
             remove[b] = False
             if not ev[b]:
                 continue
             gb = g[b]
+            if back[b]:  # the extrapolated state escaped: back to the one it replaced, on fresh pairs
+                for j in range(n):
+                    ql[j, b] = jx[j, b]
+                    dql[j, b] = jx[n + j, b]
+                for k in range(ns):
+                    prev[k, b] = jx[k, b]
+                cnt[b] = 0
+                since[b] = 0
+                d_prev[b] = np.inf
+                rho_m[b] = np.nan
+                continue
             if not fin[b] or rec[b] or own[b]:
                 code[gb] = TD_CONVERGED if fin[b] else TD_DIVERGED
                 periods[gb] = p + 1
                 err[gb] = el[b]
                 remove[b] = True
-                if fin[b]:  # this period is the recorded one
-                    for s in range(S):
-                        for k in range(ns):
-                            samples[gb, k, s] = buf[s, k, b]
+                if fin[b]:  # this period is the recorded one (copied below, with the others that finish now)
+                    fl[nf] = b
+                    nf += 1
                 continue
             # extrapolation due (the window is full)
             for j in range(n):
                 scale[j] = mq[b] if mq[b] > 0 else 1.0
                 scale[n + j] = mv[b] if mv[b] > 0 else 1.0
-            rate, ok = _rre_point(hist, b, scale, 0.999, xs, U, Dm, R, yv, cv)
+            if ns == 2:
+                rate, ok = _secant_point2(Xr, Fr, head, b, scale, 0.999, xs)
+            else:
+                rate, ok = _secant_point(Xr, Fr, (head - cnt[b]) % depth, cnt[b], b, scale, 0.999, xs, U, Dm, R,
+                                         Am, yv, cv)
             dist = dl[b] * rate / (1.0 - rate)
             needed = np.log(tol / dist) / np.log(rate)
-            if not ok and rate >= 0.999 and rate < 1.0 and p + 1 + needed > max_periods:
+            if not ok and since[b] >= depth and rate >= 0.999 and rate < 1.0 and p + 1 + needed > max_periods:
                 # contracting, but too slowly to settle within max_periods: say so now
                 code[gb] = TD_SLOW
                 periods[gb] = p + 1
@@ -1446,18 +1649,22 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 slow_needed[gb] = p + 1 + needed
                 remove[b] = True
                 continue
-            if ok:
+            if ok:  # the pairs stay: the next period adds the extrapolated state's own
                 for j in range(n):
+                    jx[j, b] = ql[j, b]
+                    jx[n + j, b] = dql[j, b]
                     ql[j, b] = xs[j]
                     dql[j, b] = xs[n + j]
                 for k in range(ns):
-                    hist[hd - 1, k, b] = xs[k]
                     prev[k, b] = xs[k]
                 rho_m[b] = rate
                 d_prev[b] = np.inf
-                cnt[b] = 1  # the window restarts at the extrapolated state
-            else:
-                cnt[b] = depth - 1  # slides: tried again next period on fresher, more linear data
+                jumped[b] = True
+                since[b] = 0
+        for s in range(S):  # row by row of the buffer: each of its cache lines is read once
+            for k in range(ns):
+                for i in range(nf):
+                    samples[g[fl[i]], k, s] = buf[s, k, fl[i]]
         for b in range(L):
             rec[b] = st[b]
         done = p + 1
@@ -1486,7 +1693,11 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 _move1(g, b, last)
                 _move2(prev, b, last)
                 _move1(d_prev, b, last)
-                _move3(hist, b, last)
+                _move3(Xr, b, last)
+                _move3(Fr, b, last)
+                _move2(jx, b, last)
+                _move1(jumped, b, last)
+                _move1(since, b, last)
                 _move3(buf, b, last)
                 _move1(cnt, b, last)
                 _move1(rho_m, b, last)
@@ -1504,7 +1715,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
 
 @njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
 def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
-           max_periods, depth, chunk, samples, code, periods, err, slow_rate, slow_needed):
+           max_periods, depth, skip, chunk, samples, code, periods, err, slow_rate, slow_needed):
     """Integrate every point period by period until it settles on a periodic orbit, diverges or runs out.
 
     Arrays are batch-last (the point index is the last axis) so that the
@@ -1516,10 +1727,16 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     period's states are kept: where the period's own start was already within
     ``tol`` of the orbit (``d/(1-ρ)``, after ``min_periods``) it is the
     recorded period; where only its end is (``dρ/(1-ρ)``), one more period is
-    integrated and recorded. With ``depth > 0``, each time ``depth`` Poincaré
-    points have gathered since the last attempt,
-    the point is extrapolated (:func:`_rre_point`); one that contracts too
-    slowly to settle within ``max_periods`` is stopped with ``TD_SLOW``. A point whose
+    integrated and recorded. With ``depth > 0``, every period contributes a
+    pair (its start and its end minus its start) to a window of the last
+    ``depth`` pairs; from the first full window on (the first ``skip`` periods
+    do not count), a point not yet settled is extrapolated after each period
+    (:func:`_secant_point`, closed form :func:`_secant_point2` for one dof).
+    The pairs stay valid across extrapolations. Where an extrapolated state
+    escapes within its period, the state it replaced is restored and the
+    window refills. A point
+    whose window holds only consecutive iterates and contracts too slowly to
+    settle within ``max_periods`` is stopped with ``TD_SLOW``. A point whose
     ``|q|`` exceeds ``escape · qscale`` or turns non-finite is ``TD_DIVERGED``.
 
     Parameters
@@ -1533,6 +1750,7 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
         (the batch-last arrays may have zero width for a fused model, which does not use them)
     P : (10, B) single-dof polynomial of :data:`CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
     h, qscale : (B,) step size and linear response amplitude
+    depth, skip : pairs in the extrapolation window (0: no extrapolation); leading periods left out of it
     samples : (B, 2n, S) output: the recorded period's states ``(q, q̇)`` at the step starts
     code, periods, err, slow_rate, slow_needed : (B,) outputs (``code`` preset to ``TD_MAX_PERIODS``)
     """
@@ -1543,4 +1761,4 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
         # strided chunks: neighbouring points (alike in cost) spread over the threads
         g = np.arange(ch, B, nchunks)
         _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
-                  min_periods, max_periods, depth, samples, code, periods, err, slow_rate, slow_needed)
+                  min_periods, max_periods, depth, skip, samples, code, periods, err, slow_rate, slow_needed)

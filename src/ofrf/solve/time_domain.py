@@ -7,9 +7,9 @@ orbit is estimated by geometric extrapolation of successive differences. A
 period whose start was already within ``tol`` of the orbit is the recorded
 one; a period that only ends within ``tol`` is followed by one more, recorded.
 The harmonics are obtained by projection onto that exact period (no window,
-no leakage). Transients are accelerated by reduced-rank extrapolation of
-the Poincaré points where they are seen to contract
-(:func:`~._kernels._rre_point`). A response that exceeds ``escape`` times
+no leakage). Transients are accelerated by extrapolating the Poincaré map
+to its fixed point from the pairs (start, end) of recent periods where the
+map is seen to contract (:func:`~._kernels._secant_point`). A response that exceeds ``escape`` times
 the linear response amplitude is reported ``diverging``; one that does not
 settle within ``max_periods`` (or, from its measured contraction, would not)
 is ``not-periodic``.
@@ -99,15 +99,18 @@ class TimeDomain:
     chunk
         Points integrated together by one thread (inner loops vectorise across them).
     extrapolate
-        Accelerate the transients (RK4 only): each time ``2n+2`` Poincaré
-        points have gathered, a point not yet settled is extrapolated to the
-        fixed point of its Poincaré map (reduced-rank extrapolation) where the
-        sequence is seen to contract (see :func:`~._kernels._rre_point`);
-        where it is not, the attempt is repeated a period later. The recorded
-        period is still integrated and its distance to the orbit checked, so
-        the result is the integrator's own periodic orbit; a sequence that
-        does not contract is never extrapolated, so an unstable orbit is not
-        reached from rest.
+        Accelerate the transients (RK4 only): once ``2n+1`` periods have been
+        integrated (from rest, not counting the first, the most nonlinear
+        stretch of the transient), after each period a point not yet settled
+        is extrapolated to the fixed point of its Poincaré map, from the last
+        ``2n+1`` pairs of a period's start and end (a multisecant step; for
+        consecutive periods, reduced-rank extrapolation; see
+        :func:`~._kernels._secant_point`), where the secant model of the map
+        contracts. The recorded period is still integrated and its distance
+        to the orbit checked, so the result is the integrator's own periodic
+        orbit; a map that does not contract is never extrapolated, so an
+        unstable orbit is not reached from rest, and an extrapolated state
+        that escapes is replaced by the one it came from.
     """
 
     steps_per_period: int = 128
@@ -195,7 +198,8 @@ class TimeDomain:
             y0 = np.zeros((B, 2 * n))
 
         if self.integrator == "rk4":
-            code, periods, err, samples, slow = self._rk4(numeric, spectrum, Fk, y0, qscale)
+            code, periods, err, samples, slow = self._rk4(numeric, spectrum, Fk, y0, qscale,
+                                                          rest=initial is None and self.start == "rest")
         else:
             code, periods, err, samples = self._scipy(numeric, spectrum, y0, qscale)
             slow = (np.full(B, np.nan), np.full(B, np.nan))
@@ -241,10 +245,11 @@ class TimeDomain:
 
     # ------------------------------------------------------------------
     def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, Fk: np.ndarray, y0: np.ndarray,
-             qscale: np.ndarray) -> tuple[np.ndarray, ...]:
+             qscale: np.ndarray, *, rest: bool) -> tuple[np.ndarray, ...]:
         """Period-by-period integration of every point in one compiled loop (:func:`~._kernels.td_run`).
 
-        ``Fk (B, n, K+1)`` are the generalised forcing harmonics, ``y0 (B, 2n)`` the initial states.
+        ``Fk (B, n, K+1)`` are the generalised forcing harmonics, ``y0 (B, 2n)`` the initial states
+        (``rest``: all zero).
         """
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
@@ -267,12 +272,14 @@ class TimeDomain:
         samples = np.zeros((B, 2 * n, S))
         slow_rate = np.full(B, np.nan)
         slow_needed = np.full(B, np.nan)
-        depth = 2 * n + 2 if self.extrapolate else 0
+        depth = 2 * n + 1 if self.extrapolate else 0
+        # from rest the first period is the most nonlinear stretch of the transient: not used to extrapolate
+        skip = 1 if rest else 0
         kern.td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
                     np.ascontiguousarray(fscale, dtype=float), *generic, numeric.pd, numeric.pv, numeric.win, P,
                     np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
                     float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods), depth,
-                    int(self.chunk), samples, code, periods, err, slow_rate, slow_needed)
+                    skip, int(self.chunk), samples, code, periods, err, slow_rate, slow_needed)
         return code, periods, err, samples, (slow_rate, slow_needed)
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
