@@ -132,6 +132,8 @@ def main() -> None:
         "HB H=5, no stability (1e-4 target)": ("hb", HarmonicBalance(harmonics=5, stability=False)),
         "RK4 32 steps/period, tol 1e-5 (1e-4 target)": (
             "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
+        "RK4 32 steps/period, tol 1e-5, linear start (1e-4 target)": (
+            "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200, start="linear")),
         "RK4 128 steps/period, tol 1e-8 (1e-6 target)": (
             "time", TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200)),
     }
@@ -212,17 +214,17 @@ def main() -> None:
               f"{bl['ms_per_point']:.1f} ms/point, max rel. error {bl['max_rel_error']:.1e} "
               f"({bl['points']} points) [target {target:g}]")
     print()
-    head = f"{'run':55s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'max err':>9s} {'× solve_ivp':>12s}"
+    head = f"{'run':58s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'max err':>9s} {'× solve_ivp':>12s}"
     print(head)
     print("-" * len(head))
     for r in rows:
-        print(f"{r['run']:55s} {r['grid_seconds']:8.3f} {r['grid_us_per_point']:11.1f} "
+        print(f"{r['run']:58s} {r['grid_seconds']:8.3f} {r['grid_us_per_point']:11.1f} "
               f"{r['stable_us_per_point']:13.1f} {r['max_rel_error']:9.1e} {r['speedup_vs_solve_ivp']:12.0f}")
         it = r["iterations"]
         what = "periods" if r["run"].startswith("RK4") else "Newton iterations"
-        print(f"{'':55s} statuses: {r['statuses']}; "
+        print(f"{'':58s} statuses: {r['statuses']}; "
               f"baseline timed alongside: {r['baseline_ms_per_point']:.1f} ms/point")
-        print(f"{'':55s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
+        print(f"{'':58s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
               f"99th percentile {it['p99']:.0f}, max {it['max']}")
     print(f"\n× solve_ivp = baseline time per point at the same accuracy target / ours per stable point, each the "
           f"fastest of {args.rounds} alternating rounds (the machine's speed drifts over minutes).")

@@ -1452,22 +1452,26 @@ def _secant_point2(X, F, first, b, scale, max_rate, xs):
     return rate, rate < max_rate and np.isfinite(xs[0]) and np.isfinite(xs[1])
 
 
+# Compaction of batch-last arrays: the moves ``a[..., dst[i]] = a[..., src[i]]`` (i < nm, in order), applied
+# row by row, so that each row (contiguous along the batch) is read once for all the moves of a period rather
+# than once per moved point.
 @njit(cache=True, inline="always")
-def _move1(a, dst, src):
-    a[dst] = a[src]
-
-
-@njit(cache=True, inline="always")
-def _move2(a, dst, src):
-    for i in range(a.shape[0]):
-        a[i, dst] = a[i, src]
+def _move1(a, dst, src, nm):
+    for i in range(nm):
+        a[dst[i]] = a[src[i]]
 
 
 @njit(cache=True, inline="always")
-def _move3(a, dst, src):
-    for i in range(a.shape[0]):
-        for j in range(a.shape[1]):
-            a[i, j, dst] = a[i, j, src]
+def _move2(a, dst, src, nm):
+    for r in range(a.shape[0]):
+        _move1(a[r], dst, src, nm)
+
+
+@njit(cache=True, inline="always")
+def _move3(a, dst, src, nm):
+    for r in range(a.shape[0]):
+        for r2 in range(a.shape[1]):
+            _move1(a[r, r2], dst, src, nm)
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -1483,13 +1487,22 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     ql = q0[:, g]
     dql = dq0[:, g]
     Fl = np.zeros((2 * S, n, L))  # the forcing at the half-step phases, synthesised batch-last
+    nk = Fk.shape[2]
+    Al = np.empty((nk, n, L))
     for b in range(L):
         for j in range(n):
-            for c in range(Fk.shape[2]):
-                a = Fk[g[b], j, c] * fscale[g[b]]
-                if a != 0.0:
-                    for k in range(2 * S):
-                        Fl[k, j, b] += a * Tf[k, c]
+            for c in range(nk):
+                Al[c, j, b] = Fk[g[b], j, c] * fscale[g[b]]
+    for c in range(nk):
+        for j in range(n):
+            used = False
+            for b in range(L):
+                used = used or Al[c, j, b] != 0.0
+            if used:  # (row by row along the batch)
+                for k in range(2 * S):
+                    t = Tf[k, c]
+                    for b in range(L):
+                        Fl[k, j, b] += Al[c, j, b] * t
     if fused:
         Pl = P[:, g]
         Ml, Cl, Kl, Wl, al = Minv[:, :, :0].copy(), C[:, :, :0].copy(), K[:, :, :0].copy(), W[:, :, :0].copy(), \
@@ -1543,6 +1556,8 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     jumped = np.zeros(L, dtype=np.bool_)  # this period started from an extrapolated state
     back = np.zeros(L, dtype=np.bool_)
     fl = np.empty(L, dtype=np.int64)  # the points whose recorded period ends now
+    mdst = np.empty(L, dtype=np.int64)  # the compaction moves of a period
+    msrc = np.empty(L, dtype=np.int64)
     since = np.zeros(L, dtype=np.int64)  # consecutive iterates among the pairs (since the last jump)
     done = 0
     for p in range(max_periods + 1):
@@ -1669,6 +1684,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             rec[b] = st[b]
         done = p + 1
         # compaction: finished points leave, the last active point takes the place
+        nm = 0
         b = 0
         while b < L:
             if not remove[b]:
@@ -1676,35 +1692,38 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 continue
             last = L - 1
             if b != last:
-                _move2(ql, b, last)
-                _move2(dql, b, last)
-                _move3(Fl, b, last)
-                if fused:
-                    _move2(Pl, b, last)
-                else:
-                    _move3(Ml, b, last)
-                    _move3(Cl, b, last)
-                    _move3(Kl, b, last)
-                    _move3(Wl, b, last)
-                    _move2(cl, b, last)
-                    _move3(al, b, last)
-                _move1(hl, b, last)
-                _move1(sl, b, last)
-                _move1(g, b, last)
-                _move2(prev, b, last)
-                _move1(d_prev, b, last)
-                _move3(Xr, b, last)
-                _move3(Fr, b, last)
-                _move2(jx, b, last)
-                _move1(jumped, b, last)
-                _move1(since, b, last)
-                _move3(buf, b, last)
-                _move1(cnt, b, last)
-                _move1(rho_m, b, last)
-                _move1(rec, b, last)
-                _move1(el, b, last)
-                _move1(remove, b, last)
+                mdst[nm] = b
+                msrc[nm] = last
+                nm += 1
+                remove[b] = remove[last]
             L -= 1
+        if nm > 0:
+            _move2(ql, mdst, msrc, nm)
+            _move2(dql, mdst, msrc, nm)
+            _move3(Fl, mdst, msrc, nm)
+            if fused:
+                _move2(Pl, mdst, msrc, nm)
+            else:
+                _move3(Ml, mdst, msrc, nm)
+                _move3(Cl, mdst, msrc, nm)
+                _move3(Kl, mdst, msrc, nm)
+                _move3(Wl, mdst, msrc, nm)
+                _move2(cl, mdst, msrc, nm)
+                _move3(al, mdst, msrc, nm)
+            _move1(hl, mdst, msrc, nm)
+            _move1(sl, mdst, msrc, nm)
+            _move1(g, mdst, msrc, nm)
+            _move2(prev, mdst, msrc, nm)
+            _move1(d_prev, mdst, msrc, nm)
+            _move3(Xr, mdst, msrc, nm)
+            _move3(Fr, mdst, msrc, nm)
+            _move2(jx, mdst, msrc, nm)
+            _move1(jumped, mdst, msrc, nm)
+            _move1(since, mdst, msrc, nm)
+            _move1(cnt, mdst, msrc, nm)
+            _move1(rho_m, mdst, msrc, nm)
+            _move1(rec, mdst, msrc, nm)
+            _move1(el, mdst, msrc, nm)
         nrec = 0
         for b in range(L):
             nrec += rec[b]

@@ -21,6 +21,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numba
 import numpy as np
 
 from ..errors import SolverOptionError
@@ -97,7 +98,8 @@ class TimeDomain:
     rtol
         Relative tolerance of the scipy integrator.
     chunk
-        Points integrated together by one thread (inner loops vectorise across them).
+        Points integrated together by one thread (inner loops vectorise across them); smaller batches
+        are split so that every thread has a share.
     extrapolate
         Accelerate the transients (RK4 only): once ``2n+1`` periods have been
         integrated (from rest, not counting the first, the most nonlinear
@@ -122,7 +124,7 @@ class TimeDomain:
     harmonics: int = 16
     integrator: Literal["rk4", "scipy"] = "rk4"
     rtol: float = 1e-11
-    chunk: int = 128
+    chunk: int = 512
     extrapolate: bool = True
 
     name = "time"
@@ -273,13 +275,14 @@ class TimeDomain:
         slow_rate = np.full(B, np.nan)
         slow_needed = np.full(B, np.nan)
         depth = 2 * n + 1 if self.extrapolate else 0
+        chunk = max(1, min(int(self.chunk), -(-B // numba.get_num_threads())))
         # from rest the first period is the most nonlinear stretch of the transient: not used to extrapolate
         skip = 1 if rest else 0
         kern.td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
                     np.ascontiguousarray(fscale, dtype=float), *generic, numeric.pd, numeric.pv, numeric.win, P,
                     np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
                     float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods), depth,
-                    skip, int(self.chunk), samples, code, periods, err, slow_rate, slow_needed)
+                    skip, chunk, samples, code, periods, err, slow_rate, slow_needed)
         return code, periods, err, samples, (slow_rate, slow_needed)
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
