@@ -1643,6 +1643,8 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 if fin[b]:  # this period is the recorded one (copied below, with the others that finish now)
                     fl[nf] = b
                     nf += 1
+                else:
+                    samples[gb] = 0.0
                 continue
             # extrapolation due (the window is full)
             for j in range(n):
@@ -1662,6 +1664,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 err[gb] = dist
                 slow_rate[gb] = rate
                 slow_needed[gb] = p + 1 + needed
+                samples[gb] = 0.0
                 remove[b] = True
                 continue
             if ok:  # the pairs stay: the next period adds the extrapolated state's own
@@ -1730,6 +1733,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     for b in range(L):  # still transient after max_periods
         periods[g[b]] = done
         err[g[b]] = el[b]
+        samples[g[b]] = 0.0
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
@@ -1770,7 +1774,8 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     P : (10, B) single-dof polynomial of :data:`CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
     h, qscale : (B,) step size and linear response amplitude
     depth, skip : pairs in the extrapolation window (0: no extrapolation); leading periods left out of it
-    samples : (B, 2n, S) output: the recorded period's states ``(q, q̇)`` at the step starts
+    samples : (B, 2n, S) output: the recorded period's states ``(q, q̇)`` at the step starts (zero where
+        none was recorded)
     code, periods, err, slow_rate, slow_needed : (B,) outputs (``code`` preset to ``TD_MAX_PERIODS``)
     """
     B = q0.shape[1]

@@ -163,7 +163,8 @@ def steady_state(
         _, Y = output_harmonics(numeric, spectrum, H, Q=Q)  # (B, no, H+1)
     # harmonics above a point's own truncation order are not part of its solution
     above = np.arange(H + 1)[None, :] > np.asarray(raw["harmonics_used"])[:, None]
-    Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0
+    if above.any():
+        Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0
     outputs = {name: Y[:, i] for i, name in enumerate(system.output_names)}
     return SteadyState(
         system=system,

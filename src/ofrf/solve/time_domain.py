@@ -271,7 +271,7 @@ class TimeDomain:
         code = np.full(B, kern.TD_MAX_PERIODS)
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
-        samples = np.zeros((B, 2 * n, S))
+        samples = np.empty((B, 2 * n, S))  # (every row is written by the kernel)
         slow_rate = np.full(B, np.nan)
         slow_needed = np.full(B, np.nan)
         depth = 2 * n + 1 if self.extrapolate else 0
