@@ -11,7 +11,7 @@ Baseline (what a user would otherwise write): for each point,
 ``t_eval`` on the last period, exact-period DFT of the transmitted force. For
 each accuracy target the benchmark picks, on a random subsample of the stable
 points, the cheapest (rtol, periods) pair whose measured error meets the
-target. Each run (on the stable points, as one batch) and its baseline are
+target (fewest right-hand-side evaluations). Each run (on the stable points, as one batch) and its baseline are
 then timed in alternating rounds, and the ratio is that of the fastest round
 of each: the machine's speed drifts over minutes, and alternating keeps both
 sides of a ratio in the same minutes.
@@ -35,11 +35,12 @@ M, K, C, YB, W = 290.0, 16812.0, 937.2, 0.05, 7.6
 
 
 def baseline_point(a: float, b: float, rtol: float, periods: int, samples: int = 64, *, yb: float = YB,
-                   w: float = W) -> float:
+                   w: float = W, nfev: list[int] | None = None) -> float:
     """The loop body a user would write: integrate from rest, project the last period.
 
     Returns the amplitude of the fundamental of the transmitted force (N) for
-    the base input ``yb sin(w t)``.
+    the base input ``yb sin(w t)``; the right-hand-side evaluations are
+    appended to ``nfev`` where given.
     """
     from scipy.integrate import solve_ivp
 
@@ -52,9 +53,26 @@ def baseline_point(a: float, b: float, rtol: float, periods: int, samples: int =
     t_eval = (periods - 1) * T + T * np.arange(samples) / samples
     sol = solve_ivp(rhs, (0.0, periods * T), [0.0, 0.0], method="RK45", rtol=rtol, atol=rtol * 1e-3,
                     t_eval=t_eval)
+    if nfev is not None:
+        nfev.append(sol.nfev)
     x, v = sol.y
     force = K * x + C * v + a * v * v + b * v**3
     return float(2 * abs(np.fft.rfft(force)[1]) / samples)
+
+
+def cheapest_settings(candidates, target: float, errors_and_costs) -> dict | None:
+    """The (rtol, periods) of ``candidates`` with the fewest right-hand-side evaluations whose error meets
+    ``target``: the settings a user tuning the loop for that accuracy would keep. The evaluation count is
+    deterministic, whereas a timing of each candidate would let the machine's noise pick.
+
+    ``errors_and_costs(rtol, periods)`` returns the maximum relative error and the mean evaluations per point.
+    """
+    best = None
+    for rtol, periods in candidates:
+        err, cost = errors_and_costs(rtol, periods)
+        if err <= target and (best is None or cost < best["nfev_per_point"]):
+            best = {"rtol": rtol, "periods": periods, "nfev_per_point": cost, "max_rel_error": err}
+    return best
 
 
 def best_of(fn, repeat: int = 3):
@@ -161,19 +179,18 @@ def main() -> None:
 
     rng = np.random.default_rng(args.seed)
     pick = rng.choice(np.flatnonzero(stable), size=min(args.baseline_points, int(stable.sum())), replace=False)
-    # calibrate the baseline: the cheapest (rtol, periods) that meets each target on the subsample
+    # calibrate the baseline: the (rtol, periods) with the fewest evaluations that meets each target on the subsample
     baselines = {}
     candidates = [(rtol, p) for p in (8, 10, 12, 15, 20, 25, 30, 40) for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
+
+    def errors_and_costs(rtol, periods):
+        counts = []
+        amps = np.array([baseline_point(vals["a"][i], vals["b"][i], rtol, periods, nfev=counts) for i in pick])
+        return float(np.max(np.abs(amps / ref_amp[pick] - 1.0))), float(np.mean(counts))
+
     for target in (1e-4, 1e-6):
-        best = None
-        for rtol, periods in candidates:
-            t = time.perf_counter()
-            amps = np.array([baseline_point(vals["a"][i], vals["b"][i], rtol, periods) for i in pick])
-            per_point = (time.perf_counter() - t) / pick.size
-            err = float(np.max(np.abs(amps / ref_amp[pick] - 1.0)))
-            if err <= target and (best is None or per_point < best["ms_per_point"] / 1e3):
-                best = {"rtol": rtol, "periods": periods, "ms_per_point": 1e3 * per_point, "max_rel_error": err,
-                        "points": int(pick.size)}
+        best = cheapest_settings(candidates, target, errors_and_costs)
+        best["points"] = int(pick.size)
         baselines[target] = best
     # the machine's speed drifts over minutes: time each run and its baseline alternately (same minutes),
     # and take the ratio of the fastest of each
@@ -190,6 +207,7 @@ def main() -> None:
             t_ours.append((time.perf_counter() - t) / stable.sum())
         r["stable_us_per_point"] = 1e6 * min(t_ours)
         r["baseline_ms_per_point"] = 1e3 * min(t_base)
+        base["ms_per_point"] = min(base.get("ms_per_point", np.inf), r["baseline_ms_per_point"])
         r["speedup_vs_solve_ivp"] = min(t_base) / min(t_ours)
 
     summary = {
@@ -210,8 +228,9 @@ def main() -> None:
         print(f"first call, empty numba cache (compilation): {cold:.1f} s")
     print(f"first call, warm cache (loading compiled kernels): {warm_first_call:.2f} s")
     for target, bl in baselines.items():
-        print(f"baseline solve_ivp RK45 rtol={bl['rtol']:g}, {bl['periods']} periods from rest: "
-              f"{bl['ms_per_point']:.1f} ms/point, max rel. error {bl['max_rel_error']:.1e} "
+        print(f"baseline solve_ivp RK45 rtol={bl['rtol']:g}, {bl['periods']} periods from rest "
+              f"(fewest evaluations meeting the target: {bl['nfev_per_point']:.0f} per point): "
+              f"fastest {bl['ms_per_point']:.1f} ms/point, max rel. error {bl['max_rel_error']:.1e} "
               f"({bl['points']} points) [target {target:g}]")
     print()
     head = f"{'run':58s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'max err':>9s} {'× solve_ivp':>12s}"

@@ -19,11 +19,10 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
 
 import numpy as np
 
-from steady_state import baseline_point, best_of
+from steady_state import baseline_point, best_of, cheapest_settings
 
 A_FIT, B_FIT, YB_WEAK = 1882.0, 1641.0, 0.002
 
@@ -70,15 +69,18 @@ def main() -> None:
     # baseline at 1e-6
     rng = np.random.default_rng(1)
     pick = rng.choice(w.size, size=args.baseline_points, replace=False)
-    best = None
-    for periods in (10, 12, 15, 20, 25):
-        for rtol in (1e-6, 1e-7, 1e-8, 1e-9):
-            t0 = time.perf_counter()
-            amps = np.array([baseline_point(A_FIT, B_FIT, rtol, periods, yb=YB_WEAK, w=w[i]) for i in pick])
-            per = (time.perf_counter() - t0) / pick.size
-            err = float(np.max(np.abs(amps / ref[pick] - 1)))
-            if err <= 1e-6 and (best is None or per < best["ms_per_point"] / 1e3):
-                best = {"rtol": rtol, "periods": periods, "ms_per_point": 1e3 * per, "max_rel_error": err}
+
+    def errors_and_costs(rtol, periods):
+        counts = []
+        amps = np.array([baseline_point(A_FIT, B_FIT, rtol, periods, yb=YB_WEAK, w=w[i], nfev=counts) for i in pick])
+        return float(np.max(np.abs(amps / ref[pick] - 1))), float(np.mean(counts))
+
+    best = cheapest_settings([(rtol, p) for p in (10, 12, 15, 20, 25) for rtol in (1e-6, 1e-7, 1e-8, 1e-9)], 1e-6,
+                             errors_and_costs)
+    if best is not None:
+        t, _ = best_of(lambda: [baseline_point(A_FIT, B_FIT, best["rtol"], best["periods"], yb=YB_WEAK, w=w[i])
+                                for i in pick])
+        best["ms_per_point"] = 1e3 * t / pick.size
     t_eq = orders[equal][0]
     speedup = best["ms_per_point"] * 1e-3 / (t_eq / w.size) if best else float("nan")
 
