@@ -1206,6 +1206,41 @@ def _spectral_radius(A, m, Q, rtol):
     return np.exp(log_est)
 
 
+@njit(cache=True, fastmath=_FAST, inline="always")
+def _mgs_column(D, R, k0, i, ns):
+    """Modified Gram-Schmidt step: column ``k0 + i`` of ``D (ns, ·)`` against columns ``k0 … k0+i-1``
+    (orthonormal already), coefficients into ``R[:i+1, i]``.
+
+    A column dependent on the others (to 1e-13 of the first column's norm) is zeroed, with ``R[i, i] = 0``.
+
+    Returns
+    -------
+    bool
+        The column is independent.
+    """
+    for jj in range(i):
+        r = 0.0
+        for k in range(ns):
+            r += D[k, k0 + jj] * D[k, k0 + i]
+        R[jj, i] = r
+        for k in range(ns):
+            D[k, k0 + i] -= r * D[k, k0 + jj]
+    nrm = 0.0
+    for k in range(ns):
+        nrm += D[k, k0 + i] * D[k, k0 + i]
+    nrm = np.sqrt(nrm)
+    R[i, i] = nrm
+    if nrm > 1e-13 * abs(R[0, 0]) and nrm > 0.0:
+        inv = 1.0 / nrm
+        for k in range(ns):
+            D[k, k0 + i] *= inv
+        return True
+    R[i, i] = 0.0
+    for k in range(ns):
+        D[k, k0 + i] = 0.0
+    return False
+
+
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
     """Multisecant extrapolation of one point's Poincaré map to its fixed point.
@@ -1266,30 +1301,11 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
         i = m - 1
         for k in range(ns):
             D[k, i] = U[top - m, k] - U[top, k]
-        for jj in range(i):
-            r = 0.0
-            for k in range(ns):
-                r += D[k, jj] * D[k, i]
-            R[jj, i] = r
-            for k in range(ns):
-                D[k, i] -= r * D[k, jj]
-        nrm = 0.0
+        _mgs_column(D, R, 0, i, ns)  # (a dependent column is dropped: its coefficient is zero)
+        r = 0.0
         for k in range(ns):
-            nrm += D[k, i] * D[k, i]
-        nrm = np.sqrt(nrm)
-        R[i, i] = nrm
-        if nrm > 1e-13 * abs(R[0, 0]) and nrm > 0.0:
-            inv = 1.0 / nrm
-            r = 0.0
-            for k in range(ns):
-                D[k, i] *= inv
-                r -= D[k, i] * U[top, k]
-            y[i] = r
-        else:  # a dependent column: dropped (its coefficient is zero)
-            R[i, i] = 0.0
-            y[i] = 0.0
-            for k in range(ns):
-                D[k, i] = 0.0
+            r -= D[k, i] * U[top, k]
+        y[i] = r
         proj2 += y[i] * y[i]
         if not size2 - proj2 <= 1e-6 * size2:  # fit ≤ 1e-3 of the newest residual
             continue
@@ -1313,22 +1329,8 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
         for i2 in range(m):
             for k in range(ns):
                 D[k, m + i2] = U[top - 1 - i2, ns + k] - U[top, ns + k]
-            for jj in range(i2):
-                r = 0.0
-                for k in range(ns):
-                    r += D[k, m + jj] * D[k, m + i2]
-                Rx[jj, i2] = r
-                for k in range(ns):
-                    D[k, m + i2] -= r * D[k, m + jj]
-            nrm = 0.0
-            for k in range(ns):
-                nrm += D[k, m + i2] * D[k, m + i2]
-            nrm = np.sqrt(nrm)
-            Rx[i2, i2] = nrm
-            if not (nrm > 1e-13 * Rx[0, 0] and nrm > 0.0):
+            if not _mgs_column(D, Rx, m, i2, ns):
                 return np.inf, False  # coincident starts: the model is not determined
-            for k in range(ns):
-                D[k, m + i2] /= nrm
         At = A[1]
         for jc in range(m):  # column jc of Q_xᵀ ΔF, then back substitution
             for i2 in range(m):
@@ -1364,10 +1366,10 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
 def _lsq2(d0, d1, e0, e1, u0, u1):
-    """Least squares ``min ‖u + c₀ d + c₁ e‖`` over two columns of a 2-vector problem, as :func:`_mgs`
-    and back substitution do it (a dependent second column gets ``c₁ = 0``); ``d`` must be non-zero.
+    """Least squares ``min ‖u + c₀ d + c₁ e‖`` over two columns of a 2-vector problem, as
+    :func:`_mgs_column` and back substitution do it (a dependent second column gets ``c₁ = 0``); ``d`` must be non-zero.
 
-    Returns ``c0, c1, q``: ``q`` is whether the columns are independent.
+    Returns ``c0, c1``.
     """
     r00 = np.sqrt(d0 * d0 + d1 * d1)
     a0, a1 = d0 / r00, d1 / r00
@@ -1380,7 +1382,7 @@ def _lsq2(d0, d1, e0, e1, u0, u1):
         b0, b1 = b0 / r11, b1 / r11
         c1 = -(b0 * u0 + b1 * u1) / r11
     c0 = (-(a0 * u0 + a1 * u1) - r01 * c1) / r00
-    return c0, c1, indep
+    return c0, c1
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -1421,7 +1423,7 @@ def _secant_point2(X, F, first, b, scale, max_rate, xs):
     g0, g1 = f10 - f20, f11 - f21
     if not d0 * d0 + d1 * d1 > 0.0:
         return np.inf, False
-    cb, ca, _ = _lsq2(g0, g1, d0, d1, f20, f21)  # columns newest first, as in the general routine
+    cb, ca = _lsq2(g0, g1, d0, d1, f20, f21)  # columns newest first, as in the general routine
     last = 1.0 - ca - cb
     r0, r1 = last * f20 + ca * f00 + cb * f10, last * f21 + ca * f01 + cb * f11
     if not (np.isfinite(last) and np.isfinite(ca) and np.isfinite(cb) and abs(last) > 1e-12
