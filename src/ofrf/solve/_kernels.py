@@ -1052,14 +1052,14 @@ def _cubic(P, b, x, y):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv):
+def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start):
     """One RK4 step of the first ``L`` single-dof points, ``q̈ = F(t) + Σ_m P_m q^i q̇^j``, in place.
 
     One fused loop over the points (it vectorises): ``F (2S, 1, ·)`` is the
     forcing already divided by the mass at the half-step phases, ``P (10, ·)``
     the polynomial of :data:`CUBIC_MONOMIALS` with the linear spring and
     damper included (divided by the mass, sign of an acceleration).
-    ``mq, mv`` accumulate the largest ``|q|, |q̇|``.
+    ``mq, mv`` accumulate the largest ``|q|, |q̇|``; ``start (2, ·)`` receives the states before the step.
     """
     i0 = 2 * s
     i1 = 2 * s + 1
@@ -1068,6 +1068,8 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv):
         hb = h[b]
         x = q[0, b]
         y = dq[0, b]
+        start[0, b] = x
+        start[1, b] = y
         a1 = F[i0, 0, b] + _cubic(P, b, x, y)
         x2 = x + 0.5 * hb * y
         y2 = y + 0.5 * hb * a1
@@ -1569,13 +1571,13 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             mq[b] = 0.0
             mv[b] = 0.0
         for s in range(S):
-            for j in range(n):
-                for b in range(L):
-                    buf[s, j, b] = ql[j, b]
-                    buf[s, n + j, b] = dql[j, b]
-            if fused:
-                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv)
+            if fused:  # (the step stores its start state in the buffer)
+                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv, buf[s])
             else:
+                for j in range(n):
+                    for b in range(L):
+                        buf[s, j, b] = ql[j, b]
+                        buf[s, n + j, b] = dql[j, b]
                 _rk4_step(ql, dql, Fl, s, S, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, hl, L, work, z, v, val,
                           mq, mv)
         # per-point bookkeeping in branch-free passes that vectorise ...
@@ -1681,10 +1683,12 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 d_prev[b] = np.inf
                 jumped[b] = True
                 since[b] = 0
-        for s in range(S):  # row by row of the buffer: each of its cache lines is read once
+        for i in range(nf):  # point by point: the rows of ``samples`` are written contiguously
+            gi = g[fl[i]]
+            bi = fl[i]
             for k in range(ns):
-                for i in range(nf):
-                    samples[g[fl[i]], k, s] = buf[s, k, fl[i]]
+                for s in range(S):
+                    samples[gi, k, s] = buf[s, k, bi]
         for b in range(L):
             rec[b] = st[b]
         done = p + 1
@@ -1745,8 +1749,10 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
 
     Arrays are batch-last (the point index is the last axis) so that the
     inner loops vectorise across points; chunks of about ``chunk`` points
-    (every ``B/chunk``-th point, so that the threads share the costly regions
-    of a grid evenly) run in parallel, each compacted as its points finish. Per period and point: the
+    (every ``B/chunk``-th run of :data:`_OUT_BLOCK` consecutive points, so that
+    the threads share the costly regions of a grid evenly while a chunk's
+    writes of results stay close together in memory) run in parallel, each
+    compacted as its points finish. Per period and point: the
     relative distance ``d`` between successive Poincaré points and the
     estimate of the remaining distance (:func:`orbit_estimate`). Every
     period's states are kept: where the period's own start was already within
@@ -1783,8 +1789,18 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     B = q0.shape[1]
     fused = P.shape[1] == B and B > 0
     nchunks = (B + chunk - 1) // chunk
+    nruns = (B + _OUT_BLOCK - 1) // _OUT_BLOCK
     for ch in prange(nchunks):
-        # strided chunks: neighbouring points (alike in cost) spread over the threads
-        g = np.arange(ch, B, nchunks)
+        # every nchunks-th run of _OUT_BLOCK consecutive points: neighbouring regions of a grid (alike in
+        # cost) spread over the threads, while the points of a run are neighbours in memory
+        size = 0
+        for r in range(ch, nruns, nchunks):
+            size += min(B, (r + 1) * _OUT_BLOCK) - r * _OUT_BLOCK
+        g = np.empty(size, dtype=np.int64)
+        size = 0
+        for r in range(ch, nruns, nchunks):
+            for b in range(r * _OUT_BLOCK, min(B, (r + 1) * _OUT_BLOCK)):
+                g[size] = b
+                size += 1
         _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
                   min_periods, max_periods, depth, skip, samples, code, periods, err, slow_rate, slow_needed)
