@@ -1749,8 +1749,8 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
 
     Arrays are batch-last (the point index is the last axis) so that the
     inner loops vectorise across points; chunks of about ``chunk`` points
-    (every ``B/chunk``-th run of :data:`_OUT_BLOCK` consecutive points, so that
-    the threads share the costly regions of a grid evenly while a chunk's
+    (every ``B/chunk``-th run of up to :data:`_OUT_BLOCK` consecutive points, so
+    that the threads share the costly regions of a grid evenly while a chunk's
     writes of results stay close together in memory) run in parallel, each
     compacted as its points finish. Per period and point: the
     relative distance ``d`` between successive Poincaré points and the
@@ -1789,17 +1789,18 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     B = q0.shape[1]
     fused = P.shape[1] == B and B > 0
     nchunks = (B + chunk - 1) // chunk
-    nruns = (B + _OUT_BLOCK - 1) // _OUT_BLOCK
+    run = max(1, min(_OUT_BLOCK, (B + nchunks - 1) // max(nchunks, 1)))  # (a small batch: one run per chunk)
+    nruns = (B + run - 1) // run
     for ch in prange(nchunks):
-        # every nchunks-th run of _OUT_BLOCK consecutive points: neighbouring regions of a grid (alike in
-        # cost) spread over the threads, while the points of a run are neighbours in memory
+        # every nchunks-th run of consecutive points: neighbouring regions of a grid (alike in cost) spread
+        # over the threads, while the points of a run are neighbours in memory
         size = 0
         for r in range(ch, nruns, nchunks):
-            size += min(B, (r + 1) * _OUT_BLOCK) - r * _OUT_BLOCK
+            size += min(B, (r + 1) * run) - r * run
         g = np.empty(size, dtype=np.int64)
         size = 0
         for r in range(ch, nruns, nchunks):
-            for b in range(r * _OUT_BLOCK, min(B, (r + 1) * _OUT_BLOCK)):
+            for b in range(r * run, min(B, (r + 1) * run)):
                 g[size] = b
                 size += 1
         _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
