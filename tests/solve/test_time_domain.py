@@ -118,25 +118,44 @@ def test_extrapolate_option_is_checked():
         TimeDomain(extrapolate="yes")
 
 
-def test_fused_single_dof_step_matches_the_generic_step(monkeypatch):
-    """M2's fused RK4 step (one polynomial in (q, q̇)) and the generic term-by-term step give the same
-    orbits, periods and verdicts, diverging points included."""
+def _m2_case():
     from ofrf.model import quarter_car_1dof
+
+    vals = {"a": np.array([0.0, 1882.0, 4000.0, 3000.0, 4000.0]), "b": np.array([0.0, 1641.0, 4000.0, 0.0, 0.0])}
+    return quarter_car_1dof(), BaseSine(0.05, 7.6), vals, False, True  # (mixed monomials, diverging points)
+
+
+def _m1_case():
+    from ofrf.model import sdof_nondimensional
+
+    # a (y' + b y)^3: every cubic monomial, those with a power of y included (b != 0)
+    vals = {"a": np.array([3.89, 3.89, 0.5, 2.0]), "b": np.array([-0.77, 0.0, 0.9, -0.3])}
+    return sdof_nondimensional(form="ab"), Sine(0.3, 1.2), vals, True, False
+
+
+@pytest.mark.parametrize("case", [_m2_case, _m1_case], ids=["M2 damper in v", "M1 mixed monomials"])
+def test_fused_single_dof_step_matches_the_generic_step(monkeypatch, case):
+    """The fused RK4 step (one polynomial in (q, q̇); for a damper polynomial in q̇ alone, the loop that
+    skips the monomials with a power of q) and the generic term-by-term step give the same orbits,
+    periods and verdicts, diverging points included."""
+    from ofrf.solve import _kernels as kern
     from ofrf.solve import time_domain
 
-    qc = quarter_car_1dof()
-    vals = {"a": np.array([0.0, 1882.0, 4000.0, 3000.0, 4000.0]), "b": np.array([0.0, 1641.0, 4000.0, 0.0, 0.0])}
+    system, exc, vals, mixed, diverging = case()
     opts = dict(method="time", steps_per_period=64, tol=1e-8, max_periods=300)
-    exc = BaseSine(0.05, 7.6)
-    fused = steady_state(qc, exc, values=vals, **opts)
-    assert time_domain._cubic_polynomial(qc.numeric(vals)) is not None
+    fused = steady_state(system, exc, values=vals, **opts)
+    P = time_domain._cubic_polynomial(system.numeric(vals))
+    assert P is not None
+    assert np.any(P[list(kern._CUBIC_MIXED)] != 0) == mixed  # which of the two loops the fused step takes
     monkeypatch.setattr(time_domain, "_cubic_polynomial", lambda numeric: None)
-    generic = steady_state(qc, exc, values=vals, **opts)
+    generic = steady_state(system, exc, values=vals, **opts)
     assert list(fused.status) == list(generic.status)
-    assert Status.DIVERGING in list(fused.status) and Status.CONVERGED in list(fused.status)
+    assert Status.CONVERGED in list(fused.status)
+    assert (Status.DIVERGING in list(fused.status)) == diverging
     assert np.array_equal(fused.iterations, generic.iterations)
     ok = fused.converged
-    assert rel_err(fused.harmonics("transmitted_force")[ok], generic.harmonics("transmitted_force")[ok]) < 1e-10
+    out = system.output_names[0]
+    assert rel_err(fused.harmonics(out)[ok], generic.harmonics(out)[ok]) < 1e-10
 
 
 def test_fused_step_is_used_only_for_single_dof_cubic_models_without_windows():

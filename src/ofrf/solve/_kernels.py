@@ -1042,51 +1042,68 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, win, Lc, z, v, val, 
 CUBIC_MONOMIALS = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
 
 
+# the monomials with a power of ``q`` and of total degree ≥ 2 (those a damper polynomial in ``q̇`` lacks)
+_CUBIC_MIXED = (3, 4, 6, 7, 8)
+
+
 @njit(cache=True, inline="always", fastmath=_FAST)
-def _cubic(P, b, x, y):
-    """``Σ_m P[m, b] x^i y^j`` over :data:`CUBIC_MONOMIALS`."""
-    x2 = x * x
-    y2 = y * y
-    return (P[0, b] + P[1, b] * x + P[2, b] * y + P[3, b] * x2 + P[4, b] * (x * y) + P[5, b] * y2
-            + P[6, b] * (x2 * x) + P[7, b] * (x2 * y) + P[8, b] * (x * y2) + P[9, b] * (y2 * y))
+def _cubic(P, b, x, y, mixed):
+    """``Σ_m P[m, b] x^i y^j`` over :data:`CUBIC_MONOMIALS`; without ``mixed`` (a literal) the
+    monomials of :data:`_CUBIC_MIXED` are left out (zero in a damper polynomial in ``q̇``)."""
+    v = P[0, b] + P[1, b] * x + y * (P[2, b] + y * (P[5, b] + P[9, b] * y))
+    if mixed:
+        v += x * (P[3, b] * x + P[4, b] * y + P[6, b] * (x * x) + P[7, b] * (x * y) + P[8, b] * (y * y))
+    return v
+
+
+@njit(cache=True, inline="always", fastmath=_FAST)
+def _rk4_point_cubic(q, dq, f0, f1, f2, P, b, hb, mq, mv, start, mixed):
+    """One RK4 step of single-dof point ``b`` (see :func:`_rk4_step_cubic`); ``f0, f1, f2`` the forcing at
+    the step's start, middle and end."""
+    x = q[0, b]
+    y = dq[0, b]
+    start[0, b] = x
+    start[1, b] = y
+    a1 = f0 + _cubic(P, b, x, y, mixed)
+    x2 = x + 0.5 * hb * y
+    y2 = y + 0.5 * hb * a1
+    a2 = f1 + _cubic(P, b, x2, y2, mixed)
+    x3 = x + 0.5 * hb * y2
+    y3 = y + 0.5 * hb * a2
+    a3 = f1 + _cubic(P, b, x3, y3, mixed)
+    x4 = x + hb * y3
+    y4 = y + hb * a3
+    a4 = f2 + _cubic(P, b, x4, y4, mixed)
+    hb6 = hb / 6.0
+    xn = x + hb6 * (y + 2.0 * y2 + 2.0 * y3 + y4)
+    yn = y + hb6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+    q[0, b] = xn
+    dq[0, b] = yn
+    mq[b] = max(mq[b], abs(xn))
+    mv[b] = max(mv[b], abs(yn))
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start):
+def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed):
     """One RK4 step of the first ``L`` single-dof points, ``q̈ = F(t) + Σ_m P_m q^i q̇^j``, in place.
 
     One fused loop over the points (it vectorises): ``F (2S, 1, ·)`` is the
     forcing already divided by the mass at the half-step phases, ``P (10, ·)``
     the polynomial of :data:`CUBIC_MONOMIALS` with the linear spring and
-    damper included (divided by the mass, sign of an acceleration).
+    damper included (divided by the mass, sign of an acceleration); without
+    ``mixed`` the monomials of :data:`_CUBIC_MIXED` are taken as zero (about
+    half the arithmetic).
     ``mq, mv`` accumulate the largest ``|q|, |q̇|``; ``start (2, ·)`` receives the states before the step.
     """
     i0 = 2 * s
     i1 = 2 * s + 1
     i2 = (2 * s + 2) % (2 * S)
-    for b in range(L):
-        hb = h[b]
-        x = q[0, b]
-        y = dq[0, b]
-        start[0, b] = x
-        start[1, b] = y
-        a1 = F[i0, 0, b] + _cubic(P, b, x, y)
-        x2 = x + 0.5 * hb * y
-        y2 = y + 0.5 * hb * a1
-        a2 = F[i1, 0, b] + _cubic(P, b, x2, y2)
-        x3 = x + 0.5 * hb * y2
-        y3 = y + 0.5 * hb * a2
-        a3 = F[i1, 0, b] + _cubic(P, b, x3, y3)
-        x4 = x + hb * y3
-        y4 = y + hb * a3
-        a4 = F[i2, 0, b] + _cubic(P, b, x4, y4)
-        hb6 = hb / 6.0
-        xn = x + hb6 * (y + 2.0 * y2 + 2.0 * y3 + y4)
-        yn = y + hb6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        q[0, b] = xn
-        dq[0, b] = yn
-        mq[b] = max(mq[b], abs(xn))
-        mv[b] = max(mv[b], abs(yn))
+    if mixed:  # (a literal flag per loop: each loop is compiled for its own polynomial)
+        for b in range(L):
+            _rk4_point_cubic(q, dq, F[i0, 0, b], F[i1, 0, b], F[i2, 0, b], P, b, h[b], mq, mv, start, True)
+    else:
+        for b in range(L):
+            _rk4_point_cubic(q, dq, F[i0, 0, b], F[i1, 0, b], F[i2, 0, b], P, b, h[b], mq, mv, start, False)
 
 
 @njit(cache=True, inline="always", fastmath=_FAST)
@@ -1507,8 +1524,12 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                     t = Tf[k, c]
                     for b in range(L):
                         Fl[k, j, b] += Al[c, j, b] * t
+    mixed = False  # whether the fused polynomial has monomials of _CUBIC_MIXED
     if fused:
         Pl = P[:, g]
+        for m in _CUBIC_MIXED:
+            for b in range(L):
+                mixed = mixed or Pl[m, b] != 0.0
         Ml, Cl, Kl, Wl, al = Minv[:, :, :0].copy(), C[:, :, :0].copy(), K[:, :, :0].copy(), W[:, :, :0].copy(), \
             acts[:, :, :0].copy()
         cl = coef[:, :0].copy()
@@ -1572,7 +1593,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             mv[b] = 0.0
         for s in range(S):
             if fused:  # (the step stores its start state in the buffer)
-                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv, buf[s])
+                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv, buf[s], mixed)
             else:
                 for j in range(n):
                     for b in range(L):
