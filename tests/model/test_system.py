@@ -119,6 +119,31 @@ def test_numeric_batch_shapes(two_dof):
         two_dof.numeric({"a": np.zeros((2, 2))})
 
 
+def test_output_weights_are_one_row_unless_an_output_expression_varies_across_the_batch():
+    """M2's transmitted force is k x + c x' + F_d: a batch over the damper's a, b shares one row of output
+    weights; a batch over c needs a row per point (and a batch whose c values are all equal does not).
+    The output harmonics of a point are the same either way, exactly (the same arithmetic)."""
+    from ofrf.excitation import BaseSine
+    from ofrf.solve import steady_state
+
+    qc = quarter_car_1dof()
+    a = np.array([0.0, 1882.0, 1000.0])
+    shared = qc.numeric({"a": a, "c": np.full(3, 937.2)})
+    per_point = qc.numeric({"a": a, "c": np.array([937.2, 937.2, 1200.0])})
+    assert shared.out_q.shape == (1, 5, 1) and shared.out_terms.shape == (1, 5, 2) and shared.coef.shape == (3, 2)
+    assert per_point.out_dq.shape == (3, 5, 1) and per_point.out_u.shape == (3, 5, 3, 1)
+    np.testing.assert_array_equal(per_point.out_dq[:, 0, 0], [937.2, 937.2, 1200.0])
+    assert per_point.take(np.array([2])).out_dq.shape == (1, 5, 1) and shared.take(np.array([0, 2])).size == 2
+    exc = BaseSine(0.05, 7.6)
+    for method, opts in (("hb", {"harmonics": 7}), ("time", {})):  # (HB: the same truncation for both batches)
+        r1 = steady_state(qc, exc, values={"a": a, "c": np.full(3, 937.2)}, method=method, **opts)
+        r2 = steady_state(qc, exc, values={"a": a, "c": np.array([937.2, 937.2, 1200.0])}, method=method, **opts)
+        for out in qc.output_names:
+            np.testing.assert_array_equal(r1.harmonics(out)[:2], r2.harmonics(out)[:2])
+        assert r1.converged.all() and r2.converged.all()
+        assert abs(r2.harmonics("damper_force")[2, 1]) != abs(r1.harmonics("damper_force")[2, 1])
+
+
 def test_m1_forms_agree():
     a, b = 2.0, -0.6
     ab = sdof_nondimensional(form="ab", a=a, b=b).numeric()

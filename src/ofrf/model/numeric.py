@@ -15,10 +15,14 @@ name               shape                   meaning
 ``pd, pv``         ``(nt, nc)``            displacement / velocity powers (int64)
 ``win``            ``(nt, 4)``             window of each term: coordinate index (-1: none),
                                            kind (0 displacement, 1 velocity), lo, hi
-``out_q`` etc.     ``(B, no, n)``          output weights on q, q̇, q̈
-``out_u``          ``(B, no, 3, m)``       output weights on u, u̇, ü
-``out_terms``      ``(B, no, nt)``         output weights on the terms
+``out_q`` etc.     ``(B', no, n)``         output weights on q, q̇, q̈
+``out_u``          ``(B', no, 3, m)``      output weights on u, u̇, ü
+``out_terms``      ``(B', no, nt)``        output weights on the terms
 =================  ======================  ==========================================
+
+The output weights have ``B' = 1`` (one row, shared by every point) where no
+output expression uses a parameter that varies across the batch, else
+``B' = B``; they broadcast against ``(B, ...)`` arrays either way.
 """
 
 from __future__ import annotations
@@ -38,6 +42,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from .system import PolynomialSystem
 
 __all__ = ["NumericSystem", "batch_values"]
+
+
+def _output_expressions(output: Any) -> list[Expr]:
+    """Every weight expression of an :class:`~ofrf.model.system.Output`."""
+    fields = ("displacement", "velocity", "acceleration", "input", "input_rate", "input_acceleration", "terms")
+    return [e for f in fields for _, e in getattr(output, f)]
 
 
 def batch_values(system: PolynomialSystem, values: Mapping[str, Any] | None) -> tuple[dict[str, np.ndarray], int]:
@@ -134,9 +144,9 @@ class NumericSystem:
         input_index = {u.name: i for i, u in enumerate(system.inputs)}
         nc, nt, no = len(coord_names), len(system.terms), len(system.outputs)
 
-        def ev(e: Expr, where: str) -> np.ndarray:
+        def ev(e: Expr, where: str, values: dict[str, np.ndarray] = vals, size: int = B) -> np.ndarray:
             try:
-                return np.broadcast_to(e.evaluate(vals), (B,))
+                return np.broadcast_to(e.evaluate(values), (size,))
             except ExpressionError as exc:
                 raise ModelError(f"{where}: {exc}") from None
 
@@ -185,20 +195,30 @@ class NumericSystem:
             for c, p in t.velocity:
                 pv[t_i, coord_index[c]] += p
 
-        out_q = np.zeros((B, no, n))
-        out_dq = np.zeros((B, no, n))
-        out_ddq = np.zeros((B, no, n))
-        out_u = np.zeros((B, no, 3, m))
-        out_terms = np.zeros((B, no, nt))
+        # the output weights: one row for all points where none of their expressions varies across the batch
+        used = frozenset().union(*(e.symbols() for o in system.outputs for e in _output_expressions(o)))
+        Bo = B if any(vals[name].size > 1 and np.any(vals[name] != vals[name][0]) for name in used) else 1
+        if Bo == 1:
+            vals_o = {name: a[:1] for name, a in vals.items()}
+
+            def ev_o(e: Expr, where: str) -> np.ndarray:
+                return ev(e, where, vals_o, 1)
+        else:
+            ev_o = ev
+        out_q = np.zeros((Bo, no, n))
+        out_dq = np.zeros((Bo, no, n))
+        out_ddq = np.zeros((Bo, no, n))
+        out_u = np.zeros((Bo, no, 3, m))
+        out_terms = np.zeros((Bo, no, nt))
         for o_i, o in enumerate(system.outputs):
             for arr, f in ((out_q, "displacement"), (out_dq, "velocity"), (out_ddq, "acceleration")):
                 for d, e in getattr(o, f):
-                    arr[:, o_i, dof_index[d]] += ev(e, f"output {o.name}.{f}")
+                    arr[:, o_i, dof_index[d]] += ev_o(e, f"output {o.name}.{f}")
             for order, f in enumerate(("input", "input_rate", "input_acceleration")):
                 for k, e in getattr(o, f):
-                    out_u[:, o_i, order, input_index[k]] += ev(e, f"output {o.name}.{f}")
+                    out_u[:, o_i, order, input_index[k]] += ev_o(e, f"output {o.name}.{f}")
             for key, e in o.terms:
-                w = ev(e, f"output {o.name}.terms")
+                w = ev_o(e, f"output {o.name}.terms")
                 for t_i, t in enumerate(system.terms):
                     if key == "*" or t.name == key:
                         out_terms[:, o_i, t_i] += w
@@ -257,8 +277,11 @@ class NumericSystem:
         """
         idx = np.asarray(index)
         kw = {}
-        for f in ("M", "C", "K", "forcing", "W", "coef", "acts", "out_q", "out_dq", "out_ddq", "out_u", "out_terms"):
+        for f in ("M", "C", "K", "forcing", "W", "coef", "acts"):
             kw[f] = getattr(self, f)[idx]
+        for f in ("out_q", "out_dq", "out_ddq", "out_u", "out_terms"):
+            a = getattr(self, f)
+            kw[f] = a if a.shape[0] == 1 else a[idx]
         return NumericSystem(
             system=self.system,
             values={k: v[idx] for k, v in self.values.items()},

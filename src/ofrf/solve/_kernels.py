@@ -246,7 +246,11 @@ def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
 @njit(cache=True, inline="always", fastmath=_FAST)
 def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq, vals, u, L, y):
     """``y[o] = Σ`` weights of point ``b`` × ``q, q̇, q̈ (n, ·)``, terms ``vals (nt, ·)`` and inputs
-    ``u (3, m, ·)``, along a last axis of length ``L`` (samples or interleaved harmonics); ``y (no, ·)``."""
+    ``u (3, m, ·)``, along a last axis of length ``L`` (samples or interleaved harmonics); ``y (no, ·)``.
+
+    The weight arrays have one row for every point or a single row shared by all."""
+    if out_q.shape[0] == 1:
+        b = 0
     n = q.shape[0]
     nt = vals.shape[0]
     m = u.shape[1]
