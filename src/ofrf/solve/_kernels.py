@@ -117,14 +117,32 @@ def _project_rows(X, rows, St, out):
     The projection table is the synthesis table ``St (2(H+1), N)`` transposed and divided by ``N w_k``
     (``w_0 = 1``, else 2), so each coefficient is one dot product along the samples: a reduction over
     contiguous memory, about twice as fast here as the row-times-table update of :func:`_rows_times`.
+    Two rows and the two parts of a coefficient are reduced together (four dot products per pass over
+    the samples: each sample and table entry loaded once for two products); an odd last row is paired
+    with itself.
     """
     M, N = St.shape
-    for r in range(rows):
-        for c in range(M):
-            acc = 0.0
+    for r in range(0, rows, 2):
+        r2 = min(r + 1, rows - 1)
+        for c in range(0, M, 2):
+            a0 = 0.0
+            a1 = 0.0
+            b0 = 0.0
+            b1 = 0.0
             for i in range(N):
-                acc += X[r, i] * St[c, i]
-            out[r, c] = acc / (N if c < 2 else 2 * N)
+                x = X[r, i]
+                y = X[r2, i]
+                s0 = St[c, i]
+                s1 = St[c + 1, i]
+                a0 += x * s0
+                a1 += x * s1
+                b0 += y * s0
+                b1 += y * s1
+            d = N if c < 2 else 2 * N
+            out[r, c] = a0 / d
+            out[r, c + 1] = a1 / d
+            out[r2, c] = b0 / d
+            out[r2, c + 1] = b1 / d
 
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
