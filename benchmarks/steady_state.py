@@ -11,7 +11,10 @@ Baseline (what a user would otherwise write): for each point,
 ``t_eval`` on the last period, exact-period DFT of the transmitted force. For
 each accuracy target the benchmark picks, on a random subsample of the stable
 points, the cheapest (rtol, periods) pair whose measured error meets the
-target (fewest right-hand-side evaluations). Each run (on the stable points, as one batch) and its baseline are
+target (fewest right-hand-side evaluations); the two "RK4 calibrated" runs
+get the same treatment on our side: the (steps per period, tol) with the
+fewest RK4 steps per point whose error over all the stable points meets the
+target. Each run (on the stable points, as one batch) and its baseline are
 then timed in alternating rounds, and the ratio is that of the fastest round
 of each: the machine's speed drifts over minutes, and alternating keeps both
 sides of a ratio in the same minutes.
@@ -142,6 +145,27 @@ def main() -> None:
     def err_of(amp, ok, ref_a):
         return float(np.max(np.abs(amp[ok] / ref_a[ok] - 1.0))) if ok.any() else float("nan")
 
+    def calibrated_time_domain(target: float) -> tuple[int, float]:
+        """Our side of the baseline's calibration: the (steps per period, tol) with the fewest RK4 steps per
+        stable point (mean integrated periods × steps per period, deterministic) whose error over all the
+        stable points meets ``target``, with at most 0.5 % of them not converged (those next to the stability
+        boundary settle too slowly; they are reported not-periodic)."""
+        best = None
+        for S in (24, 26, 28, 30, 32, 40, 48, 56, 64, 80, 96, 112, 128):
+            for tol in (1e-4, 3e-5, 1e-5, 3e-6, 1e-6, 3e-7, 1e-7, 1e-8):
+                res = steady_state(qc, exc, values=stable_vals,
+                                   method=TimeDomain(steps_per_period=S, tol=tol, harmonics=8, max_periods=200))
+                ok = res.converged
+                err = err_of(res.amplitude("transmitted_force"), ok, ref_amp[stable])
+                cost = float(np.mean(res.iterations)) * S
+                if ok.mean() >= 0.995 and err <= target and (best is None or cost < best[0]):
+                    best = (cost, S, tol)
+        if best is None:
+            raise SystemExit(f"no time-domain setting meets the {target:g} target")
+        return best[1], best[2]
+
+    s4, tol4 = calibrated_time_domain(1e-4)
+    s6, tol6 = calibrated_time_domain(1e-6)
     runs = {
         "HB H=7 + Floquet stability (1e-6 target)": ("hb", HarmonicBalance(harmonics=7)),
         "HB H=7, no stability": ("hb", HarmonicBalance(harmonics=7, stability=False)),
@@ -154,6 +178,10 @@ def main() -> None:
             "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200, start="linear")),
         "RK4 128 steps/period, tol 1e-8 (1e-6 target)": (
             "time", TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200)),
+        f"RK4 calibrated: {s4} steps/period, tol {tol4:.0e} (1e-4 target)": (
+            "time", TimeDomain(steps_per_period=s4, tol=tol4, harmonics=8, max_periods=200)),
+        f"RK4 calibrated: {s6} steps/period, tol {tol6:.0e} (1e-6 target)": (
+            "time", TimeDomain(steps_per_period=s6, tol=tol6, harmonics=8, max_periods=200)),
     }
     rows = []
     for label, (_kind, meth) in runs.items():
