@@ -162,8 +162,9 @@ def steady_state(
         H = Q.shape[-1] - 1
         _, Y = output_harmonics(numeric, spectrum, H, Q=Q)  # (B, no, H+1)
     # harmonics above a point's own truncation order are not part of its solution
-    above = np.arange(H + 1)[None, :] > np.asarray(raw["harmonics_used"])[:, None]
-    if above.any():
+    used = np.asarray(raw["harmonics_used"])
+    if used.size and used.min() < H:
+        above = np.arange(H + 1)[None, :] > used[:, None]
         Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0
     outputs = {name: Y[:, i] for i, name in enumerate(system.output_names)}
     return SteadyState(

@@ -65,8 +65,11 @@ def _cubic_polynomial(numeric: NumericSystem) -> np.ndarray | None:
         mono = (int(numeric.pd[t].sum()), int(numeric.pv[t].sum()))
         if mono not in index:
             return None
-        weight = np.prod(w ** (numeric.pd[t] + numeric.pv[t])[None, :], axis=1)
-        P[index[mono]] -= minv * numeric.acts[:, t, 0] * numeric.coef[:, t] * weight
+        factor = minv * numeric.acts[:, t, 0] * numeric.coef[:, t]
+        for c in np.flatnonzero(numeric.pd[t] + numeric.pv[t]):  # (coordinate weights to their powers)
+            if np.any(w[:, c] != 1.0):
+                factor = factor * w[:, c] ** int(numeric.pd[t, c] + numeric.pv[t, c])
+        P[index[mono]] -= factor
     return P
 
 
