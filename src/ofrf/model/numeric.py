@@ -44,12 +44,6 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["NumericSystem", "batch_values"]
 
 
-def _output_expressions(output: Any) -> list[Expr]:
-    """Every weight expression of an :class:`~ofrf.model.system.Output`."""
-    fields = ("displacement", "velocity", "acceleration", "input", "input_rate", "input_acceleration", "terms")
-    return [e for f in fields for _, e in getattr(output, f)]
-
-
 def batch_values(system: PolynomialSystem, values: Mapping[str, Any] | None) -> tuple[dict[str, np.ndarray], int]:
     """Merge batch overrides with the system's current values.
 
@@ -196,15 +190,8 @@ class NumericSystem:
                 pv[t_i, coord_index[c]] += p
 
         # the output weights: one row for all points where none of their expressions varies across the batch
-        used = frozenset().union(*(e.symbols() for o in system.outputs for e in _output_expressions(o)))
-        Bo = B if any(vals[name].size > 1 and np.any(vals[name] != vals[name][0]) for name in used) else 1
-        if Bo == 1:
-            vals_o = {name: a[:1] for name, a in vals.items()}
-
-            def ev_o(e: Expr, where: str) -> np.ndarray:
-                return ev(e, where, vals_o, 1)
-        else:
-            ev_o = ev
+        Bo = B if any(vals[p].size > 1 and np.any(vals[p] != vals[p][0]) for p in system.output_parameters) else 1
+        vals_o = vals if Bo == B else {name: a[:1] for name, a in vals.items()}
         out_q = np.zeros((Bo, no, n))
         out_dq = np.zeros((Bo, no, n))
         out_ddq = np.zeros((Bo, no, n))
@@ -213,12 +200,12 @@ class NumericSystem:
         for o_i, o in enumerate(system.outputs):
             for arr, f in ((out_q, "displacement"), (out_dq, "velocity"), (out_ddq, "acceleration")):
                 for d, e in getattr(o, f):
-                    arr[:, o_i, dof_index[d]] += ev_o(e, f"output {o.name}.{f}")
+                    arr[:, o_i, dof_index[d]] += ev(e, f"output {o.name}.{f}", vals_o, Bo)
             for order, f in enumerate(("input", "input_rate", "input_acceleration")):
                 for k, e in getattr(o, f):
-                    out_u[:, o_i, order, input_index[k]] += ev_o(e, f"output {o.name}.{f}")
+                    out_u[:, o_i, order, input_index[k]] += ev(e, f"output {o.name}.{f}", vals_o, Bo)
             for key, e in o.terms:
-                w = ev_o(e, f"output {o.name}.terms")
+                w = ev(e, f"output {o.name}.terms", vals_o, Bo)
                 for t_i, t in enumerate(system.terms):
                     if key == "*" or t.name == key:
                         out_terms[:, o_i, t_i] += w

@@ -564,6 +564,16 @@ class PolynomialSystem:
             used |= t.coefficient.symbols()
         return tuple(p for p in self.parameter_names if p in used)
 
+    @property
+    def output_parameters(self) -> tuple[str, ...]:
+        """Parameters that appear in output weights."""
+        used: set[str] = set()
+        for o in self.outputs:
+            for f in Output._FIELDS:
+                for _, e in getattr(o, f):
+                    used |= e.symbols()
+        return tuple(p for p in self.parameter_names if p in used)
+
     def parameter(self, name: str) -> Parameter:
         """The parameter called ``name``.
 
