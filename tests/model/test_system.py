@@ -127,6 +127,7 @@ def test_output_weights_are_one_row_unless_an_output_expression_varies_across_th
     from ofrf.solve import steady_state
 
     qc = quarter_car_1dof()
+    assert qc.output_parameters == ("k", "c")
     a = np.array([0.0, 1882.0, 1000.0])
     shared = qc.numeric({"a": a, "c": np.full(3, 937.2)})
     per_point = qc.numeric({"a": a, "c": np.array([937.2, 937.2, 1200.0])})
