@@ -63,7 +63,8 @@ def main() -> None:
         orders[order] = (t, err, spec)
         rows.append({"run": f"M2 fundamental, order {order}, {w.size} frequencies", "seconds": t,
                      "us_per_point": 1e6 * t / w.size, "max_rel_error": err,
-                     "status": dict(zip(*[x.tolist() for x in np.unique(spec.status.astype(str), return_counts=True)]))})
+                     "status": dict(zip(*[x.tolist()
+                                          for x in np.unique(spec.status.astype(str), return_counts=True)]))})
     equal = min((o for o, (_, e, _) in orders.items() if e <= 1e-6), default=9)
 
     # baseline at 1e-6
