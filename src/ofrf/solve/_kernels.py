@@ -1101,8 +1101,10 @@ def _rk4_point_cubic(q, dq, f0, f1, f2, P, b, hb, mq, mv, start, mixed):
     yn = y + hb6 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
     q[0, b] = xn
     dq[0, b] = yn
-    mq[b] = max(mq[b], abs(xn))
-    mv[b] = max(mv[b], abs(yn))
+    # (np.maximum, not max: its store is unconditional and a NaN propagates, so the loop over the points
+    # vectorises; max becomes a conditional store, which keeps the loop scalar)
+    mq[b] = np.maximum(mq[b], abs(xn))
+    mv[b] = np.maximum(mv[b], abs(yn))
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
@@ -1166,8 +1168,8 @@ def _rk4_step(q, dq, F, s, S, Minv, C, K, W, coef, acts, pd, pv, win, h, L, work
             hb6 = h[b] / 6.0
             q[j, b] += hb6 * (k1q[j, b] + 2.0 * k2q[j, b] + 2.0 * k3q[j, b] + dqt[j, b])
             dq[j, b] += hb6 * (k1v[j, b] + 2.0 * k2v[j, b] + 2.0 * k3v[j, b] + k4v[j, b])
-            mq[b] = max(mq[b], abs(q[j, b]))
-            mv[b] = max(mv[b], abs(dq[j, b]))
+            mq[b] = np.maximum(mq[b], abs(q[j, b]))
+            mv[b] = np.maximum(mv[b], abs(dq[j, b]))
 
 
 @njit(cache=True, error_model="numpy", inline="always")
