@@ -1519,6 +1519,27 @@ def _move3(a, dst, src, nm):
             _move1(a[r, r2], dst, src, nm)
 
 
+@njit(cache=True, inline="always")
+def _padded_width(L):
+    """Width of the batch-last work arrays of a chunk of ``L`` points: ``≡ 24 (mod 64)``, at least ``L``.
+
+    Rows of a multiple of 512 bytes (``L`` = 512, 1024, …, the default chunk) put the same point of
+    different rows and arrays at addresses equal modulo 4096 bytes, where the processor may take a load as
+    dependent on an unrelated earlier store ("4K aliasing"); the RK4 loop ran 10–15 % slower there.
+    """
+    return 64 * ((L + 63) // 64) + 24
+
+
+@njit(cache=True, inline="always")
+def _gather_columns(a, g, Lw):
+    """``a[:, g]`` in the first ``g.size`` columns of a zeroed ``(rows, Lw)`` array."""
+    out = np.zeros((a.shape[0], Lw))
+    for r in range(a.shape[0]):
+        for b in range(g.size):
+            out[r, b] = a[r, g[b]]
+    return out
+
+
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
               min_periods, max_periods, depth, skip, samples, code, periods, err, slow_rate, slow_needed):
@@ -1529,11 +1550,12 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     ns = 2 * n
     hd = max(depth, 1)
     L = g.size
-    ql = q0[:, g]
-    dql = dq0[:, g]
-    Fl = np.zeros((2 * S, n, L))  # the forcing at the half-step phases, synthesised batch-last
+    Lw = _padded_width(L)  # (the batch-last work arrays are Lw wide; the first L columns are used)
+    ql = _gather_columns(q0, g, Lw)
+    dql = _gather_columns(dq0, g, Lw)
+    Fl = np.zeros((2 * S, n, Lw))  # the forcing at the half-step phases, synthesised batch-last
     nk = Fk.shape[2]
-    Al = np.empty((nk, n, L))
+    Al = np.empty((nk, n, Lw))
     for b in range(L):
         for j in range(n):
             for c in range(nk):
@@ -1550,7 +1572,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                         Fl[k, j, b] += Al[c, j, b] * t
     mixed = False  # whether the fused polynomial has monomials of _CUBIC_MIXED
     if fused:
-        Pl = P[:, g]
+        Pl = _gather_columns(P, g, Lw)
         for m in _CUBIC_MIXED:
             for b in range(L):
                 mixed = mixed or Pl[m, b] != 0.0
@@ -1561,29 +1583,29 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
         Pl = P[:, :0].copy()
         Ml, Cl, Kl, Wl, al = Minv[:, :, g], C[:, :, g], K[:, :, g], W[:, :, g], acts[:, :, g]
         cl = coef[:, g]
-    hl = h[g]
-    sl = qscale[g]
-    prev = np.empty((ns, L))
+    hl = _gather_columns(h.reshape(1, -1), g, Lw)[0]
+    sl = _gather_columns(qscale.reshape(1, -1), g, Lw)[0]
+    prev = np.empty((ns, Lw))
     for j in range(n):
         for b in range(L):
             prev[j, b] = ql[j, b]
             prev[n + j, b] = dql[j, b]
     d_prev = np.full(L, np.inf)
-    Xr = np.zeros((hd, ns, L))  # ring of the last ``depth`` pairs: period starts and residuals P(x) - x
-    Fr = np.zeros((hd, ns, L))
+    Xr = np.zeros((hd, ns, Lw))  # ring of the last ``depth`` pairs: period starts and residuals P(x) - x
+    Fr = np.zeros((hd, ns, Lw))
     head = 0  # the ring slot written next (every active point adds one pair per period)
     cnt = np.full(L, -skip, dtype=np.int64)  # pairs in the window (the first ``skip`` periods do not count)
     rho_m = np.full(L, np.nan)
     rec = np.zeros(L, dtype=np.bool_)
     remove = np.zeros(L, dtype=np.bool_)
     nrec = 0
-    buf = np.empty((S, ns, L))  # the current period's states at the step starts, batch-last
-    mq = np.empty(L)
-    mv = np.empty(L)
-    work = np.empty((10, n, L))
-    z = np.empty((nc, L))
-    v = np.empty((nc, L))
-    val = np.empty(L)
+    buf = np.empty((S, ns, Lw))  # the current period's states at the step starts, batch-last
+    mq = np.empty(Lw)
+    mv = np.empty(Lw)
+    work = np.empty((10, n, Lw))
+    z = np.empty((nc, Lw))
+    v = np.empty((nc, Lw))
+    val = np.empty(Lw)
     scale = np.empty(ns)
     xs = np.empty(ns)
     U = np.empty((hd, 2 * ns))
@@ -1601,7 +1623,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     st = np.zeros(L, dtype=np.bool_)
     own = np.zeros(L, dtype=np.bool_)
     ev = np.zeros(L, dtype=np.bool_)
-    jx = np.empty((ns, L))  # the state an extrapolation replaced, restored if the jump escapes
+    jx = np.empty((ns, Lw))  # the state an extrapolation replaced, restored if the jump escapes
     jumped = np.zeros(L, dtype=np.bool_)  # this period started from an extrapolated state
     back = np.zeros(L, dtype=np.bool_)
     fl = np.empty(L, dtype=np.int64)  # the points whose recorded period ends now
