@@ -158,6 +158,41 @@ def test_fused_single_dof_step_matches_the_generic_step(monkeypatch, case):
     assert rel_err(fused.harmonics(out)[ok], generic.harmonics(out)[ok]) < 1e-10
 
 
+@pytest.mark.parametrize("fused", [True, False], ids=["fused step", "generic step"])
+def test_forcing_shared_by_every_point_gives_the_per_point_results(monkeypatch, fused):
+    """A batch whose points all have the same forcing (here over the damper's a, b) passes one forcing row
+    to the kernel; the same points in a batch where the forcing differs (one more point of another mass)
+    take the per-point forcing. Statuses, periods and harmonics agree, diverging points included."""
+    from ofrf.model import quarter_car_1dof
+    from ofrf.solve import _kernels as kern
+    from ofrf.solve import time_domain
+
+    if not fused:
+        monkeypatch.setattr(time_domain, "_cubic_polynomial", lambda numeric: None)
+    rows = []
+    run = kern.td_run
+
+    def spy(*args):
+        rows.append(args[2].shape[0])  # the forcing rows the kernel is given
+        return run(*args)
+
+    monkeypatch.setattr(kern, "td_run", spy)
+    system, exc = quarter_car_1dof(), BaseSine(0.05, 7.6)
+    a = np.array([0.0, 1882.0, 4000.0, 3000.0])
+    b = np.array([0.0, 1641.0, 4000.0, 0.0])
+    opts = dict(method="time", steps_per_period=64, tol=1e-8, max_periods=300)
+    shared = steady_state(system, exc, values={"a": a, "b": b}, **opts)
+    wide = steady_state(system, exc, values={"a": np.append(a, 1882.0), "b": np.append(b, 1641.0),
+                                             "m": np.array([290.0] * 4 + [350.0])}, **opts)
+    assert rows == [1, 5]
+    assert list(shared.status) == list(wide.status)[:4]
+    assert Status.CONVERGED in list(shared.status) and Status.DIVERGING in list(shared.status)
+    assert np.array_equal(shared.iterations, wide.iterations[:4])
+    ok = shared.converged
+    for out in system.output_names:
+        assert rel_err(shared.harmonics(out)[ok], wide.harmonics(out)[:4][ok]) < 1e-12
+
+
 def test_fused_step_is_used_only_for_single_dof_cubic_models_without_windows():
     from ofrf.solve.time_domain import _cubic_polynomial
 

@@ -1028,8 +1028,12 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, win, Lc, z, v, val, 
     n = q.shape[0]
     nt, nc = pd.shape
     for j in range(n):
-        for b in range(Lc):
-            f[j, b] = Fi[j, b]
+        if Fi.shape[1] == 1:  # (a forcing shared by every point)
+            for b in range(Lc):
+                f[j, b] = Fi[j, 0]
+        else:
+            for b in range(Lc):
+                f[j, b] = Fi[j, b]
     for j in range(n):
         for l2 in range(n):
             for b in range(Lc):
@@ -1112,7 +1116,8 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed):
     """One RK4 step of the first ``L`` single-dof points, ``q̈ = F(t) + Σ_m P_m q^i q̇^j``, in place.
 
     One fused loop over the points (it vectorises): ``F (2S, 1, ·)`` is the
-    forcing already divided by the mass at the half-step phases, ``P (10, ·)``
+    forcing already divided by the mass at the half-step phases (``(2S, 1, 1)``:
+    the same for every point), ``P (10, ·)``
     the polynomial of :data:`CUBIC_MONOMIALS` with the linear spring and
     damper included (divided by the mass, sign of an acceleration); without
     ``mixed`` the monomials of :data:`_CUBIC_MIXED` are taken as zero (about
@@ -1122,7 +1127,16 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed):
     i0 = 2 * s
     i1 = 2 * s + 1
     i2 = (2 * s + 2) % (2 * S)
-    if mixed:  # (a literal flag per loop: each loop is compiled for its own polynomial)
+    # (a literal flag per loop: each loop is compiled for its own polynomial)
+    if F.shape[2] == 1:  # one forcing for every point
+        f0, f1, f2 = F[i0, 0, 0], F[i1, 0, 0], F[i2, 0, 0]
+        if mixed:
+            for b in range(L):
+                _rk4_point_cubic(q, dq, f0, f1, f2, P, b, h[b], mq, mv, start, True)
+        else:
+            for b in range(L):
+                _rk4_point_cubic(q, dq, f0, f1, f2, P, b, h[b], mq, mv, start, False)
+    elif mixed:
         for b in range(L):
             _rk4_point_cubic(q, dq, F[i0, 0, b], F[i1, 0, b], F[i2, 0, b], P, b, h[b], mq, mv, start, True)
     else:
@@ -1147,7 +1161,8 @@ def _rk4_stage(q, dq, vel, acc, kq, qt, dqt, c, h, L):
 def _rk4_step(q, dq, F, s, S, Minv, C, K, W, coef, acts, pd, pv, win, h, L, work, z, v, val, mq, mv):
     """One RK4 step of the first ``L`` points of any model (batch-last arrays), in place.
 
-    ``F (2S, n, ·)`` is the generalised forcing at the half-step phases;
+    ``F (2S, n, ·)`` is the generalised forcing at the half-step phases (``(2S, n, 1)``: the same for every
+    point);
     ``work (10, n, ·)``, ``z, v (nc, ·)`` and ``val (·)`` are scratch. ``mq,
     mv`` accumulate the largest ``|q_j|, |q̇_j|``.
     """
@@ -1553,22 +1568,26 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     Lw = _padded_width(L)  # (the batch-last work arrays are Lw wide; the first L columns are used)
     ql = _gather_columns(q0, g, Lw)
     dql = _gather_columns(dq0, g, Lw)
-    Fl = np.zeros((2 * S, n, Lw))  # the forcing at the half-step phases, synthesised batch-last
+    # the forcing at the half-step phases, synthesised batch-last: one column where every point has the same
+    shared = Fk.shape[0] == 1
+    Lf = 1 if shared else L
+    Fl = np.zeros((2 * S, n, 1 if shared else Lw))
     nk = Fk.shape[2]
-    Al = np.empty((nk, n, Lw))
-    for b in range(L):
+    Al = np.empty((nk, n, Lf))
+    for b in range(Lf):
+        gb = 0 if shared else g[b]
         for j in range(n):
             for c in range(nk):
-                Al[c, j, b] = Fk[g[b], j, c] * fscale[g[b]]
+                Al[c, j, b] = Fk[gb, j, c] * fscale[gb]
     for c in range(nk):
         for j in range(n):
             used = False
-            for b in range(L):
+            for b in range(Lf):
                 used = used or Al[c, j, b] != 0.0
             if used:  # (row by row along the batch)
                 for k in range(2 * S):
                     t = Tf[k, c]
-                    for b in range(L):
+                    for b in range(Lf):
                         Fl[k, j, b] += Al[c, j, b] * t
     mixed = False  # whether the fused polynomial has monomials of _CUBIC_MIXED
     if fused:
@@ -1776,7 +1795,8 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
         if nm > 0:
             _move2(ql, mdst, msrc, nm)
             _move2(dql, mdst, msrc, nm)
-            _move3(Fl, mdst, msrc, nm)
+            if not shared:
+                _move3(Fl, mdst, msrc, nm)
             if fused:
                 _move2(Pl, mdst, msrc, nm)
             else:
@@ -1840,7 +1860,8 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     Parameters
     ----------
     q0, dq0 : (n, B) initial state
-    Fk : (B, n, 2(K+1)) generalised forcing harmonics k = 0…K, interleaved ``(re, im)``
+    Fk : (B, n, 2(K+1)) generalised forcing harmonics k = 0…K, interleaved ``(re, im)``; ``(1, n, 2(K+1))``
+        where every point has the same (with ``fscale`` of shape ``(1,)``)
     Tf : (2S, 2(K+1)) synthesis table at the half-step phases ``πi/S`` of one period (``S`` steps)
         (:func:`~ofrf.solve.harmonics.synthesis_table` for ``2S`` samples, transposed)
     fscale : (B,) factor on the forcing (the inverse mass for a fused single-dof model, else 1)

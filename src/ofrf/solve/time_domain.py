@@ -270,6 +270,9 @@ class TimeDomain:
             fscale = Minv[:, 0, 0]  # forcing per unit mass
             generic = [np.zeros(a.shape[1:] + (0,)) for a in (Minv, numeric.C, numeric.K, numeric.W, numeric.coef,
                                                               numeric.acts)]
+        if B > 1 and np.all(Fk == Fk[:1]) and np.all(fscale == fscale[0]):
+            # one forcing for every point (a sweep over spring and damper parameters): the kernel keeps one column
+            Fk, fscale = Fk[:1], fscale[:1]
         h = 2.0 * np.pi / spectrum.omega / S
         code = np.full(B, kern.TD_MAX_PERIODS)
         periods = np.zeros(B, dtype=np.int64)
