@@ -1745,9 +1745,12 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             else:
                 rate, ok = _secant_point(Xr, Fr, (head - cnt[b]) % depth, cnt[b], b, scale, 0.999, xs, U, Dm, R,
                                          Am, yv, cv)
-            dist = dl[b] * rate / (1.0 - rate)
-            needed = np.log(tol / dist) / np.log(rate)
-            if not ok and since[b] >= depth and rate >= 0.999 and rate < 1.0 and p + 1 + needed > max_periods:
+            slow = not ok and since[b] >= depth and rate >= 0.999 and rate < 1.0
+            if slow:  # (the periods still needed, only where the step is refused for a slow contraction)
+                dist = dl[b] * rate / (1.0 - rate)
+                needed = np.log(tol / dist) / np.log(rate)
+                slow = p + 1 + needed > max_periods
+            if slow:
                 # contracting, but too slowly to settle within max_periods: say so now
                 code[gb] = TD_SLOW
                 periods[gb] = p + 1
