@@ -1127,8 +1127,9 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed):
     i0 = 2 * s
     i1 = 2 * s + 1
     i2 = (2 * s + 2) % (2 * S)
-    # (a literal flag per loop: each loop is compiled for its own polynomial)
-    if F.shape[2] == 1:  # one forcing for every point
+    # one loop per case: a forcing shared by every point or not; ``mixed`` passed on as a literal, so that
+    # each loop is compiled for its own polynomial
+    if F.shape[2] == 1:
         f0, f1, f2 = F[i0, 0, 0], F[i1, 0, 0], F[i2, 0, 0]
         if mixed:
             for b in range(L):
