@@ -556,23 +556,22 @@ class PolynomialSystem:
         """Largest total degree of the nonlinear terms (1 for a linear system)."""
         return max((t.degree for t in self.terms), default=1)
 
+    def _parameters_in(self, exprs: Iterable[Expr]) -> tuple[str, ...]:
+        """The parameters that appear in ``exprs``, in declaration order."""
+        used: set[str] = set()
+        for e in exprs:
+            used |= e.symbols()
+        return tuple(p for p in self.parameter_names if p in used)
+
     @property
     def nonlinear_parameters(self) -> tuple[str, ...]:
         """Parameters that appear in nonlinear term coefficients."""
-        used: set[str] = set()
-        for t in self.terms:
-            used |= t.coefficient.symbols()
-        return tuple(p for p in self.parameter_names if p in used)
+        return self._parameters_in(t.coefficient for t in self.terms)
 
     @property
     def output_parameters(self) -> tuple[str, ...]:
         """Parameters that appear in output weights."""
-        used: set[str] = set()
-        for o in self.outputs:
-            for f in Output._FIELDS:
-                for _, e in getattr(o, f):
-                    used |= e.symbols()
-        return tuple(p for p in self.parameter_names if p in used)
+        return self._parameters_in(e for o in self.outputs for f in Output._FIELDS for _, e in getattr(o, f))
 
     def parameter(self, name: str) -> Parameter:
         """The parameter called ``name``.
