@@ -84,9 +84,9 @@ def test_extrapolated_state_that_escapes_is_undone(m2):
     qscale = (np.abs(Q_lin[:, :, 0]) + 2.0 * np.abs(Q_lin[:, :, 1:]).sum(axis=2)).max(axis=1)
     opts = dict(steps_per_period=32, tol=1e-7, harmonics=8, max_periods=300)
     y0 = np.zeros((4, 2))
-    code, periods, _, samples, _ = TimeDomain(**opts)._rk4(numeric, spectrum, Fk, y0, qscale, rest=False)
+    code, periods, _, samples, _ = TimeDomain(**opts)._rk4(numeric, spectrum, Fk, y0, qscale, rest=False, given=True)
     code_p, periods_p, _, samples_p, _ = TimeDomain(extrapolate=False, **opts)._rk4(numeric, spectrum, Fk, y0,
-                                                                                    qscale, rest=False)
+                                                                                    qscale, rest=False, given=True)
     assert np.all(code == 0) and np.all(code_p == 0), (code, code_p)
     assert np.all(periods < periods_p)
     size = np.abs(samples_p).max(axis=2, keepdims=True)
@@ -326,3 +326,75 @@ def test_output_harmonics_equal_the_projection_of_the_output_samples():
         Qf, fast = output_harmonics(num, spec, H, samples=np.concatenate([q, dq], axis=2).transpose(0, 2, 1))
         assert np.abs(Qf - project(q, H, axis=1)).max() < 1e-14 * np.abs(Q).max()
         assert np.abs(fast - direct).max() < 1e-12 * np.abs(direct).max()
+
+
+@pytest.mark.parametrize("fused", [True, False])
+@pytest.mark.parametrize("start", ["rest", "linear"])
+def test_coarse_transient_reaches_the_full_resolution_orbit_with_fewer_steps(monkeypatch, fused, start):
+    """The transient up to the first extrapolation at half resolution, then a chord step: the same statuses
+    and the same orbit as the plain run (both within ``tol`` of it), on M2 from mildly to strongly nonlinear
+    dampers and a non-dissipative one that diverges, with fewer RK4 steps (from rest, 15 % fewer or more)."""
+    from ofrf.model import quarter_car_1dof
+    from ofrf.solve import time_domain
+
+    if not fused:
+        monkeypatch.setattr(time_domain, "_cubic_polynomial", lambda numeric: None)
+    system, exc = quarter_car_1dof(), BaseSine(0.05, 7.6)
+    a = np.array([0.0, 500.0, 1882.0, 4000.0, 3000.0, 2500.0, 4000.0])
+    b = np.array([0.0, 0.0, 1641.0, 4000.0, 0.0, 300.0, 1000.0])
+    opts = dict(method="time", steps_per_period=64, tol=1e-8, max_periods=300, start=start)
+    coarse = steady_state(system, exc, values={"a": a, "b": b}, **opts)
+    plain = steady_state(system, exc, values={"a": a, "b": b}, coarse_transient=False, **opts)
+    assert list(coarse.status) == list(plain.status)
+    assert Status.DIVERGING in list(coarse.status) and coarse.converged.sum() >= 5
+    ok = coarse.converged
+    for out in system.output_names:
+        assert rel_err(coarse.harmonics(out)[ok], plain.harmonics(out)[ok]) < 1e-7
+    # RK4 steps per point: the coarse periods (skip + 2n + 1 of them) take half the steps
+    n_coarse = (1 if start == "rest" else 0) + 3
+    steps_coarse = 64 * (coarse.iterations[ok] - n_coarse / 2)
+    steps_plain = 64 * plain.iterations[ok]
+    # (from the linear response the plain run has less transient left to shorten)
+    assert steps_coarse.sum() < (0.85 if start == "rest" else 0.95) * steps_plain.sum(), (coarse.iterations,
+                                                                                         plain.iterations)
+
+
+def test_coarse_period_that_escapes_restarts_at_full_resolution():
+    """y'' + 5y' + y = sin t with 16 steps per period: the fast mode (λ = -4.79) is within RK4's stability
+    at h = 2π/16 (λh = -1.9) but not at 2h. Every coarse period escapes; the point then restarts from
+    rest at full resolution and gives exactly the plain run, four periods later."""
+    sys_ = PolynomialSystem(
+        dofs=("y",), mass=1.0, damping=5.0, stiffness=1.0,
+        inputs=(Input("u", forcing={"y": 1.0}),),
+        terms=(Term("c3", velocity={"y": 3}, name="cubic"),),
+        outputs=(Output("y", displacement={"y": 1}),),
+        parameters=(Parameter("c3", 0.01),),
+    )
+    opts = dict(method="time", steps_per_period=16, harmonics=7, tol=1e-9, max_periods=200)
+    coarse = steady_state(sys_, Sine(1.0, 1.0), **opts)
+    plain = steady_state(sys_, Sine(1.0, 1.0), coarse_transient=False, **opts)
+    assert coarse.status[0] is Status.CONVERGED and plain.status[0] is Status.CONVERGED
+    assert coarse.iterations[0] == plain.iterations[0] + 4
+    assert rel_err(coarse.harmonics("y")[0], plain.harmonics("y")[0]) < 1e-12
+
+
+def test_coarse_transient_is_not_used_from_a_given_orbit():
+    """A run that starts on a given orbit (near the full-resolution one already) integrates every period
+    at full resolution: the option changes nothing."""
+    from ofrf.model import quarter_car_1dof
+
+    system, exc = quarter_car_1dof(), BaseSine(0.05, 7.6)
+    vals = {"a": np.array([1882.0, 500.0]), "b": np.array([1641.0, 1000.0])}
+    hb = steady_state(system, exc, values=vals, harmonics=5)
+    assert hb.all_converged
+    opts = dict(method="time", steps_per_period=64, tol=1e-8, initial=hb, values=vals)
+    on = steady_state(system, exc, **opts)
+    off = steady_state(system, exc, coarse_transient=False, **opts)
+    assert on.all_converged
+    assert np.array_equal(on.iterations, off.iterations)
+    assert np.array_equal(on.harmonics("transmitted_force"), off.harmonics("transmitted_force"))
+
+
+def test_coarse_transient_option_is_checked():
+    with pytest.raises(SolverOptionError, match="coarse_transient"):
+        TimeDomain(coarse_transient=1)

@@ -32,6 +32,9 @@ TD_CONVERGED = 0
 TD_DIVERGED = 1
 TD_MAX_PERIODS = 2
 TD_SLOW = 3  # contracting, but too slowly to settle within the period budget
+# largest contraction rate of a coarse-transient extrapolation that is refined at full resolution (above it
+# the point restarts at full resolution: see :func:`td_run`)
+_COARSE_MAX_RATE = 0.98
 
 # fast-math flags that allow reassociation/vectorisation but keep NaN and inf semantics
 _FAST = {"reassoc", "contract", "arcp", "nsz"}
@@ -1112,7 +1115,7 @@ def _rk4_point_cubic(q, dq, f0, f1, f2, P, b, hb, mq, mv, start, mixed):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed):
+def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed, stride):
     """One RK4 step of the first ``L`` single-dof points, ``q̈ = F(t) + Σ_m P_m q^i q̇^j``, in place.
 
     One fused loop over the points (it vectorises): ``F (2S, 1, ·)`` is the
@@ -1123,33 +1126,36 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed):
     ``mixed`` the monomials of :data:`_CUBIC_MIXED` are taken as zero (about
     half the arithmetic).
     ``mq, mv`` accumulate the largest ``|q|, |q̇|``; ``start (2, ·)`` receives the states before the step.
+    ``stride`` (1 or 2) is the step in units of ``h``: with 2, step ``s`` of a period of ``S/2`` steps.
     """
-    i0 = 2 * s
-    i1 = 2 * s + 1
-    i2 = (2 * s + 2) % (2 * S)
+    i0 = 2 * stride * s
+    i1 = i0 + stride
+    i2 = (i0 + 2 * stride) % (2 * S)
     # one loop per case: a forcing shared by every point or not; ``mixed`` passed on as a literal, so that
     # each loop is compiled for its own polynomial
     if F.shape[2] == 1:
         f0, f1, f2 = F[i0, 0, 0], F[i1, 0, 0], F[i2, 0, 0]
         if mixed:
             for b in range(L):
-                _rk4_point_cubic(q, dq, f0, f1, f2, P, b, h[b], mq, mv, start, True)
+                _rk4_point_cubic(q, dq, f0, f1, f2, P, b, stride * h[b], mq, mv, start, True)
         else:
             for b in range(L):
-                _rk4_point_cubic(q, dq, f0, f1, f2, P, b, h[b], mq, mv, start, False)
+                _rk4_point_cubic(q, dq, f0, f1, f2, P, b, stride * h[b], mq, mv, start, False)
     elif mixed:
         for b in range(L):
-            _rk4_point_cubic(q, dq, F[i0, 0, b], F[i1, 0, b], F[i2, 0, b], P, b, h[b], mq, mv, start, True)
+            _rk4_point_cubic(q, dq, F[i0, 0, b], F[i1, 0, b], F[i2, 0, b], P, b, stride * h[b], mq, mv, start,
+                             True)
     else:
         for b in range(L):
-            _rk4_point_cubic(q, dq, F[i0, 0, b], F[i1, 0, b], F[i2, 0, b], P, b, h[b], mq, mv, start, False)
+            _rk4_point_cubic(q, dq, F[i0, 0, b], F[i1, 0, b], F[i2, 0, b], P, b, stride * h[b], mq, mv, start,
+                             False)
 
 
 @njit(cache=True, inline="always", fastmath=_FAST)
 def _rk4_stage(q, dq, vel, acc, kq, qt, dqt, c, h, L):
     """Store the stage slope ``kq = vel`` and form the next stage state ``q + c h vel, q̇ + c h acc``.
 
-    ``vel`` may be ``dqt`` itself (read before it is overwritten).
+    ``vel`` may be ``dqt`` itself (read before it is overwritten); ``c`` includes the step's stride.
     """
     for j in range(q.shape[0]):
         for b in range(L):
@@ -1159,29 +1165,30 @@ def _rk4_stage(q, dq, vel, acc, kq, qt, dqt, c, h, L):
 
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _rk4_step(q, dq, F, s, S, Minv, C, K, W, coef, acts, pd, pv, win, h, L, work, z, v, val, mq, mv):
+def _rk4_step(q, dq, F, s, S, Minv, C, K, W, coef, acts, pd, pv, win, h, L, work, z, v, val, mq, mv, stride):
     """One RK4 step of the first ``L`` points of any model (batch-last arrays), in place.
 
     ``F (2S, n, ·)`` is the generalised forcing at the half-step phases (``(2S, n, 1)``: the same for every
     point);
     ``work (10, n, ·)``, ``z, v (nc, ·)`` and ``val (·)`` are scratch. ``mq,
-    mv`` accumulate the largest ``|q_j|, |q̇_j|``.
+    mv`` accumulate the largest ``|q_j|, |q̇_j|``. ``stride`` as in :func:`_rk4_step_cubic`.
     """
     n = q.shape[0]
     qt, dqt, k1q, k1v, k2q, k2v = work[0], work[1], work[2], work[3], work[4], work[5]
     k3q, k3v, k4v, f = work[6], work[7], work[8], work[9]
-    i1 = 2 * s + 1
-    i2 = (2 * s + 2) % (2 * S)
-    _td_deriv(q, dq, F[2 * s], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k1v)
-    _rk4_stage(q, dq, dq, k1v, k1q, qt, dqt, 0.5, h, L)
+    i0 = 2 * stride * s
+    i1 = i0 + stride
+    i2 = (i0 + 2 * stride) % (2 * S)
+    _td_deriv(q, dq, F[i0], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k1v)
+    _rk4_stage(q, dq, dq, k1v, k1q, qt, dqt, 0.5 * stride, h, L)
     _td_deriv(qt, dqt, F[i1], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k2v)
-    _rk4_stage(q, dq, dqt, k2v, k2q, qt, dqt, 0.5, h, L)
+    _rk4_stage(q, dq, dqt, k2v, k2q, qt, dqt, 0.5 * stride, h, L)
     _td_deriv(qt, dqt, F[i1], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k3v)
-    _rk4_stage(q, dq, dqt, k3v, k3q, qt, dqt, 1.0, h, L)
+    _rk4_stage(q, dq, dqt, k3v, k3q, qt, dqt, 1.0 * stride, h, L)
     _td_deriv(qt, dqt, F[i2], Minv, C, K, W, coef, acts, pd, pv, win, L, z, v, val, f, k4v)
     for j in range(n):
         for b in range(L):
-            hb6 = h[b] / 6.0
+            hb6 = stride * h[b] / 6.0
             q[j, b] += hb6 * (k1q[j, b] + 2.0 * k2q[j, b] + 2.0 * k3q[j, b] + dqt[j, b])
             dq[j, b] += hb6 * (k1v[j, b] + 2.0 * k2v[j, b] + 2.0 * k3v[j, b] + k4v[j, b])
             mq[b] = np.maximum(mq[b], abs(q[j, b]))
@@ -1558,7 +1565,7 @@ def _gather_columns(a, g, Lw):
 
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
-              min_periods, max_periods, depth, skip, samples, code, periods, err, slow_rate, slow_needed):
+              min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate, slow_needed):
     """:func:`td_run` for the points ``g`` (global indices; one thread)."""
     n = q0.shape[0]
     nt, nc = pd.shape
@@ -1644,6 +1651,9 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     own = np.zeros(L, dtype=np.bool_)
     ev = np.zeros(L, dtype=np.bool_)
     jx = np.empty((ns, Lw))  # the state an extrapolation replaced, restored if the jump escapes
+    x0l = prev.copy()  # the initial states (a point restarts there where the coarse periods do not serve it)
+    sw = np.zeros(L, dtype=np.bool_)  # extrapolated at the end of the coarse periods (their pairs are shifted)
+    chord = np.zeros(L, dtype=np.bool_)  # this period starts from a chord step
     jumped = np.zeros(L, dtype=np.bool_)  # this period started from an extrapolated state
     back = np.zeros(L, dtype=np.bool_)
     fl = np.empty(L, dtype=np.int64)  # the points whose recorded period ends now
@@ -1654,19 +1664,39 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     for p in range(max_periods + 1):
         if L == 0 or (p == max_periods and nrec == 0):
             break
+        # the first ``ncoarse`` periods (the transient up to the first extrapolation) take S/2 steps of 2h
+        coarse = p < ncoarse
+        stride = 2 if coarse else 1
+        if p == ncoarse and ncoarse > 0:  # the first period at full resolution: its map differs slightly
+            for b in range(L):
+                d_prev[b] = np.inf
+                # a coarse extrapolation is refined where its contraction rate is well below 1 (the two maps'
+                # rates differ by ~1e-3, which would mislead the distance estimate d/(1-ρ) near 1); a point
+                # that was not extrapolated, or contracts slowly, restarts from its initial state
+                sw[b] = jumped[b] and rho_m[b] <= _COARSE_MAX_RATE
+                if not sw[b]:
+                    for j in range(n):
+                        ql[j, b] = x0l[j, b]
+                        dql[j, b] = x0l[n + j, b]
+                    for k in range(ns):
+                        prev[k, b] = x0l[k, b]
+                    cnt[b] = -skip
+                    since[b] = 0
+                    rho_m[b] = np.nan
+                    jumped[b] = False
         for b in range(L):
             mq[b] = 0.0
             mv[b] = 0.0
-        for s in range(S):
+        for s in range(S // stride):
             if fused:  # (the step stores its start state in the buffer)
-                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv, buf[s], mixed)
+                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv, buf[s], mixed, stride)
             else:
                 for j in range(n):
                     for b in range(L):
                         buf[s, j, b] = ql[j, b]
                         buf[s, n + j, b] = dql[j, b]
                 _rk4_step(ql, dql, Fl, s, S, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, hl, L, work, z, v, val,
-                          mq, mv)
+                          mq, mv, stride)
         # per-point bookkeeping in branch-free passes that vectorise ...
         for b in range(L):
             t1[b] = 0.0
@@ -1679,20 +1709,35 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 fin[b] = fin[b] and np.isfinite(ql[j, b]) and np.isfinite(dql[j, b])
         for b in range(L):
             d = max(t1[b] / mq[b] if mq[b] > 0 else 0.0, t2[b] / mv[b] if mv[b] > 0 else 0.0)
-            e, rho = orbit_estimate(d, d_prev[b], rho_m[b])
+            if chord[b]:
+                # after a chord step with the coarse model G = (I - J_c)⁻¹ the residual shrank by κ = d/d_prev
+                # (d_prev: the residual before the step); the chord iteration contracts by κ, so the distance to
+                # the orbit is up to ‖G‖ d/(1-κ), ‖G‖ ≈ 1/(1-ρ_c): the rate 1 - (1-ρ_c)(1-κ). Near a fold, where
+                # the two maps differ most, κ is close to 1 and the estimate stays large
+                kappa = min(d / d_prev[b], 1.0) if d_prev[b] > 0 else 1.0
+                e, rho = orbit_estimate(d, np.inf, 1.0 - (1.0 - rho_m[b]) * (1.0 - kappa))
+            else:
+                e, rho = orbit_estimate(d, d_prev[b], rho_m[b])
             # the period's own start was already this close to the orbit (geometric series of the differences)
             e0 = d / (1.0 - rho) if e < np.inf else np.inf
             escaped = not fin[b] or not mq[b] <= escape * sl[b]
-            back[b] = escaped and jumped[b]
+            # an escape from an extrapolated state, or in a coarse period (whose steps may be too long for the
+            # model), goes back to the state before
+            back[b] = escaped and (jumped[b] or coarse)
             jumped[b] = False
             since[b] = min(since[b] + 1, depth)
-            ok_p = p + 1 >= min_periods and not escaped and not rec[b]
+            # (a distance estimate needs a contraction rate: measured over two periods or by an extrapolation)
+            ok_p = (not coarse and p + 1 >= min_periods and not escaped and not rec[b]
+                    and (d_prev[b] < np.inf or np.isfinite(rho_m[b])))
             own[b] = ok_p and e0 <= tol
             st[b] = ok_p and e <= tol and not own[b]
             el[b] = e0 if own[b] else (el[b] if escaped or rec[b] else e)
             dl[b] = d
             rl[b] = rho
             d_prev[b] = d_prev[b] if st[b] else d
+            if chord[b]:  # (a chord step that did not settle the point: its coarse rate is not used again)
+                rho_m[b] = rho_m[b] if own[b] or st[b] else np.nan
+                chord[b] = False
             fin[b] = not escaped
             cnt[b] = min(cnt[b] + 1, depth)
             ev[b] = escaped or rec[b] or own[b] or (depth > 0 and cnt[b] == depth and not st[b])
@@ -1703,6 +1748,16 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                     Xr[head, n + j, b] = prev[n + j, b]
                     Fr[head, j, b] = ql[j, b] - prev[j, b]
                     Fr[head, n + j, b] = dql[j, b] - prev[n + j, b]
+            if p == ncoarse and ncoarse > 0:
+                # the fine map is the coarse one plus a nearly constant offset: at the coarse fixed point, which
+                # the extrapolation took, that offset is this period's residual. Shifted by it, the coarse pairs
+                # describe the fine map, and the next extrapolation refines the point (a chord step)
+                for k in range(depth):
+                    if k != head:
+                        for j in range(ns):
+                            for b in range(L):
+                                if sw[b]:
+                                    Fr[k, j, b] += Fr[head, j, b]
             head = (head + 1) % depth
         for j in range(n):
             for b in range(L):
@@ -1716,12 +1771,13 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 continue
             gb = g[b]
             if back[b]:  # the extrapolated state escaped: back to the one it replaced, on fresh pairs
+                # (in a coarse period: back to the initial state)
                 for j in range(n):
-                    ql[j, b] = jx[j, b]
-                    dql[j, b] = jx[n + j, b]
+                    ql[j, b] = x0l[j, b] if coarse else jx[j, b]
+                    dql[j, b] = x0l[n + j, b] if coarse else jx[n + j, b]
                 for k in range(ns):
-                    prev[k, b] = jx[k, b]
-                cnt[b] = 0
+                    prev[k, b] = x0l[k, b] if coarse else jx[k, b]
+                cnt[b] = -skip if coarse else 0
                 since[b] = 0
                 d_prev[b] = np.inf
                 rho_m[b] = np.nan
@@ -1773,6 +1829,13 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 d_prev[b] = np.inf
                 jumped[b] = True
                 since[b] = 0
+                if p == ncoarse and sw[b]:
+                    # the chord step. Its rate is the coarse model's; the next period measures how well the
+                    # step worked (see ``chord`` above). The shifted pairs leave the window (this period's own
+                    # stays)
+                    d_prev[b] = dl[b]
+                    chord[b] = True
+                    cnt[b] = 1
         for i in range(nf):  # point by point: the rows of ``samples`` are written contiguously
             gi = g[fl[i]]
             bi = fl[i]
@@ -1818,6 +1881,10 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             _move3(Xr, mdst, msrc, nm)
             _move3(Fr, mdst, msrc, nm)
             _move2(jx, mdst, msrc, nm)
+            if p < ncoarse:
+                _move2(x0l, mdst, msrc, nm)
+            if p == ncoarse:
+                _move1(chord, mdst, msrc, nm)
             _move1(jumped, mdst, msrc, nm)
             _move1(since, mdst, msrc, nm)
             _move1(cnt, mdst, msrc, nm)
@@ -1835,7 +1902,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
 
 @njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
 def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
-           max_periods, depth, skip, chunk, samples, code, periods, err, slow_rate, slow_needed):
+           max_periods, depth, skip, ncoarse, chunk, samples, code, periods, err, slow_rate, slow_needed):
     """Integrate every point period by period until it settles on a periodic orbit, diverges or runs out.
 
     Arrays are batch-last (the point index is the last axis) so that the
@@ -1874,6 +1941,13 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     P : (10, B) single-dof polynomial of :data:`CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
     h, qscale : (B,) step size and linear response amplitude
     depth, skip : pairs in the extrapolation window (0: no extrapolation); leading periods left out of it
+    ncoarse : leading periods integrated with ``S/2`` steps of ``2h`` (``S`` even; 0: none): the transient up
+        to the first extrapolation (``skip + depth``). They are never recorded; where one escapes, the point
+        restarts from its initial state. A point extrapolated at the end of them with a contraction rate up
+        to ``_COARSE_MAX_RATE`` goes on from there: after the first full-resolution period, the coarse pairs
+        in the window are shifted by that period's residual (the offset between the two maps at the coarse
+        fixed point), so that the next extrapolation is a chord step to the full-resolution orbit. Any other
+        point restarts from its initial state at full resolution
     samples : (B, 2n, S) output: the recorded period's states ``(q, q̇)`` at the step starts (zero where
         none was recorded)
     code, periods, err, slow_rate, slow_needed : (B,) outputs (``code`` preset to ``TD_MAX_PERIODS``)
@@ -1896,4 +1970,4 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
                 g[size] = b
                 size += 1
         _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
-                  min_periods, max_periods, depth, skip, samples, code, periods, err, slow_rate, slow_needed)
+                  min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate, slow_needed)

@@ -116,6 +116,19 @@ class TimeDomain:
         orbit; a map that does not contract is never extrapolated, so an
         unstable orbit is not reached from rest, and an extrapolated state
         that escapes is replaced by the one it came from.
+    coarse_transient
+        Integrate the transient up to the first extrapolation with half the
+        steps (RK4 only; ``steps_per_period`` even, ``extrapolate`` on, and a
+        start from rest or the linear response). Those periods only bring the
+        state near the orbit and are never recorded. The first
+        full-resolution period then measures the offset between the two
+        Poincaré maps at the coarse fixed point, and the next extrapolation
+        corrects for it (a chord step with the coarse secant model), so that
+        the result is still the full-resolution orbit, checked the same way.
+        About a fifth fewer steps from rest. A point that escapes in a coarse
+        period (steps too long for it) restarts from its initial state at
+        full resolution. ``periods`` (the result's ``iterations``) counts
+        coarse periods as whole ones.
     """
 
     steps_per_period: int = 128
@@ -129,6 +142,7 @@ class TimeDomain:
     rtol: float = 1e-11
     chunk: int = 512
     extrapolate: bool = True
+    coarse_transient: bool = True
 
     name = "time"
 
@@ -145,8 +159,9 @@ class TimeDomain:
             )
         if self.start not in ("rest", "linear"):
             raise SolverOptionError(f"start must be 'rest' or 'linear', got {self.start!r}")
-        if not isinstance(self.extrapolate, bool):
-            raise SolverOptionError(f"extrapolate must be true or false, got {self.extrapolate!r}")
+        for f in ("extrapolate", "coarse_transient"):
+            if not isinstance(getattr(self, f), bool):
+                raise SolverOptionError(f"{f} must be true or false, got {getattr(self, f)!r}")
         if self.integrator not in ("rk4", "scipy"):
             raise SolverOptionError(f"integrator must be 'rk4' or 'scipy', got {self.integrator!r}")
         for f in ("tol", "rtol"):
@@ -204,7 +219,8 @@ class TimeDomain:
 
         if self.integrator == "rk4":
             code, periods, err, samples, slow = self._rk4(numeric, spectrum, Fk, y0, qscale,
-                                                          rest=initial is None and self.start == "rest")
+                                                          rest=initial is None and self.start == "rest",
+                                                          given=initial is not None)
         else:
             code, periods, err, samples = self._scipy(numeric, spectrum, y0, qscale)
             slow = (np.full(B, np.nan), np.full(B, np.nan))
@@ -250,11 +266,11 @@ class TimeDomain:
 
     # ------------------------------------------------------------------
     def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, Fk: np.ndarray, y0: np.ndarray,
-             qscale: np.ndarray, *, rest: bool) -> tuple[np.ndarray, ...]:
+             qscale: np.ndarray, *, rest: bool, given: bool) -> tuple[np.ndarray, ...]:
         """Period-by-period integration of every point in one compiled loop (:func:`~._kernels.td_run`).
 
         ``Fk (B, n, K+1)`` are the generalised forcing harmonics, ``y0 (B, 2n)`` the initial states
-        (``rest``: all zero).
+        (``rest``: all zero; ``given``: a given orbit's).
         """
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
@@ -284,11 +300,17 @@ class TimeDomain:
         chunk = max(1, min(int(self.chunk), -(-B // numba.get_num_threads())))
         # from rest the first period is the most nonlinear stretch of the transient: not used to extrapolate
         skip = 1 if rest else 0
+        # the transient up to the first extrapolation at half resolution (not from a given orbit, which is
+        # near the full-resolution orbit already; and only where at least two full periods remain)
+        ncoarse = skip + depth
+        if not (self.coarse_transient and depth > 0 and S % 2 == 0 and not given
+                and self.max_periods >= ncoarse + 2):
+            ncoarse = 0
         kern.td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
                     np.ascontiguousarray(fscale, dtype=float), *generic, numeric.pd, numeric.pv, numeric.win, P,
                     np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
                     float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods), depth,
-                    skip, chunk, samples, code, periods, err, slow_rate, slow_needed)
+                    skip, ncoarse, chunk, samples, code, periods, err, slow_rate, slow_needed)
         return code, periods, err, samples, (slow_rate, slow_needed)
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
