@@ -1674,7 +1674,9 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 # rates differ by ~1e-3, which would mislead the distance estimate d/(1-ρ) near 1); a point
                 # that was not extrapolated, or contracts slowly, restarts from its initial state
                 sw[b] = jumped[b] and rho_m[b] <= _COARSE_MAX_RATE
-                if not sw[b]:
+                if sw[b]:  # (this period is judged by no coarse rate: it is not recordable, and the chord follows)
+                    rho_m[b] = np.nan
+                else:
                     for j in range(n):
                         ql[j, b] = x0l[j, b]
                         dql[j, b] = x0l[n + j, b]
