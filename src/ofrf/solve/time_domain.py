@@ -125,9 +125,13 @@ class TimeDomain:
         Poincaré maps at the coarse fixed point, and the next extrapolation
         corrects for it (a chord step with the coarse secant model), so that
         the result is still the full-resolution orbit, checked the same way.
-        About a fifth fewer steps from rest. A point that escapes in a coarse
-        period (steps too long for it) restarts from its initial state at
-        full resolution. ``periods`` (the result's ``iterations``) counts
+        About a fifth fewer steps from rest. The distance estimate after the
+        chord step includes the chord's measured contraction, so an orbit near
+        a fold (where the two maps differ most) is not accepted on the coarse
+        model's word. A point the coarse periods do not serve (not
+        extrapolated, a coarse contraction rate above 0.98, or an escape in a
+        coarse period: steps too long for it) restarts from its initial state
+        at full resolution. ``periods`` (the result's ``iterations``) counts
         coarse periods as whole ones.
     """
 
