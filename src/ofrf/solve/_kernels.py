@@ -1563,6 +1563,17 @@ def _gather_columns(a, g, Lw):
     return out
 
 
+@njit(cache=True, inline="always")
+def _restore_state(ql, dql, prev, x, b, n):
+    """Point ``b`` starts the next period at the state ``x[:, b]`` (``(q, q̇)`` stacked): its states and its
+    period start."""
+    for j in range(n):
+        ql[j, b] = x[j, b]
+        dql[j, b] = x[n + j, b]
+    for k in range(2 * n):
+        prev[k, b] = x[k, b]
+
+
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
 def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
               min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate, slow_needed):
@@ -1677,11 +1688,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 if sw[b]:  # (this period is judged by no coarse rate: it is not recordable, and the chord follows)
                     rho_m[b] = np.nan
                 else:
-                    for j in range(n):
-                        ql[j, b] = x0l[j, b]
-                        dql[j, b] = x0l[n + j, b]
-                    for k in range(ns):
-                        prev[k, b] = x0l[k, b]
+                    _restore_state(ql, dql, prev, x0l, b, n)
                     cnt[b] = -skip
                     since[b] = 0
                     rho_m[b] = np.nan
@@ -1774,11 +1781,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             gb = g[b]
             if back[b]:  # the extrapolated state escaped: back to the one it replaced, on fresh pairs
                 # (in a coarse period: back to the initial state)
-                for j in range(n):
-                    ql[j, b] = x0l[j, b] if coarse else jx[j, b]
-                    dql[j, b] = x0l[n + j, b] if coarse else jx[n + j, b]
-                for k in range(ns):
-                    prev[k, b] = x0l[k, b] if coarse else jx[k, b]
+                _restore_state(ql, dql, prev, x0l if coarse else jx, b, n)
                 cnt[b] = -skip if coarse else 0
                 since[b] = 0
                 d_prev[b] = np.inf
