@@ -1685,13 +1685,12 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                 # rates differ by ~1e-3, which would mislead the distance estimate d/(1-ρ) near 1); a point
                 # that was not extrapolated, or contracts slowly, restarts from its initial state
                 sw[b] = jumped[b] and rho_m[b] <= _COARSE_MAX_RATE
-                if sw[b]:  # (this period is judged by no coarse rate: it is not recordable, and the chord follows)
-                    rho_m[b] = np.nan
-                else:
+                # (this period is judged by no coarse rate: unrecordable where the chord step follows)
+                rho_m[b] = np.nan
+                if not sw[b]:
                     _restore_state(ql, dql, prev, x0l, b, n)
                     cnt[b] = -skip
                     since[b] = 0
-                    rho_m[b] = np.nan
                     jumped[b] = False
         for b in range(L):
             mq[b] = 0.0
