@@ -4,7 +4,9 @@ Problem: the thesis's ch.-3 quarter car (M2, m = 290 kg, k = 16812 N/m,
 c = 937.2 N·s/m), base input Yb = 0.05 m at ω = 7.6 rad/s, damper
 F_d = c v + a v² + b v³ on an (a, b) grid over [0, 4000]² (100 × 100 = 10⁴
 points by default). Quantity: amplitude of the fundamental of the transmitted
-force. Reference: harmonic balance with ``harmonic_tol=1e-12``.
+force. Reference: harmonic balance with ``harmonic_tol=1e-12``. Like the
+baseline, our runs compute that one output (``outputs=["transmitted_force"]``);
+one run computes every output of the model, to show what the others cost.
 
 Baseline (what a user would otherwise write): for each point,
 ``scipy.integrate.solve_ivp`` (RK45) from rest over a whole number of periods,
@@ -174,6 +176,8 @@ def main() -> None:
         "HB H=5, no stability (1e-4 target)": ("hb", HarmonicBalance(harmonics=5, stability=False)),
         "RK4 32 steps/period, tol 1e-5 (1e-4 target)": (
             "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
+        "RK4 32 steps/period, tol 1e-5, all 5 outputs (1e-4 target)": (
+            "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
         "RK4 32 steps/period, tol 1e-5, linear start (1e-4 target)": (
             "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200, start="linear")),
         "RK4 128 steps/period, tol 1e-8 (1e-6 target)": (
@@ -183,16 +187,20 @@ def main() -> None:
         f"RK4 calibrated: {s6} steps/period, tol {tol6:.0e} (1e-6 target)": (
             "time", TimeDomain(steps_per_period=s6, tol=tol6, harmonics=8, max_periods=200)),
     }
+    def outputs_of(label: str) -> list[str] | None:
+        return None if "all 5 outputs" in label else ["transmitted_force"]
+
     rows = []
     for label, (_kind, meth) in runs.items():
         # whole grid, as a sweep (HB follows the grid rows by continuation)
-        t_grid, ds = best_of(lambda meth=meth: sweep(qc, exc, {"a": a_ax, "b": b_ax}, method=meth,
-                                                     chunk_size=n_pts))
+        outs = outputs_of(label)
+        t_grid, ds = best_of(lambda meth=meth, outs=outs: sweep(qc, exc, {"a": a_ax, "b": b_ax}, method=meth,
+                                                                chunk_size=n_pts, outputs=outs))
         amp = 2 * np.abs(ds["transmitted_force"].values[..., 1]).ravel()
         st = ds["status"].values.ravel()
         ok = (st == "converged") & stable
         # stable points only, as one batch (comparable with the baseline's subsample; timed below)
-        res = steady_state(qc, exc, values=stable_vals, method=meth)
+        res = steady_state(qc, exc, values=stable_vals, method=meth, outputs=outs)
         rows.append({
             "run": label,
             "grid_seconds": t_grid,
@@ -222,8 +230,9 @@ def main() -> None:
         baselines[target] = best
     # the machine's speed drifts over minutes: time each run and its baseline alternately (same minutes),
     # and take the ratio of the fastest of each
-    for r, (_kind, meth) in zip(rows, runs.values()):
+    for r, (label, (_kind, meth)) in zip(rows, runs.items()):
         base = baselines[r["target"]]
+        outs = outputs_of(label)
         t_base, t_ours = [], []
         for _ in range(args.rounds):
             t = time.perf_counter()
@@ -231,7 +240,7 @@ def main() -> None:
                 baseline_point(vals["a"][i], vals["b"][i], base["rtol"], base["periods"])
             t_base.append((time.perf_counter() - t) / pick.size)
             t = time.perf_counter()
-            steady_state(qc, exc, values=stable_vals, method=meth)
+            steady_state(qc, exc, values=stable_vals, method=meth, outputs=outs).amplitude("transmitted_force")
             t_ours.append((time.perf_counter() - t) / stable.sum())
         r["stable_us_per_point"] = 1e6 * min(t_ours)
         r["baseline_ms_per_point"] = 1e3 * min(t_base)

@@ -65,3 +65,39 @@ def test_shapes_never_squeezed(m2):
     ds = r.to_xarray()
     assert ds["transmitted_force"].dims == ("point", "harmonic")
     assert "converged" in repr(r)
+
+
+@pytest.mark.parametrize("method", ["hb", "time"])
+def test_selected_outputs(m2, method):
+    """``outputs=`` computes the outputs asked for, in that order, equal to the full result's; the others are
+    absent with a clear error, and the dof harmonics are unchanged."""
+    from ofrf.errors import ModelError
+
+    vals = {"a": np.array([0.0, 1882.0, 4000.0]), "b": np.array([0.0, 1641.0, 800.0])}
+    full = steady_state(m2, BaseSine(0.05, 7.6), method=method, values=vals)
+    part = steady_state(m2, BaseSine(0.05, 7.6), method=method, values=vals,
+                        outputs=["relative_displacement", "transmitted_force", "relative_displacement"])
+    assert part.output_names == ("relative_displacement", "transmitted_force")
+    for name in part.output_names:
+        assert np.array_equal(part.harmonics(name), full.harmonics(name))
+    assert np.array_equal(part.dof_harmonics, full.dof_harmonics)
+    assert [s.value for s in part.status] == [s.value for s in full.status]
+    assert part.harmonics().shape == full.harmonics("relative_displacement").shape  # (default: the first asked)
+    with pytest.raises(ModelError, match="output 'body_acceleration' was not computed"):
+        part.amplitude("body_acceleration")
+    none = steady_state(m2, BaseSine(0.05, 7.6), method=method, values=vals, outputs=[])
+    assert none.output_names == () and np.array_equal(none.dof_harmonics, full.dof_harmonics)
+    with pytest.raises(ModelError, match="no output was computed"):
+        none.amplitude()
+    assert "converged" in repr(none)
+
+
+def test_selected_outputs_errors(m2):
+    from ofrf.errors import ModelError
+
+    with pytest.raises(ModelError, match="unknown output 'force'"):
+        steady_state(m2, BaseSine(0.05, 7.6), outputs=["force"])
+    with pytest.raises(ModelError, match="outputs must be a list of output names"):
+        steady_state(m2, BaseSine(0.05, 7.6), outputs="transmitted_force")
+    with pytest.raises(ModelError, match="outputs must be a list of output names"):
+        steady_state(m2, BaseSine(0.05, 7.6), outputs=3)

@@ -90,3 +90,13 @@ def test_grid_axis(spec, name, values):
 def test_grid_axis_errors(spec):
     with pytest.raises(OfrfError):
         grid_axis(spec)
+
+
+def test_sweep_of_selected_outputs(m2):
+    grid = {"a": [0.0, 1882.0], "b": [1641.0, 3000.0]}
+    full = sweep(m2, BaseSine(0.05, 7.6), grid)
+    part = sweep(m2, BaseSine(0.05, 7.6), grid, outputs=["transmitted_force"])
+    assert "transmitted_force" in part and "body_acceleration" not in part and "body_acceleration" in full
+    np.testing.assert_array_equal(part["transmitted_force"].values, full["transmitted_force"].values)
+    with pytest.raises(ModelError, match="unknown output 'force'"):
+        sweep(m2, BaseSine(0.05, 7.6), grid, outputs=["force"])

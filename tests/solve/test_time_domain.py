@@ -323,9 +323,17 @@ def test_output_harmonics_equal_the_projection_of_the_output_samples():
         theta = sample_phases(64)
         q, dq = (synthesize(Q, theta, spec.omega, d) for d in range(2))
         direct = project(output_samples(num, spec, theta, q, dq)[0], H, axis=2)
-        Qf, fast = output_harmonics(num, spec, H, samples=np.concatenate([q, dq], axis=2).transpose(0, 2, 1))
+        X = np.concatenate([q, dq], axis=2).transpose(0, 2, 1)
+        Qf, fast = output_harmonics(num, spec, H, samples=X)
         assert np.abs(Qf - project(q, H, axis=1)).max() < 1e-14 * np.abs(Q).max()
         assert np.abs(fast - direct).max() < 1e-12 * np.abs(direct).max()
+        # a subset of the outputs (without the terms or the accelerations where none of them needs those)
+        # gives exactly the same rows, in the order asked for, and the same dof harmonics
+        for index in ([2], [0], [1, 2], [2, 0]):
+            for kw in ({"Q": res.dof_harmonics}, {"samples": X}):
+                full = output_harmonics(num, spec, H, **kw)
+                part = output_harmonics(num, spec, H, outputs=index, **kw)
+                assert np.array_equal(part[0], full[0]) and np.array_equal(part[1], full[1][:, index])
 
 
 @pytest.mark.parametrize("fused", [True, False])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 from ..excitation.signals import InputSpectrum
@@ -69,7 +71,8 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
 
 
 def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *, Q: np.ndarray | None = None,
-                     samples: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                     samples: np.ndarray | None = None,
+                     outputs: Sequence[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Harmonics k = 0…H of the dofs and of every output, from HB harmonics or time-domain samples.
 
     An output is linear in ``q, q̇, q̈``, the inputs and the term values, so
@@ -77,7 +80,8 @@ def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
     terms are evaluated at samples and projected (one compiled pass per point,
     :func:`~._kernels.spectral_outputs`). The result equals the projection of
     :func:`output_samples` (projection is linear) without forming every
-    output at every sample.
+    output at every sample. The terms and (from time-domain samples) the
+    accelerations are only evaluated where an output asked for uses them.
 
     Parameters
     ----------
@@ -93,13 +97,15 @@ def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
         Time-domain states ``(q, q̇)`` at ``θ_i = 2πi/N`` over one exact period, shape ``(B, 2n, N)``
         with ``2H < N``: the dof harmonics are their projection and ``q̈``'s come from the equations of
         motion. Exactly one of ``Q`` and ``samples`` is given.
+    outputs
+        Indices of the outputs computed, in this order (default: all, in the model's order).
 
     Returns
     -------
     Q : numpy.ndarray
         Complex dof harmonics, shape ``(B, n, H+1)``.
     Y : numpy.ndarray
-        Complex output harmonics, shape ``(B, no, H+1)``.
+        Complex output harmonics, shape ``(B, no, H+1)`` (``no`` outputs computed).
     """
     if (Q is None) == (samples is None):
         raise ValueError("give exactly one of Q and samples")
@@ -115,11 +121,18 @@ def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
         N = aliasing_free_samples(H, numeric.max_degree)
         Qout = np.ascontiguousarray(np.asarray(Q)[:, :, :H + 1], dtype=complex).view(float)
     St = synthesis_table(H, N)  # synthesises and projects
+    weights = (numeric.out_q, numeric.out_dq, numeric.out_ddq, numeric.out_terms, numeric.out_u)
+    if outputs is not None:
+        index = np.asarray(outputs, dtype=np.int64)
+        weights = tuple(np.ascontiguousarray(w[:, index]) for w in weights)
+    out_q, out_dq, out_ddq, out_terms, out_u = weights
+    need_acc = samples is not None and bool(np.any(out_ddq != 0.0))
+    need_terms = need_acc or bool(np.any(out_terms != 0.0))
     # complex coefficients as interleaved (re, im) pairs inside the kernel
-    Y = np.empty((B, numeric.out_q.shape[1], 2 * (H + 1)))
+    Y = np.empty((B, out_q.shape[1], 2 * (H + 1)))
     U = np.ascontiguousarray(spectrum.U, dtype=complex).view(float)
     spectral_outputs(X, samples is not None, St, np.asarray(spectrum.omega, dtype=float), U,
                      numeric.forcing, numeric.W, numeric.coef, numeric.pd, numeric.pv, numeric.win, numeric.C,
-                     numeric.K, numeric.acts, numeric.Minv, numeric.out_q, numeric.out_dq, numeric.out_ddq,
-                     numeric.out_terms, numeric.out_u, Qout, Y)
+                     numeric.K, numeric.acts, numeric.Minv, out_q, out_dq, out_ddq, out_terms, out_u, Qout, Y,
+                     need_terms, need_acc)
     return Qout.view(complex), Y.view(complex)

@@ -310,7 +310,7 @@ def _times_jkw(src, dst, w, M2):
 
 @njit(cache=True, parallel=True, fastmath=_FAST)
 def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, win, C, K, acts, Minv, out_q,
-                     out_dq, out_ddq, out_terms, out_u, Q, Y):
+                     out_dq, out_ddq, out_terms, out_u, Q, Y, need_terms, need_acc):
     """Harmonics k = 0…H of every output, one pass per point.
 
     An output is linear in ``q, q̇, q̈``, the inputs and the term values, so
@@ -340,6 +340,9 @@ def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, wi
         Dof harmonics (interleaved): input, or output with ``from_samples``.
     Y : (B, no, 2(H+1))
         Output harmonics (interleaved, written).
+    need_terms, need_acc : bool
+        Whether the terms' harmonics and (with ``from_samples``) ``q̈``'s are needed: the outputs use them
+        (``need_acc`` implies ``need_terms``). Otherwise they are not evaluated and count as zero.
     """
     B, n, M2 = Q.shape
     N = St.shape[1]
@@ -353,8 +356,8 @@ def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, wi
         Z = np.empty((nc, N))
         V = np.empty((nc, N))
         vals = np.empty((nt, N))
-        Xc = np.empty((3 * n, M2))  # q, q̇, q̈
-        T = np.empty((nt, M2))
+        Xc = np.zeros((3 * n, M2))  # q, q̇, q̈ (q̈ stays zero where not needed)
+        T = np.zeros((nt, M2))  # (zero where the terms are not needed)
         ud = np.zeros((3, m, M2))
         rhs = np.empty((n, M2))
         for b in range(blk * _OUT_BLOCK, min(B, (blk + 1) * _OUT_BLOCK)):
@@ -387,9 +390,10 @@ def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, wi
                         for i in range(N):
                             qT[j, i] += a * St[c, i]
                             dqT[j, i] += e * St[c, i]
-            _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
-            _project_rows(vals, nt, St, T)
-            if from_samples:  # q̈ from the equations of motion, harmonic by harmonic
+            if need_terms:
+                _term_samples(W[b], coef[b], pd, pv, win, qT, dqT, N, Z, V, vals)
+                _project_rows(vals, nt, St, T)
+            if from_samples and need_acc:  # q̈ from the equations of motion, harmonic by harmonic
                 _eom_acceleration(b, forcing, ud, Xc[:n], Xc[n:2 * n], T, C, K, acts, Minv, M2, rhs, Xc[2 * n:])
             _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, Xc[:n], Xc[n:2 * n], Xc[2 * n:], T, ud,
                                 M2, Y[b])

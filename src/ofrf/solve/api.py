@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, Union
 
 import numpy as np
 
 from .._threads import with_single_blas_thread
-from ..errors import ExcitationError, SolverOptionError
+from ..errors import ExcitationError, ModelError, SolverOptionError
 from ..excitation.signals import Excitation
 from ..model.system import PolynomialSystem
 from ._evaluate import output_harmonics
@@ -69,6 +69,24 @@ def make_method(method: Method, options: Mapping[str, Any] | None = None) -> Har
     return cls(**options)
 
 
+def _selected_outputs(system: PolynomialSystem, outputs: Sequence[str] | None) -> tuple[tuple[str, ...], Any]:
+    """The names and model indices of the outputs to compute (``None``: all, index ``None``).
+
+    Raises
+    ------
+    ModelError
+        An output the model does not have, or ``outputs`` not a sequence of names.
+    """
+    if outputs is None:
+        return system.output_names, None
+    if isinstance(outputs, str) or not hasattr(outputs, "__iter__") or not all(isinstance(o, str) for o in outputs):
+        raise ModelError(f"outputs must be a list of output names, got {outputs!r}")
+    names = tuple(dict.fromkeys(outputs))  # (in the order given, once each)
+    for name in names:
+        system.output(name)  # raises with the model's outputs
+    return names, [system.output_names.index(name) for name in names]
+
+
 @with_single_blas_thread
 def steady_state(
     system: PolynomialSystem,
@@ -78,6 +96,7 @@ def steady_state(
     values: Mapping[str, Any] | None = None,
     initial: SteadyState | np.ndarray | None = None,
     chain: np.ndarray | None = None,
+    outputs: Sequence[str] | None = None,
     **options: Any,
 ) -> SteadyState:
     """Periodic steady state of ``system`` under ``excitation``.
@@ -105,6 +124,11 @@ def steady_state(
         start point ``b`` from the solution of point ``b-1`` (natural
         continuation; :func:`~ofrf.solve.sweep.sweep` sets it along the last
         grid axis). Ignored by the time domain.
+    outputs
+        Names of the outputs whose harmonics are computed (default: every
+        output of the model). The dof harmonics are always computed; an
+        output left out is not in the result, and its cost (its terms, and
+        for the time domain the accelerations) is saved.
     **options
         Options of the method (see :class:`HarmonicBalance`,
         :class:`TimeDomain`), e.g. ``harmonics=9`` or ``steps_per_period=256``.
@@ -153,20 +177,21 @@ def steady_state(
         chain = np.asarray(chain, dtype=bool).reshape(-1)
         if chain.size != numeric.size:
             raise SolverOptionError(f"chain must have one entry per point ({numeric.size}), got {chain.size}")
+    names, index = _selected_outputs(system, outputs)
     raw = strategy.solve(numeric, spectrum, init, chain)
     if "samples" in raw:  # time domain: the recorded period's states
         H = int(raw["harmonics"])
-        Q, Y = output_harmonics(numeric, spectrum, H, samples=raw["samples"])
+        Q, Y = output_harmonics(numeric, spectrum, H, samples=raw["samples"], outputs=index)
     else:
         Q = raw["Q"]
         H = Q.shape[-1] - 1
-        _, Y = output_harmonics(numeric, spectrum, H, Q=Q)  # (B, no, H+1)
+        _, Y = output_harmonics(numeric, spectrum, H, Q=Q, outputs=index)  # (B, no, H+1)
     # harmonics above a point's own truncation order are not part of its solution
     used = np.asarray(raw["harmonics_used"])
     if used.size and used.min() < H:
         above = np.arange(H + 1)[None, :] > used[:, None]
         Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0
-    outputs = {name: Y[:, i] for i, name in enumerate(system.output_names)}
+    harmonics = {name: Y[:, i] for i, name in enumerate(names)}
     return SteadyState(
         system=system,
         excitation=excitation,
@@ -174,7 +199,7 @@ def steady_state(
         values=numeric.values,
         frequency=spectrum.omega,
         dof_harmonics=Q,
-        output_harmonics=outputs,
+        output_harmonics=harmonics,
         status=raw["status"],
         message=raw["message"],
         harmonics_used=raw["harmonics_used"],

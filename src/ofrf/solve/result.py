@@ -48,7 +48,8 @@ class SteadyState:
     dof_harmonics
         Complex harmonics k = 0…H of every dof, shape ``(B, n, H+1)``.
     output_harmonics
-        Output name → complex harmonics, shape ``(B, H+1)``.
+        Output name → complex harmonics, shape ``(B, H+1)``: every output of the model, or those asked
+        for (``steady_state(..., outputs=...)``).
     status
         :class:`~ofrf.status.Status` per point, object array of shape ``(B,)``.
     message
@@ -115,14 +116,17 @@ class SteadyState:
 
     # -- harmonics ----------------------------------------------------------
     def _resolve_output(self, output: str | None) -> str:
+        from ..errors import ModelError
+
         if output is None:
             if not self.output_harmonics:
-                from ..errors import ModelError
-
-                raise ModelError("the model has no outputs")
+                raise ModelError("the model has no outputs" if not self.system.outputs
+                                 else "no output was computed (steady_state's outputs=[])")
             return next(iter(self.output_harmonics))
         if output not in self.output_harmonics:
             self.system.output(output)  # raises with the list of outputs
+            raise ModelError(f"output '{output}' was not computed (computed: {', '.join(self.output_names) or 'none'}; "
+                             "see steady_state's outputs)")
         return output
 
     def harmonics(self, output: str | None = None) -> np.ndarray:
@@ -346,10 +350,10 @@ class SteadyState:
     def _repr_html_(self) -> str:
         from ..report.notebook import repr_html
 
-        name = self.output_names[0]
+        name = self.output_names[0] if self.output_names else None
         rows = [{**{k: float(v[i]) for k, v in self.values.items()}, "ω (rad/s)": float(self.frequency[i]),
-                 f"{name} amplitude": float(2 * abs(self.output_harmonics[name][i, 1]))
-                 if self.output_harmonics[name].shape[1] > 1 else None,
+                 **({f"{name} amplitude": float(2 * abs(self.output_harmonics[name][i, 1]))
+                     if self.output_harmonics[name].shape[1] > 1 else None} if name is not None else {}),
                  "status": self.status[i].value} for i in range(len(self))]
         counts = ", ".join(f"{v} {k}" for k, v in self.status_counts().items())
         return repr_html(f"SteadyState ({self.method})", rows, note=f"{len(self)} points: {counts}")

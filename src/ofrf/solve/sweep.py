@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +75,7 @@ def sweep(
     method: Method = "hb",
     chunk_size: int = 4096,
     progress: Callable[[int, int], None] | None = None,
+    outputs: Sequence[str] | None = None,
     **options: Any,
 ) -> Any:
     """Steady states over the outer product of grid axes.
@@ -95,6 +96,9 @@ def sweep(
         Points solved per batch call (bounds memory; progress is reported per chunk).
     progress
         Called as ``progress(done, total)`` after each chunk.
+    outputs
+        Names of the outputs stored (default: every output of the model; see
+        :func:`~ofrf.solve.steady_state`).
     **options
         Method options.
 
@@ -149,7 +153,7 @@ def sweep(
         # natural continuation along the last grid axis: each point starts from its neighbour
         chain = (np.arange(sl.start, sl.stop) % axes[-1].size) != 0
         chain[0] = False
-        res = steady_state(system, exc, method=strategy, values=values, chain=chain)
+        res = steady_state(system, exc, method=strategy, values=values, chain=chain, outputs=outputs)
         if res.size != sl.stop - sl.start:  # excitation-only grid of size 1 etc.
             raise SolverOptionError("internal: batch size mismatch")  # pragma: no cover
         chunks.append(res)
@@ -175,7 +179,8 @@ def sweep(
     coords["harmonic"] = np.arange(H + 1)
     coords["dof"] = list(system.dofs)
     data: dict[str, Any] = {}
-    for o in system.outputs:
+    for name in chunks[0].output_names:
+        o = system.output(name)
         Y = cat(lambda r, o=o: padded(r.output_harmonics[o.name]))
         data[o.name] = (dims + ("harmonic",), Y.reshape(shape + (H + 1,)),
                         {"unit": o.unit, "description": o.description or o.name,
