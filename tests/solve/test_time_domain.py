@@ -264,7 +264,8 @@ def test_secant_extrapolation_lands_on_the_fixed_point_of_a_linear_map():
         rate, ok, _ = _secant(kern, X, F2)
         assert not ok and abs(rate - 1.2) < 1e-9
     # single dof: closed form against the general routine, ring order included, on well-conditioned pairs
-    xs2 = np.empty(2)
+    xs2, rate2, ok2 = np.empty((2, 1)), np.empty(1), np.empty(1, dtype=bool)
+    lanes = []
     for trial in range(200):
         X = rng.normal(size=(3, 2))
         F = rng.normal(size=(3, 2)) * 10.0 ** rng.uniform(-6, 0)
@@ -276,12 +277,21 @@ def test_secant_extrapolation_lands_on_the_fixed_point_of_a_linear_map():
         Xr, Fr = np.empty_like(X), np.empty_like(F)
         Xr[order], Fr[order] = X, F  # ring slots, oldest at ``first``
         rate, ok, xs = _secant(kern, Xr, Fr, first, scale)
-        rate2, ok2 = kern._secant_point2(np.ascontiguousarray(Xr[:, :, None]), np.ascontiguousarray(Fr[:, :, None]),
-                                         first, 0, scale, 0.999, xs2)
-        assert ok == ok2 and np.isfinite(rate) == np.isfinite(rate2)
+        kern._secant_lanes2(np.ascontiguousarray(Xr[:, :, None]), np.ascontiguousarray(Fr[:, :, None]), first,
+                            scale[:1], scale[1:], 0.999, 1, xs2, rate2, ok2)
+        assert ok == ok2[0] and np.isfinite(rate) == np.isfinite(rate2[0])
         if np.isfinite(rate):
-            assert abs(rate2 - rate) <= 1e-9 * max(1.0, rate)
-            assert np.abs(xs2 - xs).max() <= 1e-9 * np.abs(xs).max()
+            assert abs(rate2[0] - rate) <= 1e-9 * max(1.0, rate)
+            assert np.abs(xs2[:, 0] - xs).max() <= 1e-9 * np.abs(xs).max()
+        lanes.append((X, F, scale, rate2[0], ok2[0], xs2[:, 0].copy()))
+    # all the trials at once, one per point (the vectorised loop), oldest pair in slot 0: the same decisions
+    Xl, Fl, Sl = (np.ascontiguousarray(np.moveaxis(np.array([t[i] for t in lanes]), 0, -1)) for i in range(3))
+    xsl, ratel, okl = np.empty((2, len(lanes))), np.empty(len(lanes)), np.empty(len(lanes), dtype=bool)
+    kern._secant_lanes2(Xl, Fl, 0, Sl[0].copy(), Sl[1].copy(), 0.999, len(lanes), xsl, ratel, okl)
+    one = np.array([t[3] for t in lanes])
+    assert np.array_equal(okl, [t[4] for t in lanes]) and np.array_equal(np.isfinite(ratel), np.isfinite(one))
+    assert okl.sum() > 30 and np.abs(ratel - one)[np.isfinite(one)].max() <= 1e-12
+    assert np.all([np.abs(xsl[:, i] - t[5]).max() <= 1e-12 * np.abs(t[5]).max() for i, t in enumerate(lanes) if t[4]])
 
 
 def test_output_harmonics_equal_the_projection_of_the_output_samples():

@@ -91,9 +91,13 @@ class InputSpectrum:
         jk = np.ones(kk, dtype=complex)
         for _ in range(order):  # (jk)^order ω^order by repeated products (exact for integer k)
             jk = jk * (1j * np.arange(kk))
-        out[:, :, :kk] = self.U[:, :, :kk] * jk
-        if order:
-            out[:, :, :kk] *= (self.omega**order)[:, None, None]
+        w = self.omega**order if order else None
+        # harmonic by harmonic: every operation runs along the batch (numpy is slow on short trailing axes)
+        for k in range(kk):
+            if jk[k] != 0:
+                out[:, :, k] = self.U[:, :, k] * jk[k]
+                if w is not None:
+                    out[:, :, k] *= w[:, None]
         return out
 
     def forcing_coefficients(self, numeric: NumericSystem, H: int) -> np.ndarray:
@@ -108,13 +112,15 @@ class InputSpectrum:
         """
         B, _, n, m = numeric.forcing.shape
         total = np.zeros((B, n, H + 1), dtype=complex)
+        kk = min(H + 1, self.U.shape[2])
         for order in range(3):
             Bd = numeric.forcing[:, order]  # (B, n, m)
             if not Bd.any():
                 continue
             coeff = self.derivative_coefficients(H, order)  # (B, m, H+1)
             for j in range(m):
-                total += Bd[:, :, j, None] * coeff[:, None, j, :]
+                for k in range(kk):  # (along the batch, as above)
+                    total[:, :, k] += Bd[:, :, j] * coeff[:, j, k, None]
         return total
 
     def samples(self, theta: np.ndarray, order: int = 0) -> np.ndarray:

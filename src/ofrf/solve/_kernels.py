@@ -1434,94 +1434,95 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
     return np.inf, False
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy", inline="always")
-def _lsq2(d0, d1, e0, e1, u0, u1):
-    """Least squares ``min ‖u + c₀ d + c₁ e‖`` over two columns of a 2-vector problem, as
-    :func:`_mgs_column` and back substitution do it (a dependent second column gets ``c₁ = 0``); ``d`` must be non-zero.
-
-    Returns ``c0, c1``.
-    """
-    r00 = np.sqrt(d0 * d0 + d1 * d1)
-    a0, a1 = d0 / r00, d1 / r00
-    r01 = a0 * e0 + a1 * e1
-    b0, b1 = e0 - r01 * a0, e1 - r01 * a1
-    r11 = np.sqrt(b0 * b0 + b1 * b1)
-    indep = r11 > 1e-13 * r00 and r11 > 0.0
-    c1 = 0.0
-    if indep:
-        b0, b1 = b0 / r11, b1 / r11
-        c1 = -(b0 * u0 + b1 * u1) / r11
-    c0 = (-(a0 * u0 + a1 * u1) - r01 * c1) / r00
-    return c0, c1
-
-
 @njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _secant_point2(X, F, first, b, scale, max_rate, xs):
-    """:func:`_secant_point` for a single-dof model (state of 2, three pairs), in closed form.
+def _secant_lanes2(X, F, first, mq, mv, max_rate, L, xs, rate, ok):
+    """:func:`_secant_point` for a single-dof model (state of 2, three pairs), in closed form, for the
+    points ``b < L`` at once.
 
     Same arithmetic and the same decisions as the general routine, which it
-    replaces in the time-domain kernel where ``s = 2``: that one spends most
-    of its time on loop control over these tiny sizes.
+    replaces in the time-domain kernel where ``s = 2`` (that one spends most
+    of its time on loop control over these tiny sizes). Both fits (degree 1
+    on the newest two pairs, degree 2 on all three) are formed for every
+    point and the valid one is selected, so that the loop runs branch-free
+    and vectorises across the points (the conditions are combined with
+    ``&``/``|``: numba's short-circuit ``and``/``or`` become branches that
+    keep LLVM from vectorising the loop, about 3× slower here).
+
+    Parameters
+    ----------
+    X, F : (3, 2, ≥L)
+        Ring of pairs (period starts and residuals), oldest in slot ``first``.
+    mq, mv : (≥L,)
+        Scales of the displacement and velocity (1 where not positive).
+    max_rate
+        Largest contraction rate accepted.
+    xs : (2, ≥L); rate, ok : (≥L,)
+        Written: the extrapolated states, the secant model's contraction rate (``inf`` where no fit),
+        and whether the step is taken.
     """
-    i0, i1, i2 = first % 3, (first + 1) % 3, (first + 2) % 3
-    s0, s1 = 1.0 / scale[0], 1.0 / scale[1]
-    f00, f01 = F[i0, 0, b] * s0, F[i0, 1, b] * s1
-    f10, f11 = F[i1, 0, b] * s0, F[i1, 1, b] * s1
-    f20, f21 = F[i2, 0, b] * s0, F[i2, 1, b] * s1
-    x00, x01 = X[i0, 0, b] * s0, X[i0, 1, b] * s1
-    x10, x11 = X[i1, 0, b] * s0, X[i1, 1, b] * s1
-    x20, x21 = X[i2, 0, b] * s0, X[i2, 1, b] * s1
-    size2 = f20 * f20 + f21 * f21
-    if not size2 > 0.0:
-        return np.inf, False
-    # degree 1: the newest two pairs
-    d0, d1 = f10 - f20, f11 - f21
-    dd = d0 * d0 + d1 * d1
-    c = -(d0 * f20 + d1 * f21) / dd if dd > 0.0 else 0.0
-    last = 1.0 - c
-    r0, r1 = last * f20 + c * f10, last * f21 + c * f11
-    if np.isfinite(last) and np.isfinite(c) and abs(last) > 1e-12 and r0 * r0 + r1 * r1 <= 1e-6 * size2:
+    i0 = first % 3
+    i1 = (first + 1) % 3
+    i2 = (first + 2) % 3
+    for b in range(L):
+        s0 = 1.0 / (mq[b] if mq[b] > 0.0 else 1.0)
+        s1 = 1.0 / (mv[b] if mv[b] > 0.0 else 1.0)
+        F00, F01, F10, F11, F20, F21 = F[i0, 0, b], F[i0, 1, b], F[i1, 0, b], F[i1, 1, b], F[i2, 0, b], F[i2, 1, b]
+        X00, X01, X10, X11, X20, X21 = X[i0, 0, b], X[i0, 1, b], X[i1, 0, b], X[i1, 1, b], X[i2, 0, b], X[i2, 1, b]
+        f00, f01, f10, f11, f20, f21 = F00 * s0, F01 * s1, F10 * s0, F11 * s1, F20 * s0, F21 * s1
+        x00, x01, x10, x11, x20, x21 = X00 * s0, X01 * s1, X10 * s0, X11 * s1, X20 * s0, X21 * s1
+        size2 = f20 * f20 + f21 * f21
+        # degree 1: the newest two pairs
+        g0, g1 = f10 - f20, f11 - f21
+        gg = g0 * g0 + g1 * g1
+        c = -(g0 * f20 + g1 * f21) / gg if gg > 0.0 else 0.0
+        last1 = 1.0 - c
+        r0, r1 = last1 * f20 + c * f10, last1 * f21 + c * f11
         e0, e1 = x10 - x20, x11 - x21
         ee = e0 * e0 + e1 * e1
-        if ee > 0.0:
-            rate = abs(1.0 + (e0 * d0 + e1 * d1) / ee)
-            xs[0] = c * (X[i1, 0, b] + F[i1, 0, b]) + last * (X[i2, 0, b] + F[i2, 0, b])
-            xs[1] = c * (X[i1, 1, b] + F[i1, 1, b]) + last * (X[i2, 1, b] + F[i2, 1, b])
-            return rate, rate < max_rate and np.isfinite(xs[0]) and np.isfinite(xs[1])
-    # degree 2: all three pairs
-    d0, d1 = f00 - f20, f01 - f21
-    g0, g1 = f10 - f20, f11 - f21
-    if not d0 * d0 + d1 * d1 > 0.0:
-        return np.inf, False
-    cb, ca = _lsq2(g0, g1, d0, d1, f20, f21)  # columns newest first, as in the general routine
-    last = 1.0 - ca - cb
-    r0, r1 = last * f20 + ca * f00 + cb * f10, last * f21 + ca * f01 + cb * f11
-    if not (np.isfinite(last) and np.isfinite(ca) and np.isfinite(cb) and abs(last) > 1e-12
-            and r0 * r0 + r1 * r1 <= 1e-6 * size2):
-        return np.inf, False
-    # the secant model Ã = I + ΔX⁻¹ ΔF (ΔX, ΔF: 2 × 2, columns the start and residual differences)
-    e0, e1 = x00 - x20, x01 - x21
-    h0, h1 = x10 - x20, x11 - x21
-    det = e0 * h1 - h0 * e1
-    nx = max(e0 * e0 + e1 * e1, h0 * h0 + h1 * h1)
-    if not (nx > 0.0 and abs(det) > 1e-13 * nx):
-        return np.inf, False
-    a00 = 1.0 + (h1 * d0 - h0 * d1) / det
-    a01 = (h1 * g0 - h0 * g1) / det
-    a10 = (e0 * d1 - e1 * d0) / det
-    a11 = 1.0 + (e0 * g1 - e1 * g0) / det
-    tr = a00 + a11
-    dt = a00 * a11 - a01 * a10
-    disc = 0.25 * tr * tr - dt
-    if disc < 0.0:
-        rate = np.sqrt(dt)
-    else:
-        rr = np.sqrt(disc)
-        rate = max(abs(0.5 * tr + rr), abs(0.5 * tr - rr))
-    for k in range(2):
-        xs[k] = ca * (X[i0, k, b] + F[i0, k, b]) + cb * (X[i1, k, b] + F[i1, k, b]) + \
-            last * (X[i2, k, b] + F[i2, k, b])
-    return rate, rate < max_rate and np.isfinite(xs[0]) and np.isfinite(xs[1])
+        fit1 = (np.isfinite(last1) & np.isfinite(c) & (abs(last1) > 1e-12) & (r0 * r0 + r1 * r1 <= 1e-6 * size2)
+                & (ee > 0.0))
+        rate1 = abs(1.0 + (e0 * g0 + e1 * g1) / ee)
+        y0 = c * (X10 + F10) + last1 * (X20 + F20)
+        y1 = c * (X11 + F11) + last1 * (X21 + F21)
+        # degree 2: all three pairs; least squares min ‖f2 + cb g + ca d‖ (columns newest first, as in the
+        # general routine's modified Gram-Schmidt; a dependent second column gets ca = 0)
+        d0, d1 = f00 - f20, f01 - f21
+        r00 = np.sqrt(gg)
+        a0, a1 = g0 / r00, g1 / r00
+        r01 = a0 * d0 + a1 * d1
+        q0, q1 = d0 - r01 * a0, d1 - r01 * a1
+        r11 = np.sqrt(q0 * q0 + q1 * q1)
+        ca = -((q0 / r11) * f20 + (q1 / r11) * f21) / r11 if (r11 > 1e-13 * r00) & (r11 > 0.0) else 0.0
+        cb = (-(a0 * f20 + a1 * f21) - r01 * ca) / r00
+        last2 = 1.0 - ca - cb
+        t0, t1 = last2 * f20 + ca * f00 + cb * f10, last2 * f21 + ca * f01 + cb * f11
+        # the secant model Ã = I + ΔX⁻¹ ΔF (ΔX, ΔF: 2 × 2, columns the oldest and the middle pair's differences
+        # from the newest)
+        h0, h1 = x00 - x20, x01 - x21
+        det = h0 * e1 - e0 * h1
+        nx = max(h0 * h0 + h1 * h1, ee)
+        fit2 = ((d0 * d0 + d1 * d1 > 0.0) & np.isfinite(last2) & np.isfinite(ca) & np.isfinite(cb)
+                & (abs(last2) > 1e-12) & (t0 * t0 + t1 * t1 <= 1e-6 * size2) & (nx > 0.0) & (abs(det) > 1e-13 * nx))
+        a00 = 1.0 + (e1 * d0 - e0 * d1) / det
+        a01 = (e1 * g0 - e0 * g1) / det
+        a10 = (h0 * d1 - h1 * d0) / det
+        a11 = 1.0 + (h0 * g1 - h1 * g0) / det
+        tr = a00 + a11
+        dt = a00 * a11 - a01 * a10
+        disc = 0.25 * tr * tr - dt
+        rr = np.sqrt(abs(disc))
+        rate2 = np.sqrt(dt) if disc < 0.0 else max(abs(0.5 * tr + rr), abs(0.5 * tr - rr))
+        z0 = ca * (X00 + F00) + cb * (X10 + F10) + last2 * (X20 + F20)
+        z1 = ca * (X01 + F01) + cb * (X11 + F11) + last2 * (X21 + F21)
+        # the degree-1 fit where it is good enough, else the degree-2 one; none for a zero newest residual
+        valid = (size2 > 0.0) & (fit1 | fit2)
+        rt = (rate1 if fit1 else rate2) if valid else np.inf
+        w0 = y0 if fit1 else z0
+        w1 = y1 if fit1 else z1
+        rate[b] = rt
+        xs[0, b] = w0
+        xs[1, b] = w1
+        ok[b] = valid & (rt < max_rate) & np.isfinite(w0) & np.isfinite(w1)
 
 
 # Compaction of batch-last arrays: the moves ``a[..., dst[i]] = a[..., src[i]]`` (i < nm, in order), applied
@@ -1656,6 +1657,9 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
     Am = np.zeros((3, hd, hd))
     yv = np.empty(hd)
     cv = np.empty(hd)
+    xs2 = np.empty((2, Lw))  # one dof: every point's extrapolation (:func:`_secant_lanes2`)
+    rate2 = np.empty(Lw)
+    ok2 = np.zeros(Lw, dtype=np.bool_)
     t1 = np.empty(L)
     t2 = np.empty(L)
     el = np.full(L, np.inf)  # latest estimate of the distance to the orbit
@@ -1709,50 +1713,53 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                         buf[s, n + j, b] = dql[j, b]
                 _rk4_step(ql, dql, Fl, s, S, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, hl, L, work, z, v, val,
                           mq, mv, stride)
-        # per-point bookkeeping in branch-free passes that vectorise ...
+        # per-point bookkeeping in passes along the batch (conditions combined with ``&``/``|``, which do not
+        # branch as numba's short-circuit ``and``/``or`` do) ...
         for b in range(L):
             t1[b] = 0.0
             t2[b] = 0.0
-            fin[b] = np.isfinite(mq[b]) and np.isfinite(mv[b])
+            fin[b] = np.isfinite(mq[b]) & np.isfinite(mv[b])
         for j in range(n):
             for b in range(L):
                 t1[b] = max(t1[b], abs(ql[j, b] - prev[j, b]))
                 t2[b] = max(t2[b], abs(dql[j, b] - prev[n + j, b]))
-                fin[b] = fin[b] and np.isfinite(ql[j, b]) and np.isfinite(dql[j, b])
+                fin[b] = fin[b] & np.isfinite(ql[j, b]) & np.isfinite(dql[j, b])
+        nd = 0  # points whose extrapolation is due
         for b in range(L):
             d = max(t1[b] / mq[b] if mq[b] > 0 else 0.0, t2[b] / mv[b] if mv[b] > 0 else 0.0)
-            if chord[b]:
-                # after a chord step with the coarse model G = (I - J_c)⁻¹ the residual shrank by κ = d/d_prev
-                # (d_prev: the residual before the step); the chord iteration contracts by κ, so the distance to
-                # the orbit is up to ‖G‖ d/(1-κ), ‖G‖ ≈ 1/(1-ρ_c): the rate 1 - (1-ρ_c)(1-κ). Near a fold, where
-                # the two maps differ most, κ is close to 1 and the estimate stays large
-                kappa = min(d / d_prev[b], 1.0) if d_prev[b] > 0 else 1.0
-                e, rho = orbit_estimate(d, np.inf, 1.0 - (1.0 - rho_m[b]) * (1.0 - kappa))
-            else:
-                e, rho = orbit_estimate(d, d_prev[b], rho_m[b])
+            # after a chord step with the coarse model G = (I - J_c)⁻¹ the residual shrank by κ = d/d_prev
+            # (d_prev: the residual before the step); the chord iteration contracts by κ, so the distance to
+            # the orbit is up to ‖G‖ d/(1-κ), ‖G‖ ≈ 1/(1-ρ_c): the rate 1 - (1-ρ_c)(1-κ). Near a fold, where
+            # the two maps differ most, κ is close to 1 and the estimate stays large
+            kappa = min(d / d_prev[b], 1.0) if d_prev[b] > 0 else 1.0
+            e, rho = orbit_estimate(d, np.inf if chord[b] else d_prev[b],
+                                    1.0 - (1.0 - rho_m[b]) * (1.0 - kappa) if chord[b] else rho_m[b])
             # the period's own start was already this close to the orbit (geometric series of the differences)
             e0 = d / (1.0 - rho) if e < np.inf else np.inf
-            escaped = not fin[b] or not mq[b] <= escape * sl[b]
+            escaped = (not fin[b]) | (not mq[b] <= escape * sl[b])
             # an escape from an extrapolated state, or in a coarse period (whose steps may be too long for the
             # model), goes back to the state before
-            back[b] = escaped and (jumped[b] or coarse)
+            back[b] = escaped & (jumped[b] | coarse)
             jumped[b] = False
             since[b] = min(since[b] + 1, depth)
             # (a distance estimate needs a contraction rate: measured over two periods or by an extrapolation)
-            ok_p = (not coarse and p + 1 >= min_periods and not escaped and not rec[b]
-                    and (d_prev[b] < np.inf or np.isfinite(rho_m[b])))
-            own[b] = ok_p and e0 <= tol
-            st[b] = ok_p and e <= tol and not own[b]
-            el[b] = e0 if own[b] else (el[b] if escaped or rec[b] else e)
+            ok_p = ((not coarse) & (p + 1 >= min_periods) & (not escaped) & (not rec[b])
+                    & ((d_prev[b] < np.inf) | np.isfinite(rho_m[b])))
+            own[b] = ok_p & (e0 <= tol)
+            st[b] = ok_p & (e <= tol) & (not own[b])
+            el[b] = e0 if own[b] else (el[b] if escaped | rec[b] else e)
             dl[b] = d
             rl[b] = rho
             d_prev[b] = d_prev[b] if st[b] else d
-            if chord[b]:  # (a chord step that did not settle the point: its coarse rate is not used again)
-                rho_m[b] = rho_m[b] if own[b] or st[b] else np.nan
-                chord[b] = False
+            # (a chord step that did not settle the point: its coarse rate is not used again)
+            rho_m[b] = (rho_m[b] if own[b] | st[b] else np.nan) if chord[b] else rho_m[b]
+            chord[b] = False
             fin[b] = not escaped
             cnt[b] = min(cnt[b] + 1, depth)
-            ev[b] = escaped or rec[b] or own[b] or (depth > 0 and cnt[b] == depth and not st[b])
+            due = (depth > 0) & (cnt[b] == depth) & (not st[b])
+            ends = escaped | rec[b] | own[b]
+            ev[b] = ends | due
+            nd += 1 if due & (not ends) else 0
         if depth > 0:
             for j in range(n):
                 for b in range(L):
@@ -1775,7 +1782,10 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             for b in range(L):
                 prev[j, b] = ql[j, b]
                 prev[n + j, b] = dql[j, b]
-        # ... and the rare events (finished, diverged, extrapolation due) one by one
+        # ... and the rare events (finished, diverged, extrapolation due) one by one; for one dof the
+        # extrapolations of every point are formed at once (vectorised) where any is due
+        if ns == 2 and nd > 0:
+            _secant_lanes2(Xr, Fr, head, mq, mv, 0.999, L, xs2, rate2, ok2)
         nf = 0
         for b in range(L):
             remove[b] = False
@@ -1805,8 +1815,10 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
             for j in range(n):
                 scale[j] = mq[b] if mq[b] > 0 else 1.0
                 scale[n + j] = mv[b] if mv[b] > 0 else 1.0
-            if ns == 2:
-                rate, ok = _secant_point2(Xr, Fr, head, b, scale, 0.999, xs)
+            if ns == 2:  # (formed for every point above)
+                rate, ok = rate2[b], ok2[b]
+                xs[0] = xs2[0, b]
+                xs[1] = xs2[1, b]
             else:
                 rate, ok = _secant_point(Xr, Fr, (head - cnt[b]) % depth, cnt[b], b, scale, 0.999, xs, U, Dm, R,
                                          Am, yv, cv)
@@ -1928,7 +1940,7 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     pair (its start and its end minus its start) to a window of the last
     ``depth`` pairs; from the first full window on (the first ``skip`` periods
     do not count), a point not yet settled is extrapolated after each period
-    (:func:`_secant_point`, closed form :func:`_secant_point2` for one dof).
+    (:func:`_secant_point`, closed form :func:`_secant_lanes2` for one dof).
     The pairs stay valid across extrapolations. Where an extrapolated state
     escapes within its period, the state it replaced is restored and the
     window refills. A point
