@@ -274,8 +274,9 @@ class Sine(Excitation):
             _batch_field(self.amplitude, "amplitude").size, _batch_field(self.frequency, "frequency").size
         )
 
-    def _amplitude_scale(self, numeric: NumericSystem, omega: np.ndarray) -> np.ndarray:
-        return np.ones_like(omega)
+    def _amplitude_scale(self, numeric: NumericSystem, omega: np.ndarray) -> np.ndarray | None:
+        """Factor on the amplitude per point, shape ``(B,)``; ``None`` for none."""
+        return None
 
     def spectrum(self, numeric: NumericSystem) -> InputSpectrum:
         """Resolve to an :class:`InputSpectrum` with the first harmonic only (``K = 1``).
@@ -289,9 +290,11 @@ class Sine(Excitation):
         B = _broadcast_sizes(numeric.size, self.size)
         amp = _expand(_batch_field(self.amplitude, "amplitude"), B)
         omega = _expand(_batch_field(self.frequency, "frequency"), B).astype(float)
-        amp = amp * self._amplitude_scale(numeric, omega)
+        scale = self._amplitude_scale(numeric, omega)
+        if scale is not None:
+            amp = amp * scale
         U = np.zeros((B, len(numeric.system.inputs), 2), dtype=complex)
-        U[:, i, 1] = amp * np.exp(1j * float(self.phase)) / 2j
+        U[:, i, 1] = amp * (np.exp(1j * float(self.phase)) / 2j)
         return InputSpectrum(np.array(omega, dtype=float), U)
 
 
@@ -342,10 +345,10 @@ class BaseSine(Sine):
                 f"BaseSine needs a displacement input; input '{u.name}' of the model is a {u.kind} input (use Sine)"
             )
 
-    def _amplitude_scale(self, numeric: NumericSystem, omega: np.ndarray) -> np.ndarray:
+    def _amplitude_scale(self, numeric: NumericSystem, omega: np.ndarray) -> np.ndarray | None:
         self.check(numeric.system)
         if self.convention == "physical":
-            return np.ones_like(omega)
+            return None
         w0 = numeric.natural_frequencies()[:, 0]
         return (w0 / omega) ** 2
 

@@ -88,7 +88,7 @@ class Expr:
         """
         with np.errstate(all="ignore"):
             out = np.asarray(self._eval(values), dtype=float)
-        if not np.all(np.isfinite(out)):
+        if not (math.isfinite(out) if out.ndim == 0 else np.isfinite(out).all()):
             raise ExpressionError(f"expression '{self}' is not finite for the given parameter values")
         return out
 

@@ -80,8 +80,9 @@ def batch_values(system: PolynomialSystem, values: Mapping[str, Any] | None) -> 
         arrays[name] = a
     out = {}
     for p in system.parameters:
-        a = arrays.get(p.name, np.asarray([p.value]))
-        out[p.name] = np.broadcast_to(a, (size,)).astype(float)
+        a = arrays.get(p.name)
+        out[p.name] = np.full(size, float(p.value if a is None else a[0])) if a is None or a.size == 1 \
+            else np.array(a, dtype=float)
     return out, size
 
 
@@ -140,9 +141,11 @@ class NumericSystem:
 
         def ev(e: Expr, where: str, values: dict[str, np.ndarray] = vals, size: int = B) -> np.ndarray:
             try:
-                return np.broadcast_to(e.evaluate(values), (size,))
+                r = e.evaluate(values)
             except ExpressionError as exc:
                 raise ModelError(f"{where}: {exc}") from None
+            # (a scalar or one value per point: both broadcast where they are stored)
+            return r if r.ndim == 0 or r.shape == (size,) else np.broadcast_to(r, (size,))
 
         def mat(rows: Any, where: str) -> np.ndarray:
             out = np.empty((B, n, n))
@@ -190,7 +193,9 @@ class NumericSystem:
                 pv[t_i, coord_index[c]] += p
 
         # the output weights: one row for all points where none of their expressions varies across the batch
-        Bo = B if any(vals[p].size > 1 and np.any(vals[p] != vals[p][0]) for p in system.output_parameters) else 1
+        given = values or {}  # (parameters left out are the same for every point)
+        Bo = B if any(p in given and vals[p].size > 1 and np.any(vals[p] != vals[p][0])
+                      for p in system.output_parameters) else 1
         vals_o = vals if Bo == B else {name: a[:1] for name, a in vals.items()}
         out_q = np.zeros((Bo, no, n))
         out_dq = np.zeros((Bo, no, n))

@@ -75,11 +75,12 @@ def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
     for k in range(H + 1):
         if not np.any(F[:, :, k]):
             continue
-        Z = dynamic_stiffness(numeric, k * w)
         if n == 1:  # (a batched solve of 1×1 systems costs a LAPACK call per point)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                Q[:, 0, k] = np.where(Z[:, 0, 0] != 0, F[:, 0, k] / np.where(Z[:, 0, 0] != 0, Z[:, 0, 0], 1.0), 0.0)
+            kw = k * w
+            z = numeric.K[:, 0, 0] - kw**2 * numeric.M[:, 0, 0] + 1j * (kw * numeric.C[:, 0, 0])
+            np.divide(F[:, 0, k], z, out=Q[:, 0, k], where=z != 0)  # (zero where the stiffness vanishes)
             continue
+        Z = dynamic_stiffness(numeric, k * w)
         try:
             Q[:, :, k] = np.linalg.solve(Z, F[:, :, k, None])[..., 0]
         except np.linalg.LinAlgError:

@@ -207,7 +207,9 @@ class TimeDomain:
         S = int(self.steps_per_period)
         Fk = spectrum.forcing_coefficients(numeric, spectrum.max_harmonic)  # (B, n, K+1)
         Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic, forcing=Fk)
-        bound = np.abs(Q_lin[:, :, 0]) + 2.0 * np.abs(Q_lin[:, :, 1:]).sum(axis=2)  # (B, n)
+        bound = np.abs(Q_lin[:, :, 0])  # (B, n); harmonic by harmonic (numpy is slow on short trailing axes)
+        for k in range(1, Q_lin.shape[2]):
+            bound += 2.0 * np.abs(Q_lin[:, :, k])
         qscale = bound.max(axis=1)
         qscale = np.where(qscale > 0, qscale, 1.0)
         zero = np.zeros(1)
@@ -290,7 +292,8 @@ class TimeDomain:
             fscale = Minv[:, 0, 0]  # forcing per unit mass
             generic = [np.zeros(a.shape[1:] + (0,)) for a in (Minv, numeric.C, numeric.K, numeric.W, numeric.coef,
                                                               numeric.acts)]
-        if B > 1 and np.all(Fk == Fk[:1]) and np.all(fscale == fscale[0]):
+        rows = Fk.reshape(B, -1)
+        if B > 1 and np.array_equal(rows[1:], rows[:-1]) and np.array_equal(fscale[1:], fscale[:-1]):
             # one forcing for every point (a sweep over spring and damper parameters): the kernel keeps one column
             Fk, fscale = Fk[:1], fscale[:1]
         h = 2.0 * np.pi / spectrum.omega / S
