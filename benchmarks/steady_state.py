@@ -270,12 +270,15 @@ def main() -> None:
               f"fastest {bl['ms_per_point']:.1f} ms/point, max rel. error {bl['max_rel_error']:.1e} "
               f"({bl['points']} points) [target {target:g}]")
     print()
-    head = f"{'run':58s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'max err':>9s} {'× solve_ivp':>12s}"
+    head = (f"{'run':58s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'max err':>9s} {'× solve_ivp':>12s} "
+            f"{'× fastest':>10s}")
     print(head)
     print("-" * len(head))
     for r in rows:
+        fastest = baselines[r["target"]]["ms_per_point"] * 1e3 / r["stable_us_per_point"]
         print(f"{r['run']:58s} {r['grid_seconds']:8.3f} {r['grid_us_per_point']:11.1f} "
-              f"{r['stable_us_per_point']:13.1f} {r['max_rel_error']:9.1e} {r['speedup_vs_solve_ivp']:12.0f}")
+              f"{r['stable_us_per_point']:13.2f} {r['max_rel_error']:9.1e} {r['speedup_vs_solve_ivp']:12.0f} "
+              f"{fastest:10.0f}")
         it = r["iterations"]
         what = "periods" if r["run"].startswith("RK4") else "Newton iterations"
         print(f"{'':58s} statuses: {r['statuses']}; "
@@ -283,7 +286,8 @@ def main() -> None:
         print(f"{'':58s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
               f"99th percentile {it['p99']:.0f}, max {it['max']}")
     print(f"\n× solve_ivp = baseline time per point at the same accuracy target / ours per stable point, each the "
-          f"fastest of {args.rounds} alternating rounds (the machine's speed drifts over minutes).")
+          f"fastest of {args.rounds} alternating rounds (the machine's speed drifts over minutes). × fastest: the "
+          "fastest baseline round of the whole run at that target instead (the conservative ratio).")
 
 
 if __name__ == "__main__":
