@@ -19,7 +19,10 @@ fewest RK4 steps per point whose error over all the stable points meets the
 target. Each run (on the stable points, as one batch) and its baseline are
 then timed in alternating rounds, and the ratio is that of the fastest round
 of each: the machine's speed drifts over minutes, and alternating keeps both
-sides of a ratio in the same minutes.
+sides of a ratio in the same minutes. Each side of a round is a loop: the
+baseline over its subsample, ours over a few calls on all the stable points
+(the first call after the baseline's work, on cold caches and sleeping
+threads, is also reported alone).
 
 Run: ``python benchmarks/steady_state.py`` (``--grid 50`` for a quicker run).
 """
@@ -114,6 +117,7 @@ def main() -> None:
     ap.add_argument("--baseline-points", type=int, default=16, help="solve_ivp subsample size")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--rounds", type=int, default=5, help="alternating rounds of each run and its baseline")
+    ap.add_argument("--calls", type=int, default=3, help="consecutive calls of ours timed per round")
     ap.add_argument("--no-cold", action="store_true", help="skip the cold-compile measurement")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     args = ap.parse_args()
@@ -233,16 +237,22 @@ def main() -> None:
     for r, (label, (_kind, meth)) in zip(rows, runs.items()):
         base = baselines[r["target"]]
         outs = outputs_of(label)
-        t_base, t_ours = [], []
+        t_base, t_ours, t_first = [], [], []
         for _ in range(args.rounds):
             t = time.perf_counter()
             for i in pick:
                 baseline_point(vals["a"][i], vals["b"][i], base["rtol"], base["periods"])
             t_base.append((time.perf_counter() - t) / pick.size)
+            # like the baseline's loop over its points, a loop of calls (the first right after the baseline's work
+            # runs on cold caches and sleeping threads: reported on its own)
             t = time.perf_counter()
-            steady_state(qc, exc, values=stable_vals, method=meth, outputs=outs).amplitude("transmitted_force")
-            t_ours.append((time.perf_counter() - t) / stable.sum())
+            for c in range(args.calls):
+                steady_state(qc, exc, values=stable_vals, method=meth, outputs=outs).amplitude("transmitted_force")
+                if c == 0:
+                    t_first.append((time.perf_counter() - t) / stable.sum())
+            t_ours.append((time.perf_counter() - t) / stable.sum() / args.calls)
         r["stable_us_per_point"] = 1e6 * min(t_ours)
+        r["first_call_us_per_point"] = 1e6 * min(t_first)
         r["baseline_ms_per_point"] = 1e3 * min(t_base)
         base["ms_per_point"] = min(base.get("ms_per_point", np.inf), r["baseline_ms_per_point"])
         r["speedup_vs_solve_ivp"] = min(t_base) / min(t_ours)
@@ -270,14 +280,15 @@ def main() -> None:
               f"fastest {bl['ms_per_point']:.1f} ms/point, max rel. error {bl['max_rel_error']:.1e} "
               f"({bl['points']} points) [target {target:g}]")
     print()
-    head = (f"{'run':58s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'max err':>9s} {'× solve_ivp':>12s} "
-            f"{'× fastest':>10s}")
+    head = (f"{'run':58s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'(1st call)':>10s} {'max err':>9s} "
+            f"{'× solve_ivp':>12s} {'× fastest':>10s}")
     print(head)
     print("-" * len(head))
     for r in rows:
         fastest = baselines[r["target"]]["ms_per_point"] * 1e3 / r["stable_us_per_point"]
         print(f"{r['run']:58s} {r['grid_seconds']:8.3f} {r['grid_us_per_point']:11.1f} "
-              f"{r['stable_us_per_point']:13.2f} {r['max_rel_error']:9.1e} {r['speedup_vs_solve_ivp']:12.0f} "
+              f"{r['stable_us_per_point']:13.2f} {r['first_call_us_per_point']:10.2f} {r['max_rel_error']:9.1e} "
+              f"{r['speedup_vs_solve_ivp']:12.0f} "
               f"{fastest:10.0f}")
         it = r["iterations"]
         what = "periods" if r["run"].startswith("RK4") else "Newton iterations"
@@ -285,9 +296,10 @@ def main() -> None:
               f"baseline timed alongside: {r['baseline_ms_per_point']:.1f} ms/point")
         print(f"{'':58s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
               f"99th percentile {it['p99']:.0f}, max {it['max']}")
-    print(f"\n× solve_ivp = baseline time per point at the same accuracy target / ours per stable point, each the "
-          f"fastest of {args.rounds} alternating rounds (the machine's speed drifts over minutes). × fastest: the "
-          "fastest baseline round of the whole run at that target instead (the conservative ratio).")
+    print(f"\n× solve_ivp = baseline time per point at the same accuracy target (a loop over {int(pick.size)} points) / "
+          f"ours per stable point (a loop of {args.calls} calls on all of them), each the fastest of {args.rounds} "
+          "alternating rounds (the machine's speed drifts over minutes). 1st call: the first call of a round alone. "
+          "× fastest: against the fastest baseline round of the whole run at that target (the conservative ratio).")
 
 
 if __name__ == "__main__":
