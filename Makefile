@@ -19,10 +19,13 @@ $(VENV)/.installed-test: pyproject.toml | $(BIN)/python
 	touch $(VENV)/.installed $@
 
 demo: $(VENV)/.installed
+	$(BIN)/ofrf compile
 	$(BIN)/ofrf demo
 	$(BIN)/ofrf reproduce thesis --out ofrf-report
 
+# (the solvers' kernels compiled first, their groups in parallel processes: see ofrf.solve.precompile)
 test: $(VENV)/.installed-test browser
+	$(BIN)/ofrf compile
 	$(BIN)/python -m pytest
 
 # Headless Chromium for the report's browser test (Debian packages; best effort: without it that test skips)

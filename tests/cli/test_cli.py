@@ -140,3 +140,19 @@ def test_demo(monkeypatch, capsys):
     for r in rows:
         assert abs(r["diff_physical_pct"]) < 1.0
         assert r["time_domain"] == pytest.approx(r["physical"], rel=1e-5)
+
+
+def test_compile_command_readies_every_kernel_group(monkeypatch, capsys):
+    """``ofrf compile`` compiles (here: loads from the cache) each kernel group; in one process with
+    ``--processes 1``, in spawned workers otherwise (the path ``make test`` takes first)."""
+    from ofrf.solve.precompile import GROUPS, _compile_group, precompile
+
+    code, out, _ = run(monkeypatch, capsys, "compile", "--processes", "1")
+    assert code == 0 and "kernels ready" in out
+    for group in GROUPS:
+        assert f"{group}: " in out
+    assert set(precompile(processes=2)) == set(GROUPS)
+    with pytest.raises(ValueError, match="unknown kernel group 'gpu'"):
+        _compile_group("gpu")
+    code, _, err = run(monkeypatch, capsys, "compile", "--processes", "0")
+    assert code == 2 and "processes" in err

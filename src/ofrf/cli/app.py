@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -319,6 +320,25 @@ def demo(as_json: JsonOpt = False) -> None:
         )
     bad = [r for r in rows if r["status"] in _FAILURE_STATUSES]
     raise typer.Exit(1 if bad else 0)
+
+
+@app.command(name="compile", rich_help_panel="Set-up")
+def compile_kernels(
+    processes: Annotated[Optional[int], typer.Option("--processes", min=1,
+                                                     help="Worker processes (default: the CPU count).")] = None,
+) -> None:
+    """Compile the solvers' kernels ahead of their first use, the independent groups in parallel processes.
+
+    The compiled code is cached on disk; later runs load it. Without this, the first solve in a fresh
+    installation compiles its kernels on the spot (one to three minutes).
+    """
+    from ..solve.precompile import precompile
+
+    t0 = time.perf_counter()
+    seconds = precompile(processes=processes)
+    for group, t in seconds.items():
+        typer.echo(f"{group}: {t:.1f} s")
+    typer.echo(f"kernels ready in {time.perf_counter() - t0:.1f} s")
 
 
 def run() -> None:  # pragma: no cover - convenience for python -m

@@ -1,0 +1,73 @@
+"""Compile the steady-state solvers' kernels ahead of their first use, in parallel processes.
+
+numba compiles a kernel on its first call and caches the machine code on
+disk (``cache=True``), so only the first call in a fresh installation pays:
+one to three minutes for the solvers' kernels, one group after the other.
+:func:`precompile` compiles the independent groups in separate processes at
+once, so that the wall time is that of the largest group rather than their
+sum. Later calls, in any process, load the cached code.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+
+import numpy as np
+
+__all__ = ["GROUPS", "precompile"]
+
+#: The kernel groups, largest first; no two share a compiled function.
+GROUPS = ("time_domain", "harmonic_balance", "outputs")
+
+
+def _compile_group(name: str) -> float:
+    """Compile one group by a small solve that calls its kernels; returns the seconds it took."""
+    t0 = time.perf_counter()
+    from ..excitation import BaseSine
+    from ..model import quarter_car_1dof
+    from ._evaluate import nonlinear_forces, output_harmonics, output_samples
+    from .harmonic_balance import HarmonicBalance
+    from .harmonics import sample_phases
+    from .time_domain import TimeDomain
+
+    system = quarter_car_1dof(a=1882.0, b=1641.0)
+    numeric = system.numeric({"a": np.array([0.0, 1882.0])})
+    spectrum = BaseSine(0.05, 7.6).spectrum(numeric)
+    if name == "time_domain":  # (the strategy alone: the output pass is the third group's)
+        TimeDomain(steps_per_period=16, harmonics=3, max_periods=8).solve(numeric, spectrum)
+    elif name == "harmonic_balance":
+        HarmonicBalance(harmonics=3).solve(numeric, spectrum)
+    elif name == "outputs":
+        theta = sample_phases(16)
+        q = np.zeros((numeric.size, theta.size, numeric.n))
+        output_harmonics(numeric, spectrum, 3, samples=np.zeros((numeric.size, 2 * numeric.n, 16)))
+        output_samples(numeric, spectrum, theta, q, q)
+        nonlinear_forces(numeric, q, q)
+    else:
+        raise ValueError(f"unknown kernel group {name!r} (groups: {', '.join(GROUPS)})")
+    return time.perf_counter() - t0
+
+
+def precompile(*, processes: int | None = None) -> dict[str, float]:
+    """Compile the solvers' kernels (those not cached yet), the groups in parallel processes.
+
+    Parameters
+    ----------
+    processes
+        Worker processes (default: the CPU count, at most one per group; 1 compiles in this process).
+
+    Returns
+    -------
+    dict
+        Group name → seconds its compilation (or loading from the cache) took.
+    """
+    workers = min(len(GROUPS), max(1, int(processes or os.cpu_count() or 1)))
+    if workers == 1:
+        return {g: _compile_group(g) for g in GROUPS}
+    # (spawned, not forked: a fork of a process whose numba threads already run is unsafe)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+        futures = {g: pool.submit(_compile_group, g) for g in GROUPS}
+        return {g: f.result() for g, f in futures.items()}
