@@ -13,6 +13,7 @@ from __future__ import annotations
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 
 import numpy as np
@@ -68,6 +69,9 @@ def precompile(*, processes: int | None = None) -> dict[str, float]:
     if workers == 1:
         return {g: _compile_group(g) for g in GROUPS}
     # (spawned, not forked: a fork of a process whose numba threads already run is unsafe)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-        futures = {g: pool.submit(_compile_group, g) for g in GROUPS}
-        return {g: f.result() for g, f in futures.items()}
+    try:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            futures = {g: pool.submit(_compile_group, g) for g in GROUPS}
+            return {g: f.result() for g, f in futures.items()}
+    except (OSError, BrokenProcessPool):  # no worker processes here: compile in this one
+        return {g: _compile_group(g) for g in GROUPS}
