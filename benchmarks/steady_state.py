@@ -172,32 +172,29 @@ def main() -> None:
 
     s4, tol4 = calibrated_time_domain(1e-4)
     s6, tol6 = calibrated_time_domain(1e-6)
+    ONE = ["transmitted_force"]  # (the baseline's one output; None: all of them)
     runs = {
-        "HB H=7 + Floquet stability (1e-6 target)": ("hb", HarmonicBalance(harmonics=7)),
-        "HB H=7, no stability": ("hb", HarmonicBalance(harmonics=7, stability=False)),
-        "HB defaults (auto H, harmonic_tol 1e-9) + stability": ("hb", HarmonicBalance()),
-        "HB H=5 + Floquet stability (1e-4 target)": ("hb", HarmonicBalance(harmonics=5)),
-        "HB H=5, no stability (1e-4 target)": ("hb", HarmonicBalance(harmonics=5, stability=False)),
+        "HB H=7 + Floquet stability (1e-6 target)": (ONE, HarmonicBalance(harmonics=7)),
+        "HB H=7, no stability": (ONE, HarmonicBalance(harmonics=7, stability=False)),
+        "HB defaults (auto H, harmonic_tol 1e-9) + stability": (ONE, HarmonicBalance()),
+        "HB H=5 + Floquet stability (1e-4 target)": (ONE, HarmonicBalance(harmonics=5)),
+        "HB H=5, no stability (1e-4 target)": (ONE, HarmonicBalance(harmonics=5, stability=False)),
         "RK4 32 steps/period, tol 1e-5 (1e-4 target)": (
-            "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
+            ONE, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
         "RK4 32 steps/period, tol 1e-5, all 5 outputs (1e-4 target)": (
-            "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
+            None, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
         "RK4 32 steps/period, tol 1e-5, linear start (1e-4 target)": (
-            "time", TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200, start="linear")),
+            ONE, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200, start="linear")),
         "RK4 128 steps/period, tol 1e-8 (1e-6 target)": (
-            "time", TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200)),
+            ONE, TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200)),
         f"RK4 calibrated: {s4} steps/period, tol {tol4:.0e} (1e-4 target)": (
-            "time", TimeDomain(steps_per_period=s4, tol=tol4, harmonics=8, max_periods=200)),
+            ONE, TimeDomain(steps_per_period=s4, tol=tol4, harmonics=8, max_periods=200)),
         f"RK4 calibrated: {s6} steps/period, tol {tol6:.0e} (1e-6 target)": (
-            "time", TimeDomain(steps_per_period=s6, tol=tol6, harmonics=8, max_periods=200)),
+            ONE, TimeDomain(steps_per_period=s6, tol=tol6, harmonics=8, max_periods=200)),
     }
-    def outputs_of(label: str) -> list[str] | None:
-        return None if "all 5 outputs" in label else ["transmitted_force"]
-
     rows = []
-    for label, (_kind, meth) in runs.items():
+    for label, (outs, meth) in runs.items():
         # whole grid, as a sweep (HB follows the grid rows by continuation)
-        outs = outputs_of(label)
         t_grid, ds = best_of(lambda meth=meth, outs=outs: sweep(qc, exc, {"a": a_ax, "b": b_ax}, method=meth,
                                                                 chunk_size=n_pts, outputs=outs))
         amp = 2 * np.abs(ds["transmitted_force"].values[..., 1]).ravel()
@@ -234,9 +231,8 @@ def main() -> None:
         baselines[target] = best
     # the machine's speed drifts over minutes: time each run and its baseline alternately (same minutes),
     # and take the ratio of the fastest of each
-    for r, (label, (_kind, meth)) in zip(rows, runs.items()):
+    for r, (outs, meth) in zip(rows, runs.values()):
         base = baselines[r["target"]]
-        outs = outputs_of(label)
         t_base, t_ours, t_first = [], [], []
         for _ in range(args.rounds):
             t = time.perf_counter()
@@ -296,9 +292,10 @@ def main() -> None:
               f"baseline timed alongside: {r['baseline_ms_per_point']:.1f} ms/point")
         print(f"{'':58s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
               f"99th percentile {it['p99']:.0f}, max {it['max']}")
-    print(f"\n× solve_ivp = baseline time per point at the same accuracy target (a loop over {int(pick.size)} points) / "
-          f"ours per stable point (a loop of {args.calls} calls on all of them), each the fastest of {args.rounds} "
-          "alternating rounds (the machine's speed drifts over minutes). 1st call: the first call of a round alone. "
+    print(f"\n× solve_ivp = baseline time per point at the same accuracy target (a loop over {int(pick.size)} "
+          f"points) / ours per stable point (a loop of {args.calls} calls on all of them), each the fastest of "
+          f"{args.rounds} alternating rounds (the machine's speed drifts over minutes). "
+          "1st call: the first call of a round alone. "
           "× fastest: against the fastest baseline round of the whole run at that target (the conservative ratio).")
 
 

@@ -75,12 +75,11 @@ def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
     for k in range(H + 1):
         if not np.any(F[:, :, k]):
             continue
+        Z = dynamic_stiffness(numeric, k * w)
         if n == 1:  # (a batched solve of 1×1 systems costs a LAPACK call per point)
-            kw = k * w
-            z = numeric.K[:, 0, 0] - kw**2 * numeric.M[:, 0, 0] + 1j * (kw * numeric.C[:, 0, 0])
+            z = Z[:, 0, 0]
             np.divide(F[:, 0, k], z, out=Q[:, 0, k], where=z != 0)  # (zero where the stiffness vanishes)
             continue
-        Z = dynamic_stiffness(numeric, k * w)
         try:
             Q[:, :, k] = np.linalg.solve(Z, F[:, :, k, None])[..., 0]
         except np.linalg.LinAlgError:
