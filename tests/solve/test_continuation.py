@@ -15,6 +15,7 @@ from ofrf.excitation import Sine
 from ofrf.model import Input, Output, PolynomialSystem, Term, sdof_nondimensional
 from ofrf.solve import steady_state
 from ofrf.solve.continuation import continue_branch, continue_branches, switch_branch
+from ofrf.status import Status
 
 from ..conftest import EXAMPLES, run_cli
 
@@ -209,6 +210,43 @@ def test_compiled_and_rebuilding_residual_paths_agree():
     ref = hb.amplitude("q")[0]
     assert abs(fast.amplitude("q")[-1] - ref) < 1e-9 * ref
     assert abs(slow.amplitude("q")[-1] - ref) < 1e-9 * ref
+
+
+def test_compiled_march_equals_the_python_loop(monkeypatch):
+    """The compiled stepping loop (resumed when its output rows are full) takes the same steps as the
+    Python loop over batched corrector calls."""
+    from ofrf.solve import continuation as cont
+
+    exc = Sine(F, 0.5)
+    args = (duffing(), exc, "frequency", (0.5, 1.6))
+    compiled = continue_branch(*args, harmonics=5)
+    monkeypatch.setattr(cont, "_MARCH_CAPACITY", 7)  # many resumed calls
+    resumed = continue_branch(*args, harmonics=5)
+    monkeypatch.setattr(cont, "_march_compiled", cont._march_python)
+    python = continue_branch(*args, harmonics=5)
+    for other in (resumed, python):
+        assert len(other) == len(compiled) > 100
+        assert np.max(np.abs(other.values - compiled.values)) < 1e-12
+        assert np.max(np.abs(other.amplitude("q") - compiled.amplitude("q"))) < 1e-10
+        assert [(p.kind, round(p.parameter, 9)) for p in other.special_points] == [
+            (p.kind, round(p.parameter, 9)) for p in compiled.special_points]
+        assert other.end_message == compiled.end_message
+
+
+@pytest.mark.parametrize("path", ["compiled", "python"])
+def test_a_branch_ends_at_max_points_or_fails_below_min_step(monkeypatch, path):
+    from ofrf.solve import continuation as cont
+
+    if path == "python":
+        monkeypatch.setattr(cont, "_march_compiled", cont._march_python)
+    args = (duffing(), Sine(F, 0.5), "frequency", (0.5, 1.6))
+    short = continue_branch(*args, harmonics=5, max_points=20)
+    assert len(short) == 20 and short.end_status[1] is Status.CONVERGED
+    assert short.end_message[1] == "stopped after max_points=20 points"
+    # no step can turn by less than 1e-5 rad above min_step: the lane stops, failed, at its start
+    stuck = continue_branch(*args, harmonics=5, max_turn=1e-5, min_step=1e-4)
+    assert len(stuck) == 1 and stuck.end_status[1] is Status.FAILED
+    assert stuck.end_message[1].startswith("step fell below min_step=0.0001 at 0.5 ")
 
 
 def test_a_batch_of_branches_equals_branches_one_by_one():

@@ -1110,17 +1110,8 @@ def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, M
 def _correct_rows(b0, b1, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp,
                   actsp, Fp, pd, pv, win, cosT, sinT, H, tol, max_iter, ok, iters, tan, det):
     """Rows ``b0 … b1-1`` of :func:`hb_correct` (work arrays allocated once for them)."""
-    m = y.shape[1]
     n = int(np.sqrt(Mp.shape[2]))
-    nc = Wp.shape[2] // n
-    nt = coefp.shape[2]
-    L = 2 * H + 1
-    nu = n * L
-    N = cosT.shape[1]
-    work = (np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((nc, n)), np.empty(nt),
-            np.empty((nt, n)), np.empty((n, L)), np.empty((n, L)), np.empty(nu), np.empty(nu),
-            np.empty((nu, nu)), np.empty((m, m)), np.empty(m), np.empty(m), np.empty(nu),
-            hb_scratch(n, nc, N, H))
+    work = _lane_work(n, Wp.shape[2] // n, coefp.shape[2], H, cosT.shape[1])
     for b in range(b0, b1):
         ln = lanes[b]
         o, it, sg = _correct_lane(y[b], c[b], g[b], t_prev[b], xs[b], ls, fs[b], zref, e0, omega0[ln],
@@ -1166,6 +1157,142 @@ def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_la
                       omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp, pd, pv, win, cosT, sinT, H, tol,
                       max_iter, ok, iters, tan, det)
     return ok, iters, tan, det
+
+
+@njit(cache=True)
+def _lane_work(n, nc, nt, H, N):
+    """Work arrays of :func:`_correct_lane` for models of ``n`` dofs, ``nc`` columns and ``nt`` terms."""
+    L = 2 * H + 1
+    nu = n * L
+    m = nu + 1
+    return (np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((nc, n)), np.empty(nt),
+            np.empty((nt, n)), np.empty((n, L)), np.empty((n, L)), np.empty(nu), np.empty(nu),
+            np.empty((nu, nu)), np.empty((m, m)), np.empty(m), np.empty(m), np.empty(nu),
+            hb_scratch(n, nc, N, H))
+
+
+#: lane states of :func:`hb_march`
+MARCH_ACTIVE, MARCH_END, MARCH_MAX_POINTS, MARCH_FAILED = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _march_lane(b, y, t, h, count, state, Yout, Tout, Dout, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P,
+                pd, pv, win, cosT, sinT, H, fopts, iopts, work, buf):
+    """Steps of lane ``b`` of :func:`hb_march` until it stops or its output rows are full; returns the rows used."""
+    Mp, Cp, Kp, Wp, coefp, actsp, Fp = P
+    ln = lanes[b]
+    tol, min_step, max_step, cos_turn, lo, hi = fopts[0], fopts[1], fopts[2], fopts[3], fopts[4], fopts[5]
+    max_iter, max_points = iopts[0], iopts[1]
+    yp, c, tn, yb, e = buf
+    m = y.shape[1]
+    k = 0
+    while state[b] == MARCH_ACTIVE and k < Yout.shape[1]:
+        g = 0.0
+        for i in range(m):
+            c[i] = t[b, i]
+            yp[i] = y[b, i] + h[b] * t[b, i]
+            g += c[i] * yp[i]
+        ok, it, sg = _correct_lane(yp, c, g, c, xs[b], ls, fs[b], zref, e0, omega0[ln], omega_is_lam, Mp[ln],
+                                   Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln], pd, pv, win, cosT, sinT,
+                                   H, tol, max_iter, work, tn)
+        dot = 0.0
+        fin = 0.0
+        for i in range(m):
+            dot += tn[i] * c[i]
+            fin += yp[i] + tn[i]
+        ok = ok and np.isfinite(fin) and dot >= cos_turn
+        out = ok and (yp[m - 1] > hi or yp[m - 1] < lo)
+        if out:  # the step leaves the span: the last point is put on the bound itself
+            bound = hi if yp[m - 1] > hi else lo
+            frac = (bound - y[b, m - 1]) / (yp[m - 1] - y[b, m - 1])
+            for i in range(m):
+                yb[i] = y[b, i] + frac * (yp[i] - y[b, i])
+                e[i] = 0.0
+                c[i] = t[b, i]
+            e[m - 1] = 1.0
+            ok, _, sg = _correct_lane(yb, e, bound, c, xs[b], ls, fs[b], zref, e0, omega0[ln], omega_is_lam,
+                                      Mp[ln], Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln], pd, pv, win,
+                                      cosT, sinT, H, tol, max_iter, work, tn)
+            fin = 0.0
+            for i in range(m):
+                yp[i] = yb[i]
+                fin += yb[i] + tn[i]
+            ok = ok and np.isfinite(fin)
+        if ok:
+            for i in range(m):
+                Yout[b, k, i] = yp[i]
+                Tout[b, k, i] = tn[i]
+                y[b, i] = yp[i]
+                t[b, i] = tn[i]
+            Dout[b, k] = sg
+            k += 1
+            count[b] += 1
+            if out:
+                state[b] = MARCH_END
+            elif count[b] >= max_points:
+                state[b] = MARCH_MAX_POINTS
+            else:
+                grow = 1.6 if it <= 2 else (1.25 if it <= 4 else (0.7 if it >= 7 else 1.0))
+                h[b] = min(h[b] * grow, max_step)
+        else:
+            h[b] *= 0.5
+            if h[b] < min_step:
+                state[b] = MARCH_FAILED
+    return k
+
+
+@njit(cache=True)
+def _march_rows(b0, b1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
+                omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts):
+    """Lanes ``b0 … b1-1`` of :func:`hb_march` (work arrays allocated once for them)."""
+    m = y.shape[1]
+    n = int(np.sqrt(P[0].shape[2]))
+    work = _lane_work(n, P[3].shape[2] // n, P[4].shape[2], H, cosT.shape[1])
+    buf = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m))
+    for b in range(b0, b1):
+        nout[b] = _march_lane(b, y, t, h, count, state, Yout, Tout, Dout, lanes, xs, ls, fs, zref, e0, omega0,
+                              omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts, work, buf)
+
+
+@njit(cache=True, parallel=True)
+def hb_march(y, t, h, count, state, capacity, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win,
+             cosT, sinT, H, fopts, iopts, threads):
+    """Pseudo-arclength steps of many lanes (branch directions), each until it stops or ``capacity`` points.
+
+    The predictor ``y + h t``, the corrector :func:`_correct_lane` on the
+    hyperplane orthogonal to ``t``, a turn check, the last point placed on the
+    span's bound, and the step control (grow after few iterations, halve on a
+    failed or over-turned step) all run here, without Python per step. A lane
+    that is still active when its ``capacity`` rows are full is resumed by a
+    further call with the same state arrays.
+
+    Parameters
+    ----------
+    y, t : (B, m) last accepted scaled point and unit tangent of each lane (updated)
+    h : (B,) current step; count : (B,) accepted points so far; state : (B,) ``MARCH_*`` (all updated)
+    capacity : rows of the output arrays per lane
+    lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P (the seven coefficient stacks), pd, pv, win,
+        cosT, sinT, H : as for :func:`hb_correct`
+    fopts : float64 ``[tol, min_step, max_step, cos(max_turn), lo, hi]`` (the span in scaled λ)
+    iopts : int64 ``[max_iter, max_points]``
+
+    Returns
+    -------
+    Y, T : (B, capacity, m) accepted points and tangents; det_sign : (B, capacity); rows : (B,) rows used
+    """
+    B, m = y.shape
+    Yout = np.full((B, capacity, m), np.nan)
+    Tout = np.full((B, capacity, m), np.nan)
+    Dout = np.zeros((B, capacity))
+    nout = np.zeros(B, dtype=np.int64)
+    if not threads:
+        _march_rows(0, B, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
+                    omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts)
+        return Yout, Tout, Dout, nout
+    for b in prange(B):  # one lane per iteration: lanes differ in length
+        _march_rows(b, b + 1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
+                    omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts)
+    return Yout, Tout, Dout, nout
 
 
 # ---------------------------------------------------------------------------

@@ -674,7 +674,61 @@ class _Lane:
 
 def _march(scaled: _Scaled, y0: np.ndarray, t0: np.ndarray, bounds: tuple[float, float],
            opts: Continuation) -> list[_Lane]:
-    """Continue every lane from ``(y0, t0)`` (scaled) until it leaves ``bounds`` (scaled λ) or stops."""
+    """Continue every lane from ``(y0, t0)`` (scaled) until it leaves ``bounds`` (scaled λ) or stops.
+
+    Compiled (:func:`_kernels.hb_march`, no Python per step) where the model's
+    arrays are polynomials in the parameter; otherwise a Python loop over
+    batched corrector calls with the same step control.
+    """
+    if scaled.family.poly is not None:
+        return _march_compiled(scaled, y0, t0, bounds, opts)
+    return _march_python(scaled, y0, t0, bounds, opts)
+
+
+#: output rows per lane and call of the compiled march (a lane still going when they are full is resumed)
+_MARCH_CAPACITY = 512
+
+
+def _march_compiled(scaled: _Scaled, y0: np.ndarray, t0: np.ndarray, bounds: tuple[float, float],
+                    opts: Continuation) -> list[_Lane]:
+    fam = scaled.family
+    zref, e0, omega0, P = fam.poly
+    B, m = y0.shape
+    y = np.array(y0, dtype=float, order="C")
+    t = np.array(t0, dtype=float, order="C")
+    h = np.full(B, float(opts.step))
+    count = np.ones(B, dtype=np.int64)
+    state = np.zeros(B, dtype=np.int64)
+    fopts = np.array([opts.tol, opts.min_step, opts.max_step, math.cos(opts.max_turn), bounds[0], bounds[1]])
+    iopts = np.array([opts.max_iter, opts.max_points], dtype=np.int64)
+    lanes = [_Lane(y=[y[b].copy()], t=[t[b].copy()], det=[np.nan]) for b in range(B)]
+    threads = B * m * m >= _THREADED_WORK
+    rows = scaled.rows
+    while (state == kern.MARCH_ACTIVE).any():
+        cap = int(min(_MARCH_CAPACITY, opts.max_points))
+        Y, T, D, used = kern.hb_march(y, t, h, count, state, cap, rows, scaled.xs, float(scaled.ls), scaled.fs,
+                                      float(zref), int(e0), omega0, fam.parameter == "frequency", P, fam.pd, fam.pv,
+                                      fam.win, fam.cosT, fam.sinT, fam.H, fopts, iopts, threads)
+        for b in range(B):
+            k = int(used[b])
+            lanes[b].y.extend(Y[b, :k])
+            lanes[b].t.extend(T[b, :k])
+            lanes[b].det.extend(D[b, :k])
+    for b, lane in enumerate(lanes):
+        lam = scaled.ls * y[b, -1]
+        if state[b] == kern.MARCH_END:
+            lane.message = f"reached the end of the span at {lam:.10g}"
+        elif state[b] == kern.MARCH_MAX_POINTS:
+            lane.message = f"stopped after max_points={opts.max_points} points"
+        else:
+            lane.status = Status.FAILED
+            lane.message = (f"step fell below min_step={opts.min_step:g} at {lam:.10g} "
+                            "(corrector failed; a singular point or a very sharp turn)")
+    return lanes
+
+
+def _march_python(scaled: _Scaled, y0: np.ndarray, t0: np.ndarray, bounds: tuple[float, float],
+                  opts: Continuation) -> list[_Lane]:
     B = y0.shape[0]
     lanes = [_Lane() for _ in range(B)]
     y = y0.copy()
@@ -904,8 +958,7 @@ def continue_branches(
         Unknown parameter or option, a span of zero length, a start outside
         the span, or a start point where harmonic balance finds no orbit.
     """
-    from .api import _selected_outputs, steady_state
-    from .result import SteadyState
+    from .api import _selected_outputs
 
     opts = Continuation(**options)
     if not isinstance(excitation, Excitation):
@@ -914,18 +967,42 @@ def continue_branches(
     lo, hi = _check_span(span, parameter)
     if values is not None and parameter in values:
         raise SolverOptionError(f"{parameter} is the continuation parameter; give it as start/span, not in values")
-    if start is None:
-        lam0 = lo
-    else:
-        if isinstance(start, bool) or not isinstance(start, (int, float, np.floating, np.integer)):
-            raise SolverOptionError(f"start must be a number, got {start!r}")
-        lam0 = float(start)
-        if not lo <= lam0 <= hi:
-            raise SolverOptionError(f"start {lam0:g} lies outside the span [{lo:g}, {hi:g}]")
+    lam0 = _check_start(start, lo, hi)
     direction = opts.direction or ("forward" if lam0 == lo else "backward" if lam0 == hi else "both")
     names, index = _selected_outputs(system, outputs)
+    first = _start_solution(system, excitation, parameter, lam0, values, initial, opts, names[:1])
+    B = first.size
+    base = {k: np.asarray(v, dtype=float) for k, v in first.values.items() if k != parameter}
+    family = _Family(system, excitation, parameter, base, B, opts.harmonics)
+    family.fit(lo, hi)
+    scaled, y0, t0 = _start_lanes(family, first, lam0, (lo, hi), direction, opts)
+    lane_pts = _march(scaled, y0, t0, (lo / scaled.ls, hi / scaled.ls), opts)
+    rows = scaled.rows
+    branches = []
+    for b in range(B):
+        ids = [k for k in range(len(rows)) if rows[k] == b]
+        branches.append(_assemble(scaled, family, opts, [lane_pts[k] for k in ids], ids, names, index, b))
+    return tuple(branches)
 
-    # the start point: HB at fixed H
+
+def _check_start(start: Any, lo: float, hi: float) -> float:
+    if start is None:
+        return lo
+    if isinstance(start, bool) or not isinstance(start, (int, float, np.floating, np.integer)):
+        raise SolverOptionError(f"start must be a number, got {start!r}")
+    lam0 = float(start)
+    if not lo <= lam0 <= hi:
+        raise SolverOptionError(f"start {lam0:g} lies outside the span [{lo:g}, {hi:g}]")
+    return lam0
+
+
+def _start_solution(system: PolynomialSystem, excitation: Excitation, parameter: str, lam0: float,
+                    values: Mapping[str, Any] | None, initial: Any, opts: Continuation,
+                    names: tuple[str, ...]) -> Any:
+    """Harmonic balance at the start point, at the branch's fixed ``H``; an error where it finds no orbit."""
+    from .api import steady_state
+    from .result import SteadyState
+
     if parameter in _EXCITATION_PARAMETERS:
         exc0 = excitation.with_fields(**{parameter: lam0})
         vals0 = dict(values or {})
@@ -934,7 +1011,7 @@ def continue_branches(
         vals0 = {**(values or {}), parameter: lam0}
     init = initial.dof_harmonics if isinstance(initial, SteadyState) else initial
     first = steady_state(system, exc0, values=vals0, initial=init, harmonics=opts.harmonics, stability=False,
-                         continuation="amplitude", outputs=names[:1])
+                         continuation="amplitude", outputs=names)
     bad = [i for i, s in enumerate(first.status) if s not in (Status.CONVERGED, Status.UNSTABLE)]
     if bad:
         i = bad[0]
@@ -944,37 +1021,31 @@ def continue_branches(
             + f": harmonic balance found no orbit to continue from ({first.message[i]}); give initial= or "
             "another start"
         )
+    return first
+
+
+def _start_lanes(family: _Family, first: Any, lam0: float, span: tuple[float, float], direction: str,
+                 opts: Continuation) -> tuple[_Scaled, np.ndarray, np.ndarray]:
+    """The scaled lanes (one per branch and direction), their start polished on the bordered system, and
+    their first tangents along ±λ."""
     B = first.size
-    base = {k: np.asarray(v, dtype=float) for k, v in first.values.items() if k != parameter}
-    family = _Family(system, excitation, parameter, base, B, opts.harmonics)
-    family.fit(lo, hi)
     x0 = complex_to_real(first.dof_harmonics)  # (B, n, L)
     xs = np.maximum(np.abs(x0).reshape(B, -1).max(axis=1), 1e-300)
-    ls = hi - lo
+    ls = span[1] - span[0]
     _, _, fs = family.residual(x0, np.full(B, lam0), np.arange(B), False)
-
     dirs = {"forward": (1.0,), "backward": (-1.0,), "both": (1.0, -1.0)}[direction]
     rows = np.concatenate([np.arange(B) for _ in dirs])
     signs = np.concatenate([np.full(B, s) for s in dirs])
     scaled = _Scaled(family, rows, np.tile(xs, len(dirs)), ls, np.tile(fs, len(dirs)))
     y0 = np.concatenate([(x0.reshape(B, -1) / xs[:, None]), np.full((B, 1), lam0 / ls)], axis=1)
     y0 = np.tile(y0, (len(dirs), 1))
-    lanes_all = np.arange(len(rows))
-    # polish the start on the bordered system, then the first tangent along ±λ
     e = np.zeros_like(y0)
     e[:, -1] = 1.0
-    y0, ok0, _, t0, _ = scaled.correct(y0, e, y0[:, -1].copy(), e * signs[:, None], lanes_all, opts.tol,
-                                       opts.max_iter)
+    y0, ok0, _, t0, _ = scaled.correct(y0, e, y0[:, -1].copy(), e * signs[:, None], np.arange(len(rows)),
+                                       opts.tol, opts.max_iter)
     if not ok0.all():
-        raise SolverOptionError(f"start point {parameter}={lam0:g}: the corrector did not converge there")
-    lane_pts = _march(scaled, y0, t0, (lo / ls, hi / ls), opts)
-
-    branches = []
-    for b in range(B):
-        parts = [lane_pts[k] for k in range(len(rows)) if rows[k] == b]
-        branches.append(_assemble(scaled, family, opts, parts, [k for k in range(len(rows)) if rows[k] == b],
-                                  names, index, b))
-    return tuple(branches)
+        raise SolverOptionError(f"start point {family.parameter}={lam0:g}: the corrector did not converge there")
+    return scaled, y0, t0
 
 
 def _assemble(scaled: _Scaled, family: _Family, opts: Continuation, parts: list[_Lane], lane_ids: list[int],
