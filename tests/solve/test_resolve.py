@@ -73,10 +73,28 @@ def test_the_duffing_band_where_hb_failed_is_solved(duffing):
     there, the time-domain seed solves every point."""
     W = np.linspace(1.07, 1.115, 10)
     exc = Sine(0.18, W)
-    raw = steady_state(duffing, exc, outputs=["displacement"], time_seed=False)
+    raw = steady_state(duffing, exc, outputs=["displacement"], time_seed=False, neighbour_seed=False)
     assert sum(s.value == "failed" for s in raw.status) >= 8  # (what the seed is for)
-    res = steady_state(duffing, exc, outputs=["displacement"])
+    res = steady_state(duffing, exc, outputs=["displacement"], neighbour_seed=False)
     assert all(s.value == "converged" for s in res.status)
+    assert sum("seeded by the time domain from rest" in m for m in res.message) >= 8
+    td = steady_state(duffing, exc, outputs=["displacement"], **FINE)
+    assert all(s.value == "converged" for s in td.status)
+    err = np.abs(res.amplitude("displacement") - td.amplitude("displacement")) / td.amplitude("displacement")
+    assert err.max() < 1e-6
+
+
+def test_failed_points_of_a_sweep_are_reached_from_their_solved_neighbours(duffing):
+    """W in [0.9, 1.115]: Newton fails at the top of the sweep; continuation from the nearest solved point of
+    the batch (no time-domain seed) reaches every failed point, on the orbit the time domain finds."""
+    W = np.linspace(0.9, 1.115, 24)
+    exc = Sine(0.18, W)
+    raw = steady_state(duffing, exc, outputs=["displacement"], time_seed=False, neighbour_seed=False)
+    failed = [i for i, s in enumerate(raw.status) if s.value == "failed"]
+    assert len(failed) >= 4
+    res = steady_state(duffing, exc, outputs=["displacement"], time_seed=False)
+    assert all(s.value == "converged" for s in res.status)
+    assert all("reached by continuation from the solved point" in res.message[i] for i in failed)
     td = steady_state(duffing, exc, outputs=["displacement"], **FINE)
     assert all(s.value == "converged" for s in td.status)
     err = np.abs(res.amplitude("displacement") - td.amplitude("displacement")) / td.amplitude("displacement")

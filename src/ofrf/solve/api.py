@@ -192,7 +192,8 @@ def steady_state(
         if chain.size != numeric.size:
             raise SolverOptionError(f"chain must have one entry per point ({numeric.size}), got {chain.size}")
     names, index = _selected_outputs(system, outputs)
-    if response == "hb" and not (isinstance(strategy, HarmonicBalance) and strategy.time_seed):
+    if response == "hb" and not (isinstance(strategy, HarmonicBalance)
+                                 and (strategy.time_seed or strategy.neighbour_seed)):
         return run_strategy(strategy, system, excitation, numeric, spectrum, init, chain, names, index)
     if not isinstance(strategy, HarmonicBalance):
         raise SolverOptionError(f"response={response!r} needs harmonic balance (method='hb'), got {strategy.name!r}")

@@ -144,10 +144,16 @@ class HarmonicBalance:
         128 for the fundamental dynamics).
     stability_tol
         An orbit is unstable when its largest multiplier exceeds ``1 + stability_tol``.
+    neighbour_seed
+        Where Newton and the continuation fallback both fail, continue from
+        the nearest solved point of the same batch (a homotopy from its
+        model arrays and input to the failed point's, in adaptive steps; the
+        two nearest are tried) and start Newton from where that ends
+        (applied by :func:`~ofrf.solve.steady_state`, before ``time_seed``).
     time_seed
-        Where Newton and the continuation fallback both fail, start Newton
-        once more from the orbit the time domain reaches from rest (applied
-        by :func:`~ofrf.solve.steady_state`).
+        Where the fallbacks above all fail, start Newton once more from the
+        orbit the time domain reaches from rest (applied by
+        :func:`~ofrf.solve.steady_state`).
     """
 
     harmonics: int | Literal["auto"] = "auto"
@@ -160,6 +166,7 @@ class HarmonicBalance:
     stability: bool = True
     floquet_steps: int | None = None
     stability_tol: float = 1e-6
+    neighbour_seed: bool = True
     time_seed: bool = True
 
     name = "hb"
@@ -180,7 +187,7 @@ class HarmonicBalance:
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
                 raise SolverOptionError(f"{f} must be a positive integer, got {v!r}")
-        for f in ("stability", "time_seed"):
+        for f in ("stability", "neighbour_seed", "time_seed"):
             if not isinstance(getattr(self, f), (bool, np.bool_)):
                 raise SolverOptionError(f"{f} must be true or false, got {getattr(self, f)!r}")
         if self.floquet_steps is not None and (not isinstance(self.floquet_steps, int) or self.floquet_steps < 16):

@@ -7,8 +7,10 @@ symmetric orbits of a symmetric system). The resolver looks further:
 
 ``"hb"``
     Harmonic balance from its default start. Where Newton and the amplitude
-    continuation both fail, the orbit reached by the time domain from rest
-    seeds Newton once more (``HarmonicBalance(time_seed=True)``, default).
+    continuation both fail, the point is reached by continuation from the
+    nearest solved point of the batch (``HarmonicBalance(neighbour_seed=True)``,
+    default); where that fails too, the orbit reached by the time domain from
+    rest seeds Newton once more (``time_seed=True``, default).
 ``"from-rest"``
     The orbit the system settles on from static equilibrium: the time domain
     from rest, refined by harmonic balance (stability checked). Where the
@@ -32,9 +34,12 @@ distinct stable ones were found.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
+
+from . import _kernels as kern
 
 from ..errors import ModelError, SolverOptionError
 from ..excitation.signals import Excitation, InputSpectrum
@@ -43,6 +48,7 @@ from ..model.system import PolynomialSystem
 from ..status import Status
 from ._run import run_strategy
 from .harmonic_balance import HarmonicBalance, linear_response
+from .harmonics import complex_to_real, real_to_complex
 from .result import SteadyState
 from .time_domain import TimeDomain
 
@@ -51,6 +57,20 @@ __all__ = ["RESPONSES", "resolve"]
 RESPONSES = ("hb", "from-rest", "stable", "worst-stable")
 _SAME_ORBIT = 1e-6  # two orbits are the same when their dof harmonics differ by less than this, relatively
 _SEEDABLE = (Status.FAILED, Status.ILL_CONDITIONED)
+_SOLVED = (Status.CONVERGED, Status.UNSTABLE)
+
+
+def _mask(status: Any, kinds: tuple[Status, ...]) -> np.ndarray:
+    """Which points' status is one of ``kinds`` (compared in numpy's loop, not a Python one)."""
+    arr = np.asarray(status, dtype=object)
+    out = np.zeros(arr.shape, dtype=bool)
+    for k in kinds:
+        out |= arr == k
+    return out
+
+
+def _rows(status: Any, kinds: tuple[Status, ...]) -> np.ndarray:
+    return np.flatnonzero(_mask(status, kinds))
 
 
 def _pad(Q: np.ndarray, H: int) -> np.ndarray:
@@ -99,7 +119,7 @@ def _combine(B: int, pieces: list[tuple[SteadyState, np.ndarray, np.ndarray]], n
 def _seed_failed(hb: HarmonicBalance, base: SteadyState, system: PolynomialSystem, excitation: Excitation,
                  numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...], index: Any) -> SteadyState:
     """Points where HB failed: Newton again from the orbit the time domain reaches from rest."""
-    idx = np.flatnonzero([s in _SEEDABLE for s in base.status])
+    idx = _rows(base.status, _SEEDABLE)
     if idx.size == 0:
         return base
     sub_n, sub_s = numeric.take(idx), spectrum.take(idx)
@@ -109,7 +129,7 @@ def _seed_failed(hb: HarmonicBalance, base: SteadyState, system: PolynomialSyste
         return base
     again = run_strategy(hb, system, excitation, sub_n.take(ok), sub_s.take(ok), td.dof_harmonics[ok], None, names,
                          index)
-    good = np.flatnonzero([s in (Status.CONVERGED, Status.UNSTABLE) for s in again.status])
+    good = _rows(again.status, _SOLVED)
     if good.size == 0:
         return base
     B = base.size
@@ -118,6 +138,98 @@ def _seed_failed(hb: HarmonicBalance, base: SteadyState, system: PolynomialSyste
         notes[idx[ok[g]]] = "; Newton seeded by the time domain from rest (HB from its own start had failed)"
     rest = np.setdiff1d(np.arange(B), idx[ok[good]])
     return _combine(B, [(base, rest, rest), (again, good, idx[ok[good]])], notes, dict(base.details))
+
+
+_BLENDED = ("M", "C", "K", "forcing", "W", "coef", "acts")
+
+
+def _homotopy(a: NumericSystem, sa: InputSpectrum, b: NumericSystem, sb: InputSpectrum,
+              s: np.ndarray) -> tuple[NumericSystem, InputSpectrum]:
+    """The problems ``(1 − s) a + s b`` (model arrays and input coefficients blended row by row)."""
+    def mix(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        w = s.reshape((-1,) + (1,) * (x.ndim - 1))
+        return (1.0 - w) * x + w * y
+
+    arrays = {f: mix(getattr(a, f), getattr(b, f)) for f in _BLENDED}
+    values = {k: mix(a.values[k], v) for k, v in b.values.items()}
+    return replace(b, values=values, **arrays), InputSpectrum(mix(sa.omega, sb.omega), mix(sa.U, sb.U))
+
+
+def _coordinates(numeric: NumericSystem, spectrum: InputSpectrum) -> np.ndarray:
+    """Every point's parameters, frequency and input size, each scaled to its range over the batch, ``(B, d)``."""
+    cols = [*numeric.values.values(), spectrum.omega, np.abs(spectrum.U).reshape(spectrum.size, -1).max(axis=1)]
+    X = np.stack([np.asarray(c, dtype=float) for c in cols], axis=1)
+    span = X.max(axis=0) - X.min(axis=0)
+    return X[:, span > 0] / span[span > 0]
+
+
+def _homotopy_march(hb: HarmonicBalance, start: tuple[NumericSystem, InputSpectrum, np.ndarray],
+                    target: tuple[NumericSystem, InputSpectrum], H: int) -> tuple[np.ndarray, np.ndarray]:
+    """Natural continuation in ``s`` from solved problems (``start``'s dof harmonics ``(F, n, H+1)``) to ``target``.
+
+    Adaptive steps (×1.5 after a converged Newton, ½ after a failed one, given
+    up below 1/512). Returns the harmonics at ``s = 1`` and which rows got there.
+    """
+    na, sa, Q = start
+    nb, sb = target
+    F = nb.size
+    x = complex_to_real(_pad(Q, H))
+    s = np.zeros(F)
+    ds = np.full(F, 0.25)
+    for _ in range(200):
+        idx = np.flatnonzero((s < 1.0) & (ds >= 1.0 / 512))
+        if idx.size == 0:
+            break
+        st = np.minimum(1.0, s[idx] + ds[idx])
+        num, sp = _homotopy(na.take(idx), sa.take(idx), nb.take(idx), sb.take(idx), st)
+        with np.errstate(all="ignore"):
+            xn, code, *_ = hb._newton(num, sp, x[idx], H)
+        ok = code == kern.HB_CONVERGED
+        s[idx[ok]] = st[ok]
+        x[idx[ok]] = xn[ok]
+        ds[idx] *= np.where(ok, 1.5, 0.5)
+    return real_to_complex(x), s >= 1.0
+
+
+def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, system: PolynomialSystem, excitation: Excitation,
+                          numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...],
+                          index: Any) -> SteadyState:
+    """Points where HB failed: continued from the nearest solved points of the batch, then Newton there."""
+    failed = _rows(base.status, _SEEDABLE)
+    if failed.size == 0:
+        return base
+    solved = _rows(base.status, _SOLVED)
+    if solved.size == 0:
+        return base
+    X = _coordinates(numeric, spectrum)
+    dist = np.linalg.norm(X[failed, None, :] - X[None, solved, :], axis=2)
+    order = np.argsort(dist, axis=1, kind="stable")
+    H = int(np.max(np.asarray(base.harmonics_used)[solved]))
+    pieces = []
+    notes = [""] * base.size
+    todo = np.arange(failed.size)  # rows of ``failed`` still unsolved
+    for attempt in range(min(2, solved.size)):
+        if todo.size == 0:
+            break
+        tgt, nb = failed[todo], solved[order[todo, attempt]]
+        Q, reached = _homotopy_march(hb, (numeric.take(nb), spectrum.take(nb), base.dof_harmonics[nb]),
+                                     (numeric.take(tgt), spectrum.take(tgt)), H)
+        if not reached.any():
+            continue
+        r = np.flatnonzero(reached)
+        again = run_strategy(hb, system, excitation, numeric.take(tgt[r]), spectrum.take(tgt[r]), Q[r], None, names,
+                             index)
+        good = _rows(again.status, _SOLVED)
+        pieces.append((again, good, tgt[r[good]]))
+        for g in good:
+            notes[tgt[r[g]]] = (f"; reached by continuation from the solved point {nb[r[g]]} of the batch "
+                                "(HB from its own start had failed)")
+        todo = np.setdiff1d(todo, todo[r[good]])
+    if not pieces:
+        return base
+    done = np.concatenate([p[2] for p in pieces])
+    rest = np.setdiff1d(np.arange(base.size), done)
+    return _combine(base.size, [(base, rest, rest), *pieces], notes, dict(base.details))
 
 
 def _amplitude_of(ss: SteadyState, objective: str) -> np.ndarray:
@@ -155,6 +267,8 @@ def resolve(hb: HarmonicBalance, system: PolynomialSystem, excitation: Excitatio
     if objective is not None and (not isinstance(objective, str) or objective not in names):
         raise ModelError(f"objective must be one of the outputs computed ({', '.join(names)}), got {objective!r}")
     base = run_strategy(hb, system, excitation, numeric, spectrum, init, chain, names, index)
+    if hb.neighbour_seed:
+        base = _seed_from_neighbours(hb, base, system, excitation, numeric, spectrum, names, index)
     if hb.time_seed:
         base = _seed_failed(hb, base, system, excitation, numeric, spectrum, names, index)
     if response == "hb":
@@ -168,7 +282,7 @@ def resolve(hb: HarmonicBalance, system: PolynomialSystem, excitation: Excitatio
     cands.append(("from rest", rest, td.converged))
     if response != "from-rest":
         Qb = base.dof_harmonics.copy()
-        have = np.array([s in (Status.CONVERGED, Status.UNSTABLE) for s in base.status])
+        have = _mask(base.status, _SOLVED)
         if not have.all():
             Ql = _pad(linear_response(numeric, spectrum, Qb.shape[-1] - 1), Qb.shape[-1] - 1)
             Qb[~have] = Ql[~have]
