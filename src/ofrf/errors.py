@@ -8,7 +8,8 @@ with status 2 instead of showing a traceback.
 
 from __future__ import annotations
 
-__all__ = ["OfrfError", "ExpressionError", "ModelError", "ExcitationError", "SolverOptionError"]
+__all__ = ["OfrfError", "ExpressionError", "ModelError", "DataFileError", "ExcitationError",
+           "SolverOptionError"]
 
 
 class OfrfError(ValueError):
@@ -21,6 +22,16 @@ class ExpressionError(OfrfError):
 
 class ModelError(OfrfError):
     """A model definition is inconsistent (shapes, names, values)."""
+
+
+class DataFileError(ModelError):
+    """A data file (road ``.rdf``, tyre ``.tir``, damper curve CSV or spline) cannot be used.
+
+    The file is missing, not a regular file, too large or not UTF-8 text, or an entry is malformed, repeated
+    or out of range. The message names the file and, where there is one, the line and the key; it never
+    repeats the file's content. A :class:`ModelError`, so code that catches those for the vehicle readers
+    keeps working.
+    """
 
 
 class ExcitationError(OfrfError):

@@ -107,14 +107,14 @@ def test_export_import_round_trips_exactly(tmp_path_factory, coefs):
 def test_bad_files(tmp_path):
     p = tmp_path / "bad.csv"
     p.write_text("velocity_m_s,force_N\n0.1,abc\n")
-    with pytest.raises(OfrfError, match="non-numeric"):
+    with pytest.raises(OfrfError, match="bad.csv:2: column 'force_N': not a plain decimal number"):
         read_curve(p)
     p.write_text("v,F\n0.1,2\n")
     with pytest.raises(OfrfError, match="column 'velocity_m_s' missing"):
         read_curve(p)
     q = tmp_path / "bad.spl"
     q.write_text("[SPLINE]\n{ velocity force }\n1 2 3\n")
-    with pytest.raises(OfrfError, match="line 3"):
+    with pytest.raises(OfrfError, match="bad.spl:3: expected two numbers"):
         read_spline(q)
 
 

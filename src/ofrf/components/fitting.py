@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from .._arrays import as_int
-from ..errors import OfrfError
+from .._input import numbered_lines, parse_number, read_text
+from ..errors import DataFileError, OfrfError
 from .damper import PolynomialDamper
 from .realisability import Check, dissipative, monotone
 
@@ -89,6 +90,11 @@ def read_curve(path: str | Path, *, calibration: AxisCalibration | None = None) 
     Columns ``velocity_m_s, force_N`` are used directly; with ``calibration``
     the pixel columns ``x_px, y_px`` are converted instead.
 
+    Read strictly: a regular UTF-8 file of at most 16 MiB, the header row first, plain ASCII numbers in the
+    two columns used (``float`` would also take ``1_0`` as 10 or fullwidth digits), finite values after the
+    calibration, and one force per velocity — a velocity given twice with different forces is an error
+    naming both lines (the same point twice is kept).
+
     Parameters
     ----------
     path
@@ -100,30 +106,93 @@ def read_curve(path: str | Path, *, calibration: AxisCalibration | None = None) 
     -------
     velocity, force : numpy.ndarray
         Sorted by velocity, shape ``(M,)``.
+
+    Raises
+    ------
+    DataFileError
+        Missing, unreadable, too large or non-UTF-8 file, a missing or repeated column, a malformed line or
+        value, or conflicting points; one line with the file and the line (never the file's content).
     """
-    p = Path(path)
-    try:
-        lines = [ln for ln in p.read_text(encoding="utf-8").splitlines() if ln.strip() and not ln.startswith("#")]
-    except FileNotFoundError:
-        raise OfrfError(f"{p}: no such file") from None
-    rows = list(csv.reader(lines))
-    if not rows:
-        raise OfrfError(f"{p.name}: no data")
-    header = [h.strip() for h in rows[0]]
+    text, name = read_text(path, what="damper curve (CSV)")
     need = ("x_px", "y_px") if calibration is not None else ("velocity_m_s", "force_N")
-    for col in need:
-        if col not in header:
-            raise OfrfError(f"{p.name}: column '{col}' missing (columns: {', '.join(header)})")
-    i, j = header.index(need[0]), header.index(need[1])
+    numbers: list[int] = []
+
+    def data_lines() -> Any:
+        for n, ln in numbered_lines(text):
+            if ln.strip() and not ln.lstrip().startswith("#"):
+                numbers.append(n)
+                yield ln
+
+    header_line = 0
+    cols = (0, 0)
+    values: list[tuple[float, float]] = []
+    lines: list[int] = []
     try:
-        a = np.array([[float(r[i]), float(r[j])] for r in rows[1:]])
-    except (ValueError, IndexError):
-        raise OfrfError(f"{p.name}: non-numeric or missing values in columns {need[0]}, {need[1]}") from None
-    if a.size == 0 or not np.all(np.isfinite(a)):
-        raise OfrfError(f"{p.name}: expected finite numbers")
-    v, f = (a[:, 0], a[:, 1]) if calibration is None else (calibration.velocity(a[:, 0]), calibration.force(a[:, 1]))
+        for fields in csv.reader(data_lines()):
+            n = numbers[-1]
+            if not header_line:
+                header_line = n
+                header = [h.strip() for h in fields]
+                for col in need:
+                    if col not in header:
+                        raise DataFileError(f"{name}:{n}: column '{col}' missing from the header row (the curve "
+                                            f"needs columns {need[0]} and {need[1]})")
+                    if header.count(col) > 1:
+                        raise DataFileError(f"{name}:{n}: column '{col}' appears twice in the header row")
+                cols = (header.index(need[0]), header.index(need[1]))
+                continue
+            pair = []
+            for col, k in zip(need, cols):
+                if k >= len(fields):
+                    raise DataFileError(f"{name}:{n}: no value in column '{col}'")
+                pair.append(parse_number(fields[k], f"{name}:{n}: column '{col}'"))
+            values.append((pair[0], pair[1]))
+            lines.append(n)
+    except csv.Error:
+        raise DataFileError(f"{name}:{numbers[-1] if numbers else 1}: malformed CSV (an unclosed quote or a field "
+                            f"longer than {csv.field_size_limit()} characters)") from None
+    if not header_line:
+        raise DataFileError(f"{name}: no data (expected a header row with {need[0]}, {need[1]})")
+    if not values:
+        raise DataFileError(f"{name}: no data rows after the header row (line {header_line})")
+    a = np.array(values)
+    if calibration is None:
+        v, f = a[:, 0], a[:, 1]
+    else:
+        with np.errstate(over="ignore", invalid="ignore"):
+            v, f = calibration.velocity(a[:, 0]), calibration.force(a[:, 1])
+    bad = ~(np.isfinite(v) & np.isfinite(f))
+    if bad.any():
+        raise DataFileError(f"{name}:{lines[int(np.argmax(bad))]}: value out of range after the pixel calibration")
     order = np.argsort(v, kind="stable")
-    return v[order], f[order]
+    v, f = v[order], f[order]
+    _one_force_per_velocity(v, f, np.asarray(lines)[order], name)
+    return v, f
+
+
+def _one_force_per_velocity(v: np.ndarray, f: np.ndarray, lines: Any, name: str) -> None:
+    """Refuse a velocity given twice with different forces (identical repeated points pass).
+
+    Parameters
+    ----------
+    v, f
+        Velocities sorted ascending and their forces, shape ``(M,)``.
+    lines
+        File line of each point, shape ``(M,)``.
+    name
+        File name for the message.
+
+    Raises
+    ------
+    DataFileError
+        Naming the two lines.
+    """
+    conflict = (v[1:] == v[:-1]) & (f[1:] != f[:-1])
+    if conflict.any():
+        k = int(np.argmax(conflict))
+        a, b = sorted((int(lines[k]), int(lines[k + 1])))
+        raise DataFileError(f"{name}:{b}: the same velocity as on line {a} with a different force (a curve has "
+                            "one force per velocity: average or remove one of them)")
 
 
 @dataclass(frozen=True)
@@ -178,23 +247,55 @@ class FitReport:
                 "problems": self.problems, "shape_ok": self.shape_ok}
 
 
+_OVERFLOW = ("the fit overflows double precision: the forces or velocities are too large in magnitude "
+             "(rescale the data)")
+
+
 def _lstsq(v: np.ndarray, f: np.ndarray, order: int, intercept: bool) -> np.ndarray:
     k0 = 0 if intercept else 1
-    A = np.stack([v**k for k in range(k0, order + 1)], axis=1)
+    with np.errstate(over="ignore", invalid="ignore"):
+        A = np.stack([v**k for k in range(k0, order + 1)], axis=1)
     if A.shape[0] < A.shape[1]:
         raise OfrfError(f"{A.shape[0]} points in the window for {A.shape[1]} coefficients")
-    c, *_ = np.linalg.lstsq(A, f, rcond=None)
+    if not np.all(np.isfinite(A)):
+        raise OfrfError(f"fit_damper: v^{order} overflows double precision: the velocities are too large in "
+                        "magnitude for this order (rescale the data)")
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            c, _, rank, _ = np.linalg.lstsq(A, f, rcond=None)
+    except np.linalg.LinAlgError:
+        raise OfrfError(f"fit_damper: {_OVERFLOW}") from None
+    if not np.all(np.isfinite(c)):
+        raise OfrfError(f"fit_damper: {_OVERFLOW}")
+    if rank < A.shape[1]:
+        raise OfrfError(f"fit_damper: the {A.shape[0]} points in the window determine only {rank} of the "
+                        f"{A.shape[1]} coefficients (too few distinct velocities for order {order})")
     return c
+
+
+def _real_points(x: Any, what: str) -> np.ndarray:
+    a = np.asarray(x)
+    if a.dtype == bool or a.dtype.kind not in "iuf":
+        raise OfrfError(f"fit_damper: {what}: expected real numbers")
+    a = a.astype(float).reshape(-1)
+    bad = ~np.isfinite(a)
+    if bad.any():
+        raise OfrfError(f"fit_damper: {what}: point {int(np.argmax(bad))} is not finite")
+    return a
 
 
 def fit_damper(v: Any, force: Any, *, order: int = 3, window: Sequence[float] = (-0.51, 0.51),
                intercept: bool = False, edge_step: float = 0.01) -> FitReport:
     """Least-squares polynomial fit ``F = Σ c_k v^k`` over a velocity window, with shape checks.
 
+    Every number of the report is finite: data whose magnitude makes the fit overflow double precision (a
+    power ``v^k``, a coefficient or a squared residual beyond ~10³⁰⁸, as forces of ~10¹⁵⁴ N and more give)
+    are refused, as are non-finite points and a window whose points do not determine all coefficients.
+
     Parameters
     ----------
     v, force
-        Curve points, m/s and N.
+        Curve points, m/s and N (finite real numbers).
     order
         Polynomial order (1…9).
     window
@@ -202,26 +303,40 @@ def fit_damper(v: Any, force: Any, *, order: int = 3, window: Sequence[float] = 
     intercept
         Fit a constant term (default: ``F(0) = 0``).
     edge_step
-        Window-edge move (m/s) for the coefficient sensitivity.
+        Window-edge move (m/s, finite, ≥ 0) for the coefficient sensitivity.
 
     Returns
     -------
     FitReport
+
+    Raises
+    ------
+    OfrfError
+        For non-finite or non-numeric points, a bad window or edge step, too few distinct velocities in the
+        window, or a fit that overflows (one line).
     """
-    v = np.asarray(v, dtype=float).reshape(-1)
-    f = np.asarray(force, dtype=float).reshape(-1)
+    v = _real_points(v, "velocity")
+    f = _real_points(force, "force")
     if v.size != f.size or v.size == 0:
         raise OfrfError("velocity and force need the same, non-zero number of points")
     order = as_int(order, "order", minimum=1, maximum=9)
     lo, hi = (float(w) for w in window)
     if not lo < hi:
         raise OfrfError(f"window: expected lo < hi, got ({lo:g}, {hi:g})")
+    edge_step = float(edge_step)
+    if not (np.isfinite(edge_step) and edge_step >= 0):
+        raise OfrfError(f"edge_step: expected a finite step ≥ 0 m/s, got {edge_step:g}")
     m = (v >= lo) & (v <= hi)
     c = _lstsq(v[m], f[m], int(order), intercept)
     k0 = 0 if intercept else 1
     damper = PolynomialDamper({(k0 + i, 0): float(ci) for i, ci in enumerate(c)})
     P = np.polynomial.Polynomial(np.r_[np.zeros(k0), c])
-    res = P(v[m]) - f[m]
+    with np.errstate(over="ignore", invalid="ignore"):
+        res = P(v[m]) - f[m]
+        rms = float(np.sqrt(np.mean(res**2)))
+        max_abs = float(np.abs(res).max())
+    if not (np.isfinite(rms) and np.isfinite(max_abs)):
+        raise OfrfError(f"fit_damper: {_OVERFLOW}")
     infl = sorted(float(r.real) for r in P.deriv(2).roots() if abs(r.imag) < 1e-12 and lo < r.real < hi)
     span = (max(lo, float(v[m].min())), min(hi, float(v[m].max())))
     checks = [dissipative(damper, span), monotone(damper, span)]
@@ -233,10 +348,13 @@ def fit_damper(v: Any, force: Any, *, order: int = 3, window: Sequence[float] = 
             c2 = _lstsq(v[mm], f[mm], int(order), intercept)
         except OfrfError:
             continue
-        sens = np.maximum(sens, np.abs(c2 - c) / np.maximum(np.abs(c), 1e-300))
+        with np.errstate(over="ignore", invalid="ignore"):
+            sens = np.maximum(sens, np.abs(c2 - c) / np.maximum(np.abs(c), 1e-300))
+    if not np.all(np.isfinite(sens)):
+        raise OfrfError("fit_damper: the window-edge sensitivity overflows (a coefficient is zero or the data are "
+                        "too large in magnitude)")
     return FitReport(damper, [float(x) for x in c], int(order), bool(intercept), (lo, hi), int(m.sum()),
-                     float(np.sqrt(np.mean(res**2))), float(np.abs(res).max()), infl, checks,
-                     [float(x) for x in sens], problems)
+                     rms, max_abs, infl, checks, [float(x) for x in sens], problems)
 
 
 def compare_orders(v: Any, force: Any, orders: Sequence[int] = (1, 2, 3, 4, 5), **options: Any) -> list[FitReport]:

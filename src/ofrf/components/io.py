@@ -20,7 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import OfrfError
+from .._input import numbered_lines, parse_number, read_text
+from ..errors import DataFileError, OfrfError
 
 __all__ = ["write_csv", "read_csv", "write_spline", "read_spline"]
 
@@ -74,6 +75,11 @@ def read_csv(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     -------
     velocity, force : numpy.ndarray
         m/s and N, sorted by velocity, shape ``(M,)``.
+
+    Raises
+    ------
+    DataFileError
+        As :func:`~ofrf.components.fitting.read_curve` (strict reading, one line naming the file and line).
     """
     from .fitting import read_curve
 
@@ -114,6 +120,9 @@ def write_spline(damper: Any, path: str | Path, v_range: Any = (-1.0, 1.0), *, p
 def read_spline(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     """Read a spline table (velocity mm/s → m/s, force N).
 
+    Read strictly, like :func:`~ofrf.components.fitting.read_curve`: a regular UTF-8 file of at most
+    16 MiB, two plain ASCII numbers per row after the ``{ … }`` header, and one force per velocity.
+
     Parameters
     ----------
     path
@@ -123,14 +132,20 @@ def read_spline(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     -------
     velocity, force : numpy.ndarray
         m/s and N, in file order, shape ``(M,)``.
+
+    Raises
+    ------
+    DataFileError
+        Missing, unreadable, too large or non-UTF-8 file, a malformed row, no rows, or a velocity given twice
+        with different forces; one line with the file and the line (never the file's content).
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise OfrfError(f"{p}: no such file") from None
-    rows, started = [], False
-    for n, ln in enumerate(text.splitlines(), 1):
+    from .fitting import _one_force_per_velocity
+
+    text, name = read_text(path, what="spline file")
+    rows: list[tuple[float, float]] = []
+    lines: list[int] = []
+    started = False
+    for n, ln in numbered_lines(text):
         s = ln.strip()
         if not s or s.startswith(("$", "!")):
             continue
@@ -139,12 +154,16 @@ def read_spline(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
             continue
         if not started:
             continue
-        try:
-            a, b = (float(x) for x in s.split())
-        except ValueError:
-            raise OfrfError(f"{p.name}: line {n}: expected 'velocity force', got {s!r}") from None
+        parts = s.split()
+        if len(parts) != 2:
+            raise DataFileError(f"{name}:{n}: expected two numbers 'velocity force', got {len(parts)} fields")
+        a = parse_number(parts[0], f"{name}:{n}: velocity")
+        b = parse_number(parts[1], f"{name}:{n}: force")
         rows.append((a / 1000.0, b))
+        lines.append(n)
     if not rows:
-        raise OfrfError(f"{p.name}: no data rows after the '{{ velocity force }}' header")
+        raise DataFileError(f"{name}: no data rows after the '{{ velocity force }}' header")
     a = np.array(rows)
+    order = np.argsort(a[:, 0], kind="stable")
+    _one_force_per_velocity(a[order, 0], a[order, 1], np.asarray(lines)[order], name)
     return a[:, 0], a[:, 1]

@@ -17,6 +17,7 @@ False
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -66,12 +67,44 @@ class Check:
 
 def _range(v_range: Any) -> tuple[float, float]:
     try:
-        lo, hi = (float(x) for x in v_range)
+        lo, hi = (_real(x, "velocity range") for x in v_range)
     except (TypeError, ValueError):
-        raise OfrfError(f"velocity range: expected (lo, hi), got {v_range!r}") from None
-    if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+        raise OfrfError("velocity range: expected (lo, hi), two finite numbers in m/s") from None
+    if not lo < hi:
         raise OfrfError(f"velocity range: expected finite lo < hi, got ({lo:g}, {hi:g})")
     return lo, hi
+
+
+def _real(value: Any, what: str, *, positive: bool = False) -> float:
+    """``value`` as a finite float (``positive``: > 0); a bool, a string or NaN is an :class:`OfrfError`."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    if isinstance(value, bool | np.bool_ | str | bytes) or not isinstance(value, numbers.Real):
+        raise OfrfError(f"{what}: expected a real number, got a {type(value).__name__}")
+    x = float(value)
+    if not np.isfinite(x):
+        raise OfrfError(f"{what}: expected a finite number, got {x}")
+    if positive and not x > 0:
+        raise OfrfError(f"{what}: expected a positive number, got {x:g}")
+    return x
+
+
+def _velocity_polynomial(damper: PolynomialDamper, x: float, name: str) -> np.polynomial.Polynomial:
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            P = damper.velocity_polynomial(x)
+    except OverflowError:
+        P = None
+    if P is None or not np.all(np.isfinite(P.coef)):
+        raise OfrfError(f"{name}: the law at x = {x:g} m overflows double precision (|x| too large)")
+    return P
+
+
+def _finite(values: np.ndarray, name: str) -> np.ndarray:
+    if not np.all(np.isfinite(values)):
+        raise OfrfError(f"{name}: the law overflows double precision on the velocity range (forces too large "
+                        "in magnitude)")
+    return values
 
 
 def _negative_intervals(poly: np.polynomial.Polynomial, lo: float, hi: float) -> list[tuple[float, float]]:
@@ -124,26 +157,35 @@ def dissipative(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Ch
     Returns
     -------
     Check
+
+    Raises
+    ------
+    OfrfError
+        For a velocity range that is not finite ``lo < hi``, a non-finite ``x``, or a law that overflows
+        double precision on the range (one line).
     """
     lo, hi = _range(v_range)
-    P = damper.velocity_polynomial(x)
+    x = _real(x, "dissipative: x")
+    P = _velocity_polynomial(damper, x, "dissipative")
     f0 = float(P.coef[0]) if P.coef.size else 0.0
     if f0 != 0.0 and lo < 0 < hi:
         side = (lo, 0.0) if f0 > 0 else (0.0, hi)
         return Check("dissipative", False, -np.inf, (0.0, float(x)), [side],
                      f"F(0) = {f0:.4g} N ≠ 0: injects energy for v in [{side[0]:.4g}, {side[1]:.4g}] m/s")
-    Q = np.polynomial.Polynomial(P.coef[1:] if P.coef.size > 1 else [0.0])  # F(v)/v (F(0) = 0 or 0 ∉ range)
-    if f0 != 0.0:
-        Q = None
-    if Q is None:  # 0 outside the range: check F·v directly
-        power = P * np.polynomial.Polynomial([0.0, 1.0])
-        v = _grid(lo, hi, [float(r.real) for r in power.deriv().roots() if abs(r.imag) < 1e-12])
-        margin, worst = _worst(power(v) / np.abs(v) ** 2, v, x)
-        bad = _negative_intervals(power, lo, hi)
-    else:
-        v = _grid(lo, hi, [float(r.real) for r in Q.deriv().roots() if abs(r.imag) < 1e-12])
-        margin, worst = _worst(Q(v), v, x)
-        bad = _negative_intervals(Q, lo, hi)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if f0 != 0.0:  # 0 outside the range or one of its ends: check F·v/v² directly, at v ≠ 0
+            power = P * np.polynomial.Polynomial([0.0, 1.0])
+            v = _grid(lo, hi, [float(r.real) for r in power.deriv().roots() if abs(r.imag) < 1e-12])
+            v = v[v != 0.0]
+            margin, worst = _worst(_finite(power(v) / np.abs(v) ** 2, "dissipative"), v, x)
+            bad = _negative_intervals(power, lo, hi)
+            if (lo == 0.0 and f0 < 0) or (hi == 0.0 and f0 > 0):  # F/v → −∞ at the end v = 0
+                margin, worst = -np.inf, (0.0, float(x))
+        else:  # F(0) = 0: the secant damping F/v is the polynomial Q
+            Q = np.polynomial.Polynomial(P.coef[1:] if P.coef.size > 1 else [0.0])
+            v = _grid(lo, hi, [float(r.real) for r in Q.deriv().roots() if abs(r.imag) < 1e-12])
+            margin, worst = _worst(_finite(Q(v), "dissipative"), v, x)
+            bad = _negative_intervals(Q, lo, hi)
     detail = ("dissipative on the range" if not bad else
               "injects energy (F·v < 0) for v in " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad) + " m/s")
     return Check("dissipative", not bad, margin, worst, bad, detail)
@@ -164,13 +206,21 @@ def monotone(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Check
     Returns
     -------
     Check
+
+    Raises
+    ------
+    OfrfError
+        For a velocity range that is not finite ``lo < hi``, a non-finite ``x``, or a law that overflows
+        double precision on the range (one line).
     """
     lo, hi = _range(v_range)
-    dP = damper.velocity_polynomial(x).deriv()
+    x = _real(x, "monotone: x")
+    dP = _velocity_polynomial(damper, x, "monotone").deriv()
     crit = [float(r.real) for r in dP.deriv().roots() if abs(r.imag) < 1e-12]
     v = _grid(lo, hi, crit)
-    margin, worst = _worst(dP(v), v, x)
-    bad = _negative_intervals(dP, lo, hi)
+    with np.errstate(over="ignore", invalid="ignore"):
+        margin, worst = _worst(_finite(dP(v), "monotone"), v, x)
+        bad = _negative_intervals(dP, lo, hi)
     detail = ("monotone on the range" if not bad else
               "negative slope for v in " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad) +
               f" m/s (worst ∂F/∂v = {margin:.4g} N·s/m at v = {worst[0]:.4g} m/s)")
@@ -187,17 +237,27 @@ def force_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: floa
     v_range
         Velocity range ``(lo, hi)``, m/s.
     limit
-        Largest allowed force magnitude, N.
+        Largest allowed force magnitude, N (finite, > 0).
     x
         Relative displacement at which the law is checked, m.
 
     Returns
     -------
     Check
+
+    Raises
+    ------
+    OfrfError
+        For a velocity range that is not finite ``lo < hi``, a non-finite ``x``, a limit that is not a finite
+        positive number, or a law that overflows double precision on the range (one line).
     """
     lo, hi = _range(v_range)
+    limit = _real(limit, "force limit", positive=True)
+    x = _real(x, "force limit: x")
+    _velocity_polynomial(damper, x, "force limit")
     v = np.linspace(lo, hi, 2001)
-    margin, worst = _worst(limit - np.abs(damper.force(v, x)), v, x)
+    with np.errstate(over="ignore", invalid="ignore"):
+        margin, worst = _worst(limit - _finite(np.abs(damper.force(v, x)), "force limit"), v, x)
     return Check("force limit", margin >= 0, margin, worst, [], f"|F| ≤ {limit:g} N: margin {margin:.4g} N")
 
 
@@ -211,17 +271,27 @@ def power_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: floa
     v_range
         Velocity range ``(lo, hi)``, m/s.
     limit
-        Largest allowed power magnitude, W.
+        Largest allowed power magnitude, W (finite, > 0).
     x
         Relative displacement at which the law is checked, m.
 
     Returns
     -------
     Check
+
+    Raises
+    ------
+    OfrfError
+        For a velocity range that is not finite ``lo < hi``, a non-finite ``x``, a limit that is not a finite
+        positive number, or a law that overflows double precision on the range (one line).
     """
     lo, hi = _range(v_range)
+    limit = _real(limit, "power limit", positive=True)
+    x = _real(x, "power limit: x")
+    _velocity_polynomial(damper, x, "power limit")
     v = np.linspace(lo, hi, 2001)
-    margin, worst = _worst(limit - np.abs(damper.force(v, x) * v), v, x)
+    with np.errstate(over="ignore", invalid="ignore"):
+        margin, worst = _worst(limit - _finite(np.abs(damper.force(v, x) * v), "power limit"), v, x)
     return Check("power limit", margin >= 0, margin, worst, [], f"|F v| ≤ {limit:g} W: margin {margin:.4g} W")
 
 
@@ -238,15 +308,28 @@ def check_all(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0, force_m
     x
         Relative displacement at which the law is checked, m.
     force_max
-        Force limit, N (:func:`force_limit`); ``None`` skips it.
+        Force limit, N (:func:`force_limit`; finite, > 0); ``None`` skips it.
     power_max
-        Power limit, W (:func:`power_limit`); ``None`` skips it.
+        Power limit, W (:func:`power_limit`; finite, > 0); ``None`` skips it.
 
     Returns
     -------
     list of Check
         In the order dissipative, monotone, force limit, power limit.
+
+    Raises
+    ------
+    OfrfError
+        Before any check, for a velocity range that is not finite ``lo < hi``, a non-finite ``x`` (NaN would
+        make every check pass with a NaN margin), or a limit that is NaN, infinite, zero or negative; also for
+        a law that overflows double precision on the range.
     """
+    _range(v_range)
+    x = _real(x, "x (displacement)")
+    if force_max is not None:
+        force_max = _real(force_max, "force_max", positive=True)
+    if power_max is not None:
+        power_max = _real(power_max, "power_max", positive=True)
     out = [dissipative(damper, v_range, x=x), monotone(damper, v_range, x=x)]
     if force_max is not None:
         out.append(force_limit(damper, v_range, force_max, x=x))
