@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
-from ..model.expr import parse_expression
+from ..model.expr import _show, parse_expression
 
 __all__ = ["PolynomialDamper", "quarter_car_with"]
 
@@ -69,18 +69,27 @@ class PolynomialDamper:
         Raises
         ------
         ExpressionError
-            For invalid expression text.
+            For invalid expression text, or text beyond the parser's budgets: a degree above
+            :data:`~ofrf.model.expr.MAX_DEGREE` (``"v**1e300"``), nesting deeper than
+            :data:`~ofrf.model.expr.MAX_DEPTH` or an expansion costlier than
+            :data:`~ofrf.model.expr.MAX_EXPANSION_COST` (``"(v + x + 1)**60"``), refused before expanding.
         ModelError
-            For a symbol other than ``v`` and ``x``, or an expression that is not a polynomial.
+            For a symbol other than ``v`` and ``x``, or an expression that is not a polynomial (a
+            negative or non-integer power, ``v`` or ``x`` in a denominator), or coefficients that are not
+            finite.
         """
         from ..volterra.polynomial import expr_polynomial
 
-        expr = parse_expression(text)
+        expr = parse_expression(text)  # checked: degree, depth and expansion cost are bounded
         unknown = expr.symbols() - {"v", "x"}
         if unknown:
-            raise ModelError(f"damper law '{text}': unknown symbol '{sorted(unknown)[0]}' (use v and x)")
-        poly = expr_polynomial(expr, ("v", "x"), {}, 1)
-        return cls({(m[0], m[1]): float(c[0]) for m, c in poly.items()})
+            raise ModelError(f"damper law '{_show(text)}': unknown symbol '{sorted(unknown)[0]}' (use v and x)")
+        try:
+            with np.errstate(all="ignore"):  # an overflowing coefficient is refused below, without a warning
+                poly = expr_polynomial(expr, ("v", "x"), {}, 1)
+            return cls({(m[0], m[1]): float(c[0]) for m, c in poly.items()})
+        except ModelError as exc:
+            raise ModelError(f"damper law '{_show(text)}': {exc}") from None
 
     @classmethod
     def cubic(cls, c: float, a: float = 0.0, b: float = 0.0) -> PolynomialDamper:

@@ -131,7 +131,7 @@ def quarter_car_1dof(
     extra_terms
         Further damper terms, parameter name → ``(velocity power,
         displacement power, value)``; e.g. ``{"e": (2, 1, 100.0)}`` adds
-        ``e x'^2 x``.
+        ``e x'^2 x``. The powers sum to at most :data:`~ofrf.model.expr.MAX_DEGREE`.
 
     Returns
     -------
@@ -167,7 +167,10 @@ def quarter_car_1dof(
                 f"extra_terms.{name}: expected (velocity power, displacement power, value), got {spec!r}"
             ) from None
         params.append(Parameter(name, value, description=f"damper coefficient of v^{pv} x^{pd}"))
-        terms.append(Term(name, velocity={"x": pv}, displacement={"x": pd}, name="damper"))
+        try:
+            terms.append(Term(name, velocity={"x": pv}, displacement={"x": pd}, name="damper"))  # ≤ MAX_DEGREE
+        except ModelError as exc:
+            raise ModelError(f"extra_terms.{name}: {exc}") from None
     outputs = (
         Output("transmitted_force", displacement={"x": "k"}, velocity={"x": "c"}, terms={"damper": 1}, unit="N",
                description="force transmitted to the body, k x + F_d(x, x')"),

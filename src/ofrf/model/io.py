@@ -49,54 +49,169 @@ key``.
 from __future__ import annotations
 
 import math
+import re
+import reprlib
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import numpy as np
 import tomli_w
-from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
 
 from ..errors import ModelError, OfrfError
-from .expr import Expr, Number
+from .expr import MAX_DEGREE, MAX_LENGTH, Expr, Number, _show, parse_expression
 from .system import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
 
-__all__ = ["load_model", "save_model", "model_from_dict", "model_to_dict", "format_validation_error"]
+__all__ = ["load_model", "save_model", "model_from_dict", "model_to_dict", "format_validation_error",
+           "MAX_FILE_BYTES"]
 
 SCHEMA_VERSION = 1
 
+MAX_FILE_BYTES = 16 * 2**20
+"""Largest model file read, bytes (16 MiB).
 
-def _number_or_expression(v: Any) -> Any:
-    if isinstance(v, bool) or not isinstance(v, (int, float, str)):
-        raise ValueError(f"expected a number or an expression string, got {v!r}")
-    if isinstance(v, float) and not math.isfinite(v):
-        raise ValueError(f"expected a finite number, got {v!r}")
-    return v
+A hand-written model is a few kilobytes and one saved with thousands of windowed terms (a measured damper
+table) a few megabytes; the bound keeps a wrong path (a data file, ``/dev/zero``) from filling the memory.
+"""
+
+# a number written as text: ASCII digits only (float() would also read "１641", "١٢" and "1_0")
+_DECIMAL_RE = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+
+_REPR = reprlib.Repr()
+_REPR.maxlevel = 3
+_REPR.maxstring = _REPR.maxother = _REPR.maxlong = 40
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 4
+
+
+def _brief(value: Any) -> str:
+    """A short one-line ``repr`` of a value from a file (it may be huge or deeply nested)."""
+    if isinstance(value, (bool, np.bool_)):
+        return "a boolean"
+    return _show(_REPR.repr(value))
+
+
+def _one_line(msg: str) -> str:
+    """``msg`` with control characters escaped (names and keys from a file may hold line breaks)."""
+    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in msg)
+
+
+class _FieldError(ValueError):
+    """A validation error below the validated value: ``path`` (``"[0][1]"``, ``".x"``) extends the key path."""
+
+    def __init__(self, path: str, what: str) -> None:
+        super().__init__(what)
+        self.path = path
+
+
+def _float(v: Any) -> float:
+    """A finite float from a file value: a number (not a boolean) or ASCII decimal text.
+
+    Raises
+    ------
+    ValueError
+        Saying what was found instead.
+    """
+    if isinstance(v, (bool, np.bool_)):
+        raise ValueError("expected a number, got a boolean")
+    if isinstance(v, str):
+        if not _DECIMAL_RE.fullmatch(v):
+            raise ValueError(f"expected a number, got the text {_brief(v)} (write numbers with ASCII digits, "
+                             "no '_' or spaces)")
+        out = float(v)
+    elif isinstance(v, (int, float, np.integer, np.floating)):
+        try:
+            out = float(v)
+        except OverflowError:
+            raise ValueError(f"expected a finite number, got an integer of {len(str(abs(int(v))))} digits") from None
+    else:
+        raise ValueError(f"expected a number, got {type(v).__name__} {_brief(v)}")
+    if not math.isfinite(out):
+        raise ValueError(f"expected a finite number, got {_brief(v)}")
+    return out
+
+
+def _number_or_expression(v: Any) -> Expr:
+    """A coefficient: a finite number, or an expression string parsed (and budget-checked) here."""
+    if isinstance(v, str):
+        return parse_expression(v)  # an ExpressionError is a ValueError: pydantic adds the key path
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise ValueError(f"expected a number or an expression string, got {_brief(v)}")
+    return Number(_float(v))
 
 
 def _parameter(v: Any) -> Any:
-    if isinstance(v, bool):
-        raise ValueError(f"expected a number or a table with 'value', got {v!r}")
-    if isinstance(v, (int, float)):
+    if isinstance(v, (bool, np.bool_)):
+        raise ValueError("expected a number or a table with 'value', got a boolean")
+    if isinstance(v, (int, float, np.integer, np.floating)):
         return {"value": v}
     return v
 
 
 def _power(v: Any) -> Any:
-    if isinstance(v, bool) or not isinstance(v, int) or v < 0:
-        raise ValueError(f"expected a non-negative integer power, got {v!r}")
-    return v
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 0:
+        raise ValueError(f"expected a non-negative integer power, got {_brief(v)}")
+    if v > MAX_DEGREE:
+        raise ValueError(f"power {_brief(v)} is more than the maximum degree {MAX_DEGREE}")
+    return int(v)
 
 
+def _bound(v: Any) -> float:
+    """A window bound: a number, or the text ``"inf"``, ``"+inf"`` or ``"-inf"`` (TOML's ``inf`` too)."""
+    if isinstance(v, str):
+        if v.strip() not in ("inf", "-inf", "+inf"):
+            raise ValueError(f"expected a number, 'inf' or '-inf', got {_brief(v)}")
+        return float(v)
+    if isinstance(v, float) and math.isinf(v):
+        return v
+    return _float(v)
+
+
+def _matrix(v: Any) -> Any:
+    """A matrix: one number or expression (a 1-dof model), or a list of rows of them."""
+    if not isinstance(v, list):
+        return _number_or_expression(v)
+    out = []
+    for i, row in enumerate(v):
+        if not isinstance(row, list):
+            raise _FieldError(f"[{i}]", f"expected a row (a list) of numbers or expressions, got {_brief(row)}")
+        entries = []
+        for j, x in enumerate(row):
+            try:
+                entries.append(_number_or_expression(x))
+            except ValueError as exc:
+                raise _FieldError(f"[{i}][{j}]", str(exc)) from None
+        out.append(entries)
+    return out
+
+
+def _acts_on(v: Any) -> Any:
+    """Where a term acts: a dof or coordinate name, or a table dof → weight."""
+    if v is None or isinstance(v, str):
+        return v
+    if not isinstance(v, dict):
+        raise ValueError(f"expected a dof or coordinate name or a table of dof = weight, got {_brief(v)}")
+    out = {}
+    for key, x in v.items():
+        try:
+            out[key] = _number_or_expression(x)
+        except ValueError as exc:
+            raise _FieldError(f".{key}", str(exc)) from None
+    return out
+
+
+Float = Annotated[float, BeforeValidator(_float)]
 NumExpr = Annotated[Any, BeforeValidator(_number_or_expression)]
 Power = Annotated[int, BeforeValidator(_power)]
+Bound = Annotated[float, BeforeValidator(_bound)]
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
 
 
 class ParameterSpec(_Strict):
-    value: float
+    value: Float
     unit: str = ""
     description: str = ""
 
@@ -110,13 +225,27 @@ class InputSpec(_Strict):
     forcing_acceleration: dict[str, NumExpr] = {}
 
 
+class WindowSpec(_Strict):
+    coordinate: str
+    kind: Literal["displacement", "velocity"]
+    lo: Bound
+    hi: Bound
+
+
 class TermSpec(_Strict):
     coefficient: NumExpr
     name: str = "term"
     displacement: dict[str, Power] = {}
     velocity: dict[str, Power] = {}
-    acts_on: str | dict[str, NumExpr] | None = None
-    window: dict[str, Any] | None = None  # {coordinate, kind, lo, hi}; "-inf"/"inf" strings for open ends
+    acts_on: Annotated[Any, BeforeValidator(_acts_on)] = None
+    window: WindowSpec | None = None  # "-inf"/"inf" strings for open ends
+
+    @model_validator(mode="after")
+    def _total_degree(self) -> TermSpec:
+        degree = sum(self.displacement.values()) + sum(self.velocity.values())
+        if degree > MAX_DEGREE:
+            raise ValueError(f"total degree {degree} is more than the maximum degree {MAX_DEGREE}")
+        return self
 
 
 class OutputSpec(_Strict):
@@ -131,22 +260,25 @@ class OutputSpec(_Strict):
     terms: dict[str, NumExpr] = {}
 
 
+Matrix = Annotated[Any, BeforeValidator(_matrix)]
+
+
 class MatricesSpec(_Strict):
-    mass: NumExpr | list[list[NumExpr]]
-    damping: NumExpr | list[list[NumExpr]]
-    stiffness: NumExpr | list[list[NumExpr]]
+    mass: Matrix
+    damping: Matrix
+    stiffness: Matrix
 
 
 class ExcitationSpec(_Strict):
     type: Literal["sine", "base_sine", "multitone"]
-    amplitude: float | None = None
-    frequency: float | None = None
-    phase: float = 0.0
+    amplitude: Float | None = None
+    frequency: Float | None = None
+    phase: Float = 0.0
     convention: Literal["physical", "thesis"] = "physical"
     input: str | None = None
-    amplitudes: list[float] | None = None
-    frequencies: list[float] | None = None
-    phases: list[float] | None = None
+    amplitudes: list[Float] | None = None
+    frequencies: list[Float] | None = None
+    phases: list[Float] | None = None
 
 
 class ModelFile(_Strict):
@@ -163,10 +295,14 @@ class ModelFile(_Strict):
     excitation: ExcitationSpec | None = None
 
 
+_KEY_RE = re.compile(r"[A-Za-z0-9_-]+")
+
+
 def format_validation_error(exc: ValidationError, source: str) -> str:
     """One line for the first error of a pydantic validation: ``source: key.path: what``.
 
-    Unknown keys are reported before missing ones (a misspelt key causes both).
+    Unknown keys are reported before missing ones (a misspelt key causes both). Keys that are not bare
+    TOML keys are quoted, with control characters escaped; values are shown abbreviated.
 
     Parameters
     ----------
@@ -182,20 +318,24 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
         if isinstance(part, int):
             loc += f"[{part}]"
         else:
-            loc += ("." if loc else "") + str(part)
+            key = str(part) if _KEY_RE.fullmatch(str(part)) else f"'{_show(str(part))}'"
+            loc += ("." if loc else "") + key
     etype = err["type"]
     if etype == "extra_forbidden":
         what = "unknown key"
     elif etype == "missing":
         what = "required key is missing"
     else:
+        cause = (err.get("ctx") or {}).get("error")
+        if isinstance(cause, _FieldError):
+            loc += cause.path if cause.path.startswith("[") else f".{_show(cause.path[1:])}"
         msg = err["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, "):]
         what = msg
         if "input" in err and etype not in ("value_error",):
-            what += f", got {err['input']!r}"
-    return f"{source}: {loc or '(top level)'}: {what}"
+            what += f", got {_brief(err['input'])}"
+    return _one_line(f"{source}: {loc or '(top level)'}: {what}")
 
 
 def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[PolynomialSystem, Any]:
@@ -204,7 +344,9 @@ def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[Pol
     Parameters
     ----------
     data
-        The parsed model file (version-1 schema).
+        The parsed model file (version-1 schema). Numbers are numbers (not booleans; text only in ASCII
+        decimal notation), finite, and within the parser's budgets (term degree at most
+        :data:`~ofrf.model.expr.MAX_DEGREE`; see :func:`~ofrf.model.expr.check_expression`).
     source
         Name used in error messages (e.g. the file name).
 
@@ -217,15 +359,28 @@ def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[Pol
     Raises
     ------
     ModelError
-        With ``source`` and the key path in the message.
+        With ``source`` and the key path in the message (one line).
     """
+    try:
+        return _model_from_dict(data, source)
+    except ModelError as exc:
+        raise ModelError(_one_line(str(exc))) from None
+    except RecursionError:
+        raise ModelError(f"{source}: nested too deeply") from None
+
+
+def _model_from_dict(data: Any, source: str) -> tuple[PolynomialSystem, Any]:
     if not isinstance(data, dict):
         raise ModelError(f"{source}: expected a table at the top level")
     if "version" not in data:
         raise ModelError(f"{source}: version: required key is missing (this reader knows version = {SCHEMA_VERSION})")
-    if data.get("version") != SCHEMA_VERSION:
-        raise ModelError(f"{source}: version: unsupported model file version {data.get('version')!r} "
+    version = data["version"]
+    if isinstance(version, (bool, np.bool_)):
+        raise ModelError(f"{source}: version: expected the integer {SCHEMA_VERSION}, got a boolean")
+    if not isinstance(version, (int, np.integer)) or version != SCHEMA_VERSION:
+        raise ModelError(f"{source}: version: unsupported model file version {_brief(version)} "
                          f"(this reader knows {SCHEMA_VERSION})")
+    data = {**data, "version": int(version)}
     try:
         spec = ModelFile.model_validate(data)
     except ValidationError as exc:
@@ -275,47 +430,30 @@ def _bound_out(v: float) -> Any:
     return v if math.isfinite(v) else ("inf" if v > 0 else "-inf")
 
 
-def _window_in(w: dict[str, Any] | None) -> Any:
-    """A term window table ``{coordinate, kind, lo, hi}`` (TOML has no infinity literal here: "inf"/"-inf")."""
+def _window_in(w: WindowSpec | None) -> Any:
+    """A term window ``(coordinate, kind, lo, hi)`` from its validated table (or ``None``)."""
     if w is None:
         return None
-    unknown = set(w) - {"coordinate", "kind", "lo", "hi"}
-    if unknown:
-        raise ModelError(f"window: unknown key '{sorted(unknown)[0]}' (keys: coordinate, kind, lo, hi)")
-    try:
-        bounds = []
-        for key in ("lo", "hi"):
-            v = w[key]
-            if isinstance(v, str):
-                if v.strip() not in ("inf", "-inf", "+inf"):
-                    raise ValueError(f"{key}: expected a number, 'inf' or '-inf', got {v!r}")
-                v = float(v)
-            elif isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ValueError(f"{key}: expected a number, got {v!r}")
-            bounds.append(float(v))
-        return (str(w["coordinate"]), str(w["kind"]), bounds[0], bounds[1])
-    except KeyError as exc:
-        raise ModelError(f"window: required key {exc} is missing") from None
-    except ValueError as exc:
-        raise ModelError(f"window: {exc}") from None
+    return (w.coordinate, w.kind, w.lo, w.hi)
 
 
 def _excitation_from_spec(e: ExcitationSpec, source: str) -> Any:
     from ..excitation import BaseSine, Multitone, Sine
 
+    if e.type in ("sine", "base_sine"):
+        for f in ("amplitude", "frequency"):
+            if getattr(e, f) is None:
+                raise ModelError(f"{source}: excitation.{f}: required for type = '{e.type}'")
+    elif e.amplitudes is None or e.frequencies is None:
+        raise ModelError(f"{source}: excitation: amplitudes and frequencies are required for type = 'multitone'")
     try:
-        if e.type in ("sine", "base_sine"):
-            for f in ("amplitude", "frequency"):
-                if getattr(e, f) is None:
-                    raise ModelError(f"{f}: required for type = '{e.type}'")
-            if e.type == "sine":
-                return Sine(e.amplitude, e.frequency, phase=e.phase, input=e.input)
+        if e.type == "sine":
+            return Sine(e.amplitude, e.frequency, phase=e.phase, input=e.input)
+        if e.type == "base_sine":
             return BaseSine(e.amplitude, e.frequency, phase=e.phase, input=e.input, convention=e.convention)
-        if e.amplitudes is None or e.frequencies is None:
-            raise ModelError("amplitudes and frequencies are required for type = 'multitone'")
         return Multitone(e.amplitudes, e.frequencies, phases=e.phases, input=e.input)
     except OfrfError as exc:
-        raise ModelError(f"{source}: excitation.{exc}") from None
+        raise ModelError(_one_line(f"{source}: excitation: {exc}")) from None
 
 
 def load_model(path: str | Path) -> tuple[PolynomialSystem, Any]:
@@ -324,7 +462,7 @@ def load_model(path: str | Path) -> tuple[PolynomialSystem, Any]:
     Parameters
     ----------
     path
-        TOML model file (version-1 schema).
+        TOML model file (version-1 schema), at most :data:`MAX_FILE_BYTES` bytes of UTF-8.
 
     Returns
     -------
@@ -335,28 +473,43 @@ def load_model(path: str | Path) -> tuple[PolynomialSystem, Any]:
     Raises
     ------
     ModelError
-        Missing file, invalid TOML, schema or model errors (one line, with the
+        Missing, unreadable or too large file, invalid TOML, schema or model errors (one line, with the
         file name and the key path).
     """
-    p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
+        p = Path(path)
+    except TypeError:
+        raise ModelError(f"expected a model file path, got {type(path).__name__}") from None
+    name = _show(p.name or str(p), 80)
+    try:
+        with p.open("rb") as fh:
+            raw = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
-        raise ModelError(f"{p}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{p}: cannot read: {exc}") from None
+        raise ModelError(f"{_show(str(p), 200)}: no such file") from None
+    except (OSError, ValueError) as exc:  # a folder, no permission, a NUL in the name
+        raise ModelError(_one_line(f"{_show(str(p), 200)}: cannot read: {exc}")) from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise ModelError(f"{name}: cannot read: larger than {MAX_FILE_BYTES // 2**20} MiB (not a model file?)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ModelError(f"{name}: cannot read: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"{p.name}: invalid TOML: {exc}") from None
-    return model_from_dict(data, source=p.name)
+        raise ModelError(_one_line(f"{name}: invalid TOML: {exc}")) from None
+    except RecursionError:
+        raise ModelError(f"{name}: invalid TOML: nested too deeply") from None
+    return model_from_dict(data, source=name)
 
 
 def _expr_out(e: Expr) -> Any:
     if isinstance(e, Number):
         v = e.value
         return int(v) if v.is_integer() and abs(v) < 2**53 else v
-    return str(e)
+    text = str(e)
+    # printing puts spaces around + and -: drop them when the text would not be read back
+    return text if len(text) <= MAX_LENGTH else text.replace(" ", "")
 
 
 def _map_out(pairs: Any) -> dict[str, Any]:

@@ -35,7 +35,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import ExpressionError, ModelError
-from .expr import Expr, ExprLike, Number, as_expr
+from .expr import MAX_DEGREE, Expr, ExprLike, Number, as_expr, check_expression
 
 __all__ = [
     "Parameter",
@@ -84,11 +84,22 @@ def _power_map(mapping: Mapping[str, int] | None, what: str) -> tuple[tuple[str,
         raise ModelError(f"{what}: expected a table of coordinate = power, got {type(mapping).__name__}")
     out = []
     for key, p in mapping.items():
-        if isinstance(p, bool) or not isinstance(p, (int, np.integer, float)) or float(p) != int(p) or p < 0:
-            raise ModelError(f"{what}.{key}: power must be a non-negative integer, got {p!r}")
+        if (isinstance(p, bool) or not isinstance(p, (int, np.integer, float, np.floating))
+                or (isinstance(p, (float, np.floating)) and not (np.isfinite(p) and float(p).is_integer()))
+                or p < 0):
+            raise ModelError(f"{what}.{key}: power must be a non-negative integer, got {_short(p)}")
+        if p > MAX_DEGREE:
+            raise ModelError(f"{what}.{key}: power {_short(p)} is more than the maximum degree {MAX_DEGREE}")
         if int(p) > 0:
             out.append((str(key), int(p)))
     return tuple(out)
+
+
+def _short(value: Any) -> str:
+    """``repr(value)`` cut to one short line (a power of 10**400 has 401 digits)."""
+    from .expr import _show
+
+    return _show(repr(value))
 
 
 @dataclass(frozen=True)
@@ -116,12 +127,16 @@ class Parameter:
         _check_name(self.name, "parameter")
         if isinstance(self.value, bool):
             raise ModelError(f"parameter {self.name}: value must be a number, got {self.value!r}")
+        if isinstance(self.value, str):  # (float() would read "1_0" as 10)
+            raise ModelError(f"parameter {self.name}: value must be a number, got a string")
         try:
             v = float(self.value)
         except (TypeError, ValueError):
-            raise ModelError(f"parameter {self.name}: value must be a number, got {self.value!r}") from None
+            raise ModelError(f"parameter {self.name}: value must be a number, got {str(self.value)[:40]!r}") from None
+        except OverflowError:
+            raise ModelError(f"parameter {self.name}: value must be finite (it overflows)") from None
         if not np.isfinite(v):
-            raise ModelError(f"parameter {self.name}: value must be finite, got {self.value!r}")
+            raise ModelError(f"parameter {self.name}: value must be finite, got {v!r}")
         object.__setattr__(self, "value", v)
 
 
@@ -187,11 +202,13 @@ class Term:
     Parameters
     ----------
     coefficient
-        Number or expression of parameters (``"a"``, ``"3*a*b"``).
+        Number or expression of parameters (``"a"``, ``"3*a*b"``), within the budgets of
+        :func:`~ofrf.model.expr.check_expression`.
     displacement
         coordinate name → power of its displacement.
     velocity
-        coordinate name → power of its velocity.
+        coordinate name → power of its velocity. The powers of a term sum to at most
+        :data:`~ofrf.model.expr.MAX_DEGREE`.
     acts_on
         Where the term enters the equations of motion: a dof or coordinate
         name (the force acts along that coordinate), or a table dof name →
@@ -219,11 +236,16 @@ class Term:
     def __post_init__(self) -> None:
         _check_name(self.name, "term")
         try:
-            object.__setattr__(self, "coefficient", as_expr(self.coefficient))
+            # parsed text is already checked; an Expr built by arithmetic is checked here (degree, depth,
+            # expansion cost: the Volterra engine expands coefficients as polynomials of parameters)
+            object.__setattr__(self, "coefficient", check_expression(as_expr(self.coefficient)))
         except ExpressionError as exc:
             raise ModelError(f"term {self.name}: coefficient: {exc}") from None
         object.__setattr__(self, "displacement", _power_map(self.displacement, f"term {self.name}.displacement"))
         object.__setattr__(self, "velocity", _power_map(self.velocity, f"term {self.name}.velocity"))
+        if self.degree > MAX_DEGREE:
+            raise ModelError(f"term {self.name}: total degree {self.degree} is more than the maximum degree "
+                             f"{MAX_DEGREE}")
         if self.window is not None:
             try:
                 coord, kind, lo, hi = self.window
@@ -510,7 +532,8 @@ class PolynomialSystem:
             missing = e.symbols() - known
             if missing:
                 kn = ", ".join(sorted(known)) or "none"
-                raise ModelError(f"{where}: unknown parameter '{sorted(missing)[0]}' in '{e}' (parameters: {kn})")
+                shown = str(e) if len(str(e)) <= 60 else str(e)[:57] + "..."
+                raise ModelError(f"{where}: unknown parameter '{sorted(missing)[0]}' in '{shown}' (parameters: {kn})")
 
     def _check_mass(self) -> None:
         values = self.parameter_values

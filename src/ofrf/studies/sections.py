@@ -161,7 +161,8 @@ def damper_law(law: str, values: Mapping[str, float], where: str) -> PolynomialD
             raise ModelError(f"unknown symbol '{sorted(unknown)[0]}'")
         poly = expr_polynomial(expr, ("v", "x"), values, 1)
     except OfrfError as exc:
-        raise ModelError(f"{where}: law '{law}': {exc}") from None
+        shown = " ".join(str(law).split())
+        raise ModelError(f"{where}: law '{shown if len(shown) <= 60 else shown[:57] + '...'}': {exc}") from None
     return PolynomialDamper({(m[0], m[1]): float(c[0]) for m, c in poly.items()})
 
 

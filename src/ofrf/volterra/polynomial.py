@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
-from ..model.expr import BinaryOp, Expr, Negate, Number, Symbol
+from ..model.expr import MAX_DEGREE, BinaryOp, Expr, Negate, Number, Symbol
 
 __all__ = [
     "Monomial",
@@ -129,10 +129,13 @@ def expr_polynomial(expr: Expr, params: Sequence[str], values: Mapping[str, Any]
             if is_const(a):
                 return full(_const(np.power(const_value(a), const_value(b)), size))
             p = np.unique(const_value(b))
-            if p.size != 1 or p[0] != int(p[0]) or p[0] < 0:
+            if p.size != 1 or not np.isfinite(p[0]) or p[0] != int(p[0]) or p[0] < 0:
                 raise ModelError(
-                    f"'{e}' is not a polynomial in {', '.join(params)}: exponent must be a non-negative integer"
+                    f"'{str(e)[:60]}' is not a polynomial in {', '.join(params)}: exponent must be a non-negative "
+                    "integer"
                 )
+            if p[0] > MAX_DEGREE:  # (an Expr built in code, not through the parser's checks)
+                raise ModelError(f"'{str(e)[:60]}': power {p[0]:g} is more than the maximum degree {MAX_DEGREE}")
             out = full(_const(1.0, size))
             for _ in range(int(p[0])):
                 out = mul(out, a)
