@@ -7,9 +7,11 @@ plainly (``Status.CONVERGED == "converged"``).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from enum import Enum
+from typing import Any
 
-__all__ = ["Status"]
+__all__ = ["Status", "VALID", "exit_code", "valid_mask", "worst_status"]
 
 
 class Status(str, Enum):
@@ -24,6 +26,10 @@ class Status(str, Enum):
         A periodic solution satisfies the equations but is unstable (a Floquet
         multiplier lies outside the unit circle): it is not what the system
         settles to.
+    UNCHECKED
+        A periodic solution satisfies the equations; its stability was not
+        checked (harmonic balance with ``stability=False``), so whether the
+        system settles to it is unknown.
     DIVERGING
         The response grows without bound (time domain escape, or a series whose
         partial sums do not settle).
@@ -41,6 +47,7 @@ class Status(str, Enum):
 
     CONVERGED = "converged"
     UNSTABLE = "unstable"
+    UNCHECKED = "unchecked"
     DIVERGING = "diverging"
     ILL_CONDITIONED = "ill-conditioned"
     NOT_PERIODIC = "not-periodic"
@@ -48,3 +55,86 @@ class Status(str, Enum):
 
     def __str__(self) -> str:  # pragma: no cover - trivial
         return self.value
+
+    @property
+    def valid(self) -> bool:
+        """Whether a point of this status carries the numbers of a periodic solution
+        (``converged``, ``unstable`` or ``unchecked``); every other point holds NaN."""
+        return self in VALID
+
+    @property
+    def severity(self) -> int:
+        """Rank from 0 (``converged``) to 6 (``failed``): a batch reports its worst point."""
+        return _SEVERITY.index(self)
+
+
+#: statuses whose points carry a periodic solution's numbers (the others hold NaN)
+VALID = frozenset({Status.CONVERGED, Status.UNSTABLE, Status.UNCHECKED})
+
+# from a verified answer to none at all
+_SEVERITY = (Status.CONVERGED, Status.UNCHECKED, Status.UNSTABLE, Status.NOT_PERIODIC, Status.DIVERGING,
+             Status.ILL_CONDITIONED, Status.FAILED)
+
+
+def worst_status(statuses: Iterable[Any]) -> Status:
+    """The most severe of ``statuses`` (``converged`` for none).
+
+    Parameters
+    ----------
+    statuses
+        :class:`Status` members or their string values (``"converged"``, ``"failed"`` …).
+
+    Examples
+    --------
+    >>> worst_status(["converged", "unstable", "converged"]).value
+    'unstable'
+    >>> worst_status([]).value
+    'converged'
+    """
+    worst = 0
+    for s in statuses:
+        worst = max(worst, Status(s).severity)
+    return _SEVERITY[worst]
+
+
+def valid_mask(statuses: Iterable[Any]) -> Any:
+    """Boolean array: which points carry a periodic solution's numbers (see :attr:`Status.valid`).
+
+    Parameters
+    ----------
+    statuses
+        :class:`Status` members or their string values, one per point.
+
+    Examples
+    --------
+    >>> valid_mask(["converged", "failed", "unchecked"]).tolist()
+    [True, False, True]
+    """
+    import numpy as np
+
+    arr = np.asarray(list(statuses) if not isinstance(statuses, np.ndarray) else statuses, dtype=object)
+    out = np.zeros(arr.shape, dtype=bool)
+    for k in VALID:
+        out |= arr == k
+    return out
+
+
+def exit_code(statuses: Iterable[Any]) -> int:
+    """The command-line exit code of a result: 0 when every point converged, else 1.
+
+    (Bad input exits 2 before anything is computed.) A point that is
+    ``unstable``, ``unchecked``, ``diverging``, ``not-periodic``,
+    ``ill-conditioned`` or ``failed`` is not a verified steady state, so the
+    command exits 1 and its status says why.
+
+    Parameters
+    ----------
+    statuses
+        :class:`Status` members or their string values, one per point (or step).
+
+    Examples
+    --------
+    >>> exit_code(["converged", "converged"]), exit_code(["converged", "unstable"]), exit_code([])
+    (0, 1, 0)
+    """
+    return 0 if worst_status(statuses) is Status.CONVERGED else 1

@@ -360,8 +360,9 @@ def test_the_seven_dof_car_is_continued_like_a_one_dof_model():
     assert br.values[-1] == 30.0 and br.end_status[1].value == "converged" and br.stable.all()
     for w in (10.0, 25.0):
         i = int(np.argmin(np.abs(br.values - w)))
+        # (at the branch's own H = 3, whose neglected harmonics exceed the default truncation_tol)
         hb = steady_state(car, Sine(0.01, float(br.values[i]), input="zr_fl"), harmonics=3,
-                          outputs=["roll_acceleration"])
+                          truncation_tol=float("inf"), outputs=["roll_acceleration"])
         assert hb.status[0].value == "converged"
         ref = hb.amplitude("roll_acceleration")[0]
         assert abs(br.amplitude("roll_acceleration")[i] - ref) < 1e-8 * ref

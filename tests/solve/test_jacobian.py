@@ -100,5 +100,6 @@ def test_singular_jacobian_is_reported_by_both_linear_solvers(H):
     assert "singular Jacobian" in r.message[0]
     # away from resonance the same large system solves, with a sensible conditioning indicator
     ok = steady_state(s.with_values(c3=0.1), Sine(1.0, 1.5), harmonics=H, stability=False)
-    assert ok.status[0] is Status.CONVERGED
+    assert ok.status[0] is Status.UNCHECKED  # solved; its stability was not asked for
+    assert "stability not checked" in ok.message[0]
     assert 1e-12 < ok.details["min_pivot_ratio"][0] <= 1.0

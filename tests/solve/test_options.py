@@ -79,14 +79,14 @@ def test_selected_outputs(m2, method):
                         outputs=["relative_displacement", "transmitted_force", "relative_displacement"])
     assert part.output_names == ("relative_displacement", "transmitted_force")
     for name in part.output_names:
-        assert np.array_equal(part.harmonics(name), full.harmonics(name))
-    assert np.array_equal(part.dof_harmonics, full.dof_harmonics)
+        assert np.array_equal(part.harmonics(name), full.harmonics(name), equal_nan=True)
+    assert np.array_equal(part.dof_harmonics, full.dof_harmonics, equal_nan=True)
     assert [s.value for s in part.status] == [s.value for s in full.status]
     assert part.harmonics().shape == full.harmonics("relative_displacement").shape  # (default: the first asked)
     with pytest.raises(ModelError, match="output 'body_acceleration' was not computed"):
         part.amplitude("body_acceleration")
     none = steady_state(m2, BaseSine(0.05, 7.6), method=method, values=vals, outputs=[])
-    assert none.output_names == () and np.array_equal(none.dof_harmonics, full.dof_harmonics)
+    assert none.output_names == () and np.array_equal(none.dof_harmonics, full.dof_harmonics, equal_nan=True)
     with pytest.raises(ModelError, match="no output was computed"):
         none.amplitude()
     assert "converged" in repr(none)

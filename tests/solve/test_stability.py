@@ -48,7 +48,7 @@ def test_stable_points_are_marked_stable(m2):
                        values={"a": np.array([1882.0, 3800.0]), "b": np.array([1641.0, 4000.0])})
     assert res.all_converged
     assert np.all(np.abs(res.floquet_multipliers).max(axis=1) < 1.0)
-    assert all("stable" in m for m in res.message)
+    assert all(m.endswith("; stable") for m in res.message)  # ("stable" alone would match "unstable")
 
 
 def test_hardening_duffing_three_branches():

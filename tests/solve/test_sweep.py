@@ -40,7 +40,10 @@ def test_failed_points_do_not_poison_the_batch(m2):
     assert st[0] == "converged"
     assert st[1] == "failed"
     assert "Newton did not converge" in str(ds["message"].values[1])
-    assert np.all(np.isfinite(ds["transmitted_force"].values))
+    # the converged point keeps its numbers; the failed one holds NaN, never its last Newton iterate
+    assert np.all(np.isfinite(ds["transmitted_force"].values[0]))
+    assert np.all(np.isnan(ds["transmitted_force"].values[1]))
+    assert np.all(np.isnan(ds["dof_harmonics"].values[1]))
 
 
 def test_excitation_axes(m2):

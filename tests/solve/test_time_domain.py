@@ -65,7 +65,8 @@ def test_unstable_orbit_is_not_reached_by_extrapolation(m2):
     for start in ("rest", "linear"):
         td = steady_state(s, BaseSine(0.05, 7.6), method="time", start=start)
         assert td.status[0] is Status.DIVERGING, (start, td.message[0])
-        assert np.all(td.dof_harmonics[0] == 0.0)  # no period was recorded: no orbit is reported
+        assert np.all(np.isnan(td.dof_harmonics[0]))  # no orbit is reported: NaN, never zeros
+        assert np.isnan(td.amplitude()[0]) and np.isnan(td.rms()[0]) and np.isnan(td.peak()[0])
 
 
 def test_extrapolated_state_that_escapes_is_undone(m2):
@@ -107,10 +108,10 @@ def test_orbit_close_to_a_fold_is_reported_as_settling_too_slowly(m2):
     assert td.iterations[0] < 100  # well before max_periods = 1000
     rate = float(td.message[0].split("contraction ")[1].split(" ")[0])
     assert abs(rate - mu) < 1e-3
-    assert np.all(td.dof_harmonics[0] == 0.0)  # no period was recorded
+    assert np.all(np.isnan(td.dof_harmonics[0]))  # not periodic: no orbit is reported
     short = steady_state(s, BaseSine(0.05, 7.6), method="time", steps_per_period=32, harmonics=8, tol=1e-5,
                          max_periods=5, extrapolate=False)
-    assert short.status[0] is Status.NOT_PERIODIC and np.all(short.dof_harmonics[0] == 0.0)
+    assert short.status[0] is Status.NOT_PERIODIC and np.all(np.isnan(short.dof_harmonics[0]))
 
 
 def test_extrapolate_option_is_checked():

@@ -63,8 +63,11 @@ def test_vectorised_call_and_gradient(m1_ofrf):
     h = 1e-7
     fd_a = (o(a=a + h, b=b) - o(a=a - h, b=b)) / (2 * h)
     fd_b = (o(a=a, b=b + h) - o(a=a, b=b - h)) / (2 * h)
-    assert np.max(np.abs(g["a"] - fd_a)) < 1e-6 * np.max(np.abs(g["a"]))
-    assert np.max(np.abs(g["b"] - fd_b)) < 1e-5 * np.max(np.abs(g["b"])) + 1e-12
+    # NaN exactly where the series does not converge (value and gradient alike)
+    ok = np.asarray(o.check(a=a, b=b).status, dtype=object).reshape(F.shape) == "converged"
+    assert ok.sum() >= 15 and np.array_equal(np.isfinite(F), ok) and np.array_equal(np.isfinite(g["a"]), ok)
+    assert np.nanmax(np.abs(g["a"] - fd_a)) < 1e-6 * np.nanmax(np.abs(g["a"]))
+    assert np.nanmax(np.abs(g["b"] - fd_b)) < 1e-5 * np.nanmax(np.abs(g["b"])) + 1e-12
 
 
 def test_divergence_is_flagged_and_never_silent():

@@ -1010,9 +1010,10 @@ def _start_solution(system: PolynomialSystem, excitation: Excitation, parameter:
         exc0 = excitation
         vals0 = {**(values or {}), parameter: lam0}
     init = initial.dof_harmonics if isinstance(initial, SteadyState) else initial
+    # (the branch is followed at the H the caller fixed: no truncation check here)
     first = steady_state(system, exc0, values=vals0, initial=init, harmonics=opts.harmonics, stability=False,
-                         continuation="amplitude", outputs=names)
-    bad = [i for i, s in enumerate(first.status) if s not in (Status.CONVERGED, Status.UNSTABLE)]
+                         truncation_tol=math.inf, continuation="amplitude", outputs=names)
+    bad = [i for i, s in enumerate(first.status) if not s.valid]
     if bad:
         i = bad[0]
         raise SolverOptionError(

@@ -123,6 +123,12 @@ class HarmonicBalance:
         ``"auto"`` target: the largest of the last two retained harmonics and
         of the predicted first neglected harmonic, relative to the largest
         harmonic of the same dof.
+    truncation_tol
+        Fixed ``harmonics``: a point whose predicted first neglected harmonics
+        (``k = H+1, H+2``, relative to the largest harmonic of the same dof)
+        exceed this is ``failed``, with the estimate in its message (an H too
+        small for the nonlinearity gives a wrong number, not an answer).
+        ``inf`` switches the check off.
     start_harmonics
         First ``H`` tried by ``"auto"`` for a nonlinear model.
     max_harmonics
@@ -158,6 +164,7 @@ class HarmonicBalance:
 
     harmonics: int | Literal["auto"] = "auto"
     harmonic_tol: float = 1e-9
+    truncation_tol: float = 1e-3
     start_harmonics: int = 6
     max_harmonics: int = 64
     tol: float = 1e-11
@@ -183,6 +190,9 @@ class HarmonicBalance:
             v = getattr(self, f)
             if not (isinstance(v, (int, float)) and 0 < v < 1):
                 raise SolverOptionError(f"{f} must be in (0, 1), got {v!r}")
+        t = self.truncation_tol
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not t > 0 or t != t:
+            raise SolverOptionError(f"truncation_tol must be a positive number (inf: no check), got {t!r}")
         for f in ("start_harmonics", "max_harmonics", "max_iter"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
@@ -405,7 +415,7 @@ class HarmonicBalance:
             fill = 0.0 if d == 1 else np.nan  # a linear solution has no truncation error
             lr, nr = np.full(pending.size, fill), np.full(pending.size, fill)
             pred = np.full(pending.size, H)
-            if auto and d > 1 and conv.any():
+            if d > 1 and conv.any() and (auto or self.truncation_tol != np.inf):
                 ci = np.flatnonzero(conv)
                 lr[ci], nr[ci], pred[ci] = self._truncation(sub.take(ci), sp.take(ci), x[ci], H)
             last_rel[pending], next_rel[pending] = lr, nr
@@ -443,13 +453,23 @@ class HarmonicBalance:
             h, cont = divmod(int(key), 2)
             via = f", via {self.continuation} continuation" if cont else ""
             messages[ci[keys == key]] = f"harmonic balance converged (H={h}{via})"
-        trunc_bad = conv & auto & ((last_rel > self.harmonic_tol) | (next_rel > self.harmonic_tol))
-        for b in np.flatnonzero(trunc_bad):
-            status[b] = Status.FAILED
-            messages[b] = (
-                f"harmonic truncation tolerance {self.harmonic_tol:g} not met with H={H_pt[b]} "
-                f"(last harmonics {last_rel[b]:.1e}, next {next_rel[b]:.1e} of the largest)"
-            )
+        if auto:
+            trunc_bad = conv & ((last_rel > self.harmonic_tol) | (next_rel > self.harmonic_tol))
+            for b in np.flatnonzero(trunc_bad):
+                status[b] = Status.FAILED
+                messages[b] = (
+                    f"harmonic truncation tolerance {self.harmonic_tol:g} not met with H={H_pt[b]} "
+                    f"(last harmonics {last_rel[b]:.1e}, next {next_rel[b]:.1e} of the largest)"
+                )
+        else:
+            trunc_bad = conv & (next_rel > self.truncation_tol)  # (NaN for a linear model: never bad)
+            for b in np.flatnonzero(trunc_bad):
+                status[b] = Status.FAILED
+                messages[b] = (
+                    f"H={H_pt[b]} is too few harmonics: the neglected harmonics {H_pt[b] + 1}, {H_pt[b] + 2} are "
+                    f"estimated at {next_rel[b]:.2g} of the largest (truncation_tol {self.truncation_tol:g}); "
+                    "use more harmonics or harmonics='auto'"
+                )
 
         multipliers = None
         t1 = time.perf_counter()
@@ -468,6 +488,10 @@ class HarmonicBalance:
                         f"periodic solution found (H={H_pt[b]}) but unstable: largest Floquet multiplier "
                         f"|μ| = {m:.6g} > 1"
                     )
+        else:
+            good = ci[status[ci] == Status.CONVERGED]
+            status[good] = Status.UNCHECKED
+            messages[good] = messages[good] + "; stability not checked (stability=false)"
         messages = tuple(messages.tolist())
         t2 = time.perf_counter()
         return {

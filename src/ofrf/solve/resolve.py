@@ -57,7 +57,7 @@ __all__ = ["RESPONSES", "resolve"]
 RESPONSES = ("hb", "from-rest", "stable", "worst-stable")
 _SAME_ORBIT = 1e-6  # two orbits are the same when their dof harmonics differ by less than this, relatively
 _SEEDABLE = (Status.FAILED, Status.ILL_CONDITIONED)
-_SOLVED = (Status.CONVERGED, Status.UNSTABLE)
+_SOLVED = (Status.CONVERGED, Status.UNSTABLE, Status.UNCHECKED)
 
 
 def _mask(status: Any, kinds: tuple[Status, ...]) -> np.ndarray:

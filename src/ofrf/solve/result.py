@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..status import Status
+from ..status import Status, valid_mask
 from ._evaluate import output_samples
 from .harmonics import synthesize
 
@@ -86,6 +86,20 @@ class SteadyState:
     _numeric: NumericSystem | None = None
     _spectrum: InputSpectrum | None = None
 
+    def __post_init__(self) -> None:
+        # a point that is not a periodic solution carries no numbers, whatever its solver left there
+        bad = ~valid_mask(self.status)
+        if bad.any():
+            Q = np.array(self.dof_harmonics, dtype=complex)
+            Q[bad] = np.nan
+            object.__setattr__(self, "dof_harmonics", Q)
+            Y = {}
+            for name, v in self.output_harmonics.items():
+                v = np.array(v, dtype=complex)
+                v[bad] = np.nan
+                Y[name] = v
+            object.__setattr__(self, "output_harmonics", Y)
+
     # -- sizes -------------------------------------------------------------
     def __len__(self) -> int:
         return int(self.frequency.shape[0])
@@ -103,7 +117,13 @@ class SteadyState:
     @property
     def converged(self) -> np.ndarray:
         """``status == converged`` per point, shape ``(B,)``."""
-        return np.array([s is Status.CONVERGED for s in self.status], dtype=bool)
+        return np.asarray(self.status, dtype=object) == Status.CONVERGED
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Which points carry a periodic solution (``converged``, ``unstable`` or ``unchecked``), ``(B,)``;
+        the others hold NaN."""
+        return valid_mask(self.status)
 
     @property
     def all_converged(self) -> bool:

@@ -18,14 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..status import Status
+from ..status import Status, worst_status
 
 __all__ = ["StepOutcome", "run_step", "worst_status", "md_table"]
-
-# the order in which a status is "worse" (the step reports the worst of its points)
-_SEVERITY = (Status.CONVERGED, Status.UNSTABLE, Status.NOT_PERIODIC, Status.DIVERGING, Status.ILL_CONDITIONED,
-             Status.FAILED)
-
 
 @dataclass
 class StepOutcome:
@@ -56,20 +51,6 @@ class StepOutcome:
     tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
     figures: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
-
-
-def worst_status(statuses: Iterable[Any]) -> Status:
-    """The most severe of ``statuses`` (``converged`` for none).
-
-    Parameters
-    ----------
-    statuses
-        :class:`~ofrf.status.Status` members or their string values (``"converged"``, ``"failed"`` …).
-    """
-    worst = 0
-    for s in statuses:
-        worst = max(worst, _SEVERITY.index(Status(s)))
-    return _SEVERITY[worst]
 
 
 def _counts(statuses: Iterable[Any]) -> dict[str, int]:

@@ -293,14 +293,29 @@ class OFRF:
     def __call__(self, **values: Any) -> np.ndarray:
         """Complex ``F(jhω)`` at parameter values (arrays broadcast; missing ones take :attr:`defaults`).
 
-        NaN where a fitted OFRF is not validated (see :attr:`support`).
+        NaN where the value is not a valid answer: where a fitted OFRF is not
+        validated (see :attr:`support`), and where the truncated Volterra
+        series of an analytic OFRF does not converge (:meth:`check`; the
+        polynomial itself is in :attr:`terms`).
         """
         vals = self._values(values)
+        if self.source == "analytic":
+            contrib = self._by_order(vals)
+            return np.where(self._converges(contrib), contrib.sum(axis=-1), np.nan + 0j)
         mv = self._monomials(vals)
         out = np.tensordot(self._coef, mv, axes=(0, 0))
         if self.support is not None:
             out = np.where(self._validated(vals), out, np.nan + 0j)
         return out
+
+    def _converges(self, contrib: np.ndarray) -> np.ndarray:
+        """Where the series with per-order contributions ``contrib (*shape, N)`` converges, ``shape``."""
+        if self.status is Status.ILL_CONDITIONED:  # every coefficient is unreliable
+            return np.zeros(contrib.shape[:-1], dtype=bool)
+        flat = contrib.reshape(-1, contrib.shape[-1])
+        conv = series_convergence(np.abs(flat), np.abs(flat.sum(axis=1)), tol=float(self.info.get("tol", 1e-6)),
+                                  min_order=self.info.get("min_order"))
+        return (np.asarray(conv.status, dtype=object) == Status.CONVERGED).reshape(contrib.shape[:-1])
 
     def amplitude(self, **values: Any) -> np.ndarray:
         """Amplitude of the harmonic, ``2|F|`` (``|F|`` for the mean).
@@ -335,8 +350,12 @@ class OFRF:
             d[:, i] = np.maximum(e - 1, 0)
             mv = self._monomials(vals, d)
             out[p] = np.tensordot(self._coef * e, mv, axes=(0, 0))
-        if self.support is not None:
+        ok = None
+        if self.source == "analytic":
+            ok = self._converges(self._by_order(vals))
+        elif self.support is not None:
             ok = self._validated(vals)
+        if ok is not None:
             out = {p: np.where(ok, g, np.nan + 0j) for p, g in out.items()}
         return out
 
@@ -349,7 +368,9 @@ class OFRF:
             Parameter name → value (scalars or arrays, broadcast together); parameters not given take
             :attr:`defaults`. ``shape`` is their broadcast shape; ``N`` the highest order of the terms.
         """
-        vals = self._values(values)
+        return self._by_order(self._values(values))
+
+    def _by_order(self, vals: list[np.ndarray]) -> np.ndarray:
         mv = self._monomials(vals)
         N = int(self._orders.max(initial=1))
         out = np.zeros((N,) + mv.shape[1:], dtype=complex)
