@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._input import NumberSyntaxError, number_or_reason
+from .._limits import MAX_POINTS, check_cost
 from ..errors import OfrfError, SolverOptionError
 from ..excitation.signals import Excitation, excitation_fields
 from ..model.system import PolynomialSystem
@@ -17,13 +20,15 @@ from .api import Method, make_method, steady_state
 __all__ = ["sweep", "grid_axis", "write_netcdf", "read_netcdf"]
 
 
-def grid_axis(spec: str) -> tuple[str, np.ndarray]:
+def grid_axis(spec: str, max_count: int = MAX_POINTS) -> tuple[str, np.ndarray]:
     """Parse a grid axis ``name=start:stop:count`` (inclusive linspace) or ``name=v1,v2,…``.
 
     Parameters
     ----------
     spec
         The axis text; values in the unit of the named parameter or excitation field.
+    max_count
+        Largest ``count`` accepted.
 
     Returns
     -------
@@ -48,23 +53,37 @@ def grid_axis(spec: str) -> tuple[str, np.ndarray]:
     name, _, rhs = spec.partition("=")
     name = name.strip()
     rhs = rhs.strip()
+    bad = f"grid '{spec[:80]}': expected name=start:stop:count or name=v1,v2,... with plain decimal numbers"
     try:
         if ":" in rhs:
             parts = rhs.split(":")
             if len(parts) != 3:
-                raise ValueError
-            start, stop = float(parts[0]), float(parts[1])
-            count = int(parts[2])
-            if count < 1:
-                raise OfrfError(f"grid '{spec}': count must be ≥ 1")
-            values = np.linspace(start, stop, count)
+                raise NumberSyntaxError
+            start, stop = number_or_reason(parts[0]), number_or_reason(parts[1])
+            c = parts[2].strip()
+            if not (c.isascii() and c.isdigit()) or len(c) > 18:
+                raise NumberSyntaxError
+            count = int(c)
         else:
-            values = np.array([float(v) for v in rhs.split(",")])
-    except ValueError:
-        raise OfrfError(f"grid '{spec}': expected name=start:stop:count or name=v1,v2,... with numbers") from None
+            values = np.array([number_or_reason(v) for v in rhs.split(",")])
+    except NumberSyntaxError:
+        raise OfrfError(bad) from None
+    if ":" in rhs:
+        if count < 1:
+            raise OfrfError(f"grid '{spec}': count must be ≥ 1")
+        if count > max_count:  # (before the axis is built)
+            raise OfrfError(f"grid '{spec}': {count} values exceeds max_points={max_count}; raise max_points "
+                            "(--max-points) to allow it")
+        values = np.linspace(start, stop, count)
     if not np.all(np.isfinite(values)):
         raise OfrfError(f"grid '{spec}': values must be finite")
     return name, values
+
+
+def _bytes_per_point(n_dofs: int, n_outputs: int, harmonics: int = 16) -> int:
+    """Memory of one point of a sweep: its complex harmonics (outputs and dofs, stored about three times on
+    the way: solver, chunk, dataset) and its status, message and diagnostics."""
+    return 3 * 16 * (harmonics + 1) * (n_dofs + n_outputs) + 400
 
 
 def sweep(
@@ -76,6 +95,8 @@ def sweep(
     chunk_size: int = 4096,
     progress: Callable[[int, int], None] | None = None,
     outputs: Sequence[str] | None = None,
+    max_points: int | None = None,
+    max_memory: int | str | None = None,
     **options: Any,
 ) -> Any:
     """Steady states over the outer product of grid axes.
@@ -99,6 +120,10 @@ def sweep(
     outputs
         Names of the outputs stored (default: every output of the model; see
         :func:`~ofrf.solve.steady_state`).
+    max_points, max_memory
+        Cost guard (defaults :data:`ofrf._limits.MAX_POINTS`, ``MAX_MEMORY``):
+        a grid with more points, or whose results would need more memory, is
+        refused before anything is computed.
     **options
         Method options.
 
@@ -132,6 +157,9 @@ def sweep(
         if a.size == 0:
             raise SolverOptionError(f"grid axis '{name}' is empty")
         axes.append(a)
+    n_out = len(system.output_names) if outputs is None else len(list(outputs))
+    check_cost("sweep", math.prod(a.size for a in axes), _bytes_per_point(system.n_dofs, n_out),
+               max_points=max_points, max_memory=max_memory)
     exc_fields = set(excitation.sweepable)
     param_axes = [n for n in names if n not in exc_fields]
     system.check_parameter_names(param_axes)

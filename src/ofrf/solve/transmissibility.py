@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
+from .._limits import MAX_POINTS
 from ..errors import OfrfError
 from ..status import Status
 
@@ -238,7 +239,11 @@ def transmissibility(
     amp = np.asarray(excitation.amplitude, dtype=float).reshape(-1)
     if amp.size != 1 or amp[0] <= 0:
         raise OfrfError("transmissibility needs one positive input amplitude")
+    if frequencies is not None and not isinstance(frequencies, np.ndarray) and len(frequencies) > MAX_POINTS:
+        raise OfrfError(f"frequencies: {len(frequencies)} values; at most {MAX_POINTS}")
     w = np.geomspace(0.1, 10.0, 200) if frequencies is None else np.asarray(frequencies, dtype=float).reshape(-1)
+    if w.size > MAX_POINTS:
+        raise OfrfError(f"frequencies: {w.size} values; at most {MAX_POINTS}")
     if w.size < 2 or not np.all(np.isfinite(w)) or np.any(w <= 0):
         raise OfrfError("frequencies: at least two positive, finite values are needed")
     w = np.sort(w)

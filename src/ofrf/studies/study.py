@@ -43,6 +43,7 @@ from typing import Annotated, Any, Literal, Union
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, field_validator
 
+from .._limits import MAX_POINTS
 from ..errors import ModelError, OfrfError
 from ..model.io import ExcitationSpec, _excitation_from_spec, load_model
 from .sections import DesignOptions, Range, check_box
@@ -87,6 +88,8 @@ class _Strict(BaseModel):
 def _frequencies(v: list[float]) -> list[float]:
     if len(v) != 3 or not 0 < v[0] < v[1] or v[2] < 2 or v[2] != int(v[2]):
         raise ValueError(f"expected [start, stop, count] with 0 < start < stop and an integer count ≥ 2, got {v}")
+    if v[2] > MAX_POINTS:
+        raise ValueError(f"{int(v[2])} frequencies; at most {MAX_POINTS} per step")
     return v
 
 
@@ -222,8 +225,11 @@ class _Step(_Strict):
     @field_validator("name")
     @classmethod
     def _name(cls, v: str) -> str:
-        if not v or not all(c.isalnum() or c in "-_." for c in v) or v.startswith("."):
-            raise ValueError(f"expected a name of letters, digits, '-', '_' or '.' (used as a folder name), got {v!r}")
+        if not v or not all(c.isascii() and (c.isalnum() or c in "-_.") for c in v) or v.startswith("."):
+            raise ValueError("expected a name of ASCII letters, digits, '-', '_' or '.' (used as a folder name), "
+                             f"got {v[:40]!r}")
+        if len(v) > 64:
+            raise ValueError(f"a step name is at most 64 characters (it names a folder), got {len(v)}")
         return v
 
 
@@ -283,9 +289,9 @@ class SweepStep(_Step):
                 raise ValueError(f"{k}: expected start < stop, got [{a.start}, {a.stop}]")
             if a.spacing == "log" and a.start <= 0:
                 raise ValueError(f"{k}: log spacing needs start > 0, got {a.start}")
-        n = int(np.prod([axis_values(a).size for a in v.values()]))
-        if n > 1_000_000:
-            raise ValueError(f"the grid has {n} points; at most 1000000 per step")
+        n = math.prod(len(a.values) if a.values is not None else int(a.count) for a in v.values())
+        if n > MAX_POINTS:  # (sized from the counts: nothing is built before this check)
+            raise ValueError(f"the grid has {n} points; at most {MAX_POINTS} per step")
         return v
 
 
@@ -504,12 +510,22 @@ def _loc(loc: tuple[Any, ...], data: dict[str, Any]) -> str:
                    "quarter_car_1dof", "quarter_car_2dof", "half_car", "full_car", "sine_road", "rdf", "sine",
                    "iso8608", "bump", "base_sine", "multitone") and i > 0:
             pass  # other discriminator tags
-        elif p.startswith("function-") or p in ("str", "float", "int", "list[float]"):
-            pass  # union member names
+        elif p.startswith(("function-", "tagged-union[")) or p in ("str", "float", "int", "list[float]"):
+            pass  # union member names (never shown: they are the parser's, not the file's)
         else:
             out += ("." if out else "") + str(p)
         i += 1
     return out or "(top level)"
+
+
+def _rank(err: Any) -> int:
+    """Which of several errors to report: a wrong value inside a table before a discriminator that does
+    not match, and both before "should be a string" from the other member of a union (``model`` is a file
+    name or a builder table)."""
+    t = err["type"]
+    if t.endswith("_type"):
+        return 2
+    return 1 if t.startswith("union_tag") else 0
 
 
 def _format(exc: ValidationError, source: str, data: dict[str, Any]) -> str:
@@ -517,7 +533,7 @@ def _format(exc: ValidationError, source: str, data: dict[str, Any]) -> str:
     # unknown keys first (a misspelt key also makes a required one missing); then the least nested
     err = next((e for e in errors if e["type"] == "extra_forbidden"), None)
     if err is None:
-        err = min(errors, key=lambda e: (e["type"] in ("union_tag_invalid", "model_type", "string_type"), 0))
+        err = min(errors, key=_rank)
     etype = err["type"]
     if etype == "extra_forbidden":
         what = "unknown key"
@@ -536,7 +552,8 @@ def _format(exc: ValidationError, source: str, data: dict[str, Any]) -> str:
                 msg = msg[len(prefix):]
         what = msg
         if "input" in err and etype != "value_error":
-            what += f", got {err['input']!r}"
+            got = repr(err["input"])
+            what += f", got {got if len(got) <= 60 else got[:57] + '...'}"
     return f"{source}: {_loc(tuple(err['loc']), data)}: {what}"
 
 
