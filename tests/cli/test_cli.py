@@ -48,15 +48,33 @@ def test_response_table_and_overrides(monkeypatch, capsys):
 
 def test_response_unstable_point_reports_status(monkeypatch, capsys):
     code, out, _ = run(monkeypatch, capsys, "response", M2, "--set", "a=4000", "--set", "b=0", "--json")
-    assert code == 0  # a physical finding, not a solver failure
-    assert json.loads(out)["status"] == "unstable"
+    assert code == 1  # not a steady state the system settles to: the one exit-code rule
+    data = json.loads(out)
+    assert data["status"] == "unstable"
+    assert data["harmonics"][0]["amplitude"] > 0  # an unstable orbit is still a periodic solution: its numbers stay
 
 
 @pytest.mark.parametrize(
     "args, fragment",
     [
         (["response", M2, "--set", "q=1"], "unknown parameter 'q'"),
-        (["response", M2, "--set", "a=abc"], "value 'abc' is not a number"),
+        (["response", M2, "--set", "a=abc"], "--set a=abc: not a plain decimal number"),
+        # Python's float() reads these as 10, 5.0, 1 and NaN: wrong numbers, not answers
+        (["response", M2, "--set", "a=1_0"], "--set a=1_0: not a plain decimal number"),
+        (["response", M2, "--amplitude", "0_05"], "Invalid value for '--amplitude': '0_05': not a plain decimal"),
+        (["response", M2, "--set", "a=\uff11"], "not a plain decimal number"),
+        (["response", M2, "--frequency", "nan"], "Invalid value for '--frequency'"),
+        (["response", M2, "--harmonics", "1_0"], "Invalid value for '--harmonics': '1_0' is not a whole number"),
+        (["check-damper", "937.2*v", "--x", "nan"], "Invalid value for '--x'"),
+        (["check-damper", "937.2*v", "--force-max", "-5"], "force_max: expected a positive number, got -5"),
+        (["check-damper", "937.2*v", "--range", "1_0:2"], "--range '1_0': not a plain decimal number"),
+        (["fit-damper", "src/ofrf/data/eberhard1999_comfort_damper.csv", "--compare", "2.5"],
+         "--compare: '2.5' is not a whole number"),
+        (["sweep", M2, "--grid", "a=0:4000:100000", "--grid", "b=0:4000:100000", "--out", "x.nc"],
+         "sweep: 10000000000 points (about "),
+        (["sweep", M2, "--grid", "a=0:4000:1000000000", "--out", "x.nc"], "1000000000 values exceeds max_points"),
+        (["sweep", M2, "--grid", "a=0:1:2", "--out", "/tmp"], "--out /tmp: expected a file name ending in .nc"),
+        (["sweep", M2, "--grid", "a=0:1:2", "--out", "/tmp/dir.nc/"], "is a folder"),
         (["response", M2, "--set", "a"], "expected name=value"),
         (["response", M2, "--set", "m=-290"], "mass of dof x must be positive"),
         (["response", M2, "--output", "speed"], "unknown output 'speed'"),
@@ -103,7 +121,7 @@ def test_sweep_writes_dataset(monkeypatch, capsys, tmp_path):
     out_path = tmp_path / "sweep.nc"
     code, out, err = run(monkeypatch, capsys, "sweep", M2, "--grid", "a=0:4000:3", "--grid", "b=0:4000:3",
                          "--out", str(out_path))
-    assert code == 0, err
+    assert code == 1, err  # one point is unstable: not every point converged
     assert "9 points" in out and "unstable 1" in out
     from ofrf.solve.sweep import read_netcdf
 

@@ -51,7 +51,7 @@ def test_ofrf_diverging_series_exits_1_with_report(monkeypatch, capsys):
     "args, message",
     [
         (["gfrf", M2, "--order", "5", "--at", "7.6,7.6,-7.6"], "--order 5 needs 5 frequencies"),
-        (["gfrf", M2, "--at", "7.6,x"], "--at: 'x' is not a number"),
+        (["gfrf", M2, "--at", "7.6,x"], "--at 'x': not a plain decimal number"),
         (["gfrf", M2, "--at", "1,,2"], "without empty items"),
         (["gfrf", M2, "--at", "1", "--params", ""], "--params: expected comma-separated"),
         (["gfrf", M2, "--at", "7.6", "--params", "k"], "parameter 'k' occurs in"),

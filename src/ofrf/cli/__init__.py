@@ -1,7 +1,8 @@
 """Command-line interface ``ofrf`` (typer; thin over the library).
 
-Exit codes: 0 success, 1 the analysis ran but some point did not converge
-(its status says why), 2 bad input (one line on stderr, no traceback).
+Exit codes (:func:`ofrf.status.exit_code`): 0 every point converged, 1 the
+analysis ran but some point did not (its status says why), 2 bad input (one
+line on stderr, no traceback).
 Heavy modules are imported inside the commands so that ``ofrf --help`` starts
 fast.
 """
@@ -21,10 +22,16 @@ __all__ = ["app", "main"]
 
 def main() -> None:
     """Entry point of the ``ofrf`` script."""
+    import warnings
+
     from ..errors import OfrfError
 
     try:
-        rc = app(standalone_mode=False)
+        with warnings.catch_warnings():
+            # numeric warnings (an overflow in a point that then fails) are reported by each point's status
+            # and message; on stderr they would only break the one-line error rule
+            warnings.simplefilter("ignore", RuntimeWarning)
+            rc = app(standalone_mode=False)
     except OfrfError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)

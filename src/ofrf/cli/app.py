@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -11,7 +10,8 @@ from typing import Annotated, Any, Optional
 import typer
 import typer.core
 
-from .. import __version__
+from .. import __version__, _json
+from ..status import exit_code
 
 # command groups of ``ofrf --help``, in this order
 PANELS = ("Steady state", "Volterra series and OFRF", "Design and components", "Vehicles", "Studies and reports")
@@ -38,8 +38,8 @@ app = typer.Typer(
     name="ofrf",
     help=(
         "Nonlinear frequency-domain analysis and design of vehicle suspensions.\n\n"
-        "Exit codes: 0 ok; 1 some point could not be solved (status failed or ill-conditioned; "
-        "results are still written); 2 bad input."
+        "Exit codes: 0 every point converged; 1 some point did not (unstable, unchecked, diverging, "
+        "not-periodic, ill-conditioned or failed; results are still written); 2 bad input."
     ),
     no_args_is_help=True,
     add_completion=False,
@@ -47,7 +47,6 @@ app = typer.Typer(
     rich_markup_mode=None,
 )
 
-_FAILURE_STATUSES = ("failed", "ill-conditioned")
 
 
 def _version(value: bool) -> None:
@@ -68,6 +67,40 @@ def _root(
 # ---------------------------------------------------------------------------
 # shared option parsing
 # ---------------------------------------------------------------------------
+def number(text: str, what: str) -> float:
+    """A plain, finite ASCII decimal number (Python's ``float`` would also take ``1_0`` = 10, ``nan`` or
+    fullwidth digits); a one-line error naming ``what`` otherwise."""
+    from .._input import NumberSyntaxError, number_or_reason
+    from ..errors import OfrfError
+
+    try:
+        return number_or_reason(text)
+    except NumberSyntaxError as exc:
+        raise OfrfError(f"{what}: {exc}") from None
+
+
+def strict_float(text: str) -> float:
+    """Option parser: :func:`number` (a usage error, exit 2, otherwise)."""
+    from ..errors import OfrfError
+
+    if isinstance(text, (int, float)) and not isinstance(text, bool):  # (a default value)
+        return float(text)
+    try:
+        return number(text, repr(text[:40]))
+    except OfrfError as exc:
+        raise typer.BadParameter(str(exc)) from None
+
+
+def strict_int(text: str) -> int:
+    """Option parser: a whole number in ASCII digits (``int`` would also take ``1_0`` and fullwidth digits)."""
+    if isinstance(text, int) and not isinstance(text, bool):  # (a default value)
+        return text
+    t = text.strip()
+    if not t.isascii() or not t.lstrip("+-").isdigit() or len(t) > 18:
+        raise typer.BadParameter(f"{text[:40]!r} is not a whole number")
+    return int(t)
+
+
 def parse_assignments(items: list[str] | None, what: str = "--set") -> dict[str, float]:
     """Parse ``name=value`` pairs with numeric values."""
     from ..errors import OfrfError
@@ -77,15 +110,29 @@ def parse_assignments(items: list[str] | None, what: str = "--set") -> dict[str,
         name, sep, value = item.partition("=")
         name = name.strip()
         if not sep or not name:
-            raise OfrfError(f"{what} {item!r}: expected name=value")
-        try:
-            v = float(value)
-        except ValueError:
-            raise OfrfError(f"{what} {item}: value {value.strip()!r} is not a number") from None
-        if v != v or v in (float("inf"), float("-inf")):
-            raise OfrfError(f"{what} {item}: value must be finite")
-        out[name] = v
+            raise OfrfError(f"{what} {item[:60]!r}: expected name=value")
+        out[name] = number(value, f"{what} {item[:60]}")
     return out
+
+
+def check_output_file(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
+    """Refuse an output file name before anything is computed: an existing folder, a missing or read-only
+    parent folder, or a suffix other than ``suffixes``."""
+    import os
+
+    from ..errors import OfrfError
+
+    if path.suffix not in suffixes:
+        raise OfrfError(f"{option} {path}: expected a file name ending in {' or '.join(suffixes)}")
+    if path.is_dir():
+        raise OfrfError(f"{option} {path}: is a folder; give a file name")
+    if path.exists() and not path.is_file():
+        raise OfrfError(f"{option} {path}: exists and is not a regular file")
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise OfrfError(f"{option} {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OfrfError(f"{option} {path}: folder {parent} is not writable")
 
 
 def load_problem(model: Path, sets: list[str] | None, amplitude: float | None, frequency: float | None,
@@ -133,8 +180,10 @@ def load_problem(model: Path, sets: list[str] | None, amplitude: float | None, f
 
 ModelArg = Annotated[Path, typer.Argument(help="Model file (TOML, version 1).", show_default=False)]
 SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="Parameter value, name=value (repeatable).")]
-AmpOpt = Annotated[Optional[float], typer.Option("--amplitude", help="Input amplitude (m for base input).")]
-FreqOpt = Annotated[Optional[float], typer.Option("--frequency", help="Excitation frequency, rad/s.")]
+AmpOpt = Annotated[Optional[float], typer.Option("--amplitude", parser=strict_float,
+                                                 help="Input amplitude (m for base input).")]
+FreqOpt = Annotated[Optional[float], typer.Option("--frequency", parser=strict_float,
+                                                  help="Excitation frequency, rad/s.")]
 ConvOpt = Annotated[
     Optional[str],
     typer.Option("--convention", help="Base forcing convention: physical (m·Yb·ω²) or thesis (m·Yb·ω0²)."),
@@ -160,7 +209,7 @@ def response(
     convention: ConvOpt = None,
     method: MethodOpt = "hb",
     output: Annotated[Optional[str], typer.Option("--output", help="Output to report (default: the first).")] = None,
-    harmonics: Annotated[int, typer.Option("--harmonics", help="Harmonics to list.")] = 5,
+    harmonics: Annotated[int, typer.Option("--harmonics", parser=strict_int, help="Harmonics to list.")] = 5,
     as_json: JsonOpt = False,
 ) -> None:
     """Periodic steady state of one model point: harmonics, peak, RMS and status."""
@@ -175,10 +224,10 @@ def response(
     summary = res.summary(0, output=output, harmonics=harmonics)
     summary["model"] = system.name or model.name
     if as_json:
-        typer.echo(json.dumps(summary, indent=2))
+        typer.echo(_json.dumps(summary, indent=2))
     else:
         _print_response(summary)
-    raise typer.Exit(1 if summary["status"] in _FAILURE_STATUSES else 0)
+    raise typer.Exit(exit_code([summary["status"]]))
 
 
 def _print_response(s: dict[str, Any]) -> None:
@@ -213,6 +262,10 @@ def sweep(
     convention: ConvOpt = None,
     method: MethodOpt = "hb",
     output: Annotated[Optional[str], typer.Option("--output", help="Output to summarise (default: the first).")] = None,
+    max_points: Annotated[Optional[int], typer.Option(
+        "--max-points", parser=strict_int, help="Largest grid accepted (default 1000000 points).")] = None,
+    max_memory: Annotated[Optional[str], typer.Option(
+        "--max-memory", help="Largest estimated memory accepted, e.g. 16GiB (default 4GiB).")] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Steady states over a grid of parameters / amplitudes / frequencies, written as NetCDF."""
@@ -224,7 +277,12 @@ def sweep(
     from ..solve.sweep import grid_axis, write_netcdf
     from ..solve.sweep import sweep as run_sweep
 
-    axes = dict(grid_axis(g) for g in grid)
+    from .._limits import MAX_POINTS, check_cost
+
+    check_output_file(out, "--out", (".nc",))
+    limit = MAX_POINTS if max_points is None else max_points
+    check_cost("sweep", 1, 1, max_points=max_points, max_memory=max_memory)  # (the limits themselves)
+    axes = dict(grid_axis(g, limit) for g in grid)
     if len(axes) != len(grid):
         raise OfrfError("--grid: an axis is given twice")
     exc_axes = {k for k in axes if k in ("amplitude", "frequency", "phase")}
@@ -235,14 +293,13 @@ def sweep(
     name = output or (system.output_names[0] if system.output_names else None)
     if name is not None:
         system.output(name)
-    if not out.parent.exists():
-        raise OfrfError(f"--out {out}: folder {out.parent} does not exist")
     total = 1
     for v in axes.values():
         total *= v.size
     t0 = time.perf_counter()
+    guard = {"max_points": max_points, "max_memory": max_memory}
     if as_json:
-        ds = run_sweep(system, exc, axes, method=method)
+        ds = run_sweep(system, exc, axes, method=method, **guard)
     else:
         from rich.progress import (
             BarColumn,
@@ -256,7 +313,7 @@ def sweep(
                       transient=False) as bar:
             task = bar.add_task("sweep", total=total)
             ds = run_sweep(system, exc, axes, method=method, chunk_size=max(256, total // 20),
-                           progress=lambda done, _t: bar.update(task, completed=done))
+                           progress=lambda done, _t: bar.update(task, completed=done), **guard)
     elapsed = time.perf_counter() - t0
     write_netcdf(ds, out)
     status = ds["status"].values.reshape(-1)
@@ -273,7 +330,7 @@ def sweep(
             summary["fundamental_amplitude"] = {"output": name, "min": float(amp[ok].min()),
                                                 "max": float(amp[ok].max()), "unit": system.output(name).unit}
     if as_json:
-        typer.echo(json.dumps(summary, indent=2))
+        typer.echo(_json.dumps(summary, indent=2))
     else:
         typer.echo(f"{total} points in {elapsed:.3g} s → {out}")
         typer.echo("statuses: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
@@ -281,8 +338,7 @@ def sweep(
             fa = summary["fundamental_amplitude"]
             typer.echo(f"{name} fundamental amplitude over converged points: {fa['min']:.6g} … {fa['max']:.6g} "
                        f"{fa['unit']}")
-    failed = sum(counts.get(s, 0) for s in _FAILURE_STATUSES)
-    raise typer.Exit(1 if failed else 0)
+    raise typer.Exit(exit_code(counts))
 
 
 # ---------------------------------------------------------------------------
@@ -293,7 +349,7 @@ def demo(as_json: JsonOpt = False) -> None:
 
     rows = chapter3_damper_table()
     if as_json:
-        typer.echo(json.dumps(rows, indent=2))
+        typer.echo(_json.dumps(rows, indent=2))
     else:
         from rich.console import Console
         from rich.table import Table
@@ -318,8 +374,7 @@ def demo(as_json: JsonOpt = False) -> None:
             "projection. diff = (thesis − ours)/ours. The thesis read its values with a leaky FFT window "
             "(../shared/spec/reference-results.md)."
         )
-    bad = [r for r in rows if r["status"] in _FAILURE_STATUSES]
-    raise typer.Exit(1 if bad else 0)
+    raise typer.Exit(exit_code([r["status"] for r in rows] + [r["time_domain_status"] for r in rows]))
 
 
 @app.command(name="compile", rich_help_panel="Set-up")

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
-from .app import AmpOpt, ConvOpt, FreqOpt, JsonOpt, ModelArg, SetOpt, app, load_problem
+from .. import _json
+from .app import AmpOpt, ConvOpt, FreqOpt, JsonOpt, ModelArg, SetOpt, app, check_output_file, load_problem, strict_float, strict_int
 
 __all__ = ["continue_command"]
 
@@ -41,19 +41,18 @@ def continue_command(
     amplitude: AmpOpt = None,
     frequency: FreqOpt = None,
     convention: ConvOpt = None,
-    harmonics: Annotated[int, typer.Option("--harmonics", help="Harmonics H along the branch.")] = 7,
-    max_step: Annotated[float, typer.Option("--max-step", help="Largest arclength step (scaled).")] = 0.05,
+    harmonics: Annotated[int, typer.Option("--harmonics", parser=strict_int, help="Harmonics H along the branch.")] = 7,
+    max_step: Annotated[float, typer.Option("--max-step", parser=strict_float, help="Largest arclength step (scaled).")] = 0.05,
     output: Annotated[Optional[str], typer.Option("--output", help="Output to report (default: the first).")] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Follow a branch of periodic orbits through folds: stability and special points along it."""
-    from ..errors import OfrfError
     from ..solve.continuation import continue_branch
-    from ..status import Status
+    from ..status import exit_code
 
     name, lo, hi, start = _parse_param(param)
-    if out is not None and (out.is_dir() or out.suffix not in (".nc", ".json")):
-        raise OfrfError(f"--out {out}: expected a .nc or .json file name")
+    if out is not None:
+        check_output_file(out, "--out", (".nc", ".json"))
     if name == "frequency" and frequency is None:
         frequency = lo if start is None else start
     system, exc = load_problem(model, sets, amplitude, frequency, convention)
@@ -64,7 +63,7 @@ def continue_command(
     if out is not None:
         branch.write(out)
     if as_json:
-        typer.echo(json.dumps(summary, indent=1, allow_nan=False))
+        typer.echo(_json.dumps(summary, indent=1))
     else:
         typer.echo(repr(branch))
         for p in branch.special_points:
@@ -72,4 +71,5 @@ def continue_command(
         typer.echo("ends: " + "; ".join(branch.end_message))
         if out is not None:
             typer.echo(f"→ {out}")
-    raise typer.Exit(1 if Status.FAILED in branch.end_status else 0)
+    # the branch's unstable parts are part of the answer: the rule applies to its two ends
+    raise typer.Exit(exit_code(branch.end_status))

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 from typing import Annotated, Any
 
 import typer
 
+from .. import _json
+from ..status import exit_code
 from .app import JsonOpt, app
 
 __all__ = ["run_command", "vehicle_ride", "vehicle_handling"]
@@ -55,9 +56,8 @@ def _run(study: Path, out: Path, force: bool, no_report: bool, quiet: bool, as_j
         typer.echo(f"interrupted: finished steps are kept in {out}; run the same command again to resume",
                    err=True)
         raise typer.Exit(130) from None
-    bad = [s for s in res.steps if s.status.value not in ("converged", "unstable")]
     if as_json:
-        typer.echo(json.dumps({"out": str(res.out), "report": None if res.report is None else str(res.report),
+        typer.echo(_json.dumps({"out": str(res.out), "report": None if res.report is None else str(res.report),
                                "status": res.status.value, "computed": res.computed,
                                "steps": [s.to_dict() for s in res.steps]}, indent=2))
     else:
@@ -69,7 +69,7 @@ def _run(study: Path, out: Path, force: bool, no_report: bool, quiet: bool, as_j
         where = f"report: {res.report}" if res.report is not None else f"results: {res.out}"
         typer.echo(f"{where} ({len(res.steps) - len(res.computed)} of {len(res.steps)} steps cached; "
                    f"manifest: {res.out / 'manifest.json'})")
-    raise typer.Exit(1 if bad else 0)
+    raise typer.Exit(exit_code([s.status for s in res.steps]))
 
 
 StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML, version = 1).", show_default=False)]
@@ -105,6 +105,6 @@ def run_command(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report
     or a change to the file) recomputes only the steps whose inputs changed.
     DIR holds manifest.json, report.html and steps/<name>/ with tables (CSV,
     Markdown), datasets (NetCDF) and figures (PNG, SVG). Exit code 1 when a
-    step ends failed, ill-conditioned, diverging or not-periodic.
+    step ends with any status other than converged.
     """
     _run(study, out, force, no_report, quiet, as_json, None)

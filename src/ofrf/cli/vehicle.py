@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
+from .. import _json
 from .app import JsonOpt, app
 
 __all__ = ["road_show", "tyre_show"]
@@ -32,7 +32,7 @@ def road_show(path: FileArg, as_json: JsonOpt = False) -> None:
             "start_m": road.start, "offset_m": road.offset, "mu": road.mu,
             "frequency_hz_at": {f"{v:g} m/s": v / road.wavelength for v in speeds}}
     if as_json:
-        typer.echo(json.dumps(data, indent=2))
+        typer.echo(_json.dumps(data, indent=2))
     else:
         typer.echo(f"{path.name}: sine road, amplitude {road.amplitude:g} m, wavelength {road.wavelength:g} m, "
                    f"from x = {road.start:g} m, offset {road.offset:g} m, μ = {road.mu:g}")
@@ -56,7 +56,7 @@ def tyre_show(path: FileArg, as_json: JsonOpt = False) -> None:
             "critical_slip_angle_deg": {f"{fz:g} N": math.degrees(float(tyre.critical_slip_angle(fz)))
                                         for fz in loads}}
     if as_json:
-        typer.echo(json.dumps(data, indent=2))
+        typer.echo(_json.dumps(data, indent=2))
     else:
         t = tyre
         typer.echo(f"{path.name}: Fiala tyre, radius {t.unloaded_radius:g} m, width {t.width:g} m, "

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
 import typer
 
+from .. import _json
+from ..status import exit_code
 from .app import (
     AmpOpt,
     ConvOpt,
@@ -19,7 +20,10 @@ from .app import (
     _check_choice,
     app,
     load_problem,
+    number,
     parse_assignments,
+    strict_float,
+    strict_int,
 )
 
 __all__ = ["gfrf_command", "ofrf_command", "fit_ofrf_command", "design_command", "fit_damper_command",
@@ -32,16 +36,17 @@ def _float_list(text: str, what: str) -> list[float]:
     items = [t.strip() for t in text.split(",")]
     if not text.strip() or any(not t for t in items):
         raise OfrfError(f"{what}: expected comma-separated numbers without empty items, got {text!r}")
-    out = []
-    for t in items:
-        try:
-            v = float(t)
-        except ValueError:
-            raise OfrfError(f"{what}: {t!r} is not a number") from None
-        if not math.isfinite(v):
-            raise OfrfError(f"{what}: {t!r} is not finite")
-        out.append(v)
-    return out
+    return [number(t, f"{what} {t[:40]!r}") for t in items]
+
+
+def strict_int_option(text: str, what: str) -> int:
+    """A whole number in ASCII digits from an option's list (``2.5`` or ``1_0`` is an error)."""
+    from ..errors import OfrfError
+
+    try:
+        return strict_int(text)
+    except typer.BadParameter:
+        raise OfrfError(f"{what}: {text.strip()[:40]!r} is not a whole number") from None
 
 
 def _name_list(text: str | None) -> list[str] | None:
@@ -74,7 +79,7 @@ def gfrf_command(
     model: ModelArg,
     at: Annotated[str, typer.Option("--at", help="Frequencies ω1,…,ωn in rad/s (signed); n is the order.")],
     order: Annotated[
-        Optional[int], typer.Option("--order", help="Order n (must equal the number of --at values).")
+        Optional[int], typer.Option("--order", parser=strict_int, help="Order n (must equal the number of --at values).")
     ] = None,
     output: OutputOpt = None,
     params: ParamsOpt = None,
@@ -111,7 +116,7 @@ def gfrf_command(
         "message": res.message[0],
     }
     if as_json:
-        typer.echo(json.dumps(data, indent=2))
+        typer.echo(_json.dumps(data, indent=2))
     else:
         from rich.console import Console
         from rich.table import Table
@@ -129,7 +134,7 @@ def gfrf_command(
                 c = t["coefficient"]
                 table.add_row(t["monomial"], f"{c['re']:.10g}", f"{c['im']:.10g}", f"{c['abs']:.10g}")
             con.print(table)
-    raise typer.Exit(0 if data["status"] == "converged" else 1)
+    raise typer.Exit(exit_code([data["status"]]))
 
 
 @app.command("ofrf", rich_help_panel="Volterra series and OFRF")
@@ -138,11 +143,11 @@ def ofrf_command(
     analytic: Annotated[
         bool, typer.Option("--analytic", help="Build the OFRF from the GFRFs (Volterra series).")
     ] = False,
-    order: Annotated[int, typer.Option("--order", help="Truncation order of the Volterra series.")] = 7,
+    order: Annotated[int, typer.Option("--order", parser=strict_int, help="Truncation order of the Volterra series.")] = 7,
     params: ParamsOpt = None,
     output: OutputOpt = None,
     harmonic: HarmonicOpt = 1,
-    tol: Annotated[float, typer.Option("--tol", help="Relative tolerance of the convergence check.")] = 1e-6,
+    tol: Annotated[float, typer.Option("--tol", parser=strict_float, help="Relative tolerance of the convergence check.")] = 1e-6,
     set_: SetOpt = None,
     amplitude: AmpOpt = None,
     frequency: FreqOpt = None,
@@ -166,10 +171,10 @@ def ofrf_command(
                  "amplitude": float(o.amplitude()), "unit": system.output(o.output).unit,
                  "convergence": conv})
     if as_json:
-        typer.echo(json.dumps(data, indent=2))
+        typer.echo(_json.dumps(data, indent=2))
     else:
         _print_ofrf(o, data)
-    raise typer.Exit(0 if data["status"] == "converged" else 1)
+    raise typer.Exit(exit_code([data["status"]]))
 
 
 def _print_ofrf(o: Any, data: dict[str, Any]) -> None:
@@ -203,11 +208,11 @@ def fit_ofrf_command(
     model: ModelArg,
     space: Annotated[list[str], typer.Option("--space", help="Parameter range name=lo:hi (repeatable).")],
     out: Annotated[Path, typer.Option("--out", help="JSON file for the fitted OFRF.")],
-    tol: Annotated[float, typer.Option("--tol", help="Requested held-out relative error.")] = 0.01,
+    tol: Annotated[float, typer.Option("--tol", parser=strict_float, help="Requested held-out relative error.")] = 0.01,
     output: OutputOpt = None,
     harmonic: HarmonicOpt = 1,
-    budget: Annotated[int, typer.Option("--budget", help="Most solver points.")] = 16384,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the designs of experiments.")] = 0,
+    budget: Annotated[int, typer.Option("--budget", parser=strict_int, help="Most solver points.")] = 16384,
+    seed: Annotated[int, typer.Option("--seed", parser=strict_int, help="Seed of the designs of experiments.")] = 0,
     set_: SetOpt = None,
     amplitude: AmpOpt = None,
     frequency: FreqOpt = None,
@@ -236,7 +241,7 @@ def fit_ofrf_command(
     data = {"out": str(out), "status": str(fit.status.value), "message": fit.message,
             "pieces": len(getattr(fit, "pieces", [fit])), "validation": v.to_dict()}
     if as_json:
-        typer.echo(json.dumps(data, indent=2))
+        typer.echo(_json.dumps(data, indent=2))
     else:
         typer.echo(f"{fit!r} → {out}")
         typer.echo(f"status: {data['status']} — {fit.message}")
@@ -245,7 +250,7 @@ def fit_ofrf_command(
                    f"excluded {v.excluded or 'none'}")
         typer.echo(f"regression matrix condition number: {v.cond_unscaled:.3g} unscaled → {v.cond_scaled:.3g} "
                    "with α-scaling (worst piece)")
-    raise typer.Exit(0 if data["status"] == "converged" else 1)
+    raise typer.Exit(exit_code([data["status"]]))
 
 
 @app.command("design", rich_help_panel="Design and components")
@@ -259,7 +264,7 @@ def design_command(
 
     summary = run_design_study(study, out)
     if as_json:
-        typer.echo(json.dumps(summary, indent=2, default=str))
+        typer.echo(_json.dumps(summary, indent=2))
     else:
         d = summary["design"]
         typer.echo(f"{summary['study']} → {out}/summary.md")
@@ -268,14 +273,14 @@ def design_command(
         for r in summary.get("references", []):
             pub = "" if r.get("published") is None else f" (published {r['published']:g}, {r.get('verdict', '')})"
             typer.echo(f"  {r['name']}: {r['hb']:.6g}{pub}")
-    raise typer.Exit(0 if summary["design"]["status"] == "converged" else 1)
+    raise typer.Exit(exit_code([summary["design"]["status"]]))
 
 
 @app.command("fit-damper", rich_help_panel="Design and components")
 def fit_damper_command(
     data: Annotated[Path, typer.Argument(help="Curve CSV (velocity_m_s, force_N; or x_px, y_px with --pixels).",
                                          show_default=False)],
-    order: Annotated[int, typer.Option("--order", help="Polynomial order.")] = 3,
+    order: Annotated[int, typer.Option("--order", parser=strict_int, help="Polynomial order.")] = 3,
     window: Annotated[str, typer.Option("--window", help="Velocity window lo:hi, m/s.")] = "-0.51:0.51",
     no_intercept: Annotated[bool, typer.Option("--no-intercept", help="Fit without a constant term (F(0) = 0).")]
     = False,
@@ -296,11 +301,11 @@ def fit_damper_command(
         raise OfrfError(f"--window {window!r}: expected lo:hi")
     lo, hi = _float_list(",".join(lo_hi), "--window")
     v, f = read_curve(data, calibration=THESIS_CALIBRATION if pixels else None)
-    orders = [order] if compare is None else [int(x) for x in _float_list(compare, "--compare")]
+    orders = [order] if compare is None else [strict_int_option(x, "--compare") for x in compare.split(",")]
     reports = compare_orders(v, f, orders, window=(lo, hi), intercept=intercept)
     out = [r.to_dict() for r in reports]
     if as_json:
-        typer.echo(json.dumps(out if compare else out[0], indent=2))
+        typer.echo(_json.dumps(out if compare else out[0], indent=2))
     else:
         for r in reports:
             verdict = "shape ok" if r.shape_ok else "REJECT: " + "; ".join(r.problems)
@@ -316,9 +321,9 @@ def check_damper_command(
     law: Annotated[str, typer.Argument(help="Damper law in v (m/s) and x (m), e.g. \"937.2*v + 3800*v**2\".",
                                        show_default=False)],
     range_: Annotated[str, typer.Option("--range", help="Working velocity range lo:hi, m/s.")] = "-0.5:0.5",
-    x: Annotated[float, typer.Option("--x", help="Displacement at which to check, m.")] = 0.0,
-    force_max: Annotated[Optional[float], typer.Option("--force-max", help="Force limit, N.")] = None,
-    power_max: Annotated[Optional[float], typer.Option("--power-max", help="Power limit, W.")] = None,
+    x: Annotated[float, typer.Option("--x", parser=strict_float, help="Displacement at which to check, m.")] = 0.0,
+    force_max: Annotated[Optional[float], typer.Option("--force-max", parser=strict_float, help="Force limit, N.")] = None,
+    power_max: Annotated[Optional[float], typer.Option("--power-max", parser=strict_float, help="Power limit, W.")] = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Realisability of a damper law: dissipative, monotone, force and power limits, with the worst points."""
@@ -334,7 +339,7 @@ def check_damper_command(
     data = {"law": damper.text(), "range": [lo, hi], "x": x, "checks": [c.to_dict() for c in checks],
             "ok": all(c.ok for c in checks)}
     if as_json:
-        typer.echo(json.dumps(data, indent=2))
+        typer.echo(_json.dumps(data, indent=2))
     else:
         typer.echo(f"F = {damper.text()} on v ∈ [{lo:g}, {hi:g}] m/s (x = {x:g} m)")
         for c in checks:
@@ -357,7 +362,7 @@ def reproduce_command(
         raise OfrfError(f"reproduce: unknown target {what!r} (known: thesis)")
     res = reproduce_thesis(out)
     if as_json:
-        typer.echo(json.dumps(res, indent=2))
+        typer.echo(_json.dumps(res, indent=2))
     else:
         counts = ", ".join(f"{k} {v}" for k, v in res["verdicts"].items())
         typer.echo(f"report: {res['report']} ({res['rows']} thesis values: {counts}; {res['seconds']:.1f} s)")
