@@ -101,6 +101,24 @@ def test_bad_study_files_one_line_exit_2(monkeypatch, capsys, tmp_path, what, te
 # ---------------------------------------------------------------------------
 # results: each kind against the library called directly
 # ---------------------------------------------------------------------------
+@pytest.mark.parametrize("model, expected", [
+    ('{ builder = "sdof" }', "model.builder: expected one of 'sdof_nondimensional', "),
+    ('{ type = "nope" }', "model.builder: required key is missing"),
+    ('{ builder = "sdof_nondimensional", xi = "x" }', "model.xi: expected a number"),
+])
+def test_model_table_errors_name_the_key_not_the_parser(tmp_path, model, expected):
+    """Errors in a builder table point at the table's key; the parser's own names (tagged-union[...]) never
+    appear."""
+    from ofrf.errors import OfrfError
+
+    p = tmp_path / "s.toml"
+    p.write_text(f'version = 1\nmodel = {model}\n[[step]]\nname = "s"\nkind = "steady_state"\n')
+    with pytest.raises(OfrfError) as info:
+        load_study(p)
+    msg = str(info.value)
+    assert expected in msg and "tagged-union" not in msg and "Spec" not in msg and "\n" not in msg
+
+
 def test_steps_match_the_library(tmp_path):
     from ofrf import BaseSine, quarter_car_1dof, steady_state
     from ofrf.volterra import gfrf
@@ -154,8 +172,8 @@ grid = { b = { values = [0.0, 1641.0, 4000.0] } }
     assert html.count("<section") >= 5 and "data:image/png;base64," in html and "http" not in html.split("<body>")[1]
 
 
-def test_design_use_and_failure_propagation(tmp_path):
-    p = write(tmp_path, """
+#: a design step and a steady state at its optimum (``use``)
+DESIGN_USE = """
 [[step]]
 name = "best"
 kind = "design"
@@ -166,9 +184,12 @@ starts = 4
 name = "at-best"
 kind = "steady_state"
 use = "best"
-method = "time"
 outputs = ["transmitted_force"]
-""")
+"""
+
+
+def test_design_use_and_failure_propagation(tmp_path):
+    p = write(tmp_path, DESIGN_USE + 'method = "time"\n')
     res = run_study(p, tmp_path / "out")
     best, at = res.steps
     assert best.status.value == "converged"
@@ -227,6 +248,64 @@ def test_rerun_reuses_and_changes_recompute_only_what_changed(tmp_path):
     assert hashes(out) == h
 
 
+def test_an_edited_cache_record_is_recomputed_not_trusted(tmp_path):
+    """A design step's record edited by hand (its optimum moved, its status changed) is recomputed, and says
+    so; the step that uses the design computes at the true optimum, not at the edited one."""
+    p = write(tmp_path, DESIGN_USE)
+    out = tmp_path / "out"
+    first = run_study(p, out)
+    x = first.steps[0].summary["x"]["b"]
+    rec_path = out / "steps" / "best" / "step.json"
+    for edit in ("summary", "status"):
+        rec = json.loads(rec_path.read_text())
+        if edit == "summary":
+            rec["summary"]["x"]["b"] = 123.0
+        else:
+            rec["status"] = "failed"
+        rec_path.write_text(json.dumps(rec, indent=2))
+        again = run_study(p, out)
+        assert "best" in again.computed
+        assert any("modified after it was written" in w for w in again.steps[0].warnings)
+        assert again.steps[0].summary["x"]["b"] == pytest.approx(x, rel=1e-12)
+        at = json.loads((out / "steps" / "at-best" / "result.json").read_text())
+        assert at["outputs"]["transmitted_force"]["parameters"]["b"] == pytest.approx(x, rel=1e-12)
+    assert run_study(p, out).computed == []  # a record it wrote itself is trusted
+
+
+def test_output_folder_problems_are_one_line_errors(tmp_path, monkeypatch):
+    from ofrf.errors import OfrfError
+    from ofrf.studies import runner
+
+    p = write(tmp_path, CHAIN)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / ".lock").mkdir()  # a folder where the lock file goes
+    with pytest.raises(OfrfError, match="cannot create its lock file") as info:
+        run_study(p, out)
+    assert "\n" not in str(info.value)
+
+    def full(path, data):
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(runner, "_write_json_atomic", full)
+    with pytest.raises(OfrfError, match=r"cannot write \(manifest.json\): No space left on device") as info:
+        run_study(p, tmp_path / "full")
+    assert "\n" not in str(info.value)
+
+
+def test_a_step_name_too_long_for_a_folder_is_refused(tmp_path):
+    from ofrf.errors import OfrfError
+
+    p = write(tmp_path, f'''
+[[step]]
+name = "{"x" * 300}"
+kind = "steady_state"
+''')
+    with pytest.raises(OfrfError, match="at most 64 characters") as info:
+        load_study(p)
+    assert "\n" not in str(info.value)
+
+
 def test_failed_step_is_not_cached_and_the_run_goes_on(tmp_path, monkeypatch):
     import ofrf.studies.steps as steps
 
@@ -278,7 +357,7 @@ params = ["b"]
 """
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL], ids=["SIGINT", "SIGKILL"])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL], ids=["SIGINT", "SIGTERM", "SIGKILL"])
 def test_interrupted_run_resumes_with_identical_results(tmp_path, sig):
     p = write(tmp_path, SLOW)
     ref = tmp_path / "ref"
@@ -302,12 +381,13 @@ def test_interrupted_run_resumes_with_identical_results(tmp_path, sig):
     assert proc.poll() is None, "the run finished before it could be interrupted; make the slow step slower"
     proc.send_signal(sig)
     outp, err = proc.communicate(timeout=60)
-    assert proc.returncode == (130 if sig == signal.SIGINT else -signal.SIGKILL), (outp, err)
-    if sig == signal.SIGINT:
+    caught = sig != signal.SIGKILL  # (SIGTERM ends the run as Ctrl-C does)
+    assert proc.returncode == (130 if caught else -signal.SIGKILL), (outp, err)
+    if caught:
         assert b"interrupted: finished steps are kept" in err
     assert not (out / "steps" / "slow").exists()  # nothing half-written is published
     man = json.loads((out / "manifest.json").read_text())
-    assert man["state"] == ("interrupted" if sig == signal.SIGINT else "running")
+    assert man["state"] == ("interrupted" if caught else "running")
     assert [s["name"] for s in man["steps"]] == ["fast"]
     res = run_study(p, out)
     assert res.computed == ["slow", "last"]

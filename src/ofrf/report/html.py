@@ -138,7 +138,12 @@ def write_report(path: str | Path, title: str, sections: Sequence[Section], *, s
         ``path``.
     """
     p = Path(path)
+    text = render_report(title, sections, subtitle=subtitle)
     tmp = p.with_suffix(p.suffix + ".part")
-    tmp.write_text(render_report(title, sections, subtitle=subtitle), encoding="utf-8")
-    tmp.replace(p)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(p)
+    except OSError:
+        tmp.unlink(missing_ok=True)  # (a full disk or a read-only folder: no half-written report is left)
+        raise
     return p

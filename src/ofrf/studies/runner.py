@@ -30,7 +30,7 @@ import sys
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -44,6 +44,10 @@ __all__ = ["StepRecord", "RunResult", "run_study", "step_key"]
 
 MANIFEST_SCHEMA = "ofrf.run-manifest"
 _TABLE_ROWS_IN_RECORD = 400  # rows per table kept in step.json for the report
+
+
+#: layout of ``steps/<name>/step.json`` (2: with the record's own digest); part of every step's key
+_RECORD_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -175,6 +179,7 @@ def step_key(study: LoadedStudy, index: int, dep_keys: dict[str, str]) -> str:
     versions = _versions()
     payload = {
         "schema": SCHEMA_VERSION,
+        "record": _RECORD_VERSION,
         "versions": {k: versions[k] for k in ("ofrf", "numpy", "scipy")},
         "kind": step.spec.kind,
         "spec": step.spec.model_dump(mode="json", exclude={"name"}),
@@ -188,29 +193,68 @@ def step_key(study: LoadedStudy, index: int, dep_keys: dict[str, str]) -> str:
 
 def _write_json_atomic(path: Path, data: Any) -> None:
     tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
-    tmp.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
-    os.replace(tmp, path)
-
-
-def _read_record(folder: Path, key: str) -> dict[str, Any] | None:
-    """The cache record of a finished step, or ``None`` when absent, stale or damaged."""
     try:
-        rec = json.loads((folder / "step.json").read_text(encoding="utf-8"))
+        tmp.write_text(json.dumps(data, indent=2, default=str) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _record_digest(rec: dict[str, Any]) -> str:
+    """SHA-256 of a step record's content (all but its ``digest`` field), in canonical JSON."""
+    body = {k: v for k, v in rec.items() if k != "digest"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":")).encode("utf-8")).hexdigest()
+
+
+def _read_record(folder: Path, key: str) -> tuple[dict[str, Any] | None, str | None]:
+    """The cache record of a finished step, or ``None`` when absent, stale or damaged; and, when a record was
+    there but is not trusted, why (the step is then recomputed and says so)."""
+    path = folder / "step.json"
+    if not path.is_file():
+        return None, None
+    try:
+        rec = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError):
-        return None
-    if not isinstance(rec, dict) or rec.get("key") != key or not isinstance(rec.get("files"), dict):
-        return None
+        return None, "its cache record could not be read: recomputed"
+    if not isinstance(rec, dict) or rec.get("key") != key:
+        return None, None  # (stale: the inputs changed)
+    if not isinstance(rec.get("files"), dict) or rec.get("digest") != _record_digest(rec):
+        return None, "its cache record was modified after it was written (digest mismatch): recomputed"
     for name, digest in rec["files"].items():
         f = folder / name
         if not f.is_file() or _sha256(f) != digest:
-            return None
-    return rec
+            return None, f"its file {name} was modified or removed after it was written: recomputed"
+    return rec, None
+
+
+@contextlib.contextmanager
+def _sigterm_interrupts() -> Iterator[None]:
+    """SIGTERM ends the run as Ctrl-C does: the manifest says ``interrupted`` and finished steps are kept."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def stop(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, stop)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @contextlib.contextmanager
 def _lock(out: Path) -> Iterator[None]:
     """One run per output folder (an advisory lock, released when the process ends, however it ends)."""
-    fh = (out / ".lock").open("a+")
+    try:
+        fh = (out / ".lock").open("a+")
+    except OSError as exc:
+        raise OfrfError(f"--out {out}: cannot create its lock file .lock ({exc.strerror})") from None
     try:
         try:
             import fcntl
@@ -324,50 +368,57 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
         })
         _write_json_atomic(outdir / "manifest.json", manifest)
 
-    with _lock(outdir):
-        _clean_stale(steps_dir)
-        (outdir / "study.toml").write_text(study.text, encoding="utf-8")
-        keys: dict[str, str] = {}
-        designs: dict[str, dict[str, float]] = {}
-        state = "running"
-        try:
-            for i, step in enumerate(study.steps):
-                name, kind = step.spec.name, step.spec.kind
-                if name not in selected:
-                    continue
-                key = step_key(study, i, keys)
-                keys[name] = key
-                folder = steps_dir / name
-                t0 = time.perf_counter()
-                rec = None if force else _read_record(folder, key)
-                if rec is not None:
-                    records.append(_record(rec, folder, True, time.perf_counter() - t0))
-                    hook("cached", name, 1, 1)
-                else:
-                    missing = [u for u in step.uses if u not in designs]
-                    if missing:
-                        records.append(StepRecord(name, kind, key, Status.FAILED,
-                                                  f"not run: design step '{missing[0]}' did not converge", False,
-                                                  0.0, 0.0, folder))
-                        hook("done", name, 1, 1)
-                        write_manifest("running")
+    try:
+        with _lock(outdir), _sigterm_interrupts():
+            _clean_stale(steps_dir)
+            (outdir / "study.toml").write_text(study.text, encoding="utf-8")
+            keys: dict[str, str] = {}
+            designs: dict[str, dict[str, float]] = {}
+            state = "running"
+            try:
+                for i, step in enumerate(study.steps):
+                    name, kind = step.spec.name, step.spec.kind
+                    if name not in selected:
                         continue
-                    hook("start", name, 0, 1)
-                    records.append(_compute(step, key, folder, steps_dir, designs, hook, run_step))
-                    hook("done", name, 1, 1)
-                r = records[-1]
-                if kind == "design" and r.status == Status.CONVERGED and "x" in r.summary:
-                    designs[name] = {k: float(v) for k, v in r.summary["x"].items()}
-                write_manifest("running")
-            state = "complete"
-        except KeyboardInterrupt:
-            state = "interrupted"
-            raise
-        finally:
-            write_manifest(state)
-            report_path = None
-            if report and state == "complete":
-                report_path = _write_report(study, outdir, records, manifest)
+                    key = step_key(study, i, keys)
+                    keys[name] = key
+                    folder = steps_dir / name
+                    t0 = time.perf_counter()
+                    rec, distrust = (None, None) if force else _read_record(folder, key)
+                    if rec is not None:
+                        records.append(_record(rec, folder, True, time.perf_counter() - t0))
+                        hook("cached", name, 1, 1)
+                    else:
+                        missing = [u for u in step.uses if u not in designs]
+                        if missing:
+                            records.append(StepRecord(name, kind, key, Status.FAILED,
+                                                      f"not run: design step '{missing[0]}' did not converge", False,
+                                                      0.0, 0.0, folder))
+                            hook("done", name, 1, 1)
+                            write_manifest("running")
+                            continue
+                        hook("start", name, 0, 1)
+                        records.append(_compute(step, key, folder, steps_dir, designs, hook, run_step))
+                        if distrust is not None:
+                            r = records[-1]
+                            records[-1] = replace(r, warnings=(f"step {name}: {distrust}",) + tuple(r.warnings))
+                        hook("done", name, 1, 1)
+                    r = records[-1]
+                    if kind == "design" and r.status == Status.CONVERGED and "x" in r.summary:
+                        designs[name] = {k: float(v) for k, v in r.summary["x"].items()}
+                    write_manifest("running")
+                state = "complete"
+            except KeyboardInterrupt:
+                state = "interrupted"
+                raise
+            finally:
+                write_manifest(state)
+                report_path = None
+                if report and state == "complete":
+                    report_path = _write_report(study, outdir, records, manifest)
+    except OSError as exc:  # a read-only folder, a full disk: one line, finished steps kept
+        where = f" ({Path(exc.filename).name})" if getattr(exc, "filename", None) else ""
+        raise OfrfError(f"--out {outdir}: cannot write{where}: {exc.strerror or exc}") from None
     return RunResult(tuple(records), dict(manifest), outdir, report_path)
 
 
@@ -396,7 +447,9 @@ def _compute(step: Any, key: str, folder: Path, steps_dir: Path, designs: dict[s
                "summary": outcome.summary, "files": files, "tables": tables, "figures": outcome.figures,
                "warnings": outcome.warnings, "compute_seconds": seconds,
                "computed_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
-        (tmp / "step.json").write_text(json.dumps(rec, indent=2, default=str) + "\n", encoding="utf-8")
+        rec = json.loads(json.dumps(rec, default=str))  # (the digest covers exactly what is written)
+        rec["digest"] = _record_digest(rec)
+        (tmp / "step.json").write_text(json.dumps(rec, indent=2) + "\n", encoding="utf-8")
         old = None
         if folder.exists():
             old = steps_dir / f".old-{name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
@@ -405,7 +458,6 @@ def _compute(step: Any, key: str, folder: Path, steps_dir: Path, designs: dict[s
         tmp = None  # published
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
-        rec = json.loads(json.dumps(rec, default=str))
         return _record(rec, folder, False, time.perf_counter() - t0)
     finally:
         if tmp is not None:
