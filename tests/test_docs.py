@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import doctest
 import importlib
+import importlib.util
 import inspect
 import pkgutil
 
@@ -16,11 +17,20 @@ MODULES = sorted(
 )
 
 
-@pytest.mark.parametrize("name", MODULES)
+def _has_examples(name: str) -> bool:
+    spec = importlib.util.find_spec(name)
+    return spec is not None and spec.origin is not None and ">>>" in open(spec.origin, encoding="utf-8").read()
+
+
+#: the modules whose docstrings hold examples (the others have nothing for doctest to run)
+EXAMPLE_MODULES = [m for m in MODULES if _has_examples(m)]
+
+
+@pytest.mark.parametrize("name", EXAMPLE_MODULES)
 def test_doctests(name):
     module = importlib.import_module(name)
     result = doctest.testmod(module, optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0
+    assert result.attempted > 0 and result.failed == 0
 
 
 def _numpydoc_parameters(doc: str) -> set[str]:

@@ -112,7 +112,10 @@ def test_thesis_chapter2_example(tmp_path):
     """The full study: optimum better than the thesis's 0.251 and stable over the band; table 2.1 reproduced."""
     s = run_design_study(EXAMPLES / "thesis_chapter2.toml", tmp_path)
     d = s["design"]
-    assert d["status"] == "converged" and d["hb_amplitude"] < 0.251
+    # the optimum over the box with the band requirement, on the worst stable orbit (the time domain from rest
+    # confirms it to 1e-6 below); the thesis's own point gives 0.2504
+    assert d["status"] == "converged" and d["hb_amplitude"] == pytest.approx(0.2017009, rel=1e-5)
+    assert d["x"]["a"] == pytest.approx(9.0222, abs=2e-3) and d["x"]["b"] == pytest.approx(-0.7212, abs=2e-3)
     assert all(r["verdict"] == "reproduced" for r in s["references"] if r["published"] is not None)
     point = s["design_point_only"]
     assert point["hb_amplitude"] < d["hb_amplitude"]  # better at Ω = 1 ...

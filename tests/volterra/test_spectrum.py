@@ -153,23 +153,27 @@ def _rms_err(spec, hb):
 
 
 @pytest.mark.parametrize(
-    "k, amplitude, omega, order, tol",
+    "k, amplitude, omega, order, tol, expected",
     [
-        ((0.0, 1.0), 0.3, 0.9, 1, 1e-6),          # below the cubic term's degree
-        ((1e-7, 1.0), 0.05, 0.8, 2, 1e-6),        # the quadratic order says nothing about the cubic one
-        ((0.0, 0.01, 1.0), 0.05, 0.8, 3, 1e-6),   # quartic term first contributes at order 4
-        ((0.05, 1.0), 0.05, 1.4, 4, 1e-6),        # even orders decay fast, odd ones do not
-        ((0.0, 0.01, 1.0), 0.05, 0.8, 9, 1e-9),   # orders in steps of three: order 10 exceeds order 8
+        ((0.0, 1.0), 0.3, 0.9, 1, 1e-6, "diverging"),          # below the cubic term's degree
+        ((1e-7, 1.0), 0.05, 0.8, 2, 1e-6, "diverging"),        # the quadratic order says nothing about the cubic
+        ((0.0, 0.01, 1.0), 0.05, 0.8, 3, 1e-6, "diverging"),   # quartic term first contributes at order 4
+        ((0.05, 1.0), 0.05, 1.4, 4, 1e-6, "diverging"),        # even orders decay fast, odd ones do not
+        ((0.0, 0.01, 1.0), 0.05, 0.8, 9, 1e-9, "diverging"),   # orders in steps of three: order 10 exceeds 8
+        ((0.05, 1.0), 0.05, 1.4, 9, 1e-6, "converged"),        # really converged: the error is far below tol
+        ((0.05, 1.0), 0.05, 1.4, 7, 1e-6, "converged"),
     ],
 )
-def test_converged_is_never_claimed_beyond_the_tolerance(k, amplitude, omega, order, tol):
-    """Cases where a naive last-two-orders ratio claims convergence: converged only if really within tol."""
+def test_converged_is_never_claimed_beyond_the_tolerance(k, amplitude, omega, order, tol, expected):
+    """Cases where a naive last-two-orders ratio claims convergence: converged only if really within tol
+    (the HB solution is the reference), and the really converged cases are claimed."""
     sysd = _duffing(*k)
     exc = Sine(amplitude, omega)
     spec = output_spectrum(sysd, exc, order=order, tol=tol)
     hb = steady_state(sysd, exc, **HB)
     err = _rms_err(spec, hb)
-    if str(spec.status[0]) == "converged":
+    assert str(spec.status[0]) == expected, spec.message[0]
+    if expected == "converged":
         assert err <= tol, (spec.message[0], err)
     else:
         assert err > 0.1 * tol or "raise the order" in spec.message[0]
