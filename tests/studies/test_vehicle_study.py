@@ -60,11 +60,12 @@ def test_chapter4_lift_off_and_trends(ch4):
     uni = {(r["curve"], r["speed (m/s)"]): r for r in _rows(ch4, "sine-road")}
     bi = {(r["curve"], r["speed (m/s)"]): r for r in _rows(ch4, "sine-road-bilateral")}
     near = uni[("linear", 5.2)]
-    assert max(v for k, v in near.items() if k.startswith("airborne")) > 0  # the wheels leave the ground
+    assert max(v for k, v in near.items() if k.startswith("airborne_fraction_")) > 0  # the wheels leave the ground
+    assert 0 < max(v for k, v in near.items() if k.startswith("dynamic_tyre_load_ratio_")) < 10  # not N
     assert bi[("linear", 5.2)]["body_acceleration_rms"] > 2 * near["body_acceleration_rms"]  # the pulling tyre
     # far from resonance the damper hardly matters and nothing lifts
     slow_l, slow_d = uni[("linear", 1.0)], uni[("OFRF design", 1.0)]
-    assert all(v == 0 for k, v in slow_l.items() if k.startswith("airborne"))
+    assert all(v == 0 for k, v in slow_l.items() if k.startswith("airborne_fraction_"))
     assert slow_d["body_acceleration_rms"] == pytest.approx(slow_l["body_acceleration_rms"], rel=0.2)
     sine = next(s for s in ch4.steps if s.name == "sine-road")
     assert any("off the ground" in w for w in sine.warnings)
@@ -82,6 +83,10 @@ def test_chapter4_handling_dampers_invisible_in_steady_cornering(ch4):
     assert step[0]["steady lateral acceleration (m/s²)"] == pytest.approx(
         step[1]["steady lateral acceleration (m/s²)"], rel=1e-4)
     assert step[1]["peak roll rate (deg/s)"] <= step[0]["peak roll rate (deg/s)"]
+    # the tables show degrees, converted from the SI results (rad would read about 57 times smaller)
+    assert 0.05 < circle[0]["understeer gradient (deg/g)"] < 5  # about 0.2 deg/g, not 4e-4 rad/(m/s²)
+    assert 0.3 < step[0]["peak roll angle (deg)"] < 10  # about 1 deg of roll in a 2° step steer, not 0.02 rad
+    assert 1 < step[0]["peak roll rate (deg/s)"] < 100
 
 
 @pytest.mark.slow

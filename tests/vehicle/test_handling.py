@@ -22,13 +22,15 @@ def test_steady_circle_small_lateral_acceleration_matches_the_linear_formula(car
     sc = steady_circle(car, radius0=15.0)
     L = car.geometry.wheelbase
     ok = np.array([s.value == "converged" for s in sc.status])
-    # the test's own definition: α1 − α2 = 57.3 L (1/R0 − 1/R)
-    np.testing.assert_allclose(sc.slip_difference[ok], 57.3 * L * (1 / 15.0 - 1 / sc.radius[ok]), rtol=2e-3)
+    # the test's own definition: α1 − α2 = 57.3 L (1/R0 − 1/R) in degrees, L (1/R0 − 1/R) in rad
+    np.testing.assert_allclose(sc.slip_difference_deg[ok], 57.3 * L * (1 / 15.0 - 1 / sc.radius[ok]), rtol=2e-3)
+    np.testing.assert_allclose(sc.slip_difference[ok], L * (1 / 15.0 - 1 / sc.radius[ok]), rtol=2e-3)
     # linear range: δf = L/R + (Wf/Cαf − Wr/Cαr) V²/(g R)  (method.md), Cα per axle = 2 CALPHA
     m, a, b = car.mass, car.geometry.cg_to_front, car.geometry.cg_to_rear
     Wf, Wr = m * G * b / L, m * G * a / L
     K = (Wf / (2 * car.tyre.calpha) - Wr / (2 * car.tyre.calpha))  # rad per g
-    assert sc.understeer_gradient == pytest.approx(math.degrees(K), rel=0.01)
+    assert sc.understeer_gradient == pytest.approx(K / G, rel=0.01)  # SI: rad per m/s²
+    assert sc.understeer_gradient_deg_per_g == pytest.approx(math.degrees(K), rel=0.01)
     assert sc.characteristic_speed == pytest.approx(math.sqrt(L * G / K), rel=0.01)
     lin = ok & (sc.lateral_acceleration < 0.5 * G)
     assert sc.understeer_gradient > 0 and np.all(np.diff(sc.radius_ratio[lin]) > 0)  # understeer: R grows
@@ -85,3 +87,22 @@ def test_bad_handling_input(car):
         handling_model(roll_axis_height=2.0)
     with pytest.raises(OfrfError, match="step_steer"):
         step_steer(car, speed=-1.0)
+
+
+def test_handling_results_use_one_unit_per_quantity(car):
+    """SI values under the plain names: a step steer's peak and steady roll angle are both in rad (the peak
+    of |φ| is at least the steady |φ|, and within the same order of magnitude, not 57.3 times it), the roll-rate
+    peak is the peak of the rad/s time series, and the steady circle's angles are rad with display conversions
+    in degrees under ``…_deg`` names."""
+    r = step_steer(car, steer=math.radians(2.0))
+    assert r.peak["roll_angle"] == pytest.approx(float(np.max(np.abs(r.roll_angle))), rel=1e-12)
+    assert r.peak["roll_rate"] == pytest.approx(float(np.max(np.abs(r.roll_rate))), rel=1e-12)
+    assert abs(r.steady["roll_angle"]) <= r.peak["roll_angle"] < 2 * abs(r.steady["roll_angle"])
+    assert r.peak["roll_angle"] < 0.2  # rad: a few degrees of roll in a 2° step steer
+    sc = steady_circle(car, speeds=[5.0, 10.0])
+    _, _, af, ar, phi = steady_turn(car, sc.speed, sc.steer)
+    np.testing.assert_allclose(sc.roll_angle, phi, rtol=1e-12)
+    np.testing.assert_allclose(sc.slip_difference, af - ar, rtol=1e-12)
+    np.testing.assert_allclose(sc.roll_angle_deg, np.degrees(phi), rtol=1e-12)
+    assert sc.understeer_gradient_deg_per_g == pytest.approx(math.degrees(sc.understeer_gradient) * G, rel=1e-12)
+    assert sc.characteristic_speed == pytest.approx(math.sqrt(car.geometry.wheelbase / sc.understeer_gradient))

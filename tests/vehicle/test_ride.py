@@ -30,11 +30,12 @@ def test_thesis_road_file_in_si_units():
 
 
 @pytest.mark.parametrize("edit,match", [
-    (("AMPLITUDE      = 50", "AMPLITUDE      = fifty"), r"thesis_sine_road.rdf:\d+: expected a number"),
+    (("AMPLITUDE      = 50", "AMPLITUDE      = fifty"),
+     r"thesis_sine_road.rdf:\d+: \[PARAMETERS\] AMPLITUDE: expected a number"),
     (("AMPLITUDE      = 50", ""), r"\[PARAMETERS\] AMPLITUDE: required field is missing"),
-    (("LENGTH         = 'mm'", "LENGTH         = 'furlong'"), r"\[UNITS\] LENGTH: unknown unit 'furlong'"),
+    (("LENGTH         = 'mm'", "LENGTH         = 'furlong'"), r"\[UNITS\] LENGTH: unknown unit \(known: "),
     (("ROAD_TYPE      = 'sine'", "ROAD_TYPE      = 'crg'"), "only 'sine' roads"),
-    (("WAVE_LENGTH    = 2500", "WAVE_LENGTH    = 0"), "wavelength must be > 0"),
+    (("WAVE_LENGTH    = 2500", "WAVE_LENGTH    = 0"), r"rdf:\d+: \[PARAMETERS\] WAVE_LENGTH: must be > 0"),
 ])
 def test_bad_road_files(tmp_path, edit, match):
     p = tmp_path / "thesis_sine_road.rdf"
@@ -124,16 +125,16 @@ def test_lift_off_on_the_thesis_road_near_resonance():
     assert uni.airborne["zr"] > 0.1 and "off the ground" in uni.message
     assert mb["body_acceleration_rms"] > 3 * mu["body_acceleration_rms"]  # the bilateral tyre pulls the car down
     assert mb["body_acceleration_peak"] > 3 * 9.81  # several g: impossible for a real car
-    assert mb["stroke_on_stops"] > 0 and mb["stroke_peak"] > 0.08  # and far beyond any bump stop
+    assert mb["stroke_on_stops_fraction"] > 0 and mb["stroke_peak"] > 0.08  # and far beyond any bump stop
     assert uni.tyre_force["zr"].min() >= 0.0 and bi.tyre_force["zr"].min() < 0.0
     slow = simulate_ride(qc, road, SpeedProfile(1.0), duration=4.0, fs=500.0)
     slow_b = simulate_ride(qc, road, SpeedProfile(1.0), duration=4.0, fs=500.0, contact="bilateral")
     assert slow.airborne["zr"] == 0.0 and "stay on the ground" in slow.message
     np.testing.assert_allclose(slow.outputs["body_acceleration"], slow_b.outputs["body_acceleration"], rtol=1e-9,
                                atol=1e-9)  # in contact the two models are the same
-    for k in ("body_acceleration_Wk_rms", "stroke_rms", "dynamic_tyre_load_zr"):
+    for k in ("body_acceleration_Wk_rms", "stroke_rms", "dynamic_tyre_load_ratio_zr", "airborne_fraction_zr"):
         assert np.isfinite(slow.metrics()[k])
-    assert slow.metrics()["stroke_on_stops"] == 0.0
+    assert slow.metrics()["stroke_on_stops_fraction"] == 0.0
 
 
 def test_full_car_ride_on_a_bump():
@@ -162,3 +163,26 @@ def test_bad_ride_input():
         simulate_ride(qc, SineRoad(0.01, 2.0), SpeedProfile(1.0), duration=1.0, window=(0.5, 2.0))
     with pytest.raises(OfrfError, match="speed"):
         SpeedProfile(-1.0)
+
+
+def test_ride_metric_names_carry_their_units():
+    """Dimensionless metrics say so in their names (``…_ratio_…``, ``…_fraction``): a tyre force of
+    3000 + 600 sin N about a static load of 3000 N gives a dynamic load *ratio* 600/√2/3000 (not 424 N), and a
+    wheel 25 % of the window in the air an *airborne fraction* of 0.25."""
+    from ofrf.status import Status
+    from ofrf.vehicle.ride import RideResult
+
+    fs = 200.0
+    t = np.arange(int(10 * fs)) / fs
+    force = 3000.0 + 600.0 * np.sin(2 * np.pi * 2.0 * t)
+    stroke = 0.1 * np.sin(2 * np.pi * 1.0 * t)
+    r = RideResult(t=t, outputs={"body_acceleration": np.sin(2 * np.pi * 4.0 * t), "stroke": stroke},
+                   tyre_force={"zr": force}, airborne={"zr": 0.25}, static_load={"zr": 3000.0},
+                   window=(0.0, float(t[-1])), contact="unilateral", status=Status.CONVERGED, message="")
+    m = r.metrics(bump_stop=0.08)
+    assert m["dynamic_tyre_load_ratio_zr"] == pytest.approx(600.0 / np.sqrt(2) / 3000.0, rel=1e-3)
+    assert m["airborne_fraction_zr"] == 0.25
+    assert 0 < m["stroke_on_stops_fraction"] < 1
+    assert not {"dynamic_tyre_load_zr", "airborne_zr", "stroke_on_stops"} & set(m)
+    per_input = [k for k in m if k.endswith("_zr")]
+    assert sorted(per_input) == ["airborne_fraction_zr", "dynamic_tyre_load_ratio_zr"]

@@ -10,7 +10,7 @@ import pytest
 
 from ofrf.errors import OfrfError
 from ofrf.vehicle.roads import THESIS_ROAD
-from ofrf.vehicle.teim import parse_teim
+from ofrf.vehicle.teim import parse_teim, read_teim
 from ofrf.vehicle.tyre import THESIS_TYRE, FialaTyre, read_tir
 
 from ..conftest import run_cli
@@ -31,8 +31,9 @@ def test_thesis_tyre_in_si_units():
 @pytest.mark.parametrize("edit,match", [
     (("ANGLE          = 'degree'", "ANGLE          = 'radian'"), None),
     ((" CALPHA               = 800.0\n", ""), r"\[PARAMETER\] CALPHA: required field is missing"),
-    (("CALPHA               = 800.0", "CALPHA               = eight"), r"thesis_fiala.tir:\d+: expected a number"),
-    (("LENGTH         = 'mm'", "LENGTH         = 'parsec'"), "unknown unit 'parsec'"),
+    (("CALPHA               = 800.0", "CALPHA               = eight"),
+     r"thesis_fiala.tir:\d+: \[PARAMETER\] CALPHA: expected a number"),
+    (("LENGTH         = 'mm'", "LENGTH         = 'parsec'"), r"\[UNITS\] LENGTH: unknown unit \(known: "),
     (("PROPERTY_FILE_FORMAT = 'FIALA'", "PROPERTY_FILE_FORMAT = 'PAC2002'"), "only 'FIALA'"),
     (("UMIN                 = 0.9", "UMIN                 = 1.2"), "UMIN ≤ UMAX"),
     (("[PARAMETER]", "PARAMETER]"), r"expected KEY = value"),
@@ -45,19 +46,50 @@ def test_tyre_file_units_and_errors(tmp_path, edit, match):
     if match is None:
         assert read_tir(p).calpha == pytest.approx(800.0)  # radians: taken as given
         return
-    with pytest.raises(OfrfError, match=match):
+    with pytest.raises(OfrfError, match=match) as info:
         read_tir(p)
+    value = edit[1].partition("=")[2].strip()
+    assert not value or value not in str(info.value)  # the file's content is never repeated
 
 
 def test_teim_parser_basics():
     f = parse_teim("$ c\n[A]\n X = 1.5\n S = 'txt'\n(T)\n{a b}\n 1 2\n 3 4\n", source="f.x")
-    assert f.number("A", "x") == 1.5 and f.string("a", "S") == "txt" and f.tables["A"] == [[1, 2], [3, 4]]
-    with pytest.raises(OfrfError, match="f.x:2: expected a number or a quoted string"):
+    assert f.number("A", "x") == 1.5 and f.string("a", "S") == "txt"
+    with pytest.raises(OfrfError, match="f.x:2: .*expected a number or a quoted string"):
         parse_teim("[A]\n X = 1.5 mm\n", source="f.x")
     with pytest.raises(OfrfError, match="before the first"):
         parse_teim("X = 1\n", source="f.x")
     with pytest.raises(OfrfError, match=r"missing section \[B\]"):
         f.number("B", "X")
+    with pytest.raises(OfrfError, match=r"f.x:5: \[A\] table: not a plain decimal number"):
+        parse_teim("[A]\n X = 1\n(T)\n{a b}\n 1 two\n", source="f.x")
+
+
+def test_teim_is_the_strict_property_file_parser(tmp_path):
+    """One TeimOrbit parser: the public names of :mod:`ofrf.vehicle.teim` are the strict reader's, so a key
+    given twice is an error (not last-one-wins), a non-ASCII or non-finite number is refused, the file must be
+    UTF-8 (no Latin-1 fallback) and small, and no message repeats the file's content."""
+    from ofrf.vehicle import _property_file as strict
+    from ofrf.vehicle import teim
+
+    assert teim.parse_teim is strict.parse_property_text and teim.read_teim is strict.read_property_file
+    assert teim.TeimFile is strict.PropertyFile and teim.LENGTH_UNITS is strict.LENGTH_UNITS
+    for text, match in (("[A]\n X = 1\n X = 2\n", "f.x:3: \\[A\\] X: given twice \\(first on line 2\\)"),
+                        ("[A]\n X = 1\n[A]\n", "given twice"),
+                        ("[A]\n X = \u0661\n", "not a plain decimal number"),
+                        ("[A]\n X = nan\n", "not a plain decimal number"),
+                        ("[A]\n X = 'secret value\n", "unterminated")):
+        with pytest.raises(OfrfError, match=match) as info:
+            parse_teim(text, source="f.x")
+        assert "secret" not in str(info.value) and "\u0661" not in str(info.value) and "\n" not in str(info.value)
+    latin = tmp_path / "road.rdf"
+    latin.write_bytes("[A]\n S = 'caf\u00e9'\n".encode("latin-1"))
+    with pytest.raises(OfrfError, match="UTF-8"):
+        read_teim(latin)
+    big = tmp_path / "big.rdf"
+    big.write_text("[A]\n" + "$" * strict.PROPERTY_FILE_LIMIT + "\n")
+    with pytest.raises(OfrfError, match="MiB"):
+        read_teim(big)
 
 
 def test_fiala_lateral_force():

@@ -145,10 +145,10 @@ def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
             row: dict[str, Any] = {"curve": name, "speed (m/s)": float(v), "status": r.status.value}
             if r.status == Status.CONVERGED:
                 row.update({k: float(x) for k, x in r.metrics(weighting=s.weighting, bump_stop=s.bump_stop).items()})
-                on_stops = [k for k, x in row.items() if k.endswith("_on_stops") and x > 0]
+                on_stops = [k for k, x in row.items() if k.endswith("_on_stops_fraction") and x > 0]
                 if on_stops:
                     warnings.append(f"{name} at {v:g} m/s: stroke beyond ±{s.bump_stop:g} m (bump-stop contact) at "
-                                    + ", ".join(k.removesuffix("_on_stops") for k in on_stops))
+                                    + ", ".join(k.removesuffix("_on_stops_fraction") for k in on_stops))
                 lifted = {k: x for k, x in r.airborne.items() if x > 0}
                 if lifted:
                     warnings.append(f"{name} at {v:g} m/s: wheels off the ground ("
@@ -223,12 +223,13 @@ def run_handling(step: Any, out: Any, progress: Callable[[int, int], None],
             sc = steady_circle(model, radius0=s.radius0, speeds=s.speeds)
             ok = np.array([x == Status.CONVERGED for x in sc.status])
             statuses.append(Status.CONVERGED if ok.any() else Status.FAILED)
-            rows.append({"curve": name, "damper": law.text(), "understeer gradient (deg/g)": sc.understeer_gradient,
+            rows.append({"curve": name, "damper": law.text(),
+                         "understeer gradient (deg/g)": sc.understeer_gradient_deg_per_g,
                          "characteristic speed (m/s)": sc.characteristic_speed,
                          "max lateral acceleration (g)": float(np.nanmax(sc.lateral_acceleration) / 9.80665)
                          if ok.any() else None,
                          "speeds held": f"{int(ok.sum())} of {ok.size}"})
-            lines[name] = (sc.lateral_acceleration / 9.80665, sc.slip_difference)
+            lines[name] = (sc.lateral_acceleration / 9.80665, sc.slip_difference_deg)
             lines2[name] = (sc.speed, sc.radius_ratio)
             if not ok.all():
                 warnings.append(f"{name}: the tyres cannot hold the {s.radius0:g} m circle above "
@@ -238,8 +239,8 @@ def run_handling(step: Any, out: Any, progress: Callable[[int, int], None],
             statuses.append(ss.status)
             rows.append({"curve": name, "damper": law.text(),
                          **{f"response time {k} (s)": v for k, v in ss.response_time.items()},
-                         "peak roll angle (deg)": ss.peak.get("roll_angle"),
-                         "peak roll rate (deg/s)": ss.peak.get("roll_rate"),
+                         "peak roll angle (deg)": _degrees(ss.peak.get("roll_angle")),
+                         "peak roll rate (deg/s)": _degrees(ss.peak.get("roll_rate")),
                          "yaw-rate overshoot": ss.peak.get("overshoot_yaw"),
                          "steady lateral acceleration (m/s²)": ss.steady.get("lateral_acceleration"),
                          "status": ss.status.value})
@@ -263,6 +264,11 @@ def run_handling(step: Any, out: Any, progress: Callable[[int, int], None],
         f"{r['curve']}: " + (f"{r['understeer gradient (deg/g)']:.3g} deg/g" if s.test == "steady_circle"
                              else f"peak roll rate {r['peak roll rate (deg/s)']:.3g} deg/s") for r in rows)
     return out.outcome(worst_status(statuses), msg, {"rows": rows}, warnings)
+
+
+def _degrees(rad: float | None) -> float | None:
+    """An SI angle (rad) or angular rate (rad/s) in degrees (deg/s) for a table; ``None`` stays ``None``."""
+    return None if rad is None else math.degrees(rad)
 
 
 def _p(system: Any, name: str, default: float) -> float:

@@ -195,20 +195,24 @@ def handling_model(*, geometry: VehicleGeometry | None = None, body_mass: float 
 class SteadyCircle:
     """A steady circular test at fixed steering and rising speed (GB/T 6323.6 style).
 
+    Every field is in SI units (angles in rad); the test's customary display units are the ``…_deg`` and
+    ``…_deg_per_g`` properties (:attr:`slip_difference_deg`, :attr:`roll_angle_deg`,
+    :attr:`understeer_gradient_deg_per_g`).
+
     Attributes
     ----------
     speed, radius, lateral_acceleration
         m/s, m, m/s², ``(N,)`` (NaN past the grip limit, where ``status`` is ``failed``).
     slip_difference
-        ``α1 − α2`` (front minus rear slip angle), deg, ``(N,)``; > 0 understeer.
+        ``α1 − α2`` (front minus rear slip angle), rad, ``(N,)``; > 0 understeer.
     radius_ratio
         ``R/R0``, ``(N,)``.
     roll_angle
-        deg, ``(N,)``.
+        rad, ``(N,)``.
     understeer_gradient
-        ``d(α1 − α2)/d(ay)`` at small ``ay``, deg/g.
+        ``K = d(α1 − α2)/d(ay)`` at small ``ay``, rad/(m/s²) (rad·s²/m).
     characteristic_speed
-        ``sqrt(L g / K)``, m/s (``inf`` for a neutral or oversteering car).
+        ``sqrt(L / K)``, m/s (``inf`` for a neutral or oversteering car).
     status
         Per speed: ``converged``, or ``failed`` where the tyres cannot hold the circle.
     steer
@@ -226,6 +230,22 @@ class SteadyCircle:
     status: np.ndarray
     steer: float
     r0: float
+
+    @property
+    def slip_difference_deg(self) -> np.ndarray:
+        """``α1 − α2`` in degrees, ``(N,)`` (for display; :attr:`slip_difference` is in rad)."""
+        return np.degrees(self.slip_difference)
+
+    @property
+    def roll_angle_deg(self) -> np.ndarray:
+        """Roll angle in degrees, ``(N,)`` (for display; :attr:`roll_angle` is in rad)."""
+        return np.degrees(self.roll_angle)
+
+    @property
+    def understeer_gradient_deg_per_g(self) -> float:
+        """Understeer gradient in deg/g, the test's customary unit (:attr:`understeer_gradient` is in
+        rad/(m/s²))."""
+        return math.degrees(self.understeer_gradient) * G
 
 
 def _axle_alpha(model: HandlingModel, axle: int, force: np.ndarray, ay: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -324,11 +344,9 @@ def steady_circle(model: HandlingModel, *, radius0: float = 15.0, speeds: Any = 
     status = np.array([Status.CONVERGED if np.isfinite(x) else Status.FAILED for x in R], dtype=object)
     d = 0.01 * G
     a1, r1, _ = _slips_at(model, np.array([d]))
-    gradient = math.degrees(float(a1[0] - r1[0])) / 0.01  # deg per g, at 0.01 g (the linear range)
-    k = math.radians(gradient) / G  # rad per m/s²
+    k = float(a1[0] - r1[0]) / d  # rad per m/s², at 0.01 g (the linear range)
     vch = math.sqrt(L / k) if k > 0 else math.inf
-    return SteadyCircle(V, R, ay, np.degrees(af - ar), R / radius0, np.degrees(phi), gradient, vch, status, delta,
-                        radius0)
+    return SteadyCircle(V, R, ay, af - ar, R / radius0, phi, k, vch, status, delta, radius0)
 
 
 # ---------------------------------------------------------------------------
@@ -337,6 +355,9 @@ def steady_circle(model: HandlingModel, *, radius0: float = 15.0, speeds: Any = 
 @dataclass(frozen=True)
 class StepSteer:
     """A step-steer response (ISO 7401 style).
+
+    Every value is in SI units (angles in rad, rates in rad/s), the same unit for a quantity in the time
+    series, :attr:`peak` and :attr:`steady`; convert for display (``math.degrees``).
 
     Attributes
     ----------
@@ -348,10 +369,11 @@ class StepSteer:
         Time from 50 % steering input to 90 % of the steady value, s: keys ``yaw_rate``,
         ``lateral_acceleration``, ``roll_angle``.
     peak
-        Peak values: ``yaw_rate`` (rad/s), ``roll_angle`` (deg), ``roll_rate`` (deg/s), ``overshoot_yaw``
-        (peak over steady value − 1).
+        Peak magnitudes: ``yaw_rate`` (rad/s), ``roll_angle`` (rad), ``roll_rate`` (rad/s); ``overshoot_yaw``
+        (peak over steady value − 1, a ratio).
     steady
-        Final values (end of the run): ``yaw_rate``, ``lateral_acceleration``, ``roll_angle`` (rad, m/s², rad).
+        Final values (end of the run): ``yaw_rate`` (rad/s), ``lateral_acceleration`` (m/s²), ``roll_angle``
+        (rad).
     status, message
         ``converged``, or ``failed`` when the integration fails or the car leaves the tyres' range.
     """
@@ -434,8 +456,8 @@ def step_steer(model: HandlingModel, *, speed: float = 22.2, steer: float = math
     for k, x in out.items():
         hit = np.flatnonzero(np.abs(x) >= 0.9 * abs(steady[k]))
         rt[k] = float(t_out[hit[0]] - t50) if hit.size else math.nan
-    peak = {"yaw_rate": float(np.max(np.abs(r))), "roll_angle": math.degrees(float(np.max(np.abs(phi)))),
-            "roll_rate": math.degrees(float(np.max(np.abs(dphi)))),
+    peak = {"yaw_rate": float(np.max(np.abs(r))), "roll_angle": float(np.max(np.abs(phi))),
+            "roll_rate": float(np.max(np.abs(dphi))),
             "overshoot_yaw": float(np.max(np.abs(r)) / abs(steady["yaw_rate"]) - 1) if steady["yaw_rate"] else 0.0}
     tail = t_out >= duration - 0.5
     settled = all(np.ptp(x[tail]) <= 1e-3 * max(abs(steady[k]), 1e-12) for k, x in out.items())

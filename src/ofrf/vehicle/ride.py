@@ -144,6 +144,16 @@ class RideResult:
         stroke RMS and peak per corner and the fraction of time on the bump stops; dynamic tyre load RMS over
         the static load, airborne fractions.
 
+        Values are in SI units; a name that ends in ``_ratio`` or ``_fraction`` is dimensionless:
+
+        - ``body_acceleration_rms``, ``body_acceleration_peak``, ``body_acceleration_<W>_rms``: m/s²;
+          ``body_acceleration_<W>_vdv``: m/s^1.75; ``body_acceleration_<W>_crest``: the crest factor (a ratio);
+        - per stroke output ``<stroke>``: ``<stroke>_rms`` (about its window mean) and ``<stroke>_peak``, m;
+          ``<stroke>_on_stops_fraction``, the fraction of the window with ``|stroke| ≥ bump_stop``;
+        - per road input ``<input>``: ``dynamic_tyre_load_ratio_<input>``, the RMS of the tyre force about the
+          *static* load over the static load (not about the window mean: a mean shift counts);
+          ``airborne_fraction_<input>``, the fraction of the window with the wheel off the ground.
+
         Parameters
         ----------
         weighting
@@ -165,12 +175,12 @@ class RideResult:
                 s = self.in_window(name)
                 out[f"{name}_rms"] = float(np.sqrt(np.mean((s - s.mean()) ** 2)))
                 out[f"{name}_peak"] = float(np.abs(s).max())
-                out[f"{name}_on_stops"] = float(np.mean(np.abs(s) >= bump_stop))
+                out[f"{name}_on_stops_fraction"] = float(np.mean(np.abs(s) >= bump_stop))
         m = (self.t >= self.window[0]) & (self.t <= self.window[1])
         for i, f in self.tyre_force.items():
             dyn = f[m] - self.static_load[i]
-            out[f"dynamic_tyre_load_{i}"] = float(np.sqrt(np.mean(dyn**2)) / self.static_load[i])
-            out[f"airborne_{i}"] = self.airborne[i]
+            out[f"dynamic_tyre_load_ratio_{i}"] = float(np.sqrt(np.mean(dyn**2)) / self.static_load[i])
+            out[f"airborne_fraction_{i}"] = self.airborne[i]
         return out
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import ModelError, OfrfError
 
 __all__ = ["THESIS_ROAD", "SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road",
-           "read_rdf",
+           "read_rdf", "RDF_PARAMETERS",
            "SpeedProfile", "wheel_inputs"]
 
 THESIS_ROAD = Path(__file__).resolve().parent.parent / "data" / "thesis_sine_road.rdf"
@@ -310,30 +310,66 @@ def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.
     return road
 
 
+RDF_PARAMETERS = ("AMPLITUDE", "WAVE_LENGTH", "START", "OFFSET", "MU", "ROTATION_ANGLE_XY_PLANE")
+"""The ``[PARAMETERS]`` keys of an Adams 2-D sine road that :func:`read_rdf` reads (any other is an error)."""
+
+
 def read_rdf(path: str | Path) -> SineRoad:
     """An Adams road file (``.rdf``, TeimOrbit; the ARC901 2-D sine road) as a :class:`SineRoad` in SI units.
+
+    Read strictly: a regular UTF-8 file of at most 1 MiB, each section and key once, plain ASCII numbers,
+    only the keys of :data:`RDF_PARAMETERS` in ``[PARAMETERS]``, and in range — ``AMPLITUDE ≥ 0``,
+    ``WAVE_LENGTH > 0``, ``MU > 0``; ``START`` and ``OFFSET`` of any sign.
+
+    ``[UNITS] LENGTH`` is honoured (mm in the thesis's file), and ``ANGLE`` for the rotation. Keys that would
+    change the road but that the profile ``z(x)`` along the travelled distance cannot represent are refused
+    instead of ignored: ``[MODEL] METHOD`` must be ``'2D'`` and ``ROTATION_ANGLE_XY_PLANE`` 180° (the road's
+    x axis along the direction of travel of an Adams vehicle, as in the thesis's file and Adams's examples;
+    within 10⁻³ rad) when given.
 
     Parameters
     ----------
     path
-        The file. ``[UNITS] LENGTH`` is honoured (mm in the thesis's file).
+        The file.
+
+    Returns
+    -------
+    SineRoad
+        Amplitude, wavelength, start and offset in m; the friction coefficient ``MU`` (1 when absent).
 
     Raises
     ------
-    ModelError
-        Missing field, unknown unit, non-numeric value or a road type other than ``sine``.
+    DataFileError
+        Missing or unreadable file, malformed line, a section or key given twice, unknown key or unit, a value
+        that is not a plain number, out of range or unsupported, or a road type other than ``sine``; one line
+        with the file, line and key (never the file's content). A :class:`~ofrf.errors.ModelError`.
     """
-    from .teim import LENGTH_UNITS, read_teim
+    from ..errors import DataFileError
+    from ._property_file import ANGLE_UNITS, LENGTH_UNITS, read_property_file
 
-    f = read_teim(path)
-    kind = f.string("MODEL", "ROAD_TYPE").strip().lower()
-    if kind != "sine":
-        raise ModelError(f"{f.source}: [MODEL] ROAD_TYPE: only 'sine' roads are supported, got {kind!r}")
+    f = read_property_file(path, "road file")
+    f.check_units()
+    f.require_section("MODEL")
+    if f.string("MODEL", "ROAD_TYPE").strip().lower() != "sine":
+        raise DataFileError(f"{f.where('MODEL', 'ROAD_TYPE')}: only 'sine' roads are supported")
+    if f.string("MODEL", "METHOD", "2D").strip().upper() != "2D":
+        raise DataFileError(f"{f.where('MODEL', 'METHOD')}: only the '2D' method is supported (a sine road "
+                            "along the travelled distance)")
+    f.require_section("PARAMETERS")
+    f.check_keys("PARAMETERS", RDF_PARAMETERS, "a sine road")
     m = f.unit("LENGTH", LENGTH_UNITS, "mm")
-    return SineRoad(amplitude=f.number("PARAMETERS", "AMPLITUDE") * m,
-                    wavelength=f.number("PARAMETERS", "WAVE_LENGTH") * m,
-                    start=f.number("PARAMETERS", "START", 0.0) * m, offset=f.number("PARAMETERS", "OFFSET", 0.0) * m,
-                    mu=f.number("PARAMETERS", "MU", 1.0))
+    if f.has("PARAMETERS", "ROTATION_ANGLE_XY_PLANE"):
+        rad = f.unit("ANGLE", ANGLE_UNITS, "degree")
+        angle = f.number("PARAMETERS", "ROTATION_ANGLE_XY_PLANE", scale=rad)
+        if abs(math.remainder(angle - math.pi, 2 * math.pi)) > 1e-3:
+            raise DataFileError(f"{f.where('PARAMETERS', 'ROTATION_ANGLE_XY_PLANE')}: only 180 degrees is "
+                                "supported (the road's x axis along the direction of travel); another angle "
+                                "changes the profile under the wheels")
+    p = "PARAMETERS"
+    return SineRoad(amplitude=f.number(p, "AMPLITUDE", scale=m, minimum=0.0),
+                    wavelength=f.number(p, "WAVE_LENGTH", scale=m, minimum=0.0, exclusive=True),
+                    start=f.number(p, "START", 0.0, scale=m), offset=f.number(p, "OFFSET", 0.0, scale=m),
+                    mu=f.number(p, "MU", 1.0, minimum=0.0, exclusive=True))
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import numpy as np
 
 from ..errors import ModelError
 
-__all__ = ["THESIS_TYRE", "FialaTyre", "read_tir"]
+__all__ = ["THESIS_TYRE", "FialaTyre", "read_tir", "TIR_DIMENSION", "TIR_PARAMETER"]
 
 THESIS_TYRE = Path(__file__).resolve().parent.parent / "data" / "thesis_fiala.tir"
 """The thesis's Fiala tyre file (appendix E), shipped."""
@@ -132,42 +132,81 @@ class FialaTyre:
         return {k: float(getattr(self, k)) for k in self.__dataclass_fields__}
 
 
+TIR_DIMENSION = ("UNLOADED_RADIUS", "WIDTH", "ASPECT_RATIO", "RIM_RADIUS", "RIM_WIDTH")
+"""``[DIMENSION]`` keys :func:`read_tir` accepts (the rim's are graphics only and are ignored)."""
+TIR_PARAMETER = ("VERTICAL_STIFFNESS", "VERTICAL_DAMPING", "ROLLING_RESISTANCE", "CSLIP", "CALPHA", "CGAMMA",
+                 "UMIN", "UMAX", "RELAX_LENGTH_X", "RELAX_LENGTH_Y", "RLENX", "RLENY", "MGAMMA", "CSPIN",
+                 "ROLLING_RADIUS_FACTOR", "LOW_SPEED_THRESHOLD", "DAMP_X", "DAMP_Y")
+"""``[PARAMETER]`` keys :func:`read_tir` accepts; those after ``UMAX`` (relaxation lengths, transient and
+numerical settings) do not enter the steady-state Fiala forces and are read (as numbers) but ignored."""
+
+
 def read_tir(path: str | Path) -> FialaTyre:
     """A Fiala tyre property file (Adams ``.tir``) in SI units.
 
     ``[UNITS]`` is honoured: lengths (``UNLOADED_RADIUS``, ``WIDTH``; stiffness per length, damping per
-    length), forces, and angles — with ``ANGLE = 'degree'``, ``CALPHA`` and ``CGAMMA`` are per degree.
+    length), forces, time (damping) and angles — with ``ANGLE = 'degree'``, ``CALPHA`` and ``CGAMMA`` are per
+    degree.
+
+    Read strictly: a regular UTF-8 file of at most 1 MiB, each section and key once, plain ASCII numbers,
+    only the keys of :data:`TIR_DIMENSION` and :data:`TIR_PARAMETER` in ``[DIMENSION]`` and ``[PARAMETER]``
+    (a misspelt optional key would silently give its default), and in range: ``UNLOADED_RADIUS``, ``WIDTH``,
+    ``VERTICAL_STIFFNESS``, ``CSLIP``, ``CALPHA``, ``UMIN``, ``UMAX`` > 0 with ``UMIN ≤ UMAX``;
+    ``ASPECT_RATIO``, ``VERTICAL_DAMPING``, ``ROLLING_RESISTANCE`` ≥ 0; ``CGAMMA`` of either sign (its sign
+    is a convention of the axes; the Fiala forces do not use it).
 
     Parameters
     ----------
     path
         The file.
 
+    Returns
+    -------
+    FialaTyre
+        The properties in SI units.
+
     Raises
     ------
-    ModelError
-        Not a Fiala file, missing field, unknown unit or non-numeric value (with the line).
+    DataFileError
+        Missing or unreadable file, not a Fiala file, malformed line, a section or key given twice, unknown key
+        or unit, a missing field, or a value that is not a plain number or is out of range; one line with the
+        file, line and key (never the file's content). A :class:`~ofrf.errors.ModelError`.
     """
-    from .teim import ANGLE_UNITS, FORCE_UNITS, LENGTH_UNITS, read_teim
+    from ..errors import DataFileError
+    from ._property_file import ANGLE_UNITS, FORCE_UNITS, LENGTH_UNITS, TIME_UNITS, read_property_file
 
-    f = read_teim(path)
-    fmt = f.string("MODEL", "PROPERTY_FILE_FORMAT").strip().upper()
-    if fmt != "FIALA":
-        raise ModelError(f"{f.source}: [MODEL] PROPERTY_FILE_FORMAT: only 'FIALA' is supported, got {fmt!r}")
+    f = read_property_file(path, "tyre property file")
+    f.check_units()
+    f.require_section("MODEL")
+    if f.string("MODEL", "PROPERTY_FILE_FORMAT").strip().upper() != "FIALA":
+        raise DataFileError(f"{f.where('MODEL', 'PROPERTY_FILE_FORMAT')}: only 'FIALA' is supported")
+    f.require_section("DIMENSION")
+    f.require_section("PARAMETER")
+    f.check_keys("DIMENSION", TIR_DIMENSION, "a Fiala tyre")
+    f.check_keys("PARAMETER", TIR_PARAMETER, "a Fiala tyre")
+    for key in TIR_PARAMETER[TIR_PARAMETER.index("UMAX") + 1:]:
+        if f.has("PARAMETER", key):
+            f.number("PARAMETER", key)  # ignored, but a number
     m = f.unit("LENGTH", LENGTH_UNITS, "mm")
     n = f.unit("FORCE", FORCE_UNITS, "newton")
     rad = f.unit("ANGLE", ANGLE_UNITS, "degree")
-    p = "PARAMETER"
+    s = f.unit("TIME", TIME_UNITS, "sec")
+    d, p = "DIMENSION", "PARAMETER"
+    umin = f.number(p, "UMIN", minimum=0.0, exclusive=True)
+    umax = f.number(p, "UMAX", minimum=0.0, exclusive=True)
+    if umin > umax:
+        raise DataFileError(f"{f.where(p, 'UMIN')}: expected UMIN ≤ UMAX (UMAX on line "
+                            f"{f.sections[p]['UMAX'].line})")
     return FialaTyre(
-        unloaded_radius=f.number("DIMENSION", "UNLOADED_RADIUS") * m,
-        width=f.number("DIMENSION", "WIDTH") * m,
-        aspect_ratio=f.number("DIMENSION", "ASPECT_RATIO", 0.0),
-        vertical_stiffness=f.number(p, "VERTICAL_STIFFNESS") * n / m,
-        vertical_damping=f.number(p, "VERTICAL_DAMPING", 0.0) * n / m,
-        rolling_resistance=f.number(p, "ROLLING_RESISTANCE", 0.0),
-        cslip=f.number(p, "CSLIP") * n,
-        calpha=f.number(p, "CALPHA") * n / rad,
-        cgamma=f.number(p, "CGAMMA", 0.0) * n / rad,
-        umin=f.number(p, "UMIN"),
-        umax=f.number(p, "UMAX"),
+        unloaded_radius=f.number(d, "UNLOADED_RADIUS", scale=m, minimum=0.0, exclusive=True),
+        width=f.number(d, "WIDTH", scale=m, minimum=0.0, exclusive=True),
+        aspect_ratio=f.number(d, "ASPECT_RATIO", 0.0, minimum=0.0),
+        vertical_stiffness=f.number(p, "VERTICAL_STIFFNESS", scale=n / m, minimum=0.0, exclusive=True),
+        vertical_damping=f.number(p, "VERTICAL_DAMPING", 0.0, scale=n * s / m, minimum=0.0),
+        rolling_resistance=f.number(p, "ROLLING_RESISTANCE", 0.0, minimum=0.0),
+        cslip=f.number(p, "CSLIP", scale=n, minimum=0.0, exclusive=True),
+        calpha=f.number(p, "CALPHA", scale=n / rad, minimum=0.0, exclusive=True),
+        cgamma=f.number(p, "CGAMMA", 0.0, scale=n / rad),
+        umin=umin,
+        umax=umax,
     )
