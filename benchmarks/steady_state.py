@@ -9,11 +9,14 @@ baseline, our runs compute that one output (``outputs=["transmitted_force"]``);
 one run computes every output of the model, to show what the others cost.
 
 Baseline (what a user would otherwise write): for each point,
-``scipy.integrate.solve_ivp`` (RK45) from rest over a whole number of periods,
-``t_eval`` on the last period, exact-period DFT of the transmitted force. For
-each accuracy target the benchmark picks, on a random subsample of the stable
-points, the cheapest (rtol, periods) pair whose measured error meets the
-target (fewest right-hand-side evaluations); the two "RK4 calibrated" runs
+``scipy.integrate.solve_ivp`` over a whole number of periods, ``t_eval`` on
+the last period, exact-period DFT of the transmitted force. The user's
+choices are all tried: the method (RK45, DOP853, LSODA) and the start (from
+rest, or from the linear steady state, which cuts the transient). For each
+accuracy target the benchmark picks, on a random subsample of the stable
+points, the cheapest (method, start, rtol, periods) whose measured error
+meets the target (fewest right-hand-side evaluations; each method is then
+timed and the fastest kept as the baseline); the two "RK4 calibrated" runs
 get the same treatment on our side: the (steps per period, tol) with the
 fewest RK4 steps per point whose error over all the stable points meets the
 target. Each run (on the stable points, as one batch) and its baseline are
@@ -42,9 +45,20 @@ import numpy as np
 M, K, C, YB, W = 290.0, 16812.0, 937.2, 0.05, 7.6
 
 
+BASELINE_METHODS = ("RK45", "DOP853", "LSODA")
+BASELINE_STARTS = ("rest", "linear")
+
+
+def _linear_start(a: float, b: float, yb: float, w: float) -> list[float]:
+    """State at t = 0 of the linear steady state (damper c v only) under the base input ``yb sin(w t)``."""
+    X = M * yb * w * w / complex(K - M * w * w, C * w)  # x = Im(X e^{jwt})
+    return [X.imag, (1j * w * X).imag]
+
+
 def baseline_point(a: float, b: float, rtol: float, periods: int, samples: int = 64, *, yb: float = YB,
-                   w: float = W, nfev: list[int] | None = None) -> float:
-    """The loop body a user would write: integrate from rest, project the last period.
+                   w: float = W, nfev: list[int] | None = None, method: str = "RK45", start: str = "rest") -> float:
+    """The loop body a user would write: integrate from rest (or from the linear orbit), project the last
+    period.
 
     Returns the amplitude of the fundamental of the transmitted force (N) for
     the base input ``yb sin(w t)``; the right-hand-side evaluations are
@@ -58,9 +72,9 @@ def baseline_point(a: float, b: float, rtol: float, periods: int, samples: int =
         x, v = y
         return [v, (M * yb * w * w * np.sin(w * t) - K * x - C * v - a * v * v - b * v**3) / M]
 
+    y0 = [0.0, 0.0] if start == "rest" else _linear_start(a, b, yb, w)
     t_eval = (periods - 1) * T + T * np.arange(samples) / samples
-    sol = solve_ivp(rhs, (0.0, periods * T), [0.0, 0.0], method="RK45", rtol=rtol, atol=rtol * 1e-3,
-                    t_eval=t_eval)
+    sol = solve_ivp(rhs, (0.0, periods * T), y0, method=method, rtol=rtol, atol=rtol * 1e-3, t_eval=t_eval)
     if nfev is not None:
         nfev.append(sol.nfev)
     x, v = sol.y
@@ -81,6 +95,42 @@ def cheapest_settings(candidates, target: float, errors_and_costs) -> dict | Non
         if err <= target and (best is None or cost < best["nfev_per_point"]):
             best = {"rtol": rtol, "periods": periods, "nfev_per_point": cost, "max_rel_error": err}
     return best
+
+
+def fastest_baseline(pick, vals, ref_amp, target: float, repeat: int = 3) -> dict:
+    """For each (method, start) the cheapest settings meeting ``target`` on the points ``pick``, then the one
+    whose loop over them is fastest (best of ``repeat``): the baseline a user tuning the loop would keep.
+    Exits when none meets the target."""
+    periods = (4, 6, 8, 10, 12, 15, 20, 25, 30, 40)
+    candidates = [(rtol, p) for p in periods for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)]
+    tried = []
+    for method in BASELINE_METHODS:
+        for start in BASELINE_STARTS:
+            def errors_and_costs(rtol, n, method=method, start=start):
+                counts = []
+                amps = np.array([baseline_point(vals["a"][i], vals["b"][i], rtol, n, nfev=counts, method=method,
+                                                start=start) for i in pick])
+                return float(np.max(np.abs(amps / ref_amp[pick] - 1.0))), float(np.mean(counts))
+
+            best = cheapest_settings(candidates, target, errors_and_costs)
+            if best is None:
+                continue
+            best.update(method=method, start=start)
+            t = []
+            for _ in range(repeat):
+                t0 = time.perf_counter()
+                for i in pick:
+                    baseline_point(vals["a"][i], vals["b"][i], best["rtol"], best["periods"], method=method,
+                                   start=start)
+                t.append((time.perf_counter() - t0) / len(pick))
+            best["calibration_ms_per_point"] = 1e3 * min(t)
+            tried.append(best)
+    if not tried:
+        raise SystemExit(f"no solve_ivp setting meets the {target:g} target")
+    out = min(tried, key=lambda d: d["calibration_ms_per_point"])
+    out["tried"] = [{k: d[k] for k in ("method", "start", "rtol", "periods", "nfev_per_point",
+                                       "calibration_ms_per_point")} for d in tried]
+    return out
 
 
 def best_of(fn, repeat: int = 3):
@@ -173,42 +223,47 @@ def main() -> None:
     s4, tol4 = calibrated_time_domain(1e-4)
     s6, tol6 = calibrated_time_domain(1e-6)
     ONE = ["transmitted_force"]  # (the baseline's one output; None: all of them)
+    # label → (outputs, method, accuracy target the run is held to and compared at)
     runs = {
-        "HB H=7 + Floquet stability (1e-6 target)": (ONE, HarmonicBalance(harmonics=7)),
-        "HB H=7, no stability": (ONE, HarmonicBalance(harmonics=7, stability=False)),
-        "HB defaults (auto H, harmonic_tol 1e-9) + stability": (ONE, HarmonicBalance()),
-        "HB H=5 + Floquet stability (1e-4 target)": (ONE, HarmonicBalance(harmonics=5)),
-        "HB H=5, no stability (1e-4 target)": (ONE, HarmonicBalance(harmonics=5, stability=False)),
-        "RK4 32 steps/period, tol 1e-5 (1e-4 target)": (
-            ONE, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
-        "RK4 32 steps/period, tol 1e-5, all 5 outputs (1e-4 target)": (
-            None, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200)),
-        "RK4 32 steps/period, tol 1e-5, linear start (1e-4 target)": (
-            ONE, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200, start="linear")),
-        "RK4 128 steps/period, tol 1e-8 (1e-6 target)": (
-            ONE, TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200)),
-        f"RK4 calibrated: {s4} steps/period, tol {tol4:.0e} (1e-4 target)": (
-            ONE, TimeDomain(steps_per_period=s4, tol=tol4, harmonics=8, max_periods=200)),
-        f"RK4 calibrated: {s6} steps/period, tol {tol6:.0e} (1e-6 target)": (
-            ONE, TimeDomain(steps_per_period=s6, tol=tol6, harmonics=8, max_periods=200)),
+        "HB H=7 + Floquet stability": (ONE, HarmonicBalance(harmonics=7), 1e-6),
+        "HB H=7, no stability": (ONE, HarmonicBalance(harmonics=7, stability=False), 1e-6),
+        "HB defaults (auto H, harmonic_tol 1e-9) + stability": (ONE, HarmonicBalance(), 1e-6),
+        "HB H=5 + Floquet stability": (ONE, HarmonicBalance(harmonics=5), 1e-4),
+        "HB H=5, no stability": (ONE, HarmonicBalance(harmonics=5, stability=False), 1e-4),
+        "RK4 32 steps/period, tol 1e-5": (
+            ONE, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200), 1e-4),
+        "RK4 32 steps/period, tol 1e-5, all 5 outputs": (
+            None, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200), 1e-4),
+        "RK4 32 steps/period, tol 1e-5, linear start": (
+            ONE, TimeDomain(steps_per_period=32, tol=1e-5, harmonics=8, max_periods=200, start="linear"), 1e-4),
+        "RK4 128 steps/period, tol 1e-8": (ONE, TimeDomain(steps_per_period=128, tol=1e-8, max_periods=200), 1e-6),
+        f"RK4 calibrated: {s4} steps/period, tol {tol4:.0e}": (
+            ONE, TimeDomain(steps_per_period=s4, tol=tol4, harmonics=8, max_periods=200), 1e-4),
+        f"RK4 calibrated: {s6} steps/period, tol {tol6:.0e}": (
+            ONE, TimeDomain(steps_per_period=s6, tol=tol6, harmonics=8, max_periods=200), 1e-6),
     }
     rows = []
-    for label, (outs, meth) in runs.items():
+    for label, (outs, meth, target) in runs.items():
         # whole grid, as a sweep (HB follows the grid rows by continuation)
         t_grid, ds = best_of(lambda meth=meth, outs=outs: sweep(qc, exc, {"a": a_ax, "b": b_ax}, method=meth,
                                                                 chunk_size=n_pts, outputs=outs))
         amp = 2 * np.abs(ds["transmitted_force"].values[..., 1]).ravel()
         st = ds["status"].values.ravel()
-        ok = (st == "converged") & stable
-        # stable points only, as one batch (comparable with the baseline's subsample; timed below)
+        ok = ((st == "converged") | (st == "unchecked")) & stable
+        # stable points only, as one batch: the call timed below, and the error reported is this call's
         res = steady_state(qc, exc, values=stable_vals, method=meth, outputs=outs)
+        ok_s = res.valid  # (converged; or unchecked where the run skips the stability check)
+        err = err_of(res.amplitude("transmitted_force"), ok_s, ref_amp[stable])
         rows.append({
             "run": label,
             "grid_seconds": t_grid,
             "grid_us_per_point": 1e6 * t_grid / n_pts,
-            "max_rel_error": err_of(amp, ok, ref_amp),
+            "grid_max_rel_error": err_of(amp, ok, ref_amp),
+            "max_rel_error": err,
+            "converged_share": float(ok_s.mean()),
+            "meets_target": bool(err <= target and ok_s.mean() >= 0.995),
             "statuses": {str(k): int(v) for k, v in zip(*np.unique(st, return_counts=True))},
-            "target": 1e-4 if "1e-4" in label else 1e-6,
+            "target": target,
             # Newton iterations (HB) or integrated periods (time domain) per stable point
             "iterations": {"mean": float(np.mean(res.iterations)), "median": float(np.median(res.iterations)),
                            "p99": float(np.percentile(res.iterations, 99)), "max": int(np.max(res.iterations))},
@@ -218,26 +273,20 @@ def main() -> None:
     pick = rng.choice(np.flatnonzero(stable), size=min(args.baseline_points, int(stable.sum())), replace=False)
     # calibrate the baseline: the (rtol, periods) with the fewest evaluations that meets each target on the subsample
     baselines = {}
-    candidates = [(rtol, p) for p in (8, 10, 12, 15, 20, 25, 30, 40) for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)]
-
-    def errors_and_costs(rtol, periods):
-        counts = []
-        amps = np.array([baseline_point(vals["a"][i], vals["b"][i], rtol, periods, nfev=counts) for i in pick])
-        return float(np.max(np.abs(amps / ref_amp[pick] - 1.0))), float(np.mean(counts))
-
     for target in (1e-4, 1e-6):
-        best = cheapest_settings(candidates, target, errors_and_costs)
+        best = fastest_baseline(pick, vals, ref_amp, target)
         best["points"] = int(pick.size)
         baselines[target] = best
     # the machine's speed drifts over minutes: time each run and its baseline alternately (same minutes),
     # and take the ratio of the fastest of each
-    for r, (outs, meth) in zip(rows, runs.values()):
+    for r, (outs, meth, _) in zip(rows, runs.values()):
         base = baselines[r["target"]]
         t_base, t_ours, t_first = [], [], []
         for _ in range(args.rounds):
             t = time.perf_counter()
             for i in pick:
-                baseline_point(vals["a"][i], vals["b"][i], base["rtol"], base["periods"])
+                baseline_point(vals["a"][i], vals["b"][i], base["rtol"], base["periods"], method=base["method"],
+                               start=base["start"])
             t_base.append((time.perf_counter() - t) / pick.size)
             # like the baseline's loop over its points, a loop of calls (the first right after the baseline's work
             # runs on cold caches and sleeping threads: reported on its own)
@@ -271,10 +320,13 @@ def main() -> None:
         print(f"first call, empty numba cache (compilation): {cold:.1f} s")
     print(f"first call, warm cache (loading compiled kernels): {warm_first_call:.2f} s")
     for target, bl in baselines.items():
-        print(f"baseline solve_ivp RK45 rtol={bl['rtol']:g}, {bl['periods']} periods from rest "
+        print(f"baseline solve_ivp {bl['method']} rtol={bl['rtol']:g}, {bl['periods']} periods from {bl['start']} "
               f"(fewest evaluations meeting the target: {bl['nfev_per_point']:.0f} per point): "
               f"fastest {bl['ms_per_point']:.1f} ms/point, max rel. error {bl['max_rel_error']:.1e} "
               f"({bl['points']} points) [target {target:g}]")
+        for d in bl["tried"]:
+            print(f"    tried {d['method']:6s} from {d['start']:6s}: rtol {d['rtol']:g}, {d['periods']} periods, "
+                  f"{d['nfev_per_point']:.0f} evaluations, {d['calibration_ms_per_point']:.1f} ms/point")
     print()
     head = (f"{'run':58s} {'grid s':>8s} {'µs/pt grid':>11s} {'µs/pt stable':>13s} {'(1st call)':>10s} {'max err':>9s} "
             f"{'× solve_ivp':>12s} {'× fastest':>10s}")
@@ -288,7 +340,9 @@ def main() -> None:
               f"{fastest:10.0f}")
         it = r["iterations"]
         what = "periods" if r["run"].startswith("RK4") else "Newton iterations"
-        print(f"{'':58s} statuses: {r['statuses']}; "
+        verdict = "meets" if r["meets_target"] else "MISSES"
+        print(f"{'':58s} {verdict} its {r['target']:g} target (error of the timed call; whole grid "
+              f"{r['grid_max_rel_error']:.1e}); statuses: {r['statuses']}; "
               f"baseline timed alongside: {r['baseline_ms_per_point']:.1f} ms/point")
         print(f"{'':58s} {what} per stable point: mean {it['mean']:.1f}, median {it['median']:.0f}, "
               f"99th percentile {it['p99']:.0f}, max {it['max']}")
@@ -297,6 +351,10 @@ def main() -> None:
           f"{args.rounds} alternating rounds (the machine's speed drifts over minutes). "
           "1st call: the first call of a round alone. "
           "× fastest: against the fastest baseline round of the whole run at that target (the conservative ratio).")
+    missed = [r["run"] for r in rows if not r["meets_target"]]
+    if missed:
+        print(f"runs that miss their accuracy target (their ratios do not count): {'; '.join(missed)}")
+        sys.exit(1)
 
 
 if __name__ == "__main__":
