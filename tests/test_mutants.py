@@ -41,6 +41,21 @@ def test_marginal_floquet_multipliers_are_judged_against_one_plus_tol(margin, ex
     assert r.status[0] is expected
 
 
+@pytest.mark.parametrize("margin, stable", [(-5e-7, True), (5e-7, True), (2e-6, False)])
+def test_marginal_multipliers_along_a_branch(margin, stable):
+    """The same oscillators continued in the forcing amplitude (a linear system: the multipliers do not
+    depend on it): every point of the branch is judged against 1 + stability_tol."""
+    from ofrf.solve.continuation import continue_branch
+
+    w = 0.5
+    c = -2.0 * math.log1p(margin) / (2 * math.pi / w)
+    br = continue_branch(_linear(c), Sine(1.0, w), "amplitude", (0.5, 1.5), start=1.0, harmonics=1,
+                         floquet_steps=1024, stability_tol=1e-6, special_points=False)
+    mu = np.abs(br.floquet_multipliers).max(axis=1)
+    assert len(br) > 2 and np.allclose(mu, 1.0 + margin, atol=2e-8)
+    assert bool(br.stable.all()) is stable and bool(br.stable.any()) is stable
+
+
 def test_a_published_value_below_ours_beyond_tolerance_is_not_reproduced():
     from ofrf.excitation import BaseSine
     from ofrf.model import quarter_car_1dof

@@ -510,10 +510,10 @@ class _Family:
         for a in range(7):
             vals = np.stack([smp[a] for smp in samples])  # (7, B, m)
             P = np.linalg.solve(V[:5], vals[:5].reshape(5, -1)).reshape((5,) + vals.shape[1:])
-            size = np.abs(vals).max()
+            size = np.abs(vals).max(initial=0.0)  # (a linear model has no terms: empty arrays)
             for j in (5, 6):
                 pred = np.tensordot(z[j] ** (np.arange(5) + e0), P, axes=(0, 0))
-                if np.abs(pred - vals[j]).max() > 1e-11 * max(size, 1e-300):
+                if np.abs(pred - vals[j]).max(initial=0.0) > 1e-11 * max(size, 1e-300):
                     return
             fitted.append(np.ascontiguousarray(np.moveaxis(P, 0, 1)))  # (B, 5, m)
         self.poly = (zref, e0, np.ascontiguousarray(omega0, dtype=float), tuple(fitted))
