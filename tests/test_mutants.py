@@ -91,3 +91,17 @@ def test_ride_metrics_weighting_and_dynamic_tyre_load():
     assert m["body_acceleration_rms"] == pytest.approx(1 / math.sqrt(2), rel=1e-6)
     assert m["body_acceleration_Wk_rms"] == pytest.approx(0.967 / math.sqrt(2), rel=0.01)
     assert m["dynamic_tyre_load_ratio_zr"] == pytest.approx(math.sqrt(100**2 + 500**2 / 2) / 3000.0, rel=1e-4)
+
+
+def test_force_and_power_limits_fail_when_exceeded():
+    """F = 937.2 v on |v| ≤ 0.5 m/s: |F| ≤ 468.6 N and |F v| ≤ 234.3 W, at v = ±0.5 (exact)."""
+    from ofrf.components import PolynomialDamper
+    from ofrf.components.realisability import force_limit, power_limit
+
+    d = PolynomialDamper.parse("937.2*v")
+    over = force_limit(d, (-0.5, 0.5), 400.0)
+    assert not over.ok and over.margin == pytest.approx(400.0 - 468.6, rel=1e-12) and abs(over.worst[0]) == 0.5
+    assert force_limit(d, (-0.5, 0.5), 500.0).ok
+    p_over = power_limit(d, (-0.5, 0.5), 200.0)
+    assert not p_over.ok and p_over.margin == pytest.approx(200.0 - 234.3, rel=1e-12)
+    assert power_limit(d, (-0.5, 0.5), 250.0).ok

@@ -69,6 +69,19 @@ MUTANTS = (
     Mutant("unchecked stability reported as converged", "solve/harmonic_balance.py",
            "status[good] = Status.UNCHECKED", "status[good] = Status.CONVERGED",
            ("tests/solve/test_honest_numbers.py", "tests/solve/test_jacobian.py")),
+    Mutant("force limit passes with a negative margin", "components/realisability.py",
+           "return Check(\"force limit\", margin >= 0, margin,", "return Check(\"force limit\", margin >= -1e9, margin,",
+           ("tests/components", "tests/test_mutants.py")),
+    Mutant("power limit passes with a negative margin", "components/realisability.py",
+           "return Check(\"power limit\", margin >= 0, margin,", "return Check(\"power limit\", margin >= -1e9, margin,",
+           ("tests/components", "tests/test_mutants.py")),
+    Mutant("monotone check on F instead of dF/dv", "components/realisability.py",
+           "dP = _velocity_polynomial(damper, x, \"monotone\").deriv()",
+           "dP = _velocity_polynomial(damper, x, \"monotone\")",
+           ("tests/components",)),
+    Mutant("outputs skip the acceleration of time-domain samples", "solve/_evaluate.py",
+           "need_acc = samples is not None and bool(np.any(out_ddq != 0.0))", "need_acc = False",
+           ("tests/solve/test_hb_vs_time.py", "tests/solve/test_options.py")),
     Mutant("worst status of a batch: the best one", "status.py",
            "worst = max(worst, Status(s).severity)", "worst = min(worst, Status(s).severity)",
            ("tests/solve/test_honest_numbers.py::test_status_algebra", "tests/studies/test_runner.py")),
@@ -76,7 +89,8 @@ MUTANTS = (
 
 
 def run(m: Mutant) -> tuple[bool, float]:
-    """Apply ``m``, run its tests, restore; returns (killed, seconds)."""
+    """Apply ``m``, run its tests, restore; returns (killed, seconds). Killed means failing tests (pytest's
+    exit code 1); a mutant that breaks collection or the run itself (any other code) stops the run."""
     path = SRC / m.file
     text = path.read_text(encoding="utf-8")
     if text.count(m.old) != 1:
@@ -88,7 +102,9 @@ def run(m: Mutant) -> tuple[bool, float]:
                             cwd=ROOT, capture_output=True, text=True).returncode
     finally:
         path.write_text(text, encoding="utf-8")
-    return rc != 0, time.perf_counter() - t0
+    if rc not in (0, 1):
+        raise SystemExit(f"mutant '{m.what}': pytest exited {rc} (not a test failure: fix the mutant or its tests)")
+    return rc == 1, time.perf_counter() - t0
 
 
 def main() -> int:
