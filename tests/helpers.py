@@ -32,3 +32,45 @@ def two_dof_system():
         ),
         name="2-dof quarter car",
     )
+
+
+# ---------------------------------------------------------------------------
+# fuzzing: "a value or a one-line OfrfError, within a time bound"
+# ---------------------------------------------------------------------------
+class TooSlow(AssertionError):
+    """Raised by :func:`time_limit` when the body runs too long (a hang fails the test, not the suite)."""
+
+
+def time_limit(seconds: float = 2.0):
+    """Context manager: fail when the body takes longer than ``seconds`` (SIGALRM, main thread)."""
+    import signal
+    from contextlib import contextmanager
+
+    @contextmanager
+    def limit():
+        def on_alarm(signum, frame):
+            raise TooSlow(f"took longer than {seconds} s")
+
+        old = signal.signal(signal.SIGALRM, on_alarm)
+        signal.setitimer(signal.ITIMER_REAL, seconds)
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, old)
+
+    return limit()
+
+
+def value_or_ofrf_error(call, seconds: float = 5.0):
+    """``call()``'s value, or ``None`` when it raised an OfrfError with a one-line message; any other
+    exception, a multi-line message or more than ``seconds`` fails."""
+    from ofrf.errors import OfrfError
+
+    with time_limit(seconds):
+        try:
+            return call()
+        except OfrfError as exc:
+            msg = str(exc)
+            assert msg and len(msg.splitlines()) == 1 and "\n" not in msg, repr(msg)
+            return None

@@ -7,9 +7,7 @@ wrong number. Each must now give a one-line :class:`~ofrf.errors.OfrfError` with
 
 from __future__ import annotations
 
-import signal
 import time
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -29,28 +27,9 @@ from ofrf.model.io import load_model, model_from_dict
 from ofrf.model.system import Term
 
 from ..conftest import EXAMPLES, run_cli
+from ..helpers import time_limit
 
 M2_TEXT = (EXAMPLES / "m2_quarter_car.toml").read_text()
-
-
-class _TooSlow(AssertionError):
-    """Raised by :func:`time_limit` when the body runs too long (a hang on the old code)."""
-
-
-@contextmanager
-def time_limit(seconds: float = 2.0):
-    """Fail (instead of hanging the suite) when the body takes longer than ``seconds``."""
-
-    def on_alarm(signum, frame):
-        raise _TooSlow(f"took longer than {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
 
 
 def one_line_error(call, exc_type=OfrfError, seconds: float = 2.0) -> str:

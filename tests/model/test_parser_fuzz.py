@@ -9,9 +9,7 @@ from __future__ import annotations
 
 import copy
 import datetime
-import signal
 import tomllib
-from contextlib import contextmanager
 from datetime import timedelta
 
 import numpy as np
@@ -20,11 +18,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ofrf.components.damper import PolynomialDamper
-from ofrf.errors import OfrfError
 from ofrf.model.expr import MAX_DEGREE, parse_expression
 from ofrf.model.io import load_model, model_from_dict, model_to_dict
 
 from ..conftest import EXAMPLES
+from ..helpers import value_or_ofrf_error as _value_or_error
 
 MODEL_FILES = ("m2_quarter_car.toml", "duffing.toml", "m1_nondimensional.toml")
 MODEL_TEXTS = [(EXAMPLES / name).read_text(encoding="utf-8") for name in MODEL_FILES]
@@ -38,33 +36,9 @@ SLOW = settings(max_examples=10_000, derandomize=True, deadline=timedelta(second
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 
 
-class _Hang(AssertionError):
-    pass
-
-
-@contextmanager
-def hard_limit(seconds: float = HARD_LIMIT_S):
-    def on_alarm(signum, frame):
-        raise _Hang(f"no answer within {seconds} s")
-
-    old = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-
-
 def value_or_ofrf_error(call):
-    """``call()``'s value, or ``None`` when it raised an OfrfError with a one-line message."""
-    with hard_limit():
-        try:
-            return call()
-        except OfrfError as exc:
-            msg = str(exc)
-            assert msg and len(msg.splitlines()) == 1 and "\n" not in msg, repr(msg)
-            return None
+    """``call()``'s value, or ``None`` for a one-line OfrfError (see :func:`tests.helpers.value_or_ofrf_error`)."""
+    return _value_or_error(call, HARD_LIMIT_S)
 
 
 # warm the lazy imports so that the first example is not charged for them

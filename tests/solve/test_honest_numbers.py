@@ -132,3 +132,28 @@ def test_strict_json():
     assert json.loads(text) == {"x": [None, None, None, 1.0], "s": "failed", "z": {"re": 1.0, "im": 2.0},
                                 "a": [[1, 2]], "f": 0.5}
     assert "NaN" not in text and "Infinity" not in text
+
+
+def test_cli_fixed_harmonics_fail_with_the_estimate_auto_is_exact(monkeypatch, capsys):
+    code, out, _ = run_cli(monkeypatch, capsys, "response", M2, "--solver", "harmonics=1", "--json")
+    data = json.loads(out)
+    assert code == 1 and data["status"] == "failed" and "estimated at 0.083" in data["message"]
+    assert data["harmonics"][0]["amplitude"] is None
+    code, out, _ = run_cli(monkeypatch, capsys, "response", M2, "--solver", "harmonics=auto", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["harmonics"][0]["amplitude"] == pytest.approx(EXACT, rel=1e-9)
+    code, out, _ = run_cli(monkeypatch, capsys, "response", M2, "--solver", "stability=false", "--json")
+    assert code == 1 and json.loads(out)["status"] == "unchecked"
+    code, _, err = run_cli(monkeypatch, capsys, "response", M2, "--solver", "nope=1")
+    assert code == 2 and "unknown option 'nope'" in err and err.count("\n") == 1
+
+
+def test_a_time_domain_sweep_with_diverging_points():
+    """A Dataset from the time domain: the diverging points hold NaN; min() over the grid skips them."""
+    m1 = sdof_nondimensional(form="ab")
+    ds = sweep(m1, Sine(5.0, 1.0), {"a": [1.0, 9.0], "b": [-1.0, 0.0]}, method="time")
+    st = ds["status"].values
+    assert "diverging" in st.ravel() and "converged" in st.ravel()
+    amp = _amp(ds).values
+    assert np.array_equal(np.isnan(amp), st != "converged")
+    assert float(_amp(ds).min()) == pytest.approx(np.nanmin(amp))

@@ -83,6 +83,11 @@ BAD = [
     ("invalid TOML", "version = 1\nmodel = [\n", "study.toml: invalid TOML"),
     ("frequencies", HEAD + '[[step]]\nname = "t"\nkind = "transmissibility"\nfrequencies = [10, 1, 5]\n',
      "study.toml: step[0] (transmissibility).frequencies: expected [start, stop, count] with 0 < start < stop"),
+    # sized from their counts, refused before any array is built (a 7.45 GiB axis or a 2.6 GB band before)
+    ("huge grid", HEAD + '[[step]]\nname = "g"\nkind = "sweep"\ngrid = { a = [0, 4000, 1000000000] }\n',
+     "study.toml: step[0] (sweep).grid: the grid has 1000000000 points; at most 1000000 per step"),
+    ("huge band", HEAD + '[[step]]\nname = "t"\nkind = "transmissibility"\nfrequencies = [2, 40, 1e8]\n',
+     "study.toml: step[0] (transmissibility).frequencies: 100000000 frequencies; at most 1000000"),
 ]
 
 
@@ -447,3 +452,24 @@ def test_sigint_inside_compiled_code_counts_as_an_interrupt():
     except SystemError as exc:
         assert _interrupted(exc)  # … the real one keeps it
     assert not _interrupted(ValueError("x"))
+
+
+def test_numeric_warnings_stay_off_stderr():
+    """A computation that warns (an overflow in a point that then fails) reports through its statuses: the
+    command's stderr holds no warning text, so an error stays one line. (In a subprocess: pytest would
+    capture the warning itself.)"""
+    code = (
+        "import sys, warnings\n"
+        "import ofrf.solve\n"
+        "real = ofrf.solve.steady_state\n"
+        "def noisy(*a, **k):\n"
+        "    warnings.warn('overflow encountered in multiply', RuntimeWarning)\n"
+        "    return real(*a, **k)\n"
+        "ofrf.solve.steady_state = noisy\n"
+        f"sys.argv = ['ofrf', 'response', {M2!r}, '--json']\n"
+        "from ofrf.cli import main\n"
+        "main()\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0 and json.loads(proc.stdout)["status"] == "converged", proc.stderr
+    assert proc.stderr == ""

@@ -115,6 +115,28 @@ def parse_assignments(items: list[str] | None, what: str = "--set") -> dict[str,
     return out
 
 
+def parse_solver_options(items: list[str] | None) -> dict[str, Any]:
+    """``--solver key=value`` pairs: ``true``/``false``, a whole number, a plain decimal number or a word
+    (e.g. ``harmonics=auto``); the method checks the keys and the values."""
+    from ..errors import OfrfError
+
+    out: dict[str, Any] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        key, value = key.strip(), value.strip()
+        if not sep or not key or not value:
+            raise OfrfError(f"--solver {item[:60]!r}: expected key=value")
+        if value in ("true", "false"):
+            out[key] = value == "true"
+        elif value.isascii() and value.lstrip("+-").isdigit() and len(value) <= 18:
+            out[key] = int(value)
+        elif value.isascii() and value[0].isalpha() and value.replace("_", "").replace("-", "").isalpha():
+            out[key] = value
+        else:
+            out[key] = number(value, f"--solver {item[:60]}")
+    return out
+
+
 def check_output_file(path: Path, option: str, suffixes: tuple[str, ...]) -> None:
     """Refuse an output file name before anything is computed: an existing folder, a missing or read-only
     parent folder, or a suffix other than ``suffixes``."""
@@ -180,6 +202,8 @@ def load_problem(model: Path, sets: list[str] | None, amplitude: float | None, f
 
 ModelArg = Annotated[Path, typer.Argument(help="Model file (TOML, version 1).", show_default=False)]
 SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="Parameter value, name=value (repeatable).")]
+SolverOpt = Annotated[Optional[list[str]], typer.Option(
+    "--solver", help="Solver option key=value, e.g. harmonics=7 or stability=false (repeatable).")]
 AmpOpt = Annotated[Optional[float], typer.Option("--amplitude", parser=strict_float,
                                                  help="Input amplitude (m for base input).")]
 FreqOpt = Annotated[Optional[float], typer.Option("--frequency", parser=strict_float,
@@ -210,6 +234,7 @@ def response(
     method: MethodOpt = "hb",
     output: Annotated[Optional[str], typer.Option("--output", help="Output to report (default: the first).")] = None,
     harmonics: Annotated[int, typer.Option("--harmonics", parser=strict_int, help="Harmonics to list.")] = 5,
+    solver: SolverOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Periodic steady state of one model point: harmonics, peak, RMS and status."""
@@ -220,7 +245,7 @@ def response(
         system.output(output)
     from ..solve import steady_state
 
-    res = steady_state(system, exc, method=method)
+    res = steady_state(system, exc, method=method, **parse_solver_options(solver))
     summary = res.summary(0, output=output, harmonics=harmonics)
     summary["model"] = system.name or model.name
     if as_json:
@@ -266,6 +291,7 @@ def sweep(
         "--max-points", parser=strict_int, help="Largest grid accepted (default 1000000 points).")] = None,
     max_memory: Annotated[Optional[str], typer.Option(
         "--max-memory", help="Largest estimated memory accepted, e.g. 16GiB (default 4GiB).")] = None,
+    solver: SolverOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
     """Steady states over a grid of parameters / amplitudes / frequencies, written as NetCDF."""
@@ -297,7 +323,7 @@ def sweep(
     for v in axes.values():
         total *= v.size
     t0 = time.perf_counter()
-    guard = {"max_points": max_points, "max_memory": max_memory}
+    guard = {"max_points": max_points, "max_memory": max_memory, **parse_solver_options(solver)}
     if as_json:
         ds = run_sweep(system, exc, axes, method=method, **guard)
     else:
