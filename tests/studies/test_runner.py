@@ -420,6 +420,16 @@ order = 9
     code, out, _ = cli(monkeypatch, capsys, "run", str(q), "--out", str(tmp_path / "d"))
     assert code == 1 and "diverging" in out
     assert (tmp_path / "d" / "steps" / "series" / "ofrf.json").exists()
+    # every result file a step writes is strict JSON: a number without a valid answer is null, never NaN
+    # (step.json is the runner's own cache record)
+
+    def no_constants(name):
+        raise AssertionError(f"{name} in a result file")
+
+    files = [f for f in (tmp_path / "d" / "steps" / "series").glob("*.json") if f.name != "step.json"]
+    assert {f.name for f in files} == {"result.json", "ofrf.json"}
+    for f in files:
+        json.loads(f.read_text(), parse_constant=no_constants)
     # the output folder must be a folder
     (tmp_path / "file").write_text("x")
     code, _, err = cli(monkeypatch, capsys, "run", str(p), "--out", str(tmp_path / "file"))

@@ -48,7 +48,6 @@ dictionary. Every error names the file and the key.
 from __future__ import annotations
 
 import csv
-import json
 import time
 import tomllib
 from pathlib import Path
@@ -57,6 +56,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
+from .. import _json
 from ..errors import ModelError, OfrfError
 from ..model.io import (
     ExcitationSpec,
@@ -501,8 +501,8 @@ def run_design_study(path: str | Path, out: str | Path) -> dict[str, Any]:
 
     summary["fits"] = [{k: v for k, v in f.items() if k != "ofrf"} for f in fits]
     summary["seconds"] = time.perf_counter() - t0
-    (outdir / "fits.json").write_text(json.dumps(fits, indent=2, default=str), encoding="utf-8")
-    (outdir / "design.json").write_text(json.dumps(summary, indent=2, default=str), encoding="utf-8")
+    (outdir / "fits.json").write_text(_json.dumps(fits, indent=2), encoding="utf-8")
+    (outdir / "design.json").write_text(_json.dumps(summary, indent=2), encoding="utf-8")
     (outdir / "summary.md").write_text(_summary_md(summary, res, rows, fits, curves_out), encoding="utf-8")
     return summary
 

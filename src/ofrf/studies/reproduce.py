@@ -7,11 +7,11 @@ stated tolerance), *source error explained* (the thesis is wrong and we say why)
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 from typing import Any
 
+from .. import _json
 from ..errors import OfrfError
 
 __all__ = ["examples_dir", "reproduce_thesis"]
@@ -142,7 +142,7 @@ def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     r4 = run_study(ex / "thesis_chapter4.toml", outdir / "chapter4")  # cached per step: a re-run resumes
     rows4, trend4 = _rows_ch4(r4)
     rows = _rows_ch2(s2) + _rows_ch3(s3) + rows4
-    (outdir / "thesis_tables.json").write_text(json.dumps(rows, indent=2, default=str), encoding="utf-8")
+    (outdir / "thesis_tables.json").write_text(_json.dumps(rows, indent=2), encoding="utf-8")
     verdicts: dict[str, int] = {}
     for r in rows:
         key = r["verdict"].split(":")[0].split(" (")[0]

@@ -9,7 +9,6 @@ dates), so a step recomputed from the same inputs writes the same bytes.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -18,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _json
 from ..status import Status, worst_status
 
 __all__ = ["StepOutcome", "run_step", "worst_status", "md_table"]
@@ -114,7 +114,7 @@ class _Writer:
         self.tables[name] = rows
 
     def json(self, name: str, data: Any) -> None:
-        (self.folder / name).write_text(json.dumps(data, indent=2, default=_json_default) + "\n", encoding="utf-8")
+        (self.folder / name).write_text(_json.dumps(data, indent=2) + "\n", encoding="utf-8")
         self.outcome_files.append(name)
 
     def dataset(self, name: str, ds: Any) -> None:
@@ -132,18 +132,6 @@ class _Writer:
     def outcome(self, status: Status, message: str, summary: dict[str, Any], warnings: list[str]) -> StepOutcome:
         self.json("result.json", {"status": status.value, "message": message, **summary})
         return StepOutcome(status, message, summary, self.outcome_files, self.tables, self.figures, warnings)
-
-
-def _json_default(v: Any) -> Any:
-    if isinstance(v, np.generic):
-        return v.item()
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, Status):
-        return v.value
-    if isinstance(v, complex):
-        return {"re": v.real, "im": v.imag}
-    return str(v)
 
 
 def _unit(system: Any, output: str) -> str:
