@@ -153,8 +153,8 @@ class HarmonicBalance:
     neighbour_seed
         Where Newton and the continuation fallback both fail, continue from
         the nearest solved point of the same batch (a homotopy from its
-        model arrays and input to the failed point's, in adaptive steps; the
-        two nearest are tried) and start Newton from where that ends
+        model arrays and input to the failed point's, in adaptive steps) and
+        start Newton from where that ends
         (applied by :func:`~ofrf.solve.steady_state`, before ``time_seed``).
     time_seed
         Where the fallbacks above all fail, start Newton once more from the

@@ -141,6 +141,9 @@ def _seed_failed(hb: HarmonicBalance, base: SteadyState, system: PolynomialSyste
 
 
 _BLENDED = ("M", "C", "K", "forcing", "W", "coef", "acts")
+_HOMOTOPY_ITER = 12  # Newton iterations per homotopy step
+_NEIGHBOURS = 1  # solved points tried per failed point, nearest first
+_HOMOTOPY_MIN_STEP = 1.0 / 64  # (a neighbour's branch that needs shorter steps folds or ends before the point)
 
 
 def _homotopy(a: NumericSystem, sa: InputSpectrum, b: NumericSystem, sb: InputSpectrum,
@@ -168,7 +171,7 @@ def _homotopy_march(hb: HarmonicBalance, start: tuple[NumericSystem, InputSpectr
     """Natural continuation in ``s`` from solved problems (``start``'s dof harmonics ``(F, n, H+1)``) to ``target``.
 
     Adaptive steps (×1.5 after a converged Newton, ½ after a failed one, given
-    up below 1/512). Returns the harmonics at ``s = 1`` and which rows got there.
+    up below :data:`_HOMOTOPY_MIN_STEP`). Returns the harmonics at ``s = 1`` and which rows got there.
     """
     na, sa, Q = start
     nb, sb = target
@@ -177,13 +180,13 @@ def _homotopy_march(hb: HarmonicBalance, start: tuple[NumericSystem, InputSpectr
     s = np.zeros(F)
     ds = np.full(F, 0.25)
     for _ in range(200):
-        idx = np.flatnonzero((s < 1.0) & (ds >= 1.0 / 512))
+        idx = np.flatnonzero((s < 1.0) & (ds >= _HOMOTOPY_MIN_STEP))
         if idx.size == 0:
             break
         st = np.minimum(1.0, s[idx] + ds[idx])
         num, sp = _homotopy(na.take(idx), sa.take(idx), nb.take(idx), sb.take(idx), st)
-        with np.errstate(all="ignore"):
-            xn, code, *_ = hb._newton(num, sp, x[idx], H)
+        with np.errstate(all="ignore"):  # (a step that needs many iterations is too long: halve it instead)
+            xn, code, *_ = hb._newton(num, sp, x[idx], H, max_iter=_HOMOTOPY_ITER)
         ok = code == kern.HB_CONVERGED
         s[idx[ok]] = st[ok]
         x[idx[ok]] = xn[ok]
@@ -208,7 +211,7 @@ def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, system: Polyno
     pieces = []
     notes = [""] * base.size
     todo = np.arange(failed.size)  # rows of ``failed`` still unsolved
-    for attempt in range(min(2, solved.size)):
+    for attempt in range(min(_NEIGHBOURS, solved.size)):
         if todo.size == 0:
             break
         tgt, nb = failed[todo], solved[order[todo, attempt]]
@@ -230,6 +233,21 @@ def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, system: Polyno
     done = np.concatenate([p[2] for p in pieces])
     rest = np.setdiff1d(np.arange(base.size), done)
     return _combine(base.size, [(base, rest, rest), *pieces], notes, dict(base.details))
+
+
+def _refine(hb: HarmonicBalance, td: SteadyState, system: PolynomialSystem, excitation: Excitation,
+            numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...], index: Any) -> SteadyState:
+    """Harmonic balance from the orbits the time domain reached (the other points keep the time domain's
+    result: they are no candidates, and Newton from no orbit would only cost)."""
+    ok = np.flatnonzero(td.converged)
+    if ok.size == td.size:
+        return run_strategy(hb, system, excitation, numeric, spectrum, td.dof_harmonics, None, names, index)
+    if ok.size == 0:
+        return td
+    sub = run_strategy(hb, system, excitation, numeric.take(ok), spectrum.take(ok), td.dof_harmonics[ok], None,
+                       names, index)
+    other = np.setdiff1d(np.arange(td.size), ok)
+    return _combine(td.size, [(sub, np.arange(ok.size), ok), (td, other, other)], [""] * td.size, {})
 
 
 def _amplitude_of(ss: SteadyState, objective: str) -> np.ndarray:
@@ -278,7 +296,7 @@ def resolve(hb: HarmonicBalance, system: PolynomialSystem, excitation: Excitatio
     B = base.size
     cands: list[tuple[str, SteadyState, np.ndarray]] = [("harmonic balance", base, np.ones(B, dtype=bool))]
     td = run_strategy(TimeDomain(), system, excitation, numeric, spectrum, None, None, names, index)
-    rest = run_strategy(hb, system, excitation, numeric, spectrum, td.dof_harmonics, None, names, index)
+    rest = _refine(hb, td, system, excitation, numeric, spectrum, names, index)
     cands.append(("from rest", rest, td.converged))
     if response != "from-rest":
         Qb = base.dof_harmonics.copy()
@@ -300,7 +318,7 @@ def resolve(hb: HarmonicBalance, system: PolynomialSystem, excitation: Excitatio
                 starts.append((f"amplitude {r:g}x the HB orbit's, phase {90 * quarter} deg", Q0))
         for label, Q0 in starts:
             tdp = run_strategy(TimeDomain(), system, excitation, numeric, spectrum, Q0, None, names, index)
-            ref = run_strategy(hb, system, excitation, numeric, spectrum, tdp.dof_harmonics, None, names, index)
+            ref = _refine(hb, tdp, system, excitation, numeric, spectrum, names, index)
             cands.append((f"time domain from {label}", ref, tdp.converged))
     return _choose(B, cands, td, response, objective or names[0] if names else None)
 
