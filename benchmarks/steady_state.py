@@ -90,10 +90,15 @@ def cheapest_settings(candidates, target: float, errors_and_costs) -> dict | Non
     ``errors_and_costs(rtol, periods)`` returns the maximum relative error and the mean evaluations per point.
     """
     best = None
-    for rtol, periods in candidates:
+    met: set[int] = set()  # periods at which a looser rtol already met the target (a tighter one only costs more)
+    for rtol, periods in sorted(candidates, key=lambda c: -c[0]):  # loose to tight
+        if periods in met:
+            continue
         err, cost = errors_and_costs(rtol, periods)
-        if err <= target and (best is None or cost < best["nfev_per_point"]):
-            best = {"rtol": rtol, "periods": periods, "nfev_per_point": cost, "max_rel_error": err}
+        if err <= target:
+            met.add(periods)
+            if best is None or cost < best["nfev_per_point"]:
+                best = {"rtol": rtol, "periods": periods, "nfev_per_point": cost, "max_rel_error": err}
     return best
 
 
@@ -102,7 +107,7 @@ def fastest_baseline(pick, vals, ref_amp, target: float, repeat: int = 3) -> dic
     whose loop over them is fastest (best of ``repeat``): the baseline a user tuning the loop would keep.
     Exits when none meets the target."""
     periods = (4, 6, 8, 10, 12, 15, 20, 25, 30, 40)
-    candidates = [(rtol, p) for p in periods for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)]
+    candidates = [(rtol, p) for p in periods for rtol in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)]
     tried = []
     for method in BASELINE_METHODS:
         for start in BASELINE_STARTS:
