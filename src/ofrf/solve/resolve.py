@@ -116,10 +116,20 @@ def _combine(B: int, pieces: list[tuple[SteadyState, np.ndarray, np.ndarray]], n
                        floquet_multipliers=mu, details=extra, _numeric=first._numeric, _spectrum=first._spectrum)
 
 
+def _seedable(base: SteadyState) -> np.ndarray:
+    """Points whose Newton failed (not those that converged at a fixed H too small for them: a better start
+    cannot mend the truncation)."""
+    bad = _mask(base.status, _SEEDABLE)
+    trunc = base.details.get("truncation_failed")
+    if trunc is not None and np.shape(trunc) == bad.shape:
+        bad &= ~np.asarray(trunc, dtype=bool)
+    return np.flatnonzero(bad)
+
+
 def _seed_failed(hb: HarmonicBalance, base: SteadyState, system: PolynomialSystem, excitation: Excitation,
                  numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...], index: Any) -> SteadyState:
     """Points where HB failed: Newton again from the orbit the time domain reaches from rest."""
-    idx = _rows(base.status, _SEEDABLE)
+    idx = _seedable(base)
     if idx.size == 0:
         return base
     sub_n, sub_s = numeric.take(idx), spectrum.take(idx)
@@ -198,7 +208,7 @@ def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, system: Polyno
                           numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...],
                           index: Any) -> SteadyState:
     """Points where HB failed: continued from the nearest solved points of the batch, then Newton there."""
-    failed = _rows(base.status, _SEEDABLE)
+    failed = _seedable(base)
     if failed.size == 0:
         return base
     solved = _rows(base.status, _SOLVED)
