@@ -290,8 +290,12 @@ def test_windowed_model_saves_and_loads(tmp_path):
     path = save_model(q, tmp_path / "table.toml", excitation=BaseSine(0.03, 7.6))
     back, exc = load_model(path)
     assert [t.window for t in back.terms] == [t.window for t in q.terms]
-    a = steady_state(q, exc).amplitude("transmitted_force")[0]
-    assert steady_state(back, exc).amplitude("transmitted_force")[0] == pytest.approx(a, rel=1e-12)
+    # (a table's kinks make the harmonics decay slowly: 1e-9 is out of reach within 64 harmonics, and a
+    # failed point holds no numbers)
+    ra, rb = steady_state(q, exc, harmonic_tol=1e-7), steady_state(back, exc, harmonic_tol=1e-7)
+    assert ra.status[0].value == rb.status[0].value == "converged"
+    a = ra.amplitude("transmitted_force")[0]
+    assert rb.amplitude("transmitted_force")[0] == pytest.approx(a, rel=1e-12)
     text = path.read_text()
     assert 'lo = "-inf"' in text
     bad = text.replace('lo = "-inf"', 'lo = "minus infinity"', 1)

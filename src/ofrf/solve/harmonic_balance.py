@@ -507,7 +507,8 @@ class HarmonicBalance:
                 "next_harmonic_rel": next_rel,
                 "min_pivot_ratio": piv,
                 "continuation_used": used_continuation,
-                "truncation_failed": np.asarray(trunc_bad, dtype=bool),
+                # (fixed H only: with "auto", another start may end at another H)
+                "truncation_failed": np.asarray(trunc_bad, dtype=bool) if not auto else np.zeros(B, dtype=bool),
                 "time_newton_s": t1 - t0,
                 "time_stability_s": t2 - t1,
             },
