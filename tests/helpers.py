@@ -74,3 +74,32 @@ def value_or_ofrf_error(call, seconds: float = 5.0):
             msg = str(exc)
             assert msg and len(msg.splitlines()) == 1 and "\n" not in msg, repr(msg)
             return None
+
+
+def assert_fifo_refused(read, fifo) -> None:
+    """``read(fifo)`` must refuse a FIFO at ``fifo`` (created here) with "not a regular file", without blocking."""
+    import os
+    import threading
+
+    import pytest
+
+    from ofrf.errors import OfrfError
+
+    os.mkfifo(fifo)
+    box: list = []
+
+    def attempt() -> None:
+        try:
+            read(fifo)
+            box.append(None)
+        except BaseException as exc:  # noqa: BLE001 - handed to the main thread
+            box.append(exc)
+
+    t = threading.Thread(target=attempt, daemon=True)
+    t.start()
+    t.join(10.0)
+    if t.is_alive():  # unblock the reader before failing
+        with open(fifo, "w"):
+            pass
+        pytest.fail("reading a FIFO blocked")
+    assert isinstance(box[0], OfrfError) and "not a regular file" in str(box[0])

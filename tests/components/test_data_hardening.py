@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import threading
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from ofrf.components.io import read_csv
 from ofrf.errors import OfrfError
 
 from ..conftest import run_cli
+from ..helpers import assert_fifo_refused
 
 CSV = EBERHARD_CURVE.read_text()
 HEADER = "velocity_m_s,force_N\n"
@@ -105,25 +105,7 @@ def test_devices_and_fifos_are_refused_without_blocking(tmp_path, read):
         _one_line_error(read, "/dev/zero", match="not a regular file")
     if not hasattr(os, "mkfifo"):
         return
-    fifo = tmp_path / "curve.fifo"
-    os.mkfifo(fifo)
-    box: list[BaseException | None] = []
-
-    def attempt() -> None:
-        try:
-            read(fifo)
-            box.append(None)
-        except BaseException as exc:  # noqa: BLE001 - handed to the main thread
-            box.append(exc)
-
-    t = threading.Thread(target=attempt, daemon=True)
-    t.start()
-    t.join(10.0)
-    if t.is_alive():
-        with open(fifo, "w"):
-            pass
-        pytest.fail("reading a FIFO blocked")
-    assert isinstance(box[0], OfrfError) and "not a regular file" in str(box[0])
+    assert_fifo_refused(read, tmp_path / "curve.fifo")
 
 
 def test_messages_never_repeat_the_file_content(tmp_path):

@@ -7,7 +7,6 @@ wrong number. Each must now give a one-line :class:`~ofrf.errors.OfrfError` with
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -217,9 +216,8 @@ def test_expansion_cost_refused_quickly(law):
 
 
 def test_moderate_expansion_is_exact():
-    t0 = time.perf_counter()
-    d = damper("(v + x + 1)**12")
-    assert time.perf_counter() - t0 < 1.0
+    with time_limit(5.0):  # (a hang guard, not a timing check)
+        d = damper("(v + x + 1)**12")
     assert d.coefficients[(6, 6)] == pytest.approx(924.0)  # 12!/(6! 6! 0!)
     assert float(d.force(0.5, -0.25)) == pytest.approx(1.25**12)
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import math
 import os
-import threading
 
 import pytest
 
@@ -17,6 +16,7 @@ from ofrf.vehicle.roads import THESIS_ROAD, read_rdf
 from ofrf.vehicle.tyre import THESIS_TYRE, read_tir
 
 from ..conftest import run_cli
+from ..helpers import assert_fifo_refused
 
 RDF = THESIS_ROAD.read_text()
 TIR = THESIS_TYRE.read_text()
@@ -200,25 +200,7 @@ def test_devices_and_fifos_are_refused_without_blocking(tmp_path, read):
         _one_line_error(read, "/dev/zero", "not a regular file")
     if not hasattr(os, "mkfifo"):
         return
-    fifo = tmp_path / "road.fifo"
-    os.mkfifo(fifo)
-    box: list[BaseException | None] = []
-
-    def attempt() -> None:
-        try:
-            read(fifo)
-            box.append(None)
-        except BaseException as exc:  # noqa: BLE001 - handed to the main thread
-            box.append(exc)
-
-    t = threading.Thread(target=attempt, daemon=True)
-    t.start()
-    t.join(10.0)
-    if t.is_alive():  # unblock the reader before failing
-        with open(fifo, "w"):
-            pass
-        pytest.fail("reading a FIFO blocked")
-    assert isinstance(box[0], OfrfError) and "not a regular file" in str(box[0])
+    assert_fifo_refused(read, tmp_path / "road.fifo")
 
 
 @pytest.mark.parametrize("read", [read_rdf, read_tir])
