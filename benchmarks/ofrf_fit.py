@@ -64,18 +64,19 @@ def main() -> None:
     from ofrf.design import optimize
     from ofrf.excitation import Sine
     from ofrf.model import sdof_nondimensional
-    from ofrf.volterra import OFRF
+    from ofrf.ofrf_fit import fit_ofrf
+    from ofrf.volterra import analytic_ofrf
 
     exc = Sine(0.2, 1.0)
     m1x = sdof_nondimensional(xi=0.01)
     m1ab = sdof_nondimensional(form="ab")
     # warm the compiled kernels
-    OFRF.fit(m1ab, exc, {"a": (1.0, 2.0), "b": (-0.1, 0.0)}, order=3, max_order=3, tol=0.5, budget=64)
+    fit_ofrf(m1ab, exc, {"a": (1.0, 2.0), "b": (-0.1, 0.0)}, order=3, max_order=3, tol=0.5, budget=64)
     rows = []
 
     box4 = {f"xi{i}": (0.0, 2e-6) for i in range(1, 5)}
-    t, fit4 = timed(lambda: OFRF.fit(m1x, exc, box4, order=5, max_order=5, tol=1e-3, seed=1))
-    exact = OFRF.analytic(m1x, exc, order=15)
+    t, fit4 = timed(lambda: fit_ofrf(m1x, exc, box4, order=5, max_order=5, tol=1e-3, seed=1))
+    exact = analytic_ofrf(m1x, exc, order=15)
     rng = np.random.default_rng(5)
     pts = {p: rng.uniform(0, 2e-6, 200) for p in box4}
     err_vs_analytic = float(np.max(np.abs(fit4(**pts) - exact(**pts)) / np.abs(exact(**pts))))
@@ -84,7 +85,7 @@ def main() -> None:
                  "vs_analytic_order15": err_vs_analytic, "status": str(fit4.status.value),
                  "cond": [fit4.validation.cond_unscaled, fit4.validation.cond_scaled]})
 
-    t, fitab = timed(lambda: OFRF.fit(m1ab, exc, {"a": (0.01, 10.0), "b": (-1.0, 0.0)}, tol=0.01, seed=1))
+    t, fitab = timed(lambda: fit_ofrf(m1ab, exc, {"a": (0.01, 10.0), "b": (-1.0, 0.0)}, tol=0.01, seed=1))
     v = fitab.validation
     rows.append({"run": "M1 OFRF in (a, b), a ∈ [0.01, 10], b ∈ [-1, 0], 1 % target", "seconds": t,
                  "solver_points": v.points_solved, "held_out_error": v.max_rel_error,

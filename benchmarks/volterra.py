@@ -37,7 +37,7 @@ def main() -> None:
     from ofrf.excitation import BaseSine, Sine
     from ofrf.model import quarter_car_1dof, sdof_nondimensional
     from ofrf.solve import steady_state
-    from ofrf.volterra import OFRF, gfrf, output_spectrum
+    from ofrf.volterra import analytic_ofrf, gfrf, output_spectrum
 
     qc = quarter_car_1dof(a=A_FIT, b=B_FIT)
     out = "transmitted_force"
@@ -86,12 +86,12 @@ def main() -> None:
     speedup = best["ms_per_point"] * 1e-3 / (t_eq / w.size) if best else float("nan")
 
     m1 = sdof_nondimensional(xi=0.2, xi1=1e-3, xi2=-1e-3, xi3=1e-3, xi4=1e-3)
-    OFRF.analytic(m1, Sine(0.2, 1.0), order=7)
-    t, o = best_of(lambda: OFRF.analytic(m1, Sine(0.2, 1.0), order=7), repeat=10)
+    analytic_ofrf(m1, Sine(0.2, 1.0), order=7)
+    t, o = best_of(lambda: analytic_ofrf(m1, Sine(0.2, 1.0), order=7), repeat=10)
     rows.append({"run": "M1 analytic OFRF in ξ1…ξ4, order 7", "seconds": t, "terms": len(o.terms),
                  "status": str(o.status)})
     m1ab = sdof_nondimensional(xi=0.2, form="ab", a=1e-3, b=-0.5)
-    t, o = best_of(lambda: OFRF.analytic(m1ab, Sine(0.2, 1.0), params=["a", "b"], order=7), repeat=10)
+    t, o = best_of(lambda: analytic_ofrf(m1ab, Sine(0.2, 1.0), params=["a", "b"], order=7), repeat=10)
     rows.append({"run": "M1 analytic OFRF in (a, b), order 7", "seconds": t, "terms": len(o.terms),
                  "status": str(o.status)})
 

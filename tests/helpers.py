@@ -103,3 +103,30 @@ def assert_fifo_refused(read, fifo) -> None:
             pass
         pytest.fail("reading a FIFO blocked")
     assert isinstance(box[0], OfrfError) and "not a regular file" in str(box[0])
+
+
+# ---------------------------------------------------------------------------
+# headless Chromium: the console of a rendered page
+# ---------------------------------------------------------------------------
+def browser_console(html, profile) -> tuple[str, list[str]]:
+    """Load ``html`` (a path) in headless Chromium: ``(DOM after load, console messages)``.
+
+    The console messages are those Chromium logs as ``CONSOLE`` lines (``console.log``/``error`` calls and
+    uncaught exceptions, e.g. ``"Uncaught ReferenceError: …"``). ``profile`` is a folder for the browser's
+    profile. Raises ``FileNotFoundError`` when no Chromium is installed (callers skip, as
+    ``tests.conftest.render_in_browser`` does).
+    """
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    browser = next((b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
+    if browser is None:
+        raise FileNotFoundError("no Chromium installed")
+    run = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                          "--no-first-run", "--disable-background-networking", "--disable-component-update",
+                          "--disable-sync", f"--user-data-dir={profile}", "--enable-logging=stderr", "--v=0",
+                          "--dump-dom", Path(html).resolve().as_uri()],
+                         check=True, timeout=120, capture_output=True, text=True)
+    console = [line.split("] ", 1)[-1] for line in run.stderr.splitlines() if ":CONSOLE" in line]
+    return run.stdout, console

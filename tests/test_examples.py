@@ -1,8 +1,8 @@
-"""Every file in examples/ runs in the test suite: model files load, study files run, design studies run.
+"""Every file in examples/ runs in the test suite: model files load, study files run.
 
 The ``study_*.toml`` files run here with ``ofrf run``'s library entry point, and the result of each is
-checked against what its comments promise. Model files and the thesis's design studies are run by
-tests/model/test_io.py and tests/studies/test_design_study.py; this file checks that no example is left out.
+checked against what its comments promise. Model files and the thesis's studies are run by
+tests/files/test_model_file.py and tests/studies/test_thesis_studies.py; this file checks that no example is left out.
 """
 
 from __future__ import annotations
@@ -18,19 +18,29 @@ from .conftest import EXAMPLES, render_in_browser
 
 STUDIES = sorted(p.name for p in EXAMPLES.glob("study_*.toml"))
 ELSEWHERE = {  # file → the test that runs it
-    "m1_nondimensional.toml": "tests/model/test_io.py::test_examples_match_builders",
-    "m2_quarter_car.toml": "tests/model/test_io.py::test_examples_match_builders",
+    "m1_nondimensional.toml": "tests/files/test_model_file.py::test_examples_match_builders",
+    "m2_quarter_car.toml": "tests/files/test_model_file.py::test_examples_match_builders",
     "duffing.toml": "tests/solve/test_continuation.py::test_cli_continue",
-    "thesis_chapter2.toml": "tests/studies/test_design_study.py::test_thesis_chapter2_example",
-    "thesis_chapter3.toml": "tests/studies/test_design_study.py::test_thesis_chapter3_example",
+    "thesis_chapter2.toml": "tests/studies/test_thesis_studies.py::test_thesis_chapter2_example",
+    "thesis_chapter3.toml": "tests/studies/test_thesis_studies.py::test_thesis_chapter3_example",
     "thesis_chapter4.toml": "tests/studies/test_vehicle_study.py (reduced settings; the full file in the slow suite)",
 }
-KINDS = {"steady_state", "sweep", "gfrf", "ofrf", "design", "transmissibility", "continuation"}  # ride, handling: chapter 4
+# the other kinds (ride, handling; points, published, grid, amplitude_sweep, histories, surfaces, damper_fit,
+# realisability, realisability_map) are run by the thesis's studies
+KINDS = {"steady_state", "sweep", "gfrf", "ofrf", "design", "transmissibility", "continuation"}
 
 
 def test_every_example_is_run_somewhere():
     files = {p.name for p in EXAMPLES.iterdir() if p.is_file()}
     assert files == set(STUDIES) | set(ELSEWHERE), files ^ (set(STUDIES) | set(ELSEWHERE))
+
+
+def test_every_step_kind_is_run_by_an_example():
+    from ofrf.studies import step_kinds
+
+    files = [EXAMPLES / f for f in STUDIES] + [EXAMPLES / f"thesis_chapter{i}.toml" for i in (2, 3, 4)]
+    used = {s["kind"] for f in files for s in tomllib.loads(f.read_text())["step"]}
+    assert used == set(step_kinds()), set(step_kinds()) ^ used
 
 
 def test_the_study_examples_cover_every_analysis():

@@ -56,16 +56,19 @@ def test_marginal_multipliers_along_a_branch(margin, stable):
     assert bool(br.stable.all()) is stable and bool(br.stable.any()) is stable
 
 
-def test_a_published_value_below_ours_beyond_tolerance_is_not_reproduced():
+def test_a_published_value_below_ours_beyond_tolerance_is_not_reproduced(tmp_path):
     from ofrf.excitation import BaseSine
     from ofrf.model import quarter_car_1dof
-    from ofrf.studies.sections import PublishedSpec, run_published
+    from ofrf.studies import RunContext, Writer
+    from ofrf.studies.kinds import PublishedStep
 
     ours = 1526.8597733  # M2 with the fitted damper (HB, auto H)
-    specs = [PublishedSpec(table="t", amplitude=0.05, frequency=7.6, values={"d": v}, tolerance=0.01)
-             for v in (ours * 0.98, ours * 1.02, ours * 0.995)]
-    rows = run_published(specs, quarter_car_1dof(), BaseSine(0.05, 7.6), {"d": {"a": 1882.0, "b": 1641.0}},
-                         "transmitted_force")
+    step = PublishedStep(kind="published", name="p", output="transmitted_force", table=[
+        {"table": "t", "amplitude": 0.05, "frequency": 7.6, "values": {"d": v}, "tolerance": 0.01}
+        for v in (ours * 0.98, ours * 1.02, ours * 0.995)])
+    ctx = RunContext(system=quarter_car_1dof(), excitation=BaseSine(0.05, 7.6), base=tmp_path,
+                     designs={"d": {"a": 1882.0, "b": 1641.0}})
+    rows = step.run(ctx, Writer(tmp_path)).summary["rows"]
     assert [r["verdict"] for r in rows] == ["differs beyond tolerance", "differs beyond tolerance", "reproduced"]
     assert rows[0]["diff"] == pytest.approx(-0.02, rel=1e-6)
 

@@ -12,7 +12,7 @@ from ofrf.excitation import BaseSine, Sine
 from ofrf.model import quarter_car_1dof, sdof_nondimensional
 from ofrf.ofrf_fit import PiecewiseOFRF, design_points, fit_ofrf
 from ofrf.solve import steady_state
-from ofrf.volterra import OFRF
+from ofrf.volterra import OFRF, analytic_ofrf
 
 
 def test_weakly_nonlinear_fit_matches_analytic_coefficients():
@@ -24,9 +24,9 @@ def test_weakly_nonlinear_fit_matches_analytic_coefficients():
     """
     qc = quarter_car_1dof(a=1882.0, b=1641.0)
     exc = BaseSine(0.002, 7.6)
-    fit = OFRF.fit(qc, exc, {"a": (0.0, 4000.0), "b": (0.0, 4000.0)}, order=9, max_order=9, tol=1e-8, seed=2)
+    fit = fit_ofrf(qc, exc, {"a": (0.0, 4000.0), "b": (0.0, 4000.0)}, order=9, max_order=9, tol=1e-8, seed=2)
     assert str(fit.status) == "converged", fit.message
-    exact = OFRF.analytic(qc, exc, params=["a", "b"], order=15)
+    exact = analytic_ofrf(qc, exc, params=["a", "b"], order=15)
     ex = exact.combined()
     fitted = fit.combined()
     assert set(fitted) <= set(ex)
@@ -45,7 +45,7 @@ def test_thesis_box_is_fitted_with_pieces_and_reports_its_error():
     """M1, ξ = 0.01, Y = 0.2, Ω = 1, a ∈ [0.01, 10], b ∈ [-1, 0]: 1 % on held-out stable points."""
     m1 = sdof_nondimensional(form="ab")
     exc = Sine(0.2, 1.0)
-    fit = OFRF.fit(m1, exc, {"a": (0.01, 10.0), "b": (-1.0, 0.0)}, tol=0.01, seed=1)
+    fit = fit_ofrf(m1, exc, {"a": (0.01, 10.0), "b": (-1.0, 0.0)}, tol=0.01, seed=1)
     v = fit.validation
     assert isinstance(fit, PiecewiseOFRF) and len(fit.pieces) > 1
     assert v.met and v.max_rel_error <= 0.01, fit.message
@@ -63,7 +63,7 @@ def test_box_with_the_linear_limit_reports_honestly():
     """Down to a = 0 the response falls from 20 to ~0.8 within a < 0.01 (no polynomial follows that):
     with a small budget the fit states the error it reached instead of claiming success."""
     m1 = sdof_nondimensional(form="ab")
-    fit = OFRF.fit(m1, Sine(0.2, 1.0), {"a": (0.0, 10.0), "b": (-1.0, 0.0)}, tol=0.01, budget=400, max_pieces=4,
+    fit = fit_ofrf(m1, Sine(0.2, 1.0), {"a": (0.0, 10.0), "b": (-1.0, 0.0)}, tol=0.01, budget=400, max_pieces=4,
                    seed=1)
     assert str(fit.status) == "failed"
     assert fit.validation.max_rel_error > 0.01 and not fit.validation.met
@@ -73,7 +73,7 @@ def test_box_with_the_linear_limit_reports_honestly():
 
 def test_unstable_points_are_excluded_and_counted():
     qc = quarter_car_1dof()
-    fit = OFRF.fit(qc, BaseSine(0.05, 7.6), {"a": (2500.0, 4000.0), "b": (0.0, 1500.0)}, basis=3, tol=0.05,
+    fit = fit_ofrf(qc, BaseSine(0.05, 7.6), {"a": (2500.0, 4000.0), "b": (0.0, 1500.0)}, basis=3, tol=0.05,
                    budget=300, max_pieces=2, seed=3)
     v = fit.validation
     assert v.excluded.get("unstable", 0) > 0
@@ -148,3 +148,21 @@ def test_errors(kwargs, message):
     space = kwargs.pop("space")
     with pytest.raises(OfrfError, match=message):
         fit_ofrf(qc, BaseSine(0.01, 7.6), space, **kwargs)
+
+
+def test_fitted_surrogates_share_one_interface():
+    """A piecewise fit and each of its pieces are Surrogates; the views come from one mixin, not copies."""
+    from ofrf.surrogate import OFRF as SurrogateOFRF
+    from ofrf.surrogate import Surrogate, SurrogateMixin
+
+    m1 = sdof_nondimensional(xi=0.2, form="ab")
+    fit = fit_ofrf(m1, Sine(0.2, 1.0), {"a": (0.0, 0.004), "b": (-1.0, 0.0)}, pieces={"a": [0.002]}, order=3,
+                   max_order=3, tol=0.5, seed=4)
+    assert OFRF is SurrogateOFRF and isinstance(fit, PiecewiseOFRF)
+    for s in (fit, *fit.pieces):
+        assert isinstance(s, Surrogate) and isinstance(s, SurrogateMixin)
+        assert s.amplitude() == pytest.approx(2 * abs(s()), rel=1e-15)  # at the defaults, inside each box
+        assert json.loads(s.to_json()) == json.loads(json.dumps(s.to_dict()))
+    assert not {"plot", "to_xarray", "amplitude", "to_json"} & set(vars(PiecewiseOFRF))
+    ds = fit.to_xarray()
+    assert sorted(set(ds["piece"].values.tolist())) == [0, 1] and ds.sizes["term"] == len(fit.terms)

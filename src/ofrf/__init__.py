@@ -23,8 +23,8 @@ _EXPORTS = {
     "parse_expression": "ofrf.model",
     "sdof_nondimensional": "ofrf.model",
     "quarter_car_1dof": "ofrf.model",
-    "load_model": "ofrf.model.io",
-    "save_model": "ofrf.model.io",
+    "load_model": "ofrf.files",
+    "save_model": "ofrf.files",
     "Sine": "ofrf.excitation",
     "BaseSine": "ofrf.excitation",
     "Multitone": "ofrf.excitation",
@@ -36,7 +36,13 @@ _EXPORTS = {
     "gfrf": "ofrf.volterra",
     "output_spectrum": "ofrf.volterra",
     "parametric_characteristics": "ofrf.volterra",
+    "analytic_ofrf": "ofrf.volterra",
+    # (the class lives in ofrf.surrogate; loaded through its analytic producer so analytic JSON reads back)
     "OFRF": "ofrf.volterra",
+    "OFRFTerm": "ofrf.surrogate",
+    "PiecewiseOFRF": "ofrf.surrogate",
+    "FitValidation": "ofrf.surrogate",
+    "fit_ofrf": "ofrf.ofrf_fit",
 }
 
 __all__ = ["__version__", *_EXPORTS]

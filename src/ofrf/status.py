@@ -17,8 +17,8 @@ __all__ = ["Status", "VALID", "exit_code", "valid_mask", "worst_status"]
 class Status(str, Enum):
     """Outcome of one computation.
 
-    Members
-    -------
+    Attributes
+    ----------
     CONVERGED
         A periodic steady state was found to the requested tolerance and, where
         checked, it is stable.
@@ -63,9 +63,52 @@ class Status(str, Enum):
         return self in VALID
 
     @property
+    def is_ok(self) -> bool:
+        """Whether this is a verified steady state: ``converged`` only.
+
+        Stricter than :attr:`valid`: an ``unstable`` or ``unchecked`` point carries a periodic solution's
+        numbers but is not known to be what the system settles to (see :func:`exit_code`).
+
+        Examples
+        --------
+        >>> Status.CONVERGED.is_ok, Status.UNCHECKED.is_ok, Status.UNSTABLE.valid
+        (True, False, True)
+        """
+        return self is Status.CONVERGED
+
+    @property
     def severity(self) -> int:
         """Rank from 0 (``converged``) to 6 (``failed``): a batch reports its worst point."""
         return _SEVERITY.index(self)
+
+    @classmethod
+    def worst(cls, statuses: Iterable[Any]) -> Status:
+        """The most severe of ``statuses`` by :attr:`severity` (``converged`` for none).
+
+        The order, from a verified answer to none at all: ``converged``, ``unchecked``, ``unstable``,
+        ``not-periodic``, ``diverging``, ``ill-conditioned``, ``failed``.
+
+        Parameters
+        ----------
+        statuses
+            :class:`Status` members or their string values (``"converged"``, ``"failed"`` …).
+
+        Raises
+        ------
+        ValueError
+            For a string that is no status.
+
+        Examples
+        --------
+        >>> Status.worst(["converged", Status.UNSTABLE, "unchecked"]).value
+        'unstable'
+        >>> Status.worst([]).value
+        'converged'
+        """
+        worst = 0
+        for s in statuses:
+            worst = max(worst, Status(s).severity)
+        return _SEVERITY[worst]
 
 
 #: statuses whose points carry a periodic solution's numbers (the others hold NaN)
@@ -77,7 +120,7 @@ _SEVERITY = (Status.CONVERGED, Status.UNCHECKED, Status.UNSTABLE, Status.NOT_PER
 
 
 def worst_status(statuses: Iterable[Any]) -> Status:
-    """The most severe of ``statuses`` (``converged`` for none).
+    """The most severe of ``statuses`` (``converged`` for none): :meth:`Status.worst` as a function.
 
     Parameters
     ----------
@@ -91,10 +134,7 @@ def worst_status(statuses: Iterable[Any]) -> Status:
     >>> worst_status([]).value
     'converged'
     """
-    worst = 0
-    for s in statuses:
-        worst = max(worst, Status(s).severity)
-    return _SEVERITY[worst]
+    return Status.worst(statuses)
 
 
 def valid_mask(statuses: Iterable[Any]) -> Any:

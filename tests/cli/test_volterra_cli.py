@@ -8,7 +8,7 @@ import pytest
 
 from ofrf.excitation import BaseSine
 from ofrf.model import quarter_car_1dof
-from ofrf.volterra import OFRF, gfrf
+from ofrf.volterra import OFRF, analytic_ofrf, gfrf
 
 from .test_cli import M1, M2, run
 
@@ -35,7 +35,7 @@ def test_ofrf_json_and_convergence(monkeypatch, capsys):
                        "--amplitude", "0.002", "--json")
     assert code == 0
     data = json.loads(out)
-    lib = OFRF.analytic(quarter_car_1dof(a=1882.0, b=1641.0), BaseSine(0.002, 7.6), params=["a", "b"], order=11)
+    lib = analytic_ofrf(quarter_car_1dof(a=1882.0, b=1641.0), BaseSine(0.002, 7.6), params=["a", "b"], order=11)
     assert data["amplitude"] == pytest.approx(float(lib.amplitude()), rel=1e-12)
     assert data["status"] == "converged" and data["convergence"]["truncation_error"] < 1e-6
     assert len(data["terms"]) == len(lib.terms)
@@ -76,18 +76,19 @@ def test_fit_ofrf_writes_json_that_reloads(monkeypatch, capsys, tmp_path):
     data = json.loads(stdout)
     assert data["status"] == "converged" and data["validation"]["max_rel_error"] <= 1e-4
     back = OFRF.from_dict(json.loads(out.read_text()))
-    lib = OFRF.analytic(quarter_car_1dof(a=1882.0, b=1641.0), BaseSine(0.002, 7.6), params=["a", "b"], order=11)
+    lib = analytic_ofrf(quarter_car_1dof(a=1882.0, b=1641.0), BaseSine(0.002, 7.6), params=["a", "b"], order=11)
     assert abs(back(a=1882.0, b=1641.0) - lib()) < 1e-4 * abs(lib())
 
 
 def test_design_command_on_a_small_study(monkeypatch, capsys, tmp_path):
-    from ..studies.test_design_study import SMALL
+    from ..studies.test_thesis_studies import SMALL
 
     f = tmp_path / "s.toml"
-    f.write_text(SMALL.replace("[transmissibility]", "[transmissibility_unused]").split("[transmissibility_unused]")[0])
+    f.write_text(SMALL)
     code, out, _ = run(monkeypatch, capsys, "design", str(f), "--out", str(tmp_path / "o"))
-    assert code == 0 and "optimum" in out and "thesis optimum: 0.250426" in out
-    assert (tmp_path / "o" / "summary.md").exists()
+    # the design steps only: the points, transmissibility and surfaces steps are not run
+    assert code == 0 and out.startswith("optimum ") and "transmitted_force 0.22091" in out
+    assert (tmp_path / "o/steps/optimum/design.json").exists() and not (tmp_path / "o/steps/points").exists()
 
 
 @pytest.mark.parametrize(

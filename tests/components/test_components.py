@@ -282,7 +282,7 @@ def test_windowed_terms_are_validated_and_refused_by_the_volterra_engine():
 def test_windowed_model_saves_and_loads(tmp_path):
     from ofrf.components import TableDamper, quarter_car_with
     from ofrf.excitation import BaseSine
-    from ofrf.model.io import load_model, save_model
+    from ofrf.files import load_model, save_model
     from ofrf.solve import steady_state
 
     vv = np.linspace(-1.0, 1.0, 11)

@@ -22,7 +22,7 @@ from ofrf.model.expr import (
     check_expression,
     parse_expression,
 )
-from ofrf.model.io import load_model, model_from_dict
+from ofrf.files import load_model, model_from_dict
 from ofrf.model.system import Term
 
 from ..conftest import EXAMPLES, run_cli
@@ -92,15 +92,15 @@ def test_huge_exponent_in_check_damper(monkeypatch, capsys):
 
 
 def test_huge_exponent_in_a_study_damper_law():
-    from ofrf.studies.study import damper_from_spec
+    from ofrf.studies.models import damper_from_spec
 
     msg = one_line_error(lambda: damper_from_spec("v**1e300", Path("."), "damper"))
     assert f"maximum degree {MAX_DEGREE}" in msg
 
 
 def test_huge_exponent_in_a_design_constraint_law(tmp_path):
-    from ofrf.studies.sections import damper_law
-    from ofrf.studies.study import load_study
+    from ofrf.studies import load_study
+    from ofrf.studies.laws import damper_law
 
     msg = one_line_error(lambda: damper_law("937.2*v + a*v**1e300", {"a": 1.0}, "study.toml: design"))
     assert msg.startswith("study.toml: design: ") and f"maximum degree {MAX_DEGREE}" in msg

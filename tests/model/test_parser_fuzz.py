@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from ofrf.components.damper import PolynomialDamper
 from ofrf.model.expr import MAX_DEGREE, parse_expression
-from ofrf.model.io import load_model, model_from_dict, model_to_dict
+from ofrf.files import load_model, model_from_dict, model_to_dict
 
 from ..conftest import EXAMPLES
 from ..helpers import value_or_ofrf_error as _value_or_error

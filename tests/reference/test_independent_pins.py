@@ -2,8 +2,9 @@
 
 Each equation of motion is written here by hand, its periodic orbit found by shooting (scipy's
 ``fsolve`` on the period map integrated by DOP853 at rtol 1e-12), and the transmitted force's
-fundamental taken by an exact-period DFT of 512 samples of the orbit. The pins of
-tests/reference/test_thesis_tables.py must agree to 1e-7: they are then not just the code's own output.
+fundamental taken by an exact-period DFT of 512 samples of the orbit. The pinned values (``ours`` in
+ofrf/data/thesis_reference.toml, which tests/reference/test_thesis_tables.py checks the solvers against)
+must agree to 1e-7: they are then not just the code's own output.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
+
+from .reference_data import entry
 
 M, K, C = 290.0, 16812.0, 937.2  # M2: sprung mass (kg), spring (N/m), linear damping (N s/m)
 
@@ -46,11 +49,12 @@ def _settle(rhs, w: float, periods: int) -> np.ndarray:
     return sol.y[:, -1]
 
 
-@pytest.mark.parametrize("a, b, pinned", [(1882.0, 1641.0, 1526.859773), (3800.0, 4000.0, 1270.431928)],
-                         ids=["fitted", "designed"])
-def test_m2_transmitted_force_pins(a, b, pinned):
+@pytest.mark.parametrize("key", ["3.1-fitted", "3.1-designed"])
+def test_m2_transmitted_force_pins(key):
     """m x'' + c x' + k x + a x'² + b x'³ = m Yb ω² sin ωt (base input Yb sin ωt, x relative), table 3.1."""
-    Yb, w = 0.05, 7.6
+    e = entry(key)
+    Yb, w, a, b, pinned = e["inputs"]["Yb"], e["inputs"]["omega"], e["inputs"]["a"], e["inputs"]["b"], e["ours"]
+    assert e["inputs"]["c"] == C
 
     def rhs(t, y):
         x, v = y
@@ -63,7 +67,9 @@ def test_m2_transmitted_force_pins(a, b, pinned):
 
 def test_m1_transmitted_force_pin():
     """y'' + ξ y' + y + a (y' + b y)³ = Y sin τ with ξ = 0.01, a = 3.89, b = −0.77, Y = 0.2 (table 2.1)."""
-    xi, a, b, Y = 0.01, 3.89, -0.77, 0.2
+    e = entry("2.1-nonlinear")
+    xi, a, b, Y = (e["inputs"][k] for k in ("xi", "a", "b", "Y"))
+    assert e["inputs"]["Omega"] == 1.0
 
     def rhs(t, y):
         x, v = y
@@ -71,4 +77,4 @@ def test_m1_transmitted_force_pin():
 
     t, (x, v) = _orbit(rhs, 1.0, _settle(rhs, 1.0, 200))
     force = x + xi * v + a * (v + b * x) ** 3
-    assert _fundamental(force) == pytest.approx(0.250426311659, rel=1e-7)
+    assert _fundamental(force) == pytest.approx(e["ours"], rel=1e-7)

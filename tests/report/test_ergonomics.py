@@ -75,10 +75,11 @@ def test_output_spectrum_and_gfrf(car):
 
 
 def test_ofrf_analytic_and_fitted():
-    from ofrf.volterra import OFRF
+    from ofrf.ofrf_fit import fit_ofrf
+    from ofrf.volterra import analytic_ofrf
 
     m1 = sdof_nondimensional(form="ab", a=1.0, b=-0.5)
-    o = OFRF.analytic(m1, Sine(0.02, 1.0), params=["a"], order=5)
+    o = analytic_ofrf(m1, Sine(0.02, 1.0), params=["a"], order=5)
     ax = o.plot("a", span=(0.0, 2.0), points=11)
     x = np.linspace(0, 2, 11)
     np.testing.assert_allclose(ax.lines[0].get_ydata(), o.amplitude(a=x))
@@ -86,7 +87,7 @@ def test_ofrf_analytic_and_fitted():
     assert ds.sizes["term"] == len(o.terms)
     np.testing.assert_allclose(ds["coefficient"].values, [complex(t.coefficient) for t in o.terms])
     assert "analytic" in o._repr_html_()
-    fit = OFRF.fit(m1, Sine(0.2, 1.0), {"a": (0.5, 2.0)}, tol=0.01, seed=1)
+    fit = fit_ofrf(m1, Sine(0.2, 1.0), {"a": (0.5, 2.0)}, tol=0.01, seed=1)
     ax = fit.plot(points=21)
     xs = np.linspace(0.5, 2.0, 21)
     np.testing.assert_allclose(ax.lines[0].get_ydata(), fit.amplitude(a=xs))

@@ -14,7 +14,7 @@ from ofrf.model import quarter_car_1dof, sdof_nondimensional
 from ofrf.solve import steady_state
 from ofrf.solve.sweep import sweep
 from ofrf.status import Status, exit_code, valid_mask, worst_status
-from ofrf.volterra import OFRF
+from ofrf.volterra import analytic_ofrf
 
 from ..conftest import EXAMPLES, run_cli
 
@@ -101,12 +101,12 @@ def test_stability_not_checked_is_unchecked_never_converged():
 def test_a_diverging_volterra_series_gives_nan_not_its_partial_sum(monkeypatch, capsys):
     """At Yb = 0.05 m the series of M2 diverges: the truncated sum (hundreds of kN) is not an answer."""
     qc = quarter_car_1dof(a=1882.0, b=1641.0)
-    o = OFRF.analytic(qc, BaseSine(0.05, 7.6), params=["a", "b"], order=9)
+    o = analytic_ofrf(qc, BaseSine(0.05, 7.6), params=["a", "b"], order=9)
     assert o.status is Status.DIVERGING
     assert np.isnan(o.amplitude()) and np.isnan(o())
     assert abs(complex(sum(t.coefficient * 1882.0 ** t.monomial[0] * 1641.0 ** t.monomial[1]
                            for t in o.terms))) > 1e4  # (the polynomial is still there, in its terms)
-    weak = OFRF.analytic(qc, BaseSine(0.002, 7.6), params=["a", "b"], order=11)
+    weak = analytic_ofrf(qc, BaseSine(0.002, 7.6), params=["a", "b"], order=11)
     assert weak.status is Status.CONVERGED and np.isfinite(weak.amplitude())
     assert np.isnan(weak.amplitude(a=40 * 1882.0, b=40 * 1641.0))  # where the same series diverges
     code, out, _ = run_cli(monkeypatch, capsys, "ofrf", M2, "--analytic", "--order", "9", "--json")

@@ -9,7 +9,7 @@ import pytest
 from ofrf.errors import OfrfError
 from ofrf.excitation import Sine
 from ofrf.model import sdof_nondimensional
-from ofrf.model.io import load_model
+from ofrf.files import load_model
 from ofrf.solve import steady_state
 
 from ..conftest import EXAMPLES

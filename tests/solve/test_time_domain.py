@@ -75,12 +75,13 @@ def test_extrapolated_state_that_escapes_is_undone(m2):
     period. The state it replaced is restored, and the point settles on the same orbit as plain
     integration. (From rest the first period is left out of the window, so this window is built here by
     starting from a zero state given as an orbit.)"""
+    from ofrf.solve.forcing import forcing_coefficients
     from ofrf.solve.harmonic_balance import linear_response
 
     vals = {"a": np.array([3070.7, 3313.1, 3515.2, 4000.0]), "b": np.array([727.3, 1010.1, 1252.5, 1858.6])}
     numeric = m2.numeric(vals)
     spectrum = BaseSine(0.05, 7.6).spectrum(numeric)
-    Fk = spectrum.forcing_coefficients(numeric, spectrum.max_harmonic)
+    Fk = forcing_coefficients(spectrum, numeric, spectrum.max_harmonic)
     Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic, forcing=Fk)
     qscale = (np.abs(Q_lin[:, :, 0]) + 2.0 * np.abs(Q_lin[:, :, 1:]).sum(axis=2)).max(axis=1)
     opts = dict(steps_per_period=32, tol=1e-7, harmonics=8, max_periods=300)
@@ -300,7 +301,7 @@ def test_output_harmonics_equal_the_projection_of_the_output_samples():
     equal projecting every output sampled over the period, for HB and time-domain states alike, with
     windowed terms, input-weighted outputs and accelerations from the equations of motion."""
     from ofrf.excitation import Multitone
-    from ofrf.solve._evaluate import output_harmonics, output_samples
+    from ofrf.solve.evaluate import output_harmonics, output_samples
     from ofrf.solve.harmonics import aliasing_free_samples, project, sample_phases, synthesize
 
     two = PolynomialSystem(

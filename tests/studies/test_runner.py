@@ -74,7 +74,7 @@ BAD = [
      "study.toml: step[0] (steady_state, 'r').solver: unknown option 'speed'"),
     ("use of a non-design step", HEAD + '[[step]]\nname = "r"\nkind = "steady_state"\n'
      '[[step]]\nname = "t"\nkind = "steady_state"\nuse = "r"\n',
-     "study.toml: step[1] (steady_state, 't').use: 'r' is not an earlier design step"),
+     "study.toml: step[1] (steady_state, 't').use: 'r' is neither one of the study's designs nor an earlier design step"),
     ("duplicate step", HEAD + '[[step]]\nname = "r"\nkind = "steady_state"\n'
      '[[step]]\nname = "r"\nkind = "gfrf"\nat = [1.0]\n', "another step is already called 'r'"),
     ("bad step name", HEAD + '[[step]]\nname = "../x"\nkind = "steady_state"\n', "step[0] (steady_state).name: "),
@@ -312,22 +312,21 @@ kind = "steady_state"
 
 
 def test_failed_step_is_not_cached_and_the_run_goes_on(tmp_path, monkeypatch):
-    import ofrf.studies.steps as steps
+    from ofrf.studies.kinds import GfrfStep
 
     p = write(tmp_path, CHAIN)
-    real = steps._RUNNERS["gfrf"]
 
     def boom(*a, **k):
         raise RuntimeError("simulated\nfailure")
 
-    monkeypatch.setitem(steps._RUNNERS, "gfrf", boom)
+    monkeypatch.setattr(GfrfStep, "run", boom)
     res = run_study(p, tmp_path / "out")
     assert [s.status.value for s in res.steps] == ["converged", "failed", "converged"]
     assert res.steps[1].message == "RuntimeError: simulated failure"
     assert not (tmp_path / "out/steps/two").exists()
     man = json.loads((tmp_path / "out/manifest.json").read_text())
     assert man["steps"][1]["status"] == "failed" and man["state"] == "complete"
-    monkeypatch.setitem(steps._RUNNERS, "gfrf", real)
+    monkeypatch.undo()
     assert run_study(p, tmp_path / "out").computed == ["two"]
 
 

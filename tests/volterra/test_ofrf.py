@@ -11,7 +11,8 @@ from ofrf.errors import ModelError
 from ofrf.excitation import BaseSine, Sine
 from ofrf.model import quarter_car_1dof, sdof_nondimensional
 from ofrf.solve import steady_state
-from ofrf.volterra import OFRF, parametric_characteristics
+from ofrf.surrogate import Surrogate
+from ofrf.volterra import OFRF, AnalyticOFRF, analytic_ofrf, parametric_characteristics
 
 HB = {"method": "hb", "tol": 1e-13, "harmonic_tol": 1e-14}
 
@@ -19,7 +20,7 @@ HB = {"method": "hb", "tol": 1e-13, "harmonic_tol": 1e-14}
 @pytest.fixture(scope="module")
 def m1_ofrf():
     m1 = sdof_nondimensional(xi=0.2, form="ab", a=0.001, b=-0.5)
-    return m1, OFRF.analytic(m1, Sine(0.2, 1.0), params=["a", "b"], order=7)
+    return m1, analytic_ofrf(m1, Sine(0.2, 1.0), params=["a", "b"], order=7)
 
 
 def test_m1_ab_order7_term_structure(m1_ofrf):
@@ -72,9 +73,9 @@ def test_vectorised_call_and_gradient(m1_ofrf):
 
 def test_divergence_is_flagged_and_never_silent():
     qc = quarter_car_1dof(a=1882.0, b=1641.0)
-    o = OFRF.analytic(qc, BaseSine(0.05, 7.6), params=["a", "b"], order=9)
+    o = analytic_ofrf(qc, BaseSine(0.05, 7.6), params=["a", "b"], order=9)
     assert str(o.status) == "diverging" and "diverges" in o.message
-    weak = OFRF.analytic(qc, BaseSine(0.002, 7.6), params=["a", "b"], order=11)
+    weak = analytic_ofrf(qc, BaseSine(0.002, 7.6), params=["a", "b"], order=11)
     assert str(weak.status) == "converged"
     # the same polynomial checked at a larger damper: the diagnostic follows the parameters
     assert str(weak.check(a=40 * 1882.0, b=40 * 1641.0).status[0]) == "diverging"
@@ -83,12 +84,12 @@ def test_divergence_is_flagged_and_never_silent():
 def test_m2_ofrf_against_hb():
     qc = quarter_car_1dof(a=1882.0, b=1641.0)
     exc = BaseSine(0.002, 7.6)
-    o = OFRF.analytic(qc, exc, params=["a", "b"], order=11, output="transmitted_force")
+    o = analytic_ofrf(qc, exc, params=["a", "b"], order=11, output="transmitted_force")
     for a, b in [(1882.0, 1641.0), (500.0, 3000.0), (0.0, 0.0)]:
         hb = steady_state(qc.with_values(a=a, b=b), exc, **HB)
         want = hb.harmonics("transmitted_force")[0, 1]
         assert abs(o(a=a, b=b) - want) < 1e-6 * abs(want)
-    mean = OFRF.analytic(qc, exc, params=["a", "b"], order=10, output="relative_displacement", harmonic=0)
+    mean = analytic_ofrf(qc, exc, params=["a", "b"], order=10, output="relative_displacement", harmonic=0)
     hb = steady_state(qc, exc, **HB)
     assert abs(mean().real - hb.mean("relative_displacement")[0]) < 1e-6 * abs(hb.mean("relative_displacement")[0])
     assert all(t.monomial[0] % 2 == 1 for t in mean.terms)  # the mean is odd in a (the even part of the damper)
@@ -103,6 +104,22 @@ def test_table_latex_json(m1_ofrf):
     assert tex.startswith(r"F(j\omega) = (") and r"a b^{3}" in tex
     d = json.loads(o.to_json())
     assert d["params"] == ["a", "b"] and len(d["terms"]) == len(o.terms) and d["status"] == "converged"
+
+
+def test_analytic_ofrf_is_a_surrogate_and_reads_back_with_its_convergence_check():
+    """The JSON of an analytic OFRF gives an AnalyticOFRF again: NaN where the series diverges, like the original."""
+    qc = quarter_car_1dof(a=1882.0, b=1641.0)
+    o = analytic_ofrf(qc, BaseSine(0.002, 7.6), params=["a", "b"], order=11)
+    assert isinstance(o, OFRF) and isinstance(o, Surrogate)
+    back = OFRF.from_dict(json.loads(o.to_json()))
+    assert type(back) is AnalyticOFRF and back.terms == o.terms
+    a, b = np.array([1882.0, 40 * 1882.0]), np.array([1641.0, 40 * 1641.0])
+    F, G = o(a=a, b=b), back(a=a, b=b)
+    assert np.isfinite(F[0]) and F[0] == G[0] and np.isnan(F[1]) and np.isnan(G[1])
+    assert str(back.check(a=a[1], b=b[1]).status[0]) == "diverging"
+    with pytest.raises(ModelError, match="AnalyticOFRF"):  # the base class cannot pose as an analytic OFRF
+        OFRF(**{k: getattr(o, k) for k in ("params", "terms", "output", "harmonic", "frequency", "source",
+                                           "defaults", "status", "message")})
 
 
 def test_characteristics_m1_xi_form():
@@ -129,9 +146,9 @@ def test_errors(m1_ofrf):
         o(a=np.inf)
     qc = quarter_car_1dof(a=1.0)
     with pytest.raises(ModelError, match="one excitation point"):
-        OFRF.analytic(qc, BaseSine(0.01, [5.0, 6.0]), order=3)
+        analytic_ofrf(qc, BaseSine(0.01, [5.0, 6.0]), order=3)
     with pytest.raises(ModelError, match="occurs in"):
-        OFRF.analytic(qc, BaseSine(0.01, 5.0), params=["k"], order=3)
+        analytic_ofrf(qc, BaseSine(0.01, 5.0), params=["k"], order=3)
 
 
 def test_singular_combination_frequency_makes_the_ofrf_ill_conditioned():
@@ -140,7 +157,7 @@ def test_singular_combination_frequency_makes_the_ofrf_ill_conditioned():
     free = PolynomialSystem(dofs=("y",), mass=1.0, damping=0.2, stiffness=0.0, inputs=(Input("u", forcing={"y": 1}),),
                             terms=(Term("g", velocity={"y": 2}),), outputs=(Output("y", displacement={"y": 1}),),
                             parameters=(Parameter("g", 1.0),))
-    o = OFRF.analytic(free, Sine(0.05, 1.0), order=5, harmonic=0)
+    o = analytic_ofrf(free, Sine(0.05, 1.0), order=5, harmonic=0)
     assert str(o.status) == "ill-conditioned"
 
 
@@ -150,7 +167,7 @@ def test_default_params_leave_out_parameters_of_the_linear_part():
     s = PolynomialSystem(dofs=("y",), mass=1.0, damping="c", stiffness=1.0, inputs=(Input("u", forcing={"y": 1}),),
                          terms=(Term("c*g", velocity={"y": 3}),), outputs=(Output("y", displacement={"y": 1}),),
                          parameters=(Parameter("c", 0.2), Parameter("g", 0.01)))
-    o = OFRF.analytic(s, Sine(0.05, 1.0), order=5)
+    o = analytic_ofrf(s, Sine(0.05, 1.0), order=5)
     assert o.params == ("g",)
     assert parametric_characteristics(s, order=3).params == ("g",)
 
@@ -158,7 +175,7 @@ def test_default_params_leave_out_parameters_of_the_linear_part():
 @pytest.mark.parametrize("harmonic", [1.5, "x", None, -1])
 def test_bad_harmonic_is_a_clear_error(harmonic):
     with pytest.raises(ModelError, match="harmonic"):
-        OFRF.analytic(quarter_car_1dof(a=1.0), BaseSine(0.01, 7.6), order=3, harmonic=harmonic)
+        analytic_ofrf(quarter_car_1dof(a=1.0), BaseSine(0.01, 7.6), order=3, harmonic=harmonic)
     if harmonic is not None:  # None means every order for the characteristics
         with pytest.raises(ModelError, match="harmonic"):
             parametric_characteristics(quarter_car_1dof(a=1.0), order=3, harmonic=harmonic)

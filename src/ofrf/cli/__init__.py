@@ -1,27 +1,104 @@
 """Command-line interface ``ofrf`` (typer; thin over the library).
 
-Exit codes (:func:`ofrf.status.exit_code`): 0 every point converged, 1 the
-analysis ran but some point did not (its status says why), 2 bad input (one
-line on stderr, no traceback).
-Heavy modules are imported inside the commands so that ``ofrf --help`` starts
-fast.
+Exit codes, one rule for every command (:func:`ofrf.status.exit_code` of the
+statuses of what the command computed):
+
+- 0: every point (step, branch end, fit, check) converged;
+- 1: the command ran but some point did not: ``unstable``, ``unchecked``,
+  ``diverging``, ``not-periodic``, ``ill-conditioned`` or ``failed`` (its
+  status says why); the results are still written;
+- 2: bad input, refused before anything is computed (one line on stderr,
+  no traceback).
+
+A command that computes nothing that carries a status (``road show``,
+``tyre show``, ``compile``) exits 0 on success and 2 on bad input.
+
+The package assembles the application from one module per command group
+(:mod:`~ofrf.cli.steady`, :mod:`~ofrf.cli.continuation`,
+:mod:`~ofrf.cli.volterra`, :mod:`~ofrf.cli.design`, :mod:`~ofrf.cli.vehicle`,
+:mod:`~ofrf.cli.study`, :mod:`~ofrf.cli.kernels`); the groups share
+:mod:`~ofrf.cli.options` and :mod:`~ofrf.cli.runs` and never import this
+package. Heavy modules are imported inside the commands so that
+``ofrf --help`` starts fast.
 """
 
 from __future__ import annotations
 
 import sys
+from typing import Annotated, Any
 
-from . import study as _study  # noqa: F401  (registers run)
-from . import continuation as _continuation  # noqa: F401  (registers continue)
-from . import vehicle as _vehicle  # noqa: F401  (registers road, tyre)
-from . import volterra as _volterra  # noqa: F401  (registers the gfrf and ofrf commands)
-from .app import app
+import typer
+import typer.core
 
-__all__ = ["app", "main"]
+from .. import __version__
+from . import continuation, design, kernels, steady, study, vehicle, volterra
+
+__all__ = ["GROUPS", "PANELS", "app", "main"]
+
+#: command groups of ``ofrf --help``, in this order
+PANELS = ("Steady state", "Volterra series and OFRF", "Design and components", "Vehicles", "Studies and reports")
+
+#: the modules that register the commands, in the order ``--help`` lists them within a panel
+GROUPS = (steady, continuation, volterra, design, vehicle, study, kernels)
+
+
+class _GroupedHelp(typer.core.TyperGroup):
+    """Plain-text help with the commands listed by task (no rich rendering: ``--help`` stays fast)."""
+
+    def format_commands(self, ctx: Any, formatter: Any) -> None:
+        groups: dict[str, list[tuple[str, str]]] = {}
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is None or cmd.hidden:
+                continue
+            panel = getattr(cmd, "rich_help_panel", None) or "Other"
+            groups.setdefault(panel, []).append((name, cmd.get_short_help_str(limit=formatter.width - 20)))
+        for panel in [p for p in PANELS if p in groups] + [p for p in groups if p not in PANELS]:
+            with formatter.section(panel):
+                formatter.write_dl(groups[panel])
+
+
+app = typer.Typer(
+    cls=_GroupedHelp,
+    name="ofrf",
+    help=(
+        "Nonlinear frequency-domain analysis and design of vehicle suspensions.\n\n"
+        "Exit codes: 0 every point converged; 1 some point did not (unstable, unchecked, diverging, "
+        "not-periodic, ill-conditioned or failed; results are still written); 2 bad input."
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"ofrf {__version__}")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """Nonlinear frequency-domain analysis and design of vehicle suspensions."""
+
+
+for _group in GROUPS:
+    _group.register(app)
+del _group
 
 
 def main() -> None:
-    """Entry point of the ``ofrf`` script."""
+    """Entry point of the ``ofrf`` script: run the command, exit with its code.
+
+    Bad input (an :class:`~ofrf.errors.OfrfError` or a usage error of the command-line parser) prints one
+    line, ``error: …``, on stderr and exits 2.
+    """
     import warnings
 
     from ..errors import OfrfError

@@ -8,9 +8,34 @@ from typing import Annotated, Optional
 import typer
 
 from .. import _json
-from .app import AmpOpt, ConvOpt, FreqOpt, JsonOpt, ModelArg, SetOpt, app, check_output_file, load_problem, strict_float, strict_int
+from ..status import exit_code
+from .options import (
+    AmpOpt,
+    ConvOpt,
+    FreqOpt,
+    JsonOpt,
+    ModelArg,
+    SetOpt,
+    check_output_file,
+    load_problem,
+    strict_float,
+    strict_int,
+)
 
-__all__ = ["continue_command"]
+__all__ = ["PANEL", "continue_command", "register"]
+
+PANEL = "Steady state"
+
+
+def register(app: typer.Typer) -> None:
+    """Add ``continue`` to ``app``.
+
+    Parameters
+    ----------
+    app
+        The ``ofrf`` application.
+    """
+    app.command("continue", rich_help_panel=PANEL)(continue_command)
 
 
 def _parse_param(text: str) -> tuple[str, float, float, float | None]:
@@ -31,7 +56,6 @@ def _parse_param(text: str) -> tuple[str, float, float, float | None]:
     return name, lo, hi, s
 
 
-@app.command("continue", rich_help_panel="Steady state")
 def continue_command(
     model: ModelArg,
     param: Annotated[str, typer.Option("--param", help="Continued parameter, name=lo:hi[@start] "
@@ -48,7 +72,6 @@ def continue_command(
 ) -> None:
     """Follow a branch of periodic orbits through folds: stability and special points along it."""
     from ..solve.continuation import continue_branch
-    from ..status import exit_code
 
     name, lo, hi, start = _parse_param(param)
     if out is not None:

@@ -1,8 +1,8 @@
-"""Command ``ofrf run STUDY.toml --out DIR``: every step of a study file, cached, with a manifest and report."""
+"""Commands ``ofrf demo`` (thesis table 3.1), ``ofrf run STUDY.toml --out DIR`` (every step of a study file,
+cached, with a manifest and report) and ``ofrf reproduce thesis`` (chapters 2, 3 and 4 in one report)."""
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -10,93 +10,65 @@ import typer
 
 from .. import _json
 from ..status import exit_code
-from .app import JsonOpt, app
+from .options import JsonOpt
+from .runs import ForceOpt, NoReportOpt, OutOpt, QuietOpt, StudyArg, run_study_file
 
-__all__ = ["run_command", "vehicle_ride", "vehicle_handling"]
+__all__ = ["PANEL", "demo", "register", "reproduce_command", "run_command"]
 
 PANEL = "Studies and reports"
 
 
-def _run(study: Path, out: Path, force: bool, no_report: bool, quiet: bool, as_json: bool,
-         kinds: tuple[str, ...] | None) -> None:
-    from ..studies.runner import run_study
+def register(app: typer.Typer) -> None:
+    """Add ``demo``, ``run`` and ``reproduce`` to ``app``.
 
-    show = not (quiet or as_json) and sys.stderr.isatty()
-    hook = None
-    progress: Any = None
-    if show:
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+    Parameters
+    ----------
+    app
+        The ``ofrf`` application.
+    """
+    app.command("demo", rich_help_panel=PANEL)(demo)
+    app.command("run", rich_help_panel=PANEL)(run_command)
+    app.command("reproduce", rich_help_panel=PANEL)(reproduce_command)
 
-        progress = Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
-                            TextColumn("{task.fields[state]}"), TimeElapsedColumn(),
-                            console=Console(stderr=True), transient=False)
-        tasks: dict[str, Any] = {}
 
-        def hook(event: str, name: str, done: int, total: int) -> None:
-            if name not in tasks:
-                tasks[name] = progress.add_task(name, total=max(total, 1), state="")
-            t = tasks[name]
-            if event == "cached":
-                progress.update(t, completed=1, total=1, state="cached")
-            elif event == "start":
-                progress.update(t, state="running")
-            elif event == "progress":
-                progress.update(t, completed=done, total=max(total, 1))
-            elif event == "done":
-                progress.update(t, completed=progress.tasks[t].total, state="done")
+def demo(as_json: JsonOpt = False) -> None:
+    """Thesis chapter 3: the three dampers at Yb = 0.05 m, ω = 7.6 rad/s, against the published table."""
+    from ..studies.thesis import chapter3_damper_table
 
-    try:
-        if show:
-            with progress:
-                res = run_study(study, out, force=force, report=not no_report, progress=hook, kinds=kinds)
-        else:
-            res = run_study(study, out, force=force, report=not no_report, kinds=kinds)
-    except KeyboardInterrupt:
-        typer.echo(f"interrupted: finished steps are kept in {out}; run the same command again to resume",
-                   err=True)
-        raise typer.Exit(130) from None
+    rows = chapter3_damper_table()
     if as_json:
-        typer.echo(_json.dumps({"out": str(res.out), "report": None if res.report is None else str(res.report),
-                               "status": res.status.value, "computed": res.computed,
-                               "steps": [s.to_dict() for s in res.steps]}, indent=2))
+        typer.echo(_json.dumps(rows, indent=2))
     else:
-        for s in res.steps:
-            how = "cached" if s.cached else f"{s.seconds:.2f} s"
-            typer.echo(f"{s.name:<24} {s.kind:<17} {s.status.value:<15} {how:>9}  {s.message}")
-            for w in s.warnings[:3]:
-                typer.echo(f"{'':<24} warning: {w}")
-        where = f"report: {res.report}" if res.report is not None else f"results: {res.out}"
-        typer.echo(f"{where} ({len(res.steps) - len(res.computed)} of {len(res.steps)} steps cached; "
-                   f"manifest: {res.out / 'manifest.json'})")
-    raise typer.Exit(exit_code([s.status for s in res.steps]))
+        _print_demo(rows)
+    raise typer.Exit(exit_code([r["status"] for r in rows] + [r["time_domain_status"] for r in rows]))
 
 
-StudyArg = Annotated[Path, typer.Argument(help="Study file (TOML, version = 1).", show_default=False)]
-OutOpt = Annotated[Path, typer.Option("--out", help="Output folder (created; re-runs resume in it).")]
-ForceOpt = Annotated[bool, typer.Option("--force", help="Recompute every step, cached or not.")]
-NoReportOpt = Annotated[bool, typer.Option("--no-report", help="Do not write report.html.")]
-QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress display.")]
+def _print_demo(rows: list[dict[str, Any]]) -> None:
+    from rich.console import Console
+    from rich.table import Table
 
-vehicle_app = typer.Typer(help="Vehicle studies: rides over roads and handling manoeuvres.", no_args_is_help=True)
-app.add_typer(vehicle_app, name="vehicle", rich_help_panel="Vehicles")
+    con = Console(width=max(Console().width, 110))
+    table = Table(
+        "damper", "thesis", "ours", "diff", "ours (ω0²)", "diff", "time domain", "status (HB / time)",
+        title="Thesis table 3.1 — M2, Yb = 0.05 m, ω = 7.6 rad/s: transmitted-force amplitude (N)",
+    )
+    for r in rows:
+        table.add_row(
+            r["damper"], f"{r['thesis']:.1f}", f"{r['physical']:.2f}", f"{r['diff_physical_pct']:+.2f}%",
+            f"{r['thesis_convention']:.2f}", f"{r['diff_thesis_convention_pct']:+.2f}%",
+            f"{r['time_domain']:.2f}", f"{r['status']} / {r['time_domain_status']}",
+        )
+    con.print(table)
+    for r in rows:
+        con.print(f"  {r['damper']}: F_d = {r['law']} (N, v in m/s)")
+    con.print(
+        "ours: exact harmonic by harmonic balance with the physical forcing m·Yb·ω²; ours (ω0²): the thesis's "
+        "printed forcing m·Yb·ω0²; time domain: independent check by RK4 integration with exact-period "
+        "projection. diff = (thesis − ours)/ours. The thesis read its values with a leaky FFT window "
+        "(see the verification section of the documentation)."
+    )
 
 
-@vehicle_app.command("ride")
-def vehicle_ride(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
-                 quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
-    """Run a study's ride steps (and the design steps they use): metrics per speed, lift-off warnings."""
-    _run(study, out, force, no_report, quiet, as_json, ("ride",))
-
-
-@vehicle_app.command("handling")
-def vehicle_handling(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
-                     quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
-    """Run a study's handling steps (steady circle, step steer) and the design steps they use."""
-    _run(study, out, force, no_report, quiet, as_json, ("handling",))
-
-
-@app.command("run", rich_help_panel=PANEL)
 def run_command(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
                 quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
     """Run a study's steps (steady state, sweep, GFRF, OFRF, design, transmissibility) into DIR.
@@ -107,4 +79,27 @@ def run_command(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report
     Markdown), datasets (NetCDF) and figures (PNG, SVG). Exit code 1 when a
     step ends with any status other than converged.
     """
-    _run(study, out, force, no_report, quiet, as_json, None)
+    statuses = run_study_file(study, out, force=force, no_report=no_report, quiet=quiet, as_json=as_json)
+    raise typer.Exit(exit_code(statuses))
+
+
+def reproduce_command(
+    what: Annotated[str, typer.Argument(help="What to reproduce: thesis.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Output folder (created).")] = Path("ofrf-report"),
+    as_json: JsonOpt = False,
+) -> None:
+    """Recompute the thesis's chapters 2, 3 and 4 and write report.html with every table and a verdict."""
+    from ..errors import OfrfError
+    from ..studies.reproduce import reproduce_thesis
+
+    if what != "thesis":
+        raise OfrfError(f"reproduce: unknown target {what!r} (known: thesis)")
+    res = reproduce_thesis(out)
+    if as_json:
+        typer.echo(_json.dumps(res, indent=2))
+    else:
+        counts = ", ".join(f"{k} {v}" for k, v in res["verdicts"].items())
+        typer.echo(f"report: {res['report']} ({res['rows']} thesis values: {counts}; {res['seconds']:.1f} s)")
+    # the worst status of every step of the three chapters' studies
+    raise typer.Exit(exit_code([res["status"]]))
+

@@ -1,4 +1,5 @@
-"""Commands ``ofrf road show FILE.rdf`` and ``ofrf tyre show FILE.tir`` (vehicle data files)."""
+"""Commands ``ofrf vehicle ride|handling STUDY.toml`` (a study's vehicle steps), ``ofrf road show FILE.rdf`` and
+``ofrf tyre show FILE.tir`` (vehicle data files)."""
 
 from __future__ import annotations
 
@@ -8,15 +9,49 @@ from typing import Annotated
 import typer
 
 from .. import _json
-from .app import JsonOpt, app
+from ..status import exit_code
+from .options import JsonOpt
+from .runs import ForceOpt, NoReportOpt, OutOpt, QuietOpt, StudyArg, run_study_file
 
-__all__ = ["road_show", "tyre_show"]
+__all__ = ["PANEL", "register", "road_show", "tyre_show", "vehicle_handling", "vehicle_ride"]
 
 PANEL = "Vehicles"
+vehicle_app = typer.Typer(help="Vehicle studies: rides over roads and handling manoeuvres.", no_args_is_help=True)
 road_app = typer.Typer(help="Road files (Adams .rdf sine roads).", no_args_is_help=True)
 tyre_app = typer.Typer(help="Tyre property files (Adams .tir, Fiala).", no_args_is_help=True)
-app.add_typer(road_app, name="road", rich_help_panel=PANEL)
-app.add_typer(tyre_app, name="tyre", rich_help_panel=PANEL)
+
+
+def register(app: typer.Typer) -> None:
+    """Add the command groups ``vehicle`` (``ride``, ``handling``), ``road`` (``show``) and ``tyre`` (``show``)
+    to ``app``.
+
+    Parameters
+    ----------
+    app
+        The ``ofrf`` application.
+    """
+    app.add_typer(vehicle_app, name="vehicle", rich_help_panel=PANEL)
+    app.add_typer(road_app, name="road", rich_help_panel=PANEL)
+    app.add_typer(tyre_app, name="tyre", rich_help_panel=PANEL)
+
+
+@vehicle_app.command("ride")
+def vehicle_ride(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
+                 quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
+    """Run a study's ride steps (and the design steps they use): metrics per speed, lift-off warnings."""
+    statuses = run_study_file(study, out, force=force, no_report=no_report, quiet=quiet, as_json=as_json,
+                              kinds=("ride",))
+    raise typer.Exit(exit_code(statuses))
+
+
+@vehicle_app.command("handling")
+def vehicle_handling(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
+                     quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
+    """Run a study's handling steps (steady circle, step steer) and the design steps they use."""
+    statuses = run_study_file(study, out, force=force, no_report=no_report, quiet=quiet, as_json=as_json,
+                              kinds=("handling",))
+    raise typer.Exit(exit_code(statuses))
+
 
 FileArg = Annotated[Path, typer.Argument(help="The file.", show_default=False)]
 
@@ -37,7 +72,7 @@ def road_show(path: FileArg, as_json: JsonOpt = False) -> None:
         typer.echo(f"{path.name}: sine road, amplitude {road.amplitude:g} m, wavelength {road.wavelength:g} m, "
                    f"from x = {road.start:g} m, offset {road.offset:g} m, μ = {road.mu:g}")
         typer.echo("excitation: " + ", ".join(f"{v:g} m/s → {v / road.wavelength:.3g} Hz" for v in speeds))
-    raise typer.Exit(0)
+    raise typer.Exit(0)  # (a data file's contents: no computed status)
 
 
 @tyre_app.command("show")
@@ -67,4 +102,4 @@ def tyre_show(path: FileArg, as_json: JsonOpt = False) -> None:
             crit = data["critical_slip_angle_deg"][fz]
             typer.echo(f"  Fz {fz}: " + ", ".join(f"{a} → {f:.5g} N" for a, f in row.items())
                        + f" (slides beyond {crit:.3g} deg)")
-    raise typer.Exit(0)
+    raise typer.Exit(0)  # (a data file's contents: no computed status)

@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
-from ..model.expr import _show, parse_expression
+from ..model.expr import parse_expression, short_text
 
 __all__ = ["PolynomialDamper", "quarter_car_with"]
 
@@ -83,13 +83,13 @@ class PolynomialDamper:
         expr = parse_expression(text)  # checked: degree, depth and expansion cost are bounded
         unknown = expr.symbols() - {"v", "x"}
         if unknown:
-            raise ModelError(f"damper law '{_show(text)}': unknown symbol '{sorted(unknown)[0]}' (use v and x)")
+            raise ModelError(f"damper law '{short_text(text)}': unknown symbol '{sorted(unknown)[0]}' (use v and x)")
         try:
             with np.errstate(all="ignore"):  # an overflowing coefficient is refused below, without a warning
                 poly = expr_polynomial(expr, ("v", "x"), {}, 1)
             return cls({(m[0], m[1]): float(c[0]) for m, c in poly.items()})
         except ModelError as exc:
-            raise ModelError(f"damper law '{_show(text)}': {exc}") from None
+            raise ModelError(f"damper law '{short_text(text)}': {exc}") from None
 
     @classmethod
     def cubic(cls, c: float, a: float = 0.0, b: float = 0.0) -> PolynomialDamper:

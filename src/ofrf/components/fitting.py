@@ -195,7 +195,7 @@ def _one_force_per_velocity(v: np.ndarray, f: np.ndarray, lines: Any, name: str)
                             "one force per velocity: average or remove one of them)")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class FitReport:
     """A least-squares polynomial fit of a damper curve and its problems.
 
@@ -353,8 +353,9 @@ def fit_damper(v: Any, force: Any, *, order: int = 3, window: Sequence[float] = 
     if not np.all(np.isfinite(sens)):
         raise OfrfError("fit_damper: the window-edge sensitivity overflows (a coefficient is zero or the data are "
                         "too large in magnitude)")
-    return FitReport(damper, [float(x) for x in c], int(order), bool(intercept), (lo, hi), int(m.sum()),
-                     rms, max_abs, infl, checks, [float(x) for x in sens], problems)
+    return FitReport(damper=damper, coefficients=[float(x) for x in c], order=int(order), intercept=bool(intercept),
+                     window=(lo, hi), points=int(m.sum()), rms=rms, max_abs=max_abs, inflections=infl,
+                     checks=checks, sensitivity=[float(x) for x in sens], problems=problems)
 
 
 def compare_orders(v: Any, force: Any, orders: Sequence[int] = (1, 2, 3, 4, 5), **options: Any) -> list[FitReport]:

@@ -29,7 +29,7 @@ from .damper import PolynomialDamper
 __all__ = ["Check", "dissipative", "monotone", "force_limit", "power_limit", "check_all"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Check:
     """Outcome of one realisability check.
 
@@ -170,8 +170,8 @@ def dissipative(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Ch
     f0 = float(P.coef[0]) if P.coef.size else 0.0
     if f0 != 0.0 and lo < 0 < hi:
         side = (lo, 0.0) if f0 > 0 else (0.0, hi)
-        return Check("dissipative", False, -np.inf, (0.0, float(x)), [side],
-                     f"F(0) = {f0:.4g} N ≠ 0: injects energy for v in [{side[0]:.4g}, {side[1]:.4g}] m/s")
+        return Check(name="dissipative", ok=False, margin=-np.inf, worst=(0.0, float(x)), violations=[side],
+                     detail=f"F(0) = {f0:.4g} N ≠ 0: injects energy for v in [{side[0]:.4g}, {side[1]:.4g}] m/s")
     with np.errstate(over="ignore", invalid="ignore"):
         if f0 != 0.0:  # 0 outside the range or one of its ends: check F·v/v² directly, at v ≠ 0
             power = P * np.polynomial.Polynomial([0.0, 1.0])
@@ -188,7 +188,7 @@ def dissipative(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Ch
             bad = _negative_intervals(Q, lo, hi)
     detail = ("dissipative on the range" if not bad else
               "injects energy (F·v < 0) for v in " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad) + " m/s")
-    return Check("dissipative", not bad, margin, worst, bad, detail)
+    return Check(name="dissipative", ok=not bad, margin=margin, worst=worst, violations=bad, detail=detail)
 
 
 def monotone(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Check:
@@ -224,7 +224,7 @@ def monotone(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0) -> Check
     detail = ("monotone on the range" if not bad else
               "negative slope for v in " + ", ".join(f"[{a:.4g}, {b:.4g}]" for a, b in bad) +
               f" m/s (worst ∂F/∂v = {margin:.4g} N·s/m at v = {worst[0]:.4g} m/s)")
-    return Check("monotone", not bad, margin, worst, bad, detail)
+    return Check(name="monotone", ok=not bad, margin=margin, worst=worst, violations=bad, detail=detail)
 
 
 def force_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: float = 0.0) -> Check:
@@ -258,7 +258,8 @@ def force_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: floa
     v = np.linspace(lo, hi, 2001)
     with np.errstate(over="ignore", invalid="ignore"):
         margin, worst = _worst(limit - _finite(np.abs(damper.force(v, x)), "force limit"), v, x)
-    return Check("force limit", margin >= 0, margin, worst, [], f"|F| ≤ {limit:g} N: margin {margin:.4g} N")
+    return Check(name="force limit", ok=margin >= 0, margin=margin, worst=worst, violations=[],
+                 detail=f"|F| ≤ {limit:g} N: margin {margin:.4g} N")
 
 
 def power_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: float = 0.0) -> Check:
@@ -292,7 +293,8 @@ def power_limit(damper: PolynomialDamper, v_range: Any, limit: float, *, x: floa
     v = np.linspace(lo, hi, 2001)
     with np.errstate(over="ignore", invalid="ignore"):
         margin, worst = _worst(limit - _finite(np.abs(damper.force(v, x) * v), "power limit"), v, x)
-    return Check("power limit", margin >= 0, margin, worst, [], f"|F v| ≤ {limit:g} W: margin {margin:.4g} W")
+    return Check(name="power limit", ok=margin >= 0, margin=margin, worst=worst, violations=[],
+                 detail=f"|F v| ≤ {limit:g} W: margin {margin:.4g} W")
 
 
 def check_all(damper: PolynomialDamper, v_range: Any, *, x: float = 0.0, force_max: float | None = None,

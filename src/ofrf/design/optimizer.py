@@ -17,6 +17,13 @@ harmonic over a box of parameters:
 5. a check against the best stable point the solver saw while fitting: the
    verified optimum must not be worse than a point already computed.
 
+The surrogate is anything with the :class:`~ofrf.surrogate.Surrogate`
+interface. The steps are separate functions: ``_search`` (multi-start on the
+surrogate), ``_verify`` (the solver's judgement of the candidates, with the
+boundary search), ``_surrogate_search`` (the two, with local refits),
+``_refine`` (the design points re-judged and the solver's compass search) and
+``_confirm`` (the time-domain check and the result).
+
 Examples
 --------
 >>> from ofrf.model import quarter_car_1dof
@@ -37,8 +44,10 @@ import numpy as np
 
 from .._arrays import as_int
 from ..errors import OfrfError
-from ..ofrf_fit.doe import box_text, check_space, design_points
+from ..ofrf_fit import fit_ofrf
+from ..ofrf_fit.doe import check_space, design_points
 from ..status import Status
+from ..surrogate import Surrogate, box_text
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
@@ -48,8 +57,11 @@ __all__ = ["DesignResult", "optimize", "optimize_conditions", "steepest_descent"
 
 Constraint = Callable[..., Any]
 
+# the surrogate objective where the surrogate gives NaN (not validated): far above any real amplitude
+_PLATEAU = 1e300
 
-@dataclass(frozen=True)
+
+@dataclass(frozen=True, kw_only=True)
 class DesignResult:
     """A verified optimum.
 
@@ -222,13 +234,14 @@ def steepest_descent(fun: Callable[[np.ndarray], float], grad: Callable[[np.ndar
     return x
 
 
-def _amplitude_and_grad(surrogate: Any, names: Sequence[str], harmonic: int):
+def _amplitude_and_grad(surrogate: Surrogate, names: Sequence[str],
+                        harmonic: int) -> tuple[Callable[[np.ndarray], float], Callable[[np.ndarray], np.ndarray]]:
     k = 1.0 if harmonic == 0 else 2.0
 
     # where a fitted surrogate is not validated it gives NaN: a plateau far above any value there
     def fun(x: np.ndarray) -> float:
         v = float(k * abs(surrogate(**dict(zip(names, x)))))
-        return v if np.isfinite(v) else 1e300
+        return v if np.isfinite(v) else _PLATEAU
 
     def grad(x: np.ndarray) -> np.ndarray:
         vals = dict(zip(names, x))
@@ -242,7 +255,10 @@ def _amplitude_and_grad(surrogate: Any, names: Sequence[str], harmonic: int):
     return fun, grad
 
 
-def _local(method: str, fun, grad, x0, lo, hi, constraints, names):
+def _local(method: str, fun: Callable[[np.ndarray], float], grad: Callable[[np.ndarray], np.ndarray],
+           x0: np.ndarray, lo: np.ndarray, hi: np.ndarray, constraints: Sequence[Constraint],
+           names: Sequence[str]) -> np.ndarray:
+    """One local descent on the surrogate from ``x0`` (steepest descent, L-BFGS-B, or SLSQP with constraints)."""
     if method == "steepest":
         return steepest_descent(fun, grad, x0, lo, hi)
     from scipy.optimize import minimize
@@ -257,6 +273,376 @@ def _local(method: str, fun, grad, x0, lo, hi, constraints, names):
     return np.clip(r.x, lo, hi)
 
 
+# --- the design problem -----------------------------------------------------------------------------------
+# a constraint value down to this (negative) counts as satisfied: rounding at an active constraint
+_FEASIBLE_SLACK = 1e-12
+# the surrogate's best points the solver computed while fitting that join the candidates of a search
+_SAMPLED_CANDIDATES = 8
+# solver points verified per batch while walking down them, best first, for an admissible start
+_WALK_BATCH = 32
+# the design points re-judged on the response that are checked over the band per batch, best first
+_BAND_BATCH = 8
+# each local refit shrinks the box's half-width around the optimum by this factor (half, a quarter, …)
+_REFIT_SHRINK = 0.25
+# the time domain confirms harmonic balance at the optimum when they differ by at most this, relatively
+_SOLVER_AGREEMENT = 1e-4
+# time-domain settings of the confirmation: Newton tolerance on the period map and RK4 steps per period
+_TIME_TOL = 1e-10
+_TIME_STEPS = 256
+# amplitudes below this count as zero in relative differences
+_TINY = 1e-300
+
+
+class _Bounds:
+    """The ``lo`` and ``hi`` arrays of a ``box`` over ``names`` (for the classes below)."""
+
+    box: Any
+    names: Any
+
+    @property
+    def lo(self) -> np.ndarray:
+        """Lower bounds, ``(P,)``."""
+        return np.array([self.box[p][0] for p in self.names])
+
+    @property
+    def hi(self) -> np.ndarray:
+        """Upper bounds, ``(P,)``."""
+        return np.array([self.box[p][1] for p in self.names])
+
+
+@dataclass(kw_only=True)
+class _Problem(_Bounds):
+    """A checked design problem and the solver's judgement of candidate designs.
+
+    Every row :meth:`verify` judges (with the band) is recorded in ``seen`` (``(X, amplitude, admissible)``):
+    the solver search and the best sampled point start from them.
+    """
+
+    system: Any
+    excitation: Any
+    names: tuple[str, ...]
+    output: str
+    harmonic: int
+    box: dict[str, tuple[float, float]]
+    constraints: dict[str, Constraint]
+    method: str
+    starts: int
+    local_starts: int
+    tol: float
+    max_refinements: int
+    stability_margin: float
+    band: np.ndarray | None
+    response: str
+    seed: int
+    fit_options: dict[str, Any]
+    seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+
+    @property
+    def k(self) -> float:
+        """Amplitude per ``|F|``: 2 for a harmonic, 1 for the mean."""
+        return 1.0 if self.harmonic == 0 else 2.0
+
+    def feasible(self, x: np.ndarray) -> bool:
+        """Whether every constraint ``g(x) ≥ 0`` holds at ``x``."""
+        return all(float(c(**dict(zip(self.names, x)))) >= -_FEASIBLE_SLACK for c in self.constraints.values())
+
+    def band_ok(self, X: np.ndarray) -> np.ndarray:
+        """Each row has a converged, stable periodic response at every band frequency (swept upwards)."""
+        from ..solve import steady_state
+
+        if self.band is None:
+            return np.ones(len(X), dtype=bool)
+        nb = self.band.size
+        vals = {p: np.repeat(X[:, i], nb) for i, p in enumerate(self.names)}
+        chain = np.ones(len(X) * nb, dtype=bool)
+        chain[::nb] = False
+        freq = np.tile(self.band, len(X))
+        r = steady_state(self.system, self.excitation.with_fields(frequency=freq), values=vals, method="hb",
+                         chain=chain, outputs=[self.output])
+        good = r.status == Status.CONVERGED
+        if self.response != "hb" and not good.all():
+            # where HB's own orbit is not a stable one, look for a stable orbit there (the resolver's starts)
+            bad = np.flatnonzero(~good)
+            again = steady_state(self.system, self.excitation.with_fields(frequency=freq[bad]),
+                                 values={p: v[bad] for p, v in vals.items()}, method="hb", outputs=[self.output],
+                                 response="stable")
+            good[bad] = again.status == Status.CONVERGED
+        return np.all(good.reshape(len(X), nb), axis=1)
+
+    def verify(self, X: np.ndarray, band: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
+        """The response at rows of X: amplitude, admissible (stable with margin, and over the band), max |μ|.
+
+        With ``band`` False the band is not checked and the rows are not recorded as verified.
+        """
+        from ..solve import steady_state
+
+        res = steady_state(self.system, self.excitation, values={p: X[:, i] for i, p in enumerate(self.names)},
+                           method="hb", outputs=[self.output], response=self.response, objective=self.output)
+        amp = res.amplitude(self.output, self.harmonic) if self.harmonic else np.abs(res.mean(self.output))
+        mu = np.abs(res.floquet_multipliers).max(axis=1) if res.floquet_multipliers is not None else np.zeros(len(X))
+        ok = (res.status == Status.CONVERGED) & (mu <= 1.0 - self.stability_margin)
+        ok &= np.array([self.feasible(x) for x in X], dtype=bool)
+        if not band:
+            return np.asarray(amp, dtype=float), ok, mu, res
+        if self.band is not None and np.any(ok):
+            ok[ok] = self.band_ok(X[ok])
+        self.seen.append((np.array(X, dtype=float), np.asarray(amp, dtype=float), ok.copy()))
+        return np.asarray(amp, dtype=float), ok, mu, res
+
+    def surrogate_amp(self, sur: Surrogate, x: np.ndarray) -> float:
+        """The surrogate's amplitude at ``x`` (NaN outside its domain)."""
+        try:
+            return float(self.k * abs(sur(**dict(zip(self.names, x)))))
+        except OfrfError:
+            return float("nan")
+
+    def fit(self, box: Mapping[str, tuple[float, float]], **options: Any) -> Surrogate:
+        """A fitted surrogate of the objective over ``box`` (:func:`~ofrf.ofrf_fit.fit_ofrf`)."""
+        return fit_ofrf(self.system, self.excitation, box, output=self.output, harmonic=self.harmonic,
+                        **{**self.fit_options, **options})
+
+
+@dataclass
+class _Best:
+    """The best admissible design verified so far (``x`` None: none yet)."""
+
+    x: np.ndarray | None = None
+    amp: float = np.inf
+    mu: float = np.nan
+
+    def offer(self, x: np.ndarray, amp: float, mu: float) -> None:
+        """Keep ``x`` when its amplitude is lower."""
+        if amp < self.amp:
+            self.x, self.amp, self.mu = x, float(amp), float(mu)
+
+
+def _problem(system: PolynomialSystem, excitation: Excitation, space: Mapping[str, tuple[float, float]], *,
+             output: str | None, harmonic: int, method: str, constraints: Mapping[str, Constraint] | None,
+             stability_margin: float, band: Sequence[float] | np.ndarray | None, starts: int, local_starts: int,
+             tol: float, max_refinements: int, seed: int, fit_options: Mapping[str, Any] | None,
+             response: str) -> _Problem:
+    """The checked arguments of :func:`optimize`."""
+    from ..solve.resolve import RESPONSES
+
+    box = check_space(space)
+    system.check_parameter_names(box)
+    output = system.output(output).name
+    if method not in ("lbfgs", "steepest"):
+        raise OfrfError(f"method must be 'lbfgs' or 'steepest', got {method!r}")
+    if method == "steepest" and constraints:
+        raise OfrfError("method='steepest' handles bounds only; use method='lbfgs' (SLSQP) with constraints")
+    cons = dict(constraints or {})
+    for name, c in cons.items():
+        if not callable(c):
+            raise OfrfError(f"constraint {name}: expected a callable g(**params) >= 0")
+    starts = as_int(starts, "starts", minimum=1)
+    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
+        raise OfrfError(f"tol must be in (0, 1), got {tol!r}")
+    if not (isinstance(stability_margin, (int, float)) and 0 <= stability_margin < 1):
+        raise OfrfError(f"stability_margin must be in [0, 1), got {stability_margin!r}")
+    if response not in RESPONSES:
+        raise OfrfError(f"response must be one of {', '.join(RESPONSES)}, got {response!r}")
+    band_w = None
+    if band is not None:
+        from ..excitation.signals import Sine
+
+        if not isinstance(excitation, Sine):
+            raise OfrfError("band: needs a single-tone excitation (Sine or BaseSine)")
+        band_w = np.sort(np.asarray(band, dtype=float).reshape(-1))
+        if band_w.size < 1 or not np.all(np.isfinite(band_w)) or np.any(band_w <= 0):
+            raise OfrfError("band: expected positive, finite frequencies")
+    return _Problem(system=system, excitation=excitation, names=tuple(box), output=output,
+                    harmonic=harmonic, box=box, constraints=cons, method=method, starts=starts,
+                    local_starts=local_starts, tol=tol, max_refinements=max_refinements,
+                    stability_margin=stability_margin, band=band_w, response=response, seed=seed,
+                    fit_options={"tol": 0.01, "seed": seed, **dict(fit_options or {})})
+
+
+# --- search: multi-start on the surrogate -------------------------------------------------------------------
+def _search(prob: _Problem, box: Mapping[str, tuple[float, float]], sur: Surrogate, sampled: np.ndarray,
+            refinements: int) -> np.ndarray:
+    """Candidate designs in ``box``: local optima of the surrogate from its best Sobol starts, and the best
+    stable points the solver computed there; only feasible ones, rows of ``(C, P)``."""
+    names = prob.names
+    clo = np.array([box[p][0] for p in names])
+    chi = np.array([box[p][1] for p in names])
+    fun, grad = _amplitude_and_grad(sur, names, prob.harmonic)
+    pts = design_points(box, prob.starts, kind="sobol", seed=prob.seed + refinements)
+    X = np.stack([pts[p] for p in names], axis=1)
+    vals = prob.k * np.abs(sur(**{p: X[:, i] for i, p in enumerate(names)}))
+    cands = [_local(prob.method, fun, grad, X[i], clo, chi, list(prob.constraints.values()), names)
+             for i in np.argsort(vals)[: max(1, prob.local_starts)]]
+    cands = [x for x in cands if prob.feasible(x)]
+    # the best stable points the solver computed so far join the candidates
+    if sampled.shape[0]:
+        inside = np.all((sampled[:, :-1].real >= clo) & (sampled[:, :-1].real <= chi), axis=1)
+        sp = sampled[inside]
+        for j in np.argsort(prob.k * np.abs(sp[:, -1]))[:_SAMPLED_CANDIDATES]:
+            if prob.feasible(sp[j, :-1].real):
+                cands.append(sp[j, :-1].real)
+    if not cands:
+        raise OfrfError("no candidate satisfies the constraints")
+    return np.array(cands)
+
+
+# --- verify: the solver's judgement of the candidates --------------------------------------------------------
+def _walk_sampled(prob: _Problem, sampled: np.ndarray) -> tuple[int, np.ndarray, tuple] | None:
+    """The first batch of the solver's own points (best first) holding an admissible one: its rank, rows and
+    :meth:`_Problem.verify` output; ``None`` when there is none."""
+    order_s = np.argsort(prob.k * np.abs(sampled[:, -1]))
+    for start in range(0, order_s.size, _WALK_BATCH):
+        S = sampled[order_s[start:start + _WALK_BATCH], :-1].real
+        S = S[[prob.feasible(x) for x in S]]
+        if not S.shape[0]:
+            continue
+        checked = prob.verify(S)
+        if np.any(checked[1]):
+            return start, S, checked
+    return None
+
+
+def _verify(prob: _Problem, C: np.ndarray, sur: Surrogate, sampled: np.ndarray, best: _Best,
+            history: list[str]) -> None:
+    """Judge the candidates by the solver and keep the best admissible one in ``best``; when the surrogate's
+    favourite is inadmissible but better, search the admissible boundary towards it."""
+    names = prob.names
+    fun, _ = _amplitude_and_grad(sur, names, prob.harmonic)
+    amp, ok, mu, _ = prob.verify(C)
+    sur_vals = np.array([fun(x) for x in C])
+    n_bad = int(np.sum(~ok))
+    if n_bad:
+        history.append(f"{n_bad} of {len(C)} candidates rejected by HB (unstable, |μ| > "
+                       f"{1 - prob.stability_margin:g}" + (", or no stable response over the band)"
+                                                           if prob.band is not None else ")"))
+    if not np.any(ok) and best.x is None and sampled.shape[0]:
+        # walk down the solver's own points, best first, until one is admissible
+        found = _walk_sampled(prob, sampled)
+        if found is not None:
+            start, S, (a_s, ok_s, mu_s, _) = found
+            C = np.concatenate([C, S])
+            amp, ok, mu = np.concatenate([amp, a_s]), np.concatenate([ok, ok_s]), np.concatenate([mu, mu_s])
+            sur_vals = np.concatenate([sur_vals, [fun(x) for x in S]])
+            history.append(f"admissible start found among the solver's points (rank {start + 1}…)")
+    if np.any(ok):
+        i = int(np.flatnonzero(ok)[np.argmin(amp[ok])])
+        best.offer(C[i], amp[i], mu[i])
+    # the surrogate's favourite is inadmissible but better: the optimum is on the admissible boundary
+    j = int(np.argmin(sur_vals))
+    if not ok[j] and best.x is not None and sur_vals[j] < best.amp:
+        xb, ab, mb = _boundary_search(prob.verify, best.x, C[j])
+        history.append(f"surrogate optimum {_fmt(names, C[j])} is inadmissible (|μ| = {mu[j]:.3g}); "
+                       f"boundary search from {_fmt(names, best.x)} → {_fmt(names, xb)}, HB {ab:.6g}")
+        best.offer(xb, ab, mb)
+    if best.x is None:
+        raise OfrfError("no admissible (stable, feasible) point found in the box")
+
+
+def _local_box(prob: _Problem, x: np.ndarray, refinements: int) -> dict[str, tuple[float, float]]:
+    """The box of the ``refinements``-th local refit: shrunken around ``x``, inside the design box."""
+    half = 0.5 * _REFIT_SHRINK**refinements * (prob.hi - prob.lo)
+    return {p: (max(prob.box[p][0], float(x[i] - half[i])), min(prob.box[p][1], float(x[i] + half[i])))
+            for i, p in enumerate(prob.names)}
+
+
+def _surrogate_search(prob: _Problem, sur: Surrogate, best: _Best,
+                      history: list[str]) -> tuple[Surrogate, int, float]:
+    """Search and verify on the surrogate, refitting it locally while it disagrees with the solver beyond
+    ``tol``. Returns the last surrogate, the number of refits and the final surrogate/solver gap."""
+    sampled = _sampled_points(sur, prob.names)
+    cur_box, cur_sur, refinements = prob.box, sur, 0
+    while True:
+        C = _search(prob, cur_box, cur_sur, sampled, refinements)
+        _verify(prob, C, cur_sur, sampled, best, history)
+        s_amp = prob.surrogate_amp(cur_sur, best.x)
+        gap = abs(s_amp - best.amp) / max(best.amp, _TINY) if np.isfinite(s_amp) else np.inf
+        history.append(f"best admissible {_fmt(prob.names, best.x)}: HB {best.amp:.6g}, surrogate {s_amp:.6g} "
+                       f"(gap {gap:.2g}), max |μ| {best.mu:.3g}")
+        if gap <= prob.tol or refinements >= prob.max_refinements or getattr(cur_sur, "source", "fit") != "fit":
+            return cur_sur, refinements, gap
+        refinements += 1
+        new_box = _local_box(prob, best.x, refinements)
+        try:
+            local = prob.fit(new_box, tol=min(prob.fit_options["tol"], prob.tol))
+        except OfrfError as exc:
+            history.append(f"gap {gap:.2g} > {prob.tol:g}: no local surrogate on [{box_text(new_box)}] ({exc})")
+            return cur_sur, refinements, gap
+        cur_box, cur_sur = new_box, local
+        history.append(f"gap {gap:.2g} > {prob.tol:g}: local surrogate on [{box_text(cur_box)}] ({local.message})")
+        sampled = np.concatenate([sampled, _sampled_points(local, prob.names)])
+
+
+# --- refine: the solver's own search ----------------------------------------------------------------------------
+def _refine(prob: _Problem, last: Surrogate, first: Surrogate, best: _Best, history: list[str]) -> dict[str, float]:
+    """Judge every design point the surrogates were fitted on, then polish the best by a compass search on the
+    solver; returns the best verified point (``best_sampled``)."""
+    doe = _design_rows(last, first, prob.names)
+    if doe.shape[0]:
+        # the objective at every design point first; the band (the costly part) best first, only for points
+        # that would improve on the best so far, until one passes
+        amp_d, ok_d, _, _ = prob.verify(doe, band=False)
+        order = np.flatnonzero(ok_d)[np.argsort(amp_d[ok_d])]
+        order = order[amp_d[order] < best.amp]
+        for c in range(0, order.size, _BAND_BATCH):
+            rows = order[c:c + _BAND_BATCH]
+            good = prob.band_ok(doe[rows])
+            prob.seen.append((doe[rows], amp_d[rows], good))
+            if good.any():
+                break
+    best.x, best.amp, best.mu, note = _solver_polish(prob.verify, prob.seen, prob.lo, prob.hi, best.x, best.amp,
+                                                     best.mu)
+    if note:
+        history.append(note)
+    X_all = np.concatenate([v[0] for v in prob.seen])
+    a_all = np.concatenate([v[1] for v in prob.seen])
+    ok_all = np.concatenate([v[2] for v in prob.seen])
+    if not np.any(ok_all):
+        return {}
+    j = int(np.flatnonzero(ok_all)[np.argmin(a_all[ok_all])])
+    return {**dict(zip(prob.names, X_all[j].tolist())), "hb_amplitude": float(a_all[j])}
+
+
+def _confirm(prob: _Problem, best: _Best, sur: Surrogate, gap: float, refinements: int,
+             best_sampled: dict[str, float], history: list[str]) -> DesignResult:
+    """The optimum recomputed by HB and by the time domain (from the chosen orbit), with its margins."""
+    from ..solve import steady_state
+
+    names, xi, output, harmonic = prob.names, best.x, prob.output, prob.harmonic
+    res = prob.verify(xi[None, :])[3]
+    # the time domain: from the chosen orbit for a stable response (it must stay there), else from rest
+    start = res.dof_harmonics if prob.response in ("stable", "worst-stable") else None
+    td = steady_state(prob.system, prob.excitation, values={p: np.array([v]) for p, v in zip(names, xi)},
+                      method="time", tol=_TIME_TOL, steps_per_period=_TIME_STEPS, initial=start, outputs=[output])
+    td_amp = float(td.amplitude(output, harmonic)[0]) if harmonic else float(abs(td.mean(output)[0]))
+    solver_gap = abs(td_amp - best.amp) / max(best.amp, _TINY)
+    margins = {name: float(c(**dict(zip(names, xi)))) for name, c in prob.constraints.items()}
+    margins["stability (1 - max |μ|)"] = 1.0 - best.mu
+    if prob.band is not None:
+        margins["band checked (frequencies)"] = float(prob.band.size)
+    lo, hi = prob.lo, prob.hi
+    for i, p in enumerate(names):
+        margins[f"{p} lower"] = float(xi[i] - lo[i])
+        margins[f"{p} upper"] = float(hi[i] - xi[i])
+    s_amp = prob.surrogate_amp(sur, xi)
+    if td.status[0] is not Status.CONVERGED or solver_gap > _SOLVER_AGREEMENT:
+        status = Status.FAILED
+        where = "from the chosen orbit" if start is not None else "from rest"
+        msg = (f"time domain {where} does not confirm HB at the optimum (time {td_amp:.6g} vs HB {best.amp:.6g}, "
+               f"status {td.status[0].value}): coexisting orbits or a slow transient")
+    elif gap > prob.tol:
+        status = Status.CONVERGED
+        msg = (f"verified by HB {best.amp:.6g} and time domain {td_amp:.6g}; the surrogate is off by {gap:.2g} "
+               f"(> {prob.tol:g}) there after {refinements} local refits — the solver values are the answer")
+    else:
+        status = Status.CONVERGED
+        msg = (f"verified: HB {best.amp:.6g}, time domain {td_amp:.6g} (differ {solver_gap:.1g}), surrogate gap "
+               f"{gap:.1g}; stable (max |μ| = {best.mu:.3g})")
+    return DesignResult(x=dict(zip(names, (float(v) for v in xi))), surrogate_amplitude=s_amp,
+                        hb_amplitude=best.amp, time_amplitude=td_amp, disagreement=float(gap),
+                        solver_disagreement=float(solver_gap), stability=res.status[0], max_multiplier=best.mu,
+                        margins=margins, best_sampled=best_sampled, refinements=refinements, status=status,
+                        message=msg, history=tuple(history), surrogate=sur)
+
+
 def optimize(
     system: PolynomialSystem,
     excitation: Excitation,
@@ -264,7 +650,7 @@ def optimize(
     *,
     output: str | None = None,
     harmonic: int = 1,
-    surrogate: Any = None,
+    surrogate: Surrogate | None = None,
     method: str = "lbfgs",
     constraints: Mapping[str, Constraint] | None = None,
     stability_margin: float = 0.05,
@@ -342,237 +728,19 @@ def optimize(
     -------
     DesignResult
     """
-    from ..ofrf_fit.fit import fit_ofrf
-    from ..solve import steady_state
-
-    box = check_space(space)
-    system.check_parameter_names(box)
-    names = tuple(box)
-    output = system.output(output).name
-    if method not in ("lbfgs", "steepest"):
-        raise OfrfError(f"method must be 'lbfgs' or 'steepest', got {method!r}")
-    if method == "steepest" and constraints:
-        raise OfrfError("method='steepest' handles bounds only; use method='lbfgs' (SLSQP) with constraints")
-    cons = dict(constraints or {})
-    for name, c in cons.items():
-        if not callable(c):
-            raise OfrfError(f"constraint {name}: expected a callable g(**params) >= 0")
-    starts = as_int(starts, "starts", minimum=1)
-    if not (isinstance(tol, (int, float)) and 0 < tol < 1):
-        raise OfrfError(f"tol must be in (0, 1), got {tol!r}")
-    if not (isinstance(stability_margin, (int, float)) and 0 <= stability_margin < 1):
-        raise OfrfError(f"stability_margin must be in [0, 1), got {stability_margin!r}")
-    from ..solve.resolve import RESPONSES
-
-    if response not in RESPONSES:
-        raise OfrfError(f"response must be one of {', '.join(RESPONSES)}, got {response!r}")
-    band_w = None
-    if band is not None:
-        from ..excitation.signals import Sine
-
-        if not isinstance(excitation, Sine):
-            raise OfrfError("band: needs a single-tone excitation (Sine or BaseSine)")
-        band_w = np.sort(np.asarray(band, dtype=float).reshape(-1))
-        if band_w.size < 1 or not np.all(np.isfinite(band_w)) or np.any(band_w <= 0):
-            raise OfrfError("band: expected positive, finite frequencies")
-    lo = np.array([box[p][0] for p in names])
-    hi = np.array([box[p][1] for p in names])
-    k = 1.0 if harmonic == 0 else 2.0
+    prob = _problem(system, excitation, space, output=output, harmonic=harmonic, method=method,
+                    constraints=constraints, stability_margin=stability_margin, band=band, starts=starts,
+                    local_starts=local_starts, tol=tol, max_refinements=max_refinements, seed=seed,
+                    fit_options=fit_options, response=response)
     history: list[str] = []
-    fit_opts = {"tol": 0.01, "seed": seed, **dict(fit_options or {})}
-
-    def feasible(x: np.ndarray) -> bool:
-        return all(float(c(**dict(zip(names, x)))) >= -1e-12 for c in cons.values())
-
-    def band_ok(X: np.ndarray) -> np.ndarray:
-        """Each row has a converged, stable periodic response at every band frequency (swept upwards)."""
-        if band_w is None:
-            return np.ones(len(X), dtype=bool)
-        nb = band_w.size
-        vals = {p: np.repeat(X[:, i], nb) for i, p in enumerate(names)}
-        chain = np.ones(len(X) * nb, dtype=bool)
-        chain[::nb] = False
-        freq = np.tile(band_w, len(X))
-        r = steady_state(system, excitation.with_fields(frequency=freq), values=vals, method="hb", chain=chain,
-                         outputs=[output])
-        good = r.status == Status.CONVERGED
-        if response != "hb" and not good.all():
-            # where HB's own orbit is not a stable one, look for a stable orbit there (the resolver's starts)
-            bad = np.flatnonzero(~good)
-            again = steady_state(system, excitation.with_fields(frequency=freq[bad]),
-                                 values={p: v[bad] for p, v in vals.items()}, method="hb", outputs=[output],
-                                 response="stable")
-            good[bad] = again.status == Status.CONVERGED
-        return np.all(good.reshape(len(X), nb), axis=1)
-
-    seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # every verified row: (X, amplitude, admissible)
-
-    def verify(X: np.ndarray, band: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any]:
-        """The response at rows of X: amplitude, admissible (stable with margin, and over the band), max |μ|.
-
-        With ``band`` False the band is not checked and the rows are not recorded as verified.
-        """
-        res = steady_state(system, excitation, values={p: X[:, i] for i, p in enumerate(names)}, method="hb",
-                           outputs=[output], response=response, objective=output)
-        amp = res.amplitude(output, harmonic) if harmonic else np.abs(res.mean(output))
-        mu = np.abs(res.floquet_multipliers).max(axis=1) if res.floquet_multipliers is not None else np.zeros(len(X))
-        ok = (res.status == Status.CONVERGED) & (mu <= 1.0 - stability_margin)
-        ok &= np.array([feasible(x) for x in X], dtype=bool)
-        if not band:
-            return np.asarray(amp, dtype=float), ok, mu, res
-        if band_w is not None and np.any(ok):
-            ok[ok] = band_ok(X[ok])
-        seen.append((np.array(X, dtype=float), np.asarray(amp, dtype=float), ok.copy()))
-        return np.asarray(amp, dtype=float), ok, mu, res
-
-    def surrogate_amp(sur_: Any, x: np.ndarray) -> float:
-        try:
-            return float(k * abs(sur_(**dict(zip(names, x)))))
-        except OfrfError:
-            return float("nan")
-
     sur = surrogate
     if sur is None:
-        sur = fit_ofrf(system, excitation, box, output=output, harmonic=harmonic, **fit_opts)
+        sur = prob.fit(prob.box)
         history.append(f"surrogate over the box: {sur.message}")
-    sampled = _sampled_points(sur, names)
-    best_sampled: dict[str, float] = {}
-
-    cur_box, cur_sur, refinements = box, sur, 0
-    best_x, best_amp, best_mu = None, np.inf, np.nan
-    gap = np.inf
-    while True:
-        clo = np.array([cur_box[p][0] for p in names])
-        chi = np.array([cur_box[p][1] for p in names])
-        fun, grad = _amplitude_and_grad(cur_sur, names, harmonic)
-        pts = design_points(cur_box, starts, kind="sobol", seed=seed + refinements)
-        X = np.stack([pts[p] for p in names], axis=1)
-        vals = k * np.abs(cur_sur(**{p: X[:, i] for i, p in enumerate(names)}))
-        cands = [_local(method, fun, grad, X[i], clo, chi, list(cons.values()), names)
-                 for i in np.argsort(vals)[: max(1, local_starts)]]
-        cands = [x for x in cands if feasible(x)]
-        # the best stable points the solver computed so far join the candidates
-        if sampled.shape[0]:
-            inside = np.all((sampled[:, :-1].real >= clo) & (sampled[:, :-1].real <= chi), axis=1)
-            sp = sampled[inside]
-            for j in np.argsort(k * np.abs(sp[:, -1]))[:8]:
-                if feasible(sp[j, :-1].real):
-                    cands.append(sp[j, :-1].real)
-        if not cands:
-            raise OfrfError("no candidate satisfies the constraints")
-        C = np.array(cands)
-        amp, ok, mu, _ = verify(C)
-        sur_vals = np.array([fun(x) for x in C])
-        n_bad = int(np.sum(~ok))
-        if n_bad:
-            history.append(f"{n_bad} of {len(C)} candidates rejected by HB (unstable, |μ| > "
-                           f"{1 - stability_margin:g}" + (", or no stable response over the band)" if band_w is not None
-                                                          else ")"))
-        if not np.any(ok) and best_x is None and sampled.shape[0]:
-            # walk down the solver's own points, best first, until one is admissible
-            order_s = np.argsort(k * np.abs(sampled[:, -1]))
-            for start in range(0, order_s.size, 32):
-                S = sampled[order_s[start:start + 32], :-1].real
-                S = S[[feasible(x) for x in S]]
-                if not S.shape[0]:
-                    continue
-                a_s, ok_s, mu_s, _ = verify(S)
-                if np.any(ok_s):
-                    C = np.concatenate([C, S])
-                    amp, ok, mu = np.concatenate([amp, a_s]), np.concatenate([ok, ok_s]), np.concatenate([mu, mu_s])
-                    sur_vals = np.concatenate([sur_vals, [fun(x) for x in S]])
-                    history.append(f"admissible start found among the solver's points (rank {start + 1}…)")
-                    break
-        if np.any(ok):
-            i = int(np.flatnonzero(ok)[np.argmin(amp[ok])])
-            if amp[i] < best_amp:
-                best_x, best_amp, best_mu = C[i], float(amp[i]), float(mu[i])
-        # the surrogate's favourite is inadmissible but better: the optimum is on the admissible boundary
-        j = int(np.argmin(sur_vals))
-        if not ok[j] and best_x is not None and sur_vals[j] < best_amp:
-            xb, ab, mb = _boundary_search(verify, best_x, C[j])
-            history.append(f"surrogate optimum {_fmt(names, C[j])} is inadmissible (|μ| = {mu[j]:.3g}); "
-                           f"boundary search from {_fmt(names, best_x)} → {_fmt(names, xb)}, HB {ab:.6g}")
-            if ab < best_amp:
-                best_x, best_amp, best_mu = xb, ab, mb
-        if best_x is None:
-            raise OfrfError("no admissible (stable, feasible) point found in the box")
-        s_amp = surrogate_amp(cur_sur, best_x)
-        gap = abs(s_amp - best_amp) / max(best_amp, 1e-300) if np.isfinite(s_amp) else np.inf
-        history.append(f"best admissible {_fmt(names, best_x)}: HB {best_amp:.6g}, surrogate {s_amp:.6g} "
-                       f"(gap {gap:.2g}), max |μ| {best_mu:.3g}")
-        if gap <= tol or refinements >= max_refinements or getattr(cur_sur, "source", "fit") != "fit":
-            break
-        refinements += 1
-        half = 0.5 * 0.25**refinements * (hi - lo)
-        new_box = {p: (max(box[p][0], float(best_x[i] - half[i])), min(box[p][1], float(best_x[i] + half[i])))
-                   for i, p in enumerate(names)}
-        try:
-            local = fit_ofrf(system, excitation, new_box, output=output, harmonic=harmonic,
-                             **{**fit_opts, "tol": min(fit_opts["tol"], tol)})
-        except OfrfError as exc:
-            history.append(f"gap {gap:.2g} > {tol:g}: no local surrogate on [{box_text(new_box)}] ({exc})")
-            break
-        cur_box, cur_sur = new_box, local
-        history.append(f"gap {gap:.2g} > {tol:g}: local surrogate on [{box_text(cur_box)}] ({local.message})")
-        sampled = np.concatenate([sampled, _sampled_points(local, names)])
-
-    # every design point the surrogates were fitted on, judged on the response; then the solver's own search
-    doe = _design_rows(cur_sur, sur, names)
-    if doe.shape[0]:
-        # the objective at every design point first; the band (the costly part) best first, only for points
-        # that would improve on the best so far, until one passes
-        amp_d, ok_d, _, _ = verify(doe, band=False)
-        order = np.flatnonzero(ok_d)[np.argsort(amp_d[ok_d])]
-        order = order[amp_d[order] < best_amp]
-        for c in range(0, order.size, 8):
-            rows = order[c:c + 8]
-            good = band_ok(doe[rows])
-            seen.append((doe[rows], amp_d[rows], good))
-            if good.any():
-                break
-    best_x, best_amp, best_mu, note = _solver_polish(verify, seen, lo, hi, best_x, best_amp, best_mu)
-    if note:
-        history.append(note)
-    X_all = np.concatenate([v[0] for v in seen])
-    a_all = np.concatenate([v[1] for v in seen])
-    ok_all = np.concatenate([v[2] for v in seen])
-    if np.any(ok_all):
-        j = int(np.flatnonzero(ok_all)[np.argmin(a_all[ok_all])])
-        best_sampled = {**dict(zip(names, X_all[j].tolist())), "hb_amplitude": float(a_all[j])}
-
-    xi = best_x
-    res = verify(xi[None, :])[3]
-    # the time domain: from the chosen orbit for a stable response (it must stay there), else from rest
-    start = res.dof_harmonics if response in ("stable", "worst-stable") else None
-    td = steady_state(system, excitation, values={p: np.array([v]) for p, v in zip(names, xi)}, method="time",
-                      tol=1e-10, steps_per_period=256, initial=start, outputs=[output])
-    td_amp = float(td.amplitude(output, harmonic)[0]) if harmonic else float(abs(td.mean(output)[0]))
-    solver_gap = abs(td_amp - best_amp) / max(best_amp, 1e-300)
-    margins = {name: float(c(**dict(zip(names, xi)))) for name, c in cons.items()}
-    margins["stability (1 - max |μ|)"] = 1.0 - best_mu
-    if band_w is not None:
-        margins["band checked (frequencies)"] = float(band_w.size)
-    for i, p in enumerate(names):
-        margins[f"{p} lower"] = float(xi[i] - lo[i])
-        margins[f"{p} upper"] = float(hi[i] - xi[i])
-    s_amp = surrogate_amp(cur_sur, xi)
-    if td.status[0] is not Status.CONVERGED or solver_gap > 1e-4:
-        status = Status.FAILED
-        where = "from the chosen orbit" if start is not None else "from rest"
-        msg = (f"time domain {where} does not confirm HB at the optimum (time {td_amp:.6g} vs HB {best_amp:.6g}, "
-               f"status {td.status[0].value}): coexisting orbits or a slow transient")
-    elif gap > tol:
-        status = Status.CONVERGED
-        msg = (f"verified by HB {best_amp:.6g} and time domain {td_amp:.6g}; the surrogate is off by {gap:.2g} "
-               f"(> {tol:g}) there after {refinements} local refits — the solver values are the answer")
-    else:
-        status = Status.CONVERGED
-        msg = (f"verified: HB {best_amp:.6g}, time domain {td_amp:.6g} (differ {solver_gap:.1g}), surrogate gap "
-               f"{gap:.1g}; stable (max |μ| = {best_mu:.3g})")
-    return DesignResult(dict(zip(names, (float(v) for v in xi))), s_amp, best_amp, td_amp, float(gap),
-                        float(solver_gap), res.status[0], best_mu, margins, best_sampled, refinements, status, msg,
-                        tuple(history), cur_sur)
+    best = _Best()
+    cur_sur, refinements, gap = _surrogate_search(prob, sur, best, history)  # search + verify (+ local refits)
+    best_sampled = _refine(prob, cur_sur, sur, best, history)  # the solver's own search
+    return _confirm(prob, best, cur_sur, gap, refinements, best_sampled, history)
 
 
 def _boundary_search(verify: Callable, good: np.ndarray, bad: np.ndarray, rounds: int = 3,
@@ -670,6 +838,149 @@ def _fmt(names: Sequence[str], x: np.ndarray) -> str:
 
 
 
+# --- several excitations, directly with the solver --------------------------------------------------------
+# finite-difference step of the gradient, relative to each parameter's range
+_FD_STEP = 1e-6
+# steepest descent stops when a step changes the objective by less than this, relatively
+_DESCENT_TOL = 1e-9
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Conditions(_Bounds):
+    """The objective over several single-tone conditions (sorted by frequency, then amplitude)."""
+
+    system: Any
+    names: tuple[str, ...]
+    output: str
+    harmonic: int
+    base: Any  # the first condition: its type, convention and input
+    amps: np.ndarray  # (C,) input amplitudes
+    freqs: np.ndarray  # (C,) frequencies
+    weights: np.ndarray  # (C,)
+    combine: str
+    axis: str
+    normalise: bool
+    response: str
+    box: dict[str, tuple[float, float]]
+
+    @property
+    def size(self) -> int:
+        """Number of conditions ``C``."""
+        return int(self.amps.size)
+
+    def evaluate(self, X: np.ndarray, method: str = "hb", initial: Any = None) -> tuple[np.ndarray, np.ndarray,
+                                                                                        np.ndarray, Any]:
+        """Objective ``(n,)``, admissible ``(n,)``, per-condition ratio ``(n, C)`` and the solution, at rows of X."""
+        from ..solve import steady_state
+
+        n, C = X.shape[0], self.size
+        vals = {p: np.repeat(X[:, i], C) for i, p in enumerate(self.names)}
+        chain = np.ones(n * C, dtype=bool)
+        chain[::C] = False
+        exc = self.base.with_fields(amplitude=np.tile(self.amps, n), frequency=np.tile(self.freqs, n))
+        opts = {"chain": chain, "response": self.response, "objective": self.output} if method == "hb" else {
+            "tol": _TIME_TOL, "steps_per_period": _TIME_STEPS, "initial": initial}
+        r = steady_state(self.system, exc, values=vals, method=method, outputs=[self.output], **opts)
+        a = (r.amplitude(self.output, self.harmonic) if self.harmonic else np.abs(r.mean(self.output))).reshape(n, C)
+        ratio = a / self.amps if self.normalise else a
+        w = self.weights
+        if self.combine == "max":
+            J = np.max(w * ratio, axis=1)
+        elif self.combine == "weighted":
+            J = np.sum(w * ratio, axis=1)
+        else:
+            x = self.freqs if self.axis == "linear" else np.log10(self.freqs)
+            J = np.sum(0.5 * (ratio[:, 1:] + ratio[:, :-1]) * np.diff(x), axis=1)
+        ok = np.all(r.status.reshape(n, C) == Status.CONVERGED, axis=1)
+        return J, ok, ratio, r
+
+    def fun(self, x: np.ndarray) -> float:
+        """Objective at ``x`` (``inf`` where inadmissible)."""
+        J, ok, _, _ = self.evaluate(x[None, :])
+        return float(J[0]) if ok[0] else float("inf")
+
+    def grad(self, x: np.ndarray) -> np.ndarray:
+        """Forward-difference gradient at ``x`` (backward at an upper bound); zero where a step is inadmissible."""
+        h = _FD_STEP * (self.hi - self.lo)
+        X = np.repeat(x[None, :], len(self.names) + 1, axis=0)
+        for i in range(len(self.names)):
+            step = h[i] if x[i] + h[i] <= self.hi[i] else -h[i]
+            X[i + 1, i] += step
+        J, ok, _, _ = self.evaluate(X)
+        if not np.all(ok):
+            return np.zeros(len(self.names))
+        steps = np.diag(X[1:] - X[0])
+        return (J[1:] - J[0]) / steps
+
+
+def _conditions(system: PolynomialSystem, conditions: Sequence[Excitation], space: Mapping[str, tuple[float, float]],
+                *, combine: str, weights: Sequence[float] | None, axis: str, output: str | None, harmonic: int,
+                normalise: bool, response: str) -> _Conditions:
+    """The checked arguments of :func:`optimize_conditions`."""
+    from ..excitation.signals import Sine
+    from ..solve.resolve import RESPONSES
+
+    box = check_space(space)
+    system.check_parameter_names(box)
+    names = tuple(box)
+    output = system.output(output).name
+    conds = list(conditions)
+    if not conds or not all(isinstance(c, Sine) and c.size == 1 for c in conds):
+        raise OfrfError("conditions: expected one or more single-tone excitations with scalar fields")
+    if len({(type(c), getattr(c, "convention", None), c.input) for c in conds}) != 1:
+        raise OfrfError("conditions: all must be of the same kind (type, convention, input)")
+    if combine not in ("max", "weighted", "area"):
+        raise OfrfError(f"combine must be 'max', 'weighted' or 'area', got {combine!r}")
+    if axis not in ("linear", "log"):
+        raise OfrfError(f"axis must be 'linear' or 'log', got {axis!r}")
+    if response not in RESPONSES:
+        raise OfrfError(f"response must be one of {', '.join(RESPONSES)}, got {response!r}")
+    amps = np.array([float(np.asarray(c.amplitude).reshape(-1)[0]) for c in conds])
+    freqs = np.array([float(np.asarray(c.frequency).reshape(-1)[0]) for c in conds])
+    if np.any(amps <= 0):
+        raise OfrfError("conditions: amplitudes must be positive")
+    order = np.lexsort((amps, freqs))
+    amps, freqs = amps[order], freqs[order]
+    w = np.ones(len(conds)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)[order]
+    if w.size != len(conds) or np.any(w < 0):
+        raise OfrfError(f"weights: expected {len(conds)} non-negative numbers")
+    if combine == "area" and len(conds) < 2:
+        raise OfrfError("combine='area' needs at least two frequencies")
+    return _Conditions(system=system, names=names, output=output, harmonic=harmonic, base=conds[0], amps=amps,
+                       freqs=freqs, weights=w, combine=combine, axis=axis, normalise=normalise, response=response,
+                       box=box)
+
+
+def _conditions_result(obj: _Conditions, best_x: np.ndarray, history: list[str]) -> DesignResult:
+    """The optimum over the conditions recomputed by HB and verified by the time domain."""
+    names, lo, hi, C = obj.names, obj.lo, obj.hi, obj.size
+    Jh, okh, ratio_h, rh = obj.evaluate(best_x[None, :])
+    # the time domain: from the chosen orbits for a stable response (each must stay there), else from rest
+    Jt, okt, ratio_t, rt = obj.evaluate(best_x[None, :], method="time",
+                                        initial=rh.dof_harmonics if obj.response in ("stable", "worst-stable")
+                                        else None)
+    gap = abs(float(Jt[0]) - float(Jh[0])) / max(float(Jh[0]), _TINY)
+    mu = np.abs(rh.floquet_multipliers).max() if rh.floquet_multipliers is not None else float("nan")
+    margins = {f"condition {obj.freqs[c]:g} rad/s, amplitude {obj.amps[c]:g}": float(ratio_h[0, c]) for c in range(C)}
+    margins["stability (1 - max |μ| over the conditions)"] = 1.0 - float(mu)
+    for i, p in enumerate(names):
+        margins[f"{p} lower"] = float(best_x[i] - lo[i])
+        margins[f"{p} upper"] = float(hi[i] - best_x[i])
+    if not okt[0] or gap > _SOLVER_AGREEMENT:
+        status = Status.FAILED
+        msg = (f"time domain does not confirm HB at the optimum (objective {float(Jt[0]):.6g} vs {float(Jh[0]):.6g}; "
+               "a condition settles on another orbit or slowly)")
+    else:
+        status = Status.CONVERGED
+        msg = (f"verified: objective ({obj.combine}) HB {float(Jh[0]):.6g}, time domain {float(Jt[0]):.6g} "
+               f"(differ {gap:.1g}); stable under all {C} conditions (max |μ| = {mu:.3g})")
+    return DesignResult(x=dict(zip(names, (float(v) for v in best_x))), surrogate_amplitude=float("nan"),
+                        hb_amplitude=float(Jh[0]), time_amplitude=float(Jt[0]), disagreement=float("nan"),
+                        solver_disagreement=gap, stability=Status.CONVERGED if okh[0] else Status.UNSTABLE,
+                        max_multiplier=float(mu), margins=margins, best_sampled={}, refinements=0, status=status,
+                        message=msg, history=tuple(history), surrogate=None)
+
+
 def optimize_conditions(
     system: PolynomialSystem,
     conditions: Sequence[Excitation],
@@ -736,115 +1047,20 @@ def optimize_conditions(
         ``hb_amplitude`` and ``time_amplitude`` hold the objective by each
         solver; ``margins`` include the objective's per-condition values.
     """
-    from ..excitation.signals import Sine
-    from ..solve import steady_state
-
-    box = check_space(space)
-    system.check_parameter_names(box)
-    names = tuple(box)
-    output = system.output(output).name
-    conds = list(conditions)
-    if not conds or not all(isinstance(c, Sine) and c.size == 1 for c in conds):
-        raise OfrfError("conditions: expected one or more single-tone excitations with scalar fields")
-    if len({(type(c), getattr(c, "convention", None), c.input) for c in conds}) != 1:
-        raise OfrfError("conditions: all must be of the same kind (type, convention, input)")
-    if combine not in ("max", "weighted", "area"):
-        raise OfrfError(f"combine must be 'max', 'weighted' or 'area', got {combine!r}")
-    if axis not in ("linear", "log"):
-        raise OfrfError(f"axis must be 'linear' or 'log', got {axis!r}")
-    from ..solve.resolve import RESPONSES
-
-    if response not in RESPONSES:
-        raise OfrfError(f"response must be one of {', '.join(RESPONSES)}, got {response!r}")
-    amps = np.array([float(np.asarray(c.amplitude).reshape(-1)[0]) for c in conds])
-    freqs = np.array([float(np.asarray(c.frequency).reshape(-1)[0]) for c in conds])
-    if np.any(amps <= 0):
-        raise OfrfError("conditions: amplitudes must be positive")
-    order = np.lexsort((amps, freqs))
-    amps, freqs = amps[order], freqs[order]
-    w = np.ones(len(conds)) if weights is None else np.asarray(weights, dtype=float).reshape(-1)[order]
-    if w.size != len(conds) or np.any(w < 0):
-        raise OfrfError(f"weights: expected {len(conds)} non-negative numbers")
-    if combine == "area" and len(conds) < 2:
-        raise OfrfError("combine='area' needs at least two frequencies")
-    base = conds[0]
-    C = len(conds)
-    lo = np.array([box[p][0] for p in names])
-    hi = np.array([box[p][1] for p in names])
-
-    def evaluate(X: np.ndarray, method: str = "hb", initial: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                                                  Any]:
-        n = X.shape[0]
-        vals = {p: np.repeat(X[:, i], C) for i, p in enumerate(names)}
-        chain = np.ones(n * C, dtype=bool)
-        chain[::C] = False
-        exc = base.with_fields(amplitude=np.tile(amps, n), frequency=np.tile(freqs, n))
-        opts = {"chain": chain, "response": response, "objective": output} if method == "hb" else {
-            "tol": 1e-10, "steps_per_period": 256, "initial": initial}
-        r = steady_state(system, exc, values=vals, method=method, outputs=[output], **opts)
-        a = (r.amplitude(output, harmonic) if harmonic else np.abs(r.mean(output))).reshape(n, C)
-        ratio = a / amps if normalise else a
-        if combine == "max":
-            J = np.max(w * ratio, axis=1)
-        elif combine == "weighted":
-            J = np.sum(w * ratio, axis=1)
-        else:
-            x = freqs if axis == "linear" else np.log10(freqs)
-            J = np.sum(0.5 * (ratio[:, 1:] + ratio[:, :-1]) * np.diff(x), axis=1)
-        ok = np.all(r.status.reshape(n, C) == Status.CONVERGED, axis=1)
-        return J, ok, ratio, r
-
-    span = hi - lo
-    h = 1e-6 * span
-
-    def fun(x: np.ndarray) -> float:
-        J, ok, _, _ = evaluate(x[None, :])
-        return float(J[0]) if ok[0] else float("inf")
-
-    def grad(x: np.ndarray) -> np.ndarray:
-        X = np.repeat(x[None, :], len(names) + 1, axis=0)
-        for i in range(len(names)):
-            step = h[i] if x[i] + h[i] <= hi[i] else -h[i]
-            X[i + 1, i] += step
-        J, ok, _, _ = evaluate(X)
-        if not np.all(ok):
-            return np.zeros(len(names))
-        steps = np.diag(X[1:] - X[0])
-        return (J[1:] - J[0]) / steps
-
-    pts = design_points(box, starts, kind="sobol", seed=seed)
-    X = np.stack([pts[p] for p in names], axis=1)
-    J, ok, _, _ = evaluate(X)
-    history = [f"{ok.sum()} of {len(X)} starts admissible over {C} conditions"]
+    obj = _conditions(system, conditions, space, combine=combine, weights=weights, axis=axis, output=output,
+                      harmonic=harmonic, normalise=normalise, response=response)
+    pts = design_points(obj.box, starts, kind="sobol", seed=seed)
+    X = np.stack([pts[p] for p in obj.names], axis=1)
+    J, ok, _, _ = obj.evaluate(X)
+    history = [f"{ok.sum()} of {len(X)} starts admissible over {obj.size} conditions"]
     if not np.any(ok):
-        raise OfrfError(f"no admissible start: no Sobol start has a stable response under all {C} conditions")
+        raise OfrfError(f"no admissible start: no Sobol start has a stable response under all {obj.size} conditions")
     best_x, best_J = None, np.inf
     for i in np.flatnonzero(ok)[np.argsort(J[ok])][:local_starts]:
-        xi = steepest_descent(fun, grad, X[i], lo, hi, max_iter=max_iter, tol=1e-9)
-        fi = fun(xi)
-        history.append(f"start {_fmt(names, X[i])} ({J[i]:.6g}) → {_fmt(names, xi)} ({fi:.6g})")
+        xi = steepest_descent(obj.fun, obj.grad, X[i], obj.lo, obj.hi, max_iter=max_iter, tol=_DESCENT_TOL)
+        fi = obj.fun(xi)
+        history.append(f"start {_fmt(obj.names, X[i])} ({J[i]:.6g}) → {_fmt(obj.names, xi)} ({fi:.6g})")
         if fi < best_J:
             best_x, best_J = xi, fi
     assert best_x is not None
-    Jh, okh, ratio_h, rh = evaluate(best_x[None, :])
-    # the time domain: from the chosen orbits for a stable response (each must stay there), else from rest
-    Jt, okt, ratio_t, rt = evaluate(best_x[None, :], method="time",
-                                    initial=rh.dof_harmonics if response in ("stable", "worst-stable") else None)
-    gap = abs(float(Jt[0]) - float(Jh[0])) / max(float(Jh[0]), 1e-300)
-    mu = np.abs(rh.floquet_multipliers).max() if rh.floquet_multipliers is not None else float("nan")
-    margins = {f"condition {freqs[c]:g} rad/s, amplitude {amps[c]:g}": float(ratio_h[0, c]) for c in range(C)}
-    margins["stability (1 - max |μ| over the conditions)"] = 1.0 - float(mu)
-    for i, p in enumerate(names):
-        margins[f"{p} lower"] = float(best_x[i] - lo[i])
-        margins[f"{p} upper"] = float(hi[i] - best_x[i])
-    if not okt[0] or gap > 1e-4:
-        status = Status.FAILED
-        msg = (f"time domain does not confirm HB at the optimum (objective {float(Jt[0]):.6g} vs {float(Jh[0]):.6g}; "
-               "a condition settles on another orbit or slowly)")
-    else:
-        status = Status.CONVERGED
-        msg = (f"verified: objective ({combine}) HB {float(Jh[0]):.6g}, time domain {float(Jt[0]):.6g} "
-               f"(differ {gap:.1g}); stable under all {C} conditions (max |μ| = {mu:.3g})")
-    return DesignResult(dict(zip(names, (float(v) for v in best_x))), float("nan"), float(Jh[0]), float(Jt[0]),
-                        float("nan"), gap, Status.CONVERGED if okh[0] else Status.UNSTABLE, float(mu), margins, {},
-                        0, status, msg, tuple(history), None)
+    return _conditions_result(obj, best_x, history)

@@ -31,7 +31,10 @@ __all__ = ["Excitation", "Sine", "BaseSine", "Multitone", "InputSpectrum"]
 
 @dataclass(frozen=True)
 class InputSpectrum:
-    """Harmonic content of the inputs for a batch.
+    """Harmonic content of the inputs for a batch (plain data).
+
+    What the solvers derive from it (the inputs' derivatives and samples, the generalised forcing of the
+    dofs) is in :mod:`ofrf.solve.forcing`.
 
     Attributes
     ----------
@@ -74,69 +77,6 @@ class InputSpectrum:
             Scale factor per batch point, shape ``(B,)``.
         """
         return InputSpectrum(self.omega, self.U * np.asarray(factor)[:, None, None])
-
-    def derivative_coefficients(self, H: int, order: int) -> np.ndarray:
-        """Coefficients of ``d^order u/dt^order`` for k = 0…H, shape ``(B, m, H+1)``.
-
-        Parameters
-        ----------
-        H
-            Highest harmonic returned (harmonics above ``K`` are zero).
-        order
-            Order of the time derivative (0: ``u``, 1: ``u̇``, 2: ``ü``).
-        """
-        B, m, K1 = self.U.shape
-        out = np.zeros((B, m, H + 1), dtype=complex)
-        kk = min(H + 1, K1)
-        jk = np.ones(kk, dtype=complex)
-        for _ in range(order):  # (jk)^order ω^order by repeated products (exact for integer k)
-            jk = jk * (1j * np.arange(kk))
-        w = self.omega**order if order else None
-        # harmonic by harmonic: every operation runs along the batch (numpy is slow on short trailing axes)
-        for k in range(kk):
-            if jk[k] != 0:
-                out[:, :, k] = self.U[:, :, k] * jk[k]
-                if w is not None:
-                    out[:, :, k] *= w[:, None]
-        return out
-
-    def forcing_coefficients(self, numeric: NumericSystem, H: int) -> np.ndarray:
-        """Generalised forcing ``B0 u + B1 u̇ + B2 ü`` per dof, k = 0…H, shape ``(B, n, H+1)``.
-
-        Parameters
-        ----------
-        numeric
-            Evaluated model arrays (``forcing`` of shape ``(B, 3, n, m)``).
-        H
-            Highest harmonic returned.
-        """
-        B, _, n, m = numeric.forcing.shape
-        total = np.zeros((B, n, H + 1), dtype=complex)
-        kk = min(H + 1, self.U.shape[2])
-        for order in range(3):
-            Bd = numeric.forcing[:, order]  # (B, n, m)
-            if not Bd.any():
-                continue
-            coeff = self.derivative_coefficients(H, order)  # (B, m, H+1)
-            for j in range(m):
-                for k in range(kk):  # (along the batch, as above)
-                    total[:, :, k] += Bd[:, :, j] * coeff[:, j, k, None]
-        return total
-
-    def samples(self, theta: np.ndarray, order: int = 0) -> np.ndarray:
-        """``d^order u/dt^order`` at phases ``theta = ωt`` (rad), shape ``(B, N, m)``.
-
-        Parameters
-        ----------
-        theta
-            Phases ``ωt``, rad, shape ``(N,)``.
-        order
-            Order of the time derivative (0: ``u``, 1: ``u̇``, 2: ``ü``).
-        """
-        from ..solve.harmonics import synthesize
-
-        # the inputs' coefficients are harmonics like any others: (B, m, K+1) → samples (B, N, m)
-        return synthesize(self.U, np.asarray(theta, dtype=float), self.omega, order)
 
 
 class Excitation:

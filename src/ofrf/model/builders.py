@@ -1,4 +1,4 @@
-"""Builders for the thesis models (../shared/spec/method.md §1).
+"""Builders for the thesis models (the method notes (docs/method.md), §1).
 
 * :func:`sdof_nondimensional` — M1, the non-dimensional base-excited
   single-dof suspension with cubic damping/stiffness terms, in the

@@ -60,6 +60,8 @@ __all__ = [
     "MAX_DEPTH",
     "MAX_DEGREE",
     "MAX_EXPANSION_COST",
+    "SHORT_TEXT_LIMIT",
+    "short_text",
 ]
 
 MAX_LENGTH = 2000
@@ -204,9 +206,9 @@ class Number(Expr):
         try:
             v = float(self.value)
         except (TypeError, ValueError, OverflowError):
-            raise ExpressionError(f"number {_show(repr(self.value))} is not a finite float") from None
+            raise ExpressionError(f"number {short_text(repr(self.value))} is not a finite float") from None
         if not math.isfinite(v):
-            raise ExpressionError(f"number {_show(repr(self.value))} is not finite")
+            raise ExpressionError(f"number {short_text(repr(self.value))} is not finite")
         object.__setattr__(self, "value", v)
 
     def symbols(self) -> frozenset[str]:
@@ -368,11 +370,29 @@ def _format_number(v: float) -> str:
 # ---------------------------------------------------------------------------
 # messages
 # ---------------------------------------------------------------------------
-_SHOW_LIMIT = 60
+SHORT_TEXT_LIMIT = 60
+"""Longest text, characters, that :func:`short_text` quotes in a message before cutting it."""
 
 
-def _show(text: str, limit: int = _SHOW_LIMIT) -> str:
-    """``text`` for a one-line message: control and other non-printable characters escaped, long text cut."""
+def short_text(text: str, limit: int = SHORT_TEXT_LIMIT) -> str:
+    """``text`` for a one-line message: control and other non-printable characters escaped, long text cut.
+
+    Parameters
+    ----------
+    text
+        The text to quote (an expression, a file name, a value's ``repr``).
+    limit
+        Longest result, characters; longer text is cut and ends in ``...``.
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> short_text("x" * 100, 10)
+    'xxxxxxx...'
+    """
     shown = "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in text[: limit + 1])
     return shown if len(shown) <= limit and len(text) <= limit else shown[: limit - 3] + "..."
 
@@ -467,7 +487,7 @@ class _Parser:
 
     def error(self, what: str, pos: int | None = None) -> ExpressionError:
         where = f" at position {pos}" if pos is not None else ""
-        return ExpressionError(f"invalid expression '{_show(self.text)}': {what}{where}")
+        return ExpressionError(f"invalid expression '{short_text(self.text)}': {what}{where}")
 
     def tokenize(self, text: str) -> list[tuple[str, str, int]]:
         tokens: list[tuple[str, str, int]] = []
@@ -482,7 +502,7 @@ class _Parser:
                     hint = "attributes and indexing are not allowed"
                 else:
                     hint = "only numbers, names, + - * / ** and parentheses are allowed"
-                raise ExpressionError(f"invalid expression '{_show(text)}': unexpected character {ch!r} at "
+                raise ExpressionError(f"invalid expression '{short_text(text)}': unexpected character {ch!r} at "
                                       f"position {pos} ({hint})")
             kind = m.lastgroup
             assert kind is not None
@@ -656,13 +676,13 @@ def _size(e: Expr, kids: list[_Size], strict: bool = True) -> _Size:
     if a.value is not None:  # a constant base: a number, whatever the exponent
         return _Size(height, 0, names, 1, cost, None)
     if b.value is None:
-        raise _BudgetError(f"a name in the exponent of '{_show(str(e.left))}' is not allowed (the exponent of an "
+        raise _BudgetError(f"a name in the exponent of '{short_text(str(e.left))}' is not allowed (the exponent of an "
                            f"expression with names must be a number, at most the maximum degree {MAX_DEGREE})")
     p = b.value
     if not math.isfinite(p):
-        raise _BudgetError(f"exponent of '{_show(str(e.left))}' is not finite ({p})")
+        raise _BudgetError(f"exponent of '{short_text(str(e.left))}' is not finite ({p})")
     if abs(p) > MAX_DEGREE:
-        raise _BudgetError(f"exponent {p:g} of '{_show(str(e.left))}' is out of range (more than the maximum "
+        raise _BudgetError(f"exponent {p:g} of '{short_text(str(e.left))}' is out of range (more than the maximum "
                            f"degree {MAX_DEGREE})")
     degree = a.degree * math.ceil(abs(p))
     if strict:
@@ -782,7 +802,7 @@ def _describe(expr: Expr) -> str:
             stack.extend((k, depth + 1) for k in _children(node))
         except _BudgetError:
             return f"of type {type(node).__name__}"
-    return f"'{_show(str(expr))}'"
+    return f"'{short_text(str(expr))}'"
 
 
 def parse_expression(text: str) -> Expr:
@@ -830,7 +850,7 @@ def parse_expression(text: str) -> Expr:
     try:
         _measure(expr)
     except _BudgetError as exc:
-        raise ExpressionError(f"invalid expression '{_show(text)}': {exc}") from None
+        raise ExpressionError(f"invalid expression '{short_text(text)}': {exc}") from None
     return expr
 
 
@@ -865,4 +885,4 @@ def as_expr(value: ExprLike) -> Expr:
     if isinstance(value, str):
         return parse_expression(value)
     raise ExpressionError(f"expected a number or an expression, got {type(value).__name__} "
-                          f"{_show(repr(value))}")
+                          f"{short_text(repr(value))}")

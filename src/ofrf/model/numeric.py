@@ -27,8 +27,8 @@ output expression uses a parameter that varies across the batch, else
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
 
@@ -41,7 +41,66 @@ if TYPE_CHECKING:  # pragma: no cover
     from .expr import Expr
     from .system import PolynomialSystem
 
-__all__ = ["NumericSystem", "batch_values"]
+__all__ = ["NumericSystem", "batch_values", "check_mass_matrix", "dynamic_stiffness"]
+
+
+def dynamic_stiffness(K: np.ndarray, M: np.ndarray, C: np.ndarray, w: Any) -> np.ndarray:
+    """The dynamic stiffness ``K − ω² M + jω C`` of the linear part (complex).
+
+    Plain numpy broadcasting: ``w`` carries the axes of the frequencies and the matrices those of the
+    points, e.g. ``w`` of shape ``(B, 1, 1)`` with matrices ``(B, n, n)`` (one frequency per point), or
+    ``(F, B, 1, 1)`` with ``(1, B, n, n)`` (``F`` frequencies for every point).
+
+    Parameters
+    ----------
+    K, M, C
+        Stiffness (N/m), mass (kg) and damping (N·s/m) matrices for translational dofs, shape ``(..., n, n)``.
+    w
+        Angular frequencies, rad/s: a scalar or an array broadcasting against the matrices (trailing axes
+        of length 1 for ``n, n``).
+
+    Returns
+    -------
+    numpy.ndarray
+        Complex, the broadcast shape of ``w`` and the matrices, ``(..., n, n)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> one = np.ones((1, 1, 1))
+    >>> dynamic_stiffness(4.0 * one, one, 0.5 * one, np.array([2.0])[:, None, None])[:, 0, 0]
+    array([0.+1.j])
+    """
+    return K - w**2 * M + 1j * w * C
+
+
+def check_mass_matrix(m: np.ndarray, dofs: Sequence[str]) -> None:
+    """Raise :class:`ModelError` unless every ``m[b]`` is symmetric positive definite.
+
+    Parameters
+    ----------
+    m
+        Mass matrices, shape ``(B, n, n)``.
+    dofs
+        Dof names, for the message.
+
+    Raises
+    ------
+    ModelError
+        A mass that is not positive (one dof), or a mass matrix that is not symmetric positive definite.
+    """
+    n = m.shape[-1]
+    if n == 1:
+        bad = np.flatnonzero(~(m[:, 0, 0] > 0))
+        if bad.size:
+            raise ModelError(f"mass of dof {dofs[0]} must be positive, got {m[bad[0], 0, 0]:g}")
+        return
+    if not np.allclose(m, np.swapaxes(m, -1, -2), rtol=1e-12, atol=0):
+        raise ModelError("mass matrix must be symmetric")
+    eig = np.linalg.eigvalsh(m)
+    bad = np.flatnonzero(~(eig[:, 0] > 0))
+    if bad.size:
+        raise ModelError(f"mass matrix must be positive definite (smallest eigenvalue {eig[bad[0], 0]:g})")
 
 
 def batch_values(system: PolynomialSystem, values: Mapping[str, Any] | None) -> tuple[dict[str, np.ndarray], int]:
@@ -155,8 +214,6 @@ class NumericSystem:
             return out
 
         M = mat(system.mass, "mass")
-        from .system import check_mass_matrix
-
         check_mass_matrix(M, system.dofs)
         C = mat(system.damping, "damping")
         K = mat(system.stiffness, "stiffness")
@@ -292,8 +349,6 @@ class NumericSystem:
         coef
             New term coefficients, shape ``(B, nt)`` (units of each term's force per unit monomial).
         """
-        from dataclasses import replace
-
         return replace(self, coef=np.asarray(coef, dtype=float))
 
     def natural_frequencies(self) -> np.ndarray:

@@ -35,7 +35,8 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import ExpressionError, ModelError
-from .expr import MAX_DEGREE, Expr, ExprLike, Number, as_expr, check_expression
+from .expr import MAX_DEGREE, Expr, ExprLike, Number, as_expr, check_expression, short_text
+from .numeric import NumericSystem, check_mass_matrix
 
 __all__ = [
     "Parameter",
@@ -97,9 +98,7 @@ def _power_map(mapping: Mapping[str, int] | None, what: str) -> tuple[tuple[str,
 
 def _short(value: Any) -> str:
     """``repr(value)`` cut to one short line (a power of 10**400 has 401 digits)."""
-    from .expr import _show
-
-    return _show(repr(value))
+    return short_text(repr(value))
 
 
 @dataclass(frozen=True)
@@ -695,7 +694,7 @@ class PolynomialSystem:
         outputs = tuple(dataclasses.replace(o, terms=()) for o in self.outputs)
         return dataclasses.replace(self, terms=(), outputs=outputs)
 
-    def numeric(self, values: Mapping[str, Any] | None = None) -> Any:
+    def numeric(self, values: Mapping[str, Any] | None = None) -> NumericSystem:
         """Evaluate every entry for a batch of parameter points.
 
         Parameters
@@ -708,37 +707,11 @@ class PolynomialSystem:
         -------
         NumericSystem
         """
-        from .numeric import NumericSystem
-
         return NumericSystem.build(self, values)
 
     def natural_frequencies(self) -> np.ndarray:
         """Undamped natural frequencies of the linear part (rad/s), ascending, shape ``(n,)``."""
         return self.numeric().natural_frequencies()[0]
-
-
-def check_mass_matrix(m: np.ndarray, dofs: Sequence[str], index: np.ndarray | None = None) -> None:
-    """Raise :class:`ModelError` unless every ``m[b]`` is symmetric positive definite.
-
-    Parameters
-    ----------
-    m
-        Mass matrices, shape ``(B, n, n)``.
-    dofs
-        Dof names, for the message.
-    """
-    n = m.shape[-1]
-    if n == 1:
-        bad = np.flatnonzero(~(m[:, 0, 0] > 0))
-        if bad.size:
-            raise ModelError(f"mass of dof {dofs[0]} must be positive, got {m[bad[0], 0, 0]:g}")
-        return
-    if not np.allclose(m, np.swapaxes(m, -1, -2), rtol=1e-12, atol=0):
-        raise ModelError("mass matrix must be symmetric")
-    eig = np.linalg.eigvalsh(m)
-    bad = np.flatnonzero(~(eig[:, 0] > 0))
-    if bad.size:
-        raise ModelError(f"mass matrix must be positive definite (smallest eigenvalue {eig[bad[0], 0]:g})")
 
 
 def _unique(names: Sequence[str], what: str) -> None:

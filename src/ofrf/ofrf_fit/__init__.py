@@ -1,8 +1,13 @@
-"""The numerical OFRF: designs of experiments, bases, scaled least squares, subsections, validation."""
+"""The numerical OFRF: designs of experiments, bases, scaled least squares, subsections, validation.
 
+:func:`fit_ofrf` produces the surrogates of :mod:`ofrf.surrogate`; :class:`PiecewiseOFRF` and
+:class:`FitValidation` are re-exported from there.
+"""
+
+from ..surrogate import FitValidation, PiecewiseOFRF
 from .basis import Basis, characteristic_basis, regression_matrix, total_degree_basis
 from .doe import design_points
-from .fit import FitValidation, PiecewiseOFRF, fit_ofrf
+from .fit import fit_ofrf
 
 __all__ = [
     "Basis",

@@ -20,7 +20,7 @@ import numpy as np
 
 from .._arrays import as_int
 from ..errors import OfrfError
-from ..volterra.polynomial import Monomial, monomial_str, monomial_values
+from .._monomials import Monomial, monomial_str, monomial_values
 
 __all__ = ["Basis", "total_degree_basis", "characteristic_basis", "regression_matrix"]
 

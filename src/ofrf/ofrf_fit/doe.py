@@ -22,11 +22,17 @@ import numpy as np
 
 from .._arrays import as_int
 from ..errors import OfrfError
+from ..surrogate import box_text
 
 __all__ = ["Box", "check_space", "design_points", "box_text", "DESIGNS"]
 
 Box = dict[str, tuple[float, float]]
 DESIGNS = ("sobol", "lhs", "grid", "random")
+# a grid's points per axis are ceil(n^(1/d)); this slack keeps an exact power whose root rounds up
+# (n = 3125, d = 5: 5.000000000000001) from getting one point more per axis
+_ROOT_SLACK = 1e-9
+# a grid has at least both edges of every axis
+_MIN_GRID_AXIS = 2
 
 
 def check_space(space: Mapping[str, tuple[float, float]], what: str = "space") -> Box:
@@ -58,17 +64,6 @@ def check_space(space: Mapping[str, tuple[float, float]], what: str = "space") -
     return out
 
 
-def box_text(box: Mapping[str, tuple[float, float]]) -> str:
-    """A box as text, ``"a ∈ [0, 10], b ∈ [-1, 0]"``.
-
-    Parameters
-    ----------
-    box
-        Parameter name → ``(lo, hi)``.
-    """
-    return ", ".join(f"{p} ∈ [{lo:g}, {hi:g}]" for p, (lo, hi) in box.items())
-
-
 def design_points(space: Mapping[str, tuple[float, float]], n: int, *,
                   kind: Literal["sobol", "lhs", "grid", "random"] = "sobol", seed: int = 0) -> dict[str, np.ndarray]:
     """Points filling a box.
@@ -98,7 +93,7 @@ def design_points(space: Mapping[str, tuple[float, float]], n: int, *,
     lo = np.array([v[0] for v in box.values()])
     hi = np.array([v[1] for v in box.values()])
     if kind == "grid":
-        per = max(2, math.ceil(n ** (1.0 / d) - 1e-9))
+        per = max(_MIN_GRID_AXIS, math.ceil(n ** (1.0 / d) - _ROOT_SLACK))
         axes = np.meshgrid(*[np.linspace(0.0, 1.0, per)] * d, indexing="ij")
         unit = np.stack([a.ravel() for a in axes], axis=1)
     elif kind == "random":

@@ -1,9 +1,9 @@
 """The numerical OFRF: least squares of solver results on the parametric characteristics.
 
-``fit_ofrf(system, excitation, space=…)`` (also ``OFRF.fit``) determines the
-coefficients φ of the output spectrum's polynomial in the parameters
-(method.md §4) from steady states computed by the batched harmonic balance
-(with stability) at points filling the box:
+``fit_ofrf(system, excitation, space=…)`` determines the coefficients φ of the
+output spectrum's polynomial in the parameters (the method notes,
+``docs/method.md``, "The OFRF") from steady states computed by the batched harmonic
+balance (with stability) at points filling the box:
 
 1. basis ψ: the parametric characteristics up to a Volterra order (default)
    or all monomials up to a total degree;
@@ -17,6 +17,10 @@ coefficients φ of the output spectrum's polynomial in the parameters
    spent: higher order/degree (with more points) while that helps, then
    subsections (the box split in two along the parameter that helps most,
    recursively) — the result states the error it reached.
+
+The result is a surrogate of :mod:`ofrf.surrogate`: an
+:class:`~ofrf.surrogate.OFRF`, or a :class:`~ofrf.surrogate.PiecewiseOFRF`
+when the box was split.
 
 Examples
 --------
@@ -32,7 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -40,7 +44,7 @@ import numpy as np
 from .._arrays import as_int
 from ..errors import OfrfError
 from ..status import Status
-from ..volterra.ofrf import OFRF, OFRFTerm
+from ..surrogate import OFRF, FitValidation, OFRFTerm, PiecewiseOFRF
 from .basis import Basis, characteristic_basis, regression_matrix, total_degree_basis
 from .doe import DESIGNS, Box, box_text, check_space, design_points
 
@@ -48,66 +52,45 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
     from ..model.system import PolynomialSystem
 
-__all__ = ["FitValidation", "PiecewiseOFRF", "fit_ofrf"]
+__all__ = ["fit_ofrf"]
 
+# --- sampling ---
+# rounds of new design points one request for stable points may draw (then the fit works with what it has)
+_MAX_DRAW_ROUNDS = 8
+# smallest batch of solver points drawn at a time: one harmonic-balance batch amortises its set-up
+_MIN_DRAW = 64
+# draw this many times the stable points still missing (divided by the stable share seen so far)
+_DRAW_SAFETY = 2.0
+# floor of that stable share: a box that is mostly unstable does not ask for an unbounded draw
+_MIN_STABLE_SHARE = 0.1
+# seed offset between successive draws (a prime: the scrambled designs of two draws never coincide)
+_SEED_STRIDE = 7919
 
-@dataclass(frozen=True)
-class FitValidation:
-    """Error statistics of one fitted piece (or, aggregated, of a piecewise OFRF).
+# --- one least-squares attempt ---
+# fewest stable points an attempt asks for, whatever the basis size (a tiny basis still needs a check)
+_MIN_POINTS = 12
+# fewest held-out points: a maximum error over fewer says little
+_MIN_HOLDOUT = 4
+# |F| below this counts as zero in the relative error (no division by zero)
+_TINY = 1e-300
 
-    Attributes
-    ----------
-    points_solved
-        Solver points computed inside the piece.
-    points_fit, points_holdout
-        Stable points used for the least squares and for validation.
-    excluded
-        Status → count of points not fitted (unstable, failed, …).
-    max_rel_error, rms_rel_error
-        Held-out ``|F̂ - F| / |F|``: maximum and RMS.
-    cond_unscaled, cond_scaled
-        Condition number of the regression matrix without and with α-scaling.
-    basis
-        Description of the basis; ``terms`` its size.
-    tol
-        Requested relative error; ``met`` whether it was reached.
-    history
-        The refinement steps taken, one line each.
-    """
+# --- refinement ---
+# an order/degree step must cut the held-out error by this factor to count as progress ...
+_PROGRESS = 0.5
+# ... and this many steps without progress stop raising the order
+_MAX_STALLS = 2
+# a split candidate this far (fraction of the width) in from an edge at zero, or of a box spanning ...
+_EDGE_CUT = 0.1
+# ... at least this ratio between its bounds (responses change fastest near such an edge)
+_WIDE_RATIO = 100.0
 
-    points_solved: int
-    points_fit: int
-    points_holdout: int
-    excluded: dict[str, int]
-    max_rel_error: float
-    rms_rel_error: float
-    cond_unscaled: float
-    cond_scaled: float
-    basis: str
-    terms: int
-    tol: float
-    met: bool
-    history: tuple[str, ...] = ()
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dictionary."""
-        d = asdict(self)
-        d["history"] = list(self.history)
-        return d
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> FitValidation:
-        """Inverse of :meth:`to_dict`.
-
-        Parameters
-        ----------
-        data
-            A mapping as written by :meth:`to_dict` (``history`` and ``excluded`` may be missing).
-        """
-        d = dict(data)
-        d["history"] = tuple(str(h) for h in d.get("history", ()))
-        d["excluded"] = {str(k): int(v) for k, v in dict(d.get("excluded", {})).items()}
-        return cls(**d)
+# --- options ---
+# starting Volterra order of a characteristic basis: where cubic terms (the usual case) first contribute
+_START_ORDER = 3
+# held-out fraction allowed: at least some points to validate on, at most half of them
+_HOLDOUT_RANGE = (0.05, 0.5)
+# smallest solver budget accepted (a basis of a few terms needs that many points)
+_MIN_BUDGET = 16
 
 
 # ---------------------------------------------------------------------------
@@ -119,6 +102,7 @@ class _Pool:
     values: np.ndarray = field(default=None)  # (M, P)
     F: np.ndarray = field(default=None)  # (M,) complex
     status: np.ndarray = field(default=None)  # (M,) object
+    draws: int = 0  # design draws so far (each gets its own seed)
 
     def __post_init__(self) -> None:
         P = len(self.names)
@@ -134,8 +118,10 @@ class _Pool:
         return mask
 
 
-@dataclass
+@dataclass(frozen=True, kw_only=True)
 class _Context:
+    """The fit's settings, with the shared pool of solver results and the basis cache."""
+
     system: Any
     excitation: Any
     names: tuple[str, ...]
@@ -155,11 +141,14 @@ class _Context:
     seed: int
     solver: Any
     solver_options: dict
+    max_excluded: float
     pool: _Pool
-    used: int = 0
-    draws: int = 0
     bases: dict = field(default_factory=dict)
-    max_excluded: float = 0.1
+
+    @property
+    def used(self) -> int:
+        """Solver points computed so far."""
+        return int(self.pool.values.shape[0])
 
     def basis(self, level: int) -> Basis:
         if level not in self.bases:
@@ -180,20 +169,20 @@ class _Context:
         pool.values = np.concatenate([pool.values, vals])
         pool.F = np.concatenate([pool.F, F])
         pool.status = np.concatenate([pool.status, res.status])
-        self.used += vals.shape[0]
 
     def ensure(self, box: Box, stable_needed: int) -> None:
         """Sample the box until it holds ``stable_needed`` converged points or the budget is spent."""
-        for _ in range(8):
+        for _ in range(_MAX_DRAW_ROUNDS):
             inside = self.pool.inside(box)
             ok = inside & (self.pool.status == Status.CONVERGED)
             have, total = int(ok.sum()), int(inside.sum())
             if have >= stable_needed or self.used >= self.budget:
                 return
-            ratio = max(have / total, 0.1) if total else 1.0
-            want = min(self.budget - self.used, max(64, math.ceil(2.0 * (stable_needed - have) / ratio)))
-            self.draws += 1
-            self.solve(design_points(box, want, kind=self.design, seed=self.seed + 7919 * self.draws))
+            ratio = max(have / total, _MIN_STABLE_SHARE) if total else 1.0
+            missing = math.ceil(_DRAW_SAFETY * (stable_needed - have) / ratio)
+            want = min(self.budget - self.used, max(_MIN_DRAW, missing))
+            self.pool.draws += 1
+            self.solve(design_points(box, want, kind=self.design, seed=self.seed + _SEED_STRIDE * self.pool.draws))
 
 
 def _scale(box: Box, names: Sequence[str], scaling: str) -> dict[str, float]:
@@ -202,7 +191,7 @@ def _scale(box: Box, names: Sequence[str], scaling: str) -> dict[str, float]:
     return {p: max(abs(box[p][0]), abs(box[p][1])) for p in names}
 
 
-@dataclass
+@dataclass(kw_only=True)
 class _Attempt:
     level: int
     basis: Basis
@@ -218,11 +207,11 @@ class _Attempt:
 def _attempt(ctx: _Context, box: Box, level: int, rng: np.random.Generator) -> _Attempt | None:
     basis = ctx.basis(level)
     k = basis.size
-    need = max(12, math.ceil(ctx.oversample * k / (1.0 - ctx.holdout)))
+    need = max(_MIN_POINTS, math.ceil(ctx.oversample * k / (1.0 - ctx.holdout)))
     ctx.ensure(box, need)
     inside = ctx.pool.inside(box) & (ctx.pool.status == Status.CONVERGED)
     idx = np.flatnonzero(inside)
-    n_hold = max(4, int(round(ctx.holdout * idx.size)))
+    n_hold = max(_MIN_HOLDOUT, int(round(ctx.holdout * idx.size)))
     if idx.size - n_hold < k:
         return None
     perm = rng.permutation(idx)
@@ -239,9 +228,10 @@ def _attempt(ctx: _Context, box: Box, level: int, rng: np.random.Generator) -> _
     coef = coef_s / scale_cols
     pred = regression_matrix(basis, {p: v[hold] for p, v in vals.items()}, alpha) @ coef_s
     true = ctx.pool.F[hold]
-    rel = np.abs(pred - true) / np.maximum(np.abs(true), 1e-300)
-    return _Attempt(level, basis, coef, float(rel.max()), float(np.sqrt(np.mean(rel**2))), cond_u, cond_s,
-                    int(fit.size), int(hold.size))
+    rel = np.abs(pred - true) / np.maximum(np.abs(true), _TINY)
+    return _Attempt(level=level, basis=basis, coef=coef, max_err=float(rel.max()),
+                    rms_err=float(np.sqrt(np.mean(rel**2))), cond_u=cond_u, cond_s=cond_s, n_fit=int(fit.size),
+                    n_hold=int(hold.size))
 
 
 def _fit_box(ctx: _Context, box: Box, rng: np.random.Generator, history: list[str]) -> _Attempt | None:
@@ -257,11 +247,11 @@ def _fit_box(ctx: _Context, box: Box, rng: np.random.Generator, history: list[st
         history.append(f"{box_text(box)}: {att.basis.label} ({att.basis.size} terms), {att.n_fit} points: "
                        f"held-out max error {att.max_err:.3g}")
         if best is None or att.max_err < best.max_err:
-            stalls = 0 if best is None or att.max_err < 0.5 * best.max_err else stalls + 1
+            stalls = 0 if best is None or att.max_err < _PROGRESS * best.max_err else stalls + 1
             best = att
         else:
             stalls += 1
-        if best.max_err <= ctx.tol or stalls >= 2 or ctx.used >= ctx.budget:
+        if best.max_err <= ctx.tol or stalls >= _MAX_STALLS or ctx.used >= ctx.budget:
             break
         nxt = level + ctx.step
         while nxt <= ctx.max_level and ctx.basis(nxt).size == ctx.basis(level).size:
@@ -273,10 +263,10 @@ def _fit_box(ctx: _Context, box: Box, rng: np.random.Generator, history: list[st
 def _split_candidates(lo: float, hi: float) -> list[float]:
     """Midpoint, and a decade in from an edge at zero (responses often change fastest there)."""
     out = [0.5 * (lo + hi)]
-    if lo == 0.0 or (lo > 0 and hi / lo >= 100):
-        out.append(lo + 0.1 * (hi - lo))
-    if hi == 0.0 or (hi < 0 and lo / hi >= 100):
-        out.append(hi - 0.1 * (hi - lo))
+    if lo == 0.0 or (lo > 0 and hi / lo >= _WIDE_RATIO):
+        out.append(lo + _EDGE_CUT * (hi - lo))
+    if hi == 0.0 or (hi < 0 and lo / hi >= _WIDE_RATIO):
+        out.append(hi - _EDGE_CUT * (hi - lo))
     return out
 
 
@@ -311,8 +301,10 @@ def _make_ofrf(ctx: _Context, box: Box, att: _Attempt, history: list[str], piece
     share = n_out / max(valid.size, 1)
     # where points were excluded, the OFRF is validated only near the valid ones (NaN elsewhere)
     support = None if n_out == 0 else {"points": ctx.pool.values[inside], "valid": valid}
-    val = FitValidation(int(inside.sum()), att.n_fit, att.n_hold, excluded, att.max_err, att.rms_err, att.cond_u,
-                        att.cond_s, att.basis.label, att.basis.size, ctx.tol, met, tuple(history))
+    val = FitValidation(points_solved=int(inside.sum()), points_fit=att.n_fit, points_holdout=att.n_hold,
+                        excluded=excluded, max_rel_error=att.max_err, rms_rel_error=att.rms_err,
+                        cond_unscaled=att.cond_u, cond_scaled=att.cond_s, basis=att.basis.label,
+                        terms=att.basis.size, tol=ctx.tol, met=met, history=tuple(history))
     terms = [OFRFTerm(m, complex(c), o, piece) for m, c, o in zip(att.basis.monomials, att.coef, att.basis.orders)]
     defaults = {p: ctx.system.parameter(p).value for p in ctx.names}
     defaults = {p: min(max(v, box[p][0]), box[p][1]) for p, v in defaults.items()}
@@ -336,228 +328,62 @@ def _frequency(ctx: _Context) -> float:
     return float(ctx.excitation.spectrum(ctx.system.numeric()).omega[0])
 
 
-class PiecewiseOFRF:
-    """An OFRF made of polynomial pieces on sub-boxes (the subsection method).
+# ---------------------------------------------------------------------------
+def _basis_start(system: PolynomialSystem, names: Sequence[str], basis: Any, order: int | None) -> tuple[str, int]:
+    """The basis kind and its starting level (Volterra order or total degree), checked."""
+    if basis == "characteristics":
+        from ..volterra.probing import check_polynomial_parameters
 
-    Same interface as :class:`~ofrf.volterra.ofrf.OFRF`; a point is evaluated
-    with the piece whose box contains it (the first one on a shared edge).
+        check_polynomial_parameters(system, names)
+        return "characteristics", _START_ORDER if order is None else int(order)
+    if isinstance(basis, (int, np.integer)) and not isinstance(basis, bool) and basis >= 0:
+        return "degree", int(basis)
+    raise OfrfError(f"basis must be 'characteristics' or a total degree (integer ≥ 0), got {basis!r}")
 
-    Attributes
-    ----------
-    pieces
-        The pieces, each an :class:`~ofrf.volterra.ofrf.OFRF` with its
-        ``domain`` and ``validation``.
-    """
 
-    source = "fit"
+def _explicit_pieces(box: Box, pieces: Mapping[str, Sequence[float]] | None) -> list[Box]:
+    """The box cut at the explicit breakpoints of ``pieces`` (parameter → interior values)."""
+    boxes = [box]
+    for p, cuts in (pieces or {}).items():
+        if p not in box:
+            raise OfrfError(f"pieces.{p}: not a parameter of the space ({', '.join(box)})")
+        lo, hi = box[p]
+        edges = [lo, *sorted(float(c) for c in cuts), hi]
+        if any(not lo < c < hi for c in edges[1:-1]):
+            raise OfrfError(f"pieces.{p}: breakpoints must lie inside ({lo:g}, {hi:g})")
+        boxes = [{**b, p: (e0, e1)} for b in boxes for e0, e1 in zip(edges[:-1], edges[1:])]
+    return boxes
 
-    def __init__(self, pieces: Sequence[OFRF]) -> None:
-        if not pieces:
-            raise OfrfError("a piecewise OFRF needs at least one piece")
-        self.pieces = tuple(pieces)
-        first = self.pieces[0]
-        self.params, self.output, self.harmonic = first.params, first.output, first.harmonic
-        self.frequency, self.defaults = first.frequency, dict(first.defaults)
-        self.domain = {p: (min(o.domain[p][0] for o in self.pieces), max(o.domain[p][1] for o in self.pieces))
-                       for p in self.params}
-        worst = max(self.pieces, key=lambda o: o.validation.max_rel_error)
-        met = all(o.validation.met and o.status is Status.CONVERGED for o in self.pieces)
-        self.status = Status.CONVERGED if met else Status.FAILED
-        self.message = (f"{len(self.pieces)} pieces; worst held-out max relative error "
-                        f"{worst.validation.max_rel_error:.3g} ({box_text(worst.domain)})")
-        partial = [o for o in self.pieces if o.support is not None]
-        if partial:
-            self.message += (f"; {len(partial)} of them validated only near their valid solver points (NaN "
-                             "elsewhere)")
-        self.info = dict(first.info, pieces=len(self.pieces))
 
-    @property
-    def terms(self) -> tuple[OFRFTerm, ...]:
-        """Terms of every piece (``term.piece`` says which)."""
-        return tuple(t for o in self.pieces for t in o.terms)
-
-    @property
-    def validation(self) -> FitValidation:
-        """Aggregated statistics: worst error over the pieces, summed point counts."""
-        vals = [o.validation for o in self.pieces]
-        excluded: dict[str, int] = {}
-        for v in vals:
-            for k, n in v.excluded.items():
-                excluded[k] = excluded.get(k, 0) + n
-        return FitValidation(
-            sum(v.points_solved for v in vals), sum(v.points_fit for v in vals), sum(v.points_holdout for v in vals),
-            excluded, max(v.max_rel_error for v in vals),
-            float(np.sqrt(np.mean([v.rms_rel_error**2 for v in vals]))),
-            max(v.cond_unscaled for v in vals), max(v.cond_scaled for v in vals),
-            f"{len(vals)} pieces: " + "; ".join(sorted({v.basis for v in vals})), sum(v.terms for v in vals),
-            vals[0].tol, all(v.met for v in vals), tuple(dict.fromkeys(h for v in vals for h in v.history)))
-
-    def _which(self, vals: dict[str, np.ndarray]) -> np.ndarray:
-        shape = np.broadcast(*vals.values()).shape if vals else ()
-        which = np.full(shape, -1)
-        for i, o in enumerate(self.pieces):
-            inside = np.ones(shape, dtype=bool)
-            for p in self.params:
-                lo, hi = o.domain[p]
-                inside &= (vals[p] >= lo) & (vals[p] <= hi)
-            which = np.where((which < 0) & inside, i, which)
-        return which
-
-    def _dispatch(self, method: str, values: Mapping[str, Any]) -> Any:
-        for k in values:
-            if k not in self.params:
-                raise OfrfError(f"unknown OFRF parameter '{k}' (params: {', '.join(self.params)})")
-        vals = {p: np.asarray(values.get(p, self.defaults[p]), dtype=float) for p in self.params}
-        vals = dict(zip(vals, np.broadcast_arrays(*vals.values())))
-        which = self._which(vals)
-        if np.any(which < 0):
-            bad = np.flatnonzero(which.reshape(-1) < 0)[0]
-            point = ", ".join(f"{p}={vals[p].reshape(-1)[bad]:g}" for p in self.params)
-            raise OfrfError(f"({point}) is outside the fitted space ({box_text(self.domain)})")
-        out: Any = None
-        for i, o in enumerate(self.pieces):
-            sel = which == i
-            if not np.any(sel):
-                continue
-            r = getattr(o, method)(**{p: vals[p][sel] for p in self.params})
-            if out is None:
-                out = ({k: np.zeros(which.shape, dtype=complex) for k in r} if isinstance(r, dict)
-                       else np.zeros(which.shape, dtype=complex))
-            if isinstance(r, dict):
-                for k, v in r.items():
-                    out[k][sel] = v
-            else:
-                out[sel] = r
-        return out
-
-    def __call__(self, **values: Any) -> np.ndarray:
-        """Complex ``F`` at parameter values (arrays broadcast); NaN where not validated."""
-        return self._dispatch("__call__", values)
-
-    def validated(self, **values: Any) -> np.ndarray:
-        """Whether the piece a value falls in is validated there (see :attr:`OFRF.support`).
-
-        Parameters
-        ----------
-        **values
-            Parameter name → value (scalars or arrays, broadcast together).
-        """
-        return self._dispatch("validated", values).real.astype(bool)
-
-    def amplitude(self, **values: Any) -> np.ndarray:
-        """Amplitude ``2|F|`` (``|F|`` for the mean).
-
-        Parameters
-        ----------
-        **values
-            Parameter name → value (scalars or arrays, broadcast together); omitted parameters take
-            their ``defaults``. Every point must lie inside one piece's box.
-
-        Returns
-        -------
-        numpy.ndarray
-            Real amplitudes, in the output's unit, with the broadcast shape of ``values``.
-        """
-        return np.abs(self(**values)) * (1.0 if self.harmonic == 0 else 2.0)
-
-    def gradient(self, **values: Any) -> dict[str, np.ndarray]:
-        """``∂F/∂θ_i`` of the piece containing each point.
-
-        Parameters
-        ----------
-        **values
-            Parameter name → value (scalars or arrays, broadcast together); omitted parameters take
-            their ``defaults``. Every point must lie inside one piece's box.
-
-        Returns
-        -------
-        dict of str to numpy.ndarray
-            Parameter name → complex derivative, with the broadcast shape of ``values``.
-        """
-        return self._dispatch("gradient", values)
-
-    def to_table(self, *, digits: int = 8) -> str:
-        """Markdown table of every piece's terms, with its box.
-
-        Parameters
-        ----------
-        digits
-            Significant digits of the coefficients.
-        """
-        parts = []
-        for i, o in enumerate(self.pieces):
-            parts.append(f"piece {i}: {box_text(o.domain)} — held-out max error {o.validation.max_rel_error:.3g}")
-            parts.append(o.to_table(digits=digits))
-        return "\n\n".join(parts)
-
-    def to_latex(self, *, digits: int = 6) -> str:
-        """One LaTeX line per piece, with its box.
-
-        Parameters
-        ----------
-        digits
-            Significant digits of the coefficients.
-        """
-        return "\n".join(f"{o.to_latex(digits=digits)} \\quad ({box_text(o.domain)})" for o in self.pieces)
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description; :meth:`from_dict` reads it back."""
-        return {"source": "fit", "kind": "piecewise", "pieces": [o.to_dict() for o in self.pieces]}
-
-    def to_json(self) -> str:
-        """:meth:`to_dict` as JSON."""
-        import json
-
-        return json.dumps(self.to_dict(), indent=2)
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> PiecewiseOFRF:
-        """Inverse of :meth:`to_dict`.
-
-        Parameters
-        ----------
-        data
-            A mapping as written by :meth:`to_dict`: ``"pieces"``, a list of
-            :meth:`OFRF.to_dict <ofrf.volterra.ofrf.OFRF.to_dict>` descriptions.
-        """
-        try:
-            return cls([OFRF.from_dict(p) for p in data["pieces"]])
-        except (KeyError, TypeError) as exc:
-            raise OfrfError(f"not a piecewise OFRF description: {exc}") from None
-
-    def plot(self, param: str | None = None, *, span: tuple[float, float] | None = None, points: int = 201,
-             ax: Any = None) -> Any:
-        """Amplitude along one parameter, the others at their defaults (:func:`~ofrf.volterra.ofrf.plot_ofrf`).
-
-        Parameters
-        ----------
-        param
-            Parameter to vary (default: the first).
-        span
-            Its range (default: the domain).
-        points
-            Samples.
-        ax
-            Matplotlib axes (default: a new figure).
-        """
-        from ..volterra.ofrf import plot_ofrf
-
-        return plot_ofrf(self, param, span=span, points=points, ax=ax)
-
-    def to_xarray(self) -> Any:
-        """Every piece's terms as one :class:`xarray.Dataset` (:func:`~ofrf.volterra.ofrf.ofrf_to_xarray`)."""
-        from ..volterra.ofrf import ofrf_to_xarray
-
-        return ofrf_to_xarray(self)
-
-    def _repr_html_(self) -> str:
-        from ..volterra.ofrf import ofrf_repr_html
-
-        return ofrf_repr_html(self)
-
-    def __repr__(self) -> str:
-        return (f"PiecewiseOFRF(output={self.output!r}, harmonic={self.harmonic}, params={list(self.params)}, "
-                f"pieces={len(self.pieces)}, status={self.status.value})")
+def _refine_pieces(ctx: _Context, boxes: list[Box], rng: np.random.Generator) -> list[tuple[Box, _Attempt, list[str]]]:
+    """Fit every box, then split the worst piece while it misses the tolerance (pieces and budget allowing)."""
+    done: list[tuple[Box, _Attempt, list[str]]] = []
+    for b in boxes:
+        hist: list[str] = []
+        att = _fit_box(ctx, b, rng, hist)
+        if att is None:
+            raise OfrfError(f"{box_text(b)}: too few stable points to fit even the starting basis "
+                            f"within the budget of {ctx.budget} solver points")
+        done.append((b, att, hist))
+    while len(done) < ctx.max_pieces and ctx.used < ctx.budget:
+        worst = max(range(len(done)), key=lambda i: done[i][1].max_err)
+        b, att, hist = done[worst]
+        if att.max_err <= ctx.tol:
+            break
+        h1, h2 = _split(ctx, b, att, rng)
+        note = f"{box_text(b)}: error {att.max_err:.3g} > {ctx.tol:g}: split into [{box_text(h1)}] and [{box_text(h2)}]"
+        new = []
+        for h in (h1, h2):
+            hh = hist + [note]
+            a2 = _fit_box(ctx, h, rng, hh)
+            if a2 is None:
+                break
+            new.append((h, a2, hh))
+        if len(new) < 2:
+            hist.append(f"{box_text(b)}: not split further (too few stable points within the budget)")
+            break
+        done[worst:worst + 1] = new
+    return done
 
 
 def fit_ofrf(
@@ -651,7 +477,7 @@ def fit_ofrf(
     output = system.output(output).name
     excitation.check(system)
     if excitation.size != 1:
-        raise OfrfError(f"OFRF.fit needs one excitation point, got {excitation.size}")
+        raise OfrfError(f"fit_ofrf needs one excitation point, got {excitation.size}")
     if design not in DESIGNS:
         raise OfrfError(f"design must be one of {', '.join(DESIGNS)}, got {design!r}")
     if scaling not in ("alpha", "none"):
@@ -660,63 +486,18 @@ def fit_ofrf(
         raise OfrfError(f"tol must be in (0, 1), got {tol!r}")
     if isinstance(max_excluded, bool) or not (isinstance(max_excluded, (int, float)) and 0 <= max_excluded <= 1):
         raise OfrfError(f"max_excluded must be in [0, 1], got {max_excluded!r}")
-    if not (isinstance(holdout, (int, float)) and 0.05 <= holdout <= 0.5):
-        raise OfrfError(f"holdout must be in [0.05, 0.5], got {holdout!r}")
-    budget = as_int(budget, "budget", minimum=16)
+    if not (isinstance(holdout, (int, float)) and _HOLDOUT_RANGE[0] <= holdout <= _HOLDOUT_RANGE[1]):
+        raise OfrfError(f"holdout must be in [{_HOLDOUT_RANGE[0]:g}, {_HOLDOUT_RANGE[1]:g}], got {holdout!r}")
+    budget = as_int(budget, "budget", minimum=_MIN_BUDGET)
     harmonic = as_int(harmonic, "harmonic", minimum=0)
-    if basis == "characteristics":
-        kind, start, step = "characteristics", 3 if order is None else int(order), 1
-        from ..volterra.probing import check_polynomial_parameters
-
-        check_polynomial_parameters(system, names)
-    elif isinstance(basis, (int, np.integer)) and not isinstance(basis, bool) and basis >= 0:
-        kind, start, step = "degree", int(basis), 1
-    else:
-        raise OfrfError(f"basis must be 'characteristics' or a total degree (integer ≥ 0), got {basis!r}")
-    ctx = _Context(system, excitation, names, output, int(harmonic), kind, start, step, int(max_order), design,
-                   float(holdout), scaling, float(tol), int(budget), float(oversample), int(max_pieces), int(seed),
-                   method, dict(solver_options), _Pool(names), max_excluded=float(max_excluded))
+    kind, start = _basis_start(system, names, basis, order)
+    ctx = _Context(system=system, excitation=excitation, names=names, output=output, harmonic=int(harmonic),
+                   basis_kind=kind, start=start, step=1, max_level=int(max_order), design=design,
+                   holdout=float(holdout), scaling=scaling, tol=float(tol), budget=int(budget),
+                   oversample=float(oversample), max_pieces=int(max_pieces), seed=int(seed), solver=method,
+                   solver_options=dict(solver_options), max_excluded=float(max_excluded), pool=_Pool(names))
     rng = np.random.default_rng(seed)
-
-    boxes = [box]
-    if pieces:
-        for p, cuts in pieces.items():
-            if p not in box:
-                raise OfrfError(f"pieces.{p}: not a parameter of the space ({', '.join(names)})")
-            lo, hi = box[p]
-            edges = [lo, *sorted(float(c) for c in cuts), hi]
-            if any(not lo < c < hi for c in edges[1:-1]):
-                raise OfrfError(f"pieces.{p}: breakpoints must lie inside ({lo:g}, {hi:g})")
-            boxes = [{**b, p: (e0, e1)} for b in boxes for e0, e1 in zip(edges[:-1], edges[1:])]
-
-    done: list[tuple[Box, _Attempt, list[str]]] = []
-    for b in boxes:
-        hist: list[str] = []
-        att = _fit_box(ctx, b, rng, hist)
-        if att is None:
-            raise OfrfError(f"{box_text(b)}: too few stable points to fit even the starting basis "
-                            f"within the budget of {ctx.budget} solver points")
-        done.append((b, att, hist))
-    # subsections: split the worst piece while it misses the tolerance
-    while len(done) < ctx.max_pieces and ctx.used < ctx.budget:
-        worst = max(range(len(done)), key=lambda i: done[i][1].max_err)
-        b, att, hist = done[worst]
-        if att.max_err <= ctx.tol:
-            break
-        h1, h2 = _split(ctx, b, att, rng)
-        note = f"{box_text(b)}: error {att.max_err:.3g} > {ctx.tol:g}: split into [{box_text(h1)}] and [{box_text(h2)}]"
-        new = []
-        for h in (h1, h2):
-            hh = hist + [note]
-            a2 = _fit_box(ctx, h, rng, hh)
-            if a2 is None:
-                break
-            new.append((h, a2, hh))
-        if len(new) < 2:
-            hist.append(f"{box_text(b)}: not split further (too few stable points within the budget)")
-            break
-        done[worst:worst + 1] = new
-
+    done = _refine_pieces(ctx, _explicit_pieces(box, pieces), rng)
     if len(done) == 1:
         b, att, hist = done[0]
         result: OFRF | PiecewiseOFRF = _make_ofrf(ctx, b, att, hist, None)

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_transmissibility", "plot_surfaces", "plot_lines", "plot_map", "plot_branches"]
+__all__ = ["plot_transmissibility", "plot_surfaces", "plot_lines", "plot_map", "plot_branches", "plot_categories"]
 
 
 def _plt() -> Any:
@@ -205,4 +205,48 @@ def plot_branches(branches: Mapping[str, Any], path: str | Path, *, output: str 
         ax.set_yscale("log")
     if title:
         ax.set_title(title, fontsize=9)
+    return _save(fig, Path(path), svg)
+
+
+def plot_categories(x: np.ndarray, y: np.ndarray, code: np.ndarray, path: str | Path, *, colors: list[str],
+                    xlabel: str, ylabel: str, title: str = "", marks: Mapping[str, tuple[float, float]] | None = None,
+                    svg: bool = False) -> list[Path]:
+    """A map of categories over a plane (``code[i, j]`` at ``(x[j], y[i])``), with labelled marks.
+
+    Parameters
+    ----------
+    x, y
+        Axis values, shapes ``(X,)`` and ``(Y,)``.
+    code
+        Category index per point, integers ``0 … len(colors) − 1``, shape ``(Y, X)``.
+    path
+        Output file (the suffix is replaced by ``.png`` / ``.svg``).
+    colors
+        One colour per category.
+    xlabel, ylabel, title
+        Axis labels (with units) and the title.
+    marks
+        Label → ``(x, y)`` points drawn as triangles with their labels.
+    svg
+        Also write SVG.
+
+    Returns
+    -------
+    list of pathlib.Path
+        The PNG file, then the SVG file when asked.
+    """
+    from matplotlib.colors import ListedColormap
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.6, 4.4))
+    n = len(colors)
+    ax.pcolormesh(x, y, code, cmap=ListedColormap(colors), vmin=-0.5, vmax=n - 0.5, shading="nearest")
+    for k, (name, pt) in enumerate((marks or {}).items()):
+        ax.plot(*pt, "k^", ms=6)
+        ax.annotate(name, pt, fontsize=7, xytext=(-60, -12 - 10 * k), textcoords="offset points",
+                    arrowprops={"arrowstyle": "-", "lw": 0.5})
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title, fontsize=7)
     return _save(fig, Path(path), svg)

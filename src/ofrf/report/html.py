@@ -12,7 +12,7 @@ from __future__ import annotations
 import base64
 import html as _html
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,9 @@ padding:.6em;overflow:auto;font-size:.8em}
 class Section:
     """One part of the report.
 
+    Only ``title`` may be given by position (``Section("Title", rows=...)``); every other field is
+    keyword-only, so that two sequences cannot be swapped silently.
+
     Attributes
     ----------
     title
@@ -50,6 +53,7 @@ class Section:
     """
 
     title: str
+    _: KW_ONLY
     text: Sequence[str] = ()
     rows: Sequence[dict[str, Any]] = ()
     figures: Sequence[Path] = ()

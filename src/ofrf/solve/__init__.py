@@ -2,7 +2,9 @@
 
 from .api import steady_state as steady_state
 from .harmonic_balance import HarmonicBalance as HarmonicBalance
+from .method import RawSolution as RawSolution
+from .method import SteadyStateMethod as SteadyStateMethod
 from .result import SteadyState as SteadyState
 from .time_domain import TimeDomain as TimeDomain
 
-__all__ = ["HarmonicBalance", "SteadyState", "TimeDomain", "steady_state"]
+__all__ = ["HarmonicBalance", "RawSolution", "SteadyState", "SteadyStateMethod", "TimeDomain", "steady_state"]

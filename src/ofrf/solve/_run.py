@@ -9,21 +9,23 @@ import numpy as np
 from ..excitation.signals import Excitation, InputSpectrum
 from ..model.numeric import NumericSystem
 from ..model.system import PolynomialSystem
-from ._evaluate import output_harmonics
+from .evaluate import output_harmonics
+from .method import SteadyStateMethod
 from .result import SteadyState
 
 __all__ = ["run_strategy"]
 
 
-def run_strategy(strategy: Any, system: PolynomialSystem, excitation: Excitation, numeric: NumericSystem,
-                 spectrum: InputSpectrum, init: np.ndarray | None, chain: np.ndarray | None,
+def run_strategy(strategy: SteadyStateMethod, system: PolynomialSystem, excitation: Excitation,
+                 numeric: NumericSystem, spectrum: InputSpectrum, init: np.ndarray | None, chain: np.ndarray | None,
                  names: tuple[str, ...], index: Any) -> SteadyState:
     """Solve with ``strategy`` (HB or time domain) and compute the outputs ``names`` (model indices ``index``).
 
     Parameters
     ----------
     strategy
-        A :class:`~ofrf.solve.HarmonicBalance` or :class:`~ofrf.solve.TimeDomain`.
+        A :class:`~ofrf.solve.HarmonicBalance`, :class:`~ofrf.solve.TimeDomain` or another
+        :class:`~ofrf.solve.method.SteadyStateMethod`.
     system, excitation
         What is solved (kept in the result).
     numeric, spectrum
@@ -36,15 +38,12 @@ def run_strategy(strategy: Any, system: PolynomialSystem, excitation: Excitation
         Output names and their indices in the model (``None``: all).
     """
     raw = strategy.solve(numeric, spectrum, init, chain)
-    if "samples" in raw:  # time domain: the recorded period's states
-        H = int(raw["harmonics"])
-        Q, Y = output_harmonics(numeric, spectrum, H, samples=raw["samples"], outputs=index)
-    else:
-        Q = raw["Q"]
-        H = Q.shape[-1] - 1
-        _, Y = output_harmonics(numeric, spectrum, H, Q=Q, outputs=index)  # (B, no, H+1)
+    # the dof harmonics as given (harmonic balance) or projected from the recorded period's states (time
+    # domain), and the outputs' (B, no, H+1)
+    H = int(raw.harmonics)
+    Q, Y = output_harmonics(numeric, spectrum, H, Q=raw.dof_harmonics, samples=raw.samples, outputs=index)
     # harmonics above a point's own truncation order are not part of its solution
-    used = np.asarray(raw["harmonics_used"])
+    used = np.asarray(raw.harmonics_used)
     if used.size and used.min() < H:
         above = np.arange(H + 1)[None, :] > used[:, None]
         Y[np.broadcast_to(above[:, None, :], Y.shape)] = 0.0
@@ -57,13 +56,13 @@ def run_strategy(strategy: Any, system: PolynomialSystem, excitation: Excitation
         frequency=spectrum.omega,
         dof_harmonics=Q,
         output_harmonics=harmonics,
-        status=raw["status"],
-        message=raw["message"],
-        harmonics_used=raw["harmonics_used"],
-        residual=raw["residual"],
-        iterations=raw["iterations"],
-        floquet_multipliers=raw["floquet_multipliers"],
-        details=raw["details"],
+        status=raw.status,
+        message=raw.message,
+        harmonics_used=raw.harmonics_used,
+        residual=raw.residual,
+        iterations=raw.iterations,
+        floquet_multipliers=raw.floquet_multipliers,
+        details=raw.details,
         _numeric=numeric,
         _spectrum=spectrum,
     )

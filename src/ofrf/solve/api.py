@@ -14,13 +14,16 @@ from ..excitation.signals import Excitation
 from ..model.system import PolynomialSystem
 from ._run import run_strategy
 from .harmonic_balance import HarmonicBalance
+from .method import SteadyStateMethod
 from .resolve import resolve
 from .result import SteadyState
 from .time_domain import TimeDomain
 
 __all__ = ["steady_state", "Method", "make_method"]
 
-Method = Union[str, HarmonicBalance, TimeDomain]
+#: a method name, or a configured strategy object (:class:`HarmonicBalance`, :class:`TimeDomain` or any other
+#: :class:`~ofrf.solve.method.SteadyStateMethod`)
+Method = Union[str, SteadyStateMethod]
 
 _METHODS: dict[str, type] = {
     "hb": HarmonicBalance,
@@ -30,20 +33,22 @@ _METHODS: dict[str, type] = {
 }
 
 
-def make_method(method: Method, options: Mapping[str, Any] | None = None) -> HarmonicBalance | TimeDomain:
+def make_method(method: Method, options: Mapping[str, Any] | None = None) -> SteadyStateMethod:
     """Build the strategy object from a method name and options.
 
     Parameters
     ----------
     method
-        ``"hb"``/``"harmonic_balance"``, ``"time"``/``"time_domain"``, or a ready
-        :class:`HarmonicBalance`/:class:`TimeDomain` object (returned as it is).
+        ``"hb"``/``"harmonic_balance"``, ``"time"``/``"time_domain"``, or a ready strategy object
+        (:class:`HarmonicBalance`, :class:`TimeDomain` or another
+        :class:`~ofrf.solve.method.SteadyStateMethod`; returned as it is).
     options
         Fields of the method's dataclass (e.g. ``harmonics``); must be empty for a ready object.
 
     Returns
     -------
-    HarmonicBalance or TimeDomain
+    SteadyStateMethod
+        A :class:`HarmonicBalance` or :class:`TimeDomain` for a name.
 
     Raises
     ------
@@ -51,7 +56,7 @@ def make_method(method: Method, options: Mapping[str, Any] | None = None) -> Har
         Unknown method, unknown option or invalid option value.
     """
     options = dict(options or {})
-    if isinstance(method, (HarmonicBalance, TimeDomain)):
+    if isinstance(method, SteadyStateMethod) and not isinstance(method, (str, type)):
         if options:
             raise SolverOptionError(
                 f"options {', '.join(sorted(options))} given next to a {type(method).__name__} object; "
@@ -114,7 +119,8 @@ def steady_state(
         its amplitude/frequency may be arrays (a batch).
     method
         ``"hb"`` (harmonic balance, default), ``"time"`` (time integration), or
-        a configured :class:`HarmonicBalance` / :class:`TimeDomain` object.
+        a configured :class:`HarmonicBalance` / :class:`TimeDomain` object (or
+        any :class:`~ofrf.solve.method.SteadyStateMethod`).
     values
         Parameter overrides, scalars or 1-D arrays of one common length ``B``
         (a batch of parameter points).

@@ -52,8 +52,9 @@ from ..model.numeric import NumericSystem
 from ..model.system import PolynomialSystem
 from ..status import Status
 from . import _kernels as kern
-from ._evaluate import output_harmonics
-from .harmonic_balance import HarmonicBalance
+from .evaluate import output_harmonics
+from .forcing import forcing_coefficients
+from .harmonic_balance import MIN_FLOQUET_STEPS, HarmonicBalance
 from .harmonics import aliasing_free_samples, complex_to_real, fourier_tables, real_to_complex
 
 __all__ = ["Continuation", "Branch", "SpecialPoint", "continue_branch", "continue_branches", "switch_branch"]
@@ -64,8 +65,60 @@ _EXCITATION_PARAMETERS = ("frequency", "amplitude")
 #: costs more than a few dozen small points)
 _THREADED_WORK = 20000
 
+# --- the polynomial representation of the kernel's arrays in λ (``_Family.fit``)
+#: powers of λ fitted: five, λ^-2 … λ^2 for the frequency (forcing coefficients that scale as ω^±2, e.g. a
+#: base displacement's inertial force), λ^0 … λ^4 otherwise (a parameter that enters squared, cubed …)
+_FIT_TERMS = 5
+#: lowest power of λ fitted for the frequency
+_FIT_FREQUENCY_POWER = -2
+#: Chebyshev nodes the arrays are evaluated at: the fitted ones plus two that check the fit
+_FIT_NODES = _FIT_TERMS + 2
+#: node order: five fitted (spread over the span), then the two checked
+_FIT_ORDER = (0, 2, 3, 4, 6, 1, 5)
+#: the fit is used where it reproduces the checked nodes to this fraction of the arrays' size (rounding of
+#: exact polynomials stays orders of magnitude below; a rational dependence misses it by far)
+_FIT_TOL = 1e-11
 
-@dataclass(frozen=True)
+# --- the Python corrector (the compiled ``hb_correct``/``hb_march`` use the same gap and growth bounds)
+#: relative step of the central difference for ``∂R/∂λ`` in the Python corrector (about the cube root of
+#: the rounding error: the difference's truncation and rounding errors balance)
+_DIFF_STEP = 1e-6
+#: the arclength condition ``c·y = g`` counts as met below this (scaled units: y is of order one)
+_GAP_TOL = 1e-12
+#: a corrector iteration whose residual grows by more than this factor is diverging: the step is rejected
+_DIVERGED_GROWTH = 1e3
+
+# --- the step control of the Python march (the compiled ``hb_march`` uses the same values)
+#: step growth after a corrector of at most 2 iterations, at most 4, and shrinking after 7 or more (a
+#: corrector that needs many iterations is near its radius of convergence)
+_FAST_ITER, _GROW_FAST = 2, 1.6
+_MEDIUM_ITER, _GROW_MEDIUM = 4, 1.25
+_SLOW_ITER, _SHRINK_SLOW = 7, 0.7
+#: step cut after a rejected step (halving: the predictor's error falls about fourfold)
+_SHRINK_REJECTED = 0.5
+
+# --- special points
+#: a multiplier is complex (a Neimark–Sacker candidate) where its imaginary part exceeds this fraction of
+#: its modulus (real multipliers carry rounding noise in their imaginary parts)
+_COMPLEX_TOL = 1e-7
+#: bisection steps at most per special point (halving the bracket from order one to below 1e-24)
+_LOCATE_MAX_BISECTIONS = 80
+#: a branch point is bracketed no tighter than this (scaled arclength): next to it the corrector is singular
+#: in the direction of the other branch, and rounding there would be amplified onto it
+_BRANCH_POINT_BRACKET = 1e-9
+
+# --- branch switching (``switch_branch``)
+#: first step onto the bifurcated branch, as a fraction of the orbit's own scaled size (the bifurcated branch
+#: bends away quadratically: a small step stays on it)
+_SWITCH_STEP_FRACTION = 0.02
+#: tries of the first step, each a quarter of the one before, before no second branch is reported
+_SWITCH_TRIES, _SWITCH_SHRINK = 6, 0.25
+
+#: a lower bound for scales that divide (a zero orbit or array must not divide by zero)
+_TINY = 1e-300
+
+
+@dataclass(frozen=True, kw_only=True)
 class Continuation:
     """Options of the arclength continuation (every field validated on construction).
 
@@ -145,11 +198,12 @@ class Continuation:
                 raise SolverOptionError(f"{f} must be true or false, got {getattr(self, f)!r}")
         if self.floquet_steps is not None and (
                 isinstance(self.floquet_steps, bool) or not isinstance(self.floquet_steps, int)
-                or self.floquet_steps < 16):
-            raise SolverOptionError(f"floquet_steps must be an integer ≥ 16, got {self.floquet_steps!r}")
+                or self.floquet_steps < MIN_FLOQUET_STEPS):
+            raise SolverOptionError(
+                f"floquet_steps must be an integer ≥ {MIN_FLOQUET_STEPS}, got {self.floquet_steps!r}")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SpecialPoint:
     """A located special point of a branch.
 
@@ -194,7 +248,7 @@ def _finite_or_none(v: float) -> float | None:
     return v if math.isfinite(v) else None
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Branch:
     """One continued branch of periodic orbits, ordered along its arclength.
 
@@ -489,31 +543,32 @@ class _Family:
         slower path that rebuilds them at every iterate.
         """
         self.poly = None
-        e0 = -2 if self.parameter == "frequency" else 0
+        e0 = _FIT_FREQUENCY_POWER if self.parameter == "frequency" else 0
         zref = max(abs(lo), abs(hi))
-        k = np.arange(7)
-        nodes = 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.cos(np.pi * (k + 0.5) / 7)
-        order = [0, 2, 3, 4, 6, 1, 5]  # five fitted (spread over the span), two checked
+        k = np.arange(_FIT_NODES)
+        nodes = 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.cos(np.pi * (k + 0.5) / _FIT_NODES)
+        order = list(_FIT_ORDER)  # five fitted (spread over the span), two checked
         B, rows = self.size, np.arange(self.size)
         samples = []
         omega0 = None
         for lam in nodes[order]:
             numeric, spectrum = self.arrays(np.full(B, lam), rows)
-            Fext = complex_to_real(spectrum.forcing_coefficients(numeric, self.H))
+            Fext = complex_to_real(forcing_coefficients(spectrum, numeric, self.H))
             samples.append([a.reshape(B, -1) for a in (numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef,
                                                         numeric.acts, Fext)])
             omega0 = spectrum.omega
             self.pd, self.pv, self.win = numeric.pd, numeric.pv, numeric.win
         z = nodes[order] / zref
-        V = z[:, None] ** (np.arange(5)[None, :] + e0)
+        nf = _FIT_TERMS
+        V = z[:, None] ** (np.arange(nf)[None, :] + e0)
         fitted = []
-        for a in range(7):
+        for a in range(len(samples[0])):  # (M, C, K, W, coef, acts, Fext)
             vals = np.stack([smp[a] for smp in samples])  # (7, B, m)
-            P = np.linalg.solve(V[:5], vals[:5].reshape(5, -1)).reshape((5,) + vals.shape[1:])
+            P = np.linalg.solve(V[:nf], vals[:nf].reshape(nf, -1)).reshape((nf,) + vals.shape[1:])
             size = np.abs(vals).max(initial=0.0)  # (a linear model has no terms: empty arrays)
-            for j in (5, 6):
-                pred = np.tensordot(z[j] ** (np.arange(5) + e0), P, axes=(0, 0))
-                if np.abs(pred - vals[j]).max(initial=0.0) > 1e-11 * max(size, 1e-300):
+            for j in range(nf, _FIT_NODES):
+                pred = np.tensordot(z[j] ** (np.arange(nf) + e0), P, axes=(0, 0))
+                if np.abs(pred - vals[j]).max(initial=0.0) > _FIT_TOL * max(size, _TINY):
                     return
             fitted.append(np.ascontiguousarray(np.moveaxis(P, 0, 1)))  # (B, 5, m)
         self.poly = (zref, e0, np.ascontiguousarray(omega0, dtype=float), tuple(fitted))
@@ -522,7 +577,7 @@ class _Family:
                  jac: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``R (B, nu)``, ``J (B, nu, nu)`` (or empty) and the forcing scale ``(B,)``."""
         numeric, spectrum = self.arrays(lam, rows)
-        Fext = complex_to_real(spectrum.forcing_coefficients(numeric, self.H))
+        Fext = complex_to_real(forcing_coefficients(spectrum, numeric, self.H))
         R, J = kern.hb_residual_batch(np.ascontiguousarray(x), spectrum.omega, numeric.M, numeric.C, numeric.K,
                                       numeric.W, numeric.coef, numeric.acts, numeric.pd, numeric.pv, numeric.win,
                                       np.ascontiguousarray(Fext), self.cosT, self.sinT, self.H, jac,
@@ -559,7 +614,7 @@ class _Scaled:
         A = np.empty((len(lanes), self.nu, self.nu + 1))
         A[:, :, :-1] = J * (self.xs[lanes, None, None] / fs[:, :, None])
         if column is None:
-            d = 1e-6 * self.ls
+            d = _DIFF_STEP * self.ls
             Rp, _, _ = self.family.residual(x, lam + d, rows, False)
             Rm, _, _ = self.family.residual(x, lam - d, rows, False)
             A[:, :, -1] = (Rp - Rm) * (self.ls / (2.0 * d)) / fs
@@ -613,9 +668,9 @@ class _Scaled:
             rn = np.abs(R).max(axis=1)
             gap = np.abs(np.einsum("bi,bi->b", c[act], y[act]) - g[act])
             A_last[act] = A
-            done = (rn <= tol) & (gap <= 1e-12)
+            done = (rn <= tol) & (gap <= _GAP_TOL)
             ok[act[done]] = True
-            bad = ~np.isfinite(rn) | (rn > 1e3 * prev[act]) | (it == max_iter)
+            bad = ~np.isfinite(rn) | (rn > _DIVERGED_GROWTH * prev[act]) | (it == max_iter)
             prev[act] = rn
             keep = ~done & ~bad
             act = act[keep]
@@ -777,10 +832,12 @@ def _march_python(scaled: _Scaled, y0: np.ndarray, t0: np.ndarray, bounds: tuple
                     active[b] = False
                     lane.message = f"stopped after max_points={opts.max_points} points"
                 else:
-                    grow = 1.6 if iters[k] <= 2 else (1.25 if iters[k] <= 4 else (0.7 if iters[k] >= 7 else 1.0))
+                    it = iters[k]
+                    grow = (_GROW_FAST if it <= _FAST_ITER else _GROW_MEDIUM if it <= _MEDIUM_ITER
+                            else _SHRINK_SLOW if it >= _SLOW_ITER else 1.0)
                     h[b] = min(h[b] * grow, opts.max_step)
             else:
-                h[b] *= 0.5
+                h[b] *= _SHRINK_REJECTED
                 if h[b] < opts.min_step:
                     active[b] = False
                     lane.status = Status.FAILED
@@ -801,7 +858,7 @@ def _floquet(family: _Family, opts: Continuation, x: np.ndarray, lam: np.ndarray
 def _tests(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Period-doubling ``Π Re(1+μ)`` sign test and the Neimark–Sacker test ``max|μ_complex| − 1``."""
     pd = np.prod(1.0 + mu, axis=1).real
-    cplx = np.abs(mu.imag) > 1e-7 * np.maximum(np.abs(mu), 1e-300)
+    cplx = np.abs(mu.imag) > _COMPLEX_TOL * np.maximum(np.abs(mu), _TINY)
     ns = np.where(cplx, np.abs(mu), -np.inf).max(axis=1) - 1.0
     return pd, ns
 
@@ -848,8 +905,9 @@ def _locate(scaled: _Scaled, family: _Family, opts: Continuation, cases: list[tu
     y_best, t_best, mu_best = y0, t0, mu0
     # a branch point is bracketed less tightly: next to it the corrector is singular in the direction of the
     # other branch, and rounding there would be amplified onto it
-    goal = np.array([max(opts.locate_tol, 1e-9) if k == "branch-point" else opts.locate_tol for k in kinds])
-    for _ in range(80):
+    goal = np.array([max(opts.locate_tol, _BRANCH_POINT_BRACKET) if k == "branch-point" else opts.locate_tol
+                     for k in kinds])
+    for _ in range(_LOCATE_MAX_BISECTIONS):
         width = s_hi - s_lo
         if np.all(width <= goal):
             break
@@ -1031,7 +1089,7 @@ def _start_lanes(family: _Family, first: Any, lam0: float, span: tuple[float, fl
     their first tangents along ±λ."""
     B = first.size
     x0 = complex_to_real(first.dof_harmonics)  # (B, n, L)
-    xs = np.maximum(np.abs(x0).reshape(B, -1).max(axis=1), 1e-300)
+    xs = np.maximum(np.abs(x0).reshape(B, -1).max(axis=1), _TINY)
     ls = span[1] - span[0]
     _, _, fs = family.residual(x0, np.full(B, lam0), np.arange(B), False)
     dirs = {"forward": (1.0,), "backward": (-1.0,), "both": (1.0, -1.0)}[direction]
@@ -1266,16 +1324,17 @@ def switch_branch(branch: Branch, point: SpecialPoint, *, step: float | None = N
     t2 = proj[np.argmax(np.linalg.norm(proj, axis=1))]
     t2 /= np.linalg.norm(t2)
     # first step: a small fraction of the orbit's own size (the bifurcated branch bends away quadratically)
-    h = float(step) if step is not None else min(opts.step, 0.02 * float(np.linalg.norm(y_bp[:-1])))
+    h = float(step) if step is not None else min(opts.step,
+                                                  _SWITCH_STEP_FRACTION * float(np.linalg.norm(y_bp[:-1])))
     c = np.stack([t2, -t2])
     lanes = np.arange(2)
-    for _ in range(6):
+    for _ in range(_SWITCH_TRIES):
         y0 = np.stack([y_bp + h * t2, y_bp - h * t2])
         g = np.einsum("bi,bi->b", c, y0)
         y1, ok, _, t_new, _ = scaled.correct(y0, c, g, c, lanes, opts.tol, opts.max_iter)
         if ok.all():
             break
-        h *= 0.25
+        h *= _SWITCH_SHRINK
     else:
         raise SolverOptionError(f"branch point at {point.parameter:.6g}: no bifurcated branch found (corrector failed)")
     lane_pts = _march(scaled, y1, t_new, (min(lo, hi) / ls, max(lo, hi) / ls), opts)

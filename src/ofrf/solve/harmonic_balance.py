@@ -31,10 +31,22 @@ import numpy as np
 
 from ..errors import SolverOptionError
 from ..excitation.signals import InputSpectrum
+from ..model import numeric as _numeric
 from ..model.numeric import NumericSystem
 from ..status import Status
 from . import _kernels as kern
-from .harmonics import aliasing_free_samples, complex_to_real, fourier_tables, project, real_to_complex, synthesize
+from .evaluate import nonlinear_forces
+from .forcing import forcing_coefficients
+from .harmonics import (
+    aliasing_free_samples,
+    complex_to_real,
+    fourier_tables,
+    project,
+    real_to_complex,
+    sample_phases,
+    synthesize,
+)
+from .method import RawSolution
 
 __all__ = ["HarmonicBalance", "dynamic_stiffness", "linear_response"]
 
@@ -42,9 +54,48 @@ __all__ = ["HarmonicBalance", "dynamic_stiffness", "linear_response"]
 #: thread pool costs more than such a batch, and far more on a busy machine
 _THREADED_UNKNOWNS = 2000
 
+# --- the fallback continuation (``continuation="amplitude"`` or ``"parameter"``) in the homotopy share s ∈ [0, 1]
+#: first step in s: a quarter of the way (most problems that need the fallback at all take a few steps)
+_CONT_FIRST_STEP = 0.25
+#: step growth after a converged Newton, and the largest step (half the way: never jump to the target at once)
+_CONT_GROW, _CONT_MAX_STEP = 1.5, 0.5
+#: step cut after a failed Newton (halving: the predictor's error falls about fourfold)
+_CONT_SHRINK = 0.5
+#: a point whose step falls below this gives up (a fold in s: its branch does not reach s = 1)
+_CONT_MIN_STEP = 1e-4
+#: bound on the steps of one fallback run (with the bounds above, far more than a point that arrives needs)
+_CONT_MAX_STEPS = 400
+#: Newton iterations per continuation step at most (a step that needs more is too long: it is halved instead)
+_CONT_NEWTON_ITER = 25
+
+# --- the truncation measures of ``_truncation`` and the harmonic growth of ``harmonics="auto"``
+#: a dof's largest harmonic below this fraction of the largest dof's is rounding noise (a dof the excitation
+#: does not reach, e.g. roll under a symmetric road): it has no spectrum to truncate
+_NOISE_FLOOR = 1e-12
+#: neglected harmonics predicted, k = H+1 … H+_PREDICTED (two: odd-only and even-only spectra both show one)
+_PREDICTED = 2
+#: the geometric decay rate per harmonic is measured from the last two pairs of harmonics (needs H ≥ 4) …
+_DECAY_MIN_H = 4
+#: … else assumed: halving per harmonic
+_DECAY_DEFAULT = 0.5
+#: bounds on the decay rate used to predict the harmonics needed (a flat spectrum would predict infinitely many)
+_DECAY_CLIP = (1e-3, 0.95)
+#: "auto" grows H to at least H + _GROW_MIN and at most _GROW_MAX_FACTOR·H + _GROW_MIN per round (the
+#: prediction is a geometric guess: bounded both ways so that H neither crawls nor overshoots)
+_GROW_MIN, _GROW_MAX_FACTOR = 2, 2
+
+# --- Floquet multipliers
+#: RK4 steps per period of the monodromy matrix by default (the multipliers' error scales as (2π/steps)^4:
+#: see ``HarmonicBalance.floquet_steps``)
+FLOQUET_STEPS = 128
+#: fewest RK4 steps per period accepted for ``floquet_steps`` (fewer do not resolve even the fundamental)
+MIN_FLOQUET_STEPS = 16
+
 
 def dynamic_stiffness(numeric: NumericSystem, w: np.ndarray) -> np.ndarray:
     """``K - w² M + j w C`` per batch point at angular frequencies ``w (B,)``, shape ``(B, n, n)``.
+
+    :func:`ofrf.model.numeric.dynamic_stiffness` with one frequency per point.
 
     Parameters
     ----------
@@ -53,8 +104,7 @@ def dynamic_stiffness(numeric: NumericSystem, w: np.ndarray) -> np.ndarray:
     w
         Angular frequency per batch point, rad/s, shape ``(B,)``.
     """
-    w = np.asarray(w, dtype=float)[:, None, None]
-    return numeric.K - w**2 * numeric.M + 1j * w * numeric.C
+    return _numeric.dynamic_stiffness(numeric.K, numeric.M, numeric.C, np.asarray(w, dtype=float)[:, None, None])
 
 
 def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
@@ -70,9 +120,10 @@ def linear_response(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
     H
         Highest harmonic returned.
     forcing
-        ``spectrum.forcing_coefficients(numeric, H)`` where already at hand, shape ``(B, n, H+1)``.
+        ``forcing_coefficients(spectrum, numeric, H)`` (:mod:`~ofrf.solve.forcing`) where already at hand,
+        shape ``(B, n, H+1)``.
     """
-    F = spectrum.forcing_coefficients(numeric, H) if forcing is None else forcing
+    F = forcing_coefficients(spectrum, numeric, H) if forcing is None else forcing
     B, n = numeric.size, numeric.n
     Q = np.zeros((B, n, H + 1), dtype=complex)
     w = spectrum.omega
@@ -110,7 +161,7 @@ _HB_MESSAGES = {
 }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class HarmonicBalance:
     """Harmonic-balance strategy for :func:`~ofrf.solve.steady_state`.
 
@@ -200,15 +251,17 @@ class HarmonicBalance:
         for f in ("stability", "neighbour_seed", "time_seed"):
             if not isinstance(getattr(self, f), (bool, np.bool_)):
                 raise SolverOptionError(f"{f} must be true or false, got {getattr(self, f)!r}")
-        if self.floquet_steps is not None and (not isinstance(self.floquet_steps, int) or self.floquet_steps < 16):
-            raise SolverOptionError(f"floquet_steps must be an integer ≥ 16, got {self.floquet_steps!r}")
+        if self.floquet_steps is not None and (not isinstance(self.floquet_steps, int)
+                                               or self.floquet_steps < MIN_FLOQUET_STEPS):
+            raise SolverOptionError(
+                f"floquet_steps must be an integer ≥ {MIN_FLOQUET_STEPS}, got {self.floquet_steps!r}")
 
     # ------------------------------------------------------------------
     def _newton(self, numeric: NumericSystem, spectrum: InputSpectrum, x0: np.ndarray, H: int,
                 max_iter: int | None = None, chain: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
         N = aliasing_free_samples(H, numeric.max_degree)
         cosT, sinT = fourier_tables(2 * H, N)
-        Fext = complex_to_real(spectrum.forcing_coefficients(numeric, H))
+        Fext = complex_to_real(forcing_coefficients(spectrum, numeric, H))
         B = numeric.size
         if chain is None:
             blocks = np.arange(B + 1)
@@ -229,7 +282,7 @@ class HarmonicBalance:
         L = 2 * H + 1
         amplitude = self.continuation == "amplitude"
         s = np.zeros(B)
-        step = np.full(B, 0.25)
+        step = np.full(B, _CONT_FIRST_STEP)
         if amplitude:
             x_cur = np.zeros((B, numeric.n, L))
         else:
@@ -241,7 +294,7 @@ class HarmonicBalance:
         iters = np.zeros(B, dtype=np.int64)
         piv = np.ones(B)
         active = np.ones(B, dtype=bool)
-        for _ in range(400):
+        for _ in range(_CONT_MAX_STEPS):
             idx = np.flatnonzero(active)
             if idx.size == 0:
                 break
@@ -257,7 +310,7 @@ class HarmonicBalance:
                 sp = sp.scaled(s_try)
             else:
                 sub = sub.with_coefficients(sub.coef * s_try[:, None])
-            x, c, rr, it, pv = self._newton(sub, sp, x0, H, max_iter=min(self.max_iter, 25))
+            x, c, rr, it, pv = self._newton(sub, sp, x0, H, max_iter=min(self.max_iter, _CONT_NEWTON_ITER))
             iters[idx] += it
             ok = c == kern.HB_CONVERGED
             acc, rej = idx[ok], idx[~ok]
@@ -265,17 +318,17 @@ class HarmonicBalance:
             s_prev[acc] = s[acc]
             x_cur[acc] = x[ok]
             s[acc] = s_try[ok]
-            step[acc] = np.minimum(step[acc] * 1.5, 0.5)
+            step[acc] = np.minimum(step[acc] * _CONT_GROW, _CONT_MAX_STEP)
             done = acc[s[acc] >= 1.0]
             code[done] = kern.HB_CONVERGED
             res[done] = rr[ok][s[acc] >= 1.0]
             piv[done] = pv[ok][s[acc] >= 1.0]
             active[done] = False
-            step[rej] *= 0.5
+            step[rej] *= _CONT_SHRINK
             res[rej] = rr[~ok]
             piv[rej] = pv[~ok]
             code[rej] = c[~ok]
-            give_up = rej[step[rej] < 1e-4]
+            give_up = rej[step[rej] < _CONT_MIN_STEP]
             active[give_up] = False
         stopped = (code != kern.HB_CONVERGED)
         return x_cur, code, res, iters, piv, np.where(stopped, s, 1.0)
@@ -286,25 +339,23 @@ class HarmonicBalance:
 
         Returns the relative size of the last two retained harmonics, of the
         predicted first neglected harmonics (``Z_k^{-1}`` times the force the
-        AFT puts at ``k = H+1, H+2``) and the harmonic count predicted to meet
-        ``harmonic_tol`` from the observed geometric decay.
+        AFT puts at ``k = H+1, H+2``: :data:`_PREDICTED` of them) and the
+        harmonic count predicted to meet ``harmonic_tol`` from the observed
+        geometric decay.
         """
         Q = real_to_complex(x)
         mag = np.abs(Q[:, :, 1:])  # (B, n, H)
         ref = mag.max(axis=2)  # (B, n)
         # a dof the excitation does not reach (e.g. roll under a symmetric road) holds rounding noise only:
         # it has no spectrum to truncate
-        ref = np.where(ref > 1e-12 * ref.max(axis=1, keepdims=True), ref, 0.0)
+        ref = np.where(ref > _NOISE_FLOOR * ref.max(axis=1, keepdims=True), ref, 0.0)
         ref_safe = np.where(ref > 0, ref, 1.0)
         last = mag[:, :, -2:].max(axis=2) if H >= 2 else mag[:, :, -1]
         last_rel = np.where(ref > 0, last / ref_safe, 0.0).max(axis=1)
         # predicted neglected harmonics: Z_k^{-1} F_nl,k for k = H+1, H+2 from an oversampled AFT
         d = numeric.max_degree
-        H2 = H + 2
+        H2 = H + _PREDICTED
         N2 = aliasing_free_samples(H2, d)
-        from ._evaluate import nonlinear_forces
-        from .harmonics import sample_phases
-
         theta = sample_phases(N2)
         q = synthesize(Q, theta, spectrum.omega, 0)
         dq = synthesize(Q, theta, spectrum.omega, 1)
@@ -312,29 +363,29 @@ class HarmonicBalance:
         Fk = project(force, H2, axis=1)  # (B, n, H2+1)
         w = spectrum.omega
         nxt = np.zeros((Q.shape[0], Q.shape[1]))
-        for k in (H + 1, H + 2):
+        for k in range(H + 1, H2 + 1):
             Z = dynamic_stiffness(numeric, k * w)
             qk = np.linalg.solve(Z, Fk[:, :, k, None])[..., 0]
             nxt = np.maximum(nxt, np.abs(qk))
         next_rel = np.where(ref > 0, nxt / ref_safe, 0.0).max(axis=1)
         # geometric decay per harmonic, from pairs (robust to odd-only or even-only spectra)
-        if H >= 4:
+        if H >= _DECAY_MIN_H:
             tail = mag[:, :, -2:].sum(axis=2)
             before = mag[:, :, -4:-2].sum(axis=2)
             ratio = np.where(before > 0, tail / np.where(before > 0, before, 1.0), 1.0)
             rate = np.sqrt(np.where(ref > 0, ratio, 0.0)).max(axis=1)
         else:
-            rate = np.full(Q.shape[0], 0.5)
+            rate = np.full(Q.shape[0], _DECAY_DEFAULT)
         worst = np.maximum(last_rel, next_rel)
         with np.errstate(divide="ignore", invalid="ignore"):
-            extra = np.log(self.harmonic_tol / worst) / np.log(np.clip(rate, 1e-3, 0.95))
+            extra = np.log(self.harmonic_tol / worst) / np.log(np.clip(rate, *_DECAY_CLIP))
         extra = np.where(np.isfinite(extra) & (worst > self.harmonic_tol), np.ceil(extra), 0)
-        predicted = H + 2 + extra.astype(int)
+        predicted = H + _PREDICTED + extra.astype(int)
         return last_rel, next_rel, predicted
 
     # ------------------------------------------------------------------
     def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
-              initial: np.ndarray | None = None, chain: np.ndarray | None = None) -> dict:
+              initial: np.ndarray | None = None, chain: np.ndarray | None = None) -> RawSolution:
         """Solve every point; returns the raw arrays used to build a :class:`SteadyState`.
 
         ``chain[b] = True`` lets point ``b`` start from the solution of point
@@ -354,9 +405,12 @@ class HarmonicBalance:
 
         Returns
         -------
-        dict
-            ``Q`` (complex dof harmonics, shape ``(B, n, H+1)``), ``status``, ``message``, ``harmonics_used``,
-            ``residual``, ``iterations``, ``floquet_multipliers`` and ``details``.
+        RawSolution
+            With ``dof_harmonics`` (complex, shape ``(B, n, H+1)``, ``H`` the largest ``harmonics_used``,
+            zero above a point's own) and the Floquet multipliers (``None`` with ``stability=False``);
+            ``details`` holds ``last_harmonic_rel``, ``next_harmonic_rel``, ``min_pivot_ratio``,
+            ``continuation_used``, ``truncation_failed`` and the timings ``time_newton_s``,
+            ``time_stability_s``.
 
         Raises
         ------
@@ -429,7 +483,8 @@ class HarmonicBalance:
             pending = pending[grow]
             Q_pending = Qx[grow]
             if pending.size:
-                H = min(self.max_harmonics, int(np.clip(pred[grow].max(), H + 2, 2 * H + 2)))
+                H = min(self.max_harmonics, int(np.clip(pred[grow].max(), H + _GROW_MIN,
+                                                        _GROW_MAX_FACTOR * H + _GROW_MIN)))
 
         Hmax = int(H_pt.max())
         Q = np.zeros((B, n, Hmax + 1), dtype=complex)
@@ -494,15 +549,16 @@ class HarmonicBalance:
             messages[good] = messages[good] + "; stability not checked (stability=false)"
         messages = tuple(messages.tolist())
         t2 = time.perf_counter()
-        return {
-            "Q": Q,
-            "status": status,
-            "message": messages,
-            "harmonics_used": H_pt,
-            "residual": res,
-            "iterations": iters,
-            "floquet_multipliers": multipliers,
-            "details": {
+        return RawSolution(
+            harmonics=Hmax,
+            dof_harmonics=Q,
+            status=status,
+            message=messages,
+            harmonics_used=H_pt,
+            residual=res,
+            iterations=iters,
+            floquet_multipliers=multipliers,
+            details={
                 "last_harmonic_rel": last_rel,
                 "next_harmonic_rel": next_rel,
                 "min_pivot_ratio": piv,
@@ -512,10 +568,10 @@ class HarmonicBalance:
                 "time_newton_s": t1 - t0,
                 "time_stability_s": t2 - t1,
             },
-        }
+        )
 
     def _floquet(self, numeric: NumericSystem, spectrum: InputSpectrum, Q: np.ndarray, H: int) -> np.ndarray:
-        S = self.floquet_steps or 128
+        S = self.floquet_steps or FLOQUET_STEPS
         theta = np.pi * np.arange(2 * S + 1) / S
         k = np.arange(H + 1)[:, None]
         cosT = np.ascontiguousarray(np.cos(k * theta))

@@ -29,7 +29,7 @@ def _compile_group(name: str) -> float:
     t0 = time.perf_counter()
     from ..excitation import BaseSine
     from ..model import quarter_car_1dof
-    from ._evaluate import nonlinear_forces, output_harmonics, output_samples
+    from .evaluate import nonlinear_forces, output_harmonics, output_samples
     from .harmonic_balance import HarmonicBalance
     from .harmonics import sample_phases
     from .time_domain import TimeDomain

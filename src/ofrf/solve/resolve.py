@@ -18,8 +18,9 @@ symmetric orbits of a symmetric system). The resolver looks further:
 ``"stable"``
     Every distinct stable periodic orbit found from a batch of starts — the
     HB default, the time domain from rest, and the time domain from the HB
-    orbit shifted up and down by half its amplitude and scaled by 1/4, 2, 4 and 8 —
-    each HB-refined and stability-checked, deduplicated. The point returns
+    orbit shifted up and down by half its amplitude and from orbits of 1/4, 2
+    and 6 times its amplitude at four phases each — each HB-refined and
+    stability-checked, deduplicated. The point returns
     the HB orbit if it is stable, else the orbit from rest if stable, else
     the first stable one found; ``details["stable_orbits"]`` holds them all.
 ``"worst-stable"``
@@ -56,6 +57,14 @@ __all__ = ["RESPONSES", "resolve"]
 
 RESPONSES = ("hb", "from-rest", "stable", "worst-stable")
 _SAME_ORBIT = 1e-6  # two orbits are the same when their dof harmonics differ by less than this, relatively
+#: time-domain starts of ``"stable"``: the HB orbit shifted up and down by this fraction of its amplitude
+#: (onto the other side of a double well) …
+_START_SHIFTS = (("up", 0.5), ("down", -0.5))
+#: … and first-harmonic orbits of these multiples of its amplitude (inside, beyond and far beyond it: the
+#: basins of smaller and larger orbits) …
+_START_AMPLITUDES = (0.25, 2.0, 6.0)
+#: … at this many phases, evenly spread over the cycle (quarter turns)
+_START_PHASES = 4
 _SEEDABLE = (Status.FAILED, Status.ILL_CONDITIONED)
 _SOLVED = (Status.CONVERGED, Status.UNSTABLE, Status.UNCHECKED)
 
@@ -154,6 +163,9 @@ _BLENDED = ("M", "C", "K", "forcing", "W", "coef", "acts")
 _HOMOTOPY_ITER = 12  # Newton iterations per homotopy step
 _NEIGHBOURS = 1  # solved points tried per failed point, nearest first
 _HOMOTOPY_MIN_STEP = 1.0 / 64  # (a neighbour's branch that needs shorter steps folds or ends before the point)
+_HOMOTOPY_FIRST_STEP = 0.25  # first step in s (a neighbour is near: a few steps reach it)
+_HOMOTOPY_GROW, _HOMOTOPY_SHRINK = 1.5, 0.5  # step factors after a converged and after a failed Newton
+_HOMOTOPY_MAX_STEPS = 200  # bound on the steps (the step bounds above reach s = 1 or give up far sooner)
 
 
 def _homotopy(a: NumericSystem, sa: InputSpectrum, b: NumericSystem, sb: InputSpectrum,
@@ -181,15 +193,16 @@ def _homotopy_march(hb: HarmonicBalance, start: tuple[NumericSystem, InputSpectr
     """Natural continuation in ``s`` from solved problems (``start``'s dof harmonics ``(F, n, H+1)``) to ``target``.
 
     Adaptive steps (×1.5 after a converged Newton, ½ after a failed one, given
-    up below :data:`_HOMOTOPY_MIN_STEP`). Returns the harmonics at ``s = 1`` and which rows got there.
+    up below :data:`_HOMOTOPY_MIN_STEP`; see the ``_HOMOTOPY_*`` constants). Returns the harmonics at
+    ``s = 1`` and which rows got there.
     """
     na, sa, Q = start
     nb, sb = target
     F = nb.size
     x = complex_to_real(_pad(Q, H))
     s = np.zeros(F)
-    ds = np.full(F, 0.25)
-    for _ in range(200):
+    ds = np.full(F, _HOMOTOPY_FIRST_STEP)
+    for _ in range(_HOMOTOPY_MAX_STEPS):
         idx = np.flatnonzero((s < 1.0) & (ds >= _HOMOTOPY_MIN_STEP))
         if idx.size == 0:
             break
@@ -200,7 +213,7 @@ def _homotopy_march(hb: HarmonicBalance, start: tuple[NumericSystem, InputSpectr
         ok = code == kern.HB_CONVERGED
         s[idx[ok]] = st[ok]
         x[idx[ok]] = xn[ok]
-        ds[idx] *= np.where(ok, 1.5, 0.5)
+        ds[idx] *= np.where(ok, _HOMOTOPY_GROW, _HOMOTOPY_SHRINK)
     return real_to_complex(x), s >= 1.0
 
 
@@ -316,16 +329,16 @@ def resolve(hb: HarmonicBalance, system: PolynomialSystem, excitation: Excitatio
             Qb[~have] = Ql[~have]
         size = 2.0 * np.abs(Qb[:, :, 1:]).sum(axis=2)  # (B, n) amplitude bound per dof
         starts = []
-        for label, shift in (("the HB orbit shifted up", 0.5), ("the HB orbit shifted down", -0.5)):
+        for way, shift in _START_SHIFTS:
             Q0 = Qb.copy()
             Q0[:, :, 0] += shift * size
-            starts.append((label, Q0))
+            starts.append((f"the HB orbit shifted {way}", Q0))
         # states spread over the phase plane of every dof: amplitude r times the HB orbit's, four phases
-        for r in (0.25, 2.0, 6.0):
-            for quarter in range(4):
+        for r in _START_AMPLITUDES:
+            for quarter in range(_START_PHASES):
                 Q0 = np.zeros_like(Qb)
-                Q0[:, :, 1] = 0.5 * r * size * np.exp(0.5j * np.pi * quarter)
-                starts.append((f"amplitude {r:g}x the HB orbit's, phase {90 * quarter} deg", Q0))
+                Q0[:, :, 1] = 0.5 * r * size * np.exp(2j * np.pi * quarter / _START_PHASES)
+                starts.append((f"amplitude {r:g}x the HB orbit's, phase {360 * quarter // _START_PHASES} deg", Q0))
         for label, Q0 in starts:
             tdp = run_strategy(TimeDomain(), system, excitation, numeric, spectrum, Q0, None, names, index)
             ref = _refine(hb, tdp, system, excitation, numeric, spectrum, names, index)

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..status import Status, valid_mask
-from ._evaluate import output_samples
+from .evaluate import output_samples
 from .harmonics import synthesize
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -27,7 +27,7 @@ def _parseval_rms(Y: np.ndarray) -> np.ndarray:
     return np.sqrt(np.abs(Y[..., 0]) ** 2 + 2.0 * np.sum(np.abs(Y[..., 1:]) ** 2, axis=-1))
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, kw_only=True)
 class SteadyState:
     """Periodic steady states of a batch of ``B`` model points.
 

@@ -18,8 +18,9 @@ is ``not-periodic``.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numba
 import numpy as np
@@ -29,10 +30,50 @@ from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
 from ..status import Status
 from . import _kernels as kern
+from .forcing import forcing_coefficients
 from .harmonic_balance import linear_response
 from .harmonics import synthesis_table, synthesize
+from .method import RawSolution
 
-__all__ = ["TimeDomain"]
+__all__ = ["TimeDomain", "equations_of_motion"]
+
+
+def equations_of_motion(q: np.ndarray, dq: np.ndarray, force: np.ndarray, *, Minv: np.ndarray, C: np.ndarray,
+                        K: np.ndarray,
+                        nonlinear: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> np.ndarray:
+    """Accelerations from the equations of motion ``M q̈ + C q̇ + K q + f_nl(q, q̇) = f``.
+
+    ``q̈ = M⁻¹ (f − C q̇ − K q − f_nl(q, q̇))`` at one state or at many (along the leading axes).
+    The state derivative of the first-order system ``y = (q, q̇)`` is ``(q̇, q̈)``.
+
+    Parameters
+    ----------
+    q, dq
+        Displacements and velocities of the ``n`` dofs (m, m/s for translational dofs), shape ``(..., n)``.
+    force
+        External generalised force on every dof at those states (N), shape ``(..., n)``.
+    Minv, C, K
+        Inverse mass (1/kg), damping (N·s/m) and stiffness (N/m) matrices, shape ``(n, n)``.
+    nonlinear
+        The nonlinear terms' generalised forces ``f_nl(q, q̇)`` (N), same shapes in and out; ``None`` for a
+        linear model.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``q̈`` (m/s²), shape ``(..., n)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> one = np.eye(1)
+    >>> equations_of_motion(np.array([0.5]), np.array([2.0]), np.array([1.0]), Minv=0.5 * one, C=one, K=one)
+    array([-0.75])
+    """
+    f = force - dq @ C.T - q @ K.T
+    if nonlinear is not None:
+        f = f - nonlinear(q, dq)
+    return f @ Minv.T
 
 
 def _batch_last(a: np.ndarray) -> np.ndarray:
@@ -73,7 +114,7 @@ def _cubic_polynomial(numeric: NumericSystem) -> np.ndarray | None:
     return P
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class TimeDomain:
     """Time-integration strategy for :func:`~ofrf.solve.steady_state`.
 
@@ -177,7 +218,7 @@ class TimeDomain:
 
     # ------------------------------------------------------------------
     def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
-              initial: np.ndarray | None = None, chain: np.ndarray | None = None) -> dict[str, Any]:
+              initial: np.ndarray | None = None, chain: np.ndarray | None = None) -> RawSolution:
         """Integrate every point; ``chain`` is accepted for interface compatibility and ignored
         (each point integrates from its own start, so that the check stays independent).
 
@@ -195,17 +236,17 @@ class TimeDomain:
 
         Returns
         -------
-        dict
-            ``samples`` (the states ``(q, q̇)`` at the ``S`` step starts of the recorded period,
+        RawSolution
+            With ``samples`` (the states ``(q, q̇)`` at the ``S`` step starts of the recorded period,
             ``θ_i = 2πi/S``, shape ``(B, 2n, S)``; their harmonics are projected by
-            :func:`~._evaluate.output_harmonics`), ``harmonics`` (``H`` reported), ``status``, ``message``,
-            ``harmonics_used``, ``residual``, ``iterations``,
-            ``floquet_multipliers`` (``None``) and ``details``.
+            :func:`~.evaluate.output_harmonics`), ``harmonics`` (the ``H`` reported), the integrated
+            periods as ``iterations``, no Floquet multipliers, and ``details`` ``integrator``,
+            ``steps_per_period`` and ``time_integration_s``.
         """
         t0 = time.perf_counter()
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
-        Fk = spectrum.forcing_coefficients(numeric, spectrum.max_harmonic)  # (B, n, K+1)
+        Fk = forcing_coefficients(spectrum, numeric, spectrum.max_harmonic)  # (B, n, K+1)
         Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic, forcing=Fk)
         bound = np.abs(Q_lin[:, :, 0])  # (B, n); harmonic by harmonic (numpy is slow on short trailing axes)
         for k in range(1, Q_lin.shape[2]):
@@ -258,17 +299,17 @@ class TimeDomain:
                 "sub-harmonic, quasi-periodic or slow transient)"
             )
         messages = tuple(messages.tolist())
-        return {
-            "samples": samples,
-            "harmonics": Hout,
-            "status": status,
-            "message": messages,
-            "harmonics_used": np.full(B, Hout),
-            "residual": err,
-            "iterations": periods,
-            "floquet_multipliers": None,
-            "details": {"integrator": self.integrator, "steps_per_period": S, "time_integration_s": t1 - t0},
-        }
+        return RawSolution(
+            harmonics=Hout,
+            samples=samples,
+            status=status,
+            message=messages,
+            harmonics_used=np.full(B, Hout),
+            residual=err,
+            iterations=periods,
+            floquet_multipliers=None,
+            details={"integrator": self.integrator, "steps_per_period": S, "time_integration_s": t1 - t0},
+        )
 
     # ------------------------------------------------------------------
     def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, Fk: np.ndarray, y0: np.ndarray,
@@ -338,10 +379,13 @@ class TimeDomain:
 
         def rhs(t, y, Fc, w, Cb, Kb, Wb, cb, ab, Minv):
             q, dq = y[:n], y[n:]
-            f = np.real(Fc @ np.exp(1j * k * w * t)) - Cb @ dq - Kb @ q
-            if nt:
-                f -= kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv, win)
-            return np.concatenate([dq, Minv @ f])
+
+            def nonlinear(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+                return kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv, win)
+
+            ddq = equations_of_motion(q, dq, np.real(Fc @ np.exp(1j * k * w * t)), Minv=Minv, C=Cb, K=Kb,
+                                      nonlinear=nonlinear if nt else None)
+            return np.concatenate([dq, ddq])
 
         for b in range(B):
             w = float(spectrum.omega[b])

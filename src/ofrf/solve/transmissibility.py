@@ -36,7 +36,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["TransmissibilityCurve", "transmissibility"]
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, kw_only=True)
 class TransmissibilityCurve:
     """A transmissibility curve.
 
@@ -258,4 +258,5 @@ def transmissibility(
     both = (up.status == Status.CONVERGED) | (up.status == Status.UNSTABLE)
     both &= (st_dn == Status.CONVERGED) | (st_dn == Status.UNSTABLE)
     multiple = both & (np.abs(r_up - r_dn) > rtol * np.maximum(np.abs(r_up), np.abs(r_dn)))
-    return TransmissibilityCurve(w, r_up, r_dn, up.status, st_dn, multiple, output, int(harmonic))
+    return TransmissibilityCurve(frequency=w, ratio=r_up, ratio_down=r_dn, status=up.status, status_down=st_dn,
+                                 multiple=multiple, output=output, harmonic=int(harmonic))

@@ -30,30 +30,44 @@ def examples_dir() -> Path:
                     "next to the installed package; run from a source checkout")
 
 
-def _rows_ch2(s: dict[str, Any]) -> list[dict[str, Any]]:
+def _rows(res: Any, step: str) -> list[dict[str, Any]]:
+    """The ``rows`` of a step's summary (none when the step is missing or failed)."""
+    rec = next((r for r in res.steps if r.name == step), None)
+    return list(rec.summary.get("rows", [])) if rec is not None else []
+
+
+def _summary(res: Any, step: str) -> dict[str, Any]:
+    rec = next((r for r in res.steps if r.name == step), None)
+    return dict(rec.summary) if rec is not None else {}
+
+
+def _rows_ch2(res: Any) -> list[dict[str, Any]]:
     rows = []
-    for r in s["references"]:
+    for r in _rows(res, "table-2.1"):
         if r.get("published") is None:
             continue
-        rows.append({"thesis": "table 2.1", "quantity": f"amplitude of F, {r['name']}", "thesis value": r["published"],
-                     "ours": r["hb"], "difference": r["diff"], "verdict": r["verdict"]})
-    d, p = s["design"], s.get("design_point_only", {})
-    best = p.get("hb_amplitude", d["hb_amplitude"])
-    rows.append({"thesis": "§2 optimum", "quantity": "best amplitude in a ∈ [0, 10], b ∈ [−1, 0] (Ω = 1)",
-                 "thesis value": 0.251, "ours": best, "difference": (0.251 - best) / best,
-                 "verdict": "source error explained: (3.89, −0.77) is not the box's optimum; "
-                            f"{_pt(p.get('x', d['x']))} is better (verified), stable at Ω = 1 only"})
-    band = d["hb_amplitude"]
-    rows.append({"thesis": "§2 optimum", "quantity": "… requiring a stable response over Ω ∈ [0.1, 10]",
-                 "thesis value": 0.251, "ours": band, "difference": (0.251 - band) / band,
-                 "verdict": f"source error explained: {_pt(d['x'])} is better and stable over the band"})
+        rows.append({"thesis": "table 2.1", "quantity": f"amplitude of F, {r['design']}",
+                     "thesis value": r["published"], "ours": r["hb"], "difference": r["diff"],
+                     "verdict": r["verdict"]})
+    d, p = _summary(res, "optimum"), _summary(res, "optimum-at-resonance")
+    if p:
+        best = p["hb_amplitude"]
+        rows.append({"thesis": "§2 optimum", "quantity": "best amplitude in a ∈ [0, 10], b ∈ [−1, 0] (Ω = 1)",
+                     "thesis value": 0.251, "ours": best, "difference": (0.251 - best) / best,
+                     "verdict": "source error explained: (3.89, −0.77) is not the box's optimum; "
+                                f"{_pt(p['x'])} is better (verified), stable at Ω = 1 only"})
+    if d:
+        band = d["hb_amplitude"]
+        rows.append({"thesis": "§2 optimum", "quantity": "… requiring a stable response over Ω ∈ [0.1, 10]",
+                     "thesis value": 0.251, "ours": band, "difference": (0.251 - band) / band,
+                     "verdict": f"source error explained: {_pt(d['x'])} is better and stable over the band"})
     rows.append({"thesis": "table 2.2", "quantity": "areas under the transmissibility curves", "thesis value": None,
                  "ours": None, "difference": None,
                  "verdict": "not reproducible (the printed areas do not follow from the stated definition); "
                             "the ranking is reproduced, see the transmissibility table"})
     rows.append({"thesis": "eqs 2.32, 2.37", "quantity": "printed OFRF polynomials", "thesis value": None, "ours": None,
-                 "difference": None, "verdict": "source error explained: garbled (method.md, known misprints: eq. 2.37 "
-                                                "gives 0.773 at the reported optimum, not 0.251); not used"})
+                 "difference": None, "verdict": "source error explained: garbled (the method notes, known misprints: "
+                                                "eq. 2.37 gives 0.773 at the reported optimum, not 0.251); not used"})
     return rows
 
 
@@ -61,19 +75,19 @@ def _pt(x: dict[str, float]) -> str:
     return "(" + ", ".join(f"{k} = {v:.4g}" for k, v in x.items()) + ")"
 
 
-def _rows_ch3(s: dict[str, Any]) -> list[dict[str, Any]]:
+def _rows_ch3(res: Any) -> list[dict[str, Any]]:
     rows = []
-    fit3 = next(r for r in s["damper_fit"] if r["order"] == 3)
-    for (name, want), got in zip(EQ_3_7.items(), fit3["coefficients"]):
+    fit3 = next((r for r in _rows(res, "damper-fit") if r["order"] == 3), None)
+    for (name, want), got in zip(EQ_3_7.items(), fit3["coefficients"] if fit3 else []):
         rows.append({"thesis": "eq. 3.7", "quantity": f"coefficient of {name}", "thesis value": want, "ours": got,
                      "difference": (want - got) / got,
                      "verdict": "reproduced" if abs(want / got - 1) <= 0.01 else "differs beyond tolerance"})
-    for r in s["published"]:
+    for r in _rows(res, "published"):
         rows.append({"thesis": f"table {r['table']}", "quantity": f"{r['design']}, Yb = {r['amplitude']:g} m, "
                      f"ω = {r['frequency']:g} rad/s", "thesis value": r["published"], "ours": r["ours"],
                      "difference": r["diff"], "verdict": r["verdict"] + (
                          " (thesis read a leaky FFT window: +0.5…0.7 %)" if r["frequency"] == 7.6 else "")})
-    real = {r["design"]: r for r in s["realisability"]}
+    real = {r["design"]: r for r in _rows(res, "realisability")}
     rej = real.get("rejected (4000, 4000)")
     if rej is not None:
         rows.append({"thesis": "§3 design", "quantity": "(4000, 4000) rejected as non-dissipative on [−0.5, −0.4] m/s",
@@ -114,6 +128,49 @@ def _rows_ch4(res: Any) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     return rows, trend
 
 
+def _figures(res: Any, steps: tuple[str, ...], limit: int = 6) -> list[Path]:
+    return [r.folder / f for r in res.steps if r.name in steps for f in r.figures][:limit]
+
+
+def _warnings(res: Any, step: str, limit: int = 8) -> list[str]:
+    return [w for r in res.steps if r.name == step for w in r.warnings][:limit]
+
+
+def _sections(ex: Path, r2: Any, r3: Any, r4: Any, rows: list[dict[str, Any]],
+              trend4: list[dict[str, Any]]) -> list[Any]:
+    from ..report.html import Section
+
+    d2, d3 = _summary(r2, "optimum"), _summary(r3, "optimum")
+    return [
+        Section("Thesis values against ours", text=[
+            "Each published number next to ours (harmonic balance, checked by the time domain), the relative "
+            "difference (thesis − ours)/ours and a verdict."], rows=rows),
+        Section("Chapter 2 — verified optimum of M1", warnings=_warnings(r2, "transmissibility"),
+                text=[d2.get("message", ""), "Search: " + " | ".join(d2.get("history", []))],
+                rows=_rows(r2, "table-2.1"), figures=_figures(r2, ("transmissibility", "surfaces"))),
+        Section("Chapter 2 — transmissibility", rows=_summary(r2, "transmissibility").get("curves", [])),
+        Section("Chapter 3 — damper fit of the Eberhard et al. curve", rows=_rows(r3, "damper-fit")),
+        Section("Chapter 3 — realisability", rows=_rows(r3, "realisability"),
+                figures=_figures(r3, ("realisability-map",))),
+        Section("Chapter 3 — realisable optimum and comparisons", text=[d3.get("message", "")],
+                rows=_rows(r3, "comparisons"),
+                figures=_figures(r3, ("transmissibility", "amplitude-sweep", "histories"))),
+        Section("Chapter 3 — amplitude × frequency grid", rows=_rows(r3, "grid")),
+        Section("Chapter 4 — linear vs OFRF-designed corner damper on the sine road (trends)", rows=trend4,
+                text=[next((s.message for s in r4.steps if s.name == "corner-design"), ""),
+                      "The thesis's chapter-4 numbers come from a multibody model whose geometry it does not give: "
+                      "compare trends, not digits. Time domain, tyres that cannot pull; the full chapter-4 report "
+                      "is chapter4/report.html."],
+                warnings=_warnings(r4, "sine-road"),
+                figures=_figures(r4, ("sine-road", "stroke", "steady-circle", "step-steer"))),
+        Section("Chapter 4 — handling", rows=[r for s in r4.steps if s.kind == "handling"
+                                               for r in s.summary.get("rows", [])]),
+        Section("Study files", code=[(p.name, p.read_text(encoding="utf-8")) for p in
+                                      (ex / "thesis_chapter2.toml", ex / "thesis_chapter3.toml",
+                                       ex / "thesis_chapter4.toml", ex / "m1_nondimensional.toml")]),
+    ]
+
+
 def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     """Run the chapter-2, -3 and -4 studies into ``out`` and write ``out/report.html``.
 
@@ -121,70 +178,34 @@ def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     ----------
     out
         Output folder (created if missing); the studies write into ``chapter2/``, ``chapter3/`` and
-        ``chapter4/`` below it (chapter 4 is cached per step, so an interrupted run resumes).
+        ``chapter4/`` below it (each cached per step, so an interrupted run resumes).
 
     Returns
     -------
     dict
-        ``{"report": path, "verdicts": {verdict: count}, "seconds": …}``.
+        ``{"report": path, "verdicts": {verdict: count}, "rows": n, "status": worst step status, "seconds": …}``.
     """
-    from ..report.html import Section, write_report
-    from .design_study import run_design_study
+    from ..report.html import write_report
+    from ..status import worst_status
+    from .runner import run_study
 
     t0 = time.perf_counter()
     ex = examples_dir()
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
-    s2 = run_design_study(ex / "thesis_chapter2.toml", outdir / "chapter2")
-    s3 = run_design_study(ex / "thesis_chapter3.toml", outdir / "chapter3")
-    from .runner import run_study
-
-    r4 = run_study(ex / "thesis_chapter4.toml", outdir / "chapter4")  # cached per step: a re-run resumes
+    r2 = run_study(ex / "thesis_chapter2.toml", outdir / "chapter2")
+    r3 = run_study(ex / "thesis_chapter3.toml", outdir / "chapter3")
+    r4 = run_study(ex / "thesis_chapter4.toml", outdir / "chapter4")
     rows4, trend4 = _rows_ch4(r4)
-    rows = _rows_ch2(s2) + _rows_ch3(s3) + rows4
+    rows = _rows_ch2(r2) + _rows_ch3(r3) + rows4
     (outdir / "thesis_tables.json").write_text(_json.dumps(rows, indent=2), encoding="utf-8")
     verdicts: dict[str, int] = {}
     for r in rows:
         key = r["verdict"].split(":")[0].split(" (")[0]
         verdicts[key] = verdicts.get(key, 0) + 1
-
-    def figs(d: Path, names: list[str]) -> list[Path]:
-        return [d / n for n in names if (d / n).exists()]
-
-    c2, c3 = outdir / "chapter2", outdir / "chapter3"
-    warn2 = [f"{a['curve']}: no periodic solution at {a['unsolved_both']} of the band's frequencies"
-             for a in s2["transmissibility"]["areas"] if a["unsolved_both"]]
-    warn2 += [f"{a['curve']}: unstable orbits at {a['unstable_points']} frequencies"
-              for a in s2["transmissibility"]["areas"] if a["unstable_points"]]
-    sections = [
-        Section("Thesis values against ours", text=[
-            "Each published number next to ours (harmonic balance, checked by the time domain), the relative "
-            "difference (thesis − ours)/ours and a verdict."], rows=rows),
-        Section("Chapter 2 — verified optimum of M1", warnings=warn2,
-                text=[s2["design"]["message"], "Search: " + " | ".join(s2["design"]["history"])],
-                rows=s2["references"], figures=figs(c2, ["transmissibility.png", "surfaces.png"])),
-        Section("Chapter 2 — transmissibility areas", rows=s2["transmissibility"]["areas"]),
-        Section("Chapter 3 — damper fit of the Eberhard et al. curve", rows=s3["damper_fit"]),
-        Section("Chapter 3 — realisability", rows=s3["realisability"], figures=figs(c3, ["realisability_map.png"])),
-        Section("Chapter 3 — realisable optimum and comparisons", text=[s3["design"]["message"]],
-                rows=s3["references"], figures=figs(c3, ["transmissibility.png", "amplitude_sweep.png",
-                                                         "time_histories.png"])),
-        Section("Chapter 3 — amplitude × frequency grid", rows=s3["grid"]),
-        Section("Chapter 4 — linear vs OFRF-designed corner damper on the sine road (trends)", rows=trend4,
-                text=[next((s.message for s in r4.steps if s.name == "corner-design"), ""),
-                      "The thesis's chapter-4 numbers come from a multibody model whose geometry it does not give: "
-                      "compare trends, not digits. Time domain, tyres that cannot pull; the full chapter-4 report "
-                      "is chapter4/report.html."],
-                warnings=[w for s in r4.steps if s.name == "sine-road" for w in s.warnings][:8],
-                figures=[s.folder / f for s in r4.steps if s.name in ("sine-road", "stroke", "steady-circle",
-                                                                         "step-steer") for f in s.figures][:6]),
-        Section("Chapter 4 — handling", rows=[r for s in r4.steps if s.kind == "handling"
-                                               for r in s.summary.get("rows", [])]),
-        Section("Study files", code=[(p.name, p.read_text(encoding="utf-8")) for p in
-                                      (ex / "thesis_chapter2.toml", ex / "thesis_chapter3.toml",
-                                       ex / "thesis_chapter4.toml", ex / "m1_nondimensional.toml")]),
-    ]
-    report = write_report(outdir / "report.html", "ofrf — the thesis reproduced", sections,
+    report = write_report(outdir / "report.html", "ofrf — the thesis reproduced", _sections(ex, r2, r3, r4, rows, trend4),
                           subtitle="Nonlinear frequency-domain analysis and design of vehicle suspensions, "
                                    "chapters 2, 3 and 4")
-    return {"report": str(report), "verdicts": verdicts, "rows": len(rows), "seconds": time.perf_counter() - t0}
+    status = worst_status(s.status for r in (r2, r3, r4) for s in r.steps)
+    return {"report": str(report), "verdicts": verdicts, "rows": len(rows), "status": status.value,
+            "seconds": time.perf_counter() - t0}

@@ -37,10 +37,11 @@ from typing import Any
 
 from .. import __version__
 from ..errors import OfrfError
-from ..status import Status
-from .study import SCHEMA_VERSION, LoadedStudy, load_study
+from ..status import Status, worst_status
+from .base import RunContext, StepOutcome, Writer, no_progress
+from .study import SCHEMA_VERSION, LoadedStep, LoadedStudy, load_study
 
-__all__ = ["StepRecord", "RunResult", "run_study", "step_key"]
+__all__ = ["StepRecord", "RunResult", "run_step", "run_study", "step_key"]
 
 MANIFEST_SCHEMA = "ofrf.run-manifest"
 _TABLE_ROWS_IN_RECORD = 400  # rows per table kept in step.json for the report
@@ -50,7 +51,7 @@ _TABLE_ROWS_IN_RECORD = 400  # rows per table kept in step.json for the report
 _RECORD_VERSION = 2
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class StepRecord:
     """One step of a run.
 
@@ -101,7 +102,7 @@ class StepRecord:
                 "warnings": list(self.warnings)}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RunResult:
     """The outcome of :func:`run_study`.
 
@@ -123,8 +124,6 @@ class RunResult:
     @property
     def status(self) -> Status:
         """The worst step status."""
-        from .steps import worst_status
-
         return worst_status(s.status for s in self.steps)
 
     def _repr_html_(self) -> str:
@@ -173,7 +172,7 @@ def step_key(study: LoadedStudy, index: int, dep_keys: dict[str, str]) -> str:
         Keys of the (earlier) design steps, by name.
     """
     from ..excitation.signals import excitation_fields
-    from ..model.io import model_to_dict
+    from ..files import model_to_dict
 
     step = study.steps[index]
     versions = _versions()
@@ -186,6 +185,7 @@ def step_key(study: LoadedStudy, index: int, dep_keys: dict[str, str]) -> str:
         "model": model_to_dict(step.system),
         "excitation": None if step.excitation is None else excitation_fields(step.excitation),
         "uses": {u: dep_keys[u] for u in step.uses},
+        "designs": step.named,
     }
     text = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
@@ -326,104 +326,144 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
     ``KeyboardInterrupt`` the manifest is written with ``state =
     "interrupted"`` and the interrupt propagates.
     """
-    from .steps import run_step
-
-    hook = progress or (lambda event, name, done, total: None)
     study = load_study(path)
-    selected = {st.spec.name for st in study.steps}
-    if kinds is not None:
-        wanted = [st for st in study.steps if st.spec.kind in kinds]
-        if not wanted:
-            raise OfrfError(f"{study.path.name}: no step of kind {', '.join(kinds)}")
-        selected = {st.spec.name for st in wanted} | {u for st in wanted for u in st.uses}
-    outdir = Path(out)
+    selected = _selected(study, kinds)
+    outdir = _prepare(Path(out))
+    run = _Run(study=study, outdir=outdir, hook=progress or (lambda event, name, done, total: None), force=force)
+    report_path = None
+    try:
+        with _lock(outdir), _sigterm_interrupts():
+            _clean_stale(outdir / "steps")
+            (outdir / "study.toml").write_text(study.text, encoding="utf-8")
+            state = "running"
+            try:
+                for i, step in enumerate(study.steps):
+                    if step.spec.name in selected:
+                        run.step(i, step)
+                state = "complete"
+            except KeyboardInterrupt:
+                state = "interrupted"
+                raise
+            finally:
+                run.write_manifest(state)
+                if report and state == "complete":
+                    report_path = _write_report(study, outdir, run.records, run.manifest)
+    except OSError as exc:  # a read-only folder, a full disk: one line, finished steps kept
+        where = f" ({Path(exc.filename).name})" if getattr(exc, "filename", None) else ""
+        raise OfrfError(f"--out {outdir}: cannot write{where}: {exc.strerror or exc}") from None
+    return RunResult(steps=tuple(run.records), manifest=dict(run.manifest), out=outdir, report=report_path)
+
+
+def _selected(study: LoadedStudy, kinds: Sequence[str] | None) -> set[str]:
+    """Names of the steps to run: all, or those of ``kinds`` and the design steps they use."""
+    if kinds is None:
+        return {st.spec.name for st in study.steps}
+    wanted = [st for st in study.steps if st.spec.kind in kinds]
+    if not wanted:
+        raise OfrfError(f"{study.path.name}: no step of kind {', '.join(kinds)}")
+    return {st.spec.name for st in wanted} | {u for st in wanted for u in st.uses}
+
+
+def _prepare(outdir: Path) -> Path:
+    """The output folder and its ``steps/`` folder, created; one-line errors for a folder that cannot be used."""
     if outdir.exists() and not outdir.is_dir():
         raise OfrfError(f"--out {outdir}: exists and is not a folder")
     try:
         outdir.mkdir(parents=True, exist_ok=True)
-        steps_dir = outdir / "steps"
-        steps_dir.mkdir(exist_ok=True)
+        (outdir / "steps").mkdir(exist_ok=True)
     except OSError as exc:
         raise OfrfError(f"--out {outdir}: cannot create the folder ({exc.strerror})") from None
-    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    t_run = time.perf_counter()
-    records: list[StepRecord] = []
-    manifest: dict[str, Any] = {}
+    return outdir
 
-    def write_manifest(state: str) -> None:
-        from .steps import worst_status
 
-        manifest.clear()
-        manifest.update({
+class _Run:
+    """The state of one run: the records so far, the designs known, the manifest."""
+
+    def __init__(self, *, study: LoadedStudy, outdir: Path, hook: ProgressHook, force: bool) -> None:
+        self.study, self.outdir, self.hook, self.force = study, outdir, hook, force
+        self.steps_dir = outdir / "steps"
+        self.records: list[StepRecord] = []
+        self.manifest: dict[str, Any] = {}
+        self.keys: dict[str, str] = {}
+        self.designs: dict[str, dict[str, float]] = {n: dict(v) for n, v in study.spec.designs.items()}
+        self.started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        self.t0 = time.perf_counter()
+
+    def write_manifest(self, state: str) -> None:
+        """Write ``manifest.json`` atomically (``state``: running, complete or interrupted)."""
+        study, records = self.study, self.records
+        self.manifest.clear()
+        self.manifest.update({
             "schema": MANIFEST_SCHEMA, "schema_version": 1, "state": state,
             "status": worst_status(r.status for r in records).value if records else None,
             "study": {"file": str(study.path), "name": study.spec.name, "sha256": study.sha256,
                       "steps": len(study.steps)},
             "inputs": [{"file": str(p), "sha256": _sha256(p)} for p in study.inputs if p.is_file()],
             "versions": _versions(), "platform": platform.platform(), "command": sys.argv[:1] + sys.argv[1:],
-            "started": started,
+            "started": self.started,
             "finished": None if state == "running" else datetime.now(timezone.utc).isoformat(timespec="seconds"),
-            "seconds": time.perf_counter() - t_run,
+            "seconds": time.perf_counter() - self.t0,
             "steps": [r.to_dict() for r in records],
         })
-        _write_json_atomic(outdir / "manifest.json", manifest)
+        _write_json_atomic(self.outdir / "manifest.json", self.manifest)
 
-    try:
-        with _lock(outdir), _sigterm_interrupts():
-            _clean_stale(steps_dir)
-            (outdir / "study.toml").write_text(study.text, encoding="utf-8")
-            keys: dict[str, str] = {}
-            designs: dict[str, dict[str, float]] = {}
-            state = "running"
-            try:
-                for i, step in enumerate(study.steps):
-                    name, kind = step.spec.name, step.spec.kind
-                    if name not in selected:
-                        continue
-                    key = step_key(study, i, keys)
-                    keys[name] = key
-                    folder = steps_dir / name
-                    t0 = time.perf_counter()
-                    rec, distrust = (None, None) if force else _read_record(folder, key)
-                    if rec is not None:
-                        records.append(_record(rec, folder, True, time.perf_counter() - t0))
-                        hook("cached", name, 1, 1)
-                    else:
-                        missing = [u for u in step.uses if u not in designs]
-                        if missing:
-                            records.append(StepRecord(name, kind, key, Status.FAILED,
-                                                      f"not run: design step '{missing[0]}' did not converge", False,
-                                                      0.0, 0.0, folder))
-                            hook("done", name, 1, 1)
-                            write_manifest("running")
-                            continue
-                        hook("start", name, 0, 1)
-                        records.append(_compute(step, key, folder, steps_dir, designs, hook, run_step))
-                        if distrust is not None:
-                            r = records[-1]
-                            records[-1] = replace(r, warnings=(f"step {name}: {distrust}",) + tuple(r.warnings))
-                        hook("done", name, 1, 1)
-                    r = records[-1]
-                    if kind == "design" and r.status == Status.CONVERGED and "x" in r.summary:
-                        designs[name] = {k: float(v) for k, v in r.summary["x"].items()}
-                    write_manifest("running")
-                state = "complete"
-            except KeyboardInterrupt:
-                state = "interrupted"
-                raise
-            finally:
-                write_manifest(state)
-                report_path = None
-                if report and state == "complete":
-                    report_path = _write_report(study, outdir, records, manifest)
-    except OSError as exc:  # a read-only folder, a full disk: one line, finished steps kept
-        where = f" ({Path(exc.filename).name})" if getattr(exc, "filename", None) else ""
-        raise OfrfError(f"--out {outdir}: cannot write{where}: {exc.strerror or exc}") from None
-    return RunResult(tuple(records), dict(manifest), outdir, report_path)
+    def step(self, index: int, step: LoadedStep) -> None:
+        """Step ``index``: from the cache when its record is trusted, else computed; then the manifest."""
+        name, kind = step.spec.name, step.spec.kind
+        key = step_key(self.study, index, self.keys)
+        self.keys[name] = key
+        folder = self.steps_dir / name
+        t0 = time.perf_counter()
+        rec, distrust = (None, None) if self.force else _read_record(folder, key)
+        missing = [u for u in step.uses if u not in self.designs]
+        if rec is not None:
+            self.records.append(_record(rec, folder, True, time.perf_counter() - t0))
+            self.hook("cached", name, 1, 1)
+        elif missing:
+            self.records.append(StepRecord(
+                name=name, kind=kind, key=key, status=Status.FAILED,
+                message=f"not run: design step '{missing[0]}' did not converge", cached=False,
+                seconds=0.0, compute_seconds=0.0, folder=folder))
+            self.hook("done", name, 1, 1)
+        else:
+            self.hook("start", name, 0, 1)
+            r = _compute(step, key, folder, self.steps_dir, self.designs, self.hook)
+            if distrust is not None:
+                r = replace(r, warnings=(f"step {name}: {distrust}",) + tuple(r.warnings))
+            self.records.append(r)
+            self.hook("done", name, 1, 1)
+        r = self.records[-1]
+        if kind == "design" and r.status == Status.CONVERGED and "x" in r.summary:
+            self.designs[name] = {k: float(v) for k, v in r.summary["x"].items()}
+        self.write_manifest("running")
 
 
-def _compute(step: Any, key: str, folder: Path, steps_dir: Path, designs: dict[str, dict[str, float]],
-             hook: ProgressHook, run_step: Any) -> StepRecord:
+def run_step(step: LoadedStep, folder: Path, *, designs: dict[str, dict[str, float]],
+             progress: Callable[[int, int], None] | None = None) -> StepOutcome:
+    """Run one loaded step into ``folder`` (existing and empty).
+
+    Parameters
+    ----------
+    step
+        The step (spec, system with ``set`` applied, excitation).
+    folder
+        Its work folder.
+    designs
+        Design name → parameter values: the study's designs and the earlier design steps' optima.
+    progress
+        Called as ``progress(done, total)``.
+    """
+    system = step.system
+    spec = step.spec
+    if spec.use:
+        system = system.with_values(**{**designs[spec.use], **spec.set})
+    ctx = RunContext(system=system, excitation=step.excitation, base=step.base, designs=designs,
+                     progress=progress or no_progress)
+    return spec.run(ctx, Writer(folder))
+
+
+def _compute(step: LoadedStep, key: str, folder: Path, steps_dir: Path, designs: dict[str, dict[str, float]],
+             hook: ProgressHook) -> StepRecord:
     name, kind = step.spec.name, step.spec.kind
     tmp = steps_dir / f".tmp-{name}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir()
@@ -438,8 +478,9 @@ def _compute(step: Any, key: str, folder: Path, steps_dir: Path, designs: dict[s
             if _interrupted(exc):
                 raise KeyboardInterrupt from exc
             msg = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
-            return StepRecord(name, kind, key, Status.FAILED, msg, False, time.perf_counter() - t0,
-                              time.perf_counter() - t0, folder, warnings=(f"step failed: {msg}",))
+            took = time.perf_counter() - t0
+            return StepRecord(name=name, kind=kind, key=key, status=Status.FAILED, message=msg, cached=False,
+                              seconds=took, compute_seconds=took, folder=folder, warnings=(f"step failed: {msg}",))
         seconds = time.perf_counter() - t0
         files = {f: _sha256(tmp / f) for f in outcome.files}
         tables = {k: v[:_TABLE_ROWS_IN_RECORD] for k, v in outcome.tables.items()}

@@ -1,7 +1,7 @@
 """Published values of the thesis and the studies that recompute them.
 
-Sources: ../shared/spec/reference-results.md (thesis tables 2.1, 3.1, 3.2,
-3.4–3.7). The published values came from a Simulink run evaluated with an FFT
+Sources: the thesis's tables 2.1, 3.1, 3.2 and 3.4–3.7 (the verification
+page of the documentation lists each with its tolerance and verdict). The published values came from a Simulink run evaluated with an FFT
 window that is not an integer number of periods; they run 0.1–0.7 % above the
 exact harmonic amplitude.
 """

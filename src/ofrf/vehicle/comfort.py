@@ -35,7 +35,7 @@ __all__ = ["Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "we
            "crest_factor"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Weighting:
     """Parameters of one frequency weighting (frequencies in Hz; ``None`` = no upward step).
 
@@ -88,9 +88,9 @@ class Weighting:
 
 
 WEIGHTINGS = {
-    "Wk": Weighting("Wk", 12.5, 12.5, 0.63, 2.37, 0.91, 3.35, 0.91),
-    "Wd": Weighting("Wd", 2.0, 2.0, 0.63),
-    "Wb": Weighting("Wb", 16.0, 16.0, 0.55, 2.5, 0.9, 4.0, 0.95, gain=1.024),
+    "Wk": Weighting(name="Wk", f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91),
+    "Wd": Weighting(name="Wd", f3=2.0, f4=2.0, q4=0.63),
+    "Wb": Weighting(name="Wb", f3=16.0, f4=16.0, q4=0.55, f5=2.5, q5=0.9, f6=4.0, q6=0.95, gain=1.024),
 }
 """ISO 2631-1 Wk (vertical, seated) and Wd (horizontal); BS 6841 Wb (vertical)."""
 
@@ -199,7 +199,7 @@ def vdv(a: Any, fs: float, weighting: str | Weighting | None = "Wk") -> np.ndarr
 
 
 def crest_factor(a: Any, fs: float, weighting: str | Weighting | None = "Wk") -> np.ndarray:
-    """Crest factor of the weighted signal: peak |a_w| over its RMS (ISO 2631-1 §6.2.1; above 9 the RMS
+    """Crest factor of the weighted signal: peak ``|a_w|`` over its RMS (ISO 2631-1 §6.2.1; above 9 the RMS
     method underestimates, use VDV).
 
     Parameters

@@ -40,7 +40,7 @@ G = 9.80665
 IZZ = 2180.0  # kg·m², thesis
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class HandlingModel:
     """Parameters of the yaw–roll model (SI units).
 
@@ -191,7 +191,7 @@ def handling_model(*, geometry: VehicleGeometry | None = None, body_mass: float 
 # ---------------------------------------------------------------------------
 # steady-state circular test
 # ---------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class SteadyCircle:
     """A steady circular test at fixed steering and rising speed (GB/T 6323.6 style).
 
@@ -346,13 +346,15 @@ def steady_circle(model: HandlingModel, *, radius0: float = 15.0, speeds: Any = 
     a1, r1, _ = _slips_at(model, np.array([d]))
     k = float(a1[0] - r1[0]) / d  # rad per m/s², at 0.01 g (the linear range)
     vch = math.sqrt(L / k) if k > 0 else math.inf
-    return SteadyCircle(V, R, ay, af - ar, R / radius0, phi, k, vch, status, delta, radius0)
+    return SteadyCircle(speed=V, radius=R, lateral_acceleration=ay, slip_difference=af - ar, radius_ratio=R / radius0,
+                        roll_angle=phi, understeer_gradient=k, characteristic_speed=vch, status=status, steer=delta,
+                        r0=radius0)
 
 
 # ---------------------------------------------------------------------------
 # transient: step steer
 # ---------------------------------------------------------------------------
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class StepSteer:
     """A step-steer response (ISO 7401 style).
 
@@ -444,8 +446,10 @@ def step_steer(model: HandlingModel, *, speed: float = 22.2, steer: float = math
     sol = solve_ivp(rhs, (0.0, float(t_out[-1])), np.zeros(4), method="DOP853", t_eval=t_out, rtol=1e-9,
                     atol=1e-12, max_step=0.5 * min(ramp, 0.05) if ramp > 0 else 0.01)
     if not sol.success:
-        return StepSteer(t_out, *(np.full(t_out.size, np.nan) for _ in range(4)), {}, {}, {}, Status.FAILED,
-                         f"integration failed: {sol.message}")
+        nan = [np.full(t_out.size, np.nan) for _ in range(4)]
+        return StepSteer(t=t_out, yaw_rate=nan[0], lateral_acceleration=nan[1], roll_angle=nan[2], roll_rate=nan[3],
+                         response_time={}, peak={}, steady={}, status=Status.FAILED,
+                         message=f"integration failed: {sol.message}")
     v, r, phi, dphi = sol.y
     dv = np.array([rhs(t, y)[0] for t, y in zip(t_out, sol.y.T)])
     ay = dv + speed * r
@@ -463,4 +467,5 @@ def step_steer(model: HandlingModel, *, speed: float = 22.2, steer: float = math
     settled = all(np.ptp(x[tail]) <= 1e-3 * max(abs(steady[k]), 1e-12) for k, x in out.items())
     status = Status.CONVERGED if settled else Status.NOT_PERIODIC
     msg = "settled to a steady turn" if settled else "not settled at the end of the run (lengthen duration)"
-    return StepSteer(t_out, r, ay, phi, dphi, rt, peak, steady, status, msg)
+    return StepSteer(t=t_out, yaw_rate=r, lateral_acceleration=ay, roll_angle=phi, roll_rate=dphi, response_time=rt,
+                     peak=peak, steady=steady, status=status, message=msg)

@@ -408,6 +408,8 @@ def _dampers(front: Any, rear: Any) -> dict[str, Any]:
 def modal_frequencies(system: Any, values: Mapping[str, float] | None = None) -> list[float]:
     """Undamped natural frequencies of the linear part, Hz, ascending.
 
+    :meth:`~ofrf.model.PolynomialSystem.natural_frequencies` (rad/s) in Hz.
+
     Parameters
     ----------
     system
@@ -415,9 +417,5 @@ def modal_frequencies(system: Any, values: Mapping[str, float] | None = None) ->
     values
         Parameter overrides.
     """
-    from scipy.linalg import eigh
-
     sysv = system.with_values(**values) if values else system
-    num = sysv.numeric()
-    w2 = eigh(num.K[0], num.M[0], eigvals_only=True)
-    return [float(np.sqrt(max(x, 0.0)) / (2 * np.pi)) for x in np.sort(w2)]
+    return [float(w / (2 * np.pi)) for w in sysv.natural_frequencies()]

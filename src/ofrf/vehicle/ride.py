@@ -28,12 +28,29 @@ import numpy as np
 from ..errors import ModelError
 from ..status import Status
 
-__all__ = ["RideResult", "simulate_ride", "wheel_layout", "static_wheel_loads", "GRAVITY"]
+__all__ = ["RideResult", "simulate_ride", "wheel_layout", "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
 
 
-def _float(e: Any) -> float:
+def constant_value(e: Any) -> float:
+    """The value of a constant expression (a coordinate weight of a vehicle model) or of a number.
+
+    Parameters
+    ----------
+    e
+        An :class:`~ofrf.model.Expr` without parameters, or a number.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> from ofrf.model import parse_expression
+    >>> constant_value(parse_expression("-1.3 * 2")), constant_value(4)
+    (-2.6, 4.0)
+    """
     return float(np.asarray(e.evaluate({})).reshape(-1)[0]) if hasattr(e, "evaluate") else float(e)
 
 
@@ -58,8 +75,8 @@ def wheel_layout(system: Any) -> list[tuple[str, str, float, str]]:
         if zu not in system.dofs:
             raise ModelError(f"model: no unsprung dof {zu!r} for road input {inp.name!r}")
         w = coords.get(f"stroke{sfx}", {})
-        x = _float(w["theta"]) if "theta" in w else 0.0
-        y = _float(w["phi"]) if "phi" in w else 0.0
+        x = constant_value(w["theta"]) if "theta" in w else 0.0
+        y = constant_value(w["phi"]) if "phi" in w else 0.0
         wheels.append((inp.name, zu, x, "left" if y >= 0 else "right"))
     x_front = max(x for _, _, x, _ in wheels)
     return [(i, zu, x_front - x, tr) for i, zu, x, tr in wheels]
@@ -87,7 +104,7 @@ def static_wheel_loads(system: Any) -> dict[str, float]:
     return {f"zr{d[2:]}": float(-kt * q0[system.dofs.index(d)]) for d in system.dofs if d.startswith("zu")}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RideResult:
     """A ride over a road.
 
@@ -220,7 +237,8 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
     """
     from scipy.integrate import solve_ivp
 
-    from ..solve._evaluate import nonlinear_forces
+    from ..solve.evaluate import nonlinear_forces
+    from ..solve.time_domain import equations_of_motion
     from .roads import wheel_inputs
 
     if contact not in ("unilateral", "bilateral"):
@@ -273,13 +291,14 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
         f = F0 + kt * (zr - q[iu]) + ct * (dzr - dq[iu])
         return np.maximum(f, 0.0) if contact == "unilateral" else f
 
+    def nonlinear(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return nonlinear_forces(num, q[None], dq[None])[0]
+
     def accel(q: np.ndarray, dq: np.ndarray, ftyre: np.ndarray) -> np.ndarray:
         """Accelerations at states ``(T, n)`` with total tyre forces ``(T, wheels)``."""
-        f = -dq @ C.T - q @ K.T
-        f[:, iu] += ftyre - F0
-        if has_terms:
-            f -= nonlinear_forces(num, q[None], dq[None])[0]
-        return f @ Minv.T
+        force = np.zeros_like(q)
+        force[:, iu] = ftyre - F0  # (the tyres' dynamic forces: the static loads balance the weight)
+        return equations_of_motion(q, dq, force, Minv=Minv, C=C, K=K, nonlinear=nonlinear if has_terms else None)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         q, dq = y[:n], y[n:]
@@ -292,8 +311,8 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
 
     sol = run(rtol, atol)
     if not sol.success or sol.y.shape[1] != t_out.size:
-        return RideResult(t_out, {}, {}, {}, loads, win, contact, Status.FAILED,
-                          f"integration failed: {sol.message}")
+        return RideResult(t=t_out, outputs={}, tyre_force={}, airborne={}, static_load=loads, window=win,
+                          contact=contact, status=Status.FAILED, message=f"integration failed: {sol.message}")
     q, dq = sol.y[:n].T, sol.y[n:].T
     zr = np.empty((t_out.size, len(wheels)))
     dzr = np.empty_like(zr)
@@ -333,5 +352,6 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
                                                                         for k, v in airborne.items() if v > 0)
                                      + " of the window (frequency-domain results do not apply)"
                                      if lifted else "the wheels stay on the ground"))
-    return RideResult(t_out, outputs, {name: F[:, j] for j, (name, _, _) in enumerate(inputs)}, airborne, loads,
-                      win, contact, Status.CONVERGED, msg, err)
+    return RideResult(t=t_out, outputs=outputs, tyre_force={name: F[:, j] for j, (name, _, _) in enumerate(inputs)},
+                      airborne=airborne, static_load=loads, window=win, contact=contact, status=Status.CONVERGED,
+                      message=msg, integration_error=err)

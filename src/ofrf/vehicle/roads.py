@@ -160,7 +160,7 @@ class Bump(_Road):
         return np.where((u >= 0) & (u <= 1), 0.5 * self.height * (1 - np.cos(2 * np.pi * u)), 0.0)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class RandomRoad(_Road):
     """A random profile as a sum of cosines (spectral synthesis), evaluated exactly at any ``x`` (smooth: the
     integrator is not slowed down by interpolation kinks).
@@ -300,8 +300,8 @@ def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.
     amp = np.sqrt(2 * gd0 * (n / N0) ** (-waviness) * dn)
     rng = np.random.default_rng(seed)
     phases = rng.uniform(0, 2 * np.pi, size=(2, k))
-    road = RandomRoad(x, np.empty(0), np.empty(0), n=n, amplitude=amp, phase=phases, coherence=float(coherence),
-                      road_class=str(road_class).upper(), gd_n0=gd0, seed=int(seed), mu=mu)
+    road = RandomRoad(x=x, left=np.empty(0), right=np.empty(0), n=n, amplitude=amp, phase=phases,
+                      coherence=float(coherence), road_class=str(road_class).upper(), gd_n0=gd0, seed=int(seed), mu=mu)
     chunks = [slice(i, min(i + 20000, npts)) for i in range(0, npts, 20000)]
     left = np.concatenate([road.profile(x[c], "left") for c in chunks])
     right = np.concatenate([road.profile(x[c], "right") for c in chunks])

@@ -36,7 +36,7 @@ THESIS_TYRE = Path(__file__).resolve().parent.parent / "data" / "thesis_fiala.ti
 """The thesis's Fiala tyre file (appendix E), shipped."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class FialaTyre:
     """Fiala tyre properties in SI units.
 

@@ -40,7 +40,7 @@ from ..status import Status
 __all__ = ["SeriesConvergence", "series_convergence"]
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, kw_only=True)
 class SeriesConvergence:
     """Convergence of ``B`` truncated series.
 
@@ -211,4 +211,5 @@ def series_convergence(magnitudes: np.ndarray, total: np.ndarray, *, tol: float 
                 f"partial sums not settled at order {N}: estimated truncation error {err[b]:.2g} > {tol:g} "
                 f"(rate {rate[b]:.3g} per order); about order {needed[b]} would be needed"
             )
-    return SeriesConvergence(a, rate, limit, err, needed, status, tuple(messages), float(tol))
+    return SeriesConvergence(magnitudes=a, rate=rate, amplitude_limit=limit, truncation_error=err,
+                             needed_order=needed, status=status, message=tuple(messages), tol=float(tol))

@@ -36,12 +36,12 @@ from ..errors import ModelError
 from ..model.system import PolynomialSystem
 from ..status import Status
 from .polynomial import Monomial, monomial_str, monomial_values
-from .probing import _COND_LIMIT, ProbeModel, all_subsets, probe
+from .probing import COND_LIMIT, ProbeModel, all_subsets, probe
 
 __all__ = ["GFRF", "gfrf"]
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, kw_only=True)
 class GFRF:
     """Values of one symmetrised GFRF at ``B`` frequency tuples.
 
@@ -250,7 +250,7 @@ def gfrf(
     exps = np.array(list(poly), dtype=np.int64).reshape(len(poly), len(model.params))
     mv = monomial_values(exps, list(np.broadcast_to(model.param_values, (len(model.params), B))))
     value = np.sum(np.array(list(poly.values())) * mv, axis=0)
-    bad = ~(res.condition < _COND_LIMIT)
+    bad = ~(res.condition < COND_LIMIT)
     status = np.empty(B, dtype=object)
     status.fill(Status.CONVERGED)
     status[bad] = Status.ILL_CONDITIONED
@@ -259,4 +259,5 @@ def gfrf(
         "undamped resonance or a zero-stiffness direction" if b else "exact to rounding"
         for b, c in zip(bad, res.condition)
     )
-    return GFRF(n, output, model.input_name, w, model.params, poly, value, status, message)
+    return GFRF(order=n, output=output, input=model.input_name, frequencies=w, params=model.params,
+                polynomial=poly, value=value, status=status, message=message)

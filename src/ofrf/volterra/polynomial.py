@@ -4,7 +4,9 @@ A monomial of the parameters ``θ = (θ_1, …, θ_P)`` is its exponent tuple
 ``(e_1, …, e_P)``; a polynomial maps monomials to coefficients. Model
 coefficients (parsed :class:`~ofrf.model.expr.Expr`) are converted here, and
 :class:`MonomialBasis` multiplies polynomials stored as dense coefficient
-arrays over a list of monomial ids, with the product tables cached.
+arrays over a list of monomial ids, with the product tables cached. The
+monomial helpers (``monomial_str``, ``monomial_latex``, ``monomial_values``)
+live in the shared internal ``ofrf._monomials`` and are re-exported here.
 
 Examples
 --------
@@ -24,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from .._monomials import Monomial, monomial_latex, monomial_str, monomial_values
 from ..errors import ModelError
 from ..model.expr import MAX_DEGREE, BinaryOp, Expr, Negate, Number, Symbol
 
@@ -36,7 +39,6 @@ __all__ = [
     "monomial_values",
 ]
 
-Monomial = tuple[int, ...]
 Poly = dict[Monomial, np.ndarray]
 
 
@@ -144,68 +146,6 @@ def expr_polynomial(expr: Expr, params: Sequence[str], values: Mapping[str, Any]
 
     poly = rec(expr)
     return {m: c for m, c in poly.items() if np.any(c != 0)}
-
-
-def monomial_str(mono: Monomial, params: Sequence[str]) -> str:
-    """A monomial as text, ``"a*b^2"``; the empty monomial is ``"1"``.
-
-    Parameters
-    ----------
-    mono
-        Exponent tuple, one exponent per parameter, shape ``(P,)``.
-    params
-        Parameter names, ``P`` of them.
-    """
-    parts = [p + (f"^{e}" if e > 1 else "") for p, e in zip(params, mono) if e > 0]
-    return "*".join(parts) or "1"
-
-
-def _latex_name(name: str) -> str:
-    greek = {"xi": r"\xi", "alpha": r"\alpha", "beta": r"\beta", "zeta": r"\zeta", "mu": r"\mu", "eta": r"\eta"}
-    base, digits = name.rstrip("0123456789"), name[len(name.rstrip("0123456789")):]
-    base = base.rstrip("_")
-    body = greek.get(base, base if len(base) == 1 else rf"\mathrm{{{base}}}")
-    return body + (f"_{{{digits}}}" if digits else "")
-
-
-def monomial_latex(mono: Monomial, params: Sequence[str]) -> str:
-    r"""A monomial in LaTeX, ``"\xi_{1}^{2} \xi_{3}"``; the empty monomial is ``"1"``.
-
-    Parameters
-    ----------
-    mono
-        Exponent tuple, one exponent per parameter, shape ``(P,)``.
-    params
-        Parameter names, ``P`` of them.
-    """
-    parts = [_latex_name(p) + (f"^{{{e}}}" if e > 1 else "") for p, e in zip(params, mono) if e > 0]
-    return " ".join(parts) or "1"
-
-
-def monomial_values(exponents: np.ndarray, values: Sequence[Any]) -> np.ndarray:
-    """Evaluate monomials.
-
-    Parameters
-    ----------
-    exponents
-        Integer array ``(k, P)``.
-    values
-        ``P`` parameter values, each a scalar or an array (arrays broadcast).
-
-    Returns
-    -------
-    numpy.ndarray
-        Shape ``(k, *batch)``.
-    """
-    exponents = np.asarray(exponents, dtype=np.int64)
-    arrays = np.broadcast_arrays(*[np.asarray(v, dtype=float) for v in values]) if len(values) else []
-    shape = arrays[0].shape if arrays else ()
-    out = np.ones((exponents.shape[0], *shape))
-    for j, v in enumerate(arrays):
-        e = exponents[:, j]
-        if np.any(e):
-            out *= v[None, ...] ** e.reshape((-1,) + (1,) * v.ndim)
-    return out
 
 
 @dataclass(frozen=True)

@@ -55,12 +55,15 @@ from typing import Any
 import numpy as np
 
 from ..errors import ModelError
+from ..model.numeric import dynamic_stiffness
 from ..model.system import PolynomialSystem
 from .polynomial import MonomialBasis, expr_polynomial
 
 __all__ = ["ProbeModel", "ProbeResult", "StateSet", "probe"]
 
-_COND_LIMIT = 1e12
+#: condition number of L(jΩ) above which a probing solve is ill-conditioned (its coefficients would keep fewer
+#: than about 4 of the 16 significant digits): the GFRFs and spectra flag such points ``ill-conditioned``
+COND_LIMIT = 1e12
 
 
 # ---------------------------------------------------------------------------
@@ -260,7 +263,7 @@ def check_polynomial_parameters(system: PolynomialSystem, params: Sequence[str])
 # ---------------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(kw_only=True)
 class ProbeResult:
     """Coefficients ``X̄(c)`` of the probing expansion.
 
@@ -395,7 +398,7 @@ def _probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) ->
     def solve(m: int, rhs: np.ndarray) -> np.ndarray:
         """``L(jΩ)^{-1} rhs`` for rhs ``(ns, k, B, n)``."""
         w = freqs(m)[:, :, None, None]
-        Z = K[None] - w**2 * M[None] + 1j * w * C[None]  # (ns, B, n, n)
+        Z = dynamic_stiffness(K[None], M[None], C[None], w)  # (ns, B, n, n)
         if n == 1:
             z = Z[..., 0, 0]  # (ns, B)
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -481,7 +484,8 @@ def _probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) ->
         if pieces:
             ids, rhs = _sum_pieces(basis, pieces)
             dofs[m] = (ids, solve(m, rhs))
-    return ProbeResult(model, states, W_freq, dofs, term_out, cond)
+    return ProbeResult(model=model, states=states, type_frequencies=W_freq, dofs=dofs, terms=term_out,
+                       condition=cond)
 
 
 #: Largest number of (state, split) pairs and of monomial-pair products a probing run may need.

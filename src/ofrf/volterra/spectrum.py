@@ -1,7 +1,7 @@
 """Output spectrum of a polynomial system from its Volterra series.
 
 For an input ``u(t) = Σ_i |A_i| cos(ω_i t + ∠A_i)`` the output spectrum is
-(../shared/spec/method.md §3)
+(the method notes, ``docs/method.md``, "Volterra series and GFRFs")
 
     F(jω) = Σ_{n=1..N} 2^{-n} Σ_{ω_{k1}+…+ω_{kn} = ω} H_n(jω_{k1}, …, jω_{kn}) A(ω_{k1}) ⋯ A(ω_{kn}),
 
@@ -39,7 +39,7 @@ from ..model.system import PolynomialSystem
 from ..status import Status
 from .convergence import SeriesConvergence, series_convergence
 from .polynomial import Monomial, monomial_str, monomial_values
-from .probing import _COND_LIMIT, ProbeModel, check_cost, probe, state_set
+from .probing import COND_LIMIT, ProbeModel, check_cost, probe, state_set
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
@@ -49,7 +49,7 @@ __all__ = ["MAX_ORDER", "OutputSpectrum", "output_spectrum"]
 MAX_ORDER = 40
 
 
-@dataclass(frozen=True, repr=False)
+@dataclass(frozen=True, repr=False, kw_only=True)
 class OutputSpectrum:
     """Volterra-series output spectrum of ``B`` excitation points, orders 1…N.
 
@@ -389,8 +389,10 @@ def output_spectrum(
         coefficients[name] = C
         table[name] = tuple(model.basis.monomial(i) for i in ids)
     min_order = system.max_degree if system.terms else None
-    partial = OutputSpectrum(system, excitation, order, model.params, spectrum.omega.copy(), names, table,
-                             coefficients, pvals, {}, np.array([]), ())
+    partial = OutputSpectrum(system=system, excitation=excitation, order=order, params=model.params,
+                             frequency=spectrum.omega.copy(), outputs=names, monomial_table=table,
+                             coefficients=coefficients, param_values=pvals, convergence={},
+                             status=np.array([]), message=())
     worst = np.empty(B, dtype=object)
     worst.fill(Status.CONVERGED)
     msgs = [""] * B
@@ -405,7 +407,7 @@ def output_spectrum(
             if conv.status[b] != Status.CONVERGED and worst[b] == Status.CONVERGED:
                 worst[b] = conv.status[b]
                 msgs[b] = f"{name}: {conv.message[b]}"
-    bad = ~(res.condition < _COND_LIMIT)
+    bad = ~(res.condition < COND_LIMIT)
     for b in np.flatnonzero(bad):
         worst[b] = Status.ILL_CONDITIONED
         msgs[b] = (f"L(jΩ) numerically singular at a combination frequency (condition {res.condition[b]:.3g}): "
@@ -413,6 +415,8 @@ def output_spectrum(
     for b in range(B):
         if not msgs[b]:
             msgs[b] = convergence[names[0]].message[b]
-    return OutputSpectrum(system, excitation, order, model.params, spectrum.omega.copy(), names, table,
-                          coefficients, pvals, convergence, worst, tuple(msgs))
+    return OutputSpectrum(system=system, excitation=excitation, order=order, params=model.params,
+                          frequency=spectrum.omega.copy(), outputs=names, monomial_table=table,
+                          coefficients=coefficients, param_values=pvals, convergence=convergence,
+                          status=worst, message=tuple(msgs))
 

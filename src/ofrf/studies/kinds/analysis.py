@@ -1,56 +1,43 @@
-"""The analyses a study can run, one function per step kind.
+"""Frequency-domain step kinds: ``steady_state``, ``sweep``, ``transmissibility``, ``continuation``, ``gfrf``,
+``ofrf``.
 
-Each function computes one step into a work folder (tables as CSV and
-Markdown, datasets as NetCDF, figures as PNG and SVG, a JSON result) and
-returns a :class:`StepOutcome`. Result files hold results only (no times or
-dates), so a step recomputed from the same inputs writes the same bytes.
+Each kind is a spec class (one ``[[step]]`` table) with ``check`` and ``run``; the computation of each
+lives in a private function below its class. Result files hold results only (no times or dates), so a step
+recomputed from the same inputs writes the same bytes.
 """
 
 from __future__ import annotations
 
-import csv
 import math
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
+from collections.abc import Callable, Iterable
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import BeforeValidator, field_validator
 
-from .. import _json
-from ..status import Status, worst_status
+from ..._limits import MAX_POINTS
+from ...errors import ModelError
+from ...status import Status, worst_status
+from ..base import (
+    CheckContext,
+    Curve,
+    Number,
+    Range,
+    RunContext,
+    StepOutcome,
+    StepSpec,
+    Writer,
+    check_box,
+    check_frequencies,
+    register,
+)
+from ..fields import SpecModel
 
-__all__ = ["StepOutcome", "run_step", "worst_status", "md_table"]
 
-@dataclass
-class StepOutcome:
-    """What a step computed.
+__all__ = ["ContinuationStep", "GfrfStep", "OfrfStep", "SteadyStateStep", "SweepStep", "TransmissibilityStep",
+           "axis_values"]
 
-    Attributes
-    ----------
-    status
-        The worst status of the step's points (``converged`` when all are).
-    message
-        One line for the report and the terminal.
-    summary
-        JSON-ready key results (written to ``result.json``).
-    files
-        Files written in the step's folder, in report order.
-    tables
-        Table name → rows shown in the report.
-    figures
-        PNG files shown in the report.
-    warnings
-        Lines the report highlights (unstable regions, diverging series, …).
-    """
-
-    status: Status
-    message: str
-    summary: dict[str, Any]
-    files: list[str] = field(default_factory=list)
-    tables: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
-    figures: list[str] = field(default_factory=list)
-    warnings: list[str] = field(default_factory=list)
+SolverOptions = dict[str, float | int | str | bool]
 
 
 def _counts(statuses: Iterable[Any]) -> dict[str, int]:
@@ -61,79 +48,244 @@ def _counts(statuses: Iterable[Any]) -> dict[str, int]:
     return out
 
 
-def _fmt(v: Any, digits: int = 6) -> str:
-    if isinstance(v, bool) or v is None:
-        return "" if v is None else str(v)
-    if isinstance(v, float):
-        return f"{v:.{digits}g}"
-    return str(v)
+def _check_harmonic(h: int) -> None:
+    if not 0 <= h <= 64:
+        raise ModelError(f"harmonic: expected an integer in [0, 64], got {h}")
 
 
-def md_table(rows: list[dict[str, Any]], digits: int = 6) -> str:
-    """Rows (dicts with the same keys) as a Markdown table.
+# ---------------------------------------------------------------------------
+# specs
+# ---------------------------------------------------------------------------
+@register
+class SteadyStateStep(StepSpec):
+    """Periodic steady state at one point: harmonics of every output, time histories."""
+
+    kind: Literal["steady_state"]
+    method: Literal["hb", "time"] = "hb"
+    solver: SolverOptions = {}
+    outputs: list[str] | None = None
+    periods: Number = 2.0
+
+    def check(self, ctx: CheckContext) -> None:
+        for o in self.outputs or []:
+            ctx.check_output(o, "outputs")
+        if not 0 < self.periods <= 100:
+            raise ModelError(f"periods: expected a number in (0, 100], got {self.periods}")
+
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _steady_state(self, ctx.system, ctx.excitation, out, ctx.progress)
+
+
+class GridAxis(SpecModel):
+    """One axis of a sweep: ``[start, stop, count]`` (with ``spacing``) or ``{values = [...]}``."""
+
+    start: Number | None = None
+    stop: Number | None = None
+    count: int | None = None
+    spacing: Literal["linear", "log"] = "linear"
+    values: list[Number] | None = None
+
+
+def _axis(v: Any) -> Any:
+    if isinstance(v, list):
+        if len(v) != 3:
+            raise ValueError(f"expected [start, stop, count] or {{values = [...]}}, got {v}")
+        return {"start": v[0], "stop": v[1], "count": v[2]}
+    return v
+
+
+def axis_values(a: GridAxis) -> np.ndarray:
+    """The values of one sweep axis, ``(n,)``.
 
     Parameters
     ----------
-    rows
-        One dict per row; the columns are the keys in first-seen order (missing cells are empty).
-    digits
-        Significant digits of float cells.
-
-    Returns
-    -------
-    str
-        The table, ending with a newline; ``""`` for no rows.
+    a
+        The axis.
     """
-    if not rows:
-        return ""
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
-    lines += ["| " + " | ".join(_fmt(r.get(k), digits).replace("|", "\\|") for k in keys) + " |" for r in rows]
-    return "\n".join(lines) + "\n"
+    if a.values is not None:
+        return np.asarray(a.values, dtype=float)
+    if a.spacing == "log":
+        return np.geomspace(a.start, a.stop, a.count)
+    return np.linspace(a.start, a.stop, a.count)
 
 
-class _Writer:
-    """Writes a step's files into its work folder and remembers them."""
+@register
+class SweepStep(StepSpec):
+    """Steady states over a grid of parameters and/or excitation fields (amplitude, frequency)."""
 
-    def __init__(self, folder: Path) -> None:
-        self.folder = folder
-        self.outcome_files: list[str] = []
-        self.tables: dict[str, list[dict[str, Any]]] = {}
-        self.figures: list[str] = []
+    kind: Literal["sweep"]
+    grid: dict[str, Annotated[GridAxis, BeforeValidator(_axis)]]
+    method: Literal["hb", "time"] = "hb"
+    solver: SolverOptions = {}
+    output: str | None = None
+    harmonic: int = 1
 
-    def table(self, name: str, rows: list[dict[str, Any]]) -> None:
-        if not rows:
-            return
-        keys = list(dict.fromkeys(k for r in rows for k in r))
-        with (self.folder / f"{name}.csv").open("w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=keys, lineterminator="\n")
-            w.writeheader()
-            w.writerows([{k: r.get(k) for k in keys} for r in rows])
-        (self.folder / f"{name}.md").write_text(md_table(rows), encoding="utf-8")
-        self.outcome_files += [f"{name}.csv", f"{name}.md"]
-        self.tables[name] = rows
+    @field_validator("grid")
+    @classmethod
+    def _grid(cls, v: dict[str, GridAxis]) -> dict[str, GridAxis]:
+        if not v:
+            raise ValueError("expected at least one axis")
+        for k, a in v.items():
+            if a.values is not None:
+                if a.start is not None or a.stop is not None or a.count is not None:
+                    raise ValueError(f"{k}: give either values or start/stop/count, not both")
+                if not a.values:
+                    raise ValueError(f"{k}: values is empty")
+                continue
+            if a.start is None or a.stop is None or a.count is None:
+                raise ValueError(f"{k}: expected [start, stop, count] or {{values = [...]}}")
+            if a.count < 1:
+                raise ValueError(f"{k}: count must be ≥ 1, got {a.count}")
+            if a.count > 1 and not a.start < a.stop:
+                raise ValueError(f"{k}: expected start < stop, got [{a.start}, {a.stop}]")
+            if a.spacing == "log" and a.start <= 0:
+                raise ValueError(f"{k}: log spacing needs start > 0, got {a.start}")
+        n = math.prod(len(a.values) if a.values is not None else int(a.count) for a in v.values())
+        if n > MAX_POINTS:  # (sized from the counts: nothing is built before this check)
+            raise ValueError(f"the grid has {n} points; at most {MAX_POINTS} per step")
+        return v
 
-    def json(self, name: str, data: Any) -> None:
-        (self.folder / name).write_text(_json.dumps(data, indent=2) + "\n", encoding="utf-8")
-        self.outcome_files.append(name)
+    def check(self, ctx: CheckContext) -> None:
+        _check_harmonic(self.harmonic)
+        fields_ = set(ctx.excitation.sweepable)
+        ctx.check_names([n for n in self.grid if n not in fields_], "grid")
+        ctx.check_output(self.output)
 
-    def dataset(self, name: str, ds: Any) -> None:
-        from ..solve.sweep import write_netcdf
-
-        write_netcdf(ds, self.folder / name)
-        self.outcome_files.append(name)
-
-    def figure(self, paths: list[Path]) -> None:
-        for p in paths:
-            self.outcome_files.append(p.name)
-            if p.suffix == ".png":
-                self.figures.append(p.name)
-
-    def outcome(self, status: Status, message: str, summary: dict[str, Any], warnings: list[str]) -> StepOutcome:
-        self.json("result.json", {"status": status.value, "message": message, **summary})
-        return StepOutcome(status, message, summary, self.outcome_files, self.tables, self.figures, warnings)
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _sweep(self, ctx.system, ctx.excitation, out, ctx.progress)
 
 
+@register
+class GfrfStep(StepSpec):
+    """A GFRF H_n(jω1,…,jωn) of one output, with its exact polynomial in chosen parameters."""
+
+    kind: Literal["gfrf"]
+    at: list[Number]
+    order: int | None = None
+    output: str | None = None
+    input: str | None = None
+    params: list[str] = []
+
+    needs_excitation = False
+
+    @field_validator("at")
+    @classmethod
+    def _at(cls, v: list[float]) -> list[float]:
+        if not v:
+            raise ValueError("expected at least one frequency (rad/s)")
+        return v
+
+    def check(self, ctx: CheckContext) -> None:
+        if self.order is not None and self.order != len(self.at):
+            raise ModelError(f"order: {self.order} needs {self.order} frequencies in at, got {len(self.at)}")
+        if len(self.at) > 12:
+            raise ModelError(f"at: at most 12 frequencies (order 12), got {len(self.at)}")
+        ctx.check_output(self.output)
+        ctx.check_names(self.params, "params")
+
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _gfrf(self, ctx.system, ctx.excitation, out, ctx.progress)
+
+
+@register
+class OfrfStep(StepSpec):
+    """The OFRF: analytic (Volterra series) or fitted (least squares over harmonic balance)."""
+
+    kind: Literal["ofrf"]
+    method: Literal["analytic", "fit"] = "analytic"
+    output: str | None = None
+    harmonic: int = 1
+    params: list[str] | None = None      # analytic
+    order: int = 7                       # analytic
+    tol: Number | None = None            # analytic: 1e-6 convergence; fit: 0.01 held-out error
+    space: dict[str, Range] | None = None  # fit
+    budget: int = 16384                  # fit
+    seed: int = 0                        # fit
+
+    @field_validator("space")
+    @classmethod
+    def _space(cls, v: dict[str, list[float]] | None) -> dict[str, list[float]] | None:
+        return None if v is None else check_box(v)
+
+    def check(self, ctx: CheckContext) -> None:
+        _check_harmonic(self.harmonic)
+        ctx.check_output(self.output)
+        if self.method == "analytic":
+            if self.space is not None:
+                raise ModelError("space: only for method = 'fit' (the analytic OFRF needs params)")
+            if self.params is not None:
+                ctx.check_names(self.params, "params")
+            if not 1 <= self.order <= 31:
+                raise ModelError(f"order: expected an integer in [1, 31], got {self.order}")
+        else:
+            if self.space is None:
+                raise ModelError("space: required for method = 'fit' (parameter = [lo, hi])")
+            if self.params is not None:
+                raise ModelError("params: only for method = 'analytic' (the fit's parameters are the space's)")
+            ctx.check_names(self.space, "space")
+            if not 64 <= self.budget <= 1_000_000:
+                raise ModelError(f"budget: expected an integer in [64, 1000000], got {self.budget}")
+        if self.tol is not None and not 0 < self.tol < 1:
+            raise ModelError(f"tol: expected a number in (0, 1), got {self.tol}")
+
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _ofrf(self, ctx.system, ctx.excitation, out, ctx.progress)
+
+
+@register
+class TransmissibilityStep(StepSpec):
+    """Output/input amplitude ratio over frequency by up/down continuation, one curve per design."""
+
+    kind: Literal["transmissibility"]
+    frequencies: list[float]
+    solver: SolverOptions = {}
+    spacing: Literal["log", "linear"] = "log"
+    output: str | None = None
+    harmonic: int = 1
+    curve: list[Curve] = []
+
+    _freqs = field_validator("frequencies")(check_frequencies)
+
+    def check(self, ctx: CheckContext) -> None:
+        _check_harmonic(self.harmonic)
+        ctx.check_output(self.output)
+        ctx.check_curves(self.curve)
+        if "frequency" not in ctx.excitation.sweepable:
+            raise ModelError(f"excitation: {type(ctx.excitation).__name__} has no single frequency to sweep")
+
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _transmissibility(self, ctx.system, ctx.excitation, out, ctx.progress, ctx)
+
+
+@register
+class ContinuationStep(StepSpec):
+    """A branch of periodic orbits by arclength continuation in one parameter: stability, special points."""
+
+    kind: Literal["continuation"]
+    parameter: str
+    span: list[Number]
+    start: Number | None = None
+    solver: SolverOptions = {}
+    output: str | None = None
+    switch: bool = False
+
+    @field_validator("span")
+    @classmethod
+    def _span(cls, v: list[float]) -> list[float]:
+        if len(v) != 2 or not v[0] < v[1]:
+            raise ValueError(f"expected [lo, hi] with lo < hi, got {v}")
+        return v
+
+    def check(self, ctx: CheckContext) -> None:
+        ctx.check_output(self.output)
+
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _continuation(self, ctx.system, ctx.excitation, out, ctx.progress)
+
+
+# ---------------------------------------------------------------------------
+# computations
+# ---------------------------------------------------------------------------
 def _unit(system: Any, output: str) -> str:
     u = system.output(output).unit
     return f" ({u})" if u else ""
@@ -152,9 +304,9 @@ def _complex(z: complex) -> dict[str, float]:
 # ---------------------------------------------------------------------------
 # steady state
 # ---------------------------------------------------------------------------
-def _steady_state(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[int, int], None]) -> StepOutcome:
-    from ..report.figures import plot_lines
-    from ..solve import steady_state
+def _steady_state(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[int, int], None]) -> StepOutcome:
+    from ...report.figures import plot_lines
+    from ...solve import steady_state
 
     s = step
     res = steady_state(system, exc, method=s.method, **s.solver)
@@ -179,7 +331,7 @@ def _steady_state(step: Any, system: Any, exc: Any, out: _Writer, progress: Call
     status = res.status[0]
     warnings = [] if status == Status.CONVERGED else [f"steady state: {status.value} — {res.message[0]}"]
     if any(o.startswith("tyre_force") for o in res.output_names) and "kt" in system.parameter_names:
-        from ..vehicle.frequency import lift_off
+        from ...vehicle.frequency import lift_off
 
         lifted = lift_off(res)
         if lifted:
@@ -199,11 +351,10 @@ def _steady_state(step: Any, system: Any, exc: Any, out: _Writer, progress: Call
 # ---------------------------------------------------------------------------
 # sweep
 # ---------------------------------------------------------------------------
-def _sweep(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[int, int], None]) -> StepOutcome:
-    from ..report.figures import plot_lines, plot_map
-    from ..solve.sweep import sweep
-    from .study import axis_values
-
+def _sweep(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[int, int], None]) -> StepOutcome:
+    from ...report.figures import plot_lines, plot_map
+    from ...solve.sweep import sweep
+    
     s = step
     grid = {k: axis_values(a) for k, a in s.grid.items()}
     ds = sweep(system, exc, grid, method=s.method, progress=progress, **s.solver)
@@ -248,8 +399,8 @@ def _sweep(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[i
 # ---------------------------------------------------------------------------
 # GFRF
 # ---------------------------------------------------------------------------
-def _gfrf(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[int, int], None]) -> StepOutcome:
-    from ..volterra import gfrf
+def _gfrf(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[int, int], None]) -> StepOutcome:
+    from ...volterra import gfrf
 
     s = step
     res = gfrf(system, list(s.at), output=s.output, params=list(s.params), input=s.input)
@@ -279,13 +430,13 @@ def _ofrf_rows(o: Any) -> list[dict[str, Any]]:
              "im": complex(t.coefficient).imag, "abs": abs(complex(t.coefficient))} for t in o.terms]
 
 
-def _ofrf(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[int, int], None]) -> StepOutcome:
-    from ..volterra import OFRF
+def _ofrf(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[int, int], None]) -> StepOutcome:
+    from ...volterra import analytic_ofrf
 
     s = step
     warnings: list[str] = []
     if s.method == "analytic":
-        o = OFRF.analytic(system, exc, params=s.params, order=s.order, output=s.output, harmonic=s.harmonic,
+        o = analytic_ofrf(system, exc, params=s.params, order=s.order, output=s.output, harmonic=s.harmonic,
                           tol=1e-6 if s.tol is None else s.tol)
         progress(1, 1)
         data = o.to_dict()
@@ -299,13 +450,13 @@ def _ofrf(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[in
                    "amplitude_at_model_values": data["amplitude_at_model_values"],
                    "convergence": data.get("convergence", {})}
     else:
-        from ..ofrf_fit import fit_ofrf
+        from ...ofrf_fit import fit_ofrf
 
         fit = fit_ofrf(system, exc, {k: (v[0], v[1]) for k, v in s.space.items()}, output=s.output,
                        harmonic=s.harmonic, tol=0.01 if s.tol is None else s.tol, budget=s.budget, seed=s.seed)
         progress(1, 1)
         (out.folder / "ofrf.json").write_text(fit.to_json() + "\n", encoding="utf-8")
-        out.outcome_files.append("ofrf.json")
+        out.files.append("ofrf.json")
         v = fit.validation
         pieces = getattr(fit, "pieces", None)
         out.table("validation", [{k: val for k, val in v.to_dict().items() if not isinstance(val, list | dict)}])
@@ -320,62 +471,21 @@ def _ofrf(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[in
 
 
 # ---------------------------------------------------------------------------
-# design
-# ---------------------------------------------------------------------------
-def _design(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[int, int], None]) -> StepOutcome:
-    from ..design import optimize
-    from ..ofrf_fit import fit_ofrf
-    from .sections import constraint_functions
-
-    s = step
-    output = system.output(s.output).name
-    box = {k: (v[0], v[1]) for k, v in s.space.items()}
-    band = None if s.band is None else np.geomspace(s.band[0], s.band[1], int(s.band[2]))
-    cons = constraint_functions(list(s.constraint), system, "design")
-    surrogate = fit_ofrf(system, exc, box, output=output, harmonic=s.harmonic, tol=s.fit_tol, seed=s.seed)
-    progress(1, 2)
-    res = optimize(system, exc, box, surrogate=surrogate, output=output, harmonic=s.harmonic, method=s.method,
-                   stability_margin=s.stability_margin, starts=s.starts, tol=s.tol, seed=s.seed,
-                   constraints=cons or None, band=band)
-    progress(2, 2)
-    d = res.to_dict()
-    d["surrogate"] = {"status": str(surrogate.status.value), "message": surrogate.message}
-    out.json("design.json", d)
-    u = _unit(system, output)
-    out.table("optimum", [{**{k: float(v) for k, v in res.x.items()},
-                           f"HB amplitude{u}": res.hb_amplitude, f"time domain{u}": res.time_amplitude,
-                           f"surrogate{u}": res.surrogate_amplitude, "max |Floquet μ|": res.max_multiplier,
-                           "stability": res.stability.value, "status": res.status.value}])
-    out.table("history", [{"step": i + 1, "what": h} for i, h in enumerate(res.history)])
-    warnings = [] if res.status == Status.CONVERGED else [f"design {res.status.value}: {res.message}"]
-    msg = (", ".join(f"{k} = {v:.6g}" for k, v in res.x.items()) + f": {output} {res.hb_amplitude:.6g}"
-           f"{_plain_unit(system, output)} "
-           f"({res.status.value})")
-    return out.outcome(res.status, msg, {"x": res.x, "hb_amplitude": res.hb_amplitude,
-                                        "time_amplitude": res.time_amplitude, "stability": res.stability.value,
-                                        "max_multiplier": res.max_multiplier, "message": res.message}, warnings)
-
-
-# ---------------------------------------------------------------------------
 # transmissibility
 # ---------------------------------------------------------------------------
-def _transmissibility(step: Any, system: Any, exc: Any, out: _Writer, progress: Callable[[int, int], None],
-                      designs: Mapping[str, Mapping[str, float]]) -> StepOutcome:
+def _transmissibility(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[int, int], None],
+                      ctx: RunContext) -> StepOutcome:
     import xarray as xr
 
-    from ..report.figures import plot_transmissibility
-    from ..solve.transmissibility import transmissibility
+    from ...report.figures import plot_transmissibility
+    from ...solve.transmissibility import transmissibility
 
     s = step
     lo, hi, n = s.frequencies[0], s.frequencies[1], int(s.frequencies[2])
     w = np.geomspace(lo, hi, n) if s.spacing == "log" else np.linspace(lo, hi, n)
-    specs = s.curve or [None]
+    specs = ctx.curves(s.curve)
     curves = {}
-    for i, c in enumerate(specs):
-        if c is None:
-            name, values = "model", {}
-        else:
-            name, values = c.name, {**(designs[c.use] if c.use else {}), **c.set}
+    for i, (name, values) in enumerate(specs):
         curves[name] = transmissibility(system.with_values(**values) if values else system, exc, w, output=s.output,
                                         harmonic=s.harmonic, **s.solver)
         progress(i + 1, len(specs))
@@ -398,8 +508,10 @@ def _transmissibility(step: Any, system: Any, exc: Any, out: _Writer, progress: 
         _, solved = c.solved()
         rows.append({"curve": n_, "peaks (frequency: ratio)": "; ".join(f"{f:.4g}: {r:.4g}" for f, r in c.peaks()),
                      "area (log axis)": c.area(axis="log") if solved.all() else None,
+                     "area (linear axis)": c.area(axis="linear") if solved.all() else None,
                      "unstable points": int(c.unstable.sum()), "multiple-solution points": int(c.multiple.sum()),
-                     "unsolved points": int((~solved).sum())})
+                     "unsolved points": int((~solved).sum()),
+                     "unsolved points (up sweep)": int(np.sum((c.status != Status.CONVERGED) & ~c.unstable))})
         statuses += [Status.FAILED if not ok else Status.CONVERGED for ok in solved]
         statuses += [Status.UNSTABLE] if c.unstable.any() and solved.all() else []
         if c.unstable.any():
@@ -418,10 +530,10 @@ def _transmissibility(step: Any, system: Any, exc: Any, out: _Writer, progress: 
 # ---------------------------------------------------------------------------
 # continuation
 # ---------------------------------------------------------------------------
-def _continuation(step: Any, system: Any, exc: Any, out: _Writer,
+def _continuation(step: Any, system: Any, exc: Any, out: Writer,
                   progress: Callable[[int, int], None]) -> StepOutcome:
-    from ..report.figures import plot_branches
-    from ..solve.continuation import continue_branch, switch_branch
+    from ...report.figures import plot_branches
+    from ...solve.continuation import continue_branch, switch_branch
 
     s = step
     outputs = None if s.output is None else [system.output(s.output).name]
@@ -453,40 +565,3 @@ def _continuation(step: Any, system: Any, exc: Any, out: _Writer,
     msg = f"{len(branches)} branch(es), {sum(len(b) for b in branches.values())} points; {kinds}"
     summary = {"parameter": s.parameter, "branches": {n: b.to_dict(output=output) for n, b in branches.items()}}
     return out.outcome(status, msg, summary, warnings)
-
-
-_RUNNERS = {"steady_state": _steady_state, "sweep": _sweep, "gfrf": _gfrf, "ofrf": _ofrf, "design": _design,
-            "continuation": _continuation}
-
-
-def run_step(step: Any, folder: Path, *, designs: Mapping[str, Mapping[str, float]],
-             progress: Callable[[int, int], None] | None = None) -> StepOutcome:
-    """Run one :class:`~ofrf.studies.study.LoadedStep` into ``folder``.
-
-    Parameters
-    ----------
-    step
-        The step (spec, system with ``set`` applied, excitation).
-    folder
-        Existing, empty folder for its files.
-    designs
-        Earlier design steps' optima, step name → parameter values (for ``use``).
-    progress
-        Called as ``progress(done, total)``.
-    """
-    progress = progress or (lambda done, total: None)
-    system = step.system
-    spec = step.spec
-    if spec.use:
-        system = system.with_values(**{**designs[spec.use], **spec.set})
-    out = _Writer(folder)
-    if spec.kind == "transmissibility":
-        return _transmissibility(spec, system, step.excitation, out, progress, designs)
-    if spec.kind in ("ride", "handling"):
-        import dataclasses
-
-        from .vehicle_steps import run_handling, run_ride
-
-        run = run_ride if spec.kind == "ride" else run_handling
-        return run(dataclasses.replace(step, system=system), out, progress, designs)
-    return _RUNNERS[spec.kind](spec, system, step.excitation, out, progress)

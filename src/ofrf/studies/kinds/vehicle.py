@@ -1,22 +1,121 @@
-"""Study steps on vehicles: ``ride`` (a road at several speeds, unilateral tyre contact) and ``handling``.
+"""Vehicle step kinds: ``ride`` (the car over a road at several speeds, unilateral tyre contact) and
+``handling`` (steady circular test or step steer on Fiala tyres).
 
-Both compare *curves*: named parameter sets (``set``) or an earlier design step's optimum (``use``), e.g.
-the linear damper against an OFRF-designed one.
+Both compare *curves*: named designs (``curve = ["linear", "optimum"]``) or tables ``{name, set, use}``,
+e.g. the linear damper against an OFRF-designed one.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
+from pydantic import Field, field_validator
 
-from ..errors import ModelError, OfrfError
-from ..status import Status
+from ...errors import ModelError, OfrfError
+from ...status import Status, worst_status
+from ..base import CheckContext, Curve, Number, RunContext, StepOutcome, StepSpec, Writer, register
+from ..laws import damper_law
+from ..fields import SpecModel
 
-__all__ = ["check_vehicle_step", "make_road", "run_ride", "run_handling"]
+
+__all__ = ["HandlingStep", "RideStep", "make_road"]
+
+class RoadFileSpec(SpecModel):
+    type: Literal["rdf"]
+    file: str = "thesis"  # "thesis" or a path relative to the study file
+
+
+class RoadSineSpec(SpecModel):
+    type: Literal["sine"]
+    amplitude: Number
+    wavelength: Number
+    start: Number = 0.0
+
+
+class RoadIsoSpec(SpecModel):
+    type: Literal["iso8608"]
+    road_class: Literal["A", "B", "C", "D", "E", "F", "G", "H"]
+    length: Number = 300.0
+    dx: Number = 0.05
+    seed: int = 0
+    coherence: Number = 0.0
+    components: int = 400
+
+
+class RoadBumpSpec(SpecModel):
+    type: Literal["bump"]
+    height: Number
+    length: Number
+    start: Number = 2.0
+    tracks: Literal["both", "left", "right"] = "both"
+
+
+RoadSpec = Annotated[Union[RoadFileSpec, RoadSineSpec, RoadIsoSpec, RoadBumpSpec], Field(discriminator="type")]
+
+
+@register
+class RideStep(StepSpec):
+    """Drive the vehicle over a road at several speeds (time domain, unilateral tyre contact)."""
+
+    kind: Literal["ride"]
+    road: RoadSpec
+    speeds: list[Number]
+    duration: Number = 6.0
+    window: list[Number] | None = None
+    ramp: Number = 0.1
+    contact: Literal["unilateral", "bilateral"] = "unilateral"
+    fs: Number = 200.0
+    rtol: Number = 1e-6          # integration tolerance (atol = rtol/100)
+    bump_stop: Number = 0.08     # free stroke to the stops, m (metric: fraction of time beyond it)
+    weighting: Literal["Wk", "Wd", "Wb"] = "Wk"
+    curve: list[Curve] = []
+
+    needs_excitation = False
+    vehicle = True
+
+    def check(self, ctx: CheckContext) -> None:
+        ctx.check_curves(self.curve)
+        _check_ride(self, ctx.base)
+
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _run_ride(self, ctx, out)
+
+    @field_validator("speeds")
+    @classmethod
+    def _speeds(cls, v: list[float]) -> list[float]:
+        if not v or any(not x > 0 for x in v):
+            raise ValueError(f"expected positive speeds in m/s, got {v}")
+        return v
+
+
+@register
+class HandlingStep(StepSpec):
+    """Handling of the car on Fiala tyres: steady circular test or step steer, one row per damper design."""
+
+    kind: Literal["handling"]
+    test: Literal["steady_circle", "step_steer"]
+    damper_law: str = "1000*v"      # corner damper law in v and the model's parameters
+    radius0: Number = 15.0          # steady_circle, m
+    speeds: list[Number] | None = None  # steady_circle, m/s
+    speed: Number = 22.2            # step_steer, m/s
+    steer_deg: Number = 2.0         # step_steer, front wheel angle
+    duration: Number = 6.0          # step_steer, s
+    roll_axis_height: Number = 0.1
+    tyre: str = "thesis"            # "thesis" or a .tir file relative to the study
+    curve: list[Curve] = []
+
+    needs_excitation = False
+    vehicle = True
+
+    def check(self, ctx: CheckContext) -> None:
+        ctx.check_curves(self.curve)
+        _check_handling(self, ctx.system, ctx.base)
+
+    def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
+        return _run_handling(self, ctx, out)
 
 
 def make_road(spec: Any, base: Path) -> Any:
@@ -29,7 +128,7 @@ def make_road(spec: Any, base: Path) -> Any:
     base
         Folder of the study file (road files are relative to it).
     """
-    from ..vehicle.roads import THESIS_ROAD, Bump, SineRoad, iso8608_road, read_rdf
+    from ...vehicle.roads import THESIS_ROAD, Bump, SineRoad, iso8608_road, read_rdf
 
     if spec.type == "rdf":
         return read_rdf(THESIS_ROAD if spec.file == "thesis" else (base / spec.file).resolve())
@@ -42,52 +141,33 @@ def make_road(spec: Any, base: Path) -> Any:
 
 
 def _tyre(name: str, base: Path) -> Any:
-    from ..vehicle.tyre import THESIS_TYRE, read_tir
+    from ...vehicle.tyre import THESIS_TYRE, read_tir
 
     return read_tir(THESIS_TYRE if name == "thesis" else (base / name).resolve())
 
 
-def check_vehicle_step(s: Any, system: Any, base: Path) -> None:
-    """Everything a ride or handling step names, checked before anything runs.
+def _check_ride(s: Any, base: Path) -> None:
+    if not 0 < s.duration <= 120:
+        raise ModelError(f"duration: expected a time in (0, 120] s, got {s.duration}")
+    if s.window is not None and (len(s.window) != 2 or not 0 <= s.window[0] < s.window[1] <= s.duration):
+        raise ModelError(f"window: expected [t0, t1] with 0 ≤ t0 < t1 ≤ duration, got {s.window}")
+    if not 50 <= s.fs <= 5000 or s.fs * s.duration > 2e5:
+        raise ModelError(f"fs: expected 50 … 5000 Hz with fs·duration ≤ 2e5, got {s.fs}")
+    if not 1e-12 <= s.rtol <= 1e-3:
+        raise ModelError(f"rtol: expected 1e-12 … 1e-3, got {s.rtol}")
+    if not 0 <= s.ramp < s.duration:
+        raise ModelError(f"ramp: expected 0 ≤ ramp < duration, got {s.ramp}")
+    try:
+        make_road(s.road, base)
+    except OfrfError as e:
+        raise ModelError(f"road: {e}") from None
 
-    Parameters
-    ----------
-    s
-        The step spec.
-    system
-        Its vehicle model.
-    base
-        Folder of the study file.
-    """
-    for j, c in enumerate(s.curve):
-        try:
-            system.check_parameter_names(list(c.set))
-        except OfrfError as e:
-            raise ModelError(f"curve[{j}].set: {e}") from None
-    if len({c.name for c in s.curve}) != len(s.curve):
-        raise ModelError("curve: two curves have the same name")
-    if s.kind == "ride":
-        if not 0 < s.duration <= 120:
-            raise ModelError(f"duration: expected a time in (0, 120] s, got {s.duration}")
-        if s.window is not None and (len(s.window) != 2 or not 0 <= s.window[0] < s.window[1] <= s.duration):
-            raise ModelError(f"window: expected [t0, t1] with 0 ≤ t0 < t1 ≤ duration, got {s.window}")
-        if not 50 <= s.fs <= 5000 or s.fs * s.duration > 2e5:
-            raise ModelError(f"fs: expected 50 … 5000 Hz with fs·duration ≤ 2e5, got {s.fs}")
-        if not 1e-12 <= s.rtol <= 1e-3:
-            raise ModelError(f"rtol: expected 1e-12 … 1e-3, got {s.rtol}")
-        if not 0 <= s.ramp < s.duration:
-            raise ModelError(f"ramp: expected 0 ≤ ramp < duration, got {s.ramp}")
-        try:
-            make_road(s.road, base)
-        except OfrfError as e:
-            raise ModelError(f"road: {e}") from None
-        return
+
+def _check_handling(s: Any, system: Any, base: Path) -> None:
     if "stroke_fl" not in {c.name for c in system.coordinates}:
         raise ModelError("a handling step needs the full car (builder = \"full_car\")")
     _tyre_checked(s, base)
     values = system.parameter_values
-    from .sections import damper_law
-
     for j, c in enumerate(s.curve or [None]):
         damper_law(s.damper_law, {**values, **(c.set if c else {})}, f"damper_law (curve {j})")
     if s.test == "steady_circle" and not s.radius0 > 0:
@@ -103,42 +183,21 @@ def _tyre_checked(s: Any, base: Path) -> Any:
         raise ModelError(f"tyre: {e}") from None
 
 
-def _curves(spec: Any, designs: Mapping[str, Mapping[str, float]]) -> list[tuple[str, dict[str, float]]]:
-    if not spec.curve:
-        return [("model", {})]
-    return [(c.name, {**(designs[c.use] if c.use else {}), **c.set}) for c in spec.curve]
+def _run_ride(s: RideStep, ctx: RunContext, out: Writer) -> StepOutcome:
+    """Every curve at every speed over the road; metrics table, figures and lift-off warnings."""
+    from ...report.figures import plot_lines
+    from ...vehicle.ride import simulate_ride
+    from ...vehicle.roads import SpeedProfile
 
-
-def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
-             designs: Mapping[str, Mapping[str, float]]) -> Any:
-    """Every curve at every speed over the road; metrics table, figures and lift-off warnings.
-
-    Parameters
-    ----------
-    step
-        The :class:`~ofrf.studies.study.LoadedStep`.
-    out
-        The step's writer (:mod:`ofrf.studies.steps`).
-    progress
-        ``progress(done, total)``.
-    designs
-        Earlier design steps' optima.
-    """
-    from ..report.figures import plot_lines
-    from ..vehicle.ride import simulate_ride
-    from ..vehicle.roads import SpeedProfile
-    from .steps import worst_status
-
-    s = step.spec
-    road = make_road(s.road, step.base)
-    curves = _curves(s, designs)
+    road = make_road(s.road, ctx.base)
+    curves = ctx.curves(s.curve)
     rows, statuses, warnings = [], [], []
     total = len(curves) * len(s.speeds)
     done = 0
     for name, values in curves:
         for v in s.speeds:
             win = tuple(s.window) if s.window is not None else None
-            r = simulate_ride(step.system, road, SpeedProfile(float(v), ramp=s.ramp), duration=s.duration,
+            r = simulate_ride(ctx.system, road, SpeedProfile(float(v), ramp=s.ramp), duration=s.duration,
                               window=win, contact=s.contact, fs=s.fs, rtol=s.rtol, atol=s.rtol * 1e-2,
                               values=values or None)
             statuses.append(r.status)
@@ -158,7 +217,7 @@ def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
                 warnings.append(f"{name} at {v:g} m/s: {r.message}")
             rows.append(row)
             done += 1
-            progress(done, total)
+            ctx.progress(done, total)
     out.table("metrics", rows)
     speeds = np.array([float(v) for v in s.speeds])
     for key, label in (("body_acceleration_rms", "body acceleration RMS (m/s²)"),
@@ -176,9 +235,9 @@ def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
     worst = worst_status(statuses)
     best = min((r for r in rows if "body_acceleration_rms" in r), key=lambda r: r["body_acceleration_rms"],
                default=None)
-    from ..vehicle.models import modal_frequencies
+    from ...vehicle.models import modal_frequencies
 
-    modes = [round(f, 3) for f in modal_frequencies(step.system)]
+    modes = [round(f, 3) for f in modal_frequencies(ctx.system)]
     msg = f"{len(rows)} rides ({len(curves)} curves × {len(s.speeds)} speeds); modes {modes} Hz" + (
         f"; lowest body acceleration RMS {best['body_acceleration_rms']:.4g} m/s² ({best['curve']}, "
         f"{best['speed (m/s)']:g} m/s)" if best else "")
@@ -186,31 +245,15 @@ def run_ride(step: Any, out: Any, progress: Callable[[int, int], None],
                        warnings)
 
 
-def run_handling(step: Any, out: Any, progress: Callable[[int, int], None],
-                 designs: Mapping[str, Mapping[str, float]]) -> Any:
-    """Steady circular test or step steer of every curve's damper on the study's car.
+def _run_handling(s: HandlingStep, ctx: RunContext, out: Writer) -> StepOutcome:
+    """Steady circular test or step steer of every curve's damper on the study's car."""
+    from ...report.figures import plot_lines
+    from ...vehicle.handling import handling_model, steady_circle, step_steer
 
-    Parameters
-    ----------
-    step
-        The :class:`~ofrf.studies.study.LoadedStep`.
-    out
-        The step's writer.
-    progress
-        ``progress(done, total)``.
-    designs
-        Earlier design steps' optima.
-    """
-    from ..report.figures import plot_lines
-    from ..vehicle.handling import handling_model, steady_circle, step_steer
-    from .sections import damper_law
-    from .steps import worst_status
-
-    s = step.spec
-    system = step.system
-    tyre = _tyre(s.tyre, step.base)
+    system = ctx.system
+    tyre = _tyre(s.tyre, ctx.base)
     geometry = _geometry(system)
-    curves = _curves(s, designs)
+    curves = ctx.curves(s.curve)
     rows, statuses, warnings, lines, lines2 = [], [], [], {}, {}
     for i, (name, values) in enumerate(curves):
         law = damper_law(s.damper_law, {**system.parameter_values, **values}, f"curve {name}")
@@ -248,7 +291,7 @@ def run_handling(step: Any, out: Any, progress: Callable[[int, int], None],
             lines2[name] = (ss.t, ss.yaw_rate)
             if ss.status != Status.CONVERGED:
                 warnings.append(f"{name}: {ss.message}")
-        progress(i + 1, len(curves))
+        ctx.progress(i + 1, len(curves))
     out.table("handling", rows)
     if s.test == "steady_circle":
         out.figure(plot_lines(lines, out.folder / "slip_difference.png", xlabel="lateral acceleration (g)",
@@ -277,17 +320,18 @@ def _p(system: Any, name: str, default: float) -> float:
 
 def _geometry(system: Any) -> Any:
     """The geometry of a half or full car model, read back from its stroke coordinates."""
-    from ..vehicle.models import VehicleGeometry
-    from ..vehicle.ride import _float
+    from ...vehicle.models import VehicleGeometry
+    from ...vehicle.ride import constant_value
 
     w = {c.name: dict(c.weights) for c in system.coordinates}
     if "stroke_fl" in w:
-        a = _float(w["stroke_fl"]["theta"])
-        b = -_float(w["stroke_rl"]["theta"])
-        return VehicleGeometry(wheelbase=a + b, cg_to_front=a, track_front=2 * _float(w["stroke_fl"]["phi"]),
-                               track_rear=2 * _float(w["stroke_rl"]["phi"]))
+        a = constant_value(w["stroke_fl"]["theta"])
+        b = -constant_value(w["stroke_rl"]["theta"])
+        return VehicleGeometry(wheelbase=a + b, cg_to_front=a, track_front=2 * constant_value(w["stroke_fl"]["phi"]),
+                               track_rear=2 * constant_value(w["stroke_rl"]["phi"]))
     if "stroke_f" in w:
-        a = _float(w["stroke_f"]["theta"])
-        b = -_float(w["stroke_r"]["theta"])
+        a = constant_value(w["stroke_f"]["theta"])
+        b = -constant_value(w["stroke_r"]["theta"])
         return VehicleGeometry(wheelbase=a + b, cg_to_front=a)
     return VehicleGeometry()
+

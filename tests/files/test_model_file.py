@@ -8,7 +8,7 @@ import pytest
 from ofrf.errors import ModelError
 from ofrf.excitation import BaseSine, Sine
 from ofrf.model import quarter_car_1dof, sdof_nondimensional
-from ofrf.model.io import load_model, model_to_dict, save_model
+from ofrf.files import load_model, model_to_dict, save_model
 
 from ..conftest import EXAMPLES
 

@@ -49,24 +49,27 @@ key``.
 from __future__ import annotations
 
 import math
-import re
-import reprlib
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import tomli_w
-from pydantic import BaseModel, BeforeValidator, ConfigDict, ValidationError, model_validator
+from pydantic import BeforeValidator, ConfigDict, ValidationError, model_validator
 
 from ..errors import ModelError, OfrfError
-from .expr import MAX_DEGREE, MAX_LENGTH, Expr, Number, _show, parse_expression
-from .system import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
+from ..excitation import Excitation
+from ..model.expr import MAX_DEGREE, MAX_LENGTH, Expr, Number, parse_expression, short_text
+from ..model.system import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
+from .base import FieldError, StrictModel, brief, format_validation_error, one_line
+from .excitation_file import ExcitationSpec, excitation_from_spec, excitation_to_dict
+from .values import Float, finite_float
 
-__all__ = ["load_model", "save_model", "model_from_dict", "model_to_dict", "format_validation_error",
+__all__ = ["load_model", "save_model", "model_from_dict", "model_to_dict", "ModelFile", "SCHEMA_VERSION",
            "MAX_FILE_BYTES"]
 
 SCHEMA_VERSION = 1
+"""The model-file schema version this reader knows (the file's ``version`` key)."""
 
 MAX_FILE_BYTES = 16 * 2**20
 """Largest model file read, bytes (16 MiB).
@@ -75,69 +78,14 @@ A hand-written model is a few kilobytes and one saved with thousands of windowed
 table) a few megabytes; the bound keeps a wrong path (a data file, ``/dev/zero``) from filling the memory.
 """
 
-# a number written as text: ASCII digits only (float() would also read "１641", "١٢" and "1_0")
-_DECIMAL_RE = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
-
-_REPR = reprlib.Repr()
-_REPR.maxlevel = 3
-_REPR.maxstring = _REPR.maxother = _REPR.maxlong = 40
-_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 4
-
-
-def _brief(value: Any) -> str:
-    """A short one-line ``repr`` of a value from a file (it may be huge or deeply nested)."""
-    if isinstance(value, (bool, np.bool_)):
-        return "a boolean"
-    return _show(_REPR.repr(value))
-
-
-def _one_line(msg: str) -> str:
-    """``msg`` with control characters escaped (names and keys from a file may hold line breaks)."""
-    return "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in msg)
-
-
-class _FieldError(ValueError):
-    """A validation error below the validated value: ``path`` (``"[0][1]"``, ``".x"``) extends the key path."""
-
-    def __init__(self, path: str, what: str) -> None:
-        super().__init__(what)
-        self.path = path
-
-
-def _float(v: Any) -> float:
-    """A finite float from a file value: a number (not a boolean) or ASCII decimal text.
-
-    Raises
-    ------
-    ValueError
-        Saying what was found instead.
-    """
-    if isinstance(v, (bool, np.bool_)):
-        raise ValueError("expected a number, got a boolean")
-    if isinstance(v, str):
-        if not _DECIMAL_RE.fullmatch(v):
-            raise ValueError(f"expected a number, got the text {_brief(v)} (write numbers with ASCII digits, "
-                             "no '_' or spaces)")
-        out = float(v)
-    elif isinstance(v, (int, float, np.integer, np.floating)):
-        try:
-            out = float(v)
-        except OverflowError:
-            raise ValueError(f"expected a finite number, got an integer of {len(str(abs(int(v))))} digits") from None
-    else:
-        raise ValueError(f"expected a number, got {type(v).__name__} {_brief(v)}")
-    if not math.isfinite(out):
-        raise ValueError(f"expected a finite number, got {_brief(v)}")
-    return out
-
 
 def _number_or_expression(v: Any) -> Expr:
     """A coefficient: a finite number, or an expression string parsed (and budget-checked) here."""
     if isinstance(v, str):
         return parse_expression(v)  # an ExpressionError is a ValueError: pydantic adds the key path
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ValueError(f"expected a number or an expression string, got {_brief(v)}")
-    return Number(_float(v))
+        raise ValueError(f"expected a number or an expression string, got {brief(v)}")
+    return Number(finite_float(v))
 
 
 def _parameter(v: Any) -> Any:
@@ -150,9 +98,9 @@ def _parameter(v: Any) -> Any:
 
 def _power(v: Any) -> Any:
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < 0:
-        raise ValueError(f"expected a non-negative integer power, got {_brief(v)}")
+        raise ValueError(f"expected a non-negative integer power, got {brief(v)}")
     if v > MAX_DEGREE:
-        raise ValueError(f"power {_brief(v)} is more than the maximum degree {MAX_DEGREE}")
+        raise ValueError(f"power {brief(v)} is more than the maximum degree {MAX_DEGREE}")
     return int(v)
 
 
@@ -160,11 +108,11 @@ def _bound(v: Any) -> float:
     """A window bound: a number, or the text ``"inf"``, ``"+inf"`` or ``"-inf"`` (TOML's ``inf`` too)."""
     if isinstance(v, str):
         if v.strip() not in ("inf", "-inf", "+inf"):
-            raise ValueError(f"expected a number, 'inf' or '-inf', got {_brief(v)}")
+            raise ValueError(f"expected a number, 'inf' or '-inf', got {brief(v)}")
         return float(v)
     if isinstance(v, float) and math.isinf(v):
         return v
-    return _float(v)
+    return finite_float(v)
 
 
 def _matrix(v: Any) -> Any:
@@ -174,13 +122,13 @@ def _matrix(v: Any) -> Any:
     out = []
     for i, row in enumerate(v):
         if not isinstance(row, list):
-            raise _FieldError(f"[{i}]", f"expected a row (a list) of numbers or expressions, got {_brief(row)}")
+            raise FieldError(f"[{i}]", f"expected a row (a list) of numbers or expressions, got {brief(row)}")
         entries = []
         for j, x in enumerate(row):
             try:
                 entries.append(_number_or_expression(x))
             except ValueError as exc:
-                raise _FieldError(f"[{i}][{j}]", str(exc)) from None
+                raise FieldError(f"[{i}][{j}]", str(exc)) from None
         out.append(entries)
     return out
 
@@ -190,33 +138,38 @@ def _acts_on(v: Any) -> Any:
     if v is None or isinstance(v, str):
         return v
     if not isinstance(v, dict):
-        raise ValueError(f"expected a dof or coordinate name or a table of dof = weight, got {_brief(v)}")
+        raise ValueError(f"expected a dof or coordinate name or a table of dof = weight, got {brief(v)}")
     out = {}
     for key, x in v.items():
         try:
             out[key] = _number_or_expression(x)
         except ValueError as exc:
-            raise _FieldError(f".{key}", str(exc)) from None
+            raise FieldError(f".{key}", str(exc)) from None
     return out
 
 
-Float = Annotated[float, BeforeValidator(_float)]
 NumExpr = Annotated[Any, BeforeValidator(_number_or_expression)]
 Power = Annotated[int, BeforeValidator(_power)]
 Bound = Annotated[float, BeforeValidator(_bound)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+class _Spec(StrictModel):
+    """A table of a model file: strict, frozen."""
+
+    model_config = ConfigDict(frozen=True)
 
 
-class ParameterSpec(_Strict):
+class ParameterSpec(_Spec):
+    """A ``[parameters]`` entry: a number, or a table with its value (the unit is a label)."""
+
     value: Float
     unit: str = ""
     description: str = ""
 
 
-class InputSpec(_Strict):
+class InputSpec(_Spec):
+    """An ``[[inputs]]`` table: a force or a displacement input and where it acts."""
+
     name: str
     kind: Literal["force", "displacement"] = "force"
     unit: str = ""
@@ -225,14 +178,18 @@ class InputSpec(_Strict):
     forcing_acceleration: dict[str, NumExpr] = {}
 
 
-class WindowSpec(_Strict):
+class WindowSpec(_Spec):
+    """A term's ``window``: the term acts where the coordinate (or its rate) is in ``[lo, hi]``."""
+
     coordinate: str
     kind: Literal["displacement", "velocity"]
     lo: Bound
     hi: Bound
 
 
-class TermSpec(_Strict):
+class TermSpec(_Spec):
+    """A ``[[terms]]`` table: a polynomial term ``coefficient · Π x^p · Π v^q`` and where it acts."""
+
     coefficient: NumExpr
     name: str = "term"
     displacement: dict[str, Power] = {}
@@ -248,7 +205,9 @@ class TermSpec(_Strict):
         return self
 
 
-class OutputSpec(_Strict):
+class OutputSpec(_Spec):
+    """An ``[outputs.NAME]`` table: weights of displacements, velocities, accelerations, inputs and terms."""
+
     unit: str = ""
     description: str = ""
     displacement: dict[str, NumExpr] = {}
@@ -260,28 +219,22 @@ class OutputSpec(_Strict):
     terms: dict[str, NumExpr] = {}
 
 
+_OUTPUT_WEIGHTS = tuple(f for f in OutputSpec.model_fields if f not in ("unit", "description"))
+
 Matrix = Annotated[Any, BeforeValidator(_matrix)]
 
 
-class MatricesSpec(_Strict):
+class MatricesSpec(_Spec):
+    """The ``[matrices]`` table: mass, damping and stiffness, ``(n_dofs, n_dofs)`` (a number for one dof)."""
+
     mass: Matrix
     damping: Matrix
     stiffness: Matrix
 
 
-class ExcitationSpec(_Strict):
-    type: Literal["sine", "base_sine", "multitone"]
-    amplitude: Float | None = None
-    frequency: Float | None = None
-    phase: Float = 0.0
-    convention: Literal["physical", "thesis"] = "physical"
-    input: str | None = None
-    amplitudes: list[Float] | None = None
-    frequencies: list[Float] | None = None
-    phases: list[Float] | None = None
+class ModelFile(_Spec):
+    """A whole model file (schema version 1), validated; :func:`model_from_dict` builds the model."""
 
-
-class ModelFile(_Strict):
     version: Literal[1]
     name: str = ""
     description: str = ""
@@ -295,50 +248,7 @@ class ModelFile(_Strict):
     excitation: ExcitationSpec | None = None
 
 
-_KEY_RE = re.compile(r"[A-Za-z0-9_-]+")
-
-
-def format_validation_error(exc: ValidationError, source: str) -> str:
-    """One line for the first error of a pydantic validation: ``source: key.path: what``.
-
-    Unknown keys are reported before missing ones (a misspelt key causes both). Keys that are not bare
-    TOML keys are quoted, with control characters escaped; values are shown abbreviated.
-
-    Parameters
-    ----------
-    exc
-        The pydantic validation error.
-    source
-        Name of the file or data being read, put first in the line.
-    """
-    errors = exc.errors()
-    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
-    loc = ""
-    for part in err["loc"]:
-        if isinstance(part, int):
-            loc += f"[{part}]"
-        else:
-            key = str(part) if _KEY_RE.fullmatch(str(part)) else f"'{_show(str(part))}'"
-            loc += ("." if loc else "") + key
-    etype = err["type"]
-    if etype == "extra_forbidden":
-        what = "unknown key"
-    elif etype == "missing":
-        what = "required key is missing"
-    else:
-        cause = (err.get("ctx") or {}).get("error")
-        if isinstance(cause, _FieldError):
-            loc += cause.path if cause.path.startswith("[") else f".{_show(cause.path[1:])}"
-        msg = err["msg"]
-        if msg.startswith("Value error, "):
-            msg = msg[len("Value error, "):]
-        what = msg
-        if "input" in err and etype not in ("value_error",):
-            what += f", got {_brief(err['input'])}"
-    return _one_line(f"{source}: {loc or '(top level)'}: {what}")
-
-
-def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[PolynomialSystem, Any]:
+def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[PolynomialSystem, Excitation | None]:
     """Build a model (and its default excitation, or ``None``) from parsed TOML data.
 
     Parameters
@@ -364,12 +274,12 @@ def model_from_dict(data: dict[str, Any], *, source: str = "model") -> tuple[Pol
     try:
         return _model_from_dict(data, source)
     except ModelError as exc:
-        raise ModelError(_one_line(str(exc))) from None
+        raise ModelError(one_line(str(exc))) from None
     except RecursionError:
         raise ModelError(f"{source}: nested too deeply") from None
 
 
-def _model_from_dict(data: Any, source: str) -> tuple[PolynomialSystem, Any]:
+def _model_from_dict(data: Any, source: str) -> tuple[PolynomialSystem, Excitation | None]:
     if not isinstance(data, dict):
         raise ModelError(f"{source}: expected a table at the top level")
     if "version" not in data:
@@ -378,13 +288,13 @@ def _model_from_dict(data: Any, source: str) -> tuple[PolynomialSystem, Any]:
     if isinstance(version, (bool, np.bool_)):
         raise ModelError(f"{source}: version: expected the integer {SCHEMA_VERSION}, got a boolean")
     if not isinstance(version, (int, np.integer)) or version != SCHEMA_VERSION:
-        raise ModelError(f"{source}: version: unsupported model file version {_brief(version)} "
+        raise ModelError(f"{source}: version: unsupported model file version {brief(version)} "
                          f"(this reader knows {SCHEMA_VERSION})")
     data = {**data, "version": int(version)}
     try:
         spec = ModelFile.model_validate(data)
     except ValidationError as exc:
-        raise ModelError(format_validation_error(exc, source)) from None
+        raise ModelError(format_validation_error(exc, source, data)) from None
     try:
         system = PolynomialSystem(
             dofs=tuple(spec.dofs),
@@ -418,7 +328,7 @@ def _model_from_dict(data: Any, source: str) -> tuple[PolynomialSystem, Any]:
         raise ModelError(f"{source}: {exc}") from None
     excitation = None
     if spec.excitation is not None:
-        excitation = _excitation_from_spec(spec.excitation, source)
+        excitation = excitation_from_spec(spec.excitation, source)
         try:
             excitation.check(system)
         except OfrfError as exc:
@@ -437,26 +347,7 @@ def _window_in(w: WindowSpec | None) -> Any:
     return (w.coordinate, w.kind, w.lo, w.hi)
 
 
-def _excitation_from_spec(e: ExcitationSpec, source: str) -> Any:
-    from ..excitation import BaseSine, Multitone, Sine
-
-    if e.type in ("sine", "base_sine"):
-        for f in ("amplitude", "frequency"):
-            if getattr(e, f) is None:
-                raise ModelError(f"{source}: excitation.{f}: required for type = '{e.type}'")
-    elif e.amplitudes is None or e.frequencies is None:
-        raise ModelError(f"{source}: excitation: amplitudes and frequencies are required for type = 'multitone'")
-    try:
-        if e.type == "sine":
-            return Sine(e.amplitude, e.frequency, phase=e.phase, input=e.input)
-        if e.type == "base_sine":
-            return BaseSine(e.amplitude, e.frequency, phase=e.phase, input=e.input, convention=e.convention)
-        return Multitone(e.amplitudes, e.frequencies, phases=e.phases, input=e.input)
-    except OfrfError as exc:
-        raise ModelError(_one_line(f"{source}: excitation: {exc}")) from None
-
-
-def load_model(path: str | Path) -> tuple[PolynomialSystem, Any]:
+def load_model(path: str | Path) -> tuple[PolynomialSystem, Excitation | None]:
     """Read a model file.
 
     Parameters
@@ -480,14 +371,14 @@ def load_model(path: str | Path) -> tuple[PolynomialSystem, Any]:
         p = Path(path)
     except TypeError:
         raise ModelError(f"expected a model file path, got {type(path).__name__}") from None
-    name = _show(p.name or str(p), 80)
+    name = short_text(p.name or str(p), 80)
     try:
         with p.open("rb") as fh:
             raw = fh.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
-        raise ModelError(f"{_show(str(p), 200)}: no such file") from None
+        raise ModelError(f"{short_text(str(p), 200)}: no such file") from None
     except (OSError, ValueError) as exc:  # a folder, no permission, a NUL in the name
-        raise ModelError(_one_line(f"{_show(str(p), 200)}: cannot read: {exc}")) from None
+        raise ModelError(one_line(f"{short_text(str(p), 200)}: cannot read: {exc}")) from None
     if len(raw) > MAX_FILE_BYTES:
         raise ModelError(f"{name}: cannot read: larger than {MAX_FILE_BYTES // 2**20} MiB (not a model file?)")
     try:
@@ -497,7 +388,7 @@ def load_model(path: str | Path) -> tuple[PolynomialSystem, Any]:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ModelError(_one_line(f"{name}: invalid TOML: {exc}")) from None
+        raise ModelError(one_line(f"{name}: invalid TOML: {exc}")) from None
     except RecursionError:
         raise ModelError(f"{name}: invalid TOML: nested too deeply") from None
     return model_from_dict(data, source=name)
@@ -516,7 +407,7 @@ def _map_out(pairs: Any) -> dict[str, Any]:
     return {k: _expr_out(e) for k, e in pairs}
 
 
-def model_to_dict(system: PolynomialSystem, excitation: Any = None) -> dict[str, Any]:
+def model_to_dict(system: PolynomialSystem, excitation: Excitation | None = None) -> dict[str, Any]:
     """The model as plain data in the version-1 file schema.
 
     Parameters
@@ -591,38 +482,18 @@ def model_to_dict(system: PolynomialSystem, excitation: Any = None) -> dict[str,
             entry["unit"] = o.unit
         if o.description:
             entry["description"] = o.description
-        for f in Output._FIELDS:
+        for f in _OUTPUT_WEIGHTS:
             if getattr(o, f):
                 entry[f] = _map_out(getattr(o, f))
         outputs[o.name] = entry
     if outputs:
         out["outputs"] = outputs
     if excitation is not None:
-        out["excitation"] = _excitation_to_dict(excitation)
+        out["excitation"] = excitation_to_dict(excitation)
     return out
 
 
-def _excitation_to_dict(exc: Any) -> dict[str, Any]:
-    from ..excitation import BaseSine, Multitone, Sine
-
-    if isinstance(exc, Multitone):
-        d: dict[str, Any] = {"type": "multitone", "amplitudes": list(exc.amplitudes),
-                             "frequencies": list(exc.frequencies), "phases": list(exc.phases)}
-    elif isinstance(exc, Sine):
-        if exc.size != 1:
-            raise ModelError("only a scalar excitation can be saved in a model file")
-        d = {"type": "base_sine" if isinstance(exc, BaseSine) else "sine",
-             "amplitude": float(exc.amplitude), "frequency": float(exc.frequency), "phase": float(exc.phase)}
-        if isinstance(exc, BaseSine):
-            d["convention"] = exc.convention
-    else:
-        raise ModelError(f"cannot save an excitation of type {type(exc).__name__}")
-    if exc.input is not None:
-        d["input"] = exc.input
-    return d
-
-
-def save_model(system: PolynomialSystem, path: str | Path, *, excitation: Any = None) -> Path:
+def save_model(system: PolynomialSystem, path: str | Path, *, excitation: Excitation | None = None) -> Path:
     """Write ``system`` (and an optional default excitation) as a version-1 TOML model file.
 
     Parameters

@@ -9,6 +9,7 @@ import numpy as np
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
 from ._kernels import nonlinear_forces_batch, output_kernel, spectral_outputs
+from .forcing import input_samples
 from .harmonics import aliasing_free_samples, synthesis_table
 
 __all__ = ["output_samples", "output_harmonics", "nonlinear_forces"]
@@ -59,7 +60,7 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
     u = np.zeros((3, numeric.size, np.size(theta), spectrum.U.shape[1]))
     for d in range(3):
         if numeric.out_u[:, :, d].any() or (solve_acc and numeric.forcing[:, d].any()):
-            u[d] = spectrum.samples(theta, d)
+            u[d] = input_samples(spectrum, theta, d)
     acc = np.zeros_like(q) if solve_acc else np.ascontiguousarray(ddq, dtype=float)
     Minv = numeric.Minv if solve_acc else numeric.M
     y = output_kernel(
