@@ -115,42 +115,7 @@ def read_curve(path: str | Path, *, calibration: AxisCalibration | None = None) 
     """
     text, name = read_text(path, what="damper curve (CSV)")
     need = ("x_px", "y_px") if calibration is not None else ("velocity_m_s", "force_N")
-    numbers: list[int] = []
-
-    def data_lines() -> Any:
-        for n, ln in numbered_lines(text):
-            if ln.strip() and not ln.lstrip().startswith("#"):
-                numbers.append(n)
-                yield ln
-
-    header_line = 0
-    cols = (0, 0)
-    values: list[tuple[float, float]] = []
-    lines: list[int] = []
-    try:
-        for fields in csv.reader(data_lines()):
-            n = numbers[-1]
-            if not header_line:
-                header_line = n
-                header = [h.strip() for h in fields]
-                for col in need:
-                    if col not in header:
-                        raise DataFileError(f"{name}:{n}: column '{col}' missing from the header row (the curve "
-                                            f"needs columns {need[0]} and {need[1]})")
-                    if header.count(col) > 1:
-                        raise DataFileError(f"{name}:{n}: column '{col}' appears twice in the header row")
-                cols = (header.index(need[0]), header.index(need[1]))
-                continue
-            pair = []
-            for col, k in zip(need, cols):
-                if k >= len(fields):
-                    raise DataFileError(f"{name}:{n}: no value in column '{col}'")
-                pair.append(parse_number(fields[k], f"{name}:{n}: column '{col}'"))
-            values.append((pair[0], pair[1]))
-            lines.append(n)
-    except csv.Error:
-        raise DataFileError(f"{name}:{numbers[-1] if numbers else 1}: malformed CSV (an unclosed quote or a field "
-                            f"longer than {csv.field_size_limit()} characters)") from None
+    header_line, values, lines = _curve_rows(text, name, need)
     if not header_line:
         raise DataFileError(f"{name}: no data (expected a header row with {need[0]}, {need[1]})")
     if not values:
@@ -168,6 +133,76 @@ def read_curve(path: str | Path, *, calibration: AxisCalibration | None = None) 
     v, f = v[order], f[order]
     _one_force_per_velocity(v, f, np.asarray(lines)[order], name)
     return v, f
+
+
+def _curve_rows(text: str, name: str, need: tuple[str, str]) -> tuple[int, list[tuple[float, float]], list[int]]:
+    """The header line and the ``need`` columns of every data row of a curve file.
+
+    Parameters
+    ----------
+    text
+        The file's text.
+    name
+        File name for the messages.
+    need
+        The two column names read (abscissa, ordinate).
+
+    Returns
+    -------
+    header_line : int
+        Line of the header row (0 when the file has no data line).
+    values : list of (float, float)
+        The two numbers of every data row, in file order.
+    lines : list of int
+        The file line of every data row.
+
+    Raises
+    ------
+    DataFileError
+        A missing or repeated column, a missing or malformed value, or malformed CSV.
+    """
+    numbers: list[int] = []
+
+    def data_lines() -> Any:
+        for n, ln in numbered_lines(text):
+            if ln.strip() and not ln.lstrip().startswith("#"):
+                numbers.append(n)
+                yield ln
+
+    header_line = 0
+    cols = (0, 0)
+    values: list[tuple[float, float]] = []
+    lines: list[int] = []
+    try:
+        for fields in csv.reader(data_lines()):
+            n = numbers[-1]
+            if not header_line:
+                header_line = n
+                cols = _curve_columns(fields, need, f"{name}:{n}")
+                continue
+            pair = []
+            for col, k in zip(need, cols):
+                if k >= len(fields):
+                    raise DataFileError(f"{name}:{n}: no value in column '{col}'")
+                pair.append(parse_number(fields[k], f"{name}:{n}: column '{col}'"))
+            values.append((pair[0], pair[1]))
+            lines.append(n)
+    except csv.Error:
+        raise DataFileError(f"{name}:{numbers[-1] if numbers else 1}: malformed CSV (an unclosed quote or a field "
+                            f"longer than {csv.field_size_limit()} characters)") from None
+    return header_line, values, lines
+
+
+def _curve_columns(fields: list[str], need: tuple[str, str], where: str) -> tuple[int, int]:
+    """Indices of the ``need`` columns in a header row; ``where`` (``file:line``) starts the messages."""
+    header = [h.strip() for h in fields]
+    for col in need:
+        if col not in header:
+            raise DataFileError(f"{where}: column '{col}' missing from the header row (the curve "
+                                f"needs columns {need[0]} and {need[1]})")
+        if header.count(col) > 1:
+            raise DataFileError(f"{where}: column '{col}' appears twice in the header row")
+    return header.index(need[0]), header.index(need[1])
 
 
 def _one_force_per_velocity(v: np.ndarray, f: np.ndarray, lines: Any, name: str) -> None:

@@ -434,6 +434,26 @@ def model_to_dict(system: PolynomialSystem, excitation: Excitation | None = None
     if system.description:
         out["description"] = system.description
     out["dofs"] = list(system.dofs)
+    out["parameters"] = _parameters_out(system)
+    out["matrices"] = {
+        m: [[_expr_out(e) for e in row] for row in getattr(system, m)] for m in ("mass", "damping", "stiffness")
+    }
+    if system.coordinates:
+        out["coordinates"] = {c.name: _map_out(c.weights) for c in system.coordinates}
+    out["inputs"] = [_input_out(u) for u in system.inputs]
+    terms = [_term_out(t) for t in system.terms]
+    if terms:
+        out["terms"] = terms
+    outputs = {o.name: _output_out(o) for o in system.outputs}
+    if outputs:
+        out["outputs"] = outputs
+    if excitation is not None:
+        out["excitation"] = excitation_to_dict(excitation)
+    return out
+
+
+def _parameters_out(system: PolynomialSystem) -> dict[str, Any]:
+    """The ``parameters`` table: a bare value, or a table when a unit or a description is set."""
     params: dict[str, Any] = {}
     for p in system.parameters:
         if p.unit or p.description:
@@ -445,52 +465,45 @@ def model_to_dict(system: PolynomialSystem, excitation: Excitation | None = None
             params[p.name] = entry
         else:
             params[p.name] = p.value
-    out["parameters"] = params
-    out["matrices"] = {
-        m: [[_expr_out(e) for e in row] for row in getattr(system, m)] for m in ("mass", "damping", "stiffness")
-    }
-    if system.coordinates:
-        out["coordinates"] = {c.name: _map_out(c.weights) for c in system.coordinates}
-    inputs = []
-    for u in system.inputs:
-        entry = {"name": u.name, "kind": u.kind}
-        if u.unit:
-            entry["unit"] = u.unit
-        for f in ("forcing", "forcing_rate", "forcing_acceleration"):
-            if getattr(u, f):
-                entry[f] = _map_out(getattr(u, f))
-        inputs.append(entry)
-    out["inputs"] = inputs
-    terms = []
-    for t in system.terms:
-        entry = {"name": t.name, "coefficient": _expr_out(t.coefficient)}
-        if t.displacement:
-            entry["displacement"] = dict(t.displacement)
-        if t.velocity:
-            entry["velocity"] = dict(t.velocity)
-        entry["acts_on"] = _map_out(t.acts_on)
-        if t.window is not None:
-            c, kind, lo, hi = t.window
-            entry["window"] = {"coordinate": c, "kind": kind, "lo": _bound_out(lo), "hi": _bound_out(hi)}
-        terms.append(entry)
-    if terms:
-        out["terms"] = terms
-    outputs: dict[str, Any] = {}
-    for o in system.outputs:
-        entry = {}
-        if o.unit:
-            entry["unit"] = o.unit
-        if o.description:
-            entry["description"] = o.description
-        for f in _OUTPUT_WEIGHTS:
-            if getattr(o, f):
-                entry[f] = _map_out(getattr(o, f))
-        outputs[o.name] = entry
-    if outputs:
-        out["outputs"] = outputs
-    if excitation is not None:
-        out["excitation"] = excitation_to_dict(excitation)
-    return out
+    return params
+
+
+def _input_out(u: Input) -> dict[str, Any]:
+    """One ``[[inputs]]`` table."""
+    entry: dict[str, Any] = {"name": u.name, "kind": u.kind}
+    if u.unit:
+        entry["unit"] = u.unit
+    for f in ("forcing", "forcing_rate", "forcing_acceleration"):
+        if getattr(u, f):
+            entry[f] = _map_out(getattr(u, f))
+    return entry
+
+
+def _term_out(t: Term) -> dict[str, Any]:
+    """One ``[[terms]]`` table (open window ends as ``"-inf"``/``"inf"``)."""
+    entry: dict[str, Any] = {"name": t.name, "coefficient": _expr_out(t.coefficient)}
+    if t.displacement:
+        entry["displacement"] = dict(t.displacement)
+    if t.velocity:
+        entry["velocity"] = dict(t.velocity)
+    entry["acts_on"] = _map_out(t.acts_on)
+    if t.window is not None:
+        c, kind, lo, hi = t.window
+        entry["window"] = {"coordinate": c, "kind": kind, "lo": _bound_out(lo), "hi": _bound_out(hi)}
+    return entry
+
+
+def _output_out(o: Output) -> dict[str, Any]:
+    """One ``[outputs.NAME]`` table (only the weights that are set)."""
+    entry: dict[str, Any] = {}
+    if o.unit:
+        entry["unit"] = o.unit
+    if o.description:
+        entry["description"] = o.description
+    for f in _OUTPUT_WEIGHTS:
+        if getattr(o, f):
+            entry[f] = _map_out(getattr(o, f))
+    return entry
 
 
 def save_model(system: PolynomialSystem, path: str | Path, *, excitation: Excitation | None = None) -> Path:

@@ -191,87 +191,18 @@ class NumericSystem:
             For invalid parameter values or an expression that cannot be evaluated.
         """
         vals, B = batch_values(system, values)
-        n, m = system.n_dofs, len(system.inputs)
-        dof_index = {d: i for i, d in enumerate(system.dofs)}
-        coord_names = system.coordinate_names
-        coord_index = {c: i for i, c in enumerate(coord_names)}
-        input_index = {u.name: i for i, u in enumerate(system.inputs)}
-        nc, nt, no = len(coord_names), len(system.terms), len(system.outputs)
-
-        def ev(e: Expr, where: str, values: dict[str, np.ndarray] = vals, size: int = B) -> np.ndarray:
-            try:
-                r = e.evaluate(values)
-            except ExpressionError as exc:
-                raise ModelError(f"{where}: {exc}") from None
-            # (a scalar or one value per point: both broadcast where they are stored)
-            return r if r.ndim == 0 or r.shape == (size,) else np.broadcast_to(r, (size,))
-
-        def mat(rows: Any, where: str) -> np.ndarray:
-            out = np.empty((B, n, n))
-            for i, row in enumerate(rows):
-                for j, e in enumerate(row):
-                    out[:, i, j] = ev(e, f"{where}[{i}][{j}]")
-            return out
-
-        M = mat(system.mass, "mass")
+        M = _matrix(system.mass, "mass", vals, B, system.n_dofs)
         check_mass_matrix(M, system.dofs)
-        C = mat(system.damping, "damping")
-        K = mat(system.stiffness, "stiffness")
-
-        forcing = np.zeros((B, 3, n, m))
-        for k, u in enumerate(system.inputs):
-            for order, f in enumerate(("forcing", "forcing_rate", "forcing_acceleration")):
-                for d, e in getattr(u, f):
-                    forcing[:, order, dof_index[d], k] += ev(e, f"input {u.name}.{f}")
-
-        W = np.zeros((B, nc, n))
-        for i in range(n):
-            W[:, i, i] = 1.0
-        for c in system.coordinates:
-            for d, e in c.weights:
-                W[:, coord_index[c.name], dof_index[d]] += ev(e, f"coordinate {c.name}")
-
-        coef = np.zeros((B, nt))
-        acts = np.zeros((B, nt, n))
-        pd = np.zeros((nt, nc), dtype=np.int64)
-        pv = np.zeros((nt, nc), dtype=np.int64)
-        win = np.zeros((nt, 4))
-        win[:, 0] = -1.0
-        for t_i, t in enumerate(system.terms):
-            if t.window is not None:
-                c_name, kind, lo, hi = t.window
-                win[t_i] = (coord_index[c_name], 1.0 if kind == "velocity" else 0.0, lo, hi)
-            coef[:, t_i] = ev(t.coefficient, f"term {t.name}.coefficient")
-            for d, e in t.acts_on:
-                acts[:, t_i, dof_index[d]] += ev(e, f"term {t.name}.acts_on")
-            for c, p in t.displacement:
-                pd[t_i, coord_index[c]] += p
-            for c, p in t.velocity:
-                pv[t_i, coord_index[c]] += p
-
+        C = _matrix(system.damping, "damping", vals, B, system.n_dofs)
+        K = _matrix(system.stiffness, "stiffness", vals, B, system.n_dofs)
+        forcing = _forcing(system, vals, B)
+        W = _coordinate_weights(system, vals, B)
+        coef, acts, pd, pv, win = _term_arrays(system, vals, B)
         # the output weights: one row for all points where none of their expressions varies across the batch
         given = values or {}  # (parameters left out are the same for every point)
         Bo = B if any(p in given and vals[p].size > 1 and np.any(vals[p] != vals[p][0])
                       for p in system.output_parameters) else 1
         vals_o = vals if Bo == B else {name: a[:1] for name, a in vals.items()}
-        out_q = np.zeros((Bo, no, n))
-        out_dq = np.zeros((Bo, no, n))
-        out_ddq = np.zeros((Bo, no, n))
-        out_u = np.zeros((Bo, no, 3, m))
-        out_terms = np.zeros((Bo, no, nt))
-        for o_i, o in enumerate(system.outputs):
-            for arr, f in ((out_q, "displacement"), (out_dq, "velocity"), (out_ddq, "acceleration")):
-                for d, e in getattr(o, f):
-                    arr[:, o_i, dof_index[d]] += ev(e, f"output {o.name}.{f}", vals_o, Bo)
-            for order, f in enumerate(("input", "input_rate", "input_acceleration")):
-                for k, e in getattr(o, f):
-                    out_u[:, o_i, order, input_index[k]] += ev(e, f"output {o.name}.{f}", vals_o, Bo)
-            for key, e in o.terms:
-                w = ev(e, f"output {o.name}.terms", vals_o, Bo)
-                for t_i, t in enumerate(system.terms):
-                    if key == "*" or t.name == key:
-                        out_terms[:, o_i, t_i] += w
-
         return cls(
             system=system,
             values=vals,
@@ -286,11 +217,7 @@ class NumericSystem:
             pd=pd,
             pv=pv,
             win=win,
-            out_q=out_q,
-            out_dq=out_dq,
-            out_ddq=out_ddq,
-            out_u=out_u,
-            out_terms=out_terms,
+            **_output_weights(system, vals_o, Bo),
         )
 
     @property
@@ -356,3 +283,106 @@ class NumericSystem:
         lam = np.linalg.eigvals(np.linalg.solve(self.M, self.K))
         lam = np.sort(np.real(lam), axis=-1)
         return np.sqrt(np.clip(lam, 0.0, None))
+
+
+def _evaluate(e: Expr, where: str, values: Mapping[str, np.ndarray], size: int) -> np.ndarray:
+    """``e`` at the batch ``values`` (parameter → ``(size,)``): a scalar or one value per point.
+
+    Raises
+    ------
+    ModelError
+        The expression cannot be evaluated (the message names ``where``).
+    """
+    try:
+        r = e.evaluate(values)
+    except ExpressionError as exc:
+        raise ModelError(f"{where}: {exc}") from None
+    # (a scalar or one value per point: both broadcast where they are stored)
+    return r if r.ndim == 0 or r.shape == (size,) else np.broadcast_to(r, (size,))
+
+
+def _matrix(rows: Any, where: str, values: Mapping[str, np.ndarray], B: int, n: int) -> np.ndarray:
+    """A linear matrix (``n × n`` expressions) for ``B`` points, shape ``(B, n, n)``."""
+    out = np.empty((B, n, n))
+    for i, row in enumerate(rows):
+        for j, e in enumerate(row):
+            out[:, i, j] = _evaluate(e, f"{where}[{i}][{j}]", values, B)
+    return out
+
+
+def _forcing(system: PolynomialSystem, values: Mapping[str, np.ndarray], B: int) -> np.ndarray:
+    """Generalised force per unit ``u``, ``u̇``, ``ü`` of every input, shape ``(B, 3, n, m)``."""
+    dof_index = {d: i for i, d in enumerate(system.dofs)}
+    forcing = np.zeros((B, 3, system.n_dofs, len(system.inputs)))
+    for k, u in enumerate(system.inputs):
+        for order, f in enumerate(("forcing", "forcing_rate", "forcing_acceleration")):
+            for d, e in getattr(u, f):
+                forcing[:, order, dof_index[d], k] += _evaluate(e, f"input {u.name}.{f}", values, B)
+    return forcing
+
+
+def _coordinate_weights(system: PolynomialSystem, values: Mapping[str, np.ndarray], B: int) -> np.ndarray:
+    """Weights of the dofs in every coordinate (the dofs themselves first), shape ``(B, nc, n)``."""
+    n = system.n_dofs
+    dof_index = {d: i for i, d in enumerate(system.dofs)}
+    coord_index = {c: i for i, c in enumerate(system.coordinate_names)}
+    W = np.zeros((B, len(coord_index), n))
+    for i in range(n):
+        W[:, i, i] = 1.0
+    for c in system.coordinates:
+        for d, e in c.weights:
+            W[:, coord_index[c.name], dof_index[d]] += _evaluate(e, f"coordinate {c.name}", values, B)
+    return W
+
+
+def _term_arrays(system: PolynomialSystem, values: Mapping[str, np.ndarray],
+                 B: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The terms' ``coef (B, nt)``, ``acts (B, nt, n)``, powers ``pd, pv (nt, nc)`` and windows ``win (nt, 4)``."""
+    n, nt = system.n_dofs, len(system.terms)
+    dof_index = {d: i for i, d in enumerate(system.dofs)}
+    coord_index = {c: i for i, c in enumerate(system.coordinate_names)}
+    nc = len(coord_index)
+    coef = np.zeros((B, nt))
+    acts = np.zeros((B, nt, n))
+    pd = np.zeros((nt, nc), dtype=np.int64)
+    pv = np.zeros((nt, nc), dtype=np.int64)
+    win = np.zeros((nt, 4))
+    win[:, 0] = -1.0
+    for t_i, t in enumerate(system.terms):
+        if t.window is not None:
+            c_name, kind, lo, hi = t.window
+            win[t_i] = (coord_index[c_name], 1.0 if kind == "velocity" else 0.0, lo, hi)
+        coef[:, t_i] = _evaluate(t.coefficient, f"term {t.name}.coefficient", values, B)
+        for d, e in t.acts_on:
+            acts[:, t_i, dof_index[d]] += _evaluate(e, f"term {t.name}.acts_on", values, B)
+        for c, p in t.displacement:
+            pd[t_i, coord_index[c]] += p
+        for c, p in t.velocity:
+            pv[t_i, coord_index[c]] += p
+    return coef, acts, pd, pv, win
+
+
+def _output_weights(system: PolynomialSystem, values: Mapping[str, np.ndarray], Bo: int) -> dict[str, np.ndarray]:
+    """The outputs' weights ``out_q``, ``out_dq``, ``out_ddq`` ``(Bo, no, n)``, ``out_u (Bo, no, 3, m)`` and
+    ``out_terms (Bo, no, nt)`` at ``values`` (parameter → ``(Bo,)``)."""
+    n, m, nt, no = system.n_dofs, len(system.inputs), len(system.terms), len(system.outputs)
+    dof_index = {d: i for i, d in enumerate(system.dofs)}
+    input_index = {u.name: i for i, u in enumerate(system.inputs)}
+    out_q = np.zeros((Bo, no, n))
+    out_dq = np.zeros((Bo, no, n))
+    out_ddq = np.zeros((Bo, no, n))
+    out_u = np.zeros((Bo, no, 3, m))
+    out_terms = np.zeros((Bo, no, nt))
+    for o_i, o in enumerate(system.outputs):
+        for arr, f in ((out_q, "displacement"), (out_dq, "velocity"), (out_ddq, "acceleration")):
+            for d, e in getattr(o, f):
+                arr[:, o_i, dof_index[d]] += _evaluate(e, f"output {o.name}.{f}", values, Bo)
+        for order, f in enumerate(("input", "input_rate", "input_acceleration")):
+            for k, e in getattr(o, f):
+                out_u[:, o_i, order, input_index[k]] += _evaluate(e, f"output {o.name}.{f}", values, Bo)
+        for key, e in o.terms:
+            w = _evaluate(e, f"output {o.name}.terms", values, Bo)
+            for t_i, t in enumerate(system.terms):
+                if key == "*" or t.name == key:
+                    out_terms[:, o_i, t_i] += w
+    return {"out_q": out_q, "out_dq": out_dq, "out_ddq": out_ddq, "out_u": out_u, "out_terms": out_terms}

@@ -8,11 +8,12 @@ from typing import Any, Union
 
 import numpy as np
 
-from .._threads import with_single_blas_thread
+from .._threads import kernel_threads
 from ..errors import ExcitationError, ModelError, SolverOptionError
-from ..excitation.signals import Excitation
+from ..excitation.signals import Excitation, InputSpectrum
+from ..model.numeric import NumericSystem
 from ..model.system import PolynomialSystem
-from ._run import run_strategy
+from ._run import Problem, run_strategy
 from .harmonic_balance import HarmonicBalance
 from .method import SteadyStateMethod
 from .resolve import resolve
@@ -93,7 +94,6 @@ def _selected_outputs(system: PolynomialSystem, outputs: Sequence[str] | None) -
     return names, [system.output_names.index(name) for name in names]
 
 
-@with_single_blas_thread
 def steady_state(
     system: PolynomialSystem,
     excitation: Excitation,
@@ -105,6 +105,7 @@ def steady_state(
     outputs: Sequence[str] | None = None,
     response: str = "hb",
     objective: str | None = None,
+    threads: int | None = None,
     **options: Any,
 ) -> SteadyState:
     """Periodic steady state of ``system`` under ``excitation``.
@@ -149,6 +150,10 @@ def steady_state(
         orbit with the largest first-harmonic amplitude of ``objective``).
     objective
         Output ranked by ``response="worst-stable"`` (default: the first output computed).
+    threads
+        numba threads of the compiled kernels (default: chosen by the batch size and the cores free right
+        now, see :func:`ofrf._threads.choose_threads`; the ``OFRF_THREADS`` environment variable sets it
+        for every call).
     **options
         Options of the method (see :class:`HarmonicBalance`,
         :class:`TimeDomain`), e.g. ``harmonics=9`` or ``steps_per_period=256``.
@@ -174,6 +179,35 @@ def steady_state(
     2146.8
     """
     strategy = make_method(method, options)
+    numeric, spectrum = _evaluated(system, excitation, values)
+    init = _initial_harmonics(initial, numeric)
+    if chain is not None:
+        chain = np.asarray(chain, dtype=bool).reshape(-1)
+        if chain.size != numeric.size:
+            raise SolverOptionError(f"chain must have one entry per point ({numeric.size}), got {chain.size}")
+    names, index = _selected_outputs(system, outputs)
+    problem = Problem(system=system, excitation=excitation, numeric=numeric, spectrum=spectrum, names=names,
+                      index=index)
+    plain = response == "hb" and not (isinstance(strategy, HarmonicBalance)
+                                      and (strategy.time_seed or strategy.neighbour_seed))
+    if not plain and not isinstance(strategy, HarmonicBalance):
+        raise SolverOptionError(f"response={response!r} needs harmonic balance (method='hb'), got {strategy.name!r}")
+    with kernel_threads(numeric.size, threads=threads):
+        if plain:
+            return run_strategy(strategy, problem, init=init, chain=chain)
+        return resolve(strategy, problem, init=init, chain=chain, response=response, objective=objective)
+
+
+def _evaluated(system: PolynomialSystem, excitation: Excitation,
+               values: Mapping[str, Any] | None) -> tuple[NumericSystem, InputSpectrum]:
+    """The model arrays and the input spectrum of the batch (a single parameter point repeated for a batch of
+    excitations).
+
+    Raises
+    ------
+    ExcitationError
+        Not an excitation, one that does not fit the model, or batch sizes that differ.
+    """
     if not isinstance(excitation, Excitation):
         raise ExcitationError(f"excitation must be a Sine, BaseSine or Multitone, got {type(excitation).__name__}")
     excitation.check(system)
@@ -183,25 +217,22 @@ def steady_state(
         numeric = numeric.take(np.zeros(size, dtype=int))
     elif size not in (1, numeric.size):
         raise ExcitationError(f"excitation batch of {size} does not match {numeric.size} parameter points")
-    spectrum = excitation.spectrum(numeric)
+    return numeric, excitation.spectrum(numeric)
 
-    init = None
-    if initial is not None:
-        init = initial.dof_harmonics if isinstance(initial, SteadyState) else np.asarray(initial)
-        if init.ndim != 3 or init.shape[:2] != (numeric.size, numeric.n):
-            raise SolverOptionError(
-                f"initial must hold harmonics of shape ({numeric.size}, {numeric.n}, H+1), got {init.shape}"
-            )
 
-    if chain is not None:
-        chain = np.asarray(chain, dtype=bool).reshape(-1)
-        if chain.size != numeric.size:
-            raise SolverOptionError(f"chain must have one entry per point ({numeric.size}), got {chain.size}")
-    names, index = _selected_outputs(system, outputs)
-    if response == "hb" and not (isinstance(strategy, HarmonicBalance)
-                                 and (strategy.time_seed or strategy.neighbour_seed)):
-        return run_strategy(strategy, system, excitation, numeric, spectrum, init, chain, names, index)
-    if not isinstance(strategy, HarmonicBalance):
-        raise SolverOptionError(f"response={response!r} needs harmonic balance (method='hb'), got {strategy.name!r}")
-    return resolve(strategy, system, excitation, numeric, spectrum, init, chain, names, index, response=response,
-                   objective=objective)
+def _initial_harmonics(initial: SteadyState | np.ndarray | None, numeric: NumericSystem) -> np.ndarray | None:
+    """The starting complex dof harmonics ``(B, n, H+1)`` of ``initial`` (``None`` for none).
+
+    Raises
+    ------
+    SolverOptionError
+        Harmonics of another shape.
+    """
+    if initial is None:
+        return None
+    init = initial.dof_harmonics if isinstance(initial, SteadyState) else np.asarray(initial)
+    if init.ndim != 3 or init.shape[:2] != (numeric.size, numeric.n):
+        raise SolverOptionError(
+            f"initial must hold harmonics of shape ({numeric.size}, {numeric.n}, H+1), got {init.shape}"
+        )
+    return init

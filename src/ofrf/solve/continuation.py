@@ -45,7 +45,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._threads import with_single_blas_thread
+from .._threads import kernel_threads
 from ..errors import ExcitationError, ModelError, SolverOptionError
 from ..excitation.signals import Excitation, InputSpectrum
 from ..model.numeric import NumericSystem
@@ -964,7 +964,6 @@ def _check_span(span: Any, parameter: str) -> tuple[float, float]:
     return lo, hi
 
 
-@with_single_blas_thread
 def continue_branches(
     system: PolynomialSystem,
     excitation: Excitation,
@@ -975,6 +974,7 @@ def continue_branches(
     values: Mapping[str, Any] | None = None,
     initial: Any = None,
     outputs: Sequence[str] | None = None,
+    threads: int | None = None,
     **options: Any,
 ) -> tuple[Branch, ...]:
     """Continue one branch per parameter point of a batch, all together.
@@ -1002,6 +1002,9 @@ def continue_branches(
         rest by the time domain, to start on a branch HB's default start misses).
     outputs
         Outputs computed along the branch (default: all).
+    threads
+        numba threads of the compiled march (default: chosen by the number of branches and the cores free
+        right now; see :func:`ofrf._threads.choose_threads`).
     **options
         Fields of :class:`Continuation` (``harmonics``, ``step``, ``max_step``, …).
 
@@ -1016,6 +1019,16 @@ def continue_branches(
         Unknown parameter or option, a span of zero length, a start outside
         the span, or a start point where harmonic balance finds no orbit.
     """
+    lanes = max((int(np.size(v)) for v in (values or {}).values()), default=1)
+    with kernel_threads(lanes, threads=threads):
+        return _continue_branches(system, excitation, parameter, span, start=start, values=values, initial=initial,
+                                  outputs=outputs, **options)
+
+
+def _continue_branches(system: PolynomialSystem, excitation: Excitation, parameter: str, span: Sequence[float], *,
+                       start: float | None, values: Mapping[str, Any] | None, initial: Any,
+                       outputs: Sequence[str] | None, **options: Any) -> tuple[Branch, ...]:
+    """:func:`continue_branches` once its thread count is set."""
     from .api import _selected_outputs
 
     opts = Continuation(**options)
@@ -1272,7 +1285,6 @@ def continue_branch(
     return out[0]
 
 
-@with_single_blas_thread
 def switch_branch(branch: Branch, point: SpecialPoint, *, step: float | None = None,
                   span: Sequence[float] | None = None, **options: Any) -> tuple[Branch, ...]:
     """Leave a branch point onto the bifurcated branch, in both directions.
@@ -1307,6 +1319,13 @@ def switch_branch(branch: Branch, point: SpecialPoint, *, step: float | None = N
     """
     if not isinstance(point, SpecialPoint) or point.kind != "branch-point" or point not in branch.special_points:
         raise SolverOptionError("switch_branch needs one of the branch's own branch points")
+    with kernel_threads(1):  # (two lanes: one thread)
+        return _switch_branch(branch, point, step=step, span=span, **options)
+
+
+def _switch_branch(branch: Branch, point: SpecialPoint, *, step: float | None, span: Sequence[float] | None,
+                   **options: Any) -> tuple[Branch, ...]:
+    """:func:`switch_branch` once its thread count is set."""
     opts = dataclasses.replace(branch.options, **options) if options else branch.options
     xs, ls, fs = branch._scales
     family = _Family(branch.system, branch.excitation, branch.parameter,

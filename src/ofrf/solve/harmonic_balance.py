@@ -161,6 +161,34 @@ _HB_MESSAGES = {
 }
 
 
+@dataclass(kw_only=True)
+class _Tally:
+    """Per-point outcome of the Newton rounds of :meth:`HarmonicBalance.solve`, each array of shape ``(B,)``.
+
+    Newton's ``code``, ``res`` (relative residual) and ``piv`` (smallest pivot ratio), the Newton ``iters`` summed
+    over rounds, the harmonic count ``H_pt`` of the point's last round, its truncation measures ``last_rel`` and
+    ``next_rel``, and, for the continuation fallback, whether it ran (``used_continuation``) and the homotopy share
+    it reached (``cont_reached``).
+    """
+
+    code: np.ndarray
+    res: np.ndarray
+    iters: np.ndarray
+    piv: np.ndarray
+    H_pt: np.ndarray
+    last_rel: np.ndarray
+    next_rel: np.ndarray
+    cont_reached: np.ndarray
+    used_continuation: np.ndarray
+
+    @classmethod
+    def empty(cls, B: int, H: int) -> _Tally:
+        """The tally before any round, for ``B`` points starting at ``H`` harmonics."""
+        return cls(code=np.full(B, kern.HB_MAX_ITER), res=np.full(B, np.inf), iters=np.zeros(B, dtype=np.int64),
+                   piv=np.ones(B), H_pt=np.full(B, H), last_rel=np.zeros(B), next_rel=np.zeros(B),
+                   cont_reached=np.ones(B), used_continuation=np.zeros(B, dtype=bool))
+
+
 @dataclass(frozen=True, kw_only=True)
 class HarmonicBalance:
     """Harmonic-balance strategy for :func:`~ofrf.solve.steady_state`.
@@ -419,6 +447,49 @@ class HarmonicBalance:
         """
         t0 = time.perf_counter()
         B, n = numeric.size, numeric.n
+        auto = self.harmonics == "auto"
+        H, Q0 = self._start(numeric, spectrum, initial)
+        sol, tally = self._rounds(numeric, spectrum, Q0, H, chain)
+        Hmax = int(tally.H_pt.max())
+        Q = np.zeros((B, n, Hmax + 1), dtype=complex)
+        for idx, Qc in sol:
+            Q[idx] = _pad(Qc, Hmax)
+        status, messages, trunc_bad = self._verdicts(tally)
+        t1 = time.perf_counter()
+        multipliers = self._stability(numeric, spectrum, Q, tally, status, messages)
+        messages = tuple(messages.tolist())
+        t2 = time.perf_counter()
+        return RawSolution(
+            harmonics=Hmax,
+            dof_harmonics=Q,
+            status=status,
+            message=messages,
+            harmonics_used=tally.H_pt,
+            residual=tally.res,
+            iterations=tally.iters,
+            floquet_multipliers=multipliers,
+            details={
+                "last_harmonic_rel": tally.last_rel,
+                "next_harmonic_rel": tally.next_rel,
+                "min_pivot_ratio": tally.piv,
+                "continuation_used": tally.used_continuation,
+                # (fixed H only: with "auto", another start may end at another H)
+                "truncation_failed": np.asarray(trunc_bad, dtype=bool) if not auto else np.zeros(B, dtype=bool),
+                "time_newton_s": t1 - t0,
+                "time_stability_s": t2 - t1,
+            },
+        )
+
+    def _start(self, numeric: NumericSystem, spectrum: InputSpectrum,
+               initial: np.ndarray | None) -> tuple[int, np.ndarray]:
+        """The first harmonic count ``H`` and the starting complex dof harmonics ``(B, n, H+1)``.
+
+        Raises
+        ------
+        SolverOptionError
+            For fixed ``harmonics`` below the input's highest harmonic, or ``initial`` of the wrong shape.
+        """
+        B, n = numeric.size, numeric.n
         d = numeric.max_degree
         Kin = spectrum.max_harmonic
         auto = self.harmonics == "auto"
@@ -436,43 +507,35 @@ class HarmonicBalance:
                 raise SolverOptionError(f"initial harmonics must have shape {(B, n, H + 1)}, got {Q0.shape}")
         else:
             Q0 = linear_response(numeric, spectrum, H)
+        return H, Q0
 
-        # per-point results, padded to the largest H used
+    def _rounds(self, numeric: NumericSystem, spectrum: InputSpectrum, Q0: np.ndarray, H: int,
+                chain: np.ndarray | None) -> tuple[list[tuple[np.ndarray, np.ndarray]], _Tally]:
+        """Newton (with the continuation fallback) at ``H``, and for ``"auto"`` again at a larger ``H`` for the
+        points whose truncation measures exceed ``harmonic_tol``, until none is left or ``max_harmonics``.
+
+        Returns the solved chunks ``(indices, complex harmonics (b, n, H_chunk+1))`` and the per-point tally.
+        """
+        B = numeric.size
+        d = numeric.max_degree
+        auto = self.harmonics == "auto"
         sol: list[tuple[np.ndarray, np.ndarray]] = []  # (indices, Q) chunks
-        code = np.full(B, kern.HB_MAX_ITER)
-        res = np.full(B, np.inf)
-        iters = np.zeros(B, dtype=np.int64)
-        piv = np.ones(B)
-        H_pt = np.full(B, H)
-        last_rel = np.zeros(B)
-        next_rel = np.zeros(B)
-        cont_reached = np.ones(B)
-        used_continuation = np.zeros(B, dtype=bool)
+        tally = _Tally.empty(B, H)
         pending = np.arange(B)
         Q_pending = Q0
         while pending.size:
             sub = numeric.take(pending) if pending.size != B else numeric
             sp = spectrum.take(pending) if pending.size != B else spectrum
-            x, c, r, it, pv = self._newton(sub, sp, complex_to_real(_pad(Q_pending, H)), H,
-                                           chain=chain if pending.size == B else None)
-            failed = np.flatnonzero(c != kern.HB_CONVERGED)
-            if failed.size and self.continuation != "none":
-                xc, cc, rc, itc, pvc, reached = self._continuation(sub.take(failed), sp.take(failed), H)
-                x[failed], c[failed], r[failed], pv[failed] = xc, cc, rc, pvc
-                it[failed] += itc
-                cont_reached[pending[failed]] = reached
-                used_continuation[pending[failed]] = True
-            code[pending], res[pending], piv[pending] = c, r, pv
-            iters[pending] += it
-            H_pt[pending] = H
+            x, c, r, it, pv, cont, reached = self._newton_with_fallback(
+                sub, sp, complex_to_real(_pad(Q_pending, H)), H, chain if pending.size == B else None)
+            tally.cont_reached[pending[cont]] = reached
+            tally.used_continuation[pending[cont]] = True
+            tally.code[pending], tally.res[pending], tally.piv[pending] = c, r, pv
+            tally.iters[pending] += it
+            tally.H_pt[pending] = H
             conv = c == kern.HB_CONVERGED
-            fill = 0.0 if d == 1 else np.nan  # a linear solution has no truncation error
-            lr, nr = np.full(pending.size, fill), np.full(pending.size, fill)
-            pred = np.full(pending.size, H)
-            if d > 1 and conv.any() and (auto or self.truncation_tol != np.inf):
-                ci = np.flatnonzero(conv)
-                lr[ci], nr[ci], pred[ci] = self._truncation(sub.take(ci), sp.take(ci), x[ci], H)
-            last_rel[pending], next_rel[pending] = lr, nr
+            lr, nr, pred = self._round_truncation(sub, sp, x, conv, H)
+            tally.last_rel[pending], tally.next_rel[pending] = lr, nr
             Qx = real_to_complex(x)
             if not auto or d == 1:
                 sol.append((pending, Qx))
@@ -485,30 +548,74 @@ class HarmonicBalance:
             if pending.size:
                 H = min(self.max_harmonics, int(np.clip(pred[grow].max(), H + _GROW_MIN,
                                                         _GROW_MAX_FACTOR * H + _GROW_MIN)))
+        return sol, tally
 
-        Hmax = int(H_pt.max())
-        Q = np.zeros((B, n, Hmax + 1), dtype=complex)
-        for idx, Qc in sol:
-            Q[idx] = _pad(Qc, Hmax)
+    def _newton_with_fallback(self, numeric: NumericSystem, spectrum: InputSpectrum, x0: np.ndarray, H: int,
+                              chain: np.ndarray | None) -> tuple[np.ndarray, ...]:
+        """Newton from ``x0`` (real harmonics ``(B, n, 2H+1)``), then the continuation fallback where it failed.
 
+        Returns Newton's ``x, code, residual, iterations, pivot ratio`` (fallback results in place) and the rows
+        the fallback ran on (integer array, empty without one) with the homotopy share each reached.
+        """
+        x, c, r, it, pv = self._newton(numeric, spectrum, x0, H, chain=chain)
+        failed = np.flatnonzero(c != kern.HB_CONVERGED)
+        if not (failed.size and self.continuation != "none"):
+            return x, c, r, it, pv, failed[:0], np.ones(0)
+        xc, cc, rc, itc, pvc, reached = self._continuation(numeric.take(failed), spectrum.take(failed), H)
+        x[failed], c[failed], r[failed], pv[failed] = xc, cc, rc, pvc
+        it[failed] += itc
+        return x, c, r, it, pv, failed, reached
+
+    def _round_truncation(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, conv: np.ndarray,
+                          H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_truncation` at the converged points ``conv`` (boolean ``(B,)``) where it is needed: the
+        measures are 0 for a linear model (no truncation error), NaN where not computed, and the predicted
+        harmonic count ``H`` there."""
+        d = numeric.max_degree
+        B = numeric.size
+        fill = 0.0 if d == 1 else np.nan  # a linear solution has no truncation error
+        lr, nr = np.full(B, fill), np.full(B, fill)
+        pred = np.full(B, H)
+        if d > 1 and conv.any() and (self.harmonics == "auto" or self.truncation_tol != np.inf):
+            ci = np.flatnonzero(conv)
+            lr[ci], nr[ci], pred[ci] = self._truncation(numeric.take(ci), spectrum.take(ci), x[ci], H)
+        return lr, nr, pred
+
+    def _verdicts(self, tally: _Tally) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Status and message per point from Newton's outcome and the truncation checks.
+
+        Returns the status and message arrays (object, ``(B,)``; the messages are completed by
+        :meth:`_stability`) and which converged points failed the truncation check (boolean ``(B,)``).
+        """
+        B = tally.code.size
+        code = tally.code
         status = np.empty(B, dtype=object)
         status.fill(Status.CONVERGED)  # (np.full would turn the str-enum into plain str)
         messages = np.empty(B, dtype=object)
         conv = code == kern.HB_CONVERGED
         for b in np.flatnonzero(~conv):
             status[b] = Status.ILL_CONDITIONED if code[b] == kern.HB_SINGULAR else Status.FAILED
-            msg = _HB_MESSAGES[int(code[b])].format(it=self.max_iter, res=res[b])
-            if used_continuation[b]:
-                msg += f"; {self.continuation} continuation stopped at {cont_reached[b]:.3g} of the target"
+            msg = _HB_MESSAGES[int(code[b])].format(it=self.max_iter, res=tally.res[b])
+            if tally.used_continuation[b]:
+                msg += f"; {self.continuation} continuation stopped at {tally.cont_reached[b]:.3g} of the target"
             messages[b] = msg
         # converged points share a few messages (the numbers are in residual, harmonics_used, multipliers)
         ci = np.flatnonzero(conv)
-        keys = H_pt[ci] * 2 + used_continuation[ci]
+        keys = tally.H_pt[ci] * 2 + tally.used_continuation[ci]
         for key in np.unique(keys):
             h, cont = divmod(int(key), 2)
             via = f", via {self.continuation} continuation" if cont else ""
             messages[ci[keys == key]] = f"harmonic balance converged (H={h}{via})"
-        if auto:
+        trunc_bad = self._truncation_verdicts(tally, conv, status, messages)
+        return status, messages, trunc_bad
+
+    def _truncation_verdicts(self, tally: _Tally, conv: np.ndarray, status: np.ndarray,
+                             messages: np.ndarray) -> np.ndarray:
+        """Mark ``failed`` (in ``status`` and ``messages``, in place) the converged points whose truncation
+        measures fail ``harmonic_tol`` (``"auto"``) or ``truncation_tol`` (fixed ``H``); returns them, boolean
+        ``(B,)``."""
+        H_pt, last_rel, next_rel = tally.H_pt, tally.last_rel, tally.next_rel
+        if self.harmonics == "auto":
             trunc_bad = conv & ((last_rel > self.harmonic_tol) | (next_rel > self.harmonic_tol))
             for b in np.flatnonzero(trunc_bad):
                 status[b] = Status.FAILED
@@ -525,50 +632,34 @@ class HarmonicBalance:
                     f"estimated at {next_rel[b]:.2g} of the largest (truncation_tol {self.truncation_tol:g}); "
                     "use more harmonics or harmonics='auto'"
                 )
+        return trunc_bad
 
-        multipliers = None
-        t1 = time.perf_counter()
-        if self.stability:
-            multipliers = np.full((B, 2 * n), np.nan + 0j)
-            if ci.size:
-                multipliers[ci] = self._floquet(numeric.take(ci), spectrum.take(ci), Q[ci], Hmax)
-                mu = np.abs(multipliers[ci]).max(axis=1)
-                ok = status[ci] == Status.CONVERGED
-                bad = ok & (mu > 1.0 + self.stability_tol)
-                good = ci[ok & ~bad]
-                messages[good] = messages[good] + "; stable"
-                for b, m in zip(ci[bad], mu[bad]):
-                    status[b] = Status.UNSTABLE
-                    messages[b] = (
-                        f"periodic solution found (H={H_pt[b]}) but unstable: largest Floquet multiplier "
-                        f"|μ| = {m:.6g} > 1"
-                    )
-        else:
+    def _stability(self, numeric: NumericSystem, spectrum: InputSpectrum, Q: np.ndarray, tally: _Tally,
+                   status: np.ndarray, messages: np.ndarray) -> np.ndarray | None:
+        """Floquet multipliers ``(B, 2n)`` of the converged points (NaN elsewhere; ``None`` with
+        ``stability=False``); marks unstable orbits and completes the messages of the others, in place."""
+        B, n = numeric.size, numeric.n
+        ci = np.flatnonzero(tally.code == kern.HB_CONVERGED)
+        if not self.stability:
             good = ci[status[ci] == Status.CONVERGED]
             status[good] = Status.UNCHECKED
             messages[good] = messages[good] + "; stability not checked (stability=false)"
-        messages = tuple(messages.tolist())
-        t2 = time.perf_counter()
-        return RawSolution(
-            harmonics=Hmax,
-            dof_harmonics=Q,
-            status=status,
-            message=messages,
-            harmonics_used=H_pt,
-            residual=res,
-            iterations=iters,
-            floquet_multipliers=multipliers,
-            details={
-                "last_harmonic_rel": last_rel,
-                "next_harmonic_rel": next_rel,
-                "min_pivot_ratio": piv,
-                "continuation_used": used_continuation,
-                # (fixed H only: with "auto", another start may end at another H)
-                "truncation_failed": np.asarray(trunc_bad, dtype=bool) if not auto else np.zeros(B, dtype=bool),
-                "time_newton_s": t1 - t0,
-                "time_stability_s": t2 - t1,
-            },
-        )
+            return None
+        multipliers = np.full((B, 2 * n), np.nan + 0j)
+        if ci.size:
+            multipliers[ci] = self._floquet(numeric.take(ci), spectrum.take(ci), Q[ci], Q.shape[-1] - 1)
+            mu = np.abs(multipliers[ci]).max(axis=1)
+            ok = status[ci] == Status.CONVERGED
+            bad = ok & (mu > 1.0 + self.stability_tol)
+            good = ci[ok & ~bad]
+            messages[good] = messages[good] + "; stable"
+            for b, m in zip(ci[bad], mu[bad]):
+                status[b] = Status.UNSTABLE
+                messages[b] = (
+                    f"periodic solution found (H={tally.H_pt[b]}) but unstable: largest Floquet multiplier "
+                    f"|μ| = {m:.6g} > 1"
+                )
+        return multipliers
 
     def _floquet(self, numeric: NumericSystem, spectrum: InputSpectrum, Q: np.ndarray, H: int) -> np.ndarray:
         S = self.floquet_steps or FLOQUET_STEPS

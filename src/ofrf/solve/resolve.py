@@ -43,11 +43,10 @@ import numpy as np
 from . import _kernels as kern
 
 from ..errors import ModelError, SolverOptionError
-from ..excitation.signals import Excitation, InputSpectrum
+from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
-from ..model.system import PolynomialSystem
 from ..status import Status
-from ._run import run_strategy
+from ._run import Problem, run_strategy
 from .harmonic_balance import HarmonicBalance, linear_response
 from .harmonics import complex_to_real, real_to_complex
 from .result import SteadyState
@@ -135,19 +134,17 @@ def _seedable(base: SteadyState) -> np.ndarray:
     return np.flatnonzero(bad)
 
 
-def _seed_failed(hb: HarmonicBalance, base: SteadyState, system: PolynomialSystem, excitation: Excitation,
-                 numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...], index: Any) -> SteadyState:
+def _seed_failed(hb: HarmonicBalance, base: SteadyState, problem: Problem) -> SteadyState:
     """Points where HB failed: Newton again from the orbit the time domain reaches from rest."""
     idx = _seedable(base)
     if idx.size == 0:
         return base
-    sub_n, sub_s = numeric.take(idx), spectrum.take(idx)
-    td = run_strategy(TimeDomain(), system, excitation, sub_n, sub_s, None, None, names, index)
+    sub = problem.take(idx)
+    td = run_strategy(TimeDomain(), sub)
     ok = np.flatnonzero(td.converged)
     if ok.size == 0:
         return base
-    again = run_strategy(hb, system, excitation, sub_n.take(ok), sub_s.take(ok), td.dof_harmonics[ok], None, names,
-                         index)
+    again = run_strategy(hb, sub.take(ok), init=td.dof_harmonics[ok])
     good = _rows(again.status, _SOLVED)
     if good.size == 0:
         return base
@@ -217,10 +214,9 @@ def _homotopy_march(hb: HarmonicBalance, start: tuple[NumericSystem, InputSpectr
     return real_to_complex(x), s >= 1.0
 
 
-def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, system: PolynomialSystem, excitation: Excitation,
-                          numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...],
-                          index: Any) -> SteadyState:
+def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, problem: Problem) -> SteadyState:
     """Points where HB failed: continued from the nearest solved points of the batch, then Newton there."""
+    numeric, spectrum = problem.numeric, problem.spectrum
     failed = _seedable(base)
     if failed.size == 0:
         return base
@@ -243,8 +239,7 @@ def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, system: Polyno
         if not reached.any():
             continue
         r = np.flatnonzero(reached)
-        again = run_strategy(hb, system, excitation, numeric.take(tgt[r]), spectrum.take(tgt[r]), Q[r], None, names,
-                             index)
+        again = run_strategy(hb, problem.take(tgt[r]), init=Q[r])
         good = _rows(again.status, _SOLVED)
         pieces.append((again, good, tgt[r[good]]))
         for g in good:
@@ -258,17 +253,15 @@ def _seed_from_neighbours(hb: HarmonicBalance, base: SteadyState, system: Polyno
     return _combine(base.size, [(base, rest, rest), *pieces], notes, dict(base.details))
 
 
-def _refine(hb: HarmonicBalance, td: SteadyState, system: PolynomialSystem, excitation: Excitation,
-            numeric: NumericSystem, spectrum: InputSpectrum, names: tuple[str, ...], index: Any) -> SteadyState:
+def _refine(hb: HarmonicBalance, td: SteadyState, problem: Problem) -> SteadyState:
     """Harmonic balance from the orbits the time domain reached (the other points keep the time domain's
     result: they are no candidates, and Newton from no orbit would only cost)."""
     ok = np.flatnonzero(td.converged)
     if ok.size == td.size:
-        return run_strategy(hb, system, excitation, numeric, spectrum, td.dof_harmonics, None, names, index)
+        return run_strategy(hb, problem, init=td.dof_harmonics)
     if ok.size == 0:
         return td
-    sub = run_strategy(hb, system, excitation, numeric.take(ok), spectrum.take(ok), td.dof_harmonics[ok], None,
-                       names, index)
+    sub = run_strategy(hb, problem.take(ok), init=td.dof_harmonics[ok])
     other = np.setdiff1d(np.arange(td.size), ok)
     return _combine(td.size, [(sub, np.arange(ok.size), ok), (td, other, other)], [""] * td.size, {})
 
@@ -277,21 +270,18 @@ def _amplitude_of(ss: SteadyState, objective: str) -> np.ndarray:
     return 2.0 * np.abs(ss.output_harmonics[objective][:, 1])
 
 
-def resolve(hb: HarmonicBalance, system: PolynomialSystem, excitation: Excitation, numeric: NumericSystem,
-            spectrum: InputSpectrum, init: np.ndarray | None, chain: np.ndarray | None, names: tuple[str, ...],
-            index: Any, *, response: str, objective: str | None) -> SteadyState:
+def resolve(hb: HarmonicBalance, problem: Problem, *, init: np.ndarray | None = None,
+            chain: np.ndarray | None = None, response: str, objective: str | None) -> SteadyState:
     """The response of every point as chosen by ``response`` (see the module docstring).
 
     Parameters
     ----------
     hb
         The harmonic-balance strategy (its options apply to every refinement).
-    system, excitation, numeric, spectrum
-        The problem and its evaluated arrays.
+    problem
+        The problem, its evaluated arrays and the outputs computed.
     init, chain
         HB's start and natural-continuation flags for its default solve.
-    names, index
-        The outputs computed.
     response
         One of :data:`RESPONSES`.
     objective
@@ -303,47 +293,62 @@ def resolve(hb: HarmonicBalance, system: PolynomialSystem, excitation: Excitatio
         Unknown ``response``, an ``objective`` that is not computed, or stability switched off where
         the response needs it.
     """
+    names = problem.names
     if response not in RESPONSES:
         raise SolverOptionError(f"unknown response {response!r} (responses: {', '.join(RESPONSES)})")
     if objective is not None and (not isinstance(objective, str) or objective not in names):
         raise ModelError(f"objective must be one of the outputs computed ({', '.join(names)}), got {objective!r}")
-    base = run_strategy(hb, system, excitation, numeric, spectrum, init, chain, names, index)
+    base = run_strategy(hb, problem, init=init, chain=chain)
     if hb.neighbour_seed:
-        base = _seed_from_neighbours(hb, base, system, excitation, numeric, spectrum, names, index)
+        base = _seed_from_neighbours(hb, base, problem)
     if hb.time_seed:
-        base = _seed_failed(hb, base, system, excitation, numeric, spectrum, names, index)
+        base = _seed_failed(hb, base, problem)
     if response == "hb":
         return base
     if not hb.stability:
         raise SolverOptionError(f"response={response!r} needs the stability check (stability=true)")
+    td, cands = _candidates(hb, base, problem, all_starts=response != "from-rest")
+    return _choose(base.size, cands, td, response, objective or names[0] if names else None)
+
+
+def _candidates(hb: HarmonicBalance, base: SteadyState, problem: Problem, *,
+                all_starts: bool) -> tuple[SteadyState, list[tuple[str, SteadyState, np.ndarray]]]:
+    """The time domain from rest, and the candidate orbits ``(label, HB-refined result, valid per point)``:
+    ``base`` (HB), the orbit from rest and, with ``all_starts``, the orbits from :func:`_starts`."""
     B = base.size
     cands: list[tuple[str, SteadyState, np.ndarray]] = [("harmonic balance", base, np.ones(B, dtype=bool))]
-    td = run_strategy(TimeDomain(), system, excitation, numeric, spectrum, None, None, names, index)
-    rest = _refine(hb, td, system, excitation, numeric, spectrum, names, index)
+    td = run_strategy(TimeDomain(), problem)
+    rest = _refine(hb, td, problem)
     cands.append(("from rest", rest, td.converged))
-    if response != "from-rest":
-        Qb = base.dof_harmonics.copy()
-        have = _mask(base.status, _SOLVED)
-        if not have.all():
-            Ql = _pad(linear_response(numeric, spectrum, Qb.shape[-1] - 1), Qb.shape[-1] - 1)
-            Qb[~have] = Ql[~have]
-        size = 2.0 * np.abs(Qb[:, :, 1:]).sum(axis=2)  # (B, n) amplitude bound per dof
-        starts = []
-        for way, shift in _START_SHIFTS:
-            Q0 = Qb.copy()
-            Q0[:, :, 0] += shift * size
-            starts.append((f"the HB orbit shifted {way}", Q0))
-        # states spread over the phase plane of every dof: amplitude r times the HB orbit's, four phases
-        for r in _START_AMPLITUDES:
-            for quarter in range(_START_PHASES):
-                Q0 = np.zeros_like(Qb)
-                Q0[:, :, 1] = 0.5 * r * size * np.exp(2j * np.pi * quarter / _START_PHASES)
-                starts.append((f"amplitude {r:g}x the HB orbit's, phase {360 * quarter // _START_PHASES} deg", Q0))
-        for label, Q0 in starts:
-            tdp = run_strategy(TimeDomain(), system, excitation, numeric, spectrum, Q0, None, names, index)
-            ref = _refine(hb, tdp, system, excitation, numeric, spectrum, names, index)
+    if all_starts:
+        for label, Q0 in _starts(base, problem):
+            tdp = run_strategy(TimeDomain(), problem, init=Q0)
+            ref = _refine(hb, tdp, problem)
             cands.append((f"time domain from {label}", ref, tdp.converged))
-    return _choose(B, cands, td, response, objective or names[0] if names else None)
+    return td, cands
+
+
+def _starts(base: SteadyState, problem: Problem) -> list[tuple[str, np.ndarray]]:
+    """The time-domain starts of ``"stable"``: ``(label, complex dof harmonics (B, n, H+1))`` built from the
+    HB orbit (the linear response where HB found none), shifted and at other amplitudes and phases."""
+    Qb = base.dof_harmonics.copy()
+    have = _mask(base.status, _SOLVED)
+    if not have.all():
+        Ql = _pad(linear_response(problem.numeric, problem.spectrum, Qb.shape[-1] - 1), Qb.shape[-1] - 1)
+        Qb[~have] = Ql[~have]
+    size = 2.0 * np.abs(Qb[:, :, 1:]).sum(axis=2)  # (B, n) amplitude bound per dof
+    starts = []
+    for way, shift in _START_SHIFTS:
+        Q0 = Qb.copy()
+        Q0[:, :, 0] += shift * size
+        starts.append((f"the HB orbit shifted {way}", Q0))
+    # states spread over the phase plane of every dof: amplitude r times the HB orbit's, four phases
+    for r in _START_AMPLITUDES:
+        for quarter in range(_START_PHASES):
+            Q0 = np.zeros_like(Qb)
+            Q0[:, :, 1] = 0.5 * r * size * np.exp(2j * np.pi * quarter / _START_PHASES)
+            starts.append((f"amplitude {r:g}x the HB orbit's, phase {360 * quarter // _START_PHASES} deg", Q0))
+    return starts
 
 
 def _choose(B: int, cands: list[tuple[str, SteadyState, np.ndarray]], td: SteadyState, response: str,

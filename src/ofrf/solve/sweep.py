@@ -16,6 +16,7 @@ from ..errors import OfrfError, SolverOptionError
 from ..excitation.signals import Excitation, excitation_fields
 from ..model.system import PolynomialSystem
 from .api import Method, make_method, steady_state
+from .method import SteadyStateMethod
 
 __all__ = ["sweep", "grid_axis", "write_netcdf", "read_netcdf"]
 
@@ -97,6 +98,7 @@ def sweep(
     outputs: Sequence[str] | None = None,
     max_points: int | None = None,
     max_memory: int | str | None = None,
+    threads: int | None = None,
     **options: Any,
 ) -> Any:
     """Steady states over the outer product of grid axes.
@@ -124,6 +126,9 @@ def sweep(
         Cost guard (defaults :data:`ofrf._limits.MAX_POINTS`, ``MAX_MEMORY``):
         a grid with more points, or whose results would need more memory, is
         refused before anything is computed.
+    threads
+        numba threads per chunk (default: chosen by the chunk's size and the cores free right now; see
+        :func:`ofrf._threads.choose_threads`).
     **options
         Method options.
 
@@ -147,47 +152,95 @@ def sweep(
     """
     import xarray as xr
 
+    from .. import __version__
+
     strategy = make_method(method, options)
+    axes = _grid_axes(grid)
+    n_out = len(system.output_names) if outputs is None else len(list(outputs))
+    check_cost("sweep", math.prod(a.size for a in axes.values()), _bytes_per_point(system.n_dofs, n_out),
+               max_points=max_points, max_memory=max_memory)
+    exc_fields = set(excitation.sweepable)
+    system.check_parameter_names([n for n in axes if n not in exc_fields])
+    if int(chunk_size) < 1:
+        raise SolverOptionError("chunk_size must be ≥ 1")
+    chunks = _solve_chunks(system, excitation, axes, strategy=strategy, chunk_size=int(chunk_size),
+                           progress=progress, outputs=outputs, threads=threads)
+    data, coords = _variables(system, axes, chunks)
+    attrs = {
+        "model": system.name,
+        "method": strategy.name,
+        "excitation": json.dumps(excitation_fields(excitation), default=str),
+        "parameters": json.dumps(system.parameter_values),
+        "ofrf_version": __version__,
+    }
+    ds = xr.Dataset(data, coords=coords, attrs=attrs)
+    for n in axes:
+        if n in exc_fields:
+            ds[n].attrs["unit"] = {"amplitude": "input unit", "frequency": "rad/s", "phase": "rad"}[n]
+        else:
+            ds[n].attrs["unit"] = system.parameter(n).unit
+    return ds
+
+
+def _grid_axes(grid: Mapping[str, Any]) -> dict[str, np.ndarray]:
+    """The grid's axes as flat float arrays, in the grid's order.
+
+    Raises
+    ------
+    SolverOptionError
+        No axis, or an empty one.
+    """
     if not grid:
         raise SolverOptionError("grid: at least one axis is needed")
-    names = list(grid)
-    axes = []
-    for name in names:
+    axes = {}
+    for name in grid:
         a = np.asarray(grid[name], dtype=float).reshape(-1)
         if a.size == 0:
             raise SolverOptionError(f"grid axis '{name}' is empty")
-        axes.append(a)
-    n_out = len(system.output_names) if outputs is None else len(list(outputs))
-    check_cost("sweep", math.prod(a.size for a in axes), _bytes_per_point(system.n_dofs, n_out),
-               max_points=max_points, max_memory=max_memory)
+        axes[name] = a
+    return axes
+
+
+def _solve_chunks(system: PolynomialSystem, excitation: Excitation, axes: Mapping[str, np.ndarray], *,
+                  strategy: SteadyStateMethod, chunk_size: int, progress: Callable[[int, int], None] | None,
+                  outputs: Sequence[str] | None, threads: int | None = None) -> list[Any]:
+    """The steady states of the grid's outer product (last axis fastest), ``chunk_size`` points per call.
+
+    Each point chains to its neighbour along the last axis (natural continuation for harmonic balance).
+    Returns one :class:`~ofrf.solve.result.SteadyState` per chunk, in order.
+    """
+    names = list(axes)
     exc_fields = set(excitation.sweepable)
     param_axes = [n for n in names if n not in exc_fields]
-    system.check_parameter_names(param_axes)
-    if int(chunk_size) < 1:
-        raise SolverOptionError("chunk_size must be ≥ 1")
-    mesh = np.meshgrid(*axes, indexing="ij")
+    mesh = np.meshgrid(*axes.values(), indexing="ij")
     flat = {n: m.reshape(-1) for n, m in zip(names, mesh)}
     total = flat[names[0]].size
-    shape = tuple(a.size for a in axes)
-
+    last = axes[names[-1]].size
     chunks = []
-    for lo in range(0, total, int(chunk_size)):
-        sl = slice(lo, min(total, lo + int(chunk_size)))
+    for lo in range(0, total, chunk_size):
+        sl = slice(lo, min(total, lo + chunk_size))
         values = {n: flat[n][sl] for n in param_axes}
         exc = excitation.with_fields(**{n: flat[n][sl] for n in names if n in exc_fields}) \
             if any(n in exc_fields for n in names) else excitation
         if not values and exc is excitation:
             values = None
         # natural continuation along the last grid axis: each point starts from its neighbour
-        chain = (np.arange(sl.start, sl.stop) % axes[-1].size) != 0
+        chain = (np.arange(sl.start, sl.stop) % last) != 0
         chain[0] = False
-        res = steady_state(system, exc, method=strategy, values=values, chain=chain, outputs=outputs)
+        res = steady_state(system, exc, method=strategy, values=values, chain=chain, outputs=outputs,
+                           threads=threads)
         if res.size != sl.stop - sl.start:  # excitation-only grid of size 1 etc.
             raise SolverOptionError("internal: batch size mismatch")  # pragma: no cover
         chunks.append(res)
         if progress is not None:
             progress(sl.stop, total)
+    return chunks
 
+
+def _variables(system: PolynomialSystem, axes: Mapping[str, np.ndarray],
+               chunks: Sequence[Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The dataset's variables and coordinates from the chunks' results (harmonics padded to the largest H)."""
+    shape = tuple(a.size for a in axes.values())
     H = max(r.dof_harmonics.shape[-1] for r in chunks) - 1
 
     def padded(arr: np.ndarray) -> np.ndarray:
@@ -202,8 +255,8 @@ def sweep(
             return np.asarray(f(chunks[0]))
         return np.concatenate([f(r) for r in chunks], axis=0)
 
-    dims = tuple(names)
-    coords: dict[str, Any] = {n: a for n, a in zip(names, axes)}
+    dims = tuple(axes)
+    coords: dict[str, Any] = dict(axes)
     coords["harmonic"] = np.arange(H + 1)
     coords["dof"] = list(system.dofs)
     data: dict[str, Any] = {}
@@ -223,22 +276,7 @@ def sweep(
     if all(r.floquet_multipliers is not None for r in chunks):
         mu = cat(lambda r: np.max(np.abs(r.floquet_multipliers), axis=1))
         data["max_floquet_multiplier"] = (dims, mu.reshape(shape))
-    from .. import __version__
-
-    attrs = {
-        "model": system.name,
-        "method": strategy.name,
-        "excitation": json.dumps(excitation_fields(excitation), default=str),
-        "parameters": json.dumps(system.parameter_values),
-        "ofrf_version": __version__,
-    }
-    ds = xr.Dataset(data, coords=coords, attrs=attrs)
-    for n in names:
-        if n in exc_fields:
-            ds[n].attrs["unit"] = {"amplitude": "input unit", "frequency": "rad/s", "phase": "rad"}[n]
-        else:
-            ds[n].attrs["unit"] = system.parameter(n).unit
-    return ds
+    return data, coords
 
 
 def write_netcdf(ds: Any, path: str | Path) -> Path:

@@ -244,8 +244,47 @@ class TimeDomain:
             ``steps_per_period`` and ``time_integration_s``.
         """
         t0 = time.perf_counter()
-        B, n = numeric.size, numeric.n
+        B = numeric.size
         S = int(self.steps_per_period)
+        Fk, qscale, y0 = self._start(numeric, spectrum, initial)
+        if self.integrator == "rk4":
+            code, periods, err, samples, slow = self._rk4(numeric, spectrum, Fk, y0, qscale,
+                                                          rest=initial is None and self.start == "rest",
+                                                          given=initial is not None)
+        else:
+            code, periods, err, samples = self._scipy(numeric, spectrum, y0, qscale)
+            slow = (np.full(B, np.nan), np.full(B, np.nan))
+        t1 = time.perf_counter()
+
+        Hout = int(self.harmonics)
+        status, messages = self._verdicts(code, periods, err, slow)
+        return RawSolution(
+            harmonics=Hout,
+            samples=samples,
+            status=status,
+            message=messages,
+            harmonics_used=np.full(B, Hout),
+            residual=err,
+            iterations=periods,
+            floquet_multipliers=None,
+            details={"integrator": self.integrator, "steps_per_period": S, "time_integration_s": t1 - t0},
+        )
+
+    def _start(self, numeric: NumericSystem, spectrum: InputSpectrum,
+               initial: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The forcing, the displacement scale and the initial states of the integration.
+
+        Returns
+        -------
+        Fk : numpy.ndarray
+            Generalised forcing harmonics, complex, shape ``(B, n, K+1)``.
+        qscale : numpy.ndarray
+            Bound on the linear response's displacement per point (1 where it vanishes), shape ``(B,)``.
+        y0 : numpy.ndarray
+            Initial states ``(q, q̇)`` at ``t = 0``: of ``initial``, of the linear response (``start="linear"``)
+            or rest, shape ``(B, 2n)``.
+        """
+        B, n = numeric.size, numeric.n
         Fk = forcing_coefficients(spectrum, numeric, spectrum.max_harmonic)  # (B, n, K+1)
         Q_lin = linear_response(numeric, spectrum, spectrum.max_harmonic, forcing=Fk)
         bound = np.abs(Q_lin[:, :, 0])  # (B, n); harmonic by harmonic (numpy is slow on short trailing axes)
@@ -263,17 +302,15 @@ class TimeDomain:
                                  synthesize(Q_lin, zero, spectrum.omega, 1)[:, 0]], axis=1)
         else:
             y0 = np.zeros((B, 2 * n))
+        return Fk, qscale, y0
 
-        if self.integrator == "rk4":
-            code, periods, err, samples, slow = self._rk4(numeric, spectrum, Fk, y0, qscale,
-                                                          rest=initial is None and self.start == "rest",
-                                                          given=initial is not None)
-        else:
-            code, periods, err, samples = self._scipy(numeric, spectrum, y0, qscale)
-            slow = (np.full(B, np.nan), np.full(B, np.nan))
-        t1 = time.perf_counter()
-
-        Hout = int(self.harmonics)
+    def _verdicts(self, code: np.ndarray, periods: np.ndarray, err: np.ndarray,
+                  slow: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, tuple[str, ...]]:
+        """Status (object array ``(B,)``) and message per point from the integration's outcome ``code``, its
+        period counts, distances to the orbit and, for a slow transient, ``slow`` (contraction per period,
+        periods needed)."""
+        B = code.size
+        S = int(self.steps_per_period)
         status = np.empty(B, dtype=object)
         status.fill(Status.CONVERGED)
         what = "RK4" if self.integrator == "rk4" else "DOP853"
@@ -298,18 +335,7 @@ class TimeDomain:
                 f"no periodic steady state within {self.max_periods} periods (distance to orbit ~{err[b]:.1e}; "
                 "sub-harmonic, quasi-periodic or slow transient)"
             )
-        messages = tuple(messages.tolist())
-        return RawSolution(
-            harmonics=Hout,
-            samples=samples,
-            status=status,
-            message=messages,
-            harmonics_used=np.full(B, Hout),
-            residual=err,
-            iterations=periods,
-            floquet_multipliers=None,
-            details={"integrator": self.integrator, "steps_per_period": S, "time_integration_s": t1 - t0},
-        )
+        return status, tuple(messages.tolist())
 
     # ------------------------------------------------------------------
     def _rk4(self, numeric: NumericSystem, spectrum: InputSpectrum, Fk: np.ndarray, y0: np.ndarray,
@@ -363,11 +389,13 @@ class TimeDomain:
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
                qscale: np.ndarray) -> tuple[np.ndarray, ...]:
-        from scipy.integrate import solve_ivp
+        """Period-by-period integration of every point with scipy's DOP853 (the adaptive reference).
 
+        ``y0 (B, 2n)`` are the initial states and ``qscale (B,)`` the displacement scales; returns the
+        outcome code, integrated periods, distance to the orbit and recorded samples ``(B, 2n, S)`` per point.
+        """
         B, n = numeric.size, numeric.n
         S = int(self.steps_per_period)
-        nt = numeric.pd.shape[0]
         K_in = spectrum.max_harmonic
         k = np.arange(K_in + 1)
         weights = np.where(k == 0, 1.0, 2.0)
@@ -375,47 +403,84 @@ class TimeDomain:
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
         samples = np.zeros((B, 2 * n, S))
-        pd, pv, win = numeric.pd, numeric.pv, numeric.win
-
-        def rhs(t, y, Fc, w, Cb, Kb, Wb, cb, ab, Minv):
-            q, dq = y[:n], y[n:]
-
-            def nonlinear(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-                return kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv, win)
-
-            ddq = equations_of_motion(q, dq, np.real(Fc @ np.exp(1j * k * w * t)), Minv=Minv, C=Cb, K=Kb,
-                                      nonlinear=nonlinear if nt else None)
-            return np.concatenate([dq, ddq])
-
         for b in range(B):
             w = float(spectrum.omega[b])
-            T = 2.0 * np.pi / w
             # generalised forcing coefficient vectors per harmonic, (n, K+1)
             Fc = sum(numeric.forcing[b, d] @ (spectrum.U[b] * (1j * k * w) ** d) for d in range(3)) * weights
-            args = (Fc, w, numeric.C[b], numeric.K[b], numeric.W[b], numeric.coef[b], numeric.acts[b],
-                    numeric.Minv[b])
-            opts = dict(method="DOP853", rtol=self.rtol, atol=self.rtol * 1e-3 * qscale[b], args=args)
-            y = y0[b].copy()
-            prev = y.copy()
-            d_prev = np.inf
-            t = 0.0
-            for p in range(self.max_periods + 1):
-                traj = solve_ivp(rhs, (t, t + T), y, **opts).y
-                y = traj[:, -1]
-                t += T
-                periods[b] = p + 1
-                if not np.all(np.isfinite(y)) or np.abs(traj[:n]).max() > self.escape * qscale[b]:
-                    code[b] = kern.TD_DIVERGED
-                    break
-                mq, mv = np.abs(traj[:n]).max(), np.abs(traj[n:]).max()
-                d = max(np.abs(y[:n] - prev[:n]).max() / mq if mq > 0 else 0.0,
-                        np.abs(y[n:] - prev[n:]).max() / mv if mv > 0 else 0.0)
-                e, _ = kern.orbit_estimate(d, d_prev, np.nan)
-                err[b] = e
-                if p + 1 >= self.min_periods and e <= self.tol:
-                    rec = solve_ivp(rhs, (t, t + T), y, t_eval=t + T * np.arange(S) / S, **opts)
-                    samples[b] = rec.y
-                    code[b] = kern.TD_CONVERGED
-                    break
-                prev, d_prev = y.copy(), d
+            code[b], periods[b], err[b], rec = self._scipy_point(_point_rhs(numeric, b, Fc, w, k), y0[b], w,
+                                                                 qscale[b])
+            if rec is not None:
+                samples[b] = rec
         return code, periods, err, samples
+
+    def _scipy_point(self, rhs: Callable[[float, np.ndarray], np.ndarray], y0: np.ndarray, w: float,
+                     qscale: float) -> tuple[int, int, float, np.ndarray | None]:
+        """One point's periods with DOP853 from the state ``y0 (2n,)`` at angular frequency ``w`` (rad/s).
+
+        Returns the outcome code, the periods integrated, the last distance to the orbit and the recorded
+        period's states ``(2n, S)`` (``None`` unless settled).
+        """
+        from scipy.integrate import solve_ivp
+
+        n = y0.size // 2
+        S = int(self.steps_per_period)
+        T = 2.0 * np.pi / w
+        opts = dict(method="DOP853", rtol=self.rtol, atol=self.rtol * 1e-3 * qscale)
+        code, periods, err = kern.TD_MAX_PERIODS, 0, np.inf
+        y = y0.copy()
+        prev = y.copy()
+        d_prev = np.inf
+        t = 0.0
+        for p in range(self.max_periods + 1):
+            traj = solve_ivp(rhs, (t, t + T), y, **opts).y
+            y = traj[:, -1]
+            t += T
+            periods = p + 1
+            if not np.all(np.isfinite(y)) or np.abs(traj[:n]).max() > self.escape * qscale:
+                return kern.TD_DIVERGED, periods, err, None
+            mq, mv = np.abs(traj[:n]).max(), np.abs(traj[n:]).max()
+            d = max(np.abs(y[:n] - prev[:n]).max() / mq if mq > 0 else 0.0,
+                    np.abs(y[n:] - prev[n:]).max() / mv if mv > 0 else 0.0)
+            err, _ = kern.orbit_estimate(d, d_prev, np.nan)
+            if p + 1 >= self.min_periods and err <= self.tol:
+                rec = solve_ivp(rhs, (t, t + T), y, t_eval=t + T * np.arange(S) / S, **opts)
+                return kern.TD_CONVERGED, periods, err, rec.y
+            prev, d_prev = y.copy(), d
+        return code, periods, err, None
+
+
+def _point_rhs(numeric: NumericSystem, b: int, Fc: np.ndarray, w: float,
+               k: np.ndarray) -> Callable[[float, np.ndarray], np.ndarray]:
+    """The state derivative ``(q̇, q̈)(t, y)`` of point ``b`` for :func:`scipy.integrate.solve_ivp`.
+
+    Parameters
+    ----------
+    numeric
+        Evaluated model arrays of the batch.
+    b
+        The point's index in the batch.
+    Fc
+        Complex generalised forcing coefficients per harmonic (N), shape ``(n, K+1)``; the force at ``t`` is
+        ``Re(Fc · exp(j k w t))``.
+    w
+        Angular frequency, rad/s.
+    k
+        Harmonic numbers ``0 … K``, shape ``(K+1,)``.
+    """
+    n = numeric.n
+    Cb, Kb, Wb, cb, ab, Minv = (numeric.C[b], numeric.K[b], numeric.W[b], numeric.coef[b], numeric.acts[b],
+                                numeric.Minv[b])
+    pd, pv, win = numeric.pd, numeric.pv, numeric.win
+
+    def nonlinear(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        return kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv, win)
+
+    terms = nonlinear if pd.shape[0] else None
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        q, dq = y[:n], y[n:]
+        ddq = equations_of_motion(q, dq, np.real(Fc @ np.exp(1j * k * w * t)), Minv=Minv, C=Cb, K=Kb,
+                                  nonlinear=terms)
+        return np.concatenate([dq, ddq])
+
+    return rhs

@@ -163,7 +163,9 @@ def _build(name: str, description: str, body: Sequence[tuple[str, float, str, st
            springs: Mapping[str, float], dampers: Mapping[str, Any], damping: Mapping[str, float],
            tyre_stiffness: float, tyre_damping: float, anti_roll: Sequence[tuple[str, str, str, float]] = (),
            single: bool = False) -> Any:
-    from ..model.system import Coordinate, Input, Output, Parameter, PolynomialSystem
+    """A ride model from its body dofs ``(dof, value, unit, description)`` and corners ``(corner, body-point
+    weights, axle suffix)``; ``single``: one corner, names without a corner suffix (the quarter car)."""
+    from ..model.system import Coordinate, Input, PolynomialSystem
 
     for what, v in (("unsprung_mass", unsprung_mass), ("tyre_stiffness", tyre_stiffness)):
         if not v > 0:
@@ -172,17 +174,8 @@ def _build(name: str, description: str, body: Sequence[tuple[str, float, str, st
         raise ModelError(f"tyre_damping: expected ≥ 0, got {tyre_damping}")
     dofs = [d for d, _, _, _ in body] + [f"zu{'' if single else '_' + c}" for c, _, _ in corners]
     asm = _Assembly(dofs)
-    params: dict[str, Any] = {}
-    for dof, value, unit, desc in body:
-        pname = {"zs": "ms", "z": "ms", "theta": "iyy", "phi": "ixx"}[dof]
-        params[pname] = Parameter(pname, value, unit=unit, description=desc)
-        asm.element("M", {dof: 1.0}, pname)
-    params["mu"] = Parameter("mu", unsprung_mass, unit="kg", description="unsprung mass per wheel")
-    params["kt"] = Parameter("kt", tyre_stiffness, unit="N/m", description="tyre vertical stiffness")
-    if tyre_damping:
-        params["ct"] = Parameter("ct", tyre_damping, unit="N*s/m", description="tyre vertical damping")
-    for axle, k in springs.items():
-        params[f"ks{axle}"] = Parameter(f"ks{axle}", k, unit="N/m", description=f"suspension stiffness {axle}")
+    params = _body_and_wheel_parameters(asm, body, unsprung_mass=unsprung_mass, springs=springs,
+                                        tyre_stiffness=tyre_stiffness, tyre_damping=tyre_damping)
     coords, inputs, terms, outputs = [], [], [], []
     strokes: dict[str, dict[str, float]] = {}
     for c, weights, axle in corners:
@@ -195,14 +188,7 @@ def _build(name: str, description: str, body: Sequence[tuple[str, float, str, st
         asm.element("M", {zu: 1.0}, "mu")
         asm.element("K", g, f"ks{axle}")
         asm.element("K", {zu: 1.0}, "kt")
-        cs_name = f"cs{axle}"
-        if cs_name not in params:
-            law = dampers.get(axle)
-            shared = dampers.get("_f") is dampers.get("_r")  # one law on every corner: one set of parameters
-            terms_axle = _damper_terms(law, "@", params, cs_name, "" if single or shared else axle)
-            if cs_name not in params:
-                params[cs_name] = Parameter(cs_name, damping[axle], unit="N*s/m", description=f"damping {axle}")
-            params.setdefault(f"_terms{axle}", terms_axle)
+        cs_name = _axle_damper(params, axle, dampers=dampers, damping=damping, single=single)
         corner_terms = [_retarget(t, stroke, f"damper{sfx}") for t in params[f"_terms{axle}"]]
         terms += corner_terms
         asm.element("C", g, cs_name)
@@ -211,36 +197,102 @@ def _build(name: str, description: str, body: Sequence[tuple[str, float, str, st
         zr = f"zr{sfx}"
         inputs.append(Input(zr, kind="displacement", forcing={zu: "kt"},
                             forcing_rate={zu: "ct"} if tyre_damping else None, unit="m"))
-        dnames = {t.name for t in corner_terms}
-        outputs += [
-            Output(f"stroke{sfx}", displacement=g, unit="m", description="suspension stroke (extension > 0)"),
-            Output(f"suspension_force{sfx}", displacement={k: f"{w!r}*ks{axle}" for k, w in g.items()},
-                   velocity={k: f"{w!r}*{cs_name}" for k, w in g.items()}, terms={n: 1 for n in dnames} or None,
-                   unit="N", description="spring + damper force on the body"),
-            Output(f"tyre_force{sfx}", displacement={zu: "-kt"}, velocity={zu: "-ct"} if tyre_damping else None,
-                   input={zr: "kt"}, input_rate={zr: "ct"} if tyre_damping else None, unit="N",
-                   description="dynamic tyre force (static load not included; contact lost below −static)"),
-            Output(f"body_acceleration{sfx}" if not single else "body_acceleration", acceleration=dict(weights),
-                   unit="m/s^2", description="vertical acceleration of the body at the corner"),
-        ]
+        outputs += _corner_outputs(sfx, g, weights, axle=axle, cs_name=cs_name,
+                                   damper_terms={t.name for t in corner_terms}, tyre_damping=tyre_damping,
+                                   single=single)
+    _anti_roll_bars(asm, params, anti_roll, strokes)
+    if not single:
+        outputs += _body_outputs(dofs)
+    plist = tuple(v for k, v in params.items() if not k.startswith("_"))
+    return PolynomialSystem(dofs=tuple(dofs), mass=asm.matrix("M"), damping=asm.matrix("C"),
+                            stiffness=asm.matrix("K"), coordinates=tuple(coords), inputs=tuple(inputs),
+                            terms=tuple(terms), outputs=tuple(outputs), parameters=plist, name=name,
+                            description=description)
+
+
+def _body_and_wheel_parameters(asm: _Assembly, body: Sequence[tuple[str, float, str, str]], *,
+                               unsprung_mass: float, springs: Mapping[str, float], tyre_stiffness: float,
+                               tyre_damping: float) -> dict[str, Any]:
+    """The parameters of the body inertias (entered in ``asm``'s mass matrix), the wheel, the tyre and the
+    springs per axle, by name."""
+    from ..model.system import Parameter
+
+    params: dict[str, Any] = {}
+    for dof, value, unit, desc in body:
+        pname = {"zs": "ms", "z": "ms", "theta": "iyy", "phi": "ixx"}[dof]
+        params[pname] = Parameter(pname, value, unit=unit, description=desc)
+        asm.element("M", {dof: 1.0}, pname)
+    params["mu"] = Parameter("mu", unsprung_mass, unit="kg", description="unsprung mass per wheel")
+    params["kt"] = Parameter("kt", tyre_stiffness, unit="N/m", description="tyre vertical stiffness")
+    if tyre_damping:
+        params["ct"] = Parameter("ct", tyre_damping, unit="N*s/m", description="tyre vertical damping")
+    for axle, k in springs.items():
+        params[f"ks{axle}"] = Parameter(f"ks{axle}", k, unit="N/m", description=f"suspension stiffness {axle}")
+    return params
+
+
+def _axle_damper(params: dict[str, Any], axle: str, *, dampers: Mapping[str, Any], damping: Mapping[str, float],
+                 single: bool) -> str:
+    """The name of the axle's linear damping parameter; the first corner of an axle adds it and the damper's
+    terms (on the placeholder coordinate ``@``, kept as ``params["_terms<axle>"]``) to ``params``."""
+    from ..model.system import Parameter
+
+    cs_name = f"cs{axle}"
+    if cs_name not in params:
+        law = dampers.get(axle)
+        shared = dampers.get("_f") is dampers.get("_r")  # one law on every corner: one set of parameters
+        terms_axle = _damper_terms(law, "@", params, cs_name, "" if single or shared else axle)
+        if cs_name not in params:
+            params[cs_name] = Parameter(cs_name, damping[axle], unit="N*s/m", description=f"damping {axle}")
+        params.setdefault(f"_terms{axle}", terms_axle)
+    return cs_name
+
+
+def _corner_outputs(sfx: str, g: Mapping[str, float], weights: Mapping[str, float], *, axle: str, cs_name: str,
+                    damper_terms: set[str], tyre_damping: float, single: bool) -> list[Any]:
+    """A corner's outputs: stroke (``g``: its dof weights), suspension force, tyre force and the body
+    acceleration at the corner (``weights``: the body point's dof weights)."""
+    from ..model.system import Output
+
+    zu, zr = f"zu{sfx}", f"zr{sfx}"
+    return [
+        Output(f"stroke{sfx}", displacement=g, unit="m", description="suspension stroke (extension > 0)"),
+        Output(f"suspension_force{sfx}", displacement={k: f"{w!r}*ks{axle}" for k, w in g.items()},
+               velocity={k: f"{w!r}*{cs_name}" for k, w in g.items()}, terms={n: 1 for n in damper_terms} or None,
+               unit="N", description="spring + damper force on the body"),
+        Output(f"tyre_force{sfx}", displacement={zu: "-kt"}, velocity={zu: "-ct"} if tyre_damping else None,
+               input={zr: "kt"}, input_rate={zr: "ct"} if tyre_damping else None, unit="N",
+               description="dynamic tyre force (static load not included; contact lost below −static)"),
+        Output(f"body_acceleration{sfx}" if not single else "body_acceleration", acceleration=dict(weights),
+               unit="m/s^2", description="vertical acceleration of the body at the corner"),
+    ]
+
+
+def _anti_roll_bars(asm: _Assembly, params: dict[str, Any], anti_roll: Sequence[tuple[str, str, str, float]],
+                    strokes: Mapping[str, Mapping[str, float]]) -> None:
+    """Add each bar ``(left corner, right corner, parameter, rate)`` on the stroke difference to ``asm``'s
+    stiffness and its rate parameter to ``params``."""
+    from ..model.system import Parameter
+
     for left, right, pname, k in anti_roll:
         params[pname] = Parameter(pname, k, unit="N/m", description="anti-roll bar rate at the wheel")
         h: dict[str, float] = dict(strokes[left])
         for d, w in strokes[right].items():
             h[d] = h.get(d, 0.0) - w
         asm.element("K", {d: w for d, w in h.items() if w}, pname)
-    if not single:
-        outputs.append(Output("body_acceleration", acceleration={dofs[0]: 1.0}, unit="m/s^2",
-                              description="heave acceleration at the centre of gravity"))
-        if "theta" in dofs:
-            outputs.append(Output("pitch_acceleration", acceleration={"theta": 1.0}, unit="rad/s^2"))
-        if "phi" in dofs:
-            outputs.append(Output("roll_acceleration", acceleration={"phi": 1.0}, unit="rad/s^2"))
-    plist = tuple(v for k, v in params.items() if not k.startswith("_"))
-    return PolynomialSystem(dofs=tuple(dofs), mass=asm.matrix("M"), damping=asm.matrix("C"),
-                            stiffness=asm.matrix("K"), coordinates=tuple(coords), inputs=tuple(inputs),
-                            terms=tuple(terms), outputs=tuple(outputs), parameters=plist, name=name,
-                            description=description)
+
+
+def _body_outputs(dofs: Sequence[str]) -> list[Any]:
+    """The body's heave (at the centre of gravity), pitch and roll accelerations, where it has those dofs."""
+    from ..model.system import Output
+
+    outputs = [Output("body_acceleration", acceleration={dofs[0]: 1.0}, unit="m/s^2",
+                      description="heave acceleration at the centre of gravity")]
+    if "theta" in dofs:
+        outputs.append(Output("pitch_acceleration", acceleration={"theta": 1.0}, unit="rad/s^2"))
+    if "phi" in dofs:
+        outputs.append(Output("roll_acceleration", acceleration={"phi": 1.0}, unit="rad/s^2"))
+    return outputs
 
 
 def _retarget(term: Any, coordinate: str, name: str) -> Any:

@@ -158,6 +158,32 @@ def series_convergence(magnitudes: np.ndarray, total: np.ndarray, *, tol: float 
     a = np.asarray(magnitudes, dtype=float)
     total = np.asarray(total, dtype=float)
     B, N = a.shape
+    est = _estimate(a, total, tol)
+    messages = [_judge(est, b, N=N, tol=tol, min_order=min_order) for b in range(B)]
+    return SeriesConvergence(magnitudes=a, rate=est.rate, amplitude_limit=est.limit, truncation_error=est.err,
+                             needed_order=est.needed, status=est.status, message=tuple(messages), tol=float(tol))
+
+
+@dataclass(kw_only=True)
+class _Estimates:
+    """Per-point quantities of :func:`series_convergence`, all ``(B,)``; :func:`_judge` finalises them."""
+
+    scale: np.ndarray  # size of the answer
+    count: np.ndarray  # number of non-zero orders
+    linear_only: np.ndarray  # only the first order is non-zero
+    judged: np.ndarray  # a rate could be formed
+    q: np.ndarray  # rate², the ratio of the geometric tail
+    steps: np.ndarray  # same-parity steps to the tolerance
+    rate: np.ndarray
+    limit: np.ndarray
+    err: np.ndarray
+    needed: np.ndarray
+    status: np.ndarray
+
+
+def _estimate(a: np.ndarray, total: np.ndarray, tol: float) -> _Estimates:
+    """Rates, tails and errors of every point from the magnitudes ``(B, N)`` and the totals ``(B,)``."""
+    B, N = a.shape
     scale = np.maximum(total, a.max(axis=1, initial=0.0))
     nz = (a > 1e-300) & (a > 1e-15 * scale[:, None])
     count = nz.sum(axis=1)
@@ -173,43 +199,41 @@ def series_convergence(magnitudes: np.ndarray, total: np.ndarray, *, tol: float 
     status = np.empty(B, dtype=object)
     status.fill(Status.CONVERGED)
     needed = np.full(B, N, dtype=np.int64)
-    messages = []
     linear_only = (count == 1) & nz[:, 0]
-    for b in range(B):
-        if min_order is not None and N < min_order and not (scale[b] == 0):
-            status[b] = Status.DIVERGING
-            rate[b], limit[b], err[b], needed[b] = np.nan, np.nan, np.inf, -1
-            messages.append(f"order {N} is below the degree {min_order} of the nonlinear terms (they first "
-                            f"contribute at order {min_order}): convergence cannot be judged; raise the order")
-        elif scale[b] == 0 or count[b] == 0:
-            err[b], rate[b] = 0.0, 0.0
-            messages.append("zero response")
-        elif linear_only[b] and min_order is not None:
-            err[b], rate[b], limit[b] = 0.0, 0.0, np.inf
-            messages.append(f"only the first order contributes up to order {N}: the response is linear here")
-        elif linear_only[b]:
-            err[b], rate[b], limit[b] = 0.0, 0.0, np.inf
-            messages.append("linear response: the first order is exact")
-        elif not judged[b]:
-            status[b] = Status.DIVERGING
-            rate[b], limit[b], err[b], needed[b] = np.nan, np.nan, np.inf, -1
-            messages.append(f"too few non-zero orders up to order {N} to judge convergence; raise the order")
-        elif q[b] >= 1.0:
-            status[b] = Status.DIVERGING
-            err[b], needed[b] = np.inf, -1
-            messages.append(
-                f"series diverges: contributions grow by ×{rate[b]:.3g} per order (last orders up to {N}); the "
-                f"input would have to shrink by about ×{rate[b]:.3g} for the Volterra series to converge"
-            )
-        elif err[b] <= tol:
-            messages.append(f"converged: estimated truncation error {err[b]:.2g} (rate {rate[b]:.3g} per order; "
-                            f"converges up to about ×{limit[b]:.3g} the input amplitude)")
-        else:
-            needed[b] = N + 2 * max(int(steps[b]) - 1, 1)
-            status[b] = Status.DIVERGING
-            messages.append(
-                f"partial sums not settled at order {N}: estimated truncation error {err[b]:.2g} > {tol:g} "
-                f"(rate {rate[b]:.3g} per order); about order {needed[b]} would be needed"
-            )
-    return SeriesConvergence(magnitudes=a, rate=rate, amplitude_limit=limit, truncation_error=err,
-                             needed_order=needed, status=status, message=tuple(messages), tol=float(tol))
+    return _Estimates(scale=scale, count=count, linear_only=linear_only, judged=judged, q=q, steps=steps,
+                      rate=rate, limit=limit, err=err, needed=needed, status=status)
+
+
+def _judge(est: _Estimates, b: int, *, N: int, tol: float, min_order: int | None) -> str:
+    """Set the status (and the special values) of point ``b`` in ``est``; its message."""
+    rate, limit, err, needed, status = est.rate, est.limit, est.err, est.needed, est.status
+    if min_order is not None and N < min_order and not (est.scale[b] == 0):
+        status[b] = Status.DIVERGING
+        rate[b], limit[b], err[b], needed[b] = np.nan, np.nan, np.inf, -1
+        return (f"order {N} is below the degree {min_order} of the nonlinear terms (they first "
+                f"contribute at order {min_order}): convergence cannot be judged; raise the order")
+    if est.scale[b] == 0 or est.count[b] == 0:
+        err[b], rate[b] = 0.0, 0.0
+        return "zero response"
+    if est.linear_only[b] and min_order is not None:
+        err[b], rate[b], limit[b] = 0.0, 0.0, np.inf
+        return f"only the first order contributes up to order {N}: the response is linear here"
+    if est.linear_only[b]:
+        err[b], rate[b], limit[b] = 0.0, 0.0, np.inf
+        return "linear response: the first order is exact"
+    if not est.judged[b]:
+        status[b] = Status.DIVERGING
+        rate[b], limit[b], err[b], needed[b] = np.nan, np.nan, np.inf, -1
+        return f"too few non-zero orders up to order {N} to judge convergence; raise the order"
+    if est.q[b] >= 1.0:
+        status[b] = Status.DIVERGING
+        err[b], needed[b] = np.inf, -1
+        return (f"series diverges: contributions grow by ×{rate[b]:.3g} per order (last orders up to {N}); the "
+                f"input would have to shrink by about ×{rate[b]:.3g} for the Volterra series to converge")
+    if err[b] <= tol:
+        return (f"converged: estimated truncation error {err[b]:.2g} (rate {rate[b]:.3g} per order; "
+                f"converges up to about ×{limit[b]:.3g} the input amplitude)")
+    needed[b] = N + 2 * max(int(est.steps[b]) - 1, 1)
+    status[b] = Status.DIVERGING
+    return (f"partial sums not settled at order {N}: estimated truncation error {err[b]:.2g} > {tol:g} "
+            f"(rate {rate[b]:.3g} per order); about order {needed[b]} would be needed")

@@ -72,80 +72,104 @@ def expr_polynomial(expr: Expr, params: Sequence[str], values: Mapping[str, Any]
         When ``expr`` is not a polynomial in ``params`` (a parameter in a
         denominator or under a non-integer power).
     """
-    P = len(params)
-    index = {p: i for i, p in enumerate(params)}
+    poly = _Converter(params, values, size).rec(expr)
+    return {m: c for m, c in poly.items() if np.any(c != 0)}
 
-    def full(poly: Poly) -> Poly:
+
+def _add(a: Poly, b: Poly, sign: float = 1.0) -> Poly:
+    """``a + sign·b``."""
+    out = {m: c.copy() for m, c in a.items()}
+    for m, c in b.items():
+        out[m] = out[m] + sign * c if m in out else sign * c
+    return out
+
+
+def _mul(a: Poly, b: Poly) -> Poly:
+    """``a·b``."""
+    out: Poly = {}
+    for ma, ca in a.items():
+        for mb, cb in b.items():
+            m = tuple(x + y for x, y in zip(ma, mb))
+            out[m] = out[m] + ca * cb if m in out else ca * cb
+    return out
+
+
+def _is_const(a: Poly) -> bool:
+    """Whether ``a`` has no monomial of positive degree."""
+    return all(not any(m) for m in a)
+
+
+class _Converter:
+    """Recursive conversion of an expression tree for :func:`expr_polynomial` (same parameters)."""
+
+    def __init__(self, params: Sequence[str], values: Mapping[str, Any], size: int) -> None:
+        self.params, self.values, self.size = params, values, size
+        self.P = len(params)
+        self.index = {p: i for i, p in enumerate(params)}
+
+    def full(self, poly: Poly) -> Poly:
+        """Constant monomials ``()`` widened to the ``P`` zero exponents."""
+        P = self.P
         return {(m if len(m) == P else (0,) * P): c for m, c in poly.items()}
 
-    def add(a: Poly, b: Poly, sign: float = 1.0) -> Poly:
-        out = {m: c.copy() for m, c in a.items()}
-        for m, c in b.items():
-            out[m] = out[m] + sign * c if m in out else sign * c
-        return out
+    def const_value(self, a: Poly) -> np.ndarray:
+        """The constant coefficient of ``a``, ``(size,)``."""
+        return a.get((0,) * self.P, np.zeros(self.size))
 
-    def mul(a: Poly, b: Poly) -> Poly:
-        out: Poly = {}
-        for ma, ca in a.items():
-            for mb, cb in b.items():
-                m = tuple(x + y for x, y in zip(ma, mb))
-                out[m] = out[m] + ca * cb if m in out else ca * cb
-        return out
-
-    def is_const(a: Poly) -> bool:
-        return all(not any(m) for m in a)
-
-    def const_value(a: Poly) -> np.ndarray:
-        return a.get((0,) * P, np.zeros(size))
-
-    def rec(e: Expr) -> Poly:
+    def rec(self, e: Expr) -> Poly:
+        """The polynomial of ``e`` (zero coefficients kept)."""
+        size = self.size
         if isinstance(e, Number):
-            return full(_const(e.value, size))
+            return self.full(_const(e.value, size))
         if isinstance(e, Symbol):
-            if e.name in index:
-                m = [0] * P
-                m[index[e.name]] = 1
+            if e.name in self.index:
+                m = [0] * self.P
+                m[self.index[e.name]] = 1
                 return {tuple(m): np.ones(size)}
-            if e.name not in values:
+            if e.name not in self.values:
                 raise ModelError(f"no value for parameter '{e.name}'")
-            return full(_const(values[e.name], size))
+            return self.full(_const(self.values[e.name], size))
         if isinstance(e, Negate):
-            return {m: -c for m, c in rec(e.operand).items()}
+            return {m: -c for m, c in self.rec(e.operand).items()}
         if isinstance(e, BinaryOp):
-            a, b = rec(e.left), rec(e.right)
-            if e.op == "+":
-                return add(a, b)
-            if e.op == "-":
-                return add(a, b, -1.0)
-            if e.op == "*":
-                return mul(a, b)
-            if e.op == "/":
-                if not is_const(b):
-                    raise ModelError(
-                        f"'{e}' is not a polynomial in {', '.join(params)}: a parameter is in a denominator"
-                    )
-                return {m: c / const_value(b) for m, c in a.items()}
-            # power
-            if not is_const(b):
-                raise ModelError(f"'{e}' is not a polynomial in {', '.join(params)}: a parameter is in an exponent")
-            if is_const(a):
-                return full(_const(np.power(const_value(a), const_value(b)), size))
-            p = np.unique(const_value(b))
-            if p.size != 1 or not np.isfinite(p[0]) or p[0] != int(p[0]) or p[0] < 0:
-                raise ModelError(
-                    f"'{str(e)[:60]}' is not a polynomial in {', '.join(params)}: exponent must be a non-negative "
-                    "integer"
-                )
-            if p[0] > MAX_DEGREE:  # (an Expr built in code, not through the parser's checks)
-                raise ModelError(f"'{str(e)[:60]}': power {p[0]:g} is more than the maximum degree {MAX_DEGREE}")
-            out = full(_const(1.0, size))
-            for _ in range(int(p[0])):
-                out = mul(out, a)
-            return out
+            return self.binary(e, self.rec(e.left), self.rec(e.right))
         raise ModelError(f"unsupported expression {e!r}")  # pragma: no cover - closed set of node types
 
-    poly = rec(expr)
-    return {m: c for m, c in poly.items() if np.any(c != 0)}
+    def binary(self, e: BinaryOp, a: Poly, b: Poly) -> Poly:
+        """``a op b`` for the operator of ``e`` (``a``, ``b``: its converted operands)."""
+        if e.op == "+":
+            return _add(a, b)
+        if e.op == "-":
+            return _add(a, b, -1.0)
+        if e.op == "*":
+            return _mul(a, b)
+        if e.op == "/":
+            if not _is_const(b):
+                raise ModelError(
+                    f"'{e}' is not a polynomial in {', '.join(self.params)}: a parameter is in a denominator"
+                )
+            return {m: c / self.const_value(b) for m, c in a.items()}
+        return self.power(e, a, b)
+
+    def power(self, e: BinaryOp, a: Poly, b: Poly) -> Poly:
+        """``a ** b``: ``b`` constant, and a non-negative integer unless ``a`` is constant too."""
+        params, size = self.params, self.size
+        if not _is_const(b):
+            raise ModelError(f"'{e}' is not a polynomial in {', '.join(params)}: a parameter is in an exponent")
+        if _is_const(a):
+            return self.full(_const(np.power(self.const_value(a), self.const_value(b)), size))
+        p = np.unique(self.const_value(b))
+        if p.size != 1 or not np.isfinite(p[0]) or p[0] != int(p[0]) or p[0] < 0:
+            raise ModelError(
+                f"'{str(e)[:60]}' is not a polynomial in {', '.join(params)}: exponent must be a non-negative "
+                "integer"
+            )
+        if p[0] > MAX_DEGREE:  # (an Expr built in code, not through the parser's checks)
+            raise ModelError(f"'{str(e)[:60]}': power {p[0]:g} is more than the maximum degree {MAX_DEGREE}")
+        out = self.full(_const(1.0, size))
+        for _ in range(int(p[0])):
+            out = _mul(out, a)
+        return out
 
 
 @dataclass(frozen=True)

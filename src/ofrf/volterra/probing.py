@@ -382,24 +382,61 @@ def _probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) ->
     B = W_freq.shape[0]
     if model.size not in (1, B):
         raise ModelError(f"{model.size} parameter points for {B} frequency points")
-    numeric = model.numeric
-    n = model.n
-    M = np.broadcast_to(numeric.M, (B, n, n))
-    C = np.broadcast_to(numeric.C, (B, n, n))
-    K = np.broadcast_to(numeric.K, (B, n, n))
-    Wc = np.broadcast_to(numeric.W, (B,) + numeric.W.shape[1:])
-    Bc = np.broadcast_to(model.B_cols, (B, 3, n))
-    basis = model.basis
-    cond = np.ones(B)
+    rec = _Recursion(model, W_freq, states)
+    for m in range(1, states.order + 1):
+        if states.count(m) == 0:
+            continue
+        if m == 1:
+            rec.first_order()
+        else:
+            rec.higher_order(m)
+    return ProbeResult(model=model, states=states, type_frequencies=W_freq, dofs=rec.dofs, terms=rec.term_out,
+                       condition=rec.cond)
 
-    def freqs(m: int) -> np.ndarray:
-        return states.by_order[m] @ W_freq.T  # (ns, B)
 
-    def solve(m: int, rhs: np.ndarray) -> np.ndarray:
-        """``L(jΩ)^{-1} rhs`` for rhs ``(ns, k, B, n)``."""
-        w = freqs(m)[:, :, None, None]
+class _Recursion:
+    """State of one probing run: the batch-broadcast linear part, the coefficients so far, the caches.
+
+    Parameters
+    ----------
+    model
+        The prepared model (batch size 1 or ``B``).
+    W_freq
+        Angular frequency of every type, rad/s, ``(B, r)``.
+    states
+        The count vectors to compute.
+    """
+
+    def __init__(self, model: ProbeModel, W_freq: np.ndarray, states: StateSet) -> None:
+        B = W_freq.shape[0]
+        numeric = model.numeric
+        n = model.n
+        self.model, self.states, self.W_freq, self.B, self.n = model, states, W_freq, B, n
+        self.M = np.broadcast_to(numeric.M, (B, n, n))
+        self.C = np.broadcast_to(numeric.C, (B, n, n))
+        self.K = np.broadcast_to(numeric.K, (B, n, n))
+        self.Wc = np.broadcast_to(numeric.W, (B,) + numeric.W.shape[1:])
+        self.Bc = np.broadcast_to(model.B_cols, (B, 3, n))
+        self.basis = model.basis
+        #: largest condition number of ``L(jΩ)`` met, per point ``(B,)``
+        self.cond = np.ones(B)
+        #: order → ``(ids, values (ns, k, B, n))``
+        self.dofs: dict[int, _Piece] = {}
+        #: term index → order → ``(ids, values (ns, k, B))``
+        self.term_out: dict[int, dict[int, _Piece]] = {t.index: {} for t in model.terms}
+        self._factor_cache: dict[tuple[int, int], _Piece | None] = {}
+        self._prod_cache: dict[tuple[tuple[int, ...], int], _Piece | None] = {}
+
+    def freqs(self, m: int) -> np.ndarray:
+        """``c·ω`` of the states of order ``m``, ``(ns, B)``, rad/s."""
+        return self.states.by_order[m] @ self.W_freq.T  # (ns, B)
+
+    def solve(self, m: int, rhs: np.ndarray) -> np.ndarray:
+        """``L(jΩ)^{-1} rhs`` for rhs ``(ns, k, B, n)``, recording the condition numbers met."""
+        M, C, K, cond = self.M, self.C, self.K, self.cond
+        w = self.freqs(m)[:, :, None, None]
         Z = dynamic_stiffness(K[None], M[None], C[None], w)  # (ns, B, n, n)
-        if n == 1:
+        if self.n == 1:
             z = Z[..., 0, 0]  # (ns, B)
             with np.errstate(divide="ignore", invalid="ignore"):
                 scale = np.abs(K[None, :, 0, 0]) + np.abs(w[..., 0, 0]) ** 2 * np.abs(M[None, :, 0, 0]) + np.abs(
@@ -418,74 +455,69 @@ def _probe(model: ProbeModel, type_frequencies: np.ndarray, states: StateSet) ->
             x = np.linalg.pinv(Z) @ rt
         return np.moveaxis(x, -1, 1)
 
-    dofs: dict[int, tuple[tuple[int, ...], np.ndarray]] = {}
-    factor_cache: dict[tuple[int, int], tuple[tuple[int, ...], np.ndarray] | None] = {}
-    prod_cache: dict[tuple[tuple[int, ...], int], tuple[tuple[int, ...], np.ndarray] | None] = {}
-
-    def factor(fid: int, m: int) -> tuple[tuple[int, ...], np.ndarray] | None:
+    def factor(self, fid: int, m: int) -> _Piece | None:
+        """Order-``m`` coefficients of factor ``fid`` (a coordinate displacement or velocity), memoised."""
         key = (fid, m)
-        if key not in factor_cache:
-            if m not in dofs:
-                factor_cache[key] = None
+        if key not in self._factor_cache:
+            if m not in self.dofs:
+                self._factor_cache[key] = None
             else:
-                coord, kind = model.factors[fid]
-                ids, X = dofs[m]
-                z = np.einsum("skbn,bn->skb", X, Wc[:, coord, :])
+                coord, kind = self.model.factors[fid]
+                ids, X = self.dofs[m]
+                z = np.einsum("skbn,bn->skb", X, self.Wc[:, coord, :])
                 if kind:
-                    z = z * (1j * freqs(m))[:, None, :]
-                factor_cache[key] = (ids, z)
-        return factor_cache[key]
+                    z = z * (1j * self.freqs(m))[:, None, :]
+                self._factor_cache[key] = (ids, z)
+        return self._factor_cache[key]
 
-    def product(key: tuple[int, ...], m: int) -> tuple[tuple[int, ...], np.ndarray] | None:
+    def product(self, key: tuple[int, ...], m: int) -> _Piece | None:
+        """Order-``m`` coefficients of the product of the factors ``key`` (sorted ids), memoised."""
         if len(key) == 1:
-            return factor(key[0], m)
+            return self.factor(key[0], m)
         ck = (key, m)
-        if ck in prod_cache:
-            return prod_cache[ck]
+        if ck in self._prod_cache:
+            return self._prod_cache[ck]
         prefix, last = key[:-1], key[-1]
         pieces = []
         for ma in range(len(prefix), m):
             mb = m - ma
-            A = product(prefix, ma)
-            S = factor(last, mb)
+            A = self.product(prefix, ma)
+            S = self.factor(last, mb)
             if A is None or S is None:
                 continue
-            c_pos, a_pos, b_pos, starts = states.triples(ma, mb)
-            ids, P = basis.multiply(A[0], A[1][a_pos], S[0], S[1][b_pos])
+            c_pos, a_pos, b_pos, starts = self.states.triples(ma, mb)
+            ids, P = self.basis.multiply(A[0], A[1][a_pos], S[0], S[1][b_pos])
             pieces.append((ids, np.add.reduceat(P, starts, axis=0)))
-        res = _sum_pieces(basis, pieces) if pieces else None
-        prod_cache[ck] = res
+        res = _sum_pieces(self.basis, pieces) if pieces else None
+        self._prod_cache[ck] = res
         return res
 
-    term_out: dict[int, dict[int, tuple[tuple[int, ...], np.ndarray]]] = {t.index: {} for t in model.terms}
+    def first_order(self) -> None:
+        """Order 1: ``X̄ = L(jω_i)^{-1} B(jω_i)`` for every type."""
+        Bc = self.Bc
+        s = 1j * self.freqs(1)[:, :, None]  # (r, B, 1)
+        F = Bc[None, :, 0, :] + s * Bc[None, :, 1, :] + s**2 * Bc[None, :, 2, :]  # (r, B, n)
+        self.dofs[1] = ((0,), self.solve(1, F[:, None, :, :].astype(complex)))
 
-    for m in range(1, states.order + 1):
-        ns = states.count(m)
-        if ns == 0:
-            continue
-        if m == 1:
-            s = 1j * freqs(1)[:, :, None]  # (r, B, 1)
-            F = Bc[None, :, 0, :] + s * Bc[None, :, 1, :] + s**2 * Bc[None, :, 2, :]  # (r, B, n)
-            dofs[1] = ((0,), solve(1, F[:, None, :, :].astype(complex)))
-            continue
+    def higher_order(self, m: int) -> None:
+        """Order ``m ≥ 2``: the terms' products of lower orders, then ``L(j c·ω)^{-1}`` of their sum."""
+        B, n, basis = self.B, self.n, self.basis
         pieces = []
-        for t in model.terms:
+        for t in self.model.terms:
             if len(t.factors) > m or not t.coef_ids:
                 continue
-            P = product(t.factors, m)
+            P = self.product(t.factors, m)
             if P is None:
                 continue
             coef = np.broadcast_to(t.coef, (len(t.coef_ids), B))[None]  # (1, kc, B)
             ids, T = basis.multiply(t.coef_ids, coef, P[0], P[1])
-            term_out[t.index][m] = (ids, T)
+            self.term_out[t.index][m] = (ids, T)
             acts = np.broadcast_to(t.acts, (B, n))
             if np.any(acts):
                 pieces.append((ids, -T[..., None] * acts[None, None, :, :]))
         if pieces:
             ids, rhs = _sum_pieces(basis, pieces)
-            dofs[m] = (ids, solve(m, rhs))
-    return ProbeResult(model=model, states=states, type_frequencies=W_freq, dofs=dofs, terms=term_out,
-                       condition=cond)
+            self.dofs[m] = (ids, self.solve(m, rhs))
 
 
 #: Largest number of (state, split) pairs and of monomial-pair products a probing run may need.

@@ -39,7 +39,7 @@ from ..model.system import PolynomialSystem
 from ..status import Status
 from .convergence import SeriesConvergence, series_convergence
 from .polynomial import Monomial, monomial_str, monomial_values
-from .probing import COND_LIMIT, ProbeModel, check_cost, probe, state_set
+from .probing import COND_LIMIT, ProbeModel, ProbeResult, check_cost, probe, state_set
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..excitation.signals import Excitation
@@ -352,13 +352,7 @@ def output_spectrum(
     if not (isinstance(tol, (int, float)) and 0 < tol < 1):
         raise ModelError(f"tol must be in (0, 1), got {tol!r}")
     order = int(order)
-    if isinstance(outputs, str):
-        outputs = [outputs]
-    names = tuple(outputs) if outputs is not None else system.output_names
-    if not names:
-        raise ModelError("the model has no outputs")
-    for name in names:
-        system.output(name)
+    names = _output_names(system, outputs)
     excitation.check(system)
     model = ProbeModel(system, params=params, input=excitation.input, values=values)
     spectrum = excitation.spectrum(model.numeric)
@@ -373,26 +367,98 @@ def output_spectrum(
 
     coefficients: dict[str, np.ndarray] = {}
     table: dict[str, tuple[Monomial, ...]] = {}
-    convergence: dict[str, SeriesConvergence] = {}
     for name in names:
-        per_order = res.output(name)
-        ids = tuple(sorted(set().union(*[set(v[0]) for v in per_order.values()]))) or (0,)
-        C = np.zeros((order, len(ids), B, H + 1), dtype=complex)
-        for m, (oids, vals) in per_order.items():
-            counts = states.by_order[m]
-            h = counts @ harm
-            keep = (h >= 0) & (h <= H)
-            weight = np.prod(eps[None, :, :] ** counts[:, None, :], axis=2)  # (ns, B)
-            contrib = model.basis.embed(oids, vals, ids, axis=1) * weight[:, None, :]  # (ns, k, B)
-            for hv in np.unique(h[keep]):
-                C[m - 1, :, :, hv] = contrib[h == hv].sum(axis=0)
-        coefficients[name] = C
+        ids, coefficients[name] = _harmonic_coefficients(res, res.output(name), harm, eps, order=order, H=H, B=B)
         table[name] = tuple(model.basis.monomial(i) for i in ids)
     min_order = system.max_degree if system.terms else None
     partial = OutputSpectrum(system=system, excitation=excitation, order=order, params=model.params,
                              frequency=spectrum.omega.copy(), outputs=names, monomial_table=table,
                              coefficients=coefficients, param_values=pvals, convergence={},
                              status=np.array([]), message=())
+    convergence, worst, msgs = _diagnose(partial, res.condition, tol=tol, min_order=min_order)
+    return OutputSpectrum(system=system, excitation=excitation, order=order, params=model.params,
+                          frequency=spectrum.omega.copy(), outputs=names, monomial_table=table,
+                          coefficients=coefficients, param_values=pvals, convergence=convergence,
+                          status=worst, message=tuple(msgs))
+
+
+def _output_names(system: PolynomialSystem, outputs: Sequence[str] | None) -> tuple[str, ...]:
+    """The outputs to analyse (one name, several, or ``None`` for all), each checked against the model."""
+    if isinstance(outputs, str):
+        outputs = [outputs]
+    names = tuple(outputs) if outputs is not None else system.output_names
+    if not names:
+        raise ModelError("the model has no outputs")
+    for name in names:
+        system.output(name)
+    return names
+
+
+def _harmonic_coefficients(res: ProbeResult, per_order: dict[int, tuple[tuple[int, ...], np.ndarray]],
+                           harm: np.ndarray, eps: np.ndarray, *, order: int, H: int,
+                           B: int) -> tuple[tuple[int, ...], np.ndarray]:
+    """One output's probing coefficients gathered by order, monomial and harmonic.
+
+    Parameters
+    ----------
+    res
+        The probing run.
+    per_order
+        ``res.output(name)``: order → ``(ids, values (ns, k, B))``.
+    harm
+        Signed harmonic of every type, ``(r,)``.
+    eps
+        Formal amplitude of every type, ``(B, r)``.
+    order, H, B
+        Truncation order ``N``, highest harmonic and number of points.
+
+    Returns
+    -------
+    ids : tuple of int
+        Monomial ids of axis 1 (``(0,)`` when nothing contributes).
+    coefficients : numpy.ndarray
+        Complex ``(N, k, B, H+1)``.
+    """
+    states, basis = res.states, res.model.basis
+    ids = tuple(sorted(set().union(*[set(v[0]) for v in per_order.values()]))) or (0,)
+    C = np.zeros((order, len(ids), B, H + 1), dtype=complex)
+    for m, (oids, vals) in per_order.items():
+        counts = states.by_order[m]
+        h = counts @ harm
+        keep = (h >= 0) & (h <= H)
+        weight = np.prod(eps[None, :, :] ** counts[:, None, :], axis=2)  # (ns, B)
+        contrib = basis.embed(oids, vals, ids, axis=1) * weight[:, None, :]  # (ns, k, B)
+        for hv in np.unique(h[keep]):
+            C[m - 1, :, :, hv] = contrib[h == hv].sum(axis=0)
+    return ids, C
+
+
+def _diagnose(partial: OutputSpectrum, condition: np.ndarray, *, tol: float,
+              min_order: int | None) -> tuple[dict[str, SeriesConvergence], np.ndarray, list[str]]:
+    """Convergence of every output and the worst status and message per point.
+
+    Parameters
+    ----------
+    partial
+        The spectrum with its coefficients (its convergence, status and message not yet filled).
+    condition
+        Largest condition number of ``L(jΩ)`` met by the probing run, ``(B,)``.
+    tol
+        Relative tolerance of the convergence check.
+    min_order
+        Largest degree of the nonlinear terms (``None`` for a linear model).
+
+    Returns
+    -------
+    convergence : dict
+        Output name → :class:`~ofrf.volterra.convergence.SeriesConvergence`.
+    status : numpy.ndarray
+        Worst status per point, object ``(B,)``.
+    message : list of str
+        One line per point.
+    """
+    names, B, H = partial.outputs, partial.size, partial.max_harmonic
+    convergence: dict[str, SeriesConvergence] = {}
     worst = np.empty(B, dtype=object)
     worst.fill(Status.CONVERGED)
     msgs = [""] * B
@@ -407,16 +473,12 @@ def output_spectrum(
             if conv.status[b] != Status.CONVERGED and worst[b] == Status.CONVERGED:
                 worst[b] = conv.status[b]
                 msgs[b] = f"{name}: {conv.message[b]}"
-    bad = ~(res.condition < COND_LIMIT)
+    bad = ~(condition < COND_LIMIT)
     for b in np.flatnonzero(bad):
         worst[b] = Status.ILL_CONDITIONED
-        msgs[b] = (f"L(jΩ) numerically singular at a combination frequency (condition {res.condition[b]:.3g}): "
+        msgs[b] = (f"L(jΩ) numerically singular at a combination frequency (condition {condition[b]:.3g}): "
                    "undamped resonance or zero static stiffness")
     for b in range(B):
         if not msgs[b]:
             msgs[b] = convergence[names[0]].message[b]
-    return OutputSpectrum(system=system, excitation=excitation, order=order, params=model.params,
-                          frequency=spectrum.omega.copy(), outputs=names, monomial_table=table,
-                          coefficients=coefficients, param_values=pvals, convergence=convergence,
-                          status=worst, message=tuple(msgs))
-
+    return convergence, worst, msgs

@@ -80,6 +80,21 @@ def gfrf_symbolic(system: PolynomialSystem, order: int, *, output: str | None = 
     output = system.output(output).name
     out = system.output(output)
     u = system.input(input)
+    recursion = _SymbolicRecursion(system, _substitutions(system, substitute), order)
+    recursion.solve(u)
+    H = recursion.output(out, u) / math.factorial(order)
+    return sympy.cancel(H) if simplify else H
+
+
+def _substitutions(system: PolynomialSystem, substitute: Mapping[str, float] | Sequence[str] | None) -> dict[Any, Any]:
+    """Parameter symbol → exact rational value, from ``substitute`` of :func:`gfrf_symbolic`.
+
+    Raises
+    ------
+    ModelError
+        For an unknown parameter name or a value that is not a number (``substitute.NAME: …``).
+    """
+    import sympy
 
     subs: dict[Any, Any] = {}
     if substitute is not None:
@@ -90,103 +105,130 @@ def gfrf_symbolic(system: PolynomialSystem, order: int, *, output: str | None = 
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value:
                 raise ModelError(f"substitute.{name}: expected a number, got {value!r}")
             subs[sympy.Symbol(name, real=True)] = sympy.nsimplify(float(value), rational=True)
+    return subs
 
-    def sym(e: Any) -> Any:
-        return e.to_sympy().subs(subs) if subs else e.to_sympy()
 
-    dofs = system.dofs
-    n = len(dofs)
-    di = {d: i for i, d in enumerate(dofs)}
-    M = sympy.Matrix([[sym(e) for e in row] for row in system.mass])
-    C = sympy.Matrix([[sym(e) for e in row] for row in system.damping])
-    K = sympy.Matrix([[sym(e) for e in row] for row in system.stiffness])
+def _ordered_partitions(sub: tuple[int, ...], parts: int) -> Any:
+    """All ordered partitions of ``sub`` into ``parts`` non-empty blocks."""
+    if parts == 1:
+        yield (sub,)
+        return
+    for k in range(1, len(sub) - parts + 2):
+        for first in itertools.combinations(sub, k):
+            rest = tuple(i for i in sub if i not in first)
+            for tail in _ordered_partitions(rest, parts - 1):
+                yield (first,) + tail
 
-    def vec(pairs: Any) -> Any:
-        v = sympy.zeros(n, 1)
+
+class _SymbolicRecursion:
+    """The probing recursion over the subsets of ``{0, …, order-1}`` with sympy matrices.
+
+    Parameters
+    ----------
+    system
+        The model.
+    subs
+        Parameter symbol → value substituted into every model expression.
+    order
+        GFRF order ``n``.
+    """
+
+    def __init__(self, system: PolynomialSystem, subs: dict[Any, Any], order: int) -> None:
+        import sympy
+
+        self.system, self.subs, self.order = system, subs, order
+        dofs = system.dofs
+        self.n = len(dofs)
+        self.di = {d: i for i, d in enumerate(dofs)}
+        self.M = sympy.Matrix([[self.sym(e) for e in row] for row in system.mass])
+        self.C = sympy.Matrix([[self.sym(e) for e in row] for row in system.damping])
+        self.K = sympy.Matrix([[self.sym(e) for e in row] for row in system.stiffness])
+        self.coords = {d: self.vec([(d, _one())]) for d in dofs}
+        for c in system.coordinates:
+            self.coords[c.name] = self.vec(c.weights)
+        w = frequency_symbols(order)
+        self.s_of = {}
+        for k in range(1, order + 1):
+            for sub in itertools.combinations(range(order), k):
+                self.s_of[sub] = sympy.I * sum(w[i] for i in sub)
+        #: subset -> |S|! H_|S|(S) of the dofs
+        self.X: dict[tuple[int, ...], Any] = {}
+
+    def sym(self, e: Any) -> Any:
+        """A model expression as sympy, with the substitutions."""
+        return e.to_sympy().subs(self.subs) if self.subs else e.to_sympy()
+
+    def vec(self, pairs: Any) -> Any:
+        """A dof-weight column ``(n, 1)`` from ``(dof, expression)`` pairs."""
+        import sympy
+
+        v = sympy.zeros(self.n, 1)
         for d, e in pairs:
-            v[di[d]] += sym(e)
+            v[self.di[d]] += self.sym(e)
         return v
 
-    b0, b1, b2 = vec(u.forcing), vec(u.forcing_rate), vec(u.forcing_acceleration)
-    coords = {d: vec([(d, _one())]) for d in dofs}
-    for c in system.coordinates:
-        coords[c.name] = vec(c.weights)
+    def signal(self, coord: str, kind: int, sub: tuple[int, ...]) -> Any:
+        """Coordinate displacement (``kind`` 0) or velocity (1) coefficient of subset ``sub``."""
+        z = (self.coords[coord].T * self.X[sub])[0, 0]
+        return z * self.s_of[sub] if kind else z
 
-    w = frequency_symbols(order)
-    s_of = {}
-    for k in range(1, order + 1):
-        for sub in itertools.combinations(range(order), k):
-            s_of[sub] = sympy.I * sum(w[i] for i in sub)
+    def term_product(self, t: Any, sub: tuple[int, ...]) -> Any:
+        """Sum over the ordered partitions of ``sub`` of the products of a term's factors."""
+        import sympy
 
-    def L(s: Any) -> Any:
-        return M * s**2 + C * s + K
-
-    X: dict[tuple[int, ...], Any] = {}  # subset -> |S|! H_|S|(S) of the dofs
-
-    def signal(coord: str, kind: int, sub: tuple[int, ...]) -> Any:
-        z = (coords[coord].T * X[sub])[0, 0]
-        return z * s_of[sub] if kind else z
-
-    def ordered_partitions(sub: tuple[int, ...], parts: int) -> Any:
-        """All ordered partitions of ``sub`` into ``parts`` non-empty blocks."""
-        if parts == 1:
-            yield (sub,)
-            return
-        for k in range(1, len(sub) - parts + 2):
-            for first in itertools.combinations(sub, k):
-                rest = tuple(i for i in sub if i not in first)
-                for tail in ordered_partitions(rest, parts - 1):
-                    yield (first,) + tail
-
-    def term_product(t: Any, sub: tuple[int, ...]) -> Any:
         factors = [(c, 0) for c, p in t.displacement for _ in range(p)] + [
             (c, 1) for c, p in t.velocity for _ in range(p)]
         if len(factors) > len(sub):
             return sympy.Integer(0)
         total = sympy.Integer(0)
-        for blocks in ordered_partitions(sub, len(factors)):
+        for blocks in _ordered_partitions(sub, len(factors)):
             prod = sympy.Integer(1)
             for (c, kind), blk in zip(factors, blocks):
-                prod *= signal(c, kind, blk)
+                prod *= self.signal(c, kind, blk)
             total += prod
         return total
 
-    for k in range(1, order + 1):
-        for sub in itertools.combinations(range(order), k):
-            s = s_of[sub]
-            if k == 1:
-                rhs = b0 + b1 * s + b2 * s**2
-            else:
-                rhs = sympy.zeros(n, 1)
-                for t in system.terms:
-                    rhs -= vec(t.acts_on) * (sym(t.coefficient) * term_product(t, sub))
-            X[sub] = L(s).LUsolve(rhs)
+    def solve(self, u: Any) -> None:
+        """Fill :attr:`X` for every subset, by increasing size, driven by input ``u``."""
+        import sympy
 
-    full = tuple(range(order))
-    s = s_of[full]
+        b0, b1, b2 = self.vec(u.forcing), self.vec(u.forcing_rate), self.vec(u.forcing_acceleration)
+        order = self.order
+        for k in range(1, order + 1):
+            for sub in itertools.combinations(range(order), k):
+                s = self.s_of[sub]
+                if k == 1:
+                    rhs = b0 + b1 * s + b2 * s**2
+                else:
+                    rhs = sympy.zeros(self.n, 1)
+                    for t in self.system.terms:
+                        rhs -= self.vec(t.acts_on) * (self.sym(t.coefficient) * self.term_product(t, sub))
+                L = self.M * s**2 + self.C * s + self.K
+                self.X[sub] = L.LUsolve(rhs)
 
-    def weights(pairs: Any) -> Any:
-        return vec(pairs)
-
-    y = (weights(out.displacement).T * X[full])[0, 0] + (weights(out.velocity).T * X[full])[0, 0] * s + (
-        weights(out.acceleration).T * X[full])[0, 0] * s**2
-    if order == 1:
-        for key, e in out.input:
-            if key == u.name:
-                y += sym(e)
-        for key, e in out.input_rate:
-            if key == u.name:
-                y += sym(e) * s
-        for key, e in out.input_acceleration:
-            if key == u.name:
-                y += sym(e) * s**2
-    else:
-        for key, e in out.terms:
-            for t in system.terms:
-                if key in ("*", t.name):
-                    y += sym(e) * sym(t.coefficient) * term_product(t, full)
-    H = y / math.factorial(order)
-    return sympy.cancel(H) if simplify else H
+    def output(self, out: Any, u: Any) -> Any:
+        """``n! H_n`` of output ``out`` over the full subset (after :meth:`solve`)."""
+        full = tuple(range(self.order))
+        s = self.s_of[full]
+        X, sym = self.X[full], self.sym
+        y = (self.vec(out.displacement).T * X)[0, 0] + (self.vec(out.velocity).T * X)[0, 0] * s + (
+            self.vec(out.acceleration).T * X)[0, 0] * s**2
+        if self.order == 1:
+            for key, e in out.input:
+                if key == u.name:
+                    y += sym(e)
+            for key, e in out.input_rate:
+                if key == u.name:
+                    y += sym(e) * s
+            for key, e in out.input_acceleration:
+                if key == u.name:
+                    y += sym(e) * s**2
+        else:
+            for key, e in out.terms:
+                for t in self.system.terms:
+                    if key in ("*", t.name):
+                        y += sym(e) * sym(t.coefficient) * self.term_product(t, full)
+        return y
 
 
 def _one() -> Any:

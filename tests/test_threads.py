@@ -1,0 +1,81 @@
+"""Threads by work size: the rule, its overrides, and that the thread count never changes a number."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+
+from ofrf import _threads
+from ofrf._threads import SERIAL_BELOW, choose_threads, kernel_threads
+from ofrf.errors import SolverOptionError
+from ofrf.excitation import BaseSine
+from ofrf.model import quarter_car_1dof
+from ofrf.solve import steady_state
+
+from .conftest import EXAMPLES, run_cli
+
+
+def test_small_batches_run_on_one_thread_large_ones_on_the_free_cores(monkeypatch):
+    monkeypatch.delenv("OFRF_THREADS", raising=False)
+    monkeypatch.setattr(_threads.os, "cpu_count", lambda: 8)
+    monkeypatch.setattr(_threads, "busy_cores", lambda: 0)
+    assert choose_threads(1, available=8) == 1
+    assert choose_threads(SERIAL_BELOW - 1, available=8) == 1
+    assert choose_threads(SERIAL_BELOW, available=8) == 8
+    assert choose_threads(10_000, available=4) == 4  # never more than numba has
+    monkeypatch.setattr(_threads, "busy_cores", lambda: 3)  # three cores taken by other processes
+    assert choose_threads(10_000, available=8) == 5
+    monkeypatch.setattr(_threads, "busy_cores", lambda: 50)
+    assert choose_threads(10_000, available=8) == 1
+
+
+def test_the_caller_and_the_environment_override_the_rule(monkeypatch):
+    monkeypatch.setattr(_threads, "busy_cores", lambda: 0)
+    monkeypatch.setenv("OFRF_THREADS", "1")
+    assert choose_threads(10_000, available=8) == 1
+    assert choose_threads(1, threads=3, available=8) == 3  # the call's own count wins
+    monkeypatch.setenv("OFRF_THREADS", "64")
+    assert choose_threads(1, available=8) == 8
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "two", "1.5", "１"])
+def test_a_bad_environment_value_is_a_one_line_error(monkeypatch, value):
+    monkeypatch.setenv("OFRF_THREADS", value)
+    with pytest.raises(SolverOptionError, match="OFRF_THREADS=.*expected an integer ≥ 1") as info:
+        choose_threads(10, available=2)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("value", [0, -2, 1.5, True, "2"])
+def test_a_bad_threads_argument_is_refused(value):
+    with pytest.raises(SolverOptionError, match="threads: expected an integer ≥ 1"):
+        steady_state(quarter_car_1dof(), BaseSine(0.05, 7.6), threads=value)
+
+
+def test_kernel_threads_sets_and_restores_the_count(monkeypatch):
+    monkeypatch.delenv("OFRF_THREADS", raising=False)
+    before = numba.get_num_threads()
+    with kernel_threads(1) as n:
+        assert n == 1 and numba.get_num_threads() == 1
+    assert numba.get_num_threads() == before
+    with pytest.raises(RuntimeError), kernel_threads(1):
+        raise RuntimeError("boom")
+    assert numba.get_num_threads() == before
+
+
+@pytest.mark.parametrize("method", ["hb", "time"])
+def test_the_thread_count_does_not_change_a_number(method):
+    a, b = np.meshgrid(np.linspace(0, 4000, 24), np.linspace(0, 4000, 24))
+    values = {"a": a.ravel(), "b": b.ravel()}
+    runs = [steady_state(quarter_car_1dof(), BaseSine(0.05, 7.6), values=values, method=method, threads=t)
+            for t in (1, min(2, numba.config.NUMBA_NUM_THREADS))]
+    assert np.array_equal(runs[0].amplitude("transmitted_force"), runs[1].amplitude("transmitted_force"),
+                          equal_nan=True)
+    assert list(runs[0].status) == list(runs[1].status)
+
+
+def test_the_command_line_reports_a_bad_environment_value(monkeypatch, capsys):
+    monkeypatch.setenv("OFRF_THREADS", "many")
+    code, _, err = run_cli(monkeypatch, capsys, "response", str(EXAMPLES / "m2_quarter_car.toml"))
+    assert code == 2 and "OFRF_THREADS='many': expected an integer ≥ 1" in err and err.count("\n") == 1
