@@ -211,13 +211,13 @@ def test_verification_page_is_generated_from_the_data_file():
 
 
 def _forbidden() -> tuple[str, ...]:
-    """The paths of the development workspace's shared folder, spelt so this file does not contain them."""
+    """The paths of the specification folder beside the repository, spelt so this file does not contain them."""
     return ("." * 2 + "/" + "shared", "/" + "work" + "/" + "shared")
 
 
 def test_readme_is_short_and_for_users():
     """README.md: under 10 kB, set-up is exactly ``make demo`` and ``make test`` (plus ``make docs`` named
-    for the documentation), links to the docs pages that exist, no path into the workspace."""
+    for the documentation), links to the docs pages that exist, no path outside the repository."""
     import re
 
     from .conftest import ROOT
@@ -237,9 +237,9 @@ def test_readme_is_short_and_for_users():
         assert (ROOT / link).exists(), link
 
 
-def test_no_path_into_the_workspace():
-    """Nothing in src/, tests/, docs/, examples/ or the README names the workspace's shared folder: the
-    package and its tests read only what ships with them."""
+def test_no_path_outside_the_repository():
+    """Nothing in src/, tests/, docs/, examples/ or the README names the specification folder beside the
+    repository: the package and its tests read only what ships with them."""
     from .conftest import ROOT
 
     skip_dirs = {"_build", "__pycache__", ".hypothesis"}
