@@ -1,8 +1,7 @@
 """The package's architecture, checked on its source: no import loop, layers that only look down, no private
 name imported across subpackages, and no block of code duplicated between modules.
 
-Every import counts, function-local ones included; only imports under ``if TYPE_CHECKING:`` (annotations,
-never executed) are left out.
+Every import counts: function-local ones, and those under ``if TYPE_CHECKING:`` (annotations only) too.
 """
 
 from __future__ import annotations
@@ -56,26 +55,13 @@ def _modules() -> dict[str, Path]:
 MODULES = _modules()
 
 
-def _type_checking_lines(tree: ast.AST) -> set[int]:
-    lines: set[int] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.If) and (getattr(node.test, "id", None) == "TYPE_CHECKING"
-                                         or getattr(node.test, "attr", None) == "TYPE_CHECKING"):
-            for sub in node.body:
-                lines.update(range(sub.lineno, (sub.end_lineno or sub.lineno) + 1))
-    return lines
-
-
 def _imports(module: str) -> list[tuple[str, str, int]]:
-    """``(imported module, imported name or "", line)`` for every runtime import of ``module``."""
+    """``(imported module, imported name or "", line)`` for every import of ``module`` (annotation-only ones too)."""
     path = MODULES[module]
     tree = ast.parse(path.read_text(encoding="utf-8"))
-    skip = _type_checking_lines(tree)
     package = module.split(".") if path.name == "__init__.py" else module.split(".")[:-1]
     out = []
     for node in ast.walk(tree):
-        if getattr(node, "lineno", None) in skip:
-            continue
         if isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package[:len(package) - (node.level - 1)]

@@ -39,7 +39,10 @@ from ..errors import ExpressionError, ModelError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .expr import Expr
-    from .system import PolynomialSystem
+
+#: a :class:`~ofrf.model.system.PolynomialSystem` (by its attributes: ``system`` imports this module, so this
+#: one does not import ``system``, not even for annotations)
+PolynomialSystem = Any
 
 __all__ = ["NumericSystem", "batch_values", "check_mass_matrix", "dynamic_stiffness"]
 

@@ -37,7 +37,8 @@ from .fields import SpecModel
 
 __all__ = [
     "CheckContext", "Curve", "CurveSpec", "Number", "Range", "RunContext", "StepOutcome", "StepSpec", "Writer",
-    "check_band", "check_box", "check_frequencies", "md_table", "register", "registered",
+    "check_band", "check_box", "check_frequencies", "check_harmonic", "md_table", "register", "registered",
+    "unit_suffix", "verdict",
 ]
 
 
@@ -186,6 +187,62 @@ class RunContext:
 
 
 # ---------------------------------------------------------------------------
+# shared checks and formats of the step kinds
+# ---------------------------------------------------------------------------
+def check_harmonic(h: int) -> None:
+    """Refuse a harmonic index outside ``[0, 64]`` (one line naming ``harmonic``).
+
+    Parameters
+    ----------
+    h
+        The step's ``harmonic``.
+    """
+    if not 0 <= h <= 64:
+        raise ModelError(f"harmonic: expected an integer in [0, 64], got {h}")
+
+
+def unit_suffix(system: Any, output: str, *, brackets: bool = True) -> str:
+    """``" (N)"`` (or ``" N"`` with ``brackets=False``) for an output's unit; ``""`` for none.
+
+    Parameters
+    ----------
+    system
+        The model.
+    output
+        One of its outputs.
+    brackets
+        Put the unit in parentheses (axis labels) or not (a value in a message).
+    """
+    u = system.output(output).unit
+    if not u:
+        return ""
+    return f" ({u})" if brackets else f" {u}"
+
+
+def verdict(published: float, ours: float, tolerance: float) -> tuple[float, str]:
+    """The relative difference ``(published − ours)/ours`` and its verdict against a relative tolerance.
+
+    Parameters
+    ----------
+    published
+        The printed value.
+    ours
+        Our value.
+    tolerance
+        Relative tolerance of the printed value.
+
+    Examples
+    --------
+    >>> verdict(102.0, 100.0, 0.01)
+    (0.02, 'differs beyond tolerance')
+    >>> verdict(99.5, 100.0, 0.01)[1]
+    'reproduced'
+    """
+    diff = (published - ours) / ours
+    return diff, "reproduced" if abs(diff) <= tolerance else "differs beyond tolerance"
+
+
+# ---------------------------------------------------------------------------
 # outcome and writer
 # ---------------------------------------------------------------------------
 @dataclass(kw_only=True)
@@ -305,19 +362,6 @@ class Writer:
             JSON-ready data (numpy scalars and arrays allowed).
         """
         (self.folder / name).write_text(_json.dumps(data, indent=2) + "\n", encoding="utf-8")
-        self.files.append(name)
-
-    def text(self, name: str, text: str) -> None:
-        """Write a text file as is.
-
-        Parameters
-        ----------
-        name
-            File name.
-        text
-            Its content.
-        """
-        (self.folder / name).write_text(text, encoding="utf-8")
         self.files.append(name)
 
     def dataset(self, name: str, ds: Any) -> None:

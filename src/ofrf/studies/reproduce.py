@@ -13,6 +13,7 @@ from typing import Any
 
 from .. import _json
 from ..errors import OfrfError
+from .base import verdict
 
 __all__ = ["examples_dir", "reproduce_thesis"]
 
@@ -79,9 +80,9 @@ def _rows_ch3(res: Any) -> list[dict[str, Any]]:
     rows = []
     fit3 = next((r for r in _rows(res, "damper-fit") if r["order"] == 3), None)
     for (name, want), got in zip(EQ_3_7.items(), fit3["coefficients"] if fit3 else []):
+        diff, said = verdict(want, got, 0.01)
         rows.append({"thesis": "eq. 3.7", "quantity": f"coefficient of {name}", "thesis value": want, "ours": got,
-                     "difference": (want - got) / got,
-                     "verdict": "reproduced" if abs(want / got - 1) <= 0.01 else "differs beyond tolerance"})
+                     "difference": diff, "verdict": said})
     for r in _rows(res, "published"):
         rows.append({"thesis": f"table {r['table']}", "quantity": f"{r['design']}, Yb = {r['amplitude']:g} m, "
                      f"ω = {r['frequency']:g} rad/s", "thesis value": r["published"], "ours": r["ours"],

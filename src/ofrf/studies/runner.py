@@ -21,6 +21,7 @@ the re-run recomputes exactly the steps that were not finished.
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
@@ -147,7 +148,9 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+@functools.lru_cache(maxsize=1)
 def _versions() -> dict[str, str]:
+    """The versions a result depends on (read once per process: every step key and manifest write uses them)."""
     from importlib import metadata
 
     out = {"ofrf": __version__, "python": platform.python_version()}

@@ -29,7 +29,9 @@ from ..base import (
     Writer,
     check_box,
     check_frequencies,
+    check_harmonic,
     register,
+    unit_suffix,
 )
 from ..fields import SpecModel
 
@@ -46,11 +48,6 @@ def _counts(statuses: Iterable[Any]) -> dict[str, int]:
         v = Status(s).value
         out[v] = out.get(v, 0) + 1
     return out
-
-
-def _check_harmonic(h: int) -> None:
-    if not 0 <= h <= 64:
-        raise ModelError(f"harmonic: expected an integer in [0, 64], got {h}")
 
 
 # ---------------------------------------------------------------------------
@@ -146,7 +143,7 @@ class SweepStep(StepSpec):
         return v
 
     def check(self, ctx: CheckContext) -> None:
-        _check_harmonic(self.harmonic)
+        check_harmonic(self.harmonic)
         fields_ = set(ctx.excitation.sweepable)
         ctx.check_names([n for n in self.grid if n not in fields_], "grid")
         ctx.check_output(self.output)
@@ -208,7 +205,7 @@ class OfrfStep(StepSpec):
         return None if v is None else check_box(v)
 
     def check(self, ctx: CheckContext) -> None:
-        _check_harmonic(self.harmonic)
+        check_harmonic(self.harmonic)
         ctx.check_output(self.output)
         if self.method == "analytic":
             if self.space is not None:
@@ -247,7 +244,7 @@ class TransmissibilityStep(StepSpec):
     _freqs = field_validator("frequencies")(check_frequencies)
 
     def check(self, ctx: CheckContext) -> None:
-        _check_harmonic(self.harmonic)
+        check_harmonic(self.harmonic)
         ctx.check_output(self.output)
         ctx.check_curves(self.curve)
         if "frequency" not in ctx.excitation.sweepable:
@@ -286,16 +283,6 @@ class ContinuationStep(StepSpec):
 # ---------------------------------------------------------------------------
 # computations
 # ---------------------------------------------------------------------------
-def _unit(system: Any, output: str) -> str:
-    u = system.output(output).unit
-    return f" ({u})" if u else ""
-
-
-def _plain_unit(system: Any, output: str) -> str:
-    u = system.output(output).unit
-    return f" {u}" if u else ""
-
-
 def _complex(z: complex) -> dict[str, float]:
     z = complex(z)
     return {"re": z.real, "im": z.imag, "abs": abs(z), "phase_rad": math.atan2(z.imag, z.real)}
@@ -326,7 +313,7 @@ def _steady_state(step: Any, system: Any, exc: Any, out: Writer, progress: Calla
     for o in outputs:
         t, y = res.time_history(o, periods=s.periods)
         out.figure(plot_lines({o: (t[0], y[0])}, out.folder / f"history_{o}.png", xlabel="time (s or τ)",
-                              ylabel=f"{o}{_unit(system, o)}", title=f"steady state ({res.method}), "
+                              ylabel=f"{o}{unit_suffix(system, o)}", title=f"steady state ({res.method}), "
                               f"{s.periods:g} periods", svg=True))
     status = res.status[0]
     warnings = [] if status == Status.CONVERGED else [f"steady state: {status.value} — {res.message[0]}"]
@@ -343,7 +330,7 @@ def _steady_state(step: Any, system: Any, exc: Any, out: Writer, progress: Calla
     if res.floquet_multipliers is not None:
         summary["max_floquet_multiplier"] = float(np.max(np.abs(res.floquet_multipliers[0])))
     first = summaries[outputs[0]]
-    msg = (f"{outputs[0]}: amplitude {first['harmonics'][0]['amplitude']:.6g}{_plain_unit(system, outputs[0])}, "
+    msg = (f"{outputs[0]}: amplitude {first['harmonics'][0]['amplitude']:.6g}{unit_suffix(system, outputs[0], brackets=False)}, "
            f"{status.value}" if first["harmonics"] else status.value)
     return out.outcome(status, msg, summary, warnings)
 
@@ -365,7 +352,7 @@ def _sweep(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[in
     amp = 2 * np.abs(np.asarray(ds[output].isel(harmonic=s.harmonic).values)) if s.harmonic else \
         np.asarray(ds[output].isel(harmonic=0).values.real)
     ok = np.asarray(ds["status"].values) == Status.CONVERGED.value
-    label = f"{output} {'amplitude' if s.harmonic else 'mean'}{_unit(system, output)}"
+    label = f"{output} {'amplitude' if s.harmonic else 'mean'}{unit_suffix(system, output)}"
     names = list(grid)
     if len(names) == 1:
         out.figure(plot_lines({f"harmonic {s.harmonic}": (grid[names[0]], np.where(ok, amp, np.nan))},

@@ -28,7 +28,10 @@ from ..base import (
     Writer,
     check_band,
     check_box,
+    check_harmonic,
     register,
+    unit_suffix,
+    verdict,
 )
 from ..laws import ConstraintSpec, constraint_functions, damper_law
 from ..fields import SpecModel
@@ -36,11 +39,6 @@ from ..fields import SpecModel
 
 __all__ = ["AmplitudeSweepStep", "DesignStep", "GridStep", "HistoriesStep", "PointsStep", "PublishedStep",
            "PublishedTable", "SurfacesStep"]
-
-
-def _unit(system: Any, output: str) -> str:
-    u = system.output(output).unit
-    return f" ({u})" if u else ""
 
 
 def _needs_amplitude_and_frequency(ctx: CheckContext) -> None:
@@ -106,8 +104,7 @@ class DesignStep(StepSpec):
     def check(self, ctx: CheckContext) -> None:
         ctx.check_output(self.output)
         ctx.check_names(self.space, "space")
-        if not 0 <= self.harmonic <= 64:
-            raise ModelError(f"harmonic: expected an integer in [0, 64], got {self.harmonic}")
+        check_harmonic(self.harmonic)
         if not 1 <= self.starts <= 4096:
             raise ModelError(f"starts: expected an integer in [1, 4096], got {self.starts}")
         for key in ("tol", "fit_tol"):
@@ -152,7 +149,7 @@ def _design(s: DesignStep, ctx: RunContext, out: Writer) -> StepOutcome:
     d["surrogate"] = {"status": surrogate.status.value, "message": surrogate.message}
     d["hb_own_orbit"] = own
     out.json("design.json", d)
-    u = _unit(system, output)
+    u = unit_suffix(system, output)
     out.table("optimum", [{**{k: float(v) for k, v in res.x.items()},
                            f"HB amplitude{u}": res.hb_amplitude, f"time domain{u}": res.time_amplitude,
                            f"surrogate{u}": res.surrogate_amplitude, "max |Floquet μ|": res.max_multiplier,
@@ -163,9 +160,8 @@ def _design(s: DesignStep, ctx: RunContext, out: Writer) -> StepOutcome:
         warnings.append(f"harmonic balance's own orbit at the optimum is {own['status']} (amplitude "
                         f"{own['amplitude']:.6g}{u}): the design's orbit is another, stable one that a design on "
                         "HB's own orbit would not see")
-    unit = system.output(output).unit
     msg = (", ".join(f"{k} = {v:.6g}" for k, v in res.x.items()) + f": {output} {res.hb_amplitude:.6g}"
-           f"{' ' + unit if unit else ''} ({res.status.value})")
+           f"{unit_suffix(system, output, brackets=False)} ({res.status.value})")
     summary = {"x": res.x, "output": output, "hb_amplitude": res.hb_amplitude, "time_amplitude": res.time_amplitude,
                "surrogate_amplitude": res.surrogate_amplitude, "stability": res.stability.value,
                "max_multiplier": res.max_multiplier, "solver_disagreement": res.solver_disagreement,
@@ -228,9 +224,8 @@ class PointsStep(StepSpec):
                    "status": hb.status[i].value, "time_status": td.status[i].value}
             statuses += [hb.status[i], td.status[i]]
             if n in self.published:
-                diff = (self.published[n] - amp) / amp
-                row.update({"diff": diff, "tolerance": self.tol(n),
-                            "verdict": "reproduced" if abs(diff) <= self.tol(n) else "differs beyond tolerance"})
+                diff, said = verdict(self.published[n], amp, self.tol(n))
+                row.update({"diff": diff, "tolerance": self.tol(n), "verdict": said})
             if n in self.source:
                 row["source"] = self.source[n]
             rows.append(row)
@@ -288,12 +283,11 @@ class PublishedStep(StepSpec):
             r = _amplitudes(ctx, names, np.array([t.amplitude]), np.array([t.frequency]), output, excitation=e)
             for i, n in enumerate(names):
                 ours = float(r["amplitude"][i])
-                diff = (t.values[n] - ours) / ours
+                diff, said = verdict(t.values[n], ours, t.tolerance)
                 statuses.append(r["status"][i])
                 rows.append({"table": t.table, "design": n, "amplitude": t.amplitude, "frequency": t.frequency,
                              "published": t.values[n], "ours": ours, "diff": diff, "tolerance": t.tolerance,
-                             "status": r["status"][i].value,
-                             "verdict": "reproduced" if abs(diff) <= t.tolerance else "differs beyond tolerance"})
+                             "status": r["status"][i].value, "verdict": said})
         ctx.progress(1, 1)
         out.table("published", rows)
         bad = [r for r in rows if r["verdict"] != "reproduced"]
@@ -416,7 +410,7 @@ class AmplitudeSweepStep(StepSpec):
         unit_in = f" ({inp.unit})" if inp.unit else ""
         out.figure(plot_lines({d: (amps, np.where(status[d] == Status.CONVERGED, c, np.nan))
                                for d, c in curves.items()}, out.folder / "amplitude_sweep.png",
-                              xlabel=f"input amplitude{unit_in}", ylabel=f"{output} amplitude{_unit(system, output)}",
+                              xlabel=f"input amplitude{unit_in}", ylabel=f"{output} amplitude{unit_suffix(system, output)}",
                               title=f"ω = {self.frequency:g} rad/s"))
         msg = f"{len(self.designs)} designs over {n} amplitudes at ω = {self.frequency:g} rad/s"
         return out.outcome(worst_status(r["status"]), msg, {"output": output}, [])
@@ -454,7 +448,7 @@ class HistoriesStep(StepSpec):
             ctx.progress(i + 1, len(self.designs))
         out.table("histories", rows)
         out.figure(plot_lines(lines, out.folder / "time_histories.png", xlabel="time (s)",
-                              ylabel=f"{output}{_unit(system, output)}",
+                              ylabel=f"{output}{unit_suffix(system, output)}",
                               title=f"steady state ({self.periods:g} periods)"))
         msg = "; ".join(f"{r['design']}: peak {r['peak']:.4g}" for r in rows)
         return out.outcome(worst_status(statuses), msg, {"output": output, "rows": rows}, [])
