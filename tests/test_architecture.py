@@ -23,7 +23,7 @@ SRC = Path(ofrf.__file__).resolve().parent
 LAYERS: list[tuple[str, ...]] = [
     ("ofrf", "ofrf.status", "ofrf.errors", "ofrf._arrays", "ofrf._json", "ofrf._limits", "ofrf._input",
      "ofrf._threads", "ofrf._monomials", "ofrf.report.notebook", "ofrf.report.figures", "ofrf.report.html",
-     "ofrf.report"),
+     "ofrf.report", "ofrf.compute"),
     ("ofrf.model",),
     ("ofrf.excitation",),
     ("ofrf.files",),

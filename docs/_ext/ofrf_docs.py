@@ -25,7 +25,8 @@ VERDICTS = ("reproduced", "source error", "not reproducible")
 
 #: API pages in layer order: (page under docs/api/, module it documents)
 API_PAGES = [
-    ("ofrf", "ofrf"), ("status", "ofrf.status"), ("errors", "ofrf.errors"), ("model", "ofrf.model"),
+    ("ofrf", "ofrf"), ("status", "ofrf.status"), ("errors", "ofrf.errors"), ("compute", "ofrf.compute"),
+    ("model", "ofrf.model"),
     ("excitation", "ofrf.excitation"), ("files", "ofrf.files"), ("solve", "ofrf.solve"),
     ("surrogate", "ofrf.surrogate"), ("volterra", "ofrf.volterra"), ("ofrf_fit", "ofrf.ofrf_fit"),
     ("components", "ofrf.components"), ("vehicle", "ofrf.vehicle"), ("design", "ofrf.design"),

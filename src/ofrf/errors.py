@@ -40,3 +40,30 @@ class ExcitationError(OfrfError):
 
 class SolverOptionError(OfrfError):
     """A solver option is unknown or out of range."""
+
+
+def caused_by_interrupt(exc: BaseException) -> bool:
+    """Whether ``exc`` stands for a Ctrl-C: compiled code hit by SIGINT returns a ``SystemError`` whose
+    context is the ``KeyboardInterrupt``.
+
+    Examples
+    --------
+    >>> try:
+    ...     try:
+    ...         raise KeyboardInterrupt
+    ...     except KeyboardInterrupt:
+    ...         raise SystemError("error return without exception set")
+    ... except SystemError as e:
+    ...     caused_by_interrupt(e)
+    True
+    >>> caused_by_interrupt(ValueError("x"))
+    False
+    """
+    seen = set()
+    e: BaseException | None = exc
+    while e is not None and id(e) not in seen:
+        if isinstance(e, KeyboardInterrupt):
+            return True
+        seen.add(id(e))
+        e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
+    return False

@@ -444,7 +444,7 @@ def test_load_study_resolves_relative_model_paths(tmp_path):
 
 def test_sigint_inside_compiled_code_counts_as_an_interrupt():
     """numba code hit by SIGINT returns a SystemError whose context is the KeyboardInterrupt."""
-    from ofrf.studies.runner import _interrupted
+    from ofrf.errors import caused_by_interrupt as _interrupted
 
     try:
         try:

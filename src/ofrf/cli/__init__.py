@@ -101,7 +101,7 @@ def main() -> None:
     """
     import warnings
 
-    from ..errors import OfrfError
+    from ..errors import OfrfError, caused_by_interrupt
 
     try:
         with warnings.catch_warnings():
@@ -118,6 +118,9 @@ def main() -> None:
         print("interrupted", file=sys.stderr)
         sys.exit(130)
     except Exception as exc:
+        if caused_by_interrupt(exc):  # Ctrl-C inside compiled code
+            print("interrupted", file=sys.stderr)
+            sys.exit(130)
         # usage errors of the command-line parser (click, vendored or not, depending on the typer version)
         fmt = getattr(exc, "format_message", None)
         code = getattr(exc, "exit_code", None)

@@ -327,3 +327,14 @@ ConvOpt = Annotated[
 ]
 MethodOpt = Annotated[str, typer.Option("--method", help="hb (harmonic balance) or time (time domain).")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="Print JSON instead of tables.")]
+SchedulerOpt = Annotated[Optional[str], typer.Option(
+    "--scheduler", help="Run on the dask.distributed scheduler at this address (tcp://host:port).")]
+WorkersOpt = Annotated[Optional[int], typer.Option(
+    "--workers", parser=strict_int, help="Run on a local Dask cluster of N worker processes.")]
+
+
+def compute_option(scheduler: str | None, workers: int | None) -> Any:
+    """The :class:`ofrf.compute.Compute` of ``--scheduler``/``--workers`` (one-line errors, exit 2)."""
+    from ..compute import Compute
+
+    return Compute(scheduler=scheduler, workers=workers)

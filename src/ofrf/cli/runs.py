@@ -21,7 +21,7 @@ QuietOpt = Annotated[bool, typer.Option("--quiet", help="No progress display.")]
 
 
 def run_study_file(study: Path, out: Path, *, force: bool = False, no_report: bool = False, quiet: bool = False,
-                   as_json: bool = False, kinds: tuple[str, ...] | None = None) -> list[Any]:
+                   as_json: bool = False, kinds: tuple[str, ...] | None = None, compute: Any = None) -> list[Any]:
     """Run a study file's steps into ``out`` and print one line per step (or the run as JSON).
 
     Parameters
@@ -40,6 +40,8 @@ def run_study_file(study: Path, out: Path, *, force: bool = False, no_report: bo
         Print the run as JSON instead of lines.
     kinds
         Run only the steps of these kinds and the design steps they use (``None``: every step).
+    compute
+        Where the steps run (:class:`ofrf.compute.Compute`; ``None``: the study's ``[compute]``, else here).
 
     Returns
     -------
@@ -58,9 +60,10 @@ def run_study_file(study: Path, out: Path, *, force: bool = False, no_report: bo
         if show:
             progress, hook = _progress_display()
             with progress:
-                res = run_study(study, out, force=force, report=not no_report, progress=hook, kinds=kinds)
+                res = run_study(study, out, force=force, report=not no_report, progress=hook, kinds=kinds,
+                                compute=compute)
         else:
-            res = run_study(study, out, force=force, report=not no_report, kinds=kinds)
+            res = run_study(study, out, force=force, report=not no_report, kinds=kinds, compute=compute)
     except KeyboardInterrupt:
         typer.echo(f"interrupted: finished steps are kept in {out}; run the same command again to resume",
                    err=True)

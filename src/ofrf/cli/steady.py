@@ -17,10 +17,13 @@ from .options import (
     JsonOpt,
     MethodOpt,
     ModelArg,
+    SchedulerOpt,
     SetOpt,
     SolverOpt,
+    WorkersOpt,
     check_choice,
     check_output_file,
+    compute_option,
     load_problem,
     parse_solver_options,
     strict_int,
@@ -108,16 +111,27 @@ def sweep(
     max_memory: Annotated[Optional[str], typer.Option(
         "--max-memory", help="Largest estimated memory accepted, e.g. 16GiB (default 4GiB).")] = None,
     solver: SolverOpt = None,
+    store: Annotated[Optional[Path], typer.Option(
+        "--store", help="Folder (Zarr) for the finished chunks; an interrupted sweep resumes from it.")] = None,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
     as_json: JsonOpt = False,
 ) -> None:
-    """Steady states over a grid of parameters / amplitudes / frequencies, written as NetCDF."""
+    """Steady states over a grid of parameters / amplitudes / frequencies, written as NetCDF.
+
+    With --store DIR each finished chunk is written to DIR as it comes, and
+    the same command run again after an interruption computes only the
+    chunks that are missing. With --scheduler or --workers the chunks run on
+    a Dask cluster; the result is the same.
+    """
     check_choice(method, ("hb", "time"), "--method")
     check_choice(convention, ("physical", "thesis"), "--convention")
     from .._limits import MAX_POINTS, check_cost
-    from ..errors import OfrfError
+    from ..errors import OfrfError, caused_by_interrupt
     from ..solve.sweep import grid_axis, write_netcdf
 
     check_output_file(out, "--out", (".nc",))
+    where = compute_option(scheduler, workers)
     limit = MAX_POINTS if max_points is None else max_points
     check_cost("sweep", 1, 1, max_points=max_points, max_memory=max_memory)  # (the limits themselves)
     axes = dict(grid_axis(g, limit) for g in grid)
@@ -135,8 +149,16 @@ def sweep(
     for v in axes.values():
         total *= v.size
     t0 = time.perf_counter()
-    guard = {"max_points": max_points, "max_memory": max_memory, **parse_solver_options(solver)}
-    ds = _run_sweep(system, exc, axes, method, guard, total, progress=not as_json)
+    guard = {"max_points": max_points, "max_memory": max_memory, "store": store, "compute": where,
+             **parse_solver_options(solver)}
+    try:
+        ds = _run_sweep(system, exc, axes, method, guard, total, progress=not as_json)
+    except (KeyboardInterrupt, SystemError) as e:  # (Ctrl-C inside compiled code is a SystemError)
+        if store is None or not caused_by_interrupt(e):
+            raise
+        typer.echo(f"interrupted: the finished chunks are kept in {store}; run the same command again to resume",
+                   err=True)
+        raise typer.Exit(130) from None
     elapsed = time.perf_counter() - t0
     write_netcdf(ds, out)
     summary = _sweep_summary(ds, system, axes, name, total, elapsed, out)
@@ -165,7 +187,7 @@ def _run_sweep(system: Any, exc: Any, axes: dict[str, Any], method: str, guard: 
     with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   transient=False) as bar:
         task = bar.add_task("sweep", total=total)
-        return run_sweep(system, exc, axes, method=method, chunk_size=max(256, total // 20),
+        return run_sweep(system, exc, axes, method=method,
                          progress=lambda done, _t: bar.update(task, completed=done), **guard)
 
 
@@ -178,7 +200,8 @@ def _sweep_summary(ds: Any, system: Any, axes: dict[str, Any], name: str | None,
     counts = {str(k): int(v) for k, v in zip(*np.unique(status, return_counts=True))}
     summary: dict[str, Any] = {"points": int(total), "statuses": counts, "seconds": round(elapsed, 4),
                                "out": str(out), "axes": {k: [float(v.min()), float(v.max()), int(v.size)]
-                                                          for k, v in axes.items()}}
+                                                          for k, v in axes.items()},
+                               "resumed_chunks": int(ds.attrs.get("resumed_chunks", 0))}
     if name is not None:
         amp = 2 * np.abs(ds[name].sel(harmonic=1).values.reshape(-1))
         ok = status == "converged"

@@ -10,7 +10,7 @@ import typer
 
 from .. import _json
 from ..status import exit_code
-from .options import JsonOpt
+from .options import JsonOpt, SchedulerOpt, WorkersOpt, compute_option
 from .runs import ForceOpt, NoReportOpt, OutOpt, QuietOpt, StudyArg, run_study_file
 
 __all__ = ["PANEL", "demo", "register", "reproduce_command", "run_command"]
@@ -70,16 +70,21 @@ def _print_demo(rows: list[dict[str, Any]]) -> None:
 
 
 def run_command(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
-                quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
+                quiet: QuietOpt = False, as_json: JsonOpt = False, scheduler: SchedulerOpt = None,
+                workers: WorkersOpt = None) -> None:
     """Run a study's steps (steady state, sweep, GFRF, OFRF, design, transmissibility) into DIR.
 
     Finished steps are cached by content hash: a re-run (after an interruption
     or a change to the file) recomputes only the steps whose inputs changed.
     DIR holds manifest.json, report.html and steps/<name>/ with tables (CSV,
     Markdown), datasets (NetCDF) and figures (PNG, SVG). Exit code 1 when a
-    step ends with any status other than converged.
+    step ends with any status other than converged. With --scheduler or
+    --workers (or a [compute] table in the file) the steps run on a Dask
+    cluster whose workers can reach DIR.
     """
-    statuses = run_study_file(study, out, force=force, no_report=no_report, quiet=quiet, as_json=as_json)
+    where = compute_option(scheduler, workers)
+    statuses = run_study_file(study, out, force=force, no_report=no_report, quiet=quiet, as_json=as_json,
+                              compute=where)
     raise typer.Exit(exit_code(statuses))
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
 import json
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -12,13 +14,14 @@ import numpy as np
 
 from .._input import NumberSyntaxError, number_or_reason
 from .._limits import MAX_POINTS, check_cost
+from ..compute import Compute, cluster, run_tasks
 from ..errors import OfrfError, SolverOptionError
 from ..excitation.signals import Excitation, excitation_fields
 from ..model.system import PolynomialSystem
 from .api import Method, make_method, steady_state
 from .method import SteadyStateMethod
 
-__all__ = ["sweep", "grid_axis", "write_netcdf", "read_netcdf"]
+__all__ = ["sweep", "grid_axis", "chunk_bounds", "chunk_arrays", "write_netcdf", "read_netcdf"]
 
 
 def grid_axis(spec: str, max_count: int = MAX_POINTS) -> tuple[str, np.ndarray]:
@@ -87,18 +90,59 @@ def _bytes_per_point(n_dofs: int, n_outputs: int, harmonics: int = 16) -> int:
     return 3 * 16 * (harmonics + 1) * (n_dofs + n_outputs) + 400
 
 
+#: a chunk holds whole rows of the grid and about this many points at most (and at least ``CHUNK_MIN``):
+#: enough chunks for a progress bar and for the workers of a cluster, each large enough that the threads
+#: pay (``ofrf._threads.SERIAL_BELOW``) and the per-call overhead stays below a few per cent
+CHUNK_MAX = 4096
+CHUNK_MIN = 1024
+#: chunks aimed at for a large grid
+CHUNK_COUNT = 16
+
+
+def chunk_bounds(shape: Sequence[int], chunk_size: int | None = None) -> list[tuple[int, int]]:
+    """The chunks of a grid of ``shape``: flat index ranges ``[lo, hi)`` of whole rows (the last axis).
+
+    A chunk is one batch call of the solver, and harmonic balance follows each row by natural continuation,
+    so a row is never split: the result depends on the grid and ``chunk_size`` alone, not on where the
+    chunks run.
+
+    Parameters
+    ----------
+    shape
+        The grid's shape (last axis fastest).
+    chunk_size
+        Points per chunk aimed at (rounded down to whole rows, at least one row); default from the grid's
+        size: ``total / CHUNK_COUNT`` within ``[CHUNK_MIN, CHUNK_MAX]``.
+
+    Examples
+    --------
+    >>> chunk_bounds((3, 4), chunk_size=9)
+    [(0, 8), (8, 12)]
+    >>> chunk_bounds((2, 5000))
+    [(0, 5000), (5000, 10000)]
+    """
+    total = math.prod(shape)
+    last = int(shape[-1])
+    if chunk_size is None:
+        chunk_size = min(CHUNK_MAX, max(CHUNK_MIN, -(-total // CHUNK_COUNT)))
+    step = max(1, int(chunk_size) // last) * last
+    return [(lo, min(total, lo + step)) for lo in range(0, total, step)]
+
+
 def sweep(
     system: PolynomialSystem,
     excitation: Excitation,
     grid: Mapping[str, Any],
     *,
     method: Method = "hb",
-    chunk_size: int = 4096,
+    chunk_size: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     outputs: Sequence[str] | None = None,
     max_points: int | None = None,
     max_memory: int | str | None = None,
     threads: int | None = None,
+    compute: Compute | None = None,
+    store: str | Path | None = None,
     **options: Any,
 ) -> Any:
     """Steady states over the outer product of grid axes.
@@ -116,7 +160,8 @@ def sweep(
     method
         ``"hb"`` or ``"time"`` or a strategy object (see :func:`steady_state`).
     chunk_size
-        Points solved per batch call (bounds memory; progress is reported per chunk).
+        Points per batch call aimed at (whole rows of the last axis; see :func:`chunk_bounds`). It bounds
+        memory, sets the progress steps and the tasks of a cluster.
     progress
         Called as ``progress(done, total)`` after each chunk.
     outputs
@@ -129,6 +174,12 @@ def sweep(
     threads
         numba threads per chunk (default: chosen by the chunk's size and the cores free right now; see
         :func:`ofrf._threads.choose_threads`).
+    compute
+        Where the chunks run (:class:`ofrf.compute.Compute`; default this process). The result is the same.
+    store
+        A folder (Zarr) to which each chunk's result is written as it comes: a sweep that was interrupted
+        (Ctrl-C, a lost machine) resumes from the chunks written there when it is run again with the same
+        arguments (see :mod:`ofrf.solve.sweep_store`).
     **options
         Method options.
 
@@ -148,7 +199,8 @@ def sweep(
         ``status`` and ``message`` (strings, one per point), ``harmonics_used``,
         ``residual``, ``iterations`` and, for HB with stability,
         ``max_floquet_multiplier``. A point that fails keeps its status and
-        message; it never aborts the sweep.
+        message; it never aborts the sweep. ``attrs["resumed_chunks"]`` counts
+        the chunks read back from ``store``.
     """
     import xarray as xr
 
@@ -161,10 +213,43 @@ def sweep(
                max_points=max_points, max_memory=max_memory)
     exc_fields = set(excitation.sweepable)
     system.check_parameter_names([n for n in axes if n not in exc_fields])
-    if int(chunk_size) < 1:
+    if chunk_size is not None and int(chunk_size) < 1:
         raise SolverOptionError("chunk_size must be ≥ 1")
-    chunks = _solve_chunks(system, excitation, axes, strategy=strategy, chunk_size=int(chunk_size),
-                           progress=progress, outputs=outputs, threads=threads)
+    if outputs is not None:
+        for o in outputs:
+            system.output(o)
+    bounds = chunk_bounds([a.size for a in axes.values()], chunk_size)
+    tasks = _chunk_tasks(system, excitation, axes, bounds, strategy=strategy, outputs=outputs, threads=threads)
+    chunks: list[Any] = [None] * len(bounds)
+    total = bounds[-1][1]
+    resumed = 0
+    with contextlib.ExitStack() as stack:
+        kept = None
+        if store is not None:
+            from .sweep_store import SweepStore
+
+            kept = stack.enter_context(SweepStore.open(store, _fingerprint(system, excitation, axes, bounds,
+                                                                           strategy, outputs)))
+            for i in kept.done(len(bounds)):
+                chunks[i] = kept.read(i)
+            resumed = sum(c is not None for c in chunks)
+        todo = [i for i, c in enumerate(chunks) if c is None]
+        done = sum(hi - lo for (lo, hi), c in zip(bounds, chunks) if c is not None)
+        if progress is not None and done:
+            progress(done, total)
+
+        def finished(j: int, data: Any) -> None:
+            nonlocal done
+            i = todo[j]
+            if kept is not None:
+                kept.write(i, data)
+            chunks[i] = data
+            done += bounds[i][1] - bounds[i][0]
+            if progress is not None:
+                progress(done, total)
+
+        client = stack.enter_context(cluster(compute))
+        run_tasks(_solve_chunk, [tasks[i] for i in todo], client=client, on_result=finished)
     data, coords = _variables(system, axes, chunks)
     attrs = {
         "model": system.name,
@@ -172,6 +257,7 @@ def sweep(
         "excitation": json.dumps(excitation_fields(excitation), default=str),
         "parameters": json.dumps(system.parameter_values),
         "ofrf_version": __version__,
+        "resumed_chunks": resumed,
     }
     ds = xr.Dataset(data, coords=coords, attrs=attrs)
     for n in axes:
@@ -201,47 +287,88 @@ def _grid_axes(grid: Mapping[str, Any]) -> dict[str, np.ndarray]:
     return axes
 
 
-def _solve_chunks(system: PolynomialSystem, excitation: Excitation, axes: Mapping[str, np.ndarray], *,
-                  strategy: SteadyStateMethod, chunk_size: int, progress: Callable[[int, int], None] | None,
-                  outputs: Sequence[str] | None, threads: int | None = None) -> list[Any]:
-    """The steady states of the grid's outer product (last axis fastest), ``chunk_size`` points per call.
+def _fingerprint(system: PolynomialSystem, excitation: Excitation, axes: Mapping[str, np.ndarray],
+                 bounds: Sequence[tuple[int, int]], strategy: SteadyStateMethod,
+                 outputs: Sequence[str] | None) -> str:
+    """SHA-256 of everything a sweep's chunks depend on (what a store must match to be resumed from)."""
+    from .. import __version__
+    from ..files import model_to_dict
+
+    payload = {"ofrf": __version__, "numpy": np.__version__, "model": model_to_dict(system),
+               "excitation": excitation_fields(excitation), "method": repr(strategy),
+               "outputs": None if outputs is None else list(outputs),
+               "axes": {k: [float(x).hex() for x in v] for k, v in axes.items()}, "bounds": list(bounds)}
+    text = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def _chunk_tasks(system: PolynomialSystem, excitation: Excitation, axes: Mapping[str, np.ndarray],
+                 bounds: Sequence[tuple[int, int]], *, strategy: SteadyStateMethod, outputs: Sequence[str] | None,
+                 threads: int | None) -> list[tuple[Any, ...]]:
+    """The argument tuples of :func:`_solve_chunk`, one per chunk (last grid axis fastest).
 
     Each point chains to its neighbour along the last axis (natural continuation for harmonic balance).
-    Returns one :class:`~ofrf.solve.result.SteadyState` per chunk, in order.
     """
     names = list(axes)
     exc_fields = set(excitation.sweepable)
     param_axes = [n for n in names if n not in exc_fields]
     mesh = np.meshgrid(*axes.values(), indexing="ij")
     flat = {n: m.reshape(-1) for n, m in zip(names, mesh)}
-    total = flat[names[0]].size
     last = axes[names[-1]].size
-    chunks = []
-    for lo in range(0, total, chunk_size):
-        sl = slice(lo, min(total, lo + chunk_size))
-        values = {n: flat[n][sl] for n in param_axes}
-        exc = excitation.with_fields(**{n: flat[n][sl] for n in names if n in exc_fields}) \
+    tasks = []
+    for lo, hi in bounds:
+        values = {n: flat[n][lo:hi] for n in param_axes}
+        exc = excitation.with_fields(**{n: flat[n][lo:hi] for n in names if n in exc_fields}) \
             if any(n in exc_fields for n in names) else excitation
-        if not values and exc is excitation:
-            values = None
-        # natural continuation along the last grid axis: each point starts from its neighbour
-        chain = (np.arange(sl.start, sl.stop) % last) != 0
+        chain = (np.arange(lo, hi) % last) != 0
         chain[0] = False
-        res = steady_state(system, exc, method=strategy, values=values, chain=chain, outputs=outputs,
-                           threads=threads)
-        if res.size != sl.stop - sl.start:  # excitation-only grid of size 1 etc.
-            raise SolverOptionError("internal: batch size mismatch")  # pragma: no cover
-        chunks.append(res)
-        if progress is not None:
-            progress(sl.stop, total)
-    return chunks
+        tasks.append((system, exc, strategy, values or None, chain, outputs, threads, hi - lo))
+    return tasks
+
+
+def _solve_chunk(system: PolynomialSystem, excitation: Excitation, strategy: SteadyStateMethod,
+                 values: dict[str, np.ndarray] | None, chain: np.ndarray, outputs: Sequence[str] | None,
+                 threads: int | None, size: int) -> dict[str, Any]:
+    """One chunk's steady states as flat arrays (see :func:`chunk_arrays`); runs here or on a worker."""
+    res = steady_state(system, excitation, method=strategy, values=values, chain=chain, outputs=outputs,
+                       threads=threads)
+    if res.size != size:  # excitation-only grid of size 1 etc.
+        raise SolverOptionError("internal: batch size mismatch")  # pragma: no cover
+    return chunk_arrays(res)
+
+
+def chunk_arrays(res: Any) -> dict[str, Any]:
+    """A :class:`~ofrf.solve.result.SteadyState` as the flat arrays of a sweep chunk.
+
+    Parameters
+    ----------
+    res
+        The chunk's steady states (``B`` points).
+
+    Returns
+    -------
+    dict
+        ``outputs`` (names), ``output_harmonics`` ``(B, n_out, H+1)``, ``dof_harmonics`` ``(B, n, H+1)``,
+        ``status``, ``message`` (str), ``harmonics_used``, ``residual``, ``iterations`` and
+        ``max_floquet_multiplier`` (``None`` without stability).
+    """
+    names = list(res.output_names)
+    Q = np.asarray(res.dof_harmonics)
+    Y = np.stack([np.asarray(res.output_harmonics[n]) for n in names], axis=1) if names else \
+        np.zeros((Q.shape[0], 0, Q.shape[-1]), dtype=complex)
+    mu = None if res.floquet_multipliers is None else np.max(np.abs(res.floquet_multipliers), axis=1)
+    return {"outputs": names, "output_harmonics": Y, "dof_harmonics": Q,
+            "status": np.array([s.value for s in res.status], dtype=str),
+            "message": np.array(res.message, dtype=str), "harmonics_used": np.asarray(res.harmonics_used),
+            "residual": np.asarray(res.residual), "iterations": np.asarray(res.iterations),
+            "max_floquet_multiplier": mu}
 
 
 def _variables(system: PolynomialSystem, axes: Mapping[str, np.ndarray],
-               chunks: Sequence[Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The dataset's variables and coordinates from the chunks' results (harmonics padded to the largest H)."""
+               chunks: Sequence[dict[str, Any]]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The dataset's variables and coordinates from the chunks' arrays (harmonics padded to the largest H)."""
     shape = tuple(a.size for a in axes.values())
-    H = max(r.dof_harmonics.shape[-1] for r in chunks) - 1
+    H = max(c["dof_harmonics"].shape[-1] for c in chunks) - 1
 
     def padded(arr: np.ndarray) -> np.ndarray:
         if arr.shape[-1] == H + 1:
@@ -250,32 +377,28 @@ def _variables(system: PolynomialSystem, axes: Mapping[str, np.ndarray],
         out[..., : arr.shape[-1]] = arr
         return out
 
-    def cat(f: Callable[[Any], np.ndarray]) -> np.ndarray:
-        if len(chunks) == 1:
-            return np.asarray(f(chunks[0]))
-        return np.concatenate([f(r) for r in chunks], axis=0)
+    def cat(key: str, f: Callable[[np.ndarray], np.ndarray] = np.asarray) -> np.ndarray:
+        return np.concatenate([f(c[key]) for c in chunks], axis=0)
 
     dims = tuple(axes)
     coords: dict[str, Any] = dict(axes)
     coords["harmonic"] = np.arange(H + 1)
     coords["dof"] = list(system.dofs)
     data: dict[str, Any] = {}
-    for name in chunks[0].output_names:
+    Y = cat("output_harmonics", padded)
+    for k, name in enumerate(chunks[0]["outputs"]):
         o = system.output(name)
-        Y = cat(lambda r, o=o: padded(r.output_harmonics[o.name]))
-        data[o.name] = (dims + ("harmonic",), Y.reshape(shape + (H + 1,)),
+        data[o.name] = (dims + ("harmonic",), Y[:, k].reshape(shape + (H + 1,)),
                         {"unit": o.unit, "description": o.description or o.name,
                          "convention": "complex two-sided coefficient Y_k; amplitude 2|Y_k|"})
-    Q = cat(lambda r: padded(r.dof_harmonics))
+    Q = cat("dof_harmonics", padded)
     data["dof_harmonics"] = (dims + ("dof", "harmonic"), Q.reshape(shape + Q.shape[1:]))
-    data["status"] = (dims, cat(lambda r: np.array([s.value for s in r.status], dtype=str)).reshape(shape))
-    data["message"] = (dims, cat(lambda r: np.array(r.message, dtype=str)).reshape(shape))
-    data["harmonics_used"] = (dims, cat(lambda r: r.harmonics_used).reshape(shape))
-    data["residual"] = (dims, cat(lambda r: r.residual).reshape(shape))
-    data["iterations"] = (dims, cat(lambda r: r.iterations).reshape(shape))
-    if all(r.floquet_multipliers is not None for r in chunks):
-        mu = cat(lambda r: np.max(np.abs(r.floquet_multipliers), axis=1))
-        data["max_floquet_multiplier"] = (dims, mu.reshape(shape))
+    for key in ("status", "message"):
+        data[key] = (dims, cat(key, lambda a: np.asarray(a, dtype=str)).reshape(shape))
+    for key in ("harmonics_used", "residual", "iterations"):
+        data[key] = (dims, cat(key).reshape(shape))
+    if all(c["max_floquet_multiplier"] is not None for c in chunks):
+        data["max_floquet_multiplier"] = (dims, cat("max_floquet_multiplier").reshape(shape))
     return data, coords
 
 

@@ -37,7 +37,8 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..errors import OfrfError
+from ..compute import RETRIES, Compute, cluster
+from ..errors import OfrfError, caused_by_interrupt
 from ..status import Status, worst_status
 from .base import RunContext, StepOutcome, Writer, no_progress
 from .study import SCHEMA_VERSION, LoadedStep, LoadedStudy, load_study
@@ -292,7 +293,8 @@ ProgressHook = Callable[[str, str, int, int], None]
 
 
 def run_study(path: str | Path, out: str | Path, *, force: bool = False, report: bool = True,
-              progress: ProgressHook | None = None, kinds: Sequence[str] | None = None) -> RunResult:
+              progress: ProgressHook | None = None, kinds: Sequence[str] | None = None,
+              compute: Compute | None = None) -> RunResult:
     """Run a study file into ``out``, reusing every step whose inputs have not changed.
 
     Parameters
@@ -309,6 +311,10 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
         Progress hook (see :data:`ProgressHook`).
     kinds
         Run only the steps of these kinds (and the design steps they use); default all.
+    compute
+        Where the steps run (:class:`ofrf.compute.Compute`); default the study's ``[compute]`` table, else
+        this process. On a cluster each step is a task, run as soon as the design steps it uses are done; the
+        workers must reach ``out`` (a shared file system). The results are the same.
 
     Returns
     -------
@@ -330,6 +336,8 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
     "interrupted"`` and the interrupt propagates.
     """
     study = load_study(path)
+    where = compute if compute is not None and compute.distributed else (
+        study.spec.compute.to_compute() if study.spec.compute is not None else compute)
     selected = _selected(study, kinds)
     outdir = _prepare(Path(out))
     run = _Run(study=study, outdir=outdir, hook=progress or (lambda event, name, done, total: None), force=force)
@@ -340,9 +348,12 @@ def run_study(path: str | Path, out: str | Path, *, force: bool = False, report:
             (outdir / "study.toml").write_text(study.text, encoding="utf-8")
             state = "running"
             try:
-                for i, step in enumerate(study.steps):
-                    if step.spec.name in selected:
-                        run.step(i, step)
+                todo = [(i, step) for i, step in enumerate(study.steps) if step.spec.name in selected]
+                with cluster(where) as client:
+                    if client is None:
+                        run.run_here(todo)
+                    else:
+                        run.run_on(client, todo)
                 state = "complete"
             except KeyboardInterrupt:
                 state = "interrupted"
@@ -386,6 +397,7 @@ class _Run:
         self.study, self.outdir, self.hook, self.force = study, outdir, hook, force
         self.steps_dir = outdir / "steps"
         self.records: list[StepRecord] = []
+        self.by_index: dict[int, StepRecord] = {}
         self.manifest: dict[str, Any] = {}
         self.keys: dict[str, str] = {}
         self.designs: dict[str, dict[str, float]] = {n: dict(v) for n, v in study.spec.designs.items()}
@@ -410,8 +422,9 @@ class _Run:
         })
         _write_json_atomic(self.outdir / "manifest.json", self.manifest)
 
-    def step(self, index: int, step: LoadedStep) -> None:
-        """Step ``index``: from the cache when its record is trusted, else computed; then the manifest."""
+    def prepare(self, index: int, step: LoadedStep) -> tuple[str, Path, str | None] | None:
+        """Step ``index``'s key; its record when it is cached or cannot run (then ``None``), else what
+        :func:`_compute` needs: ``(key, folder, why the old folder was not trusted)``."""
         name, kind = step.spec.name, step.spec.kind
         key = step_key(self.study, index, self.keys)
         self.keys[name] = key
@@ -420,25 +433,83 @@ class _Run:
         rec, distrust = (None, None) if self.force else _read_record(folder, key)
         missing = [u for u in step.uses if u not in self.designs]
         if rec is not None:
-            self.records.append(_record(rec, folder, True, time.perf_counter() - t0))
-            self.hook("cached", name, 1, 1)
+            self.finish(index, _record(rec, folder, True, time.perf_counter() - t0), "cached")
         elif missing:
-            self.records.append(StepRecord(
+            self.finish(index, StepRecord(
                 name=name, kind=kind, key=key, status=Status.FAILED,
                 message=f"not run: design step '{missing[0]}' did not converge", cached=False,
-                seconds=0.0, compute_seconds=0.0, folder=folder))
-            self.hook("done", name, 1, 1)
+                seconds=0.0, compute_seconds=0.0, folder=folder), "done")
         else:
             self.hook("start", name, 0, 1)
-            r = _compute(step, key, folder, self.steps_dir, self.designs, self.hook)
-            if distrust is not None:
-                r = replace(r, warnings=(f"step {name}: {distrust}",) + tuple(r.warnings))
-            self.records.append(r)
-            self.hook("done", name, 1, 1)
-        r = self.records[-1]
-        if kind == "design" and r.status == Status.CONVERGED and "x" in r.summary:
-            self.designs[name] = {k: float(v) for k, v in r.summary["x"].items()}
+            return key, folder, distrust
+        return None
+
+    def finish(self, index: int, r: StepRecord, event: str = "done", distrust: str | None = None) -> None:
+        """Record step ``index``'s result (its design, when it is one), then the manifest."""
+        if distrust is not None:
+            r = replace(r, warnings=(f"step {r.name}: {distrust}",) + tuple(r.warnings))
+        self.by_index[index] = r
+        self.records[:] = [self.by_index[i] for i in sorted(self.by_index)]
+        self.hook(event, r.name, 1, 1)
+        if r.kind == "design" and r.status == Status.CONVERGED and "x" in r.summary:
+            self.designs[r.name] = {k: float(v) for k, v in r.summary["x"].items()}
         self.write_manifest("running")
+
+    def run_here(self, todo: Sequence[tuple[int, LoadedStep]]) -> None:
+        """The steps ``todo``, one after another in this process."""
+        for i, step in todo:
+            job = self.prepare(i, step)
+            if job is not None:
+                key, folder, distrust = job
+                self.finish(i, _compute(step, key, folder, self.steps_dir, self.designs, self.hook), distrust=distrust)
+
+    def run_on(self, client: Any, todo: Sequence[tuple[int, LoadedStep]]) -> None:
+        """The steps ``todo`` on a cluster: each step a task as soon as the design steps it uses are done.
+
+        The workers write the step folders (atomically, as here); a step whose worker is lost is run again.
+        """
+        from distributed import KilledWorker, as_completed
+
+        waiting = list(todo)
+        lost: dict[int, int] = {}
+        done: set[str] = set()
+        running: dict[Any, tuple[int, LoadedStep, str | None, tuple[Any, ...]]] = {}
+        futures = as_completed()
+        while waiting or running:
+            ready = [(i, st) for i, st in waiting if all(u in done for u in st.uses)]
+            waiting = [w for w in waiting if w not in ready]
+            for i, step in ready:
+                job = self.prepare(i, step)
+                if job is None:  # cached, or not run: the steps that use it may be ready now
+                    done.add(step.spec.name)
+                    continue
+                key, folder, distrust = job
+                args = (step, key, folder, self.steps_dir, dict(self.designs), _no_hook)
+                fut = client.submit(_compute, *args, pure=False)
+                running[fut] = (i, step, distrust, args)
+                futures.add(fut)
+            if not running:
+                if waiting and not ready:  # pragma: no cover - uses always name earlier steps
+                    raise OfrfError("internal: no step can run")
+                continue
+            fut = next(futures)
+            i, step, distrust, args = running.pop(fut)
+            try:
+                rec = fut.result()
+            except KilledWorker:  # the scheduler gave up on it after its worker was lost: once more
+                lost[i] = lost.get(i, 0) + 1
+                if lost[i] > RETRIES:
+                    raise OfrfError(f"step {step.spec.name}: lost with its worker {lost[i]} times; giving up") from None
+                again = client.submit(_compute, *args, pure=False)
+                running[again] = (i, step, distrust, args)
+                futures.add(again)
+                continue
+            self.finish(i, rec, distrust=distrust)
+            done.add(step.spec.name)
+
+
+def _no_hook(event: str, name: str, done: int, total: int) -> None:
+    """The progress hook of a step that runs on a worker (its progress is not sent back)."""
 
 
 def run_step(step: LoadedStep, folder: Path, *, designs: dict[str, dict[str, float]],
@@ -478,7 +549,7 @@ def _compute(step: LoadedStep, key: str, folder: Path, steps_dir: Path, designs:
         except (KeyboardInterrupt, SystemExit):
             raise
         except Exception as exc:  # recorded, not cached; the run goes on
-            if _interrupted(exc):
+            if caused_by_interrupt(exc):
                 raise KeyboardInterrupt from exc
             msg = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
             took = time.perf_counter() - t0
@@ -506,19 +577,6 @@ def _compute(step: LoadedStep, key: str, folder: Path, steps_dir: Path, designs:
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
-
-
-def _interrupted(exc: BaseException) -> bool:
-    """Whether ``exc`` stands for a Ctrl-C: compiled code hit by SIGINT returns a ``SystemError`` whose
-    context is the ``KeyboardInterrupt``."""
-    seen = set()
-    e: BaseException | None = exc
-    while e is not None and id(e) not in seen:
-        if isinstance(e, KeyboardInterrupt):
-            return True
-        seen.add(id(e))
-        e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
-    return False
 
 
 def _write_report(study: LoadedStudy, outdir: Path, records: list[StepRecord], manifest: dict[str, Any]) -> Path:

@@ -45,6 +45,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import Field, ValidationError, field_validator
 
+from ..compute import Compute
 from ..errors import ModelError, OfrfError
 from ..files import excitation_from_spec, format_validation_error
 from . import kinds  # noqa: F401  (importing the package registers the built-in kinds)
@@ -54,7 +55,7 @@ from .models import ModelSpec, SineRoadExcitationSpec, StudyExcitation, build_mo
 from .fields import SpecModel
 
 
-__all__ = ["Study", "LoadedStudy", "LoadedStep", "load_study", "step_kinds", "SCHEMA_VERSION"]
+__all__ = ["Study", "ComputeSpec", "LoadedStudy", "LoadedStep", "load_study", "step_kinds", "SCHEMA_VERSION"]
 
 SCHEMA_VERSION = 1
 
@@ -76,6 +77,26 @@ def step_kinds() -> dict[str, type[StepSpec]]:
 StepUnion = Annotated[Union[tuple(step_kinds().values())], Field(discriminator="kind")]  # noqa: UP007
 
 
+class ComputeSpec(SpecModel):
+    """``[compute]``: where the steps run (``scheduler = "tcp://host:port"`` or ``workers = N``; see
+    :class:`ofrf.compute.Compute`). The command line's ``--scheduler``/``--workers`` take precedence. It is not
+    part of any step's key: a step's result is the same wherever it runs."""
+
+    scheduler: str | None = None
+    workers: int | None = None
+
+    @field_validator("workers")
+    @classmethod
+    def _workers(cls, v: int | None) -> int | None:
+        if v is not None and v < 1:
+            raise ValueError(f"expected an integer ≥ 1, got {v}")
+        return v
+
+    def to_compute(self) -> Compute:
+        """The :class:`~ofrf.compute.Compute` it names."""
+        return Compute(scheduler=self.scheduler, workers=self.workers)
+
+
 class Study(SpecModel):
     """A validated study file (see the module docstring)."""
 
@@ -86,6 +107,7 @@ class Study(SpecModel):
     set: dict[str, Number] = {}
     excitation: StudyExcitation | None = None
     designs: dict[str, dict[str, Number]] = {}
+    compute: ComputeSpec | None = None
     step: list[StepUnion]
 
     @field_validator("step")
@@ -207,6 +229,11 @@ def load_study(path: str | Path) -> LoadedStudy:
     except ValidationError as exc:
         raise ModelError(format_validation_error(exc, p.name, data)) from None
     src = p.name
+    if study.compute is not None:
+        try:
+            study.compute.to_compute()
+        except OfrfError as e:
+            raise ModelError(f"{src}: compute: {e}") from None
     system, exc, inputs = build_model(study.model, p.parent, src)
     try:
         system = system.with_values(**study.set) if study.set else system

@@ -1,0 +1,263 @@
+"""Where the work runs (ofrf.compute): sweeps and studies on a dask.distributed cluster give the local result,
+a lost worker's chunks are recomputed, an interrupted sweep resumes from its store, and bad cluster options
+get one-line errors."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ofrf.compute import Compute, ComputeError, cluster, run_tasks
+from ofrf.errors import OfrfError
+from ofrf.files import load_model
+from ofrf.solve.sweep import chunk_bounds, read_netcdf, sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+M2 = ROOT / "examples" / "m2_quarter_car.toml"
+#: 20 × 500 = 10⁴ points of the M2 quarter car: damper coefficient a by frequency (rad/s)
+GRID = {"a": np.linspace(0.0, 4000.0, 20), "frequency": np.linspace(2.0, 20.0, 500)}
+
+
+def run_cli(*args: str) -> tuple[int, str, str]:
+    """``ofrf ARGS`` in a fresh process: ``(exit code, stdout, stderr)``."""
+    p = subprocess.run([sys.executable, "-m", "ofrf", *args], capture_output=True, text=True, timeout=300)
+    return p.returncode, p.stdout, p.stderr
+
+
+def _m2():
+    return load_model(M2)
+
+
+def _same(a, b) -> None:
+    """Equal datasets: every variable and coordinate bit for bit (the attributes aside)."""
+    assert a.drop_attrs().identical(b.drop_attrs())
+
+
+@pytest.fixture(scope="module")
+def local_result():
+    system, exc = _m2()
+    return sweep(system, exc, GRID, )
+
+
+@pytest.fixture(scope="module")
+def dask_cluster():
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=logging.CRITICAL) as lc, distributed.Client(lc) as client:
+        yield lc, client
+
+
+# -- the options --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"workers": 0}, "--workers must be ≥ 1, got 0"),
+    ({"workers": -3}, "--workers must be ≥ 1, got -3"),
+    ({"workers": True}, "--workers must be an integer"),
+    ({"workers": 100000}, "at most 256 local worker processes"),
+    ({"scheduler": "localhost"}, "expected an address such as tcp://host:8786"),
+    ({"scheduler": "tcp://h:1", "workers": 2}, "not both"),
+])
+def test_bad_compute_options_are_refused(kwargs, message):
+    with pytest.raises(ComputeError, match=message):
+        Compute(**kwargs)
+
+
+def test_local_tasks_run_in_order_and_errors_propagate():
+    got = []
+    with cluster(Compute()) as client:
+        assert client is None
+        run_tasks(divmod, [(7, 2), (9, 4)], client=client, on_result=lambda i, r: got.append((i, r)))
+    assert got == [(0, (3, 1)), (1, (2, 1))]
+    with pytest.raises(ZeroDivisionError):
+        run_tasks(divmod, [(1, 0)], client=None, on_result=lambda i, r: None)
+
+
+def test_chunks_are_whole_rows_that_cover_the_grid():
+    for shape, size in [((20, 500), None), ((20, 500), 1200), ((3, 7, 11), 50), ((1,), None), ((4, 5000), 10)]:
+        bounds = chunk_bounds(shape, size)
+        last = shape[-1]
+        assert bounds[0][0] == 0 and bounds[-1][1] == int(np.prod(shape))
+        assert all(b[1] == c[0] for b, c in zip(bounds, bounds[1:]))
+        assert all(lo % last == 0 for lo, _ in bounds)  # a row is never split
+    assert chunk_bounds((20, 500)) == [(i, i + 1000) for i in range(0, 10000, 1000)]  # the default: 1024 → 2 rows
+
+
+def test_local_runs_need_no_dask_and_cluster_runs_say_what_to_install(tmp_path):
+    """With dask, distributed and zarr not importable, a sweep and a study run here; the cluster and the store
+    name the extra to install."""
+    code = f"""
+import sys
+for m in ("dask", "distributed", "zarr"):
+    sys.modules[m] = None  # (import raises ImportError)
+import numpy as np
+from ofrf.compute import Compute
+from ofrf.errors import OfrfError
+from ofrf.files import load_model
+from ofrf.solve.sweep import sweep
+from ofrf.studies.runner import run_study
+s, e = load_model({str(M2)!r})
+print(sweep(s, e, {{"frequency": np.linspace(2, 20, 50)}}).status.size)
+print(run_study({str(ROOT / "examples" / "study_sweep.toml")!r}, {str(tmp_path / "o")!r}, report=False).status.value)
+for kw in ({{"compute": Compute(workers=2)}}, {{"store": {str(tmp_path / "s")!r}}}):
+    try:
+        sweep(s, e, {{"frequency": np.linspace(2, 20, 5)}}, **kw)
+    except OfrfError as exc:
+        print(exc)
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines() == [
+        "50", "unstable", "running on a cluster needs dask.distributed: pip install 'ofrf[distributed]'",
+        "--store needs zarr: pip install 'ofrf[distributed]'"]
+
+
+# -- the store ----------------------------------------------------------------------------------------------
+
+def test_a_stored_sweep_reads_back_identically_and_resumes(tmp_path, local_result):
+    system, exc = _m2()
+    store = tmp_path / "s.zarr"
+    first = sweep(system, exc, GRID, store=store)
+    _same(first, local_result)
+    assert first.attrs["resumed_chunks"] == 0
+    assert len(list(store.glob("chunk-*"))) == 10  # (the default chunks: two rows of 500)
+    # two chunks lost (a run killed before writing them): only those are computed again
+    for name in ("chunk-000003", "chunk-000007"):
+        import shutil
+
+        shutil.rmtree(store / name)
+    again = sweep(system, exc, GRID, store=store)
+    assert again.attrs["resumed_chunks"] == 8
+    _same(again, local_result)
+
+
+def test_a_store_of_another_sweep_or_folder_is_refused(tmp_path):
+    system, exc = _m2()
+    store = tmp_path / "s.zarr"
+    sweep(system, exc, {"frequency": np.linspace(2, 20, 30)}, store=store)
+    with pytest.raises(OfrfError, match="holds the chunks of another sweep"):
+        sweep(system, exc, {"frequency": np.linspace(2, 20, 31)}, store=store)
+    with pytest.raises(OfrfError, match="holds the chunks of another sweep"):
+        sweep(system.with_values(a=100.0), exc, {"frequency": np.linspace(2, 20, 30)}, store=store)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    with pytest.raises(OfrfError, match="not empty and not a sweep store"):
+        sweep(system, exc, {"frequency": np.linspace(2, 20, 30)}, store=other)
+    assert (other / "notes.txt").read_text() == "mine"
+    (store / ".lock").write_text(str(os.getppid()))  # a live process holds it
+    with pytest.raises(OfrfError, match="in use by another sweep"):
+        sweep(system, exc, {"frequency": np.linspace(2, 20, 30)}, store=store)
+    (store / ".lock").write_text("999999999")  # a process that is gone: taken over
+    assert sweep(system, exc, {"frequency": np.linspace(2, 20, 30)}, store=store).attrs["resumed_chunks"] == 1
+
+
+def test_sigint_interrupted_sweep_resumes_from_its_chunks(tmp_path, local_result):
+    """The command line, killed by SIGINT after some chunks: exit 130, chunks kept; the re-run computes the rest."""
+    store, out = tmp_path / "s.zarr", tmp_path / "a.nc"
+    args = [str(M2), "--grid", "a=0:4000:20", "--grid", "frequency=2:20:500", "--store", str(store),
+            "--out", str(out), "--json"]
+    proc = subprocess.Popen([sys.executable, "-m", "ofrf", "sweep", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    t0 = time.monotonic()
+    while len(list(store.glob("chunk-*"))) < 2 and time.monotonic() - t0 < 120 and proc.poll() is None:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    written = len(list(store.glob("chunk-*")))
+    assert proc.returncode == 130, err
+    assert "run the same command again to resume" in err
+    assert 2 <= written < 10
+    assert not out.exists()
+    rc, text, _ = run_cli("sweep", *args)
+    assert rc == 1  # (some orbits are unstable)
+    _same(read_netcdf(out), local_result)
+    assert len(list(store.glob("chunk-*"))) == 10
+    assert json.loads(text)["resumed_chunks"] == written
+
+
+# -- on a cluster -------------------------------------------------------------------------------------------
+
+def test_a_local_cluster_sweep_equals_the_local_run(local_result):
+    pytest.importorskip("distributed")
+    system, exc = _m2()
+    seen = []
+    ds = sweep(system, exc, GRID, compute=Compute(workers=2),
+               progress=lambda done, total: seen.append(done))
+    _same(ds, local_result)
+    assert sorted(seen) == seen and seen[-1] == 10000 and len(seen) == 10
+
+
+def test_a_worker_killed_mid_sweep_still_gives_the_full_equal_result(dask_cluster, local_result):
+    lc, client = dask_cluster
+    system, exc = _m2()
+    pids = client.run(os.getpid)  # worker address → PID
+    killed = []
+
+    def kill_a_busy_worker(done: int, total: int) -> None:
+        if killed:
+            return
+        busy = [w for w, keys in client.processing().items() if keys and w in pids]
+        if busy:
+            os.kill(pids[busy[0]], signal.SIGKILL)
+            killed.append((busy[0], pids[busy[0]], tuple(client.processing()[busy[0]])))
+
+    ds = sweep(system, exc, GRID, compute=Compute(scheduler=lc.scheduler_address),
+               progress=kill_a_busy_worker)
+    assert killed and killed[0][2], "no worker was busy when the first chunk came back"
+    with pytest.raises(ProcessLookupError):
+        os.kill(killed[0][1], 0)  # it is gone …
+    _same(ds, local_result)  # … and its chunks were computed elsewhere
+
+
+def test_a_study_on_a_cluster_equals_the_local_run(tmp_path, dask_cluster):
+    from ofrf.studies.runner import run_study
+
+    lc, _ = dask_cluster
+    study = ROOT / "examples" / "study_design.toml"  # a design step and two steps that use its optimum
+    here = run_study(study, tmp_path / "here", report=False)
+    there = run_study(study, tmp_path / "there", report=False, compute=Compute(scheduler=lc.scheduler_address))
+    assert [s.name for s in here.steps] == [s.name for s in there.steps] and len(here.steps) >= 3
+    for a, b in zip(here.steps, there.steps):
+        assert (a.key, a.status, a.files, a.summary) == (b.key, b.status, b.files, b.summary)
+        assert not b.cached
+    again = run_study(study, tmp_path / "there", report=False, compute=Compute(scheduler=lc.scheduler_address))
+    assert all(s.cached for s in again.steps)
+
+
+def test_a_study_file_compute_table_is_used_and_checked(tmp_path):
+    pytest.importorskip("distributed")
+    from ofrf.studies.runner import run_study
+
+    text = (ROOT / "examples" / "study_sweep.toml").read_text()
+    f = tmp_path / "s.toml"
+    f.write_text(text.replace('"m2_quarter_car.toml"', repr(str(M2)).replace("'", '"')) + "\n[compute]\nworkers = 0\n")
+    rc, _, err = run_cli("run", str(f), "--out", str(tmp_path / "o"))
+    assert rc == 2 and "compute.workers" in err and len(err.strip().splitlines()) == 1
+    f.write_text(f.read_text().replace("workers = 0", "scheduler = \"tcp://127.0.0.1:9\""))
+    t0 = time.monotonic()
+    with pytest.raises(ComputeError, match="tcp://127.0.0.1:9: no scheduler reachable"):
+        run_study(f, tmp_path / "o", report=False)
+    assert time.monotonic() - t0 < 10
+
+
+def test_cluster_command_line_errors_are_one_line(tmp_path):
+    t0 = time.monotonic()
+    rc, _, err = run_cli("sweep", str(M2), "--grid", "frequency=2:20:10", "--out", str(tmp_path / "a.nc"),
+                         "--scheduler", "tcp://127.0.0.1:9", "--json")
+    took = time.monotonic() - t0
+    assert rc == 2 and took < 10
+    assert err.strip().splitlines() == [err.strip()] and "tcp://127.0.0.1:9: no scheduler reachable" in err
+    for cmd in (["sweep", str(M2), "--grid", "frequency=2:20:10", "--out", str(tmp_path / "a.nc")],
+                ["run", str(ROOT / "examples" / "study_sweep.toml"), "--out", str(tmp_path / "o")]):
+        rc, _, err = run_cli(*cmd, "--workers", "0")
+        assert rc == 2 and err.strip() == "error: --workers must be ≥ 1, got 0"
