@@ -261,3 +261,23 @@ def test_cluster_command_line_errors_are_one_line(tmp_path):
                 ["run", str(ROOT / "examples" / "study_sweep.toml"), "--out", str(tmp_path / "o")]):
         rc, _, err = run_cli(*cmd, "--workers", "0")
         assert rc == 2 and err.strip() == "error: --workers must be ≥ 1, got 0"
+
+
+def test_continuation_batches_on_a_cluster_equal_the_local_run(dask_cluster):
+    from ofrf import BaseSine, quarter_car_1dof
+    from ofrf.solve.continuation import BRANCH_CHUNK, continue_branches
+
+    lc, _ = dask_cluster
+    car = quarter_car_1dof()
+    values = {"a": np.linspace(0.0, 2000.0, 40), "b": np.linspace(0.0, 2000.0, 40)}
+    args = (car, BaseSine(0.05, 4.0), "frequency", (4.0, 12.0))
+    here = continue_branches(*args, values=values, chunk_size=BRANCH_CHUNK)
+    one = continue_branches(*args, values=values)
+    there = continue_branches(*args, values=values, compute=Compute(scheduler=lc.scheduler_address))
+    assert len(here) == len(there) == len(one) == 40
+    for a, b, c in zip(here, there, one):
+        xa, xb, xc = a.to_xarray(), b.to_xarray(), c.to_xarray()
+        assert xa.identical(xb)  # bit for bit, attributes included
+        np.testing.assert_allclose(xa["dof_harmonics"].values, xc["dof_harmonics"].values, rtol=0, atol=1e-12)
+    with pytest.raises(OfrfError, match="chunk_size must be ≥ 1"):
+        continue_branches(*args, values=values, chunk_size=0)

@@ -46,6 +46,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .._threads import kernel_threads
+from ..compute import Compute, cluster, run_tasks
 from ..errors import ExcitationError, ModelError, SolverOptionError
 from ..excitation.signals import Excitation, InputSpectrum
 from ..model.numeric import NumericSystem
@@ -975,6 +976,8 @@ def continue_branches(
     initial: Any = None,
     outputs: Sequence[str] | None = None,
     threads: int | None = None,
+    compute: Compute | None = None,
+    chunk_size: int | None = None,
     **options: Any,
 ) -> tuple[Branch, ...]:
     """Continue one branch per parameter point of a batch, all together.
@@ -1005,6 +1008,13 @@ def continue_branches(
     threads
         numba threads of the compiled march (default: chosen by the number of branches and the cores free
         right now; see :func:`ofrf._threads.choose_threads`).
+    compute
+        Where the branches run (:class:`ofrf.compute.Compute`; default this process). On a cluster the
+        batch is split into tasks of ``chunk_size`` branches.
+    chunk_size
+        Branches per batch call (default: all in one here, :data:`BRANCH_CHUNK` on a cluster). The branches
+        equal those of a local run with the same ``chunk_size`` bit for bit, and those of one batch to
+        round-off (the lanes are independent; the batched linear algebra sums in another order).
     **options
         Fields of :class:`Continuation` (``harmonics``, ``step``, ``max_step``, …).
 
@@ -1020,15 +1030,67 @@ def continue_branches(
         the span, or a start point where harmonic balance finds no orbit.
     """
     lanes = max((int(np.size(v)) for v in (values or {}).values()), default=1)
-    with kernel_threads(lanes, threads=threads):
-        return _continue_branches(system, excitation, parameter, span, start=start, values=values, initial=initial,
-                                  outputs=outputs, **options)
+    distributed = compute is not None and compute.distributed
+    if chunk_size is None and not distributed:
+        with kernel_threads(lanes, threads=threads):
+            return _continue_branches(system, excitation, parameter, span, start=start, values=values,
+                                      initial=initial, outputs=outputs, **options)
+    size = BRANCH_CHUNK if chunk_size is None else int(chunk_size)
+    if size < 1:
+        raise SolverOptionError(f"chunk_size must be ≥ 1, got {chunk_size}")
+    Continuation(**options)  # (bad options: one error here, before any task starts)
+    init = initial.dof_harmonics if hasattr(initial, "dof_harmonics") else initial
+    tasks = []
+    for lo in range(0, lanes, size):
+        hi = min(lanes, lo + size)
+        part = {k: (np.asarray(v)[lo:hi] if np.size(v) == lanes and lanes > 1 else v) for k, v in (values or {}).items()}
+        part_init = None if init is None else np.asarray(init)[lo:hi]
+        tasks.append((_BranchChunk(system=system, excitation=excitation, parameter=parameter, span=tuple(span),
+                                   start=start, values=part or None, initial=part_init, outputs=outputs,
+                                   threads=threads, options=dict(options), first_lane=lo),))
+    done: list[Any] = [None] * len(tasks)
+    with cluster(compute) as client:
+        run_tasks(_branch_chunk, tasks, client=client, on_result=done.__setitem__)
+    return tuple(b for chunk in done for b in chunk)
+
+
+#: branches per task of a continuation batch on a cluster (enough lanes for a worker's threads, and tasks
+#: small enough to spread a batch of hundreds over the workers)
+BRANCH_CHUNK = 16
+
+
+@dataclass(frozen=True, kw_only=True)
+class _BranchChunk:
+    """The arguments of one task of a chunked :func:`continue_branches` (branches ``first_lane…``)."""
+
+    system: PolynomialSystem
+    excitation: Excitation
+    parameter: str
+    span: tuple[float, ...]
+    start: float | None
+    values: Mapping[str, Any] | None
+    initial: Any
+    outputs: Sequence[str] | None
+    threads: int | None
+    options: dict[str, Any]
+    first_lane: int
+
+
+def _branch_chunk(job: _BranchChunk) -> tuple[Branch, ...]:
+    """The branches of one chunk of a batch (runs here or on a worker)."""
+    lanes = max((int(np.size(v)) for v in (job.values or {}).values()), default=1)
+    with kernel_threads(lanes, threads=job.threads):
+        return _continue_branches(job.system, job.excitation, job.parameter, job.span, start=job.start,
+                                  values=job.values, initial=job.initial, outputs=job.outputs,
+                                  first_lane=job.first_lane, **job.options)
 
 
 def _continue_branches(system: PolynomialSystem, excitation: Excitation, parameter: str, span: Sequence[float], *,
                        start: float | None, values: Mapping[str, Any] | None, initial: Any,
-                       outputs: Sequence[str] | None, **options: Any) -> tuple[Branch, ...]:
-    """:func:`continue_branches` once its thread count is set."""
+                       outputs: Sequence[str] | None, first_lane: int | None = None,
+                       **options: Any) -> tuple[Branch, ...]:
+    """:func:`continue_branches` once its thread count is set (``first_lane``: the index of the first branch
+    of a chunk in the whole batch, for messages)."""
     from .api import _selected_outputs
 
     opts = Continuation(**options)
@@ -1041,7 +1103,7 @@ def _continue_branches(system: PolynomialSystem, excitation: Excitation, paramet
     lam0 = _check_start(start, lo, hi)
     direction = opts.direction or ("forward" if lam0 == lo else "backward" if lam0 == hi else "both")
     names, index = _selected_outputs(system, outputs)
-    first = _start_solution(system, excitation, parameter, lam0, values, initial, opts, names[:1])
+    first = _start_solution(system, excitation, parameter, lam0, values, initial, opts, names[:1], first_lane)
     B = first.size
     base = {k: np.asarray(v, dtype=float) for k, v in first.values.items() if k != parameter}
     family = _Family(system, excitation, parameter, base, B, opts.harmonics)
@@ -1069,7 +1131,7 @@ def _check_start(start: Any, lo: float, hi: float) -> float:
 
 def _start_solution(system: PolynomialSystem, excitation: Excitation, parameter: str, lam0: float,
                     values: Mapping[str, Any] | None, initial: Any, opts: Continuation,
-                    names: tuple[str, ...]) -> Any:
+                    names: tuple[str, ...], first_lane: int | None = None) -> Any:
     """Harmonic balance at the start point, at the branch's fixed ``H``; an error where it finds no orbit."""
     from .api import steady_state
     from .result import SteadyState
@@ -1089,7 +1151,7 @@ def _start_solution(system: PolynomialSystem, excitation: Excitation, parameter:
         i = bad[0]
         raise SolverOptionError(
             f"start point {parameter}={lam0:g}"
-            + (f" (branch {i})" if first.size > 1 else "")
+            + (f" (branch {i + (first_lane or 0)})" if first.size > 1 or first_lane is not None else "")
             + f": harmonic balance found no orbit to continue from ({first.message[i]}); give initial= or "
             "another start"
         )
