@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ofrf import _threads
-from ofrf._threads import SERIAL_BELOW, choose_threads, kernel_threads
+from ofrf._threads import SERIAL_BELOW, choose_threads, current_threads, kernel_threads, run_blocks
 from ofrf.errors import SolverOptionError
 from ofrf.excitation import BaseSine
 from ofrf.model import quarter_car_1dof
@@ -55,13 +55,38 @@ def test_a_bad_threads_argument_is_refused(value):
 
 def test_kernel_threads_sets_and_restores_the_count(monkeypatch):
     monkeypatch.delenv("OFRF_THREADS", raising=False)
-    before = numba.get_num_threads()
+    assert current_threads() == 1  # (outside a block: the calling thread only)
     with kernel_threads(1) as n:
-        assert n == 1 and numba.get_num_threads() == 1
-    assert numba.get_num_threads() == before
-    with pytest.raises(RuntimeError), kernel_threads(1):
+        assert n == 1 and current_threads() == 1
+        with kernel_threads(10_000, threads=2) as m:
+            assert current_threads() == m == min(2, numba.config.NUMBA_NUM_THREADS)
+        assert current_threads() == 1
+    assert current_threads() == 1
+    with pytest.raises(RuntimeError), kernel_threads(10_000, threads=2):
         raise RuntimeError("boom")
-    assert numba.get_num_threads() == before
+    assert current_threads() == 1
+
+
+def test_run_blocks_covers_the_range_once_on_the_threads_asked_for():
+    import threading
+
+    seen: list[tuple[int, int, str]] = []
+
+    def kernel(lo, hi, out):
+        seen.append((lo, hi, threading.current_thread().name))
+        out[lo:hi] += 1
+
+    for count, threads in [(0, 2), (1, 2), (7, 1), (1000, 2), (1000, 3), (5, 8)]:
+        seen.clear()
+        out = np.zeros(count)
+        run_blocks(kernel, count, out, threads=threads)
+        assert np.all(out == 1), (count, threads)  # every index once
+        assert sorted(lo for lo, _, _ in seen) == [lo for lo, _, _ in sorted(seen)]
+        assert len({name for _, _, name in seen}) <= max(1, min(count, threads))
+        if threads == 1 and count:
+            assert seen == [(0, count, threading.current_thread().name)]
+    with pytest.raises(ZeroDivisionError):  # an error of a piece reaches the caller
+        run_blocks(lambda lo, hi: 1 / 0, 10, threads=2)
 
 
 @pytest.mark.parametrize("method", ["hb", "time"])

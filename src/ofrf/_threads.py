@@ -1,36 +1,47 @@
-"""Threads while the compiled kernels run: how many numba threads a call uses, and one BLAS thread.
+"""Threads while the compiled kernels run: how many threads a call uses, and one BLAS thread.
 
-**numba threads by work size.** A parallel kernel pays for waking its
-threads and for every barrier between its loops; on a small batch that costs
-more than the work it shares, and on a shared machine a thread that waits
-for a core holds the others up at each barrier (measured on 2 cores with one
-busy background process: a single HB point took 28–60 ms on 2 threads
-against 1.7–3.5 ms on one). :func:`choose_threads` therefore runs a batch
-below :data:`SERIAL_BELOW` points on one thread, and a larger one on at most
-as many threads as there are cores not busy with other processes right now
+**Threads of our own.** The compiled kernels are serial functions over a
+range of their batch that release the GIL; :func:`run_blocks` splits a
+batch into pieces and runs them on the calling thread and on a shared pool
+of Python threads. numba's parallel loops (``parallel=True``, ``prange``)
+did the same job, but their compilation took about half of the solvers'
+compile time (295 s → 161 s for every kernel, serially, on 2 cores:
+``benchmarks/cold_start.py``), and their worker threads spin at every
+barrier, which on a shared machine makes a call wait for a busy core.
+
+**Threads by work size.** Waking threads costs more than the work they
+share on a small batch, and on a shared machine a thread that waits for a
+core holds the others up (measured on 2 cores with one busy background
+process: a single HB point took 28–60 ms on 2 threads against 1.7–3.5 ms on
+one). :func:`choose_threads` therefore runs a batch below
+:data:`SERIAL_BELOW` points on one thread, and a larger one on at most as
+many threads as there are cores not busy with other processes right now
 (from ``procs_running`` of ``/proc/stat`` where it exists). ``threads=`` of
 a call or the ``OFRF_THREADS`` environment variable set the count instead.
 
-**One BLAS thread.** The solvers alternate parallel numba kernels with small
+**One BLAS thread.** The solvers alternate compiled kernels with small
 numpy linear-algebra calls. An OpenBLAS call that runs multi-threaded leaves
 its worker threads spinning for a while afterwards, and on a machine with few
-cores they take CPU time from the next parallel kernel (measured here: a
-time-domain period of 10⁴ points took 7 ms instead of 3.7 ms). The numpy
-calls involved are small, so they lose nothing by running on one thread.
+cores they take CPU time from the next kernel (measured here: a time-domain
+period of 10⁴ points took 7 ms instead of 3.7 ms). The numpy calls involved
+are small, so they lose nothing by running on one thread.
 """
 
 from __future__ import annotations
 
 import contextlib
 import functools
+import itertools
 import os
+import threading
 from collections.abc import Callable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, TypeVar
 
 from .errors import SolverOptionError
 
-__all__ = ["SERIAL_BELOW", "busy_cores", "choose_threads", "kernel_threads", "single_blas_thread",
-           "with_single_blas_thread"]
+__all__ = ["SERIAL_BELOW", "busy_cores", "choose_threads", "current_threads", "kernel_threads", "run_blocks",
+           "single_blas_thread", "with_single_blas_thread"]
 
 #: batches smaller than this run on one thread (below it, waking and synchronising threads costs more than
 #: the shared work saves; measured by ``benchmarks/threads.py``)
@@ -39,8 +50,94 @@ SERIAL_BELOW = 256
 #: the environment variable that sets the thread count of every call (an integer ≥ 1)
 ENV = "OFRF_THREADS"
 
+#: pieces handed out per thread by :func:`run_blocks` (more than one, so that a thread that finishes early takes
+#: work from one that is held up: lanes differ in cost, and on a shared machine threads differ in speed)
+PIECES_PER_THREAD = 4
+
 _controller: Any = None
 F = TypeVar("F", bound=Callable[..., Any])
+_local = threading.local()
+_pool: ThreadPoolExecutor | None = None
+_pool_lock = threading.Lock()
+
+
+def _forget_pool() -> None:
+    """In a forked child the pool's threads do not exist: start a new pool there when one is needed."""
+    global _pool
+    _pool = None
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pool)
+
+
+def _executor() -> ThreadPoolExecutor:
+    global _pool
+    with _pool_lock:
+        if _pool is None:
+            _pool = ThreadPoolExecutor(max_workers=max(1, (os.cpu_count() or 1) - 1),
+                                       thread_name_prefix="ofrf-kernel")
+        return _pool
+
+
+def current_threads() -> int:
+    """The thread count set for this thread's kernels by :func:`kernel_threads` (1 outside one)."""
+    return int(getattr(_local, "threads", 1))
+
+
+def run_blocks(kernel: Callable[..., Any], count: int, *args: Any, threads: int | None = None) -> None:
+    """Run ``kernel(lo, hi, *args)`` over the ranges of ``[0, count)`` on :func:`current_threads` threads.
+
+    The compiled kernels are serial functions over a range of their batch that release the GIL
+    (``nogil=True``); this splits the batch into contiguous pieces and hands them to the calling thread and
+    to threads of one shared pool as each comes free. Each point's arithmetic is the same whatever the
+    pieces, so the result does not depend on the thread count. Replacing numba's parallel loops this way
+    removes their compile time (about half of the solvers' compile time, see ``benchmarks/cold_start.py``)
+    and lets the thread count be chosen per call.
+
+    Parameters
+    ----------
+    kernel
+        A compiled function whose first two arguments are the range ``lo, hi``.
+    count
+        The size of the range (blocks, chunks or points, as the kernel counts them).
+    *args
+        The kernel's other arguments (the arrays it reads and writes).
+    threads
+        Threads to use instead of :func:`current_threads` (``1``: the calling thread only).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> out = np.zeros(10)
+    >>> def fill(lo, hi, out):
+    ...     out[lo:hi] = np.arange(lo, hi)
+    >>> with kernel_threads(10_000, threads=2):
+    ...     run_blocks(fill, 10, out)
+    >>> out.tolist() == list(range(10))
+    True
+    """
+    k = min(count, current_threads() if threads is None else int(threads))
+    if k <= 1:
+        if count > 0:
+            kernel(0, count, *args)
+        return
+    pieces = min(count, PIECES_PER_THREAD * k)
+    bounds = [(i * count // pieces, (i + 1) * count // pieces) for i in range(pieces)]
+    order = itertools.count()  # (next() on it is atomic: one piece per thread that asks)
+
+    def work() -> None:
+        for i in iter(lambda: next(order), None):
+            if i >= pieces:
+                return
+            kernel(*bounds[i], *args)
+
+    futures = [_executor().submit(work) for _ in range(k - 1)]
+    try:
+        work()
+    finally:
+        for f in futures:
+            f.result()
 
 
 @contextlib.contextmanager
@@ -132,16 +229,17 @@ def _requested(threads: int | None) -> int | None:
 
 
 def choose_threads(points: int, *, threads: int | None = None, available: int | None = None) -> int:
-    """The numba thread count for a call on ``points`` batch points.
+    """The thread count of the compiled kernels for a call on ``points`` batch points.
 
     Parameters
     ----------
     points
         Batch size of the call (independent points the kernels share out).
     threads
-        A count asked for by the caller (overrides the rule; clipped to the threads numba has).
+        A count asked for by the caller (overrides the rule; clipped to ``available``).
     available
-        Threads numba can use (default: ``numba.config.NUMBA_NUM_THREADS``).
+        Most threads a call may use (default: ``numba.config.NUMBA_NUM_THREADS``, the CPU count unless
+        that variable is set).
 
     Returns
     -------
@@ -176,7 +274,10 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
 
 @contextlib.contextmanager
 def kernel_threads(points: int, *, threads: int | None = None) -> Iterator[int]:
-    """Run the block's numba kernels on :func:`choose_threads` threads and BLAS on one; yields the count.
+    """Run the block's kernels on :func:`choose_threads` threads and BLAS on one; yields the count.
+
+    The count holds for this thread's calls of :func:`run_blocks` inside the block (threads of its own for
+    every calling thread: two calls from two threads do not change each other's count).
 
     Parameters
     ----------
@@ -185,13 +286,14 @@ def kernel_threads(points: int, *, threads: int | None = None) -> Iterator[int]:
     threads
         A count asked for by the caller (see :func:`choose_threads`).
     """
-    import numba
-
     n = choose_threads(points, threads=threads)
-    before = numba.get_num_threads()
-    numba.set_num_threads(n)
+    before = getattr(_local, "threads", None)
+    _local.threads = n
     try:
         with single_blas_thread():
             yield n
     finally:
-        numba.set_num_threads(before)
+        if before is None:
+            del _local.threads
+        else:
+            _local.threads = before

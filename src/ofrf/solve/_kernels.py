@@ -18,7 +18,9 @@ Integer status codes never leave this module's callers: they are mapped to
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
+
+from .._threads import run_blocks
 
 # Newton status codes
 HB_CONVERGED = 0
@@ -148,7 +150,16 @@ def _project_rows(X, rows, St, out):
             out[r2, c + 1] = b1 / d
 
 
-@njit(cache=True, parallel=True, fastmath=_FAST)
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _matmul_blocks(blk0, blk1, A, T, out):
+    """Blocks ``blk0 … blk1-1`` (of :data:`_OUT_BLOCK` rows) of :func:`matmul_rows`."""
+    R = A.shape[0]
+    for blk in range(blk0, blk1):
+        lo = blk * _OUT_BLOCK
+        hi = min(R, lo + _OUT_BLOCK)
+        _rows_times(A[lo:hi], hi - lo, T, out[lo:hi])
+
+
 def matmul_rows(A, T):
     """``A @ T`` for many rows ``A (R, K)`` and a small table ``T (K, M)``, in parallel over blocks of rows.
 
@@ -156,23 +167,20 @@ def matmul_rows(A, T):
     BLAS worker threads that spin after a call would compete with the
     parallel kernels for the same cores.
     """
+    A = np.ascontiguousarray(A, dtype=np.float64)
+    T = np.ascontiguousarray(T, dtype=np.float64)
     R = A.shape[0]
     out = np.empty((R, T.shape[1]))
-    nblocks = (R + _OUT_BLOCK - 1) // _OUT_BLOCK
-    for blk in prange(nblocks):
-        lo = blk * _OUT_BLOCK
-        hi = min(R, lo + _OUT_BLOCK)
-        _rows_times(A[lo:hi], hi - lo, T, out[lo:hi])
+    run_blocks(_matmul_blocks, (R + _OUT_BLOCK - 1) // _OUT_BLOCK, A, T, out)
     return out
 
 
-@njit(cache=True, parallel=True)
-def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv, win):
-    """Generalised nonlinear forces at samples, ``q, dq (B, N, n)`` → ``(B, N, n)``."""
+@njit(cache=True, nogil=True)
+def _nonlinear_forces_rows(lo, hi, q, dq, W, coef, acts, pd, pv, win, out):
+    """Points ``lo … hi-1`` of :func:`nonlinear_forces_batch`."""
     B, N, n = q.shape
     nt, nc = pd.shape
-    out = np.zeros((B, N, n))
-    for b in prange(B):
+    for b in range(lo, hi):
         Z = np.empty((nc, N))
         V = np.empty((nc, N))
         val = np.empty(N)
@@ -181,6 +189,13 @@ def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv, win):
         _nl_at_samples(q[b].T.copy(), dq[b].T.copy(), W[b], coef[b], acts[b], pd, pv, win, False, Z, V, val, val, f,
                        Gq, Gq)
         out[b] = f.T
+
+
+def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv, win):
+    """Generalised nonlinear forces at samples, ``q, dq (B, N, n)`` → ``(B, N, n)``."""
+    B, N, n = q.shape
+    out = np.zeros((B, N, n))
+    run_blocks(_nonlinear_forces_rows, B, q, dq, W, coef, acts, pd, pv, win, out)
     return out
 
 
@@ -308,49 +323,16 @@ def _times_jkw(src, dst, w, M2):
         dst[2 * k + 1] = k * w * re
 
 
-@njit(cache=True, parallel=True, fastmath=_FAST)
-def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, win, C, K, acts, Minv, out_q,
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _spectral_blocks(blk0, blk1, X, from_samples, St, omega, U, forcing, W, coef, pd, pv, win, C, K, acts, Minv, out_q,
                      out_dq, out_ddq, out_terms, out_u, Q, Y, need_terms, need_acc):
-    """Harmonics k = 0…H of every output, one pass per point.
-
-    An output is linear in ``q, q̇, q̈``, the inputs and the term values, so
-    its harmonics are the same combination of theirs: only the nonlinear
-    terms are evaluated at samples (:func:`_term_samples`) and projected.
-    Complex coefficients are held as interleaved ``(re, im)`` pairs, so that
-    every combination is a real loop over ``2(H+1)`` numbers.
-
-    Parameters
-    ----------
-    X : (B, 2n, N) real
-        With ``from_samples``: the states ``(q, q̇)`` at ``θ_i = 2πi/N`` over one period (time domain);
-        their harmonics are projected (``Q`` is written) and ``q̈``'s come from the equations of motion.
-        Otherwise unused (may have zero size).
-    from_samples : bool
-        Otherwise ``Q`` holds the harmonics (harmonic balance): the states are synthesised at the ``N``
-        phases of ``St``, ``q̇ = jkωQ``, ``q̈ = −(kω)²Q``.
-    St : (2(H+1), N)
-        Synthesis table (rows ``Re, −Im`` of ``w_k e^{jkθ_i}``, ``w_0 = 1``, else 2); also projects
-        (:func:`_project_rows`).
-    omega : (B,); U : (B, m, 2(K+1)) input harmonics (interleaved); forcing : (B, 3, n, m)
-    W, coef, pd, pv, win, C, K, acts, Minv
-        Model arrays (see :mod:`ofrf.model.numeric`), batch-first.
-    out_q, out_dq, out_ddq, out_terms, out_u
-        Output weights.
-    Q : (B, n, 2(H+1))
-        Dof harmonics (interleaved): input, or output with ``from_samples``.
-    Y : (B, no, 2(H+1))
-        Output harmonics (interleaved, written).
-    need_terms, need_acc : bool
-        Whether the terms' harmonics and (with ``from_samples``) ``q̈``'s are needed: the outputs use them
-        (``need_acc`` implies ``need_terms``). Otherwise they are not evaluated and count as zero.
-    """
+    """Blocks ``blk0 … blk1-1`` (of :data:`_OUT_BLOCK` points) of :func:`spectral_outputs`."""
     B, n, M2 = Q.shape
     N = St.shape[1]
     nt, nc = pd.shape
     m = U.shape[1]
     KU = min(U.shape[2], M2)
-    nblocks = (B + _OUT_BLOCK - 1) // _OUT_BLOCK
-    for blk in prange(nblocks):
+    for blk in range(blk0, blk1):
         qT = np.empty((n, N))
         dqT = np.empty((n, N))
         Z = np.empty((nc, N))
@@ -399,29 +381,55 @@ def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, wi
                                 M2, Y[b])
 
 
-@njit(cache=True, parallel=True, fastmath=_FAST)
-def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_ddq, out_u, out_terms, Minv, C, K,
-                  forcing, solve_acc):
-    """Outputs (and, with ``solve_acc``, accelerations from the equations of motion) at samples.
+def spectral_outputs(X, from_samples, St, omega, U, forcing, W, coef, pd, pv, win, C, K, acts, Minv, out_q,
+                     out_dq, out_ddq, out_terms, out_u, Q, Y, need_terms, need_acc):
+    """Harmonics k = 0…H of every output, one pass per point.
+
+    An output is linear in ``q, q̇, q̈``, the inputs and the term values, so
+    its harmonics are the same combination of theirs: only the nonlinear
+    terms are evaluated at samples (:func:`_term_samples`) and projected.
+    Complex coefficients are held as interleaved ``(re, im)`` pairs, so that
+    every combination is a real loop over ``2(H+1)`` numbers.
 
     Parameters
     ----------
-    q, dq, ddq : (B, N, n); ``ddq`` is overwritten when ``solve_acc``
-    u : (3, B, N, m) input, rate and acceleration at the samples
-    out_* : output weights (see :mod:`ofrf.model.numeric`); Minv, C, K : (B, n, n)
-    forcing : (B, 3, n, m)
-
-    Returns
-    -------
-    y : (B, no, N)
+    X : (B, 2n, N) real
+        With ``from_samples``: the states ``(q, q̇)`` at ``θ_i = 2πi/N`` over one period (time domain);
+        their harmonics are projected (``Q`` is written) and ``q̈``'s come from the equations of motion.
+        Otherwise unused (may have zero size).
+    from_samples : bool
+        Otherwise ``Q`` holds the harmonics (harmonic balance): the states are synthesised at the ``N``
+        phases of ``St``, ``q̇ = jkωQ``, ``q̈ = −(kω)²Q``.
+    St : (2(H+1), N)
+        Synthesis table (rows ``Re, −Im`` of ``w_k e^{jkθ_i}``, ``w_0 = 1``, else 2); also projects
+        (:func:`_project_rows`).
+    omega : (B,); U : (B, m, 2(K+1)) input harmonics (interleaved); forcing : (B, 3, n, m)
+    W, coef, pd, pv, win, C, K, acts, Minv
+        Model arrays (see :mod:`ofrf.model.numeric`), batch-first.
+    out_q, out_dq, out_ddq, out_terms, out_u
+        Output weights.
+    Q : (B, n, 2(H+1))
+        Dof harmonics (interleaved): input, or output with ``from_samples``.
+    Y : (B, no, 2(H+1))
+        Output harmonics (interleaved, written).
+    need_terms, need_acc : bool
+        Whether the terms' harmonics and (with ``from_samples``) ``q̈``'s are needed: the outputs use them
+        (``need_acc`` implies ``need_terms``). Otherwise they are not evaluated and count as zero.
     """
+    B = Q.shape[0]
+    run_blocks(_spectral_blocks, (B + _OUT_BLOCK - 1) // _OUT_BLOCK, X, from_samples, St, omega, U, forcing, W, coef,
+               pd, pv, win, C, K, acts, Minv, out_q, out_dq, out_ddq, out_terms, out_u, Q, Y, need_terms, need_acc)
+
+
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _output_blocks(blk0, blk1, q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_ddq, out_u, out_terms,
+                   Minv, C, K, forcing, solve_acc, y):
+    """Blocks ``blk0 … blk1-1`` (of :data:`_OUT_BLOCK` points) of :func:`output_kernel`, into ``y``."""
     B, N, n = q.shape
     nt, nc = pd.shape
     no = out_q.shape[1]
     m = u.shape[3]
-    y = np.zeros((B, no, N))
-    nblocks = (B + _OUT_BLOCK - 1) // _OUT_BLOCK
-    for blk in prange(nblocks):
+    for blk in range(blk0, blk1):
         # work arrays once per block of points; sample-last copies so that every loop runs over the samples
         qT = np.empty((n, N))
         dqT = np.empty((n, N))
@@ -447,6 +455,27 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
                     for i in range(N):
                         ddq[b, i, j] = aT[j, i]
             _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, qT, dqT, aT, vals, uT, N, y[b])
+
+
+def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_ddq, out_u, out_terms, Minv, C, K,
+                  forcing, solve_acc):
+    """Outputs (and, with ``solve_acc``, accelerations from the equations of motion) at samples.
+
+    Parameters
+    ----------
+    q, dq, ddq : (B, N, n); ``ddq`` is overwritten when ``solve_acc``
+    u : (3, B, N, m) input, rate and acceleration at the samples
+    out_* : output weights (see :mod:`ofrf.model.numeric`); Minv, C, K : (B, n, n)
+    forcing : (B, 3, n, m)
+
+    Returns
+    -------
+    y : (B, no, N)
+    """
+    B, N, n = q.shape
+    y = np.zeros((B, out_q.shape[1], N))
+    run_blocks(_output_blocks, (B + _OUT_BLOCK - 1) // _OUT_BLOCK, q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q,
+               out_dq, out_ddq, out_u, out_terms, Minv, C, K, forcing, solve_acc, y)
     return y
 
 
@@ -860,7 +889,7 @@ def _maxabs(R):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol,
                       max_iter, blocks, code, res, iters, piv):
     """Blocks ``b0 … b1-1`` of :func:`hb_newton` (work arrays allocated once for them)."""
@@ -893,7 +922,6 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
             piv[b] = p
 
 
-@njit(cache=True, parallel=True)
 def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, threads):
     """Damped Newton on the AFT harmonic-balance equations, in parallel over blocks of points.
 
@@ -926,19 +954,12 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, 
     res = np.zeros(B)
     iters = np.zeros(B, dtype=np.int64)
     piv = np.zeros(B)
-    nblk = blocks.shape[0] - 1
-    if not threads:
-        _hb_newton_blocks(0, nblk, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol,
-                          max_iter, blocks, code, res, iters, piv)
-        return x_out, code, res, iters, piv
-    ngroups = min(nblk, 256)
-    for grp in prange(ngroups):
-        _hb_newton_blocks(grp * nblk // ngroups, (grp + 1) * nblk // ngroups, x0, x_out, omega, M, C, K, W, coef,
-                          acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, code, res, iters, piv)
+    run_blocks(_hb_newton_blocks, blocks.shape[0] - 1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext,
+               cosT, sinT, H, tol, max_iter, blocks, code, res, iters, piv, threads=None if threads else 1)
     return x_out, code, res, iters, piv
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hb_residual_rows(lo, hi, x, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, want_jac, R, J):
     """Residuals (and Jacobians) of points ``lo … hi-1`` into ``R``, ``J`` (see :func:`hb_residual_batch`)."""
     n = x.shape[1]
@@ -953,7 +974,6 @@ def _hb_residual_rows(lo, hi, x, omega, M, C, K, W, coef, acts, pd, pv, win, Fex
             _hb_jacobian(omega[b], H, M[b], C[b], K[b], cosT, sinT, nt, J[b], scratch)
 
 
-@njit(cache=True, parallel=True)
 def hb_residual_batch(x, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, want_jac, threads):
     """Residuals (and Jacobians) of the AFT harmonic balance at given coefficients.
 
@@ -977,13 +997,8 @@ def hb_residual_batch(x, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT,
     nu = n * L
     R = np.empty((B, nu))
     J = np.empty((B, nu, nu)) if want_jac else np.empty((B, 0, 0))
-    if not threads:
-        _hb_residual_rows(0, B, x, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, want_jac, R, J)
-        return R, J
-    ngroups = min(B, 256)
-    for grp in prange(ngroups):
-        _hb_residual_rows(grp * B // ngroups, (grp + 1) * B // ngroups, x, omega, M, C, K, W, coef, acts, pd, pv,
-                          win, Fext, cosT, sinT, H, want_jac, R, J)
+    run_blocks(_hb_residual_rows, B, x, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H,
+               bool(want_jac), R, J, threads=None if threads else 1)
     return R, J
 
 
@@ -1106,7 +1121,7 @@ def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, M
     return ok, it, sign
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _correct_rows(b0, b1, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp,
                   actsp, Fp, pd, pv, win, cosT, sinT, H, tol, max_iter, ok, iters, tan, det):
     """Rows ``b0 … b1-1`` of :func:`hb_correct` (work arrays allocated once for them)."""
@@ -1122,7 +1137,6 @@ def _correct_rows(b0, b1, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, 
         det[b] = sg
 
 
-@njit(cache=True, parallel=True)
 def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp,
                pd, pv, win, cosT, sinT, H, tol, max_iter, threads):
     """Arclength correctors of many lanes (branch directions) in one call; see :func:`_correct_lane`.
@@ -1147,15 +1161,9 @@ def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_la
     iters = np.zeros(B, dtype=np.int64)
     tan = np.zeros((B, m))
     det = np.zeros(B)
-    if not threads:
-        _correct_rows(0, B, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp,
-                      coefp, actsp, Fp, pd, pv, win, cosT, sinT, H, tol, max_iter, ok, iters, tan, det)
-        return ok, iters, tan, det
-    ngroups = min(B, 256)
-    for grp in prange(ngroups):
-        _correct_rows(grp * B // ngroups, (grp + 1) * B // ngroups, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0,
-                      omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp, pd, pv, win, cosT, sinT, H, tol,
-                      max_iter, ok, iters, tan, det)
+    run_blocks(_correct_rows, B, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp,
+               coefp, actsp, Fp, pd, pv, win, cosT, sinT, H, tol, max_iter, ok, iters, tan, det,
+               threads=None if threads else 1)
     return ok, iters, tan, det
 
 
@@ -1241,7 +1249,7 @@ def _march_lane(b, y, t, h, count, state, Yout, Tout, Dout, lanes, xs, ls, fs, z
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _march_rows(b0, b1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
                 omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts):
     """Lanes ``b0 … b1-1`` of :func:`hb_march` (work arrays allocated once for them)."""
@@ -1254,7 +1262,6 @@ def _march_rows(b0, b1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs
                               omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts, work, buf)
 
 
-@njit(cache=True, parallel=True)
 def hb_march(y, t, h, count, state, capacity, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win,
              cosT, sinT, H, fopts, iopts, threads):
     """Pseudo-arclength steps of many lanes (branch directions), each until it stops or ``capacity`` points.
@@ -1285,43 +1292,24 @@ def hb_march(y, t, h, count, state, capacity, lanes, xs, ls, fs, zref, e0, omega
     Tout = np.full((B, capacity, m), np.nan)
     Dout = np.zeros((B, capacity))
     nout = np.zeros(B, dtype=np.int64)
-    if not threads:
-        _march_rows(0, B, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
-                    omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts)
-        return Yout, Tout, Dout, nout
-    for b in prange(B):  # one lane per iteration: lanes differ in length
-        _march_rows(b, b + 1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
-                    omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts)
+    # (lanes differ in length: the pieces are handed out as threads come free)
+    run_blocks(_march_rows, B, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
+               omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts, threads=None if threads else 1)
     return Yout, Tout, Dout, nout
 
 
 # ---------------------------------------------------------------------------
 # Floquet monodromy matrix
 # ---------------------------------------------------------------------------
-@njit(cache=True, parallel=True, fastmath=_FAST)
-def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT):
-    """Monodromy matrix of the variational equation about the periodic orbit ``x``.
-
-    RK4 over one period ``2π/ω`` with ``S`` steps, where the tables
-    ``cosT, sinT`` of shape ``(H+1, 2S+1)`` hold ``cos kθ, sin kθ`` at the
-    half-step phases ``θ_i = πi/S``. The state matrix is
-    ``[[0, I], [-M⁻¹(K + ∂f/∂q), -M⁻¹(C + ∂f/∂q̇)]]``; only its lower blocks
-    are stored. Points are integrated in chunks, batch-last, so that the
-    small matrix products vectorise across points.
-
-    Returns
-    -------
-    Phi : (B, 2n, 2n)
-    """
+@njit(cache=True, nogil=True, fastmath=_FAST)
+def _monodromy_chunks(ch0, ch1, chunk, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, Phi_out):
+    """Chunks ``ch0 … ch1-1`` (of ``chunk`` points) of :func:`monodromy`, into ``Phi_out``."""
     B, n, L = x.shape
     nt, nc = pd.shape
     P = cosT.shape[1]
     S = (P - 1) // 2
     ns = 2 * n
-    Phi_out = np.zeros((B, ns, ns))
-    chunk = max(4, min(64, 524288 // (2 * P * n * n)))
-    nchunks = (B + chunk - 1) // chunk
-    for ch in prange(nchunks):
+    for ch in range(ch0, ch1):
         lo = ch * chunk
         hi = min(B, lo + chunk)
         Lc = hi - lo
@@ -1392,6 +1380,28 @@ def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sin
             for r in range(ns):
                 for c in range(ns):
                     Phi_out[lo + bl, r, c] = Phi[r, c, bl]
+
+
+def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT):
+    """Monodromy matrix of the variational equation about the periodic orbit ``x``.
+
+    RK4 over one period ``2π/ω`` with ``S`` steps, where the tables
+    ``cosT, sinT`` of shape ``(H+1, 2S+1)`` hold ``cos kθ, sin kθ`` at the
+    half-step phases ``θ_i = πi/S``. The state matrix is
+    ``[[0, I], [-M⁻¹(K + ∂f/∂q), -M⁻¹(C + ∂f/∂q̇)]]``; only its lower blocks
+    are stored. Points are integrated in chunks, batch-last, so that the
+    small matrix products vectorise across points.
+
+    Returns
+    -------
+    Phi : (B, 2n, 2n)
+    """
+    B, n, _ = x.shape
+    P = cosT.shape[1]
+    Phi_out = np.zeros((B, 2 * n, 2 * n))
+    chunk = max(4, min(64, 524288 // (2 * P * n * n)))
+    run_blocks(_monodromy_chunks, (B + chunk - 1) // chunk, chunk, x, omega, Minv_all, C, K, W, coef, acts, pd, pv,
+               win, H, cosT, sinT, Phi_out)
     return Phi_out
 
 
@@ -2319,7 +2329,31 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
         samples[g[b]] = 0.0
 
 
-@njit(cache=True, parallel=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
+def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape,
+               tol, min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate,
+               slow_needed):
+    """Chunks ``ch0 … ch1-1`` of the ``nchunks`` of :func:`td_run`."""
+    B = q0.shape[1]
+    fused = P.shape[1] == B and B > 0
+    run = max(1, min(_OUT_BLOCK, (B + nchunks - 1) // max(nchunks, 1)))  # (a small batch: one run per chunk)
+    nruns = (B + run - 1) // run
+    for ch in range(ch0, ch1):
+        # every nchunks-th run of consecutive points: neighbouring regions of a grid (alike in cost) spread
+        # over the threads, while the points of a run are neighbours in memory
+        size = 0
+        for r in range(ch, nruns, nchunks):
+            size += min(B, (r + 1) * run) - r * run
+        g = np.empty(size, dtype=np.int64)
+        size = 0
+        for r in range(ch, nruns, nchunks):
+            for b in range(r * run, min(B, (r + 1) * run)):
+                g[size] = b
+                size += 1
+        _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
+                  min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate, slow_needed)
+
+
 def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
            max_periods, depth, skip, ncoarse, chunk, samples, code, periods, err, slow_rate, slow_needed):
     """Integrate every point period by period until it settles on a periodic orbit, diverges or runs out.
@@ -2372,21 +2406,9 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     code, periods, err, slow_rate, slow_needed : (B,) outputs (``code`` preset to ``TD_MAX_PERIODS``)
     """
     B = q0.shape[1]
-    fused = P.shape[1] == B and B > 0
     nchunks = (B + chunk - 1) // chunk
-    run = max(1, min(_OUT_BLOCK, (B + nchunks - 1) // max(nchunks, 1)))  # (a small batch: one run per chunk)
-    nruns = (B + run - 1) // run
-    for ch in prange(nchunks):
-        # every nchunks-th run of consecutive points: neighbouring regions of a grid (alike in cost) spread
-        # over the threads, while the points of a run are neighbours in memory
-        size = 0
-        for r in range(ch, nruns, nchunks):
-            size += min(B, (r + 1) * run) - r * run
-        g = np.empty(size, dtype=np.int64)
-        size = 0
-        for r in range(ch, nruns, nchunks):
-            for b in range(r * run, min(B, (r + 1) * run)):
-                g[size] = b
-                size += 1
-        _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
-                  min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate, slow_needed)
+    run_blocks(_td_chunks, nchunks, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h,
+               qscale, escape, tol, min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err,
+               slow_rate, slow_needed)
+
+

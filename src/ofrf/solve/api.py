@@ -151,7 +151,7 @@ def steady_state(
     objective
         Output ranked by ``response="worst-stable"`` (default: the first output computed).
     threads
-        numba threads of the compiled kernels (default: chosen by the batch size and the cores free right
+        threads of the compiled kernels (default: chosen by the batch size and the cores free right
         now, see :func:`ofrf._threads.choose_threads`; the ``OFRF_THREADS`` environment variable sets it
         for every call).
     **options

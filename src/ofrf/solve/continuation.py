@@ -1006,7 +1006,7 @@ def continue_branches(
     outputs
         Outputs computed along the branch (default: all).
     threads
-        numba threads of the compiled march (default: chosen by the number of branches and the cores free
+        threads of the compiled march (default: chosen by the number of branches and the cores free
         right now; see :func:`ofrf._threads.choose_threads`).
     compute
         Where the branches run (:class:`ofrf.compute.Compute`; default this process). On a cluster the

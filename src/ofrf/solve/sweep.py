@@ -172,7 +172,7 @@ def sweep(
         a grid with more points, or whose results would need more memory, is
         refused before anything is computed.
     threads
-        numba threads per chunk (default: chosen by the chunk's size and the cores free right now; see
+        threads of the compiled kernels per chunk (default: chosen by the chunk's size and the cores free right now; see
         :func:`ofrf._threads.choose_threads`).
     compute
         Where the chunks run (:class:`ofrf.compute.Compute`; default this process). The result is the same.

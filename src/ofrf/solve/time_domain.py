@@ -22,9 +22,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-import numba
 import numpy as np
 
+from .._threads import current_threads
 from ..errors import SolverOptionError
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
@@ -371,7 +371,7 @@ class TimeDomain:
         slow_rate = np.full(B, np.nan)
         slow_needed = np.full(B, np.nan)
         depth = 2 * n + 1 if self.extrapolate else 0
-        chunk = max(1, min(int(self.chunk), -(-B // numba.get_num_threads())))
+        chunk = max(1, min(int(self.chunk), -(-B // current_threads())))
         # from rest the first period is the most nonlinear stretch of the transient: not used to extrapolate
         skip = 1 if rest else 0
         # the transient up to the first extrapolation at half resolution (not from a given orbit, which is
