@@ -50,9 +50,10 @@ SERIAL_BELOW = 256
 #: the environment variable that sets the thread count of every call (an integer ≥ 1)
 ENV = "OFRF_THREADS"
 
-#: pieces handed out per thread by :func:`run_blocks` (more than one, so that a thread that finishes early takes
-#: work from one that is held up: lanes differ in cost, and on a shared machine threads differ in speed)
-PIECES_PER_THREAD = 4
+#: pieces handed out per thread by :func:`run_blocks` (many, so that a thread that finishes early takes work
+#: from one that is held up: lanes differ in cost, and on a shared machine threads differ in speed; each piece
+#: costs one call, some tens of µs); a range of fewer units than that is handed out unit by unit
+PIECES_PER_THREAD = 16
 
 _controller: Any = None
 F = TypeVar("F", bound=Callable[..., Any])

@@ -38,6 +38,9 @@ TD_SLOW = 3  # contracting, but too slowly to settle within the period budget
 # the point restarts at full resolution: see :func:`td_run`)
 _COARSE_MAX_RATE = 0.98
 
+# Flags and integer constants passed to another kernel are written np.bool_(True), np.int64(0): numba
+# compiles a call on a literal argument (True, 0) as a specialisation of its own, the whole callee again.
+
 # fast-math flags that allow reassociation/vectorisation but keep NaN and inf semantics
 _FAST = {"reassoc", "contract", "arcp", "nsz"}
 
@@ -186,7 +189,7 @@ def _nonlinear_forces_rows(lo, hi, q, dq, W, coef, acts, pd, pv, win, out):
         val = np.empty(N)
         f = np.empty((n, N))
         Gq = np.empty((1, 1, 1))
-        _nl_at_samples(q[b].T.copy(), dq[b].T.copy(), W[b], coef[b], acts[b], pd, pv, win, False, Z, V, val, val, f,
+        _nl_at_samples(q[b].T.copy(), dq[b].T.copy(), W[b], coef[b], acts[b], pd, pv, win, np.bool_(False), Z, V, val, val, f,
                        Gq, Gq)
         out[b] = f.T
 
@@ -209,7 +212,7 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     V = np.empty((nc, 1))
     val = np.empty(1)
     Gq = np.empty((1, 1, 1))
-    _nl_at_samples(q.copy().reshape(n, 1), dq.copy().reshape(n, 1), W, coef, acts, pd, pv, win, False, Z, V, val, val,
+    _nl_at_samples(q.copy().reshape(n, 1), dq.copy().reshape(n, 1), W, coef, acts, pd, pv, win, np.bool_(False), Z, V, val, val,
                    f, Gq, Gq)
     return f[:, 0]
 
@@ -427,7 +430,6 @@ def _output_blocks(blk0, blk1, q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q,
     """Blocks ``blk0 … blk1-1`` (of :data:`_OUT_BLOCK` points) of :func:`output_kernel`, into ``y``."""
     B, N, n = q.shape
     nt, nc = pd.shape
-    no = out_q.shape[1]
     m = u.shape[3]
     for blk in range(blk0, blk1):
         # work arrays once per block of points; sample-last copies so that every loop runs over the samples
@@ -839,7 +841,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cos
             scale = max(scale, abs(Fext[j, r]))
     if scale == 0.0:
         scale = 1.0
-    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, scratch)
+    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, np.bool_(True), R, scratch)
     rnorm = _maxabs(R)
     p_ratio = 1.0
     it = 0
@@ -864,7 +866,7 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cos
             for j in range(n):
                 for r in range(L):
                     xt[j, r] = x[j, r] + alpha * dx[j * L + r]
-            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, scratch)
+            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, np.bool_(True), R, scratch)
             rt = _maxabs(R)
             if np.isfinite(rt) and (rt < (1.0 - 1e-4 * alpha) * rnorm or rt <= tol * scale):
                 accepted = True
@@ -1058,14 +1060,14 @@ def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, M
                 x[j, r] = y[j * L + r] * xs
         w = _family_arrays(lam, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp, M, C, K, W, coef,
                            acts, Fext)
-        _hb_residual(x, w, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, True, R, scratch)
+        _hb_residual(x, w, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, np.bool_(True), R, scratch)
         _hb_jacobian(w, H, M, C, K, cosT, sinT, nt, J, scratch)
         if it == 0:
             d = 1e-6 * ls
             for sgn in (1.0, -1.0):
                 wd = _family_arrays(lam + sgn * d, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp,
                                     Fp, M, C, K, W, coef, acts, Fext)
-                _hb_residual(x, wd, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, False, Rp, scratch)
+                _hb_residual(x, wd, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, np.bool_(False), Rp, scratch)
                 for r in range(nu):
                     if sgn > 0:
                         col[r] = Rp[r]
@@ -1329,7 +1331,7 @@ def _monodromy_chunks(ch0, ch1, chunk, x, omega, Minv_all, C, K, W, coef, acts, 
             b = lo + bl
             hl[bl] = 2.0 * np.pi / omega[b] / S
             _hb_samples(x[b], omega[b], H, cosT, sinT, qs, vs)
-            _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, win, True, Z, V, val, dval, f, Gq, Gv)
+            _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, win, np.bool_(True), Z, V, val, dval, f, Gq, Gv)
             Minv = Minv_all[b]
             for j in range(n):
                 for l2 in range(n):
@@ -1472,7 +1474,7 @@ CUBIC_MONOMIALS = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1
 _CUBIC_MIXED = (3, 4, 6, 7, 8)
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST)
 def _cubic(P, b, x, y, mixed):
     """``Σ_m P[m, b] x^i y^j`` over :data:`CUBIC_MONOMIALS`; without ``mixed`` (a literal) the
     monomials of :data:`_CUBIC_MIXED` are left out (zero in a damper polynomial in ``q̇``)."""
@@ -1482,7 +1484,7 @@ def _cubic(P, b, x, y, mixed):
     return v
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST)
 def _rk4_point_cubic(q, dq, f0, f1, f2, P, b, hb, mq, mv, start, mixed):
     """One RK4 step of single-dof point ``b`` (see :func:`_rk4_step_cubic`); ``f0, f1, f2`` the forcing at
     the step's start, middle and end."""
@@ -1548,7 +1550,7 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed, stride):
                              False)
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@njit(cache=True, fastmath=_FAST)
 def _rk4_stage(q, dq, vel, acc, kq, qt, dqt, c, h, L):
     """Store the stage slope ``kq = vel`` and form the next stage state ``q + c h vel, q̇ + c h acc``.
 
@@ -1592,7 +1594,7 @@ def _rk4_step(q, dq, F, s, S, Minv, C, K, W, coef, acts, pd, pv, win, h, L, work
             mv[b] = np.maximum(mv[b], abs(dq[j, b]))
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def orbit_estimate(d, d_prev, rho_measured):
     """Remaining distance to the periodic orbit from two successive Poincaré differences.
 
@@ -1669,7 +1671,7 @@ def _spectral_radius(A, m, Q, rtol):
     return np.exp(log_est)
 
 
-@njit(cache=True, fastmath=_FAST, inline="always")
+@njit(cache=True, fastmath=_FAST)
 def _mgs_column(D, R, k0, i, ns):
     """Modified Gram-Schmidt step: column ``k0 + i`` of ``D (ns, ·)`` against columns ``k0 … k0+i-1``
     (orthonormal already), coefficients into ``R[:i+1, i]``.
@@ -1764,7 +1766,7 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
         i = m - 1
         for k in range(ns):
             D[k, i] = U[top - m, k] - U[top, k]
-        _mgs_column(D, R, 0, i, ns)  # (a dependent column is dropped: its coefficient is zero)
+        _mgs_column(D, R, np.int64(0), i, ns)  # (a dependent column is dropped: its coefficient is zero)
         r = 0.0
         for k in range(ns):
             r -= D[k, i] * U[top, k]
@@ -1921,26 +1923,26 @@ def _secant_lanes2(X, F, first, mq, mv, max_rate, L, xs, rate, ok):
 # Compaction of batch-last arrays: the moves ``a[..., dst[i]] = a[..., src[i]]`` (i < nm, in order), applied
 # row by row, so that each row (contiguous along the batch) is read once for all the moves of a period rather
 # than once per moved point.
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _move1(a, dst, src, nm):
     for i in range(nm):
         a[dst[i]] = a[src[i]]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _move2(a, dst, src, nm):
     for r in range(a.shape[0]):
         _move1(a[r], dst, src, nm)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _move3(a, dst, src, nm):
     for r in range(a.shape[0]):
         for r2 in range(a.shape[1]):
             _move1(a[r, r2], dst, src, nm)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _padded_width(L):
     """Width of the batch-last work arrays of a chunk of ``L`` points: ``≡ 24 (mod 64)``, at least ``L``.
 
@@ -1951,7 +1953,7 @@ def _padded_width(L):
     return 64 * ((L + 63) // 64) + 24
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _gather_columns(a, g, Lw):
     """``a[:, g]`` in the first ``g.size`` columns of a zeroed ``(rows, Lw)`` array."""
     out = np.zeros((a.shape[0], Lw))
@@ -1961,7 +1963,7 @@ def _gather_columns(a, g, Lw):
     return out
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _restore_state(ql, dql, prev, x, b, n):
     """Point ``b`` starts the next period at the state ``x[:, b]`` (``(q, q̇)`` stacked): its states and its
     period start."""
@@ -2006,7 +2008,7 @@ def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win
                     t = Tf[k, c]
                     for b in range(Lf):
                         Fl[k, j, b] += Al[c, j, b] * t
-    mixed = False  # whether the fused polynomial has monomials of _CUBIC_MIXED
+    mixed = np.bool_(False)  # whether the fused polynomial has monomials of _CUBIC_MIXED
     if fused:
         Pl = _gather_columns(P, g, Lw)
         for m in _CUBIC_MIXED:
