@@ -4,8 +4,8 @@
 range of their batch that release the GIL; :func:`run_blocks` splits a
 batch into pieces and runs them on the calling thread and on a shared pool
 of Python threads. numba's parallel loops (``parallel=True``, ``prange``)
-did the same job, but their compilation took about half of the solvers'
-compile time (295 s → 161 s for every kernel, serially, on 2 cores:
+did the same job, but their compilation took more than half of the solvers'
+compile time (295 s → 128 s for every kernel, serially, on 2 cores:
 ``benchmarks/cold_start.py``), and their worker threads spin at every
 barrier, which on a shared machine makes a call wait for a busy core.
 
@@ -93,7 +93,7 @@ def run_blocks(kernel: Callable[..., Any], count: int, *args: Any, threads: int 
     (``nogil=True``); this splits the batch into contiguous pieces and hands them to the calling thread and
     to threads of one shared pool as each comes free. Each point's arithmetic is the same whatever the
     pieces, so the result does not depend on the thread count. Replacing numba's parallel loops this way
-    removes their compile time (about half of the solvers' compile time, see ``benchmarks/cold_start.py``)
+    removes their compile time (more than half of the solvers' compile time, see ``benchmarks/cold_start.py``)
     and lets the thread count be chosen per call.
 
     Parameters
