@@ -104,3 +104,19 @@ def test_the_command_line_reports_a_bad_environment_value(monkeypatch, capsys):
     monkeypatch.setenv("OFRF_THREADS", "many")
     code, _, err = run_cli(monkeypatch, capsys, "response", str(EXAMPLES / "m2_quarter_car.toml"))
     assert code == 2 and "OFRF_THREADS='many': expected an integer ≥ 1" in err and err.count("\n") == 1
+
+
+def test_a_first_compilation_is_announced_once_and_a_cached_kernel_is_not():
+    from numba import njit
+
+    from ofrf.solve.precompile import COMPILE_NOTICE, first_compile_notice
+
+    said: list[str] = []
+    with first_compile_notice(said.append):
+        steady_state(quarter_car_1dof(), BaseSine(0.05, 7.6))  # (compiled already: loaded, nothing said)
+    assert said == []
+    with first_compile_notice(said.append):
+        f = njit(lambda x: 2 * x)
+        assert (f(2), f(3.0), njit(lambda x: -x)(1)) == (4, 6.0, -1)
+    assert said == [COMPILE_NOTICE]
+    assert "ofrf compile" in COMPILE_NOTICE

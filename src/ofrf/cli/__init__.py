@@ -93,6 +93,22 @@ for _group in GROUPS:
 del _group
 
 
+#: the commands that run the compiled solvers (they import numba anyway; the others are not slowed by it)
+_SOLVING = frozenset({"response", "sweep", "continue", "fit-ofrf", "design", "run", "reproduce", "demo", "vehicle"})
+
+
+def _compile_notice() -> Any:
+    """A note on stderr when a command compiles the solvers' kernels (a first run after installing); none for
+    the commands that do not solve (``ofrf compile`` reports its own progress)."""
+    import contextlib
+
+    if len(sys.argv) < 2 or sys.argv[1] not in _SOLVING or "--help" in sys.argv[2:]:
+        return contextlib.nullcontext()
+    from ..solve.precompile import first_compile_notice
+
+    return first_compile_notice(lambda text: print(f"note: {text}", file=sys.stderr, flush=True))
+
+
 def main() -> None:
     """Entry point of the ``ofrf`` script: run the command, exit with its code.
 
@@ -108,7 +124,8 @@ def main() -> None:
             # numeric warnings (an overflow in a point that then fails) are reported by each point's status
             # and message; on stderr they would only break the one-line error rule
             warnings.simplefilter("ignore", RuntimeWarning)
-            rc = app(standalone_mode=False)
+            with _compile_notice():
+                rc = app(standalone_mode=False)
     except OfrfError as exc:
         print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)

@@ -10,15 +10,22 @@ sum. Later calls, in any process, load the cached code.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time
+from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 
 import numpy as np
 
-__all__ = ["GROUPS", "precompile"]
+__all__ = ["COMPILE_NOTICE", "GROUPS", "first_compile_notice", "precompile"]
+
+#: what :func:`first_compile_notice` says (the command line prints it on stderr)
+COMPILE_NOTICE = ("compiling the solvers' kernels on their first use (once after installing or upgrading: "
+                  "about a minute on 2 cores; later runs load them from the cache, and `ofrf compile` does it "
+                  "ahead of time)")
 
 #: The kernel groups, largest first; no two share a compiled function.
 GROUPS = ("time_domain", "harmonic_balance", "outputs")
@@ -78,3 +85,43 @@ def precompile(*, processes: int | None = None) -> dict[str, float]:
             return {g: f.result() for g, f in futures.items()}
     except (OSError, BrokenProcessPool):  # no worker processes here: compile in this one
         return {g: _compile_group(g) for g in GROUPS}
+
+
+@contextlib.contextmanager
+def first_compile_notice(write: Callable[[str], None]) -> Iterator[None]:
+    """Call ``write(COMPILE_NOTICE)`` once if numba compiles a function inside the block.
+
+    Compilation is told apart from loading a cached kernel by numba's ``numba:run_pass`` events (a compiler
+    pass runs only on a cache miss), so a warm run says nothing.
+
+    Parameters
+    ----------
+    write
+        Called with :data:`COMPILE_NOTICE` at the first compiler pass in the block.
+
+    Examples
+    --------
+    >>> from numba import njit
+    >>> said = []
+    >>> with first_compile_notice(said.append):
+    ...     f = njit(lambda x: x + 1)
+    ...     f(1), f(2), njit(lambda x: x - 1)(1)
+    (2, 3, 0)
+    >>> said == [COMPILE_NOTICE]
+    True
+    """
+    from numba.core import event
+
+    class _First(event.Listener):
+        said = False
+
+        def on_start(self, ev: event.Event) -> None:
+            if not self.said:
+                self.said = True
+                write(COMPILE_NOTICE)
+
+        def on_end(self, ev: event.Event) -> None:
+            pass
+
+    with event.install_listener("numba:run_pass", _First()):
+        yield
