@@ -258,7 +258,9 @@ def test_cluster_command_line_errors_are_one_line(tmp_path):
     assert rc == 2 and took < 10
     assert err.strip().splitlines() == [err.strip()] and "tcp://127.0.0.1:9: no scheduler reachable" in err
     for cmd in (["sweep", str(M2), "--grid", "frequency=2:20:10", "--out", str(tmp_path / "a.nc")],
-                ["run", str(ROOT / "examples" / "study_sweep.toml"), "--out", str(tmp_path / "o")]):
+                ["run", str(ROOT / "examples" / "study_sweep.toml"), "--out", str(tmp_path / "o")],
+                ["design", str(ROOT / "examples" / "study_design.toml"), "--out", str(tmp_path / "d")],
+                ["vehicle", "ride", str(ROOT / "examples" / "thesis_chapter4.toml"), "--out", str(tmp_path / "v")]):
         rc, _, err = run_cli(*cmd, "--workers", "0")
         assert rc == 2 and err.strip() == "error: --workers must be ≥ 1, got 0"
 

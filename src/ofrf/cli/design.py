@@ -11,7 +11,16 @@ import typer
 
 from .. import _json
 from ..status import Status, exit_code
-from .options import JsonOpt, float_list, strict_float, strict_int, strict_int_option
+from .options import (
+    JsonOpt,
+    SchedulerOpt,
+    WorkersOpt,
+    compute_option,
+    float_list,
+    strict_float,
+    strict_int,
+    strict_int_option,
+)
 
 __all__ = ["PANEL", "check_damper_command", "design_command", "fit_damper_command", "register", "shape_statuses"]
 
@@ -58,11 +67,14 @@ def design_command(
                                           show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="Output folder (created; re-runs resume in it).")],
     as_json: JsonOpt = False,
+    scheduler: SchedulerOpt = None,
+    workers: WorkersOpt = None,
 ) -> None:
     """Run a study's design steps only (``ofrf run`` runs them all): surrogate, search, verified optimum."""
     from .runs import run_study_file
 
-    raise typer.Exit(exit_code(run_study_file(study, out, as_json=as_json, kinds=("design",))))
+    where = compute_option(scheduler, workers)
+    raise typer.Exit(exit_code(run_study_file(study, out, as_json=as_json, kinds=("design",), compute=where)))
 
 
 def _lo_hi(text: str, option: str) -> tuple[float, float]:

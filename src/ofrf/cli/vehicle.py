@@ -10,7 +10,7 @@ import typer
 
 from .. import _json
 from ..status import exit_code
-from .options import JsonOpt
+from .options import JsonOpt, SchedulerOpt, WorkersOpt, compute_option
 from .runs import ForceOpt, NoReportOpt, OutOpt, QuietOpt, StudyArg, run_study_file
 
 __all__ = ["PANEL", "register", "road_show", "tyre_show", "vehicle_handling", "vehicle_ride"]
@@ -37,19 +37,21 @@ def register(app: typer.Typer) -> None:
 
 @vehicle_app.command("ride")
 def vehicle_ride(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
-                 quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
+                 quiet: QuietOpt = False, as_json: JsonOpt = False, scheduler: SchedulerOpt = None,
+                 workers: WorkersOpt = None) -> None:
     """Run a study's ride steps (and the design steps they use): metrics per speed, lift-off warnings."""
     statuses = run_study_file(study, out, force=force, no_report=no_report, quiet=quiet, as_json=as_json,
-                              kinds=("ride",))
+                              kinds=("ride",), compute=compute_option(scheduler, workers))
     raise typer.Exit(exit_code(statuses))
 
 
 @vehicle_app.command("handling")
 def vehicle_handling(study: StudyArg, out: OutOpt, force: ForceOpt = False, no_report: NoReportOpt = False,
-                     quiet: QuietOpt = False, as_json: JsonOpt = False) -> None:
+                     quiet: QuietOpt = False, as_json: JsonOpt = False, scheduler: SchedulerOpt = None,
+                     workers: WorkersOpt = None) -> None:
     """Run a study's handling steps (steady circle, step steer) and the design steps they use."""
     statuses = run_study_file(study, out, force=force, no_report=no_report, quiet=quiet, as_json=as_json,
-                              kinds=("handling",))
+                              kinds=("handling",), compute=compute_option(scheduler, workers))
     raise typer.Exit(exit_code(statuses))
 
 
