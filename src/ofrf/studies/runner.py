@@ -477,7 +477,8 @@ class _Run:
         futures = as_completed()
         while waiting or running:
             ready = [(i, st) for i, st in waiting if all(u in done for u in st.uses)]
-            waiting = [w for w in waiting if w not in ready]
+            taken = {i for i, _ in ready}
+            waiting = [(i, st) for i, st in waiting if i not in taken]
             for i, step in ready:
                 job = self.prepare(i, step)
                 if job is None:  # cached, or not run: the steps that use it may be ready now
