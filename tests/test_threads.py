@@ -120,3 +120,29 @@ def test_a_first_compilation_is_announced_once_and_a_cached_kernel_is_not():
         assert (f(2), f(3.0), njit(lambda x: -x)(1)) == (4, 6.0, -1)
     assert said == [COMPILE_NOTICE]
     assert "ofrf compile" in COMPILE_NOTICE
+
+
+def test_an_interrupt_stops_the_pieces_not_yet_started():
+    """Ctrl-C (or SIGTERM, which the runner turns into one) in the calling thread: run_blocks raises it after
+    the pieces already running, and the pool starts no further piece (it would hold up the exit)."""
+    import threading
+    import time
+
+    main = threading.current_thread()
+    after: list[int] = []
+    raised = threading.Event()
+
+    def kernel(lo, hi):
+        if threading.current_thread() is main:
+            time.sleep(0.02)
+            raised.set()
+            raise KeyboardInterrupt
+        if raised.is_set():
+            after.append(lo)
+        time.sleep(0.01)
+
+    t0 = time.perf_counter()
+    with pytest.raises(KeyboardInterrupt):
+        run_blocks(kernel, 1000, threads=2)  # 32 pieces of ~0.01 s
+    assert time.perf_counter() - t0 < 0.2
+    assert len(after) <= 1  # at most the piece the pool thread was on

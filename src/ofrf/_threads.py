@@ -33,9 +33,9 @@ import contextlib
 import functools
 import itertools
 import os
+import queue
 import threading
 from collections.abc import Callable, Iterator
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any, TypeVar
 
 from .errors import SolverOptionError
@@ -58,7 +58,43 @@ PIECES_PER_THREAD = 16
 _controller: Any = None
 F = TypeVar("F", bound=Callable[..., Any])
 _local = threading.local()
-_pool: ThreadPoolExecutor | None = None
+
+
+class _Done(threading.Event):
+    """Set when a task of :class:`_Pool` has run; ``error`` holds what it raised."""
+
+    error: BaseException | None = None
+
+
+class _Pool:
+    """Daemon threads that run submitted functions (``SimpleQueue``: a put cannot be torn by a signal).
+
+    Not :class:`concurrent.futures.ThreadPoolExecutor`: its threads are joined at exit behind a global lock
+    that a Ctrl-C or SIGTERM arriving inside ``submit`` can leave held, so the interpreter never exits.
+    """
+
+    def __init__(self, size: int) -> None:
+        self.tasks: queue.SimpleQueue[tuple[Callable[[], None], _Done]] = queue.SimpleQueue()
+        for i in range(size):
+            threading.Thread(target=self._loop, name=f"ofrf-kernel-{i}", daemon=True).start()
+
+    def _loop(self) -> None:
+        while True:
+            fn, done = self.tasks.get()
+            try:
+                fn()
+            except BaseException as exc:  # handed to the waiting caller
+                done.error = exc
+            finally:
+                done.set()
+
+    def submit(self, fn: Callable[[], None]) -> _Done:
+        done = _Done()
+        self.tasks.put((fn, done))
+        return done
+
+
+_pool: _Pool | None = None
 _pool_lock = threading.Lock()
 
 
@@ -72,12 +108,11 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pool)
 
 
-def _executor() -> ThreadPoolExecutor:
+def _executor() -> _Pool:
     global _pool
     with _pool_lock:
         if _pool is None:
-            _pool = ThreadPoolExecutor(max_workers=max(1, (os.cpu_count() or 1) - 1),
-                                       thread_name_prefix="ofrf-kernel")
+            _pool = _Pool(max(1, (os.cpu_count() or 1) - 1))
         return _pool
 
 
@@ -126,19 +161,31 @@ def run_blocks(kernel: Callable[..., Any], count: int, *args: Any, threads: int 
     pieces = min(count, PIECES_PER_THREAD * k)
     bounds = [(i * count // pieces, (i + 1) * count // pieces) for i in range(pieces)]
     order = itertools.count()  # (next() on it is atomic: one piece per thread that asks)
+    stop = threading.Event()
 
     def work() -> None:
         for i in iter(lambda: next(order), None):
-            if i >= pieces:
+            if i >= pieces or stop.is_set():
                 return
             kernel(*bounds[i], *args)
 
-    futures = [_executor().submit(work) for _ in range(k - 1)]
+    pool = _executor()
+    helpers = [pool.submit(work) for _ in range(k - 1)]
     try:
         work()
-    finally:
-        for f in futures:
-            f.result()
+        for h in helpers:
+            h.wait()
+    except BaseException:
+        # an error, or Ctrl-C / SIGTERM (raised in this thread): no piece is started any more, and the pieces
+        # already running (compiled code cannot be interrupted) are waited for, so that they finish writing
+        # before the caller's arrays go; without the stop the pool would go on through the whole batch
+        stop.set()
+        for h in helpers:
+            h.wait()
+        raise
+    for h in helpers:
+        if h.error is not None:
+            raise h.error
 
 
 @contextlib.contextmanager
