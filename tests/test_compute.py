@@ -80,6 +80,15 @@ def test_local_tasks_run_in_order_and_errors_propagate():
     assert got == [(0, (3, 1)), (1, (2, 1))]
     with pytest.raises(ZeroDivisionError):
         run_tasks(divmod, [(1, 0)], client=None, on_result=lambda i, r: None)
+    # a result may bring further tasks (steps whose inputs it computed): they run with the next indices
+    chain: list[tuple[int, int]] = []
+
+    def follow(i: int, r: int) -> list[tuple[int, int]]:
+        chain.append((i, r))
+        return [(r + 1, 0)] if r < 3 else []
+
+    run_tasks(max, [(0, 1)], client=None, on_result=follow)
+    assert chain == [(0, 1), (1, 2), (2, 3)]
 
 
 def test_chunks_are_whole_rows_that_cover_the_grid():

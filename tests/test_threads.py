@@ -130,9 +130,11 @@ def test_an_interrupt_stops_the_pieces_not_yet_started():
 
     main = threading.current_thread()
     after: list[int] = []
+    started: list[int] = []
     raised = threading.Event()
 
     def kernel(lo, hi):
+        started.append(lo)
         if threading.current_thread() is main:
             time.sleep(0.02)
             raised.set()
@@ -141,8 +143,7 @@ def test_an_interrupt_stops_the_pieces_not_yet_started():
             after.append(lo)
         time.sleep(0.01)
 
-    t0 = time.perf_counter()
     with pytest.raises(KeyboardInterrupt):
         run_blocks(kernel, 1000, threads=2)  # 32 pieces of ~0.01 s
-    assert time.perf_counter() - t0 < 0.2
     assert len(after) <= 1  # at most the piece the pool thread was on
+    assert len(started) < 32  # the rest of the batch was never started

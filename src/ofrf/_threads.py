@@ -244,7 +244,7 @@ def busy_cores() -> int:
     """How many cores other processes keep busy right now (0 where the system does not say).
 
     The runnable threads of the whole machine (``procs_running`` of ``/proc/stat``) less this process's own
-    (a numba worker still spinning after a kernel is not another process's load).
+    (a kernel thread of this process is not another process's load).
 
     Examples
     --------

@@ -28,7 +28,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -162,7 +162,8 @@ def cluster(compute: Compute | None) -> Iterator[Any]:
 
 
 def run_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], *, client: Any,
-              on_result: Callable[[int, Any], None], retries: int = RETRIES) -> None:
+              on_result: Callable[[int, Any], Iterable[tuple[Any, ...]] | None],
+              retries: int = RETRIES) -> None:
     """Run ``fn(*tasks[i])`` for every ``i`` and call ``on_result(i, result)`` for each, here.
 
     Parameters
@@ -174,7 +175,9 @@ def run_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], *, clien
     client
         A client from :func:`cluster`, or ``None`` to run in order in this process.
     on_result
-        Called in this process with each task's index and result, in the order they finish.
+        Called in this process with each task's index and result, in the order they finish. It may return
+        further argument tuples (tasks that could only start now, such as steps whose inputs were just
+        computed); they are run too, with the next indices in the order given.
     retries
         Submissions again of a task whose worker was lost and that the scheduler gave up on.
 
@@ -183,9 +186,12 @@ def run_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], *, clien
     Exception
         The first error a task raised (the results handed over before it are kept by ``on_result``).
     """
+    tasks = list(tasks)
     if client is None:
-        for i, args in enumerate(tasks):
-            on_result(i, fn(*args))
+        i = 0
+        while i < len(tasks):
+            tasks += list(on_result(i, fn(*tasks[i])) or ())
+            i += 1
         return
     distributed = _distributed()
     lost = distributed.KilledWorker
@@ -205,4 +211,9 @@ def run_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], *, clien
             pending.add(again)
             continue
         fut.release()
-        on_result(i, result)
+        for args in on_result(i, result) or ():
+            tasks.append(args)
+            tries[len(tasks) - 1] = 0
+            more = client.submit(fn, *args, pure=False)
+            futures[more] = len(tasks) - 1
+            pending.add(more)

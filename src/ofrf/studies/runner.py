@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..compute import RETRIES, Compute, cluster
+from ..compute import Compute, cluster, run_tasks
 from ..errors import OfrfError, caused_by_interrupt
 from ..status import Status, worst_status
 from .base import RunContext, StepOutcome, Writer, no_progress
@@ -466,47 +466,43 @@ class _Run:
     def run_on(self, client: Any, todo: Sequence[tuple[int, LoadedStep]]) -> None:
         """The steps ``todo`` on a cluster: each step a task as soon as the design steps it uses are done.
 
-        The workers write the step folders (atomically, as here); a step whose worker is lost is run again.
+        The workers write the step folders (atomically, as here); a step whose worker is lost is run again
+        (:func:`ofrf.compute.run_tasks`).
         """
-        from distributed import KilledWorker, as_completed
-
         waiting = list(todo)
-        lost: dict[int, int] = {}
         done: set[str] = set()
-        running: dict[Any, tuple[int, LoadedStep, str | None, tuple[Any, ...]]] = {}
-        futures = as_completed()
-        while waiting or running:
-            ready = [(i, st) for i, st in waiting if all(u in done for u in st.uses)]
-            taken = {i for i, _ in ready}
-            waiting = [(i, st) for i, st in waiting if i not in taken]
-            for i, step in ready:
-                job = self.prepare(i, step)
-                if job is None:  # cached, or not run: the steps that use it may be ready now
-                    done.add(step.spec.name)
-                    continue
-                key, folder, distrust = job
-                args = (step, key, folder, self.steps_dir, dict(self.designs), _no_hook)
-                fut = client.submit(_compute, *args, pure=False)
-                running[fut] = (i, step, distrust, args)
-                futures.add(fut)
-            if not running:
-                if waiting and not ready:  # pragma: no cover - uses always name earlier steps
-                    raise OfrfError("internal: no step can run")
-                continue
-            fut = next(futures)
-            i, step, distrust, args = running.pop(fut)
-            try:
-                rec = fut.result()
-            except KilledWorker:  # the scheduler gave up on it after its worker was lost: once more
-                lost[i] = lost.get(i, 0) + 1
-                if lost[i] > RETRIES:
-                    raise OfrfError(f"step {step.spec.name}: lost with its worker {lost[i]} times; giving up") from None
-                again = client.submit(_compute, *args, pure=False)
-                running[again] = (i, step, distrust, args)
-                futures.add(again)
-                continue
+        jobs: list[tuple[int, LoadedStep, str | None]] = []  # by task index
+
+        def ready() -> list[tuple[Any, ...]]:
+            """The tasks of the waiting steps whose design steps are done (cached steps finish here)."""
+            nonlocal waiting
+            tasks: list[tuple[Any, ...]] = []
+            while True:
+                now = [(i, st) for i, st in waiting if all(u in done for u in st.uses)]
+                taken = {i for i, _ in now}
+                waiting = [(i, st) for i, st in waiting if i not in taken]
+                cached = False
+                for i, step in now:
+                    job = self.prepare(i, step)
+                    if job is None:  # cached, or not run: the steps that use it may be ready now
+                        done.add(step.spec.name)
+                        cached = True
+                        continue
+                    key, folder, distrust = job
+                    jobs.append((i, step, distrust))
+                    tasks.append((step, key, folder, self.steps_dir, dict(self.designs), _no_hook))
+                if not cached:
+                    return tasks
+
+        def finished(j: int, rec: StepRecord) -> list[tuple[Any, ...]]:
+            i, step, distrust = jobs[j]
             self.finish(i, rec, distrust=distrust)
             done.add(step.spec.name)
+            return ready()
+
+        run_tasks(_compute, ready(), client=client, on_result=finished)
+        if waiting:  # pragma: no cover - uses always name earlier steps
+            raise OfrfError("internal: a step's design steps never finished")
 
 
 def _no_hook(event: str, name: str, done: int, total: int) -> None:
