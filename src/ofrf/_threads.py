@@ -286,8 +286,8 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
     threads
         A count asked for by the caller (overrides the rule; clipped to ``available``).
     available
-        Most threads a call may use (default: ``numba.config.NUMBA_NUM_THREADS``, the CPU count unless
-        that variable is set).
+        Most threads a call may use (default: the ``NUMBA_NUM_THREADS`` environment variable, or else the
+        CPUs this process may run on).
 
     Returns
     -------
@@ -308,9 +308,7 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
     8
     """
     if available is None:
-        import numba
-
-        available = int(numba.config.NUMBA_NUM_THREADS)
+        available = _available_threads()
     asked = _requested(threads)
     if asked is not None:
         return max(1, min(asked, available))
@@ -318,6 +316,21 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
         return 1
     cores = os.cpu_count() or 1
     return max(1, min(available, cores - busy_cores()))
+
+
+def _available_threads() -> int:
+    """``NUMBA_NUM_THREADS`` if set (as numba reads it), else the CPUs this process may run on.
+
+    Read without importing numba: a call on the interpreted kernels (see :mod:`ofrf.solve._backend`) does not
+    load it.
+    """
+    value = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if value.isdigit() and int(value) >= 1:
+        return int(value)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # (not on every platform)
+        return max(1, os.cpu_count() or 1)
 
 
 @contextlib.contextmanager

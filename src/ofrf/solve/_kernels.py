@@ -18,22 +18,15 @@ Integer status codes never leave this module's callers: they are mapped to
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from .._threads import run_blocks
+from ._codes import (HB_CONVERGED, HB_MAX_ITER, HB_NO_DESCENT, HB_NONFINITE, HB_SINGULAR, MARCH_ACTIVE,
+                     MARCH_END, MARCH_FAILED, MARCH_MAX_POINTS, TD_CONVERGED, TD_DIVERGED, TD_SLOW)
+from ._jit import jit_decorator
 
-# Newton status codes
-HB_CONVERGED = 0
-HB_MAX_ITER = 1
-HB_SINGULAR = 2
-HB_NO_DESCENT = 3
-HB_NONFINITE = 4
+# numba's njit here; the identity in the interpreted copy of this module (see :mod:`._backend`)
+njit = jit_decorator(__name__)
 
-# time-domain status codes
-TD_CONVERGED = 0
-TD_DIVERGED = 1
-TD_MAX_PERIODS = 2
-TD_SLOW = 3  # contracting, but too slowly to settle within the period budget
 # largest contraction rate of a coarse-transient extrapolation that is refined at full resolution (above it
 # the point restarts at full resolution: see :func:`td_run`)
 _COARSE_MAX_RATE = 0.98
@@ -1181,8 +1174,6 @@ def _lane_work(n, nc, nt, H, N):
             hb_scratch(n, nc, N, H))
 
 
-#: lane states of :func:`hb_march`
-MARCH_ACTIVE, MARCH_END, MARCH_MAX_POINTS, MARCH_FAILED = 0, 1, 2, 3
 
 
 @njit(cache=True)
@@ -1465,9 +1456,6 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, win, Lc, z, v, val, 
                 acc[j, b] += Minv[j, l2, b] * f[l2, b]
 
 
-# monomials q^i q̇^j of a single-dof polynomial of total degree ≤ 3, in the order of ``P`` in
-# :func:`_rk4_step_cubic` (the fused step of one-dof models: the thesis's M1 and M2 families)
-CUBIC_MONOMIALS = ((0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2), (3, 0), (2, 1), (1, 2), (0, 3))
 
 
 # the monomials with a power of ``q`` and of total degree ≥ 2 (those a damper polynomial in ``q̇`` lacks)
@@ -1476,7 +1464,7 @@ _CUBIC_MIXED = (3, 4, 6, 7, 8)
 
 @njit(cache=True, fastmath=_FAST)
 def _cubic(P, b, x, y, mixed):
-    """``Σ_m P[m, b] x^i y^j`` over :data:`CUBIC_MONOMIALS`; without ``mixed`` (a literal) the
+    """``Σ_m P[m, b] x^i y^j`` over :data:`~._codes.CUBIC_MONOMIALS`; without ``mixed`` (a literal) the
     monomials of :data:`_CUBIC_MIXED` are left out (zero in a damper polynomial in ``q̇``)."""
     v = P[0, b] + P[1, b] * x + y * (P[2, b] + y * (P[5, b] + P[9, b] * y))
     if mixed:
@@ -1520,7 +1508,7 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed, stride):
     One fused loop over the points (it vectorises): ``F (2S, 1, ·)`` is the
     forcing already divided by the mass at the half-step phases (``(2S, 1, 1)``:
     the same for every point), ``P (10, ·)``
-    the polynomial of :data:`CUBIC_MONOMIALS` with the linear spring and
+    the polynomial of :data:`~._codes.CUBIC_MONOMIALS` with the linear spring and
     damper included (divided by the mass, sign of an acceleration); without
     ``mixed`` the monomials of :data:`_CUBIC_MIXED` are taken as zero (about
     half the arithmetic).
@@ -2393,7 +2381,7 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     fscale : (B,) factor on the forcing (the inverse mass for a fused single-dof model, else 1)
     Minv, C, K : (n, n, B); W : (nc, n, B); coef : (nt, B); acts : (nt, n, B); pd, pv, win : term tables
         (the batch-last arrays may have zero width for a fused model, which does not use them)
-    P : (10, B) single-dof polynomial of :data:`CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
+    P : (10, B) single-dof polynomial of :data:`~._codes.CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
     h, qscale : (B,) step size and linear response amplitude
     depth, skip : pairs in the extrapolation window (0: no extrapolation); leading periods left out of it
     ncoarse : leading periods integrated with ``S/2`` steps of ``2h`` (``S`` even; 0: none): the transient up

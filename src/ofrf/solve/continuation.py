@@ -52,7 +52,8 @@ from ..excitation.signals import Excitation, InputSpectrum
 from ..model.numeric import NumericSystem
 from ..model.system import PolynomialSystem
 from ..status import Status
-from . import _kernels as kern
+from . import _codes as codes
+from ._backend import compiled
 from .evaluate import output_harmonics
 from .forcing import forcing_coefficients
 from .harmonic_balance import MIN_FLOQUET_STEPS, HarmonicBalance
@@ -579,7 +580,7 @@ class _Family:
         """``R (B, nu)``, ``J (B, nu, nu)`` (or empty) and the forcing scale ``(B,)``."""
         numeric, spectrum = self.arrays(lam, rows)
         Fext = complex_to_real(forcing_coefficients(spectrum, numeric, self.H))
-        R, J = kern.hb_residual_batch(np.ascontiguousarray(x), spectrum.omega, numeric.M, numeric.C, numeric.K,
+        R, J = compiled().hb_residual_batch(np.ascontiguousarray(x), spectrum.omega, numeric.M, numeric.C, numeric.K,
                                       numeric.W, numeric.coef, numeric.acts, numeric.pd, numeric.pv, numeric.win,
                                       np.ascontiguousarray(Fext), self.cosT, self.sinT, self.H, jac,
                                       x.shape[0] * x.size >= _THREADED_WORK)
@@ -638,7 +639,7 @@ class _Scaled:
             zref, e0, omega0, P = fam.poly
             y = np.array(y0, dtype=float, order="C")  # (a copy: the kernel overwrites it)
             work = y.shape[0] * y.shape[1] ** 2
-            ok, iters, t, det = kern.hb_correct(
+            ok, iters, t, det = compiled().hb_correct(
                 y, np.ascontiguousarray(c), np.ascontiguousarray(g, dtype=float), np.ascontiguousarray(t_prev),
                 self.rows[lanes], self.xs[lanes], float(self.ls), self.fs[lanes], float(zref),
                 int(e0), omega0, fam.parameter == "frequency", *P, fam.pd, fam.pv, fam.win, fam.cosT, fam.sinT,
@@ -760,9 +761,9 @@ def _march_compiled(scaled: _Scaled, y0: np.ndarray, t0: np.ndarray, bounds: tup
     lanes = [_Lane(y=[y[b].copy()], t=[t[b].copy()], det=[np.nan]) for b in range(B)]
     threads = B * m * m >= _THREADED_WORK
     rows = scaled.rows
-    while (state == kern.MARCH_ACTIVE).any():
+    while (state == codes.MARCH_ACTIVE).any():
         cap = int(min(_MARCH_CAPACITY, opts.max_points))
-        Y, T, D, used = kern.hb_march(y, t, h, count, state, cap, rows, scaled.xs, float(scaled.ls), scaled.fs,
+        Y, T, D, used = compiled().hb_march(y, t, h, count, state, cap, rows, scaled.xs, float(scaled.ls), scaled.fs,
                                       float(zref), int(e0), omega0, fam.parameter == "frequency", P, fam.pd, fam.pv,
                                       fam.win, fam.cosT, fam.sinT, fam.H, fopts, iopts, threads)
         for b in range(B):
@@ -772,9 +773,9 @@ def _march_compiled(scaled: _Scaled, y0: np.ndarray, t0: np.ndarray, bounds: tup
             lanes[b].det.extend(D[b, :k])
     for b, lane in enumerate(lanes):
         lam = scaled.ls * y[b, -1]
-        if state[b] == kern.MARCH_END:
+        if state[b] == codes.MARCH_END:
             lane.message = f"reached the end of the span at {lam:.10g}"
-        elif state[b] == kern.MARCH_MAX_POINTS:
+        elif state[b] == codes.MARCH_MAX_POINTS:
             lane.message = f"stopped after max_points={opts.max_points} points"
         else:
             lane.status = Status.FAILED

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
-from ._kernels import nonlinear_forces_batch, output_kernel, spectral_outputs
+from ._backend import kernels
 from .forcing import input_samples
 from .harmonics import aliasing_free_samples, synthesis_table
 
@@ -26,8 +26,9 @@ def nonlinear_forces(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> n
         Displacements and velocities of the dofs at ``N`` samples (m, m/s for translational dofs),
         shape ``(B, N, n)``.
     """
-    return nonlinear_forces_batch(np.ascontiguousarray(q), np.ascontiguousarray(dq), numeric.W, numeric.coef,
-                                  numeric.acts, numeric.pd, numeric.pv, numeric.win)
+    return kernels(numeric.size).nonlinear_forces_batch(np.ascontiguousarray(q), np.ascontiguousarray(dq),
+                                                        numeric.W, numeric.coef, numeric.acts, numeric.pd,
+                                                        numeric.pv, numeric.win)
 
 
 def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.ndarray, q: np.ndarray,
@@ -63,7 +64,7 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
             u[d] = input_samples(spectrum, theta, d)
     acc = np.zeros_like(q) if solve_acc else np.ascontiguousarray(ddq, dtype=float)
     Minv = numeric.Minv if solve_acc else numeric.M
-    y = output_kernel(
+    y = kernels(numeric.size).output_kernel(
         np.ascontiguousarray(q), np.ascontiguousarray(dq), acc, u, numeric.W, numeric.coef, numeric.acts, numeric.pd,
         numeric.pv, numeric.win, numeric.out_q, numeric.out_dq, numeric.out_ddq, numeric.out_u, numeric.out_terms, Minv,
         numeric.C, numeric.K, numeric.forcing, solve_acc,
@@ -132,8 +133,8 @@ def output_harmonics(numeric: NumericSystem, spectrum: InputSpectrum, H: int, *,
     # complex coefficients as interleaved (re, im) pairs inside the kernel
     Y = np.empty((B, out_q.shape[1], 2 * (H + 1)))
     U = np.ascontiguousarray(spectrum.U, dtype=complex).view(float)
-    spectral_outputs(X, samples is not None, St, np.asarray(spectrum.omega, dtype=float), U,
-                     numeric.forcing, numeric.W, numeric.coef, numeric.pd, numeric.pv, numeric.win, numeric.C,
-                     numeric.K, numeric.acts, numeric.Minv, out_q, out_dq, out_ddq, out_terms, out_u, Qout, Y,
-                     need_terms, need_acc)
+    kernels(numeric.size).spectral_outputs(
+        X, samples is not None, St, np.asarray(spectrum.omega, dtype=float), U, numeric.forcing, numeric.W,
+        numeric.coef, numeric.pd, numeric.pv, numeric.win, numeric.C, numeric.K, numeric.acts, numeric.Minv, out_q,
+        out_dq, out_ddq, out_terms, out_u, Qout, Y, need_terms, need_acc)
     return Qout.view(complex), Y.view(complex)

@@ -34,7 +34,8 @@ from ..excitation.signals import InputSpectrum
 from ..model import numeric as _numeric
 from ..model.numeric import NumericSystem
 from ..status import Status
-from . import _kernels as kern
+from . import _codes as codes
+from ._backend import kernels
 from .evaluate import nonlinear_forces
 from .forcing import forcing_coefficients
 from .harmonics import (
@@ -154,10 +155,10 @@ def _pad(Q: np.ndarray, H: int) -> np.ndarray:
 
 
 _HB_MESSAGES = {
-    kern.HB_MAX_ITER: "Newton did not converge in {it} iterations (residual {res:.2e})",
-    kern.HB_SINGULAR: "singular Jacobian (fold or bifurcation point?)",
-    kern.HB_NO_DESCENT: "Newton stalled: no residual decrease (residual {res:.2e})",
-    kern.HB_NONFINITE: "non-finite residual",
+    codes.HB_MAX_ITER: "Newton did not converge in {it} iterations (residual {res:.2e})",
+    codes.HB_SINGULAR: "singular Jacobian (fold or bifurcation point?)",
+    codes.HB_NO_DESCENT: "Newton stalled: no residual decrease (residual {res:.2e})",
+    codes.HB_NONFINITE: "non-finite residual",
 }
 
 
@@ -184,7 +185,7 @@ class _Tally:
     @classmethod
     def empty(cls, B: int, H: int) -> _Tally:
         """The tally before any round, for ``B`` points starting at ``H`` harmonics."""
-        return cls(code=np.full(B, kern.HB_MAX_ITER), res=np.full(B, np.inf), iters=np.zeros(B, dtype=np.int64),
+        return cls(code=np.full(B, codes.HB_MAX_ITER), res=np.full(B, np.inf), iters=np.zeros(B, dtype=np.int64),
                    piv=np.ones(B), H_pt=np.full(B, H), last_rel=np.zeros(B), next_rel=np.zeros(B),
                    cont_reached=np.ones(B), used_continuation=np.zeros(B, dtype=bool))
 
@@ -297,7 +298,7 @@ class HarmonicBalance:
             blocks = np.append(np.flatnonzero(~np.asarray(chain, dtype=bool)), B)
             if blocks[0] != 0:
                 blocks = np.insert(blocks, 0, 0)
-        return kern.hb_newton(
+        return kernels(B).hb_newton(
             np.ascontiguousarray(x0), spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef,
             numeric.acts, numeric.pd, numeric.pv, numeric.win, np.ascontiguousarray(Fext), cosT, sinT, H,
             float(self.tol), int(self.max_iter if max_iter is None else max_iter), blocks.astype(np.int64),
@@ -317,7 +318,7 @@ class HarmonicBalance:
             x_cur = complex_to_real(linear_response(numeric, spectrum, H))
         x_prev = x_cur.copy()
         s_prev = np.full(B, np.nan)
-        code = np.full(B, kern.HB_MAX_ITER)
+        code = np.full(B, codes.HB_MAX_ITER)
         res = np.full(B, np.inf)
         iters = np.zeros(B, dtype=np.int64)
         piv = np.ones(B)
@@ -340,7 +341,7 @@ class HarmonicBalance:
                 sub = sub.with_coefficients(sub.coef * s_try[:, None])
             x, c, rr, it, pv = self._newton(sub, sp, x0, H, max_iter=min(self.max_iter, _CONT_NEWTON_ITER))
             iters[idx] += it
-            ok = c == kern.HB_CONVERGED
+            ok = c == codes.HB_CONVERGED
             acc, rej = idx[ok], idx[~ok]
             x_prev[acc] = x_cur[acc]
             s_prev[acc] = s[acc]
@@ -348,7 +349,7 @@ class HarmonicBalance:
             s[acc] = s_try[ok]
             step[acc] = np.minimum(step[acc] * _CONT_GROW, _CONT_MAX_STEP)
             done = acc[s[acc] >= 1.0]
-            code[done] = kern.HB_CONVERGED
+            code[done] = codes.HB_CONVERGED
             res[done] = rr[ok][s[acc] >= 1.0]
             piv[done] = pv[ok][s[acc] >= 1.0]
             active[done] = False
@@ -358,7 +359,7 @@ class HarmonicBalance:
             code[rej] = c[~ok]
             give_up = rej[step[rej] < _CONT_MIN_STEP]
             active[give_up] = False
-        stopped = (code != kern.HB_CONVERGED)
+        stopped = (code != codes.HB_CONVERGED)
         return x_cur, code, res, iters, piv, np.where(stopped, s, 1.0)
 
     def _truncation(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray,
@@ -533,7 +534,7 @@ class HarmonicBalance:
             tally.code[pending], tally.res[pending], tally.piv[pending] = c, r, pv
             tally.iters[pending] += it
             tally.H_pt[pending] = H
-            conv = c == kern.HB_CONVERGED
+            conv = c == codes.HB_CONVERGED
             lr, nr, pred = self._round_truncation(sub, sp, x, conv, H)
             tally.last_rel[pending], tally.next_rel[pending] = lr, nr
             Qx = real_to_complex(x)
@@ -558,7 +559,7 @@ class HarmonicBalance:
         the fallback ran on (integer array, empty without one) with the homotopy share each reached.
         """
         x, c, r, it, pv = self._newton(numeric, spectrum, x0, H, chain=chain)
-        failed = np.flatnonzero(c != kern.HB_CONVERGED)
+        failed = np.flatnonzero(c != codes.HB_CONVERGED)
         if not (failed.size and self.continuation != "none"):
             return x, c, r, it, pv, failed[:0], np.ones(0)
         xc, cc, rc, itc, pvc, reached = self._continuation(numeric.take(failed), spectrum.take(failed), H)
@@ -592,9 +593,9 @@ class HarmonicBalance:
         status = np.empty(B, dtype=object)
         status.fill(Status.CONVERGED)  # (np.full would turn the str-enum into plain str)
         messages = np.empty(B, dtype=object)
-        conv = code == kern.HB_CONVERGED
+        conv = code == codes.HB_CONVERGED
         for b in np.flatnonzero(~conv):
-            status[b] = Status.ILL_CONDITIONED if code[b] == kern.HB_SINGULAR else Status.FAILED
+            status[b] = Status.ILL_CONDITIONED if code[b] == codes.HB_SINGULAR else Status.FAILED
             msg = _HB_MESSAGES[int(code[b])].format(it=self.max_iter, res=tally.res[b])
             if tally.used_continuation[b]:
                 msg += f"; {self.continuation} continuation stopped at {tally.cont_reached[b]:.3g} of the target"
@@ -639,7 +640,7 @@ class HarmonicBalance:
         """Floquet multipliers ``(B, 2n)`` of the converged points (NaN elsewhere; ``None`` with
         ``stability=False``); marks unstable orbits and completes the messages of the others, in place."""
         B, n = numeric.size, numeric.n
-        ci = np.flatnonzero(tally.code == kern.HB_CONVERGED)
+        ci = np.flatnonzero(tally.code == codes.HB_CONVERGED)
         if not self.stability:
             good = ci[status[ci] == Status.CONVERGED]
             status[good] = Status.UNCHECKED
@@ -668,8 +669,9 @@ class HarmonicBalance:
         cosT = np.ascontiguousarray(np.cos(k * theta))
         sinT = np.ascontiguousarray(np.sin(k * theta))
         x = np.ascontiguousarray(complex_to_real(Q))
-        Phi = kern.monodromy(x, spectrum.omega, numeric.Minv, numeric.C, numeric.K, numeric.W, numeric.coef,
-                             numeric.acts, numeric.pd, numeric.pv, numeric.win, H, cosT, sinT)
+        Phi = kernels(numeric.size).monodromy(x, spectrum.omega, numeric.Minv, numeric.C, numeric.K, numeric.W,
+                                              numeric.coef, numeric.acts, numeric.pd, numeric.pv, numeric.win, H,
+                                              cosT, sinT)
         if Phi.shape[-1] == 2:
             return _eigvals_2x2(Phi)
         return np.linalg.eigvals(Phi)

@@ -124,10 +124,10 @@ def synthesize(Q: np.ndarray, theta: np.ndarray, omega: np.ndarray, order: int =
     B, n, K1 = Q.shape
     table = _synthesis_table(K1 - 1, np.asarray(theta, dtype=float).tobytes(), order)  # (2(H+1), N)
     # Re(Σ w_k (jk)^d Q_k e^{jkθ}) with the complex coefficients viewed as interleaved (re, im) pairs
-    from ._kernels import matmul_rows
+    from ._backend import kernels
 
     flat = np.ascontiguousarray(Q, dtype=complex).reshape(B * n, K1).view(float)
-    y = matmul_rows(flat, table).reshape(B, n, -1)
+    y = kernels(B).matmul_rows(flat, table).reshape(B, n, -1)
     if order:
         y *= (np.asarray(omega, dtype=float) ** order)[:, None, None]
     return np.ascontiguousarray(y.transpose(0, 2, 1))
@@ -212,8 +212,8 @@ def project(y: np.ndarray, harmonics: int, axis: int = -1) -> np.ndarray:
         raise ValueError(f"{N} samples per period resolve harmonics below {N // 2}, asked for {harmonics}")
     # (1/N) Σ y_i e^{-jkθ_i} as one real matrix product whose (re, im) columns are read as complex numbers
     # (many short transforms: faster than an FFT call)
-    from ._kernels import matmul_rows
+    from ._backend import kernels
 
     flat = np.ascontiguousarray(y.reshape(-1, N))
-    out = matmul_rows(flat, projection_table(harmonics, N)).view(complex)
+    out = kernels(y.shape[0] if y.ndim > 1 else 1).matmul_rows(flat, projection_table(harmonics, N)).view(complex)
     return out.reshape(y.shape[:-1] + (harmonics + 1,))

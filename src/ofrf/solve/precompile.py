@@ -1,8 +1,9 @@
 """Compile the steady-state solvers' kernels ahead of their first use, in parallel processes.
 
 numba compiles a kernel on its first call and caches the machine code on
-disk (``cache=True``), so only the first call in a fresh installation pays:
-one to three minutes for the solvers' kernels, one group after the other.
+disk (``cache=True``), so only the first compiled call in a fresh installation
+pays: one to two minutes for all the solvers' kernels, one group after the
+other (small batches run the interpreted kernels instead, see :mod:`._backend`).
 :func:`precompile` compiles the independent groups in separate processes at
 once, so that the wall time is that of the largest group rather than their
 sum. Later calls, in any process, load the cached code.
@@ -14,6 +15,7 @@ import contextlib
 import os
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
@@ -33,6 +35,13 @@ GROUPS = ("time_domain", "harmonic_balance", "outputs")
 
 def _compile_group(name: str) -> float:
     """Compile one group by a small solve that calls its kernels; returns the seconds it took."""
+    from ._backend import kernel_tier
+
+    with kernel_tier("compiled"):  # (its small solves would otherwise run the interpreted kernels)
+        return _compile_group_here(name)
+
+
+def _compile_group_here(name: str) -> float:
     t0 = time.perf_counter()
     from ..excitation import BaseSine
     from ..model import quarter_car_1dof
@@ -92,7 +101,9 @@ def first_compile_notice(write: Callable[[str], None]) -> Iterator[None]:
     """Call ``write(COMPILE_NOTICE)`` once if numba compiles a function inside the block.
 
     Compilation is told apart from loading a cached kernel by numba's ``numba:run_pass`` events (a compiler
-    pass runs only on a cache miss), so a warm run says nothing.
+    pass runs only on a cache miss), so a warm run says nothing. The listener is installed when the block
+    loads the compiled kernels (at once if numba is loaded already): a command whose batches all run on the
+    interpreted kernels (see :mod:`._backend`) never imports numba.
 
     Parameters
     ----------
@@ -110,18 +121,37 @@ def first_compile_notice(write: Callable[[str], None]) -> Iterator[None]:
     >>> said == [COMPILE_NOTICE]
     True
     """
-    from numba.core import event
+    import sys
 
-    class _First(event.Listener):
-        said = False
+    from ._backend import on_compiled_load
 
-        def on_start(self, ev: event.Event) -> None:
-            if not self.said:
-                self.said = True
-                write(COMPILE_NOTICE)
+    installed: list[Any] = []
 
-        def on_end(self, ev: event.Event) -> None:
-            pass
+    def install() -> None:
+        if installed:
+            return
+        from numba.core import event
 
-    with event.install_listener("numba:run_pass", _First()):
-        yield
+        class _First(event.Listener):
+            said = False
+
+            def on_start(self, ev: event.Event) -> None:
+                if not self.said:
+                    self.said = True
+                    write(COMPILE_NOTICE)
+
+            def on_end(self, ev: event.Event) -> None:
+                pass
+
+        listener = _First()
+        event.register("numba:run_pass", listener)
+        installed.append((event, listener))
+
+    if "numba" in sys.modules:
+        install()
+    try:
+        with on_compiled_load(install):
+            yield
+    finally:
+        for event, listener in installed:
+            event.unregister("numba:run_pass", listener)

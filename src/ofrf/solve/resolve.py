@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from . import _kernels as kern
+from . import _codes as codes
 
 from ..errors import ModelError, SolverOptionError
 from ..excitation.signals import InputSpectrum
@@ -207,7 +207,7 @@ def _homotopy_march(hb: HarmonicBalance, start: tuple[NumericSystem, InputSpectr
         num, sp = _homotopy(na.take(idx), sa.take(idx), nb.take(idx), sb.take(idx), st)
         with np.errstate(all="ignore"):  # (a step that needs many iterations is too long: halve it instead)
             xn, code, *_ = hb._newton(num, sp, x[idx], H, max_iter=_HOMOTOPY_ITER)
-        ok = code == kern.HB_CONVERGED
+        ok = code == codes.HB_CONVERGED
         s[idx[ok]] = st[ok]
         x[idx[ok]] = xn[ok]
         ds[idx] *= np.where(ok, _HOMOTOPY_GROW, _HOMOTOPY_SHRINK)

@@ -18,6 +18,7 @@ from ..compute import Compute, cluster, run_tasks
 from ..errors import OfrfError, SolverOptionError
 from ..excitation.signals import Excitation, excitation_fields
 from ..model.system import PolynomialSystem
+from ._backend import kernel_tier
 from .api import Method, make_method, steady_state
 from .method import SteadyStateMethod
 
@@ -330,8 +331,9 @@ def _solve_chunk(system: PolynomialSystem, excitation: Excitation, strategy: Ste
                  values: dict[str, np.ndarray] | None, chain: np.ndarray, outputs: Sequence[str] | None,
                  threads: int | None, size: int) -> dict[str, Any]:
     """One chunk's steady states as flat arrays (see :func:`chunk_arrays`); runs here or on a worker."""
-    res = steady_state(system, excitation, method=strategy, values=values, chain=chain, outputs=outputs,
-                       threads=threads)
+    with kernel_tier("compiled"):  # (a chunk's numbers must not depend on the process that ran it)
+        res = steady_state(system, excitation, method=strategy, values=values, chain=chain, outputs=outputs,
+                           threads=threads)
     if res.size != size:  # excitation-only grid of size 1 etc.
         raise SolverOptionError("internal: batch size mismatch")  # pragma: no cover
     return chunk_arrays(res)

@@ -29,7 +29,8 @@ from ..errors import SolverOptionError
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
 from ..status import Status
-from . import _kernels as kern
+from . import _codes as codes
+from ._backend import compiled, kernels
 from .forcing import forcing_coefficients
 from .harmonic_balance import linear_response
 from .harmonics import synthesis_table, synthesize
@@ -83,7 +84,7 @@ def _batch_last(a: np.ndarray) -> np.ndarray:
 def _cubic_polynomial(numeric: NumericSystem) -> np.ndarray | None:
     """The acceleration of a single-dof model as a polynomial in ``(q, q̇)`` for the fused RK4 step.
 
-    ``q̈ = F/m + Σ_m P_m q^i q̇^j`` over :data:`~._kernels.CUBIC_MONOMIALS`,
+    ``q̈ = F/m + Σ_m P_m q^i q̇^j`` over :data:`~._codes.CUBIC_MONOMIALS`,
     spring and damper included. ``None`` unless the model has one dof, no
     windowed terms and no monomial of total degree above 3 (such models take
     the generic step).
@@ -95,10 +96,10 @@ def _cubic_polynomial(numeric: NumericSystem) -> np.ndarray | None:
     """
     if numeric.n != 1 or np.any(numeric.win[:, 0] >= 0):
         return None
-    index = {mono: i for i, mono in enumerate(kern.CUBIC_MONOMIALS)}
+    index = {mono: i for i, mono in enumerate(codes.CUBIC_MONOMIALS)}
     B = numeric.size
     minv = numeric.Minv[:, 0, 0]
-    P = np.zeros((len(kern.CUBIC_MONOMIALS), B))
+    P = np.zeros((len(codes.CUBIC_MONOMIALS), B))
     P[index[(1, 0)]] -= minv * numeric.K[:, 0, 0]
     P[index[(0, 1)]] -= minv * numeric.C[:, 0, 0]
     w = numeric.W[:, :, 0]  # (B, nc): every coordinate is a multiple of the one dof
@@ -316,20 +317,20 @@ class TimeDomain:
         what = "RK4" if self.integrator == "rk4" else "DOP853"
         messages = np.empty(B, dtype=object)
         # converged points share one message; their period count and distance are in iterations/residual
-        messages[code == kern.TD_CONVERGED] = f"time domain ({what}, {S} steps/period) settled on a periodic orbit"
-        for b in np.flatnonzero(code == kern.TD_DIVERGED):
+        messages[code == codes.TD_CONVERGED] = f"time domain ({what}, {S} steps/period) settled on a periodic orbit"
+        for b in np.flatnonzero(code == codes.TD_DIVERGED):
             status[b] = Status.DIVERGING
             messages[b] = (
                 f"response exceeded {self.escape:g}× the linear amplitude within {periods[b]} periods: diverging"
             )
-        for b in np.flatnonzero(code == kern.TD_SLOW):
+        for b in np.flatnonzero(code == codes.TD_SLOW):
             status[b] = Status.NOT_PERIODIC
             messages[b] = (
                 f"transient settling too slowly: contraction {slow[0][b]:.6f} per period, about "
                 f"{slow[1][b]:.3g} periods needed for tol={self.tol:g} (max_periods={self.max_periods}); "
                 "the orbit is close to losing stability"
             )
-        for b in np.flatnonzero(code == kern.TD_MAX_PERIODS):
+        for b in np.flatnonzero(code == codes.TD_MAX_PERIODS):
             status[b] = Status.NOT_PERIODIC
             messages[b] = (
                 f"no periodic steady state within {self.max_periods} periods (distance to orbit ~{err[b]:.1e}; "
@@ -352,7 +353,7 @@ class TimeDomain:
         Minv = numeric.Minv
         P = _cubic_polynomial(numeric)
         if P is None:
-            P = np.zeros((len(kern.CUBIC_MONOMIALS), 0))
+            P = np.zeros((len(codes.CUBIC_MONOMIALS), 0))
             fscale = np.ones(B)
             generic = [_batch_last(a) for a in (Minv, numeric.C, numeric.K, numeric.W, numeric.coef, numeric.acts)]
         else:
@@ -364,7 +365,7 @@ class TimeDomain:
             # one forcing for every point (a sweep over spring and damper parameters): the kernel keeps one column
             Fk, fscale = Fk[:1], fscale[:1]
         h = 2.0 * np.pi / spectrum.omega / S
-        code = np.full(B, kern.TD_MAX_PERIODS)
+        code = np.full(B, codes.TD_MAX_PERIODS)
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
         samples = np.empty((B, 2 * n, S))  # (every row is written by the kernel)
@@ -380,11 +381,11 @@ class TimeDomain:
         if not (self.coarse_transient and depth > 0 and S % 2 == 0 and not given
                 and self.max_periods >= ncoarse + 2):
             ncoarse = 0
-        kern.td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
-                    np.ascontiguousarray(fscale, dtype=float), *generic, numeric.pd, numeric.pv, numeric.win, P,
-                    np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
-                    float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods), depth,
-                    skip, ncoarse, chunk, samples, code, periods, err, slow_rate, slow_needed)
+        kernels(B).td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
+                          np.ascontiguousarray(fscale, dtype=float), *generic, numeric.pd, numeric.pv, numeric.win, P,
+                          np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
+                          float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods), depth,
+                          skip, ncoarse, chunk, samples, code, periods, err, slow_rate, slow_needed)
         return code, periods, err, samples, (slow_rate, slow_needed)
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
@@ -399,7 +400,7 @@ class TimeDomain:
         K_in = spectrum.max_harmonic
         k = np.arange(K_in + 1)
         weights = np.where(k == 0, 1.0, 2.0)
-        code = np.full(B, kern.TD_MAX_PERIODS)
+        code = np.full(B, codes.TD_MAX_PERIODS)
         periods = np.zeros(B, dtype=np.int64)
         err = np.full(B, np.inf)
         samples = np.zeros((B, 2 * n, S))
@@ -426,7 +427,7 @@ class TimeDomain:
         S = int(self.steps_per_period)
         T = 2.0 * np.pi / w
         opts = dict(method="DOP853", rtol=self.rtol, atol=self.rtol * 1e-3 * qscale)
-        code, periods, err = kern.TD_MAX_PERIODS, 0, np.inf
+        code, periods, err = codes.TD_MAX_PERIODS, 0, np.inf
         y = y0.copy()
         prev = y.copy()
         d_prev = np.inf
@@ -437,14 +438,14 @@ class TimeDomain:
             t += T
             periods = p + 1
             if not np.all(np.isfinite(y)) or np.abs(traj[:n]).max() > self.escape * qscale:
-                return kern.TD_DIVERGED, periods, err, None
+                return codes.TD_DIVERGED, periods, err, None
             mq, mv = np.abs(traj[:n]).max(), np.abs(traj[n:]).max()
             d = max(np.abs(y[:n] - prev[:n]).max() / mq if mq > 0 else 0.0,
                     np.abs(y[n:] - prev[n:]).max() / mv if mv > 0 else 0.0)
-            err, _ = kern.orbit_estimate(d, d_prev, np.nan)
+            err, _ = compiled().orbit_estimate(d, d_prev, np.nan)
             if p + 1 >= self.min_periods and err <= self.tol:
                 rec = solve_ivp(rhs, (t, t + T), y, t_eval=t + T * np.arange(S) / S, **opts)
-                return kern.TD_CONVERGED, periods, err, rec.y
+                return codes.TD_CONVERGED, periods, err, rec.y
             prev, d_prev = y.copy(), d
         return code, periods, err, None
 
@@ -473,7 +474,7 @@ def _point_rhs(numeric: NumericSystem, b: int, Fc: np.ndarray, w: float,
     pd, pv, win = numeric.pd, numeric.pv, numeric.win
 
     def nonlinear(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        return kern.nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv, win)
+        return compiled().nonlinear_force_point(q, dq, Wb, cb, ab, pd, pv, win)
 
     terms = nonlinear if pd.shape[0] else None
 

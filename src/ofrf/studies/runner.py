@@ -39,6 +39,7 @@ from typing import Any
 from .. import __version__
 from ..compute import Compute, cluster, run_tasks
 from ..errors import OfrfError, caused_by_interrupt
+from ..solve import kernel_tier
 from ..status import Status, worst_status
 from .base import RunContext, StepOutcome, Writer, no_progress
 from .study import SCHEMA_VERSION, LoadedStep, LoadedStudy, load_study
@@ -530,7 +531,9 @@ def run_step(step: LoadedStep, folder: Path, *, designs: dict[str, dict[str, flo
         system = system.with_values(**{**designs[spec.use], **spec.set})
     ctx = RunContext(system=system, excitation=step.excitation, base=step.base, designs=designs,
                      progress=progress or no_progress)
-    return spec.run(ctx, Writer(folder))
+    # (compiled kernels only: a step's files must not depend on which process ran it, see kernel_tier)
+    with kernel_tier("compiled"):
+        return spec.run(ctx, Writer(folder))
 
 
 def _compute(step: LoadedStep, key: str, folder: Path, steps_dir: Path, designs: dict[str, dict[str, float]],
