@@ -3,9 +3,12 @@
 Every measurement runs in a subprocess whose numba cache is a fresh, empty folder (``NUMBA_CACHE_DIR``), so
 nothing compiled by an earlier run (or by the source tree's ``__pycache__``) is reused:
 
-1. the first ``ofrf response examples/m2_quarter_car.toml`` from an empty cache (wall time of the command);
-2. the same command again with that cache filled (a warm first call), and the first ``steady_state`` call
-   inside a warm process;
+1. the first ``ofrf response examples/m2_quarter_car.toml`` from an empty cache (wall time of the command),
+   as a user runs it (a one-point batch: the interpreted kernels, see ``ofrf.solve._backend``), and with
+   ``OFRF_KERNELS=compiled`` (what a first large batch pays: its kernels compile), then the latter again
+   with that cache filled;
+2. the first ``steady_state`` call inside a fresh process, import included: as a user runs it, and on the
+   compiled kernels loaded from a filled cache;
 3. ``ofrf compile`` from an empty cache (the kernel groups in parallel processes);
 4. per kernel: numba's compile events (``numba:compile``) while each kernel group of
    :mod:`ofrf.solve.precompile` is compiled one after the other in one process, from an empty cache —
@@ -68,13 +71,13 @@ print(time.perf_counter() - t, res.status[0].value)
 """
 
 
-def _env(cache: str) -> dict[str, str]:
-    return {**os.environ, "NUMBA_CACHE_DIR": cache}
+def _env(cache: str, kernels: str) -> dict[str, str]:
+    return {**os.environ, "NUMBA_CACHE_DIR": cache, "OFRF_KERNELS": kernels}
 
 
-def _timed(cmd: list[str], cache: str) -> tuple[float, str]:
+def _timed(cmd: list[str], cache: str, kernels: str = "auto") -> tuple[float, str]:
     t = time.perf_counter()
-    res = subprocess.run(cmd, capture_output=True, text=True, env=_env(cache), cwd=ROOT)
+    res = subprocess.run(cmd, capture_output=True, text=True, env=_env(cache, kernels), cwd=ROOT)
     took = time.perf_counter() - t
     if res.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(cmd)} failed ({res.returncode}): {res.stderr.strip()[-400:]}")
@@ -90,9 +93,14 @@ def main() -> None:
     summary: dict[str, object] = {"cpus": os.cpu_count()}
     with tempfile.TemporaryDirectory(prefix="ofrf-cold-") as cache:
         summary["first_response_cold_s"], _ = _timed([*OFRF, "response", M2], cache)
-        summary["first_response_warm_s"], _ = _timed([*OFRF, "response", M2], cache)
+        summary["cache_files_after_it"] = sum(1 for _ in Path(cache).rglob("*.nbi"))
         _, out = _timed([sys.executable, "-c", WARM_CALL], cache)
-        summary["first_call_in_warm_process_s"] = float(out.split()[0])
+        summary["first_call_in_fresh_process_s"] = float(out.split()[0])
+    with tempfile.TemporaryDirectory(prefix="ofrf-cold-") as cache:
+        summary["first_response_cold_compiled_s"], _ = _timed([*OFRF, "response", M2], cache, "compiled")
+        summary["first_response_warm_compiled_s"], _ = _timed([*OFRF, "response", M2], cache, "compiled")
+        _, out = _timed([sys.executable, "-c", WARM_CALL], cache, "compiled")
+        summary["first_call_in_warm_process_compiled_s"] = float(out.split()[0])
     if not args.skip_compile:
         with tempfile.TemporaryDirectory(prefix="ofrf-cold-") as cache:
             summary["compile_cold_s"], _ = _timed([*OFRF, "compile"], cache)
@@ -106,11 +114,19 @@ def main() -> None:
         print(json.dumps(summary, indent=2))
         return
     print(f"cold start on {summary['cpus']} CPUs (fresh NUMBA_CACHE_DIR per measurement)")
-    print(f"  first `ofrf response m2_quarter_car.toml`, empty cache: {summary['first_response_cold_s']:8.1f} s")
-    print(f"  the same, cache filled:                               {summary['first_response_warm_s']:8.2f} s")
-    print(f"  first steady_state call in a warm process:            {summary['first_call_in_warm_process_s']:8.3f} s")
+    print(f"  first `ofrf response m2_quarter_car.toml`, empty cache:   {summary['first_response_cold_s']:8.2f} s"
+          f"  ({summary['cache_files_after_it']} kernels compiled)")
+    print(f"  first steady_state call in a fresh process:               "
+          f"{summary['first_call_in_fresh_process_s']:8.3f} s")
+    print("  with OFRF_KERNELS=compiled (as a first large batch):")
+    print(f"    first `ofrf response`, empty cache:                     "
+          f"{summary['first_response_cold_compiled_s']:8.1f} s")
+    print(f"    the same, cache filled:                                 "
+          f"{summary['first_response_warm_compiled_s']:8.2f} s")
+    print(f"    first steady_state call in a process, cache filled:     "
+          f"{summary['first_call_in_warm_process_compiled_s']:8.3f} s")
     if "compile_cold_s" in summary:
-        print(f"  `ofrf compile`, empty cache:                          {summary['compile_cold_s']:8.1f} s")
+        print(f"  `ofrf compile`, empty cache:                              {summary['compile_cold_s']:8.1f} s")
     print("  kernel groups compiled one after the other: " + ", ".join(
         f"{g} {s:.1f} s" for g, s in prof["groups"].items()))
     print(f"\n  {'kernel (its helpers included)':<52} {'seconds':>8} {'specialisations':>16}")
