@@ -870,7 +870,9 @@ def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cos
             if rnorm <= 1e3 * tol * scale:
                 return HB_CONVERGED, rnorm / scale, it, p_ratio
             return HB_NO_DESCENT, rnorm / scale, it, p_ratio
-        x[:, :] = xt
+        for j in range(n):  # (element loops, not slice assignments: those compile numba's shape-error
+            for r in range(L):  # machinery, seconds of compile time)
+                x[j, r] = xt[j, r]
         rnorm = rt
 
 
@@ -900,13 +902,18 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
         for b in range(blocks[blk], blocks[blk + 1]):
             warm = b > blocks[blk] and code[b - 1] == HB_CONVERGED
             if warm:
-                x_out[b] = x_out[b - 1]
-                if b - 1 > blocks[blk] and code[b - 2] == HB_CONVERGED:
-                    x_out[b] += x_out[b - 1] - x_out[b - 2]
+                secant = b - 1 > blocks[blk] and code[b - 2] == HB_CONVERGED
+                for j in range(n):
+                    for r in range(L):
+                        x_out[b, j, r] = x_out[b - 1, j, r]
+                        if secant:
+                            x_out[b, j, r] += x_out[b - 1, j, r] - x_out[b - 2, j, r]
             c, r, it, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd,
                                            pv, win, Fext[b], cosT, sinT, tol, max_iter, R, J, dx, xt, scratch)
             if warm and c != HB_CONVERGED:
-                x_out[b] = x0[b]
+                for j in range(n):
+                    for r in range(L):
+                        x_out[b, j, r] = x0[b, j, r]
                 c, r, it2, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b],
                                                 pd, pv, win, Fext[b], cosT, sinT, tol, max_iter, R, J, dx, xt,
                                                 scratch)
