@@ -9,12 +9,12 @@ beside ours.
 """
 
 from .base import CheckContext, RunContext, StepOutcome, StepSpec, Writer, md_table, register
-from .reproduce import examples_dir, reproduce_thesis
+from .reproduce import reproduce_thesis, thesis_studies
 from .runner import RunResult, StepRecord, run_step, run_study, step_key
 from .study import LoadedStep, LoadedStudy, Study, load_study, step_kinds
 
 __all__ = [
     "CheckContext", "LoadedStep", "LoadedStudy", "RunContext", "RunResult", "StepOutcome", "StepRecord", "StepSpec",
-    "Study", "Writer", "examples_dir", "load_study", "md_table", "register", "reproduce_thesis", "run_step",
-    "run_study", "step_key", "step_kinds",
+    "Study", "Writer", "load_study", "md_table", "register", "reproduce_thesis", "run_step",
+    "run_study", "step_key", "step_kinds", "thesis_studies",
 ]

@@ -15,20 +15,43 @@ from .. import _json
 from ..errors import OfrfError
 from .base import verdict
 
-__all__ = ["examples_dir", "reproduce_thesis"]
+__all__ = ["THESIS_STUDY_FILES", "reproduce_thesis", "thesis_studies"]
+
+#: the study files of :func:`thesis_studies` (the chapters' studies and the model file chapter 2 uses)
+THESIS_STUDY_FILES = ("thesis_chapter2.toml", "thesis_chapter3.toml", "thesis_chapter4.toml",
+                      "m1_nondimensional.toml")
 
 EQ_3_7 = {"v": 937.2, "v^2": 1882.0, "v^3": 1641.0}
 
 
-def examples_dir() -> Path:
-    """The repository's ``examples/`` folder (the thesis study files live there)."""
-    here = Path(__file__).resolve()
-    for parent in here.parents:
-        cand = parent / "examples" / "thesis_chapter2.toml"
-        if cand.exists():
-            return cand.parent
-    raise OfrfError("the thesis study files (examples/thesis_chapter2.toml, thesis_chapter3.toml) were not found "
-                    "next to the installed package; run from a source checkout")
+def thesis_studies() -> Path:
+    """The folder of the thesis's study files, shipped inside the package (``ofrf/data/studies``).
+
+    ``thesis_chapter2.toml``, ``thesis_chapter3.toml``, ``thesis_chapter4.toml`` and the model file
+    ``m1_nondimensional.toml`` they use; a source checkout links them from ``examples/``.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    OfrfError
+        When the installation lacks them (a broken install).
+
+    Examples
+    --------
+    >>> sorted(p.name for p in thesis_studies().glob("thesis_*.toml"))
+    ['thesis_chapter2.toml', 'thesis_chapter3.toml', 'thesis_chapter4.toml']
+    """
+    from importlib.resources import files
+
+    folder = Path(str(files("ofrf") / "data" / "studies"))
+    missing = [n for n in THESIS_STUDY_FILES if not (folder / n).is_file()]
+    if missing:
+        raise OfrfError(f"this installation of ofrf lacks its thesis study files ({', '.join(missing)} in "
+                        f"{folder}); reinstall it")
+    return folder
 
 
 def _rows(res: Any, step: str) -> list[dict[str, Any]]:
@@ -166,9 +189,7 @@ def _sections(ex: Path, r2: Any, r3: Any, r4: Any, rows: list[dict[str, Any]],
                 figures=_figures(r4, ("sine-road", "stroke", "steady-circle", "step-steer"))),
         Section("Chapter 4 — handling", rows=[r for s in r4.steps if s.kind == "handling"
                                                for r in s.summary.get("rows", [])]),
-        Section("Study files", code=[(p.name, p.read_text(encoding="utf-8")) for p in
-                                      (ex / "thesis_chapter2.toml", ex / "thesis_chapter3.toml",
-                                       ex / "thesis_chapter4.toml", ex / "m1_nondimensional.toml")]),
+        Section("Study files", code=[(name, (ex / name).read_text(encoding="utf-8")) for name in THESIS_STUDY_FILES]),
     ]
 
 
@@ -191,7 +212,7 @@ def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     from .runner import run_study
 
     t0 = time.perf_counter()
-    ex = examples_dir()
+    ex = thesis_studies()
     outdir = Path(out)
     outdir.mkdir(parents=True, exist_ok=True)
     r2 = run_study(ex / "thesis_chapter2.toml", outdir / "chapter2")
