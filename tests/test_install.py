@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -27,8 +28,18 @@ def installed(tmp_path_factory) -> tuple[Path, Path]:
     entry, but not this one's ofrf: the editable install's hook is a ``.pth`` file, which Python reads only
     in a site folder, not in a folder a path entry adds."""
     base = tmp_path_factory.mktemp("install")
+    # (built from a copy of the tracked files: an in-tree build would leave build/ and *.egg-info behind)
+    tree = base / "tree"
+    for name in subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True,
+                               check=True).stdout.splitlines():
+        src, dst = ROOT / name, tree / name
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if src.is_symlink():
+            dst.symlink_to(os.readlink(src))
+        elif src.is_file():
+            shutil.copy2(src, dst)
     build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet", "-w", str(base / "dist"),
-                            str(ROOT)], capture_output=True, text=True, timeout=600)
+                            str(tree)], capture_output=True, text=True, timeout=600)
     if build.returncode != 0 and "network" in (build.stderr + build.stdout).lower():  # pragma: no cover
         pytest.skip("the wheel's build requirements could not be fetched (no network)")
     assert build.returncode == 0, build.stderr[-2000:]
