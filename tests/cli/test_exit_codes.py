@@ -103,8 +103,8 @@ def _reproduce(status: str) -> Case:
 
         def reproduce_thesis(out: Any) -> dict[str, Any]:
             Path(out).mkdir(parents=True, exist_ok=True)
-            return {"report": str(Path(out) / "report.html"), "verdicts": {"reproduced": 1}, "rows": 1,
-                    "status": status, "seconds": 0.0}
+            return {"report": str(Path(out) / "report.html"), "summary": "1 thesis values: 1 reproduced",
+                    "verdicts": {"reproduced": 1}, "rows": 1, "status": status, "seconds": 0.0}
 
         monkeypatch.setattr(ofrf.studies.reproduce, "reproduce_thesis", reproduce_thesis)
         return ["reproduce", "thesis", "--out", str(tmp_path / "o")]

@@ -210,3 +210,21 @@ def test_thesis_chapter3_example(tmp_path):
     comparisons = {r["design"]: r for r in steps["comparisons"].summary["rows"]}
     assert comparisons["fitted"]["hb"] == pytest.approx(1526.8597733, rel=1e-8)
     assert all(abs(r["time_domain"] - r["hb"]) < 1e-6 * r["hb"] for r in comparisons.values())
+
+
+def test_the_report_counts_every_verdict_and_prints_differences_in_per_cent():
+    from ofrf.studies.reproduce import _with_percent, summary_line, verdict_counts
+
+    rows = [{"thesis": "t", "quantity": "q", "thesis value": 1.0, "ours": 1.0, "difference": d, "verdict": v}
+            for d, v in [(0.006145, "reproduced (thesis read a leaky FFT window: +0.5…0.7 %)"),
+                         (-4.99963e-05, "reproduced"), (None, "reproduced: (4000, 4000) injects energy"),
+                         (0.5, "source error explained: garbled"), (None, "not reproducible (no geometry)"),
+                         (0.02, "differs beyond tolerance")]]
+    shown = [_with_percent(r) for r in rows]
+    assert [r["difference (%)"] for r in shown] == [0.61, -0.005, None, 50.0, None, 2.0]
+    assert list(shown[0]) == ["thesis", "quantity", "thesis value", "ours", "difference (%)", "verdict"]
+    counts = verdict_counts(shown)
+    assert counts == {"reproduced": 3, "source error explained": 1, "not reproducible": 1,
+                      "differs beyond tolerance": 1}
+    assert summary_line(counts, 6) == ("6 thesis values: 3 reproduced, 1 source errors explained, 0 rankings "
+                                       "reproduced, 1 not reproducible, 1 differ beyond tolerance")

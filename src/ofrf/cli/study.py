@@ -103,8 +103,7 @@ def reproduce_command(
     if as_json:
         typer.echo(_json.dumps(res, indent=2))
     else:
-        counts = ", ".join(f"{k} {v}" for k, v in res["verdicts"].items())
-        typer.echo(f"report: {res['report']} ({res['rows']} thesis values: {counts}; {res['seconds']:.1f} s)")
+        typer.echo(f"report: {res['report']} ({res['summary']}; {res['seconds']:.1f} s)")
     # the worst status of every step of the three chapters' studies
     raise typer.Exit(exit_code([res["status"]]))
 

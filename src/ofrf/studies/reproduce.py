@@ -15,7 +15,8 @@ from .. import _json
 from ..errors import OfrfError
 from .base import verdict
 
-__all__ = ["THESIS_STUDY_FILES", "reproduce_thesis", "thesis_studies"]
+__all__ = ["THESIS_STUDY_FILES", "VERDICTS", "percent", "reproduce_thesis", "summary_line", "thesis_studies",
+           "verdict_counts"]
 
 #: the study files of :func:`thesis_studies` (the chapters' studies and the model file chapter 2 uses)
 THESIS_STUDY_FILES = ("thesis_chapter2.toml", "thesis_chapter3.toml", "thesis_chapter4.toml",
@@ -160,15 +161,88 @@ def _warnings(res: Any, step: str, limit: int = 8) -> list[str]:
     return [w for r in res.steps if r.name == step for w in r.warnings][:limit]
 
 
+def percent(difference: float | None) -> float | None:
+    """A relative difference as a percentage with sensible digits (two decimals, two significant digits
+    below 0.1 %), ``None`` for none.
+
+    Parameters
+    ----------
+    difference
+        (thesis − ours)/ours.
+
+    Examples
+    --------
+    >>> percent(0.006145), percent(-4.99963e-05), percent(None)
+    (0.61, -0.005, None)
+    """
+    if difference is None:
+        return None
+    p = 100.0 * float(difference)
+    return round(p, 2) if abs(p) >= 0.1 else float(f"{p:.2g}")
+
+
+def _with_percent(row: dict[str, Any]) -> dict[str, Any]:
+    """The row with its ``difference`` (a ratio) replaced, in place, by ``difference (%)``."""
+    return {("difference (%)" if k == "difference" else k): (percent(v) if k == "difference" else v)
+            for k, v in row.items()}
+
+
+#: the verdicts a row can have (the first words of its verdict text), in the order the summary line names them
+VERDICTS = ("reproduced", "source error explained", "ranking reproduced", "not reproducible",
+            "differs beyond tolerance")
+
+
+def verdict_counts(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """How many rows have each verdict (by the verdict text's first words; an unknown one under its own text).
+
+    Parameters
+    ----------
+    rows
+        Rows with a ``verdict`` text.
+    """
+    counts: dict[str, int] = {}
+    for r in rows:
+        text = str(r["verdict"])
+        key = next((v for v in VERDICTS if text.startswith(v)), text.split(":")[0].split(" (")[0])
+        counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
+def summary_line(counts: dict[str, int], total: int) -> str:
+    """``"N thesis values: N reproduced, N source errors explained, …"`` from :func:`verdict_counts`.
+
+    Parameters
+    ----------
+    counts
+        Verdict → rows.
+    total
+        Rows in all.
+
+    Examples
+    --------
+    >>> summary_line({"reproduced": 30, "source error explained": 6, "not reproducible": 4}, 40)
+    '40 thesis values: 30 reproduced, 6 source errors explained, 0 rankings reproduced, 4 not reproducible'
+    """
+    names = {"reproduced": "reproduced", "source error explained": "source errors explained",
+             "ranking reproduced": "rankings reproduced", "not reproducible": "not reproducible",
+             "differs beyond tolerance": "differ beyond tolerance"}
+    parts = [f"{counts.get(v, 0)} {names[v]}" for v in VERDICTS if v != "differs beyond tolerance"]
+    parts += [f"{n} {names.get(v, v)}" for v, n in counts.items() if v not in VERDICTS[:4]]
+    return f"{total} thesis values: " + ", ".join(parts)
+
+
 def _sections(ex: Path, r2: Any, r3: Any, r4: Any, rows: list[dict[str, Any]],
-              trend4: list[dict[str, Any]]) -> list[Any]:
+              trend4: list[dict[str, Any]], summary: str) -> list[Any]:
     from ..report.html import Section
 
     d2, d3 = _summary(r2, "optimum"), _summary(r3, "optimum")
     return [
         Section("Thesis values against ours", text=[
+            summary + ".",
             "Each published number next to ours (harmonic balance, checked by the time domain), the relative "
-            "difference (thesis − ours)/ours and a verdict."], rows=rows),
+            "difference (thesis − ours)/ours in per cent and a verdict. The published values, their tolerances "
+            "and the evidence behind each verdict are those of the package's reference table "
+            "(ofrf/data/thesis_reference.toml)."], rows=rows),
         Section("Chapter 2 — verified optimum of M1", warnings=_warnings(r2, "transmissibility"),
                 text=[d2.get("message", ""), "Search: " + " | ".join(d2.get("history", []))],
                 rows=_rows(r2, "table-2.1"), figures=_figures(r2, ("transmissibility", "surfaces"))),
@@ -219,15 +293,14 @@ def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     r3 = run_study(ex / "thesis_chapter3.toml", outdir / "chapter3")
     r4 = run_study(ex / "thesis_chapter4.toml", outdir / "chapter4")
     rows4, trend4 = _rows_ch4(r4)
-    rows = _rows_ch2(r2) + _rows_ch3(r3) + rows4
+    rows = [_with_percent(r) for r in _rows_ch2(r2) + _rows_ch3(r3) + rows4]
     (outdir / "thesis_tables.json").write_text(_json.dumps(rows, indent=2), encoding="utf-8")
-    verdicts: dict[str, int] = {}
-    for r in rows:
-        key = r["verdict"].split(":")[0].split(" (")[0]
-        verdicts[key] = verdicts.get(key, 0) + 1
-    report = write_report(outdir / "report.html", "ofrf — the thesis reproduced", _sections(ex, r2, r3, r4, rows, trend4),
+    verdicts = verdict_counts(rows)
+    report = write_report(outdir / "report.html", "ofrf — the thesis reproduced",
+                          _sections(ex, r2, r3, r4, rows, trend4, summary_line(verdicts, len(rows))),
                           subtitle="Nonlinear frequency-domain analysis and design of vehicle suspensions, "
                                    "chapters 2, 3 and 4")
     status = worst_status(s.status for r in (r2, r3, r4) for s in r.steps)
-    return {"report": str(report), "verdicts": verdicts, "rows": len(rows), "status": status.value,
+    return {"report": str(report), "summary": summary_line(verdicts, len(rows)), "verdicts": verdicts,
+            "rows": len(rows), "status": status.value,
             "seconds": time.perf_counter() - t0}
