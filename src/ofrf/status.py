@@ -36,6 +36,10 @@ class Status(str, Enum):
     ILL_CONDITIONED
         The linear systems met on the way are numerically singular (for
         example at a fold of the response curve); the numbers are unreliable.
+    NOT_SETTLED
+        A ride's analysis window still holds the start-up transient, or the
+        run is too short for one after it (see :mod:`ofrf.vehicle.settling`):
+        its metrics are not steady-state values.
     NOT_PERIODIC
         The time-domain response did not settle to a periodic orbit with the
         excitation's period within the allowed time (sub-harmonic,
@@ -50,6 +54,7 @@ class Status(str, Enum):
     UNCHECKED = "unchecked"
     DIVERGING = "diverging"
     ILL_CONDITIONED = "ill-conditioned"
+    NOT_SETTLED = "not-settled"
     NOT_PERIODIC = "not-periodic"
     FAILED = "failed"
 
@@ -78,7 +83,7 @@ class Status(str, Enum):
 
     @property
     def severity(self) -> int:
-        """Rank from 0 (``converged``) to 6 (``failed``): a batch reports its worst point."""
+        """Rank from 0 (``converged``) to 7 (``failed``): a batch reports its worst point."""
         return _SEVERITY.index(self)
 
     @classmethod
@@ -86,7 +91,7 @@ class Status(str, Enum):
         """The most severe of ``statuses`` by :attr:`severity` (``converged`` for none).
 
         The order, from a verified answer to none at all: ``converged``, ``unchecked``, ``unstable``,
-        ``not-periodic``, ``diverging``, ``ill-conditioned``, ``failed``.
+        ``not-settled``, ``not-periodic``, ``diverging``, ``ill-conditioned``, ``failed``.
 
         Parameters
         ----------
@@ -115,8 +120,8 @@ class Status(str, Enum):
 VALID = frozenset({Status.CONVERGED, Status.UNSTABLE, Status.UNCHECKED})
 
 # from a verified answer to none at all
-_SEVERITY = (Status.CONVERGED, Status.UNCHECKED, Status.UNSTABLE, Status.NOT_PERIODIC, Status.DIVERGING,
-             Status.ILL_CONDITIONED, Status.FAILED)
+_SEVERITY = (Status.CONVERGED, Status.UNCHECKED, Status.UNSTABLE, Status.NOT_SETTLED, Status.NOT_PERIODIC,
+             Status.DIVERGING, Status.ILL_CONDITIONED, Status.FAILED)
 
 
 def worst_status(statuses: Iterable[Any]) -> Status:
@@ -163,8 +168,8 @@ def exit_code(statuses: Iterable[Any]) -> int:
     """The command-line exit code of a result: 0 when every point converged, else 1.
 
     (Bad input exits 2 before anything is computed.) A point that is
-    ``unstable``, ``unchecked``, ``diverging``, ``not-periodic``,
-    ``ill-conditioned`` or ``failed`` is not a verified steady state, so the
+    ``unstable``, ``unchecked``, ``not-settled``, ``diverging``,
+    ``not-periodic``, ``ill-conditioned`` or ``failed`` is not a verified steady state, so the
     command exits 1 and its status says why.
 
     Parameters

@@ -15,16 +15,15 @@ CH4 = EXAMPLES / "thesis_chapter4.toml"
 
 
 def reduced_chapter4(tmp_path):
-    """The chapter-4 example with fewer speeds and shorter runs (the full file runs in the slow suite)."""
+    """The chapter-4 example with fewer speeds and shorter roads (the full file runs in the slow suite)."""
     text = CH4.read_text()
     text = text.replace("speeds = [1.0, 5.0, 5.1, 5.2, 5.5, 6.0]", "speeds = [1.0, 5.2]")
     text = text.replace("speeds = [1.0, 5.0, 10.0, 15.0]", "speeds = [15.0]")
     text = text.replace("speeds = [10.0, 20.0]", "speeds = [8.0]")
-    text = re.sub(r"duration = \d+\.0\nwindow = \[\d\.\d, \d+\.0\]", "duration = 3.0\nwindow = [1.5, 3.0]", text)
     text = text.replace("length = 150.0", "length = 50.0").replace("components = 150", "components = 60")
     text = text.replace("starts = 8", "starts = 4")
     text = re.sub(r"(name = \"steady-circle\"[^\[]*?radius0 = 15.0)", r"\1\nspeeds = [2.0, 6.0, 10.0]", text)
-    assert text.count("window = [1.5, 3.0]") == 6  # every ride step shortened
+    assert text.count('duration = "auto"') == 6  # every ride step runs until settled
     text = text.replace("duration = 8.0", "duration = 6.0")  # the step steer
     p = tmp_path / "thesis_chapter4.toml"
     p.write_text(text)

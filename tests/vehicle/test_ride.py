@@ -142,7 +142,8 @@ def test_full_car_ride_on_a_bump():
     r = simulate_ride(fc, Bump(0.05, 0.6, start=2.0, tracks="left"), SpeedProfile(5.0), duration=2.0, fs=500.0,
                       window=(0.0, 2.0))
     m = r.metrics()
-    assert r.status.value == "converged"
+    # (2 s: the run ends while the car still rocks after the bump, which the status says)
+    assert r.status.value == "not-settled" and "before the response to the event has decayed" in r.message
     assert m["stroke_fl_peak"] > m["stroke_fr_peak"]  # the bump is under the left wheels
     assert np.abs(r.outputs["roll_acceleration"]).max() > 0
     for axle in "fr":

@@ -5,7 +5,7 @@ statuses of what the command computed):
 
 - 0: every point (step, branch end, fit, check) converged;
 - 1: the command ran but some point did not: ``unstable``, ``unchecked``,
-  ``diverging``, ``not-periodic``, ``ill-conditioned`` or ``failed`` (its
+  ``not-settled``, ``diverging``, ``not-periodic``, ``ill-conditioned`` or ``failed`` (its
   status says why); the results are still written;
 - 2: bad input, refused before anything is computed (one line on stderr,
   no traceback).
@@ -63,8 +63,8 @@ app = typer.Typer(
     name="ofrf",
     help=(
         "Nonlinear frequency-domain analysis and design of vehicle suspensions.\n\n"
-        "Exit codes: 0 every point converged; 1 some point did not (unstable, unchecked, diverging, "
-        "not-periodic, ill-conditioned or failed; results are still written); 2 bad input."
+        "Exit codes: 0 every point converged; 1 some point did not (unstable, unchecked, not-settled, "
+        "diverging, not-periodic, ill-conditioned or failed; results are still written); 2 bad input."
     ),
     no_args_is_help=True,
     add_completion=False,

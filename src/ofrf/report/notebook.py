@@ -40,7 +40,7 @@ def _cell(v: Any) -> str:
     if isinstance(v, complex):
         return f'<td style="text-align:right">{v.real:.6g}{v.imag:+.6g}j</td>'
     s = "" if v is None else str(v)
-    if s in ("converged", "unstable", "failed", "diverging", "ill-conditioned", "not-periodic"):
+    if s in ("converged", "unstable", "failed", "diverging", "ill-conditioned", "not-periodic", "not-settled"):
         return f'<td style="color:{status_colour(s)};font-weight:600">{_html.escape(s)}</td>'
     return f"<td>{_html.escape(s)}</td>"
 

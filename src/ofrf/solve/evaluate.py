@@ -9,6 +9,10 @@ import numpy as np
 from ..excitation.signals import InputSpectrum
 from ..model.numeric import NumericSystem
 from ._backend import kernels
+
+#: samples of a record that count as one batch point when the kernels' copy is chosen (see ._backend): a
+#: steady-state point is evaluated at some tens to hundreds of samples, a ride's record at thousands
+SAMPLES_PER_POINT = 512
 from .forcing import input_samples
 from .harmonics import aliasing_free_samples, synthesis_table
 
@@ -26,7 +30,8 @@ def nonlinear_forces(numeric: NumericSystem, q: np.ndarray, dq: np.ndarray) -> n
         Displacements and velocities of the dofs at ``N`` samples (m, m/s for translational dofs),
         shape ``(B, N, n)``.
     """
-    return kernels(numeric.size).nonlinear_forces_batch(np.ascontiguousarray(q), np.ascontiguousarray(dq),
+    # (a long record of one point is a large batch: every SAMPLES_PER_POINT samples count as a point)
+    return kernels(q.shape[0] * max(1, q.shape[1] // SAMPLES_PER_POINT)).nonlinear_forces_batch(np.ascontiguousarray(q), np.ascontiguousarray(dq),
                                                         numeric.W, numeric.coef, numeric.acts, numeric.pd,
                                                         numeric.pv, numeric.win)
 
@@ -64,7 +69,7 @@ def output_samples(numeric: NumericSystem, spectrum: InputSpectrum, theta: np.nd
             u[d] = input_samples(spectrum, theta, d)
     acc = np.zeros_like(q) if solve_acc else np.ascontiguousarray(ddq, dtype=float)
     Minv = numeric.Minv if solve_acc else numeric.M
-    y = kernels(numeric.size).output_kernel(
+    y = kernels(numeric.size * max(1, np.size(theta) // SAMPLES_PER_POINT)).output_kernel(
         np.ascontiguousarray(q), np.ascontiguousarray(dq), acc, u, numeric.W, numeric.coef, numeric.acts, numeric.pd,
         numeric.pv, numeric.win, numeric.out_q, numeric.out_dq, numeric.out_ddq, numeric.out_u, numeric.out_terms, Minv,
         numeric.C, numeric.K, numeric.forcing, solve_acc,

@@ -14,7 +14,7 @@
 from .comfort import WEIGHTINGS, Weighting, crest_factor, vdv, weight_signal, weighted_rms, weighting_response
 from .handling import HandlingModel, handling_model, steady_circle, steady_turn, step_steer
 from .models import CORNERS, VehicleGeometry, full_car, half_car, modal_frequencies, quarter_car_2dof
-from .ride import RideResult, simulate_ride, static_wheel_loads
+from .ride import RideCase, RideResult, simulate_ride, simulate_rides, static_wheel_loads
 from .roads import (
            THESIS_ROAD,
            Bump,
@@ -30,7 +30,7 @@ from .tyre import THESIS_TYRE, FialaTyre, read_tir
 
 __all__ = ["CORNERS", "VehicleGeometry", "quarter_car_2dof", "half_car", "full_car", "modal_frequencies",
            "Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "weighted_rms", "vdv", "crest_factor",
-           "RideResult", "simulate_ride", "static_wheel_loads", "SineRoad", "RandomRoad", "Bump", "SpeedProfile",
+           "RideCase", "RideResult", "simulate_ride", "simulate_rides", "static_wheel_loads", "SineRoad", "RandomRoad", "Bump", "SpeedProfile",
            "iso8608_psd", "iso8608_road", "read_rdf", "wheel_inputs", "FialaTyre", "read_tir",
            "THESIS_ROAD", "THESIS_TYRE", "HandlingModel", "handling_model", "steady_circle", "steady_turn",
            "step_steer"]

@@ -27,8 +27,10 @@ import numpy as np
 
 from ..errors import ModelError
 from ..status import Status
+from .roads import RoadSampler, RoadTiming
+from .settling import PERIOD_TOL, aligned_periods, plan_window, required_duration, slowest_decay
 
-__all__ = ["RideResult", "simulate_ride", "wheel_layout", "static_wheel_loads", "constant_value", "GRAVITY"]
+__all__ = ["RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout", "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
 
@@ -126,10 +128,18 @@ class RideResult:
     contact
         ``"unilateral"`` or ``"bilateral"``.
     status, message
-        ``converged``, or ``failed`` when the integration did not finish.
+        ``converged`` when the window is in steady state (:mod:`ofrf.vehicle.settling`), ``not-settled``
+        when it is not (its metrics are then not steady-state values), ``failed`` when the integration did
+        not finish.
     integration_error
         Relative change of the body acceleration RMS when the tolerances are tightened tenfold (``None``
         unless checked).
+    settling_time
+        When the start-up transient has decayed, s.
+    period
+        The response period on a periodic road (the window holds whole periods), s; else ``None``.
+    kind
+        The road's kind: ``periodic``, ``random`` or ``event``.
     """
 
     t: np.ndarray = field(repr=False)
@@ -142,6 +152,9 @@ class RideResult:
     status: Status
     message: str
     integration_error: float | None = None
+    settling_time: float = math.nan
+    period: float | None = None
+    kind: str = "random"
 
     def in_window(self, name: str) -> np.ndarray:
         """An output's samples in the analysis window.
@@ -171,6 +184,11 @@ class RideResult:
           *static* load over the static load (not about the window mean: a mean shift counts);
           ``airborne_fraction_<input>``, the fraction of the window with the wheel off the ground.
 
+        Means over the window (RMS values and the stroke's mean) are integrals by the trapezoidal rule
+        with the window's ends interpolated, so a window of whole periods gives the periodic response's
+        values without an end error. The metrics are steady-state values only when :attr:`status` is
+        ``converged``; :meth:`metric_errors` says how far they still move.
+
         Parameters
         ----------
         weighting
@@ -179,32 +197,255 @@ class RideResult:
             Free stroke from static equilibrium to the bump and rebound stops, m (the stroke beyond it counts
             as stop contact; the model itself has no stops unless its spring has them).
         """
+        return self._metrics_over(self.window, weighting, bump_stop)
+
+    def metric_errors(self, *, weighting: str = "Wk", bump_stop: float = 0.08) -> dict[str, float]:
+        """How far each metric of :meth:`metrics` still moves within the window, relative to its value.
+
+        On a periodic road the metrics of the window's first and last periods are compared (as many periods,
+        up to half the window, as come closest to whole samples; zero up to rounding once the response
+        repeats), on a random road those of its two halves (the statistical
+        spread of a finite record, and any drift); an event has no such estimate (NaN).
+
+        Parameters
+        ----------
+        weighting, bump_stop
+            As for :meth:`metrics`.
+
+        Returns
+        -------
+        dict
+            Metric name → ``|m₁ − m₂| / |m|`` (0 where the metric is 0).
+        """
+        whole = self._metrics_over(self.window, weighting, bump_stop)
+        t0, t1 = self.window
+        if self.kind == "periodic" and self.period:
+            fs = 1.0 / float(self.t[1] - self.t[0])
+            half = max(1, math.floor((t1 - t0) / self.period / 2 + 1e-9))
+            k = aligned_periods(self.period, fs, 1, half) * self.period
+            a, b = (t0, t0 + k), (t1 - k, t1)
+        elif self.kind == "random":
+            a, b = (t0, 0.5 * (t0 + t1)), (0.5 * (t0 + t1), t1)
+        else:
+            return {k: math.nan for k in whole}
+        m1 = self._metrics_over(a, weighting, bump_stop)
+        m2 = self._metrics_over(b, weighting, bump_stop)
+        return {k: (abs(m1[k] - m2[k]) / abs(v) if v != 0 else 0.0) for k, v in whole.items()}
+
+    def _metrics_over(self, window: tuple[float, float], weighting: str, bump_stop: float) -> dict[str, float]:
         from .comfort import crest_factor, vdv, weighted_rms
 
         fs = 1.0 / float(self.t[1] - self.t[0])
-        a = self.in_window("body_acceleration")
-        out = {"body_acceleration_rms": float(np.sqrt(np.mean(a**2))), "body_acceleration_peak": float(np.abs(a).max()),
+        t0, t1 = window
+        m = (self.t >= t0) & (self.t <= t1)
+
+        def mean(y: np.ndarray) -> float:
+            return _window_mean(self.t, y, t0, t1)
+
+        if "body_acceleration" not in self.outputs:
+            raise ModelError(f"unknown output 'body_acceleration' (outputs: {', '.join(self.outputs)})")
+        acc = self.outputs["body_acceleration"]
+        a = acc[m]
+        out = {"body_acceleration_rms": math.sqrt(mean(acc**2)), "body_acceleration_peak": float(np.abs(a).max()),
                f"body_acceleration_{weighting}_rms": float(weighted_rms(a, fs, weighting)),
                f"body_acceleration_{weighting}_vdv": float(vdv(a, fs, weighting)),
                f"body_acceleration_{weighting}_crest": float(crest_factor(a, fs, weighting))}
-        for name in self.outputs:
+        for name, y in self.outputs.items():
             if name.startswith("stroke"):
-                s = self.in_window(name)
-                out[f"{name}_rms"] = float(np.sqrt(np.mean((s - s.mean()) ** 2)))
-                out[f"{name}_peak"] = float(np.abs(s).max())
-                out[f"{name}_on_stops_fraction"] = float(np.mean(np.abs(s) >= bump_stop))
-        m = (self.t >= self.window[0]) & (self.t <= self.window[1])
+                centre = mean(y)
+                out[f"{name}_rms"] = math.sqrt(max(mean((y - centre) ** 2), 0.0))
+                out[f"{name}_peak"] = float(np.abs(y[m]).max())
+                out[f"{name}_on_stops_fraction"] = float(np.mean(np.abs(y[m]) >= bump_stop))
         for i, f in self.tyre_force.items():
-            dyn = f[m] - self.static_load[i]
-            out[f"dynamic_tyre_load_ratio_{i}"] = float(np.sqrt(np.mean(dyn**2)) / self.static_load[i])
-            out[f"airborne_fraction_{i}"] = self.airborne[i]
+            out[f"dynamic_tyre_load_ratio_{i}"] = math.sqrt(mean((f - self.static_load[i]) ** 2)) / self.static_load[i]
+            out[f"airborne_fraction_{i}"] = (self.airborne[i] if window == self.window and i in self.airborne
+                                             else float(np.mean(f[m] <= 0.0)))
         return out
 
 
-def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window: tuple[float, float] | None = None,
+def _window_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:
+    """``(1/(t1 − t0)) ∫ y dt`` over ``[t0, t1]`` by the trapezoidal rule, the ends linearly interpolated."""
+    inside = (t > t0) & (t < t1)
+    tt = np.concatenate([[t0], t[inside], [t1]])
+    yy = np.concatenate([[np.interp(t0, t, y)], y[inside], [np.interp(t1, t, y)]])
+    return float(np.sum(0.5 * (yy[1:] + yy[:-1]) * np.diff(tt)) / (t1 - t0))
+
+
+@dataclass(frozen=True)
+class RideCase:
+    """One ride of a batch (:func:`simulate_rides`): a road, a speed profile and parameter overrides.
+
+    Attributes
+    ----------
+    road
+        A road of :mod:`ofrf.vehicle.roads`.
+    speed
+        :class:`~ofrf.vehicle.roads.SpeedProfile`.
+    values
+        Parameter overrides of the model (a design), or ``None``.
+    """
+
+    road: Any
+    speed: Any
+    values: Mapping[str, float] | None = None
+
+
+#: RK4 step of the compiled rides: this fraction of the fastest mode's period over 2π (ω_max h ≤ 0.05)
+RK4_STEP = 0.05
+
+
+@dataclass
+class _Ride:
+    """Everything one ride needs before and after its integration."""
+
+    sysv: Any
+    num: Any
+    wheels: list[tuple[str, str, float, str]]
+    loads: dict[str, float]
+    Minv: np.ndarray
+    C: np.ndarray
+    K: np.ndarray
+    kt: float
+    ct: float
+    iu: list[int]
+    F0: np.ndarray
+    plan: Any
+    duration: float
+    omega_max: float
+    case: RideCase
+    sampler: Any = None
+
+
+def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[float, float] | None,
+           fs: float) -> _Ride:
+    sysv = system.with_values(**case.values) if case.values else system
+    wheels = wheel_layout(sysv)
+    loads = static_wheel_loads(sysv)
+    num = sysv.numeric()
+    M, C, K = num.M[0].copy(), num.C[0].copy(), num.K[0].copy()
+    decay = slowest_decay(M, C, K)
+    lam = np.linalg.eigvals(np.block([[np.zeros_like(M), np.eye(M.shape[0])],
+                                      [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]]))
+    kt = sysv.parameter("kt").value
+    ct = sysv.parameter("ct").value if "ct" in sysv.parameter_names else 0.0
+    iu = [sysv.dofs.index(zu) for _, zu, _, _ in wheels]
+    for i in iu:  # the tyre forces are added explicitly
+        K[i, i] -= kt
+        C[i, i] -= ct
+    road = case.road
+    timing = road.timing() if hasattr(road, "timing") else RoadTiming("random")
+    behind = max(b for _, _, b, _ in wheels)
+    if duration == "auto":
+        duration = required_duration(timing, case.speed, behind, decay) + 1.0 / fs  # (its last sample after it)
+        if not (math.isfinite(duration) and duration * fs <= 2e6):
+            raise ModelError(f"duration 'auto': the ride would not settle within {2e6 / fs:.4g} s "
+                             f"(slowest decay rate {decay[0]:.3g} 1/s); give a duration")
+    plan = plan_window(timing, case.speed, behind, decay, float(duration), window, fs)
+    return _Ride(sysv=sysv, num=num, wheels=wheels, loads=loads, Minv=np.linalg.inv(M), C=C, K=K, kt=kt, ct=ct,
+                 iu=iu, F0=np.array([loads[name] for name, _, _, _ in wheels]), plan=plan, duration=float(duration),
+                 omega_max=float(np.abs(lam).max()), case=case)
+
+
+def _check_ride_options(duration: Any, window: Any, contact: str, fs: float) -> tuple[float, float] | None:
+    if contact not in ("unilateral", "bilateral"):
+        raise ModelError(f"contact must be 'unilateral' or 'bilateral', got {contact!r}")
+    if not (duration == "auto" or (isinstance(duration, (int, float)) and math.isfinite(duration) and duration > 0)):
+        raise ModelError(f"duration: expected a positive time in s or 'auto', got {duration!r}")
+    if not (math.isfinite(fs) and fs > 0) or (duration != "auto" and duration * fs > 2e6):
+        raise ModelError(f"fs: expected a positive rate with duration·fs ≤ 2e6 samples, got {fs}")
+    asked = None if window is None else (float(window[0]), float(window[1]))
+    if asked is not None and not (0 <= asked[0] < asked[1] and (duration == "auto" or asked[1] <= duration)):
+        raise ModelError(f"window: expected 0 ≤ t0 < t1 ≤ duration = {duration}, got {window}")
+    return asked
+
+
+def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tuple[float, float] | None = None,
+                   contact: Literal["unilateral", "bilateral"] = "unilateral", fs: float = 1000.0,
+                   threads: int | None = None) -> list[RideResult]:
+    """Many rides of one model (designs × speeds × roads) in one compiled kernel, threads across rides.
+
+    Each ride is integrated from rest at static equilibrium by the fourth-order Runge–Kutta scheme at a
+    fixed step of :data:`RK4_STEP` over the fastest mode's angular frequency (and a whole fraction of the
+    output interval), the road under every wheel precomputed at the half steps; the tyres' contact switches
+    fall inside steps (not located: the step is small, and the tests compare the metrics with DOP853's).
+
+    Parameters
+    ----------
+    system
+        A model of :mod:`ofrf.vehicle.models`.
+    cases
+        :class:`RideCase` per ride.
+    duration
+        Simulated time, s, or ``"auto"``: each ride just long enough to settle
+        (:func:`~ofrf.vehicle.settling.required_duration`).
+    window, contact, fs
+        As for :func:`simulate_ride`.
+    threads
+        Threads across rides (default: by batch size and free cores, see :mod:`ofrf._threads`).
+
+    Returns
+    -------
+    list of RideResult
+        In the order of ``cases``.
+    """
+    from .._threads import SERIAL_BELOW, kernel_threads
+    from ._ride_kernel import integrate_rides
+    from .roads import wheel_inputs
+
+    asked = _check_ride_options(duration, window, contact, fs)
+    cases = list(cases)
+    if not cases:
+        return []
+    for c in cases:
+        if not isinstance(c, RideCase):
+            raise ModelError(f"cases: expected RideCase items, got {type(c).__name__}")
+    rides = [_setup(system, c, duration, asked, fs) for c in cases]
+    omega = max(r.omega_max for r in rides)
+    sub = max(1, math.ceil(omega / (fs * RK4_STEP)))
+    h = 1.0 / (fs * sub)
+    counts = np.array([int(math.floor(r.duration * fs + 1e-9)) + 1 for r in rides], dtype=np.int64)
+    inputs = [(name, behind, track) for name, _, behind, track in rides[0].wheels]
+    roads: dict[tuple[int, Any], int] = {}
+    for r in rides:
+        roads.setdefault((id(r.case.road), r.case.speed), len(roads))
+    steps = int((counts.max() - 1) * sub)
+    t_half = np.arange(2 * steps + 1) * (0.5 * h)
+    Z = np.empty((len(roads), t_half.size, len(inputs)))
+    DZ = np.empty_like(Z)
+    by_key = {(id(r.case.road), r.case.speed): r.case for r in rides}
+    behind = max(b for _, b, _ in inputs)
+    samplers: dict[int, RoadSampler] = {}
+    for r in rides:  # (one table per road, over the stretch all its rides cover)
+        if id(r.case.road) not in samplers:
+            far = max(float(q.case.speed.distance(q.duration)) for q in rides if q.case.road is r.case.road)
+            samplers[id(r.case.road)] = RoadSampler(r.case.road, -behind - 1.0, far + 1.0)
+    for r in rides:
+        r.sampler = samplers[id(r.case.road)]
+    for key, i in roads.items():
+        w = wheel_inputs(by_key[key].road, by_key[key].speed, t_half, inputs, sampler=samplers[key[0]])
+        for j, (name, _, _) in enumerate(inputs):
+            Z[i, :, j], DZ[i, :, j] = w[name]
+    nums = [r.num for r in rides]
+    stack = np.ascontiguousarray
+    # (a ride is thousands of steps: worth a thread of its own, unlike a steady-state point)
+    with kernel_threads(len(rides) * SERIAL_BELOW, threads=threads):
+        Q, DQ, _ = integrate_rides(
+            stack([r.Minv for r in rides]), stack([r.C for r in rides]), stack([r.K for r in rides]),
+            stack([n.W[0] for n in nums]), stack([n.coef[0] for n in nums]), stack([n.acts[0] for n in nums]),
+            nums[0].pd, nums[0].pv, nums[0].win, np.array(rides[0].iu, dtype=np.int64),
+            np.array([r.kt for r in rides]), np.array([r.ct for r in rides]), stack([r.F0 for r in rides]),
+            contact == "unilateral", np.array([roads[(id(r.case.road), r.case.speed)] for r in rides]),
+            Z, DZ, h, sub, counts)
+    return [_assemble(r, Q[b, :counts[b]], DQ[b, :counts[b]], contact, fs, None, f"RK4, step {h:.3g} s")
+            for b, r in enumerate(rides)]
+
+
+def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float | str,
+                  window: tuple[float, float] | None = None,
                   contact: Literal["unilateral", "bilateral"] = "unilateral", fs: float = 1000.0,
                   rtol: float = 1e-8, atol: float = 1e-10, check: bool = False,
-                  values: Mapping[str, float] | None = None) -> RideResult:
+                  values: Mapping[str, float] | None = None,
+                  method: Literal["rk4", "dop853"] = "rk4") -> RideResult:
     """Drive a vehicle model over a road from rest at static equilibrium.
 
     Parameters
@@ -216,62 +457,86 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
     speed
         :class:`~ofrf.vehicle.roads.SpeedProfile` (ramp then constant speed).
     duration
-        Simulated time, s.
+        Simulated time, s, or ``"auto"`` (just long enough to settle, see
+        :func:`~ofrf.vehicle.settling.required_duration`).
     window
-        Analysis window ``(t0, t1)``, s (default: the second half of the run).
+        Analysis window ``(t0, t1)``, s (default: from the settling time of :mod:`ofrf.vehicle.settling`,
+        whole periods on a periodic road, the whole run for a bump). A window that starts before the
+        start-up transient has decayed gives the status ``not-settled``.
     contact
         ``"unilateral"`` (the tyre cannot pull) or ``"bilateral"`` (the linear tyre of the frequency-domain
         models).
     fs
         Output sampling rate, Hz.
     rtol, atol
-        Integration tolerances (DOP853).
+        Tolerances of the DOP853 integration (``method="dop853"`` or ``check=True``).
     check
-        Repeat with tolerances ÷ 10 and report the change in :attr:`RideResult.integration_error`.
+        Compare with an independent integration and report the relative RMS difference of the body
+        acceleration over the window in :attr:`RideResult.integration_error`: the compiled RK4 ride
+        against scipy's DOP853, a DOP853 ride against one with tolerances ÷ 10.
     values
         Parameter overrides.
+    method
+        ``"rk4"`` (the compiled kernel of :func:`simulate_rides`, default) or ``"dop853"`` (scipy's adaptive
+        integrator with a Python right-hand side: the reference).
 
     Returns
     -------
     RideResult
     """
+    if method not in ("rk4", "dop853"):
+        raise ModelError(f"method must be 'rk4' or 'dop853', got {method!r}")
+    case = RideCase(road, speed, values)
+    if method == "rk4":
+        res = simulate_rides(system, [case], duration=duration, window=window, contact=contact, fs=fs)[0]
+        if check and res.status is not Status.FAILED:
+            ref = simulate_ride(system, road, speed, duration=res.t[-1], window=res.window, contact=contact, fs=fs,
+                                rtol=rtol, atol=atol, values=values, method="dop853")
+            res = _with_error(res, ref)
+        return res
+    asked = _check_ride_options(duration, window, contact, fs)
+    ride = _setup(system, case, duration, asked, fs)
+    sol = _dop853(ride, contact, fs, rtol, atol)
+    t_out = np.arange(int(math.floor(ride.duration * fs + 1e-9)) + 1) / fs
+    if not sol.success or sol.y.shape[1] != t_out.size:
+        return RideResult(t=t_out, outputs={}, tyre_force={}, airborne={}, static_load=ride.loads,
+                          window=ride.plan.window, contact=contact, status=Status.FAILED,
+                          message=f"integration failed: {sol.message}")
+    n = ride.Minv.shape[0]
+    res = _assemble(ride, sol.y[:n].T, sol.y[n:].T, contact, fs, None, "DOP853")
+    if check:
+        fine = _dop853(ride, contact, fs, rtol / 10, atol / 10)
+        if fine.success and fine.y.shape[1] == t_out.size:
+            res = _with_error(res, _assemble(ride, fine.y[:n].T, fine.y[n:].T, contact, fs, None, "DOP853"))
+    return res
+
+
+def _with_error(res: RideResult, ref: RideResult) -> RideResult:
+    """``res`` with its integration error: the relative RMS difference of its body acceleration from
+    ``ref``'s over the window."""
+    from dataclasses import replace
+
+    m = (res.t >= res.window[0]) & (res.t <= res.window[1])
+    a, b = res.outputs["body_acceleration"][m], ref.outputs["body_acceleration"][m]
+    err = float(np.sqrt(np.mean((a - b) ** 2)) / max(float(np.sqrt(np.mean(b**2))), 1e-300))
+    return replace(res, integration_error=err)
+
+
+def _dop853(ride: _Ride, contact: str, fs: float, rtol: float, atol: float) -> Any:
+    """scipy's DOP853 over the ride with a Python right-hand side (the reference integration)."""
     from scipy.integrate import solve_ivp
 
-    from ..solve.evaluate import nonlinear_forces
     from ..solve.time_domain import equations_of_motion
-    from .roads import wheel_inputs
 
-    if contact not in ("unilateral", "bilateral"):
-        raise ModelError(f"contact must be 'unilateral' or 'bilateral', got {contact!r}")
-    if not (math.isfinite(duration) and duration > 0):
-        raise ModelError(f"duration: expected a positive time in s, got {duration}")
-    if not (math.isfinite(fs) and fs > 0) or duration * fs > 2e6:
-        raise ModelError(f"fs: expected a positive rate with duration·fs ≤ 2e6 samples, got {fs}")
-    win = (duration / 2, duration) if window is None else (float(window[0]), float(window[1]))
-    if not 0 <= win[0] < win[1] <= duration:
-        raise ModelError(f"window: expected 0 ≤ t0 < t1 ≤ duration = {duration}, got {window}")
-    sysv = system.with_values(**values) if values else system
-    wheels = wheel_layout(sysv)
-    loads = static_wheel_loads(sysv)
-    num = sysv.numeric()
-    M, C, K = num.M[0].copy(), num.C[0].copy(), num.K[0].copy()
-    n = M.shape[0]
-    kt = sysv.parameter("kt").value
-    ct = sysv.parameter("ct").value if "ct" in sysv.parameter_names else 0.0
-    iu = [sysv.dofs.index(zu) for _, zu, _, _ in wheels]
-    for i in iu:  # the tyre forces are added explicitly
-        K[i, i] -= kt
-        C[i, i] -= ct
-    Minv = np.linalg.inv(M)
-    t_out = np.arange(int(math.floor(duration * fs + 1e-9)) + 1) / fs
-    inputs = [(name, behind, track) for name, _, behind, track in wheels]
-    F0 = np.array([loads[name] for name, _, _, _ in wheels])
-    has_terms = num.coef.shape[1] > 0
-
+    n = ride.Minv.shape[0]
+    road, speed = ride.case.road, ride.case.speed
+    inputs = [(name, behind, track) for name, _, behind, track in ride.wheels]
     behind = np.array([b for _, b, _ in inputs])
     groups = [(tr, np.array([j for j, (_, _, t_) in enumerate(inputs) if t_ == tr])) for tr in ("left", "right")]
     groups = [(tr, idx) for tr, idx in groups if idx.size]
     h = 1e-4
+    has_terms = ride.num.coef.shape[1] > 0
+    iu, F0, kt, ct = ride.iu, ride.F0, ride.kt, ride.ct
 
     def road_at(t: float) -> tuple[np.ndarray, np.ndarray]:
         """Road height and rate under every wheel at time ``t`` (one profile call per track)."""
@@ -287,42 +552,53 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
             dz[idx] = (p[k:2 * k] - p[2 * k:]) / (2 * h) * v
         return z, dz
 
-    def tyre(q: np.ndarray, dq: np.ndarray, zr: np.ndarray, dzr: np.ndarray) -> np.ndarray:
-        f = F0 + kt * (zr - q[iu]) + ct * (dzr - dq[iu])
-        return np.maximum(f, 0.0) if contact == "unilateral" else f
-
-    def nonlinear(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
-        return nonlinear_forces(num, q[None], dq[None])[0]
-
-    def accel(q: np.ndarray, dq: np.ndarray, ftyre: np.ndarray) -> np.ndarray:
-        """Accelerations at states ``(T, n)`` with total tyre forces ``(T, wheels)``."""
-        force = np.zeros_like(q)
-        force[:, iu] = ftyre - F0  # (the tyres' dynamic forces: the static loads balance the weight)
-        return equations_of_motion(q, dq, force, Minv=Minv, C=C, K=K, nonlinear=nonlinear if has_terms else None)
-
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         q, dq = y[:n], y[n:]
         zr, dzr = road_at(t)
-        return np.concatenate([dq, accel(q[None], dq[None], tyre(q, dq, zr, dzr)[None])[0]])
+        f = F0 + kt * (zr - q[iu]) + ct * (dzr - dq[iu])
+        if contact == "unilateral":
+            f = np.maximum(f, 0.0)
+        force = np.zeros(n)
+        force[iu] = f - F0
+        ddq = equations_of_motion(q, dq, force, Minv=ride.Minv, C=ride.C, K=ride.K,
+                                  nonlinear=(lambda a, b: _nonlinear(ride, a[None], b[None])[0]) if has_terms
+                                  else None)
+        return np.concatenate([dq, ddq])
 
-    def run(rt: float, at: float) -> Any:
-        return solve_ivp(rhs, (0.0, float(t_out[-1])), np.zeros(2 * n), method="DOP853", t_eval=t_out, rtol=rt, atol=at,
-                         max_step=0.25 / fs * 10)
+    t_out = np.arange(int(math.floor(ride.duration * fs + 1e-9)) + 1) / fs
+    return solve_ivp(rhs, (0.0, float(t_out[-1])), np.zeros(2 * n), method="DOP853", t_eval=t_out, rtol=rtol,
+                     atol=atol, max_step=0.25 / fs * 10)
 
-    sol = run(rtol, atol)
-    if not sol.success or sol.y.shape[1] != t_out.size:
-        return RideResult(t=t_out, outputs={}, tyre_force={}, airborne={}, static_load=loads, window=win,
-                          contact=contact, status=Status.FAILED, message=f"integration failed: {sol.message}")
-    q, dq = sol.y[:n].T, sol.y[n:].T
+
+def _nonlinear(ride: _Ride, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+    from ..solve.evaluate import nonlinear_forces
+
+    return nonlinear_forces(ride.num, q[None], dq[None])[0]
+
+
+def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: float, err: float | None,
+              integrator: str) -> RideResult:
+    """The ride's outputs, tyre forces and window status from its states ``q, dq (T, n)`` at ``t = i/fs``."""
+    from ..solve.time_domain import equations_of_motion
+    from .roads import wheel_inputs
+
+    sysv, num, wheels, loads, plan = ride.sysv, ride.num, ride.wheels, ride.loads, ride.plan
+    t_out = np.arange(q.shape[0]) / fs
+    inputs = [(name, behind, track) for name, _, behind, track in wheels]
+    iu, F0 = ride.iu, ride.F0
     zr = np.empty((t_out.size, len(wheels)))
     dzr = np.empty_like(zr)
-    w = wheel_inputs(road, speed, t_out, inputs)
+    w = wheel_inputs(ride.case.road, ride.case.speed, t_out, inputs, sampler=ride.sampler)
     for j, (name, _, _) in enumerate(inputs):
         zr[:, j], dzr[:, j] = w[name]
-    F = F0 + kt * (zr - q[:, iu]) + ct * (dzr - dq[:, iu])
+    F = F0 + ride.kt * (zr - q[:, iu]) + ride.ct * (dzr - dq[:, iu])
     if contact == "unilateral":
         F = np.maximum(F, 0.0)
-    acc = accel(q, dq, F)
+    force = np.zeros_like(q)
+    force[:, iu] = F - F0
+    has_terms = num.coef.shape[1] > 0
+    acc = equations_of_motion(q, dq, force, Minv=ride.Minv, C=ride.C, K=ride.K,
+                              nonlinear=(lambda a, b: _nonlinear(ride, a, b)) if has_terms else None)
     outputs: dict[str, np.ndarray] = {}
     U = np.zeros((t_out.size, 3, len(sysv.inputs)))
     names_in = [i.name for i in sysv.inputs]
@@ -338,20 +614,36 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float, window
             continue  # needs the nonlinear term values (suspension forces): not reported here
         outputs[o] = (q @ num.out_q[0, o_i] + dq @ num.out_dq[0, o_i] + acc @ num.out_ddq[0, o_i]
                       + np.einsum("tdi,di->t", U, num.out_u[0, o_i, :, :len(names_in)]))
+    win = plan.window
     m = (t_out >= win[0]) & (t_out <= win[1])
     airborne = {name: float(np.mean(F[m, j] <= 0.0)) for j, (name, _, _) in enumerate(inputs)}
-    err = None
-    if check:
-        fine = run(rtol / 10, atol / 10)
-        if fine.success and fine.y.shape[1] == t_out.size:
-            acc_f = np.gradient(fine.y[n], t_out)  # heave velocity → acceleration
-            acc_c = np.gradient(sol.y[n], t_out)
-            err = float(np.sqrt(np.mean((acc_f[m] - acc_c[m]) ** 2)) / max(np.sqrt(np.mean(acc_f[m] ** 2)), 1e-300))
     lifted = [name for name, v in airborne.items() if v > 0]
     msg = (f"{contact} contact; " + ("wheels off the ground: " + ", ".join(f"{k} {100 * v:.1f} %"
                                                                         for k, v in airborne.items() if v > 0)
                                      + " of the window (frequency-domain results do not apply)"
                                      if lifted else "the wheels stay on the ground"))
-    return RideResult(t=t_out, outputs=outputs, tyre_force={name: F[:, j] for j, (name, _, _) in enumerate(inputs)},
-                      airborne=airborne, static_load=loads, window=win, contact=contact, status=Status.CONVERGED,
-                      message=msg, integration_error=err)
+    finite = bool(np.all(np.isfinite(q)) and np.all(np.isfinite(dq)))
+    res = RideResult(t=t_out, outputs=outputs, tyre_force={name: F[:, j] for j, (name, _, _) in enumerate(inputs)},
+                     airborne=airborne, static_load=loads, window=win, contact=contact,
+                     status=plan.status if finite else Status.DIVERGING,
+                     message=(f"{plan.message}; {msg}; {integrator}" if finite
+                              else f"the ride's states became non-finite ({integrator})"),
+                     integration_error=err, settling_time=plan.settling_time, period=plan.period, kind=plan.kind)
+    return _confirm_periodic(res)
+
+
+def _confirm_periodic(res: RideResult) -> RideResult:
+    """A periodic ride is settled only when its window's first and last periods agree (else ``not-settled``)."""
+    from dataclasses import replace
+
+    if res.kind != "periodic" or res.status is not Status.CONVERGED:
+        return res
+    errors = res.metric_errors()
+    keys = ["body_acceleration_rms"] + [k for k in errors if k.startswith("dynamic_tyre_load_ratio")]
+    worst = max(keys, key=lambda k: errors[k])
+    if errors[worst] <= PERIOD_TOL:
+        return res
+    return replace(res, status=Status.NOT_SETTLED,
+                   message=(f"the response does not repeat yet: {worst} differs by {errors[worst]:.2g} between the "
+                            f"window's first and last periods (tolerance {PERIOD_TOL:g}); run longer; "
+                            + res.message.split("; ", 1)[-1]))

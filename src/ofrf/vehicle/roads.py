@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import ModelError, OfrfError
 
 __all__ = ["THESIS_ROAD", "SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road",
-           "read_rdf", "RDF_PARAMETERS",
+           "read_rdf", "RDF_PARAMETERS", "RoadSampler", "RoadTiming",
            "SpeedProfile", "wheel_inputs"]
 
 THESIS_ROAD = Path(__file__).resolve().parent.parent / "data" / "thesis_sine_road.rdf"
@@ -41,10 +41,38 @@ ISO8608_CLASSES = {c: 16e-6 * 4**i for i, c in enumerate("ABCDEFGH")}
 N0 = 0.1  # cycle/m
 
 
+@dataclass(frozen=True)
+class RoadTiming:
+    """What kind of input a road is, for the settling of a ride (:mod:`ofrf.vehicle.settling`).
+
+    Attributes
+    ----------
+    kind
+        ``"periodic"`` (a sine road: the ride settles to a periodic response), ``"random"`` (a stationary
+        random profile: it settles to a stationary response) or ``"event"`` (a bump or pothole on a flat
+        road: a transient that decays).
+    onset
+        Distance from which the road excites the car, m.
+    wavelength
+        Period of a periodic road, m (else ``None``).
+    end
+        Distance where an event ends, m (else ``None``).
+    """
+
+    kind: Literal["periodic", "random", "event"]
+    onset: float = 0.0
+    wavelength: float | None = None
+    end: float | None = None
+
+
 class _Road:
-    """Shared interface: ``profile(x, track)`` in m."""
+    """Shared interface: ``profile(x, track)`` in m, and ``timing()``."""
 
     mu: float = 1.0
+
+    def timing(self) -> RoadTiming:  # pragma: no cover
+        """The road's :class:`RoadTiming` (overridden)."""
+        raise NotImplementedError
 
     def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:  # pragma: no cover
         """Height ``z(x)``, m (overridden).
@@ -68,6 +96,18 @@ class _Sum(_Road):
 
     def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:
         return sum(p.profile(x, track) for p in self.parts)  # type: ignore[return-value]
+
+    def timing(self) -> RoadTiming:
+        """Periodic if every part is, with one wavelength; an event if every part is an event (or flat);
+        random otherwise (a stationary part, or sines of several wavelengths)."""
+        parts = [p.timing() for p in self.parts]
+        onset = min(t.onset for t in parts)
+        if all(t.kind == "event" for t in parts):
+            return RoadTiming("event", onset, end=max(t.end or t.onset for t in parts))
+        waves = {t.wavelength for t in parts if t.kind == "periodic"}
+        if all(t.kind == "periodic" for t in parts) and len(waves) == 1:
+            return RoadTiming("periodic", max(t.onset for t in parts), wavelength=waves.pop())
+        return RoadTiming("random", onset)
 
 
 @dataclass(frozen=True)
@@ -115,6 +155,10 @@ class SineRoad(_Road):
         s = self.amplitude * np.sin(2 * np.pi * (x - self.start) / self.wavelength)
         return self.offset + np.where(x >= self.start, s, 0.0)
 
+    def timing(self) -> RoadTiming:
+        """Periodic with the sine's wavelength from ``start``."""
+        return RoadTiming("periodic", self.start, wavelength=self.wavelength)
+
 
 @dataclass(frozen=True)
 class Bump(_Road):
@@ -159,6 +203,10 @@ class Bump(_Road):
         u = (x - self.start) / self.length
         return np.where((u >= 0) & (u <= 1), 0.5 * self.height * (1 - np.cos(2 * np.pi * u)), 0.0)
 
+    def timing(self) -> RoadTiming:
+        """An event from ``start`` to ``start + length``."""
+        return RoadTiming("event", self.start, end=self.start + self.length)
+
 
 @dataclass(frozen=True, kw_only=True)
 class RandomRoad(_Road):
@@ -190,6 +238,10 @@ class RandomRoad(_Road):
     seed: int = 0
     mu: float = 1.0
 
+    def timing(self) -> RoadTiming:
+        """Random (stationary) from the start."""
+        return RoadTiming("random", 0.0)
+
     def _track(self, x: np.ndarray, j: int) -> np.ndarray:
         arg = 2 * np.pi * self.n[:, None] * x.reshape(1, -1) + self.phase[j][:, None]
         return (self.amplitude[:, None] * np.cos(arg)).sum(axis=0).reshape(x.shape)
@@ -209,6 +261,29 @@ class RandomRoad(_Road):
         if track == "left" or self.coherence == 1.0:
             return left
         return self.coherence * left + math.sqrt(1 - self.coherence**2) * self._track(x, 1)
+
+    def profile_and_slope(self, x: Any, track: Literal["left", "right"] = "left") -> tuple[np.ndarray, np.ndarray]:
+        """Height (m) and slope ``dz/dx`` at ``x``, exactly (both from one complex exponential per cosine).
+
+        Parameters
+        ----------
+        x
+            Distance, m (1-D).
+        track
+            ``"left"`` or ``"right"``.
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float)).reshape(-1)
+
+        def one(j: int) -> tuple[np.ndarray, np.ndarray]:
+            e = np.exp(1j * (2 * np.pi * self.n[:, None] * x[None, :] + self.phase[j][:, None]))
+            return self.amplitude @ e.real, -(self.amplitude * 2 * np.pi * self.n) @ e.imag
+
+        z, dz = one(0)
+        if track == "right" and self.coherence != 1.0:
+            z2, dz2 = one(1)
+            c, s2 = self.coherence, math.sqrt(1 - self.coherence**2)
+            z, dz = c * z + s2 * z2, c * dz + s2 * dz2
+        return z, dz
 
 
 def iso8608_psd(n: Any, road_class: str = "C", *, convention: Literal["spatial", "angular"] = "spatial",
@@ -420,9 +495,110 @@ class SpeedProfile:
         r = self.ramp
         return np.where(t < r, 0.5 * self.speed * t**2 / r, self.speed * (t - 0.5 * r))
 
+    def time_at(self, distance: float) -> float:
+        """The time at which the car has travelled ``distance`` (m), s (0 for a distance ≤ 0).
+
+        Parameters
+        ----------
+        distance
+            m.
+
+        Examples
+        --------
+        >>> s = SpeedProfile(10.0, ramp=1.0)
+        >>> s.time_at(5.0), s.time_at(25.0), float(s.distance(s.time_at(25.0)))
+        (1.0, 3.0, 25.0)
+        """
+        d = float(distance)
+        if d <= 0:
+            return 0.0
+        r = self.ramp
+        if r == 0 or d >= 0.5 * self.speed * r:
+            return d / self.speed + 0.5 * r
+        return math.sqrt(2.0 * d * r / self.speed)
+
+
+class RoadSampler:
+    """Heights and slopes of a road over a stretch ``[x_lo, x_hi]``, fast for many points.
+
+    A :class:`SineRoad` or :class:`Bump` is evaluated exactly at every call (cheap). Any other road (a random
+    profile: a sum of hundreds of cosines per point) is tabulated once on a grid of 16 points per shortest
+    wavelength, with its exact heights and slopes, and read by cubic Hermite interpolation (relative error
+    about 1e-4 on the shortest wavelength's component, far less on the longer ones that carry the
+    variance); outside the stretch it is evaluated exactly.
+
+    Parameters
+    ----------
+    road
+        A road of this module.
+    x_lo, x_hi
+        The stretch, m.
+    """
+
+    def __init__(self, road: Any, x_lo: float, x_hi: float) -> None:
+        self.road = road
+        self.table: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        n_max = _highest_spatial_frequency(road)
+        if n_max is None:
+            return
+        self.dx = 1.0 / (16.0 * n_max)
+        count = int(math.ceil((x_hi - x_lo) / self.dx)) + 2
+        if count > 4_000_000:  # (a stretch too long to tabulate: exact evaluation)
+            return
+        self.x0 = float(x_lo)
+        self.grid = self.x0 + self.dx * np.arange(count)
+        for track in ("left", "right"):
+            self.table[track] = _profile_and_slope(road, self.grid, track)
+
+    def __call__(self, x: np.ndarray, track: str) -> tuple[np.ndarray, np.ndarray]:
+        """Heights (m) and slopes ``dz/dx`` at the distances ``x`` on one track."""
+        x = np.asarray(x, dtype=float)
+        if not self.table:
+            return _profile_and_slope(self.road, x, track)
+        z, dz = self.table[track]
+        u = (x - self.x0) / self.dx
+        i = np.floor(u).astype(np.int64)
+        inside = (i >= 0) & (i < self.grid.size - 1)
+        i = np.clip(i, 0, self.grid.size - 2)
+        t = u - i
+        h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
+        zi = h00 * z[i] + h10 * self.dx * dz[i] + h01 * z[i + 1] + h11 * self.dx * dz[i + 1]
+        g00, g10, g01, g11 = 6 * t**2 - 6 * t, 3 * t**2 - 4 * t + 1, -6 * t**2 + 6 * t, 3 * t**2 - 2 * t
+        dzi = (g00 * z[i] + g01 * z[i + 1]) / self.dx + g10 * dz[i] + g11 * dz[i + 1]
+        if not inside.all():
+            ze, dze = _profile_and_slope(self.road, x[~inside], track)
+            zi[~inside], dzi[~inside] = ze, dze
+        return zi, dzi
+
+
+def _highest_spatial_frequency(road: Any) -> float | None:
+    """The highest spatial frequency (cycle/m) of a road worth tabulating, ``None`` for one evaluated exactly."""
+    if isinstance(road, RandomRoad):
+        return float(np.max(road.n)) if road.n is not None and road.n.size else None
+    if isinstance(road, _Sum):
+        parts = [_highest_spatial_frequency(p) for p in road.parts]
+        parts += [1.0 / p.wavelength for p in road.parts if isinstance(p, SineRoad)]
+        parts += [2.0 / p.length for p in road.parts if isinstance(p, Bump)]
+        known = [p for p in parts if p is not None]
+        return max(known) if known and any(isinstance(p, (RandomRoad, _Sum)) for p in road.parts) else None
+    return None
+
+
+def _profile_and_slope(road: Any, x: np.ndarray, track: str) -> tuple[np.ndarray, np.ndarray]:
+    """Height and slope of any road: exact for a random profile, central differences (±0.1 mm) otherwise."""
+    if isinstance(road, RandomRoad):
+        z, dz = road.profile_and_slope(np.reshape(x, -1), track)  # type: ignore[arg-type]
+        return z.reshape(np.shape(x)), dz.reshape(np.shape(x))
+    if isinstance(road, _Sum):
+        parts = [_profile_and_slope(p, x, track) for p in road.parts]
+        return sum(p[0] for p in parts), sum(p[1] for p in parts)  # type: ignore[return-value]
+    h = 1e-4
+    z = road.profile(x, track)
+    return z, (road.profile(x + h, track) - road.profile(x - h, track)) / (2 * h)
+
 
 def wheel_inputs(road: Any, speed: SpeedProfile, t: Any, wheels: Sequence[tuple[str, float, str]],
-                 *, x0: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+                 *, x0: float = 0.0, sampler: RoadSampler | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Road displacement and its rate under each wheel.
 
     Parameters
@@ -437,12 +613,15 @@ def wheel_inputs(road: Any, speed: SpeedProfile, t: Any, wheels: Sequence[tuple[
         ``(input name, distance behind the front axle (m), track)`` per wheel.
     x0
         Position of the front axle at ``t = 0``, m.
+    sampler
+        A :class:`RoadSampler` of ``road`` to read it from (many points); by default the road is evaluated
+        directly.
 
     Returns
     -------
     dict
-        Input name → ``(z, dz/dt)``, m and m/s, each ``(T,)`` (the rate by central differences of the
-        profile along ``x`` times the speed).
+        Input name → ``(z, dz/dt)``, m and m/s, each ``(T,)`` (the rate: the profile's slope, exact for a
+        random profile and by central differences otherwise, times the speed).
     """
     if not isinstance(speed, SpeedProfile):
         raise OfrfError("speed: expected a SpeedProfile")
@@ -450,10 +629,8 @@ def wheel_inputs(road: Any, speed: SpeedProfile, t: Any, wheels: Sequence[tuple[
     x = x0 + speed.distance(t)
     v = speed.velocity(t)
     out = {}
-    h = 1e-4
+    read = sampler if sampler is not None else (lambda xi, track: _profile_and_slope(road, xi, track))
     for name, behind, track in wheels:
-        xi = x - behind
-        z = road.profile(xi, track)
-        slope = (road.profile(xi + h, track) - road.profile(xi - h, track)) / (2 * h)
+        z, slope = read(x - behind, track)
         out[name] = (z, slope * v)
     return out

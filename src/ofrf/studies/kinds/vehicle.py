@@ -63,12 +63,13 @@ class RideStep(StepSpec):
     kind: Literal["ride"]
     road: RoadSpec
     speeds: list[Number]
-    duration: Number = 6.0
+    duration: Union[Number, Literal["auto"]] = "auto"  # s, or just long enough to settle (ofrf.vehicle.settling)
     window: list[Number] | None = None
     ramp: Number = 0.1
     contact: Literal["unilateral", "bilateral"] = "unilateral"
     fs: Number = 200.0
-    rtol: Number = 1e-6          # integration tolerance (atol = rtol/100)
+    method: Literal["rk4", "dop853"] = "rk4"  # the compiled batch, or scipy's DOP853 ride by ride
+    rtol: Number = 1e-6          # DOP853 tolerance (atol = rtol/100)
     bump_stop: Number = 0.08     # free stroke to the stops, m (metric: fraction of time beyond it)
     weighting: Literal["Wk", "Wd", "Wb"] = "Wk"
     curve: list[Curve] = []
@@ -147,15 +148,18 @@ def _tyre(name: str, base: Path) -> Any:
 
 
 def _check_ride(s: Any, base: Path) -> None:
-    if not 0 < s.duration <= 120:
-        raise ModelError(f"duration: expected a time in (0, 120] s, got {s.duration}")
-    if s.window is not None and (len(s.window) != 2 or not 0 <= s.window[0] < s.window[1] <= s.duration):
+    auto = s.duration == "auto"
+    longest = 120.0 if not auto else 300.0
+    if not auto and not 0 < s.duration <= longest:
+        raise ModelError(f"duration: expected a time in (0, {longest:g}] s or 'auto', got {s.duration}")
+    if s.window is not None and (len(s.window) != 2 or not 0 <= s.window[0] < s.window[1]
+                                 or (not auto and s.window[1] > s.duration)):
         raise ModelError(f"window: expected [t0, t1] with 0 ≤ t0 < t1 ≤ duration, got {s.window}")
-    if not 50 <= s.fs <= 5000 or s.fs * s.duration > 2e5:
+    if not 50 <= s.fs <= 5000 or s.fs * (longest if auto else s.duration) > 2e5 * (2.5 if auto else 1):
         raise ModelError(f"fs: expected 50 … 5000 Hz with fs·duration ≤ 2e5, got {s.fs}")
     if not 1e-12 <= s.rtol <= 1e-3:
         raise ModelError(f"rtol: expected 1e-12 … 1e-3, got {s.rtol}")
-    if not 0 <= s.ramp < s.duration:
+    if not 0 <= s.ramp < (longest if auto else s.duration):
         raise ModelError(f"ramp: expected 0 ≤ ramp < duration, got {s.ramp}")
     try:
         make_road(s.road, base)
@@ -186,20 +190,16 @@ def _tyre_checked(s: Any, base: Path) -> Any:
 def _run_ride(s: RideStep, ctx: RunContext, out: Writer) -> StepOutcome:
     """Every curve at every speed over the road; metrics table, figures and lift-off warnings."""
     from ...report.figures import plot_lines
-    from ...vehicle.ride import simulate_ride
-    from ...vehicle.roads import SpeedProfile
 
     road = make_road(s.road, ctx.base)
     curves = ctx.curves(s.curve)
     rows, statuses, warnings = [], [], []
     total = len(curves) * len(s.speeds)
     done = 0
+    results = iter(_rides(s, ctx, road, curves))
     for name, values in curves:
         for v in s.speeds:
-            win = tuple(s.window) if s.window is not None else None
-            r = simulate_ride(ctx.system, road, SpeedProfile(float(v), ramp=s.ramp), duration=s.duration,
-                              window=win, contact=s.contact, fs=s.fs, rtol=s.rtol, atol=s.rtol * 1e-2,
-                              values=values or None)
+            r = next(results)
             statuses.append(r.status)
             row: dict[str, Any] = {"curve": name, "speed (m/s)": float(v), "status": r.status.value}
             if r.status == Status.CONVERGED:
@@ -243,6 +243,20 @@ def _run_ride(s: RideStep, ctx: RunContext, out: Writer) -> StepOutcome:
         f"{best['speed (m/s)']:g} m/s)" if best else "")
     return out.outcome(worst, msg, {"rows": rows, "curves": [c for c, _ in curves], "modal_frequencies_hz": modes},
                        warnings)
+
+
+def _rides(s: RideStep, ctx: RunContext, road: Any, curves: list[tuple[str, dict[str, float]]]) -> list[Any]:
+    """Every curve at every speed: one compiled batch (``method = "rk4"``) or DOP853 ride by ride."""
+    from ...vehicle.ride import RideCase, simulate_ride, simulate_rides
+    from ...vehicle.roads import SpeedProfile
+
+    win = tuple(s.window) if s.window is not None else None
+    cases = [RideCase(road, SpeedProfile(float(v), ramp=s.ramp), values or None) for _, values in curves
+             for v in s.speeds]
+    if s.method == "rk4":
+        return simulate_rides(ctx.system, cases, duration=s.duration, window=win, contact=s.contact, fs=s.fs)
+    return [simulate_ride(ctx.system, c.road, c.speed, duration=s.duration, window=win, contact=s.contact, fs=s.fs,
+                          rtol=s.rtol, atol=s.rtol * 1e-2, values=c.values, method="dop853") for c in cases]
 
 
 def _run_handling(s: HandlingStep, ctx: RunContext, out: Writer) -> StepOutcome:

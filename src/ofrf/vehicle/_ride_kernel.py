@@ -1,0 +1,187 @@
+"""The compiled ride integrator: many rides (designs × speeds × roads) in one numba kernel, threads across rides.
+
+Each ride integrates ``M q̈ + C q̇ + K q + f_nl(q, q̇) = Σ_i e_i (F_i − F0_i)`` from rest at static
+equilibrium with the classical fourth-order Runge–Kutta scheme at a fixed step, the road heights and rates
+under the wheels precomputed at the half steps. The tyre force ``F_i = F0_i + kt (zr_i − zu_i) + ct (żr_i −
+żu_i)`` is clipped at zero for unilateral contact; ``C`` and ``K`` here exclude the tyres. No Python runs per
+step. The nonlinear terms are the model's monomials (``W, coef, acts, pd, pv, win`` of
+:mod:`ofrf.model.numeric`), evaluated at one state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .._threads import run_blocks
+
+__all__ = ["integrate_rides"]
+
+
+@njit(cache=True, inline="always")
+def _accel(b, q, dq, zr, dzr, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral, z, v, f,
+           acc, ftyre):
+    """``acc = M⁻¹ (Σ tyre − C q̇ − K q − f_nl)`` of ride ``b``; ``ftyre`` receives the total tyre forces."""
+    n = q.shape[0]
+    nc = W.shape[1]
+    nt = coef.shape[1]
+    for j in range(n):
+        s = 0.0
+        for m in range(n):
+            s -= C[b, j, m] * dq[m] + K[b, j, m] * q[m]
+        f[j] = s
+    for i in range(iu.shape[0]):
+        u = iu[i]
+        F = F0[b, i] + kt[b] * (zr[i] - q[u]) + ct[b] * (dzr[i] - dq[u])
+        if unilateral and F < 0.0:
+            F = 0.0
+        ftyre[i] = F
+        f[u] += F - F0[b, i]
+    if nt > 0:
+        for c in range(nc):
+            sz = 0.0
+            sv = 0.0
+            for j in range(n):
+                w = W[b, c, j]
+                if w != 0.0:
+                    sz += w * q[j]
+                    sv += w * dq[j]
+            z[c] = sz
+            v[c] = sv
+        for t in range(nt):
+            val = coef[b, t]
+            for c in range(nc):
+                for _ in range(pd[t, c]):
+                    val *= z[c]
+                for _ in range(pv[t, c]):
+                    val *= v[c]
+            wc = int(win[t, 0])
+            if wc >= 0:
+                x = v[wc] if win[t, 1] > 0.5 else z[wc]
+                if not (x >= win[t, 2] and x < win[t, 3]):
+                    val = 0.0
+            if val != 0.0:
+                for j in range(n):
+                    f[j] -= acts[b, t, j] * val
+    for j in range(n):
+        s = 0.0
+        for m in range(n):
+            s += Minv[b, j, m] * f[m]
+        acc[j] = s
+
+
+@njit(cache=True, inline="always")
+def _copy(src, dst):
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
+@njit(cache=True, inline="always")
+def _stage(q, dq, kq, kv, c, qt, dqt):
+    """The RK4 stage state ``(qt, dqt) = (q, dq) + c (kq, kv)``."""
+    for j in range(q.shape[0]):
+        qt[j] = q[j] + c * kq[j]
+        dqt[j] = dq[j] + c * kv[j]
+
+
+@njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "arcp", "nsz"})
+def _ride_rows(lo, hi, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral, road_of, Z, DZ, h,
+               sub, counts, Q, DQ, FT):
+    """Rides ``lo … hi-1`` (see :func:`integrate_rides`)."""
+    n = Minv.shape[1]
+    nw = iu.shape[0]
+    nc = max(W.shape[1], 1)
+    q = np.zeros(n)
+    dq = np.zeros(n)
+    qt = np.zeros(n)
+    dqt = np.zeros(n)
+    k1q = np.zeros(n)
+    k1v = np.zeros(n)
+    k2q = np.zeros(n)
+    k2v = np.zeros(n)
+    k3q = np.zeros(n)
+    k3v = np.zeros(n)
+    a = np.zeros(n)
+    f = np.zeros(n)
+    z = np.zeros(nc)
+    v = np.zeros(nc)
+    ft = np.zeros(nw)
+    for b in range(lo, hi):
+        r = road_of[b]
+        for j in range(n):
+            q[j] = 0.0
+            dq[j] = 0.0
+        _accel(b, q, dq, Z[r, 0], DZ[r, 0], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral,
+               z, v, f, a, ft)
+        for j in range(n):
+            Q[b, 0, j] = 0.0
+            DQ[b, 0, j] = 0.0
+        for i in range(nw):
+            FT[b, 0, i] = ft[i]
+        steps = (counts[b] - 1) * sub
+        for k in range(steps):
+            # stage 1 at t_k (a holds the acceleration there), then stages 2 and 3 at the half step
+            _copy(dq, k1q)
+            _copy(a, k1v)
+            _stage(q, dq, k1q, k1v, 0.5 * h, qt, dqt)
+            _accel(b, qt, dqt, Z[r, 2 * k + 1], DZ[r, 2 * k + 1], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt,
+                   ct, F0, unilateral, z, v, f, k2v, ft)
+            _copy(dqt, k2q)
+            _stage(q, dq, k2q, k2v, 0.5 * h, qt, dqt)
+            _accel(b, qt, dqt, Z[r, 2 * k + 1], DZ[r, 2 * k + 1], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt,
+                   ct, F0, unilateral, z, v, f, k3v, ft)
+            _copy(dqt, k3q)
+            _stage(q, dq, k3q, k3v, h, qt, dqt)
+            _accel(b, qt, dqt, Z[r, 2 * k + 2], DZ[r, 2 * k + 2], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt,
+                   ct, F0, unilateral, z, v, f, a, ft)  # (a: stage 4's acceleration, for now)
+            for j in range(n):
+                q[j] += (h / 6.0) * (k1q[j] + 2.0 * k2q[j] + 2.0 * k3q[j] + dqt[j])
+                dq[j] += (h / 6.0) * (k1v[j] + 2.0 * k2v[j] + 2.0 * k3v[j] + a[j])
+            # the acceleration at the new state (stage 1 of the next step, and the recorded tyre forces)
+            _accel(b, q, dq, Z[r, 2 * k + 2], DZ[r, 2 * k + 2], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct,
+                   F0, unilateral, z, v, f, a, ft)
+            if (k + 1) % sub == 0:
+                o = (k + 1) // sub
+                for j in range(n):
+                    Q[b, o, j] = q[j]
+                    DQ[b, o, j] = dq[j]
+                for i in range(nw):
+                    FT[b, o, i] = ft[i]
+
+
+def integrate_rides(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral, road_of, Z, DZ, h, sub,
+                    counts):
+    """Integrate a batch of rides; returns ``(Q, DQ, FT)`` at the output times.
+
+    Parameters
+    ----------
+    Minv, C, K : (B, n, n)
+        Inverse mass and the damping and stiffness matrices without the tyres.
+    W, coef, acts, pd, pv, win
+        The nonlinear terms (batch-first where the model has them per point).
+    iu : (w,) int
+        The unsprung dof of each wheel.
+    kt, ct : (B,)
+        Tyre stiffness and damping; F0 : (B, w) static wheel loads.
+    unilateral : bool
+        Clip the tyre forces at zero.
+    road_of : (B,) int
+        The road (row of ``Z``, ``DZ``) of each ride.
+    Z, DZ : (R, 2S+1, w)
+        Road heights and rates under the wheels at the half steps ``t = i h / 2``.
+    h : float
+        Step, s; sub : int, steps per output sample; counts : (B,) int, output samples of each ride.
+
+    Returns
+    -------
+    Q, DQ : (B, max(counts), n); FT : (B, max(counts), w) total tyre forces (unwritten samples beyond a
+    ride's count are NaN).
+    """
+    B, n = Minv.shape[0], Minv.shape[1]
+    T = int(counts.max())
+    Q = np.full((B, T, n), np.nan)
+    DQ = np.full((B, T, n), np.nan)
+    FT = np.full((B, T, iu.shape[0]), np.nan)
+    run_blocks(_ride_rows, B, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, np.bool_(unilateral), road_of,
+               Z, DZ, float(h), int(sub), counts, Q, DQ, FT)
+    return Q, DQ, FT

@@ -1,0 +1,75 @@
+"""The compiled batch of rides against scipy's DOP853 ride by ride, and the batch against single rides."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ofrf.errors import OfrfError
+from ofrf.vehicle import (Bump, RideCase, SpeedProfile, full_car, iso8608_road, quarter_car_2dof, read_rdf,
+                          simulate_ride, simulate_rides)
+from ofrf.vehicle.roads import THESIS_ROAD, RoadSampler
+
+CASES = {
+    # smooth: the wheel stays on the ground
+    "quarter car, sine road": (quarter_car_2dof(damping=3000.0), read_rdf(THESIS_ROAD), 2.0, 6.0),
+    # near the body resonance the wheel leaves the ground half of the time (contact switches inside steps)
+    "quarter car, lift-off": (quarter_car_2dof(), read_rdf(THESIS_ROAD), 5.35, 5.0),
+    # seven dofs, cubic dampers, a bump under the left wheels
+    "full car, bump": (full_car(damper="1000*v + 1641*v**3"), Bump(0.05, 0.6, start=2.0, tracks="left"), 5.0,
+                       4.0),
+    # a correlated class-C random road (read through the road sampler's table)
+    "full car, ISO C": (full_car(damper="1000*v + 1641*v**3"),
+                        iso8608_road("C", length=100.0, seed=2, coherence=0.5, components=120), 15.0, 4.0),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_compiled_ride_equals_dop853(case):
+    car, road, v, duration = CASES[case]
+    kw = dict(duration=duration, fs=500.0, window=(1.0, duration))
+    rk4 = simulate_ride(car, road, SpeedProfile(v), **kw)
+    ref = simulate_ride(car, road, SpeedProfile(v), method="dop853", rtol=1e-10, atol=1e-12, **kw)
+    a, b = rk4.metrics(), ref.metrics()
+    # (lift-off: contact switches inside steps; the random road: read from the sampler's table)
+    tol = {"quarter car, lift-off": 2e-5, "full car, ISO C": 1e-5}.get(case, 1e-6)
+    keys = [k for k in b if k.endswith(("_rms", "_peak")) or k.startswith("dynamic_tyre_load")]
+    for k in keys:
+        assert a[k] == pytest.approx(b[k], rel=tol, abs=1e-9), k
+    assert a == pytest.approx(b, rel=max(tol, 1e-4), abs=1e-6)  # (the weighted metrics, fractions too)
+    assert "RK4" in rk4.message and "DOP853" in ref.message
+
+
+def test_a_batch_gives_each_ride_as_alone():
+    car = quarter_car_2dof()
+    road = read_rdf(THESIS_ROAD)
+    cases = [RideCase(road, SpeedProfile(v), {"cs": c}) for v in (2.0, 5.35) for c in (1000.0, 2500.0)]
+    batch = simulate_rides(car, cases, duration=4.0, fs=200.0, threads=2)
+    for c, r in zip(cases, batch):
+        one = simulate_ride(car, c.road, c.speed, duration=4.0, fs=200.0, values=c.values)
+        assert np.array_equal(one.outputs["body_acceleration"], r.outputs["body_acceleration"])
+        assert one.status == r.status and one.window == r.window
+    assert simulate_rides(car, [], duration=1.0) == []
+    with pytest.raises(OfrfError, match="RideCase"):
+        simulate_rides(car, [road], duration=1.0)
+    with pytest.raises(OfrfError, match="method"):
+        simulate_ride(car, road, SpeedProfile(1.0), duration=1.0, method="euler")
+
+
+def test_check_compares_the_compiled_ride_with_dop853():
+    r = simulate_ride(quarter_car_2dof(damping=3000.0), read_rdf(THESIS_ROAD), SpeedProfile(2.0), duration=4.0,
+                      fs=200.0, check=True)
+    assert r.integration_error is not None and 0 <= r.integration_error < 1e-5
+
+
+def test_the_road_sampler_reads_a_random_road_to_its_interpolation_error():
+    road = iso8608_road("C", length=100.0, seed=4, coherence=0.3, components=200)
+    read = RoadSampler(road, -5.0, 105.0)
+    x = np.linspace(-4.0, 104.0, 5001)
+    for track in ("left", "right"):
+        z, dz = read(x, track)
+        ze, dze = road.profile_and_slope(x, track)
+        assert np.allclose(ze, road.profile(x, track), rtol=0, atol=1e-12)
+        assert np.abs(z - ze).max() < 1e-5 * ze.std() and np.abs(dz - dze).max() < 1e-3 * dze.std()
+    far = np.array([150.0, -20.0])  # outside the table: exact
+    assert np.allclose(read(far, "left")[0], road.profile(far, "left"), atol=1e-14)
