@@ -93,8 +93,8 @@ def test_the_thesis_is_reproduced_from_an_empty_folder_of_a_plain_install(instal
     res = _ofrf(installed, "reproduce", "thesis", "--out", "report", "--json", timeout=3600)
     assert res.returncode in (0, 1), res.stderr[-2000:]  # (1: some thesis designs have unstable orbits)
     summary = json.loads(res.stdout)
-    report = Path(summary["report"])
-    assert report.is_file() and report.is_relative_to(installed[1])
+    report = installed[1] / summary["report"]  # (relative to the folder the command ran in)
+    assert report.is_file() and report.resolve().is_relative_to(installed[1].resolve())
     text = report.read_text(encoding="utf-8")
     assert "../shared" not in text and "reference-results.md" not in text
     assert summary["verdicts"].get("reproduced", 0) >= 25
