@@ -96,5 +96,5 @@ def test_the_thesis_is_reproduced_from_an_empty_folder_of_a_plain_install(instal
     report = installed[1] / summary["report"]  # (relative to the folder the command ran in)
     assert report.is_file() and report.resolve().is_relative_to(installed[1].resolve())
     text = report.read_text(encoding="utf-8")
-    assert "../shared" not in text and "reference-results.md" not in text
+    assert "reference-results.md" not in text and "spec/" not in text  # (no path outside the install)
     assert summary["verdicts"].get("reproduced", 0) >= 25

@@ -87,7 +87,7 @@ def test_ride_metrics_weighting_and_dynamic_tyre_load():
     Wk(4 Hz) = 0.967; Wd(4 Hz) = 0.512 would give 0.362). A tyre force 3000 + 100 + 500 sin(2π 2t) N about a
     static load of 3000 N: the dynamic load RMS is √(100² + 500²/2) = 367.4 N, not 353.6 N (about the mean)."""
     fs = 1000.0
-    t = np.arange(int(40 * fs)) / fs
+    t = np.arange(int(40 * fs) + 1) / fs  # (the window [0, 40] s: whole periods of both signals)
     a = np.sin(2 * np.pi * 4.0 * t)
     force = 3000.0 + 100.0 + 500.0 * np.sin(2 * np.pi * 2.0 * t)
     m = _ride(a, force, fs, 3000.0).metrics()

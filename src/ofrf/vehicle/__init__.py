@@ -30,7 +30,8 @@ from .tyre import THESIS_TYRE, FialaTyre, read_tir
 
 __all__ = ["CORNERS", "VehicleGeometry", "quarter_car_2dof", "half_car", "full_car", "modal_frequencies",
            "Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "weighted_rms", "vdv", "crest_factor",
-           "RideCase", "RideResult", "simulate_ride", "simulate_rides", "static_wheel_loads", "SineRoad", "RandomRoad", "Bump", "SpeedProfile",
+           "RideCase", "RideResult", "simulate_ride", "simulate_rides", "static_wheel_loads", "SineRoad",
+           "RandomRoad", "Bump", "SpeedProfile",
            "iso8608_psd", "iso8608_road", "read_rdf", "wheel_inputs", "FialaTyre", "read_tir",
            "THESIS_ROAD", "THESIS_TYRE", "HandlingModel", "handling_model", "steady_circle", "steady_turn",
            "step_steer"]

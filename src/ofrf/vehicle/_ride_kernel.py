@@ -162,7 +162,9 @@ def integrate_rides(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unil
     iu : (w,) int
         The unsprung dof of each wheel.
     kt, ct : (B,)
-        Tyre stiffness and damping; F0 : (B, w) static wheel loads.
+        Tyre stiffness and damping.
+    F0 : (B, w)
+        Static wheel loads.
     unilateral : bool
         Clip the tyre forces at zero.
     road_of : (B,) int
@@ -170,7 +172,11 @@ def integrate_rides(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unil
     Z, DZ : (R, 2S+1, w)
         Road heights and rates under the wheels at the half steps ``t = i h / 2``.
     h : float
-        Step, s; sub : int, steps per output sample; counts : (B,) int, output samples of each ride.
+        Step, s.
+    sub : int
+        Steps per output sample.
+    counts : (B,) int
+        Output samples of each ride.
 
     Returns
     -------

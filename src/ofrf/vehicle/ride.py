@@ -30,7 +30,8 @@ from ..status import Status
 from .roads import RoadSampler, RoadTiming
 from .settling import PERIOD_TOL, aligned_periods, plan_window, required_duration, slowest_decay
 
-__all__ = ["RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout", "static_wheel_loads", "constant_value", "GRAVITY"]
+__all__ = ["RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
+           "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
 
@@ -294,7 +295,7 @@ class RideCase:
 RK4_STEP = 0.05
 
 
-@dataclass
+@dataclass(kw_only=True)
 class _Ride:
     """Everything one ride needs before and after its integration."""
 
@@ -389,6 +390,7 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
         In the order of ``cases``.
     """
     from .._threads import SERIAL_BELOW, kernel_threads
+    from ..solve import kernel_tier
     from ._ride_kernel import integrate_rides
     from .roads import wheel_inputs
 
@@ -436,8 +438,9 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
             np.array([r.kt for r in rides]), np.array([r.ct for r in rides]), stack([r.F0 for r in rides]),
             contact == "unilateral", np.array([roads[(id(r.case.road), r.case.speed)] for r in rides]),
             Z, DZ, h, sub, counts)
-    return [_assemble(r, Q[b, :counts[b]], DQ[b, :counts[b]], contact, fs, None, f"RK4, step {h:.3g} s")
-            for b, r in enumerate(rides)]
+    with kernel_tier("compiled"):  # (a ride's record is thousands of samples)
+        return [_assemble(r, Q[b, :counts[b]], DQ[b, :counts[b]], contact, fs, None, f"RK4, step {h:.3g} s")
+                for b, r in enumerate(rides)]
 
 
 def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float | str,

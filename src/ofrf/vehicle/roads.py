@@ -518,14 +518,18 @@ class SpeedProfile:
         return math.sqrt(2.0 * d * r / self.speed)
 
 
+#: points per shortest wavelength of a :class:`RoadSampler`'s table
+TABLE_POINTS = 32
+
+
 class RoadSampler:
     """Heights and slopes of a road over a stretch ``[x_lo, x_hi]``, fast for many points.
 
     A :class:`SineRoad` or :class:`Bump` is evaluated exactly at every call (cheap). Any other road (a random
-    profile: a sum of hundreds of cosines per point) is tabulated once on a grid of 16 points per shortest
-    wavelength, with its exact heights and slopes, and read by cubic Hermite interpolation (relative error
-    about 1e-4 on the shortest wavelength's component, far less on the longer ones that carry the
-    variance); outside the stretch it is evaluated exactly.
+    profile: a sum of hundreds of cosines per point) is tabulated once on a grid of :data:`TABLE_POINTS`
+    points per shortest wavelength, with its exact heights and slopes, and read by cubic Hermite
+    interpolation (relative error below 1e-5 on the shortest wavelength's component, far less on the longer
+    ones that carry the variance); outside the stretch it is evaluated exactly.
 
     Parameters
     ----------
@@ -541,7 +545,7 @@ class RoadSampler:
         n_max = _highest_spatial_frequency(road)
         if n_max is None:
             return
-        self.dx = 1.0 / (16.0 * n_max)
+        self.dx = 1.0 / (TABLE_POINTS * n_max)
         count = int(math.ceil((x_hi - x_lo) / self.dx)) + 2
         if count > 4_000_000:  # (a stretch too long to tabulate: exact evaluation)
             return

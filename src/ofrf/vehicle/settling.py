@@ -45,7 +45,7 @@ PERIODIC_WINDOW = 1.0
 MIN_MODAL_PERIODS = 5
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, kw_only=True)
 class Settling:
     """The analysis window of a ride and whether it is in steady state.
 
@@ -163,15 +163,18 @@ def plan_window(timing: RoadTiming, speed: SpeedProfile, behind: float, decay: t
         settle = max(speed.ramp, end) + t_decay
         win = (0.0, duration) if window is None else window
         if win[1] < settle:
-            return Settling(win, settle, "event", None, Status.NOT_SETTLED,
+            return Settling(window=win, settling_time=settle,
+                            kind="event", period=None, status=Status.NOT_SETTLED, message=
                             f"the window ends before the response to the event has decayed (at {settle:.4g} s: "
                             f"the last wheel leaves it at {end:.4g} s, the slowest mode decays to "
                             f"{SETTLE_TOL:g} in {t_decay:.4g} s); run longer")
-        return Settling(win, settle, "event", None, Status.CONVERGED,
+        return Settling(window=win, settling_time=settle,
+                        kind="event", period=None, status=Status.CONVERGED, message=
                         f"the response to the event has decayed by {settle:.4g} s")
     settle = start + t_decay
     if not math.isfinite(settle):
-        return Settling(window or (0.0, duration), settle, timing.kind, None, Status.NOT_SETTLED,
+        return Settling(window=window or (0.0, duration), settling_time=settle,
+                        kind=timing.kind, period=None, status=Status.NOT_SETTLED, message=
                         "the car has an undamped mode: its start-up transient never decays")
     if timing.kind == "periodic":
         period = float(timing.wavelength) / speed.speed  # type: ignore[arg-type]
@@ -182,17 +185,19 @@ def plan_window(timing: RoadTiming, speed: SpeedProfile, behind: float, decay: t
             if fs and count >= MIN_PERIODS:
                 count = aligned_periods(period, fs, count, min(fit, count + 50))
             if count < MIN_PERIODS:
-                return Settling((max(0.0, duration - MIN_PERIODS * period), duration), settle, "periodic", period,
-                                Status.NOT_SETTLED,
+                return Settling(window=(max(0.0, duration - MIN_PERIODS * period), duration), settling_time=settle,
+                                kind="periodic", period=period, status=Status.NOT_SETTLED, message=
                                 f"the run is too short to settle: the start-up transient lasts until {settle:.4g} s "
                                 f"and {MIN_PERIODS} periods of {period:.4g} s follow; run at least "
                                 f"{settle + MIN_PERIODS * period:.4g} s")
             window = (end - count * period, end)
         elif window[0] < settle:
-            return Settling(window, settle, "periodic", period, Status.NOT_SETTLED,
+            return Settling(window=window, settling_time=settle,
+                            kind="periodic", period=period, status=Status.NOT_SETTLED, message=
                             f"the window starts at {window[0]:.4g} s, before the start-up transient has decayed "
                             f"(at {settle:.4g} s)")
-        return Settling(window, settle, "periodic", period, Status.CONVERGED,
+        return Settling(window=window, settling_time=settle,
+                        kind="periodic", period=period, status=Status.CONVERGED, message=
                         f"steady state after {settle:.4g} s")
     least = MIN_MODAL_PERIODS * 2 * math.pi / omega if omega > 0 else t_decay
     # (a run that ends before the settling time still gets a window, its second half: the status says it)
@@ -200,9 +205,11 @@ def plan_window(timing: RoadTiming, speed: SpeedProfile, behind: float, decay: t
     if win[0] < settle or win[1] - win[0] < least:
         why = (f"starts at {win[0]:.4g} s, before the start-up transient has decayed (at {settle:.4g} s)"
                if win[0] < settle else f"lasts {win[1] - win[0]:.4g} s, less than {least:.4g} s")
-        return Settling(win, settle, "random", None, Status.NOT_SETTLED,
+        return Settling(window=win, settling_time=settle,
+                        kind="random", period=None, status=Status.NOT_SETTLED, message=
                         f"the window {why}; run at least {settle + least:.4g} s")
-    return Settling(win, settle, "random", None, Status.CONVERGED, f"stationary after {settle:.4g} s")
+    return Settling(window=win, settling_time=settle,
+                    kind="random", period=None, status=Status.CONVERGED, message=f"stationary after {settle:.4g} s")
 
 
 def required_duration(timing: RoadTiming, speed: SpeedProfile, behind: float, decay: tuple[float, float]) -> float:
