@@ -74,6 +74,17 @@ def test_chapter4_lift_off_and_trends(ch4):
     assert "compare trends, not digits" in html and "off the ground" in html
 
 
+def test_chapter4_settled_sine_road_rides_equal_the_harmonic_balance_steady_state(ch4):
+    """Settled windows: where the wheels stay on the ground (and with the bilateral tyre, whose model is
+    harmonic balance's) the ride's body acceleration RMS is HB's steady state; airborne rides have no HB value."""
+    uni = {(r["curve"], r["speed (m/s)"]): r for r in _rows(ch4, "sine-road")}
+    bi = {(r["curve"], r["speed (m/s)"]): r for r in _rows(ch4, "sine-road-bilateral")}
+    for row in (uni[("linear", 1.0)], uni[("OFRF design", 1.0)], bi[("linear", 5.2)], bi[("OFRF design", 5.2)]):
+        assert row["status"] == "converged" and abs(row["ride / hb − 1"]) < 1e-4, row
+    assert uni[("linear", 1.0)]["body_acceleration_rms"] == pytest.approx(0.2095, abs=5e-5)  # (was 0.4417)
+    assert "hb body_acceleration_rms" not in uni[("linear", 5.2)]  # (airborne: HB's bilateral tyre does not apply)
+
+
 def test_chapter4_handling_dampers_invisible_in_steady_cornering(ch4):
     circle = _rows(ch4, "steady-circle")
     assert circle[0]["understeer gradient (deg/g)"] == pytest.approx(circle[1]["understeer gradient (deg/g)"],

@@ -218,6 +218,7 @@ def _run_ride(s: RideStep, ctx: RunContext, out: Writer) -> StepOutcome:
             rows.append(row)
             done += 1
             ctx.progress(done, total)
+    _compare_with_steady_state(ctx, road, curves, s.speeds, rows, s.contact)
     out.table("metrics", rows)
     speeds = np.array([float(v) for v in s.speeds])
     for key, label in (("body_acceleration_rms", "body acceleration RMS (m/s²)"),
@@ -243,6 +244,36 @@ def _run_ride(s: RideStep, ctx: RunContext, out: Writer) -> StepOutcome:
         f"{best['speed (m/s)']:g} m/s)" if best else "")
     return out.outcome(worst, msg, {"rows": rows, "curves": [c for c, _ in curves], "modal_frequencies_hz": modes},
                        warnings)
+
+
+def _compare_with_steady_state(ctx: RunContext, road: Any, curves: list[tuple[str, dict[str, float]]],
+                               speeds: list[float], rows: list[dict[str, Any]], contact: str) -> None:
+    """On a sine road, each settled ride whose wheels stay on the ground next to harmonic balance's steady state
+    of the same car (its one-input model at that speed, :func:`~ofrf.vehicle.frequency.sine_road_excitation`):
+    the columns ``hb body_acceleration_rms`` and ``ride / hb − 1`` (in place)."""
+    from ...solve import steady_state
+    from ...vehicle.frequency import sine_road_excitation
+    from ...vehicle.roads import SineRoad
+
+    if not isinstance(road, SineRoad):
+        return
+    by = {(r["curve"], r["speed (m/s)"]): r for r in rows}
+    for name, values in curves:
+        system = ctx.system.with_values(**values) if values else ctx.system
+        for v in speeds:
+            row = by[(name, float(v))]
+            grounded = contact == "bilateral" or all(x == 0.0 for k, x in row.items()
+                                                      if k.startswith("airborne_fraction"))
+            if row["status"] != Status.CONVERGED.value or not grounded or "body_acceleration_rms" not in row:
+                continue
+            one, exc = sine_road_excitation(system, road, float(v))
+            hb = steady_state(one, exc, outputs=["body_acceleration"])
+            if hb.status[0] is not Status.CONVERGED:
+                row["hb body_acceleration_rms"] = None
+                continue
+            rms = float(hb.rms("body_acceleration")[0])
+            row["hb body_acceleration_rms"] = rms
+            row["ride / hb − 1"] = row["body_acceleration_rms"] / rms - 1.0
 
 
 def _rides(s: RideStep, ctx: RunContext, road: Any, curves: list[tuple[str, dict[str, float]]]) -> list[Any]:
