@@ -20,8 +20,8 @@ __all__ = ["integrate_rides"]
 
 @njit(cache=True, inline="always")
 def _accel(b, q, dq, zr, dzr, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral, z, v, f,
-           acc, ftyre):
-    """``acc = M⁻¹ (Σ tyre − C q̇ − K q − f_nl)`` of ride ``b``; ``ftyre`` receives the total tyre forces."""
+           acc):
+    """``acc = M⁻¹ (Σ tyre − C q̇ − K q − f_nl)`` of ride ``b``."""
     n = q.shape[0]
     nc = W.shape[1]
     nt = coef.shape[1]
@@ -35,7 +35,6 @@ def _accel(b, q, dq, zr, dzr, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct
         F = F0[b, i] + kt[b] * (zr[i] - q[u]) + ct[b] * (dzr[i] - dq[u])
         if unilateral and F < 0.0:
             F = 0.0
-        ftyre[i] = F
         f[u] += F - F0[b, i]
     if nt > 0:
         for c in range(nc):
@@ -86,10 +85,9 @@ def _stage(q, dq, kq, kv, c, qt, dqt):
 
 @njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "arcp", "nsz"})
 def _ride_rows(lo, hi, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral, road_of, Z, DZ, h,
-               sub, counts, Q, DQ, FT):
+               sub, counts, Q, DQ):
     """Rides ``lo … hi-1`` (see :func:`integrate_rides`)."""
     n = Minv.shape[1]
-    nw = iu.shape[0]
     nc = max(W.shape[1], 1)
     q = np.zeros(n)
     dq = np.zeros(n)
@@ -105,19 +103,16 @@ def _ride_rows(lo, hi, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, u
     f = np.zeros(n)
     z = np.zeros(nc)
     v = np.zeros(nc)
-    ft = np.zeros(nw)
     for b in range(lo, hi):
         r = road_of[b]
         for j in range(n):
             q[j] = 0.0
             dq[j] = 0.0
         _accel(b, q, dq, Z[r, 0], DZ[r, 0], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral,
-               z, v, f, a, ft)
+               z, v, f, a)
         for j in range(n):
             Q[b, 0, j] = 0.0
             DQ[b, 0, j] = 0.0
-        for i in range(nw):
-            FT[b, 0, i] = ft[i]
         steps = (counts[b] - 1) * sub
         for k in range(steps):
             # stage 1 at t_k (a holds the acceleration there), then stages 2 and 3 at the half step
@@ -125,33 +120,31 @@ def _ride_rows(lo, hi, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, u
             _copy(a, k1v)
             _stage(q, dq, k1q, k1v, 0.5 * h, qt, dqt)
             _accel(b, qt, dqt, Z[r, 2 * k + 1], DZ[r, 2 * k + 1], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt,
-                   ct, F0, unilateral, z, v, f, k2v, ft)
+                   ct, F0, unilateral, z, v, f, k2v)
             _copy(dqt, k2q)
             _stage(q, dq, k2q, k2v, 0.5 * h, qt, dqt)
             _accel(b, qt, dqt, Z[r, 2 * k + 1], DZ[r, 2 * k + 1], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt,
-                   ct, F0, unilateral, z, v, f, k3v, ft)
+                   ct, F0, unilateral, z, v, f, k3v)
             _copy(dqt, k3q)
             _stage(q, dq, k3q, k3v, h, qt, dqt)
             _accel(b, qt, dqt, Z[r, 2 * k + 2], DZ[r, 2 * k + 2], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt,
-                   ct, F0, unilateral, z, v, f, a, ft)  # (a: stage 4's acceleration, for now)
+                   ct, F0, unilateral, z, v, f, a)  # (a: stage 4's acceleration, for now)
             for j in range(n):
                 q[j] += (h / 6.0) * (k1q[j] + 2.0 * k2q[j] + 2.0 * k3q[j] + dqt[j])
                 dq[j] += (h / 6.0) * (k1v[j] + 2.0 * k2v[j] + 2.0 * k3v[j] + a[j])
             # the acceleration at the new state (stage 1 of the next step, and the recorded tyre forces)
             _accel(b, q, dq, Z[r, 2 * k + 2], DZ[r, 2 * k + 2], Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct,
-                   F0, unilateral, z, v, f, a, ft)
+                   F0, unilateral, z, v, f, a)
             if (k + 1) % sub == 0:
                 o = (k + 1) // sub
                 for j in range(n):
                     Q[b, o, j] = q[j]
                     DQ[b, o, j] = dq[j]
-                for i in range(nw):
-                    FT[b, o, i] = ft[i]
 
 
 def integrate_rides(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral, road_of, Z, DZ, h, sub,
                     counts):
-    """Integrate a batch of rides; returns ``(Q, DQ, FT)`` at the output times.
+    """Integrate a batch of rides; returns ``(Q, DQ)`` at the output times.
 
     Parameters
     ----------
@@ -180,14 +173,13 @@ def integrate_rides(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unil
 
     Returns
     -------
-    Q, DQ : (B, max(counts), n); FT : (B, max(counts), w) total tyre forces (unwritten samples beyond a
-    ride's count are NaN).
+    Q, DQ : (B, max(counts), n)
+        States at the output times (NaN beyond a ride's count).
     """
     B, n = Minv.shape[0], Minv.shape[1]
     T = int(counts.max())
     Q = np.full((B, T, n), np.nan)
     DQ = np.full((B, T, n), np.nan)
-    FT = np.full((B, T, iu.shape[0]), np.nan)
     run_blocks(_ride_rows, B, Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, np.bool_(unilateral), road_of,
-               Z, DZ, float(h), int(sub), counts, Q, DQ, FT)
-    return Q, DQ, FT
+               Z, DZ, float(h), int(sub), counts, Q, DQ)
+    return Q, DQ

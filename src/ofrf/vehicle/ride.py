@@ -27,8 +27,8 @@ import numpy as np
 
 from ..errors import ModelError
 from ..status import Status
-from .roads import RoadSampler, RoadTiming
-from .settling import PERIOD_TOL, aligned_periods, plan_window, required_duration, slowest_decay
+from .roads import RoadSampler, RoadTiming, profile_and_slope
+from .settling import PERIOD_TOL, aligned_periods, decay_of, plan_window, required_duration, state_eigenvalues
 
 __all__ = ["RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
            "static_wheel_loads", "constant_value", "GRAVITY"]
@@ -324,9 +324,8 @@ def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[flo
     loads = static_wheel_loads(sysv)
     num = sysv.numeric()
     M, C, K = num.M[0].copy(), num.C[0].copy(), num.K[0].copy()
-    decay = slowest_decay(M, C, K)
-    lam = np.linalg.eigvals(np.block([[np.zeros_like(M), np.eye(M.shape[0])],
-                                      [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]]))
+    lam = state_eigenvalues(M, C, K)  # (the slowest mode sets the settling, the fastest the RK4 step)
+    decay = decay_of(lam)
     kt = sysv.parameter("kt").value
     ct = sysv.parameter("ct").value if "ct" in sysv.parameter_names else 0.0
     iu = [sysv.dofs.index(zu) for _, zu, _, _ in wheels]
@@ -407,14 +406,13 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
     h = 1.0 / (fs * sub)
     counts = np.array([int(math.floor(r.duration * fs + 1e-9)) + 1 for r in rides], dtype=np.int64)
     inputs = [(name, behind, track) for name, _, behind, track in rides[0].wheels]
-    roads: dict[tuple[int, Any], int] = {}
+    roads: dict[tuple[int, Any], tuple[int, RideCase]] = {}  # (road, speed) → row of Z, DZ and a case of it
     for r in rides:
-        roads.setdefault((id(r.case.road), r.case.speed), len(roads))
+        roads.setdefault((id(r.case.road), r.case.speed), (len(roads), r.case))
     steps = int((counts.max() - 1) * sub)
     t_half = np.arange(2 * steps + 1) * (0.5 * h)
     Z = np.empty((len(roads), t_half.size, len(inputs)))
     DZ = np.empty_like(Z)
-    by_key = {(id(r.case.road), r.case.speed): r.case for r in rides}
     behind = max(b for _, b, _ in inputs)
     samplers: dict[int, RoadSampler] = {}
     for r in rides:  # (one table per road, over the stretch all its rides cover)
@@ -423,23 +421,25 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
             samplers[id(r.case.road)] = RoadSampler(r.case.road, -behind - 1.0, far + 1.0)
     for r in rides:
         r.sampler = samplers[id(r.case.road)]
-    for key, i in roads.items():
-        w = wheel_inputs(by_key[key].road, by_key[key].speed, t_half, inputs, sampler=samplers[key[0]])
+    for key, (i, case) in roads.items():
+        w = wheel_inputs(case.road, case.speed, t_half, inputs, sampler=samplers[key[0]])
         for j, (name, _, _) in enumerate(inputs):
             Z[i, :, j], DZ[i, :, j] = w[name]
     nums = [r.num for r in rides]
+    road_of = np.array([roads[(id(r.case.road), r.case.speed)][0] for r in rides])
     stack = np.ascontiguousarray
     # (a ride is thousands of steps: worth a thread of its own, unlike a steady-state point)
     with kernel_threads(len(rides) * SERIAL_BELOW, threads=threads):
-        Q, DQ, _ = integrate_rides(
+        Q, DQ = integrate_rides(
             stack([r.Minv for r in rides]), stack([r.C for r in rides]), stack([r.K for r in rides]),
             stack([n.W[0] for n in nums]), stack([n.coef[0] for n in nums]), stack([n.acts[0] for n in nums]),
             nums[0].pd, nums[0].pv, nums[0].win, np.array(rides[0].iu, dtype=np.int64),
             np.array([r.kt for r in rides]), np.array([r.ct for r in rides]), stack([r.F0 for r in rides]),
-            contact == "unilateral", np.array([roads[(id(r.case.road), r.case.speed)] for r in rides]),
-            Z, DZ, h, sub, counts)
+            contact == "unilateral", road_of, Z, DZ, h, sub, counts)
     with kernel_tier("compiled"):  # (a ride's record is thousands of samples)
-        return [_assemble(r, Q[b, :counts[b]], DQ[b, :counts[b]], contact, fs, None, f"RK4, step {h:.3g} s")
+        # (the road at the output times: every 2·sub-th half step of the kernel's input)
+        return [_assemble(r, Q[b, :counts[b]], DQ[b, :counts[b]], contact, fs, f"RK4, step {h:.3g} s",
+                          road=(Z[road_of[b], ::2 * sub][:counts[b]], DZ[road_of[b], ::2 * sub][:counts[b]]))
                 for b, r in enumerate(rides)]
 
 
@@ -506,11 +506,11 @@ def simulate_ride(system: Any, road: Any, speed: Any, *, duration: float | str,
                           window=ride.plan.window, contact=contact, status=Status.FAILED,
                           message=f"integration failed: {sol.message}")
     n = ride.Minv.shape[0]
-    res = _assemble(ride, sol.y[:n].T, sol.y[n:].T, contact, fs, None, "DOP853")
+    res = _assemble(ride, sol.y[:n].T, sol.y[n:].T, contact, fs, "DOP853")
     if check:
         fine = _dop853(ride, contact, fs, rtol / 10, atol / 10)
         if fine.success and fine.y.shape[1] == t_out.size:
-            res = _with_error(res, _assemble(ride, fine.y[:n].T, fine.y[n:].T, contact, fs, None, "DOP853"))
+            res = _with_error(res, _assemble(ride, fine.y[:n].T, fine.y[n:].T, contact, fs, "DOP853"))
     return res
 
 
@@ -537,7 +537,6 @@ def _dop853(ride: _Ride, contact: str, fs: float, rtol: float, atol: float) -> A
     behind = np.array([b for _, b, _ in inputs])
     groups = [(tr, np.array([j for j, (_, _, t_) in enumerate(inputs) if t_ == tr])) for tr in ("left", "right")]
     groups = [(tr, idx) for tr, idx in groups if idx.size]
-    h = 1e-4
     has_terms = ride.num.coef.shape[1] > 0
     iu, F0, kt, ct = ride.iu, ride.F0, ride.kt, ride.ct
 
@@ -548,11 +547,8 @@ def _dop853(ride: _Ride, contact: str, fs: float, rtol: float, atol: float) -> A
         z = np.empty(len(inputs))
         dz = np.empty(len(inputs))
         for track, idx in groups:
-            xi = x - behind[idx]
-            p = road.profile(np.concatenate([xi, xi + h, xi - h]), track)
-            k = idx.size
-            z[idx] = p[:k]
-            dz[idx] = (p[k:2 * k] - p[2 * k:]) / (2 * h) * v
+            z[idx], slope = profile_and_slope(road, x - behind[idx], track)
+            dz[idx] = slope * v
         return z, dz
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
@@ -579,9 +575,10 @@ def _nonlinear(ride: _Ride, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
     return nonlinear_forces(ride.num, q[None], dq[None])[0]
 
 
-def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: float, err: float | None,
-              integrator: str) -> RideResult:
-    """The ride's outputs, tyre forces and window status from its states ``q, dq (T, n)`` at ``t = i/fs``."""
+def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: float, integrator: str, *,
+              road: tuple[np.ndarray, np.ndarray] | None = None) -> RideResult:
+    """The ride's outputs, tyre forces and window status from its states ``q, dq (T, n)`` at ``t = i/fs``
+    (``road``: the road heights and rates under the wheels there, ``(T, w)`` each, if already known)."""
     from ..solve.time_domain import equations_of_motion
     from .roads import wheel_inputs
 
@@ -589,11 +586,12 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
     t_out = np.arange(q.shape[0]) / fs
     inputs = [(name, behind, track) for name, _, behind, track in wheels]
     iu, F0 = ride.iu, ride.F0
-    zr = np.empty((t_out.size, len(wheels)))
-    dzr = np.empty_like(zr)
-    w = wheel_inputs(ride.case.road, ride.case.speed, t_out, inputs, sampler=ride.sampler)
-    for j, (name, _, _) in enumerate(inputs):
-        zr[:, j], dzr[:, j] = w[name]
+    if road is None:
+        w = wheel_inputs(ride.case.road, ride.case.speed, t_out, inputs, sampler=ride.sampler)
+        zr = np.stack([w[name][0] for name, _, _ in inputs], axis=1)
+        dzr = np.stack([w[name][1] for name, _, _ in inputs], axis=1)
+    else:
+        zr, dzr = road
     F = F0 + ride.kt * (zr - q[:, iu]) + ride.ct * (dzr - dq[:, iu])
     if contact == "unilateral":
         F = np.maximum(F, 0.0)
@@ -631,7 +629,7 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
                      status=plan.status if finite else Status.DIVERGING,
                      message=(f"{plan.message}; {msg}; {integrator}" if finite
                               else f"the ride's states became non-finite ({integrator})"),
-                     integration_error=err, settling_time=plan.settling_time, period=plan.period, kind=plan.kind)
+                     integration_error=None, settling_time=plan.settling_time, period=plan.period, kind=plan.kind)
     return _confirm_periodic(res)
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import ModelError, OfrfError
 
 __all__ = ["THESIS_ROAD", "SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road",
-           "read_rdf", "RDF_PARAMETERS", "RoadSampler", "RoadTiming",
+           "read_rdf", "RDF_PARAMETERS", "RoadSampler", "RoadTiming", "profile_and_slope",
            "SpeedProfile", "wheel_inputs"]
 
 THESIS_ROAD = Path(__file__).resolve().parent.parent / "data" / "thesis_sine_road.rdf"
@@ -552,13 +552,13 @@ class RoadSampler:
         self.x0 = float(x_lo)
         self.grid = self.x0 + self.dx * np.arange(count)
         for track in ("left", "right"):
-            self.table[track] = _profile_and_slope(road, self.grid, track)
+            self.table[track] = profile_and_slope(road, self.grid, track)
 
     def __call__(self, x: np.ndarray, track: str) -> tuple[np.ndarray, np.ndarray]:
         """Heights (m) and slopes ``dz/dx`` at the distances ``x`` on one track."""
         x = np.asarray(x, dtype=float)
         if not self.table:
-            return _profile_and_slope(self.road, x, track)
+            return profile_and_slope(self.road, x, track)
         z, dz = self.table[track]
         u = (x - self.x0) / self.dx
         i = np.floor(u).astype(np.int64)
@@ -570,7 +570,7 @@ class RoadSampler:
         g00, g10, g01, g11 = 6 * t**2 - 6 * t, 3 * t**2 - 4 * t + 1, -6 * t**2 + 6 * t, 3 * t**2 - 2 * t
         dzi = (g00 * z[i] + g01 * z[i + 1]) / self.dx + g10 * dz[i] + g11 * dz[i + 1]
         if not inside.all():
-            ze, dze = _profile_and_slope(self.road, x[~inside], track)
+            ze, dze = profile_and_slope(self.road, x[~inside], track)
             zi[~inside], dzi[~inside] = ze, dze
         return zi, dzi
 
@@ -588,13 +588,24 @@ def _highest_spatial_frequency(road: Any) -> float | None:
     return None
 
 
-def _profile_and_slope(road: Any, x: np.ndarray, track: str) -> tuple[np.ndarray, np.ndarray]:
-    """Height and slope of any road: exact for a random profile, central differences (±0.1 mm) otherwise."""
+def profile_and_slope(road: Any, x: np.ndarray, track: str) -> tuple[np.ndarray, np.ndarray]:
+    """Height (m) and slope ``dz/dx`` of any road: exact for a random profile, central differences (±0.1 mm)
+    otherwise.
+
+    Parameters
+    ----------
+    road
+        A road of this module.
+    x
+        Distances, m.
+    track
+        ``"left"`` or ``"right"``.
+    """
     if isinstance(road, RandomRoad):
         z, dz = road.profile_and_slope(np.reshape(x, -1), track)  # type: ignore[arg-type]
         return z.reshape(np.shape(x)), dz.reshape(np.shape(x))
     if isinstance(road, _Sum):
-        parts = [_profile_and_slope(p, x, track) for p in road.parts]
+        parts = [profile_and_slope(p, x, track) for p in road.parts]
         return sum(p[0] for p in parts), sum(p[1] for p in parts)  # type: ignore[return-value]
     h = 1e-4
     z = road.profile(x, track)
@@ -633,7 +644,7 @@ def wheel_inputs(road: Any, speed: SpeedProfile, t: Any, wheels: Sequence[tuple[
     x = x0 + speed.distance(t)
     v = speed.velocity(t)
     out = {}
-    read = sampler if sampler is not None else (lambda xi, track: _profile_and_slope(road, xi, track))
+    read = sampler if sampler is not None else (lambda xi, track: profile_and_slope(road, xi, track))
     for name, behind, track in wheels:
         z, slope = read(x - behind, track)
         out[name] = (z, slope * v)

@@ -31,7 +31,7 @@ from ..status import Status
 from .roads import RoadTiming, SpeedProfile
 
 __all__ = ["MIN_MODAL_PERIODS", "MIN_PERIODS", "PERIODIC_WINDOW", "PERIOD_TOL", "SETTLE_TOL", "Settling",
-           "aligned_periods", "plan_window", "required_duration", "slowest_decay"]
+           "aligned_periods", "decay_of", "plan_window", "required_duration", "slowest_decay", "state_eigenvalues"]
 
 #: the fraction of its size a start-up transient has decayed to at the settling time
 SETTLE_TOL = 1e-4
@@ -89,10 +89,30 @@ def slowest_decay(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> tuple[float, f
     >>> round(s, 12), round(w, 6)
     (0.2, 1.989975)
     """
+    return decay_of(state_eigenvalues(M, C, K))
+
+
+def state_eigenvalues(M: np.ndarray, C: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """Eigenvalues of the state matrix ``[[0, I], [−M⁻¹K, −M⁻¹C]]`` of ``M q̈ + C q̇ + K q = 0``, ``(2n,)``.
+
+    Parameters
+    ----------
+    M, C, K
+        Mass, damping and stiffness matrices ``(n, n)``.
+    """
     n = M.shape[0]
     Minv = np.linalg.inv(M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
-    lam = np.linalg.eigvals(A)
+    return np.linalg.eigvals(np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]]))
+
+
+def decay_of(lam: np.ndarray) -> tuple[float, float]:
+    """:func:`slowest_decay` from the state matrix's eigenvalues ``lam``.
+
+    Parameters
+    ----------
+    lam
+        :func:`state_eigenvalues`.
+    """
     i = int(np.argmin(-lam.real))
     return float(max(-lam.real[i], 0.0)), float(abs(lam.imag[i]))
 
