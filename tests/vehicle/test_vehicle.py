@@ -15,6 +15,7 @@ from ofrf.vehicle import (
     modal_frequencies,
     quarter_car_2dof,
     vdv,
+    weight_signal,
     weighted_rms,
     weighting_response,
 )
@@ -146,19 +147,20 @@ def test_weightings_match_the_standard(name, table):
 
 
 def test_weighted_rms_vdv_crest_of_sines_closed_form():
+    """Whole periods of a sine, weighted in the frequency domain over the record as one period (``fft``)."""
     fs, T = 1000.0, 8.0
     t = np.arange(int(fs * T)) / fs
     A, f = 2.0, 4.0
     a = A * np.sin(2 * np.pi * f * t)
     w = abs(weighting_response("Wk", f))
-    assert weighted_rms(a, fs, "Wk") == pytest.approx(w * A / np.sqrt(2), rel=1e-9)
+    assert weighted_rms(a, fs, "Wk", method="fft") == pytest.approx(w * A / np.sqrt(2), rel=1e-9)
     # VDV = (∫ (wA sin)^4 dt)^(1/4) = w A (3T/8)^(1/4) over whole periods
-    assert vdv(a, fs, "Wk") == pytest.approx(w * A * (3 * T / 8) ** 0.25, rel=1e-9)
+    assert vdv(a, fs, "Wk", method="fft") == pytest.approx(w * A * (3 * T / 8) ** 0.25, rel=1e-9)
     assert vdv(a, fs, None) == pytest.approx(A * (3 * T / 8) ** 0.25, rel=1e-9)
     assert vdv(np.tile(a, 2), fs, None) == pytest.approx(A * (3 * 2 * T / 8) ** 0.25, rel=1e-9)  # grows as T^¼
-    assert crest_factor(a, fs, "Wk") == pytest.approx(np.sqrt(2), rel=1e-4)  # peak between samples: ≤ 1e-4
+    assert crest_factor(a, fs, "Wk", method="fft") == pytest.approx(np.sqrt(2), rel=1e-4)  # peak between samples: ≤ 1e-4
     batch = np.stack([a, 0.5 * a])
-    np.testing.assert_allclose(weighted_rms(batch, fs, "Wd"), abs(weighting_response("Wd", f)) * A / np.sqrt(2)
+    np.testing.assert_allclose(weighted_rms(batch, fs, "Wd", method="fft"), abs(weighting_response("Wd", f)) * A / np.sqrt(2)
                                * np.array([1.0, 0.5]), rtol=1e-9)
     with pytest.raises(OfrfError, match="unknown weighting"):
         weighted_rms(a, fs, "Wz")
@@ -166,3 +168,41 @@ def test_weighted_rms_vdv_crest_of_sines_closed_form():
         vdv(np.array([1.0, np.nan, 2.0]), fs)
     with pytest.raises(OfrfError, match="fs"):
         vdv(a, -1.0)
+    with pytest.raises(OfrfError, match="method"):
+        vdv(a, fs, method="iir")
+    with pytest.raises(OfrfError, match="method='padded'"):
+        vdv(a, 500.0, method="filter")
+
+
+@pytest.mark.parametrize("fs,top,tol", [(1000.0, 10.0, 3.4e-4), (1000.0, 20.0, 1.4e-3), (2000.0, 20.0, 4.5e-4)])
+def test_the_time_domain_weighting_filters_follow_the_analogue_response(fs, top, tol):
+    from scipy.signal import sosfreqz
+
+    from ofrf.vehicle import WEIGHTINGS
+
+    f = np.geomspace(0.1, top, 200)
+    for name in WEIGHTINGS:
+        _, h = sosfreqz(WEIGHTINGS[name].sos(fs), worN=f, fs=fs)
+        exact = weighting_response(name, f)
+        assert np.abs(h / exact - 1).max() < tol, name  # complex: magnitude and phase
+
+
+def test_a_record_that_is_not_periodic_is_weighted_without_wrap_around():
+    """A 4-Hz sine from rest for 20 s; the last 29.2 periods are the window. Weighting the whole record from
+    rest (causal filter, or zero-padded linear filtering) and then cutting the window gives the steady
+    weighted sine's VDV; weighting the window alone by FFT, as if it were one period, does not."""
+    fs, f, A = 1000.0, 4.0, 2.0
+    t = np.arange(int(20 * fs)) / fs
+    a = A * np.sin(2 * np.pi * f * t)
+    win = t >= 20 - 7.3
+    W = weighting_response("Wk", f)
+    steady = np.abs(W) * A * np.sin(2 * np.pi * f * t[win] + np.angle(W))
+    exact = vdv(steady, fs, None)
+    filt, padded = (vdv(weight_signal(a, fs, "Wk", method=m)[win], fs, None) for m in ("filter", "padded"))
+    assert filt == pytest.approx(exact, rel=5e-4)
+    assert padded == pytest.approx(exact, rel=1e-6)
+    circular = vdv(a[win], fs, "Wk", method="fft")
+    assert abs(circular / exact - 1) > 1e-3  # the wrap-around error
+    assert crest_factor(weight_signal(a, fs, "Wk")[win], fs, None) == pytest.approx(crest_factor(steady, fs, None),
+                                                                                    rel=5e-4)
+    assert weight_signal(a, 200.0, "Wk").shape == a.shape  # auto: padded below 1 kHz

@@ -16,6 +16,24 @@ Wd      2.0        2.0        0.63   —         —      —         —      1
 Wb      16         16         0.55   2.5       0.9    4         0.95   1.024
 ======  =========  =========  =====  ========  =====  ========  =====  =====
 
+A record is weighted in one of three ways (``method=``):
+
+- ``"filter"``: the ISO 8041 time-domain realisation, a causal digital filter run from the record's first
+  sample with zero initial state (a record that starts at rest). Each analogue section becomes a biquad by
+  the bilinear transform prewarped at the section's corner frequency, or at ``fs/50`` if that is lower
+  (:data:`PREWARP_LIMIT`: the 100-Hz band limit, whose phase then stays right at a ride's frequencies).
+  Measured against the analogue response (complex, phase included): within 3.4·10⁻⁴ up to 10 Hz and
+  1.4·10⁻³ up to 20 Hz at ``fs = 1 kHz``, 4.5·10⁻⁴ up to 20 Hz at 2 kHz; it departs near the band limit
+  (1.1 % at 50 Hz, 1 kHz). It needs
+  ``fs ≥ 10 f2`` (:data:`FILTER_FS_FACTOR`), 1 kHz.
+- ``"padded"``: the same linear filtering in the frequency domain, the record padded with zeros for the
+  weighting's memory (:data:`WEIGHTING_DECAY`) so nothing wraps around: the exact analogue response at
+  every frequency of the record, for any ``fs`` (the independent check of ``"filter"``).
+- ``"fft"``: circular, over the record as one period — exact only for a record of whole periods of a
+  periodic signal (a steady state), wrong at the ends of any other.
+
+``"auto"`` (the default) is ``"filter"`` where ``fs`` allows it and ``"padded"`` below.
+
 Examples
 --------
 >>> round(float(abs(weighting_response("Wk", 4.0))), 3)      # the standard's table: 0.967
@@ -27,12 +45,24 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import math
+
 import numpy as np
 
 from ..errors import OfrfError
 
-__all__ = ["Weighting", "WEIGHTINGS", "weighting_response", "weight_signal", "weighted_rms", "vdv",
-           "crest_factor"]
+__all__ = ["Weighting", "WEIGHTINGS", "FILTER_FS_FACTOR", "WEIGHTING_DECAY", "WEIGHTING_METHODS",
+           "weighting_response", "weight_signal", "weighted_rms", "vdv", "crest_factor"]
+
+#: the time-domain filter needs ``fs ≥ FILTER_FS_FACTOR · f2`` (the band-limiting corner, 100 Hz)
+FILTER_FS_FACTOR = 10.0
+#: a section is prewarped at its corner, or at this fraction of ``fs`` if lower (the 100-Hz band limit: its
+#: phase then stays exact at the low frequencies that carry a ride's acceleration)
+PREWARP_LIMIT = 0.02
+#: decay rate of the weightings' slowest pole, 1/s: the 0.4-Hz Butterworth high-pass, ``2π·0.4/√2``
+WEIGHTING_DECAY = 2 * math.pi * 0.4 / math.sqrt(2)
+#: how a record is weighted (see the module's text)
+WEIGHTING_METHODS = ("auto", "filter", "padded", "fft")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -86,6 +116,51 @@ class Weighting:
                 hs = (s**2 + w5 * s / self.q5 + w5**2) / (s**2 + w6 * s / self.q6 + w6**2)
         return self.gain * hh * hl * ht * hs
 
+    def sections(self) -> list[tuple[tuple[float, float, float], tuple[float, float, float], float]]:
+        """The analogue sections ``(b, a, f)``: numerator and denominator coefficients of ``s²``, ``s``,
+        ``1`` and the corner frequency (Hz) each is prewarped at.
+
+        Examples
+        --------
+        >>> [round(f, 2) for _, _, f in WEIGHTINGS["Wk"].sections()]
+        [0.4, 100.0, 12.5, 3.35]
+        """
+        w1, w2, w3, w4 = (2 * math.pi * x for x in (self.f1, self.f2, self.f3, self.f4))
+        r2 = math.sqrt(2.0)
+        out = [((1.0, 0.0, 0.0), (1.0, w1 * r2, w1**2), self.f1),
+               ((0.0, 0.0, w2**2), (1.0, w2 * r2, w2**2), self.f2),
+               ((0.0, w4**2 / w3, w4**2), (1.0, w4 / self.q4, w4**2), self.f4)]
+        if self.f5 is not None:
+            w5, w6 = 2 * math.pi * self.f5, 2 * math.pi * self.f6  # type: ignore[operator]
+            out.append(((1.0, w5 / self.q5, w5**2), (1.0, w6 / self.q6, w6**2), float(self.f6)))  # type: ignore
+        return out
+
+    def sos(self, fs: float) -> np.ndarray:
+        """Second-order sections of the digital filter at ``fs`` (Hz), ``(S, 6)`` as :func:`scipy.signal.sosfilt`
+        takes them: each analogue section by the bilinear transform prewarped at its corner frequency, the
+        gain ``K`` in the first.
+
+        Parameters
+        ----------
+        fs
+            Sampling rate, Hz (at least :data:`FILTER_FS_FACTOR` × ``f2``).
+        """
+        from scipy.signal import bilinear
+
+        if not fs >= FILTER_FS_FACTOR * self.f2:
+            raise OfrfError(f"fs: the time-domain {self.name} filter needs a sampling rate of at least "
+                            f"{FILTER_FS_FACTOR:g} × {self.f2:g} Hz, got {fs:g} Hz; use method='padded'")
+        rows = []
+        for b, a, f in self.sections():
+            w = 2 * math.pi * min(f, PREWARP_LIMIT * fs)
+            c = w / math.tan(w / (2 * fs))  # (s = c (z − 1)/(z + 1) maps s = jw to z = e^{jw/fs})
+            bz, az = bilinear(np.trim_zeros(np.array(b), "f"), np.array(a), fs=c / 2)
+            bz = np.concatenate([np.zeros(3 - bz.size), bz])
+            rows.append(np.concatenate([bz / az[0], az / az[0]]))
+        out = np.array(rows)
+        out[0, :3] *= self.gain
+        return out
+
 
 WEIGHTINGS = {
     "Wk": Weighting(name="Wk", f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91),
@@ -128,34 +203,56 @@ def _signal(a: Any, fs: float) -> np.ndarray:
     return x
 
 
-def weight_signal(a: Any, fs: float, weighting: str | Weighting = "Wk") -> np.ndarray:
-    """The frequency-weighted signal (applied in the frequency domain: exact for a record that is periodic
-    over its length, e.g. a steady state over whole periods; otherwise taper or pad the record first).
+def weight_signal(a: Any, fs: float, weighting: str | Weighting = "Wk", *, method: str = "auto") -> np.ndarray:
+    """The frequency-weighted signal.
 
     Parameters
     ----------
     a
-        Acceleration samples, m/s², ``(N,)`` or ``(B, N)``, uniformly spaced.
+        Acceleration samples, m/s², ``(N,)`` or ``(B, N)``, uniformly spaced (a record that starts at rest for
+        ``"filter"`` and ``"padded"``: the filter starts from zero).
     fs
         Sampling rate, Hz.
     weighting
         ``"Wk"``, ``"Wd"``, ``"Wb"`` or a :class:`Weighting`.
+    method
+        ``"auto"``, ``"filter"``, ``"padded"`` or ``"fft"`` (see the module's text).
 
     Returns
     -------
     numpy.ndarray
         Same shape as ``a``.
+
+    Examples
+    --------
+    >>> fs = 1000.0
+    >>> t = np.arange(int(20 * fs)) / fs
+    >>> a = np.sin(2 * np.pi * 4.0 * t) * (t < 10.25)        # a 4-Hz sine that stops: not periodic
+    >>> x, y = (weight_signal(a, fs, "Wk", method=m) for m in ("filter", "padded"))
+    >>> bool(np.abs(x - y).max() < 1e-3 * np.abs(y).max())
+    True
     """
     x = _signal(a, fs)
+    w = _weighting(weighting)
+    if method not in WEIGHTING_METHODS:
+        raise OfrfError(f"method: expected one of {', '.join(WEIGHTING_METHODS)}, got {method!r}")
+    if method == "auto":
+        method = "filter" if fs >= FILTER_FS_FACTOR * w.f2 else "padded"
+    if method == "filter":
+        from scipy.signal import sosfilt
+
+        return sosfilt(w.sos(fs), x, axis=-1)
     n = x.shape[-1]
-    X = np.fft.rfft(x, axis=-1)
-    f = np.fft.rfftfreq(n, d=1.0 / fs)
-    W = _weighting(weighting).response(f)
+    # (padded: zeros for the memory of the slowest pole, down to 1e-10 of its size, so nothing wraps around)
+    size = n if method == "fft" else n + int(math.ceil(math.log(1e10) / WEIGHTING_DECAY * fs))
+    X = np.fft.rfft(x, n=size, axis=-1)
+    f = np.fft.rfftfreq(size, d=1.0 / fs)
+    W = w.response(f)
     W[0] = 0.0  # the band-limiting high-pass removes the mean
-    return np.fft.irfft(X * W, n=n, axis=-1)
+    return np.fft.irfft(X * W, n=size, axis=-1)[..., :n]
 
 
-def weighted_rms(a: Any, fs: float, weighting: str | Weighting = "Wk") -> np.ndarray:
+def weighted_rms(a: Any, fs: float, weighting: str | Weighting = "Wk", *, method: str = "auto") -> np.ndarray:
     """Frequency-weighted RMS acceleration ``a_w`` (ISO 2631-1 eq. 1), m/s².
 
     Parameters
@@ -164,7 +261,7 @@ def weighted_rms(a: Any, fs: float, weighting: str | Weighting = "Wk") -> np.nda
         Acceleration samples, m/s², ``(N,)`` or ``(B, N)``.
     fs
         Sampling rate, Hz.
-    weighting
+    weighting, method
         As in :func:`weight_signal`.
 
     Returns
@@ -172,11 +269,11 @@ def weighted_rms(a: Any, fs: float, weighting: str | Weighting = "Wk") -> np.nda
     numpy.ndarray
         ``()`` or ``(B,)``.
     """
-    aw = weight_signal(a, fs, weighting)
+    aw = weight_signal(a, fs, weighting, method=method)
     return np.sqrt(np.mean(aw**2, axis=-1))
 
 
-def vdv(a: Any, fs: float, weighting: str | Weighting | None = "Wk") -> np.ndarray:
+def vdv(a: Any, fs: float, weighting: str | Weighting | None = "Wk", *, method: str = "auto") -> np.ndarray:
     """Vibration dose value ``VDV = (∫ a_w(t)⁴ dt)^{1/4}``, m/s^1.75 — a fourth-power *integral* over the
     record (it grows with exposure time), not a mean.
 
@@ -188,17 +285,19 @@ def vdv(a: Any, fs: float, weighting: str | Weighting | None = "Wk") -> np.ndarr
         Sampling rate, Hz.
     weighting
         As in :func:`weight_signal`, or ``None`` for an already weighted signal.
+    method
+        As in :func:`weight_signal`.
 
     Returns
     -------
     numpy.ndarray
         ``()`` or ``(B,)``.
     """
-    aw = _signal(a, fs) if weighting is None else weight_signal(a, fs, weighting)
+    aw = _signal(a, fs) if weighting is None else weight_signal(a, fs, weighting, method=method)
     return np.sum(aw**4, axis=-1) ** 0.25 * (1.0 / fs) ** 0.25
 
 
-def crest_factor(a: Any, fs: float, weighting: str | Weighting | None = "Wk") -> np.ndarray:
+def crest_factor(a: Any, fs: float, weighting: str | Weighting | None = "Wk", *, method: str = "auto") -> np.ndarray:
     """Crest factor of the weighted signal: peak ``|a_w|`` over its RMS (ISO 2631-1 §6.2.1; above 9 the RMS
     method underestimates, use VDV).
 
@@ -208,8 +307,8 @@ def crest_factor(a: Any, fs: float, weighting: str | Weighting | None = "Wk") ->
         Acceleration samples, m/s², ``(N,)`` or ``(B, N)``.
     fs
         Sampling rate, Hz.
-    weighting
+    weighting, method
         As in :func:`vdv`.
     """
-    aw = _signal(a, fs) if weighting is None else weight_signal(a, fs, weighting)
+    aw = _signal(a, fs) if weighting is None else weight_signal(a, fs, weighting, method=method)
     return np.max(np.abs(aw), axis=-1) / np.sqrt(np.mean(aw**2, axis=-1))

@@ -27,10 +27,11 @@ import numpy as np
 
 from ..errors import ModelError
 from ..status import Status
+from .comfort import WEIGHTING_DECAY
 from .roads import RoadSampler, RoadTiming, profile_and_slope
 from .settling import PERIOD_TOL, aligned_periods, decay_of, plan_window, required_duration, state_eigenvalues
 
-__all__ = ["RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
+__all__ = ["BATCH_DECAY_TIMES", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
            "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
@@ -141,6 +142,9 @@ class RideResult:
         The response period on a periodic road (the window holds whole periods), s; else ``None``.
     kind
         The road's kind: ``periodic``, ``random`` or ``event``.
+    decay_time
+        ``1/σ`` of the car's slowest mode, s: how long the response remembers its input (the batch length of
+        :meth:`metric_errors` on a random road is at least :data:`BATCH_DECAY_TIMES` of it).
     """
 
     t: np.ndarray = field(repr=False)
@@ -156,6 +160,8 @@ class RideResult:
     settling_time: float = math.nan
     period: float | None = None
     kind: str = "random"
+    decay_time: float = math.nan
+    _weighted: dict[tuple[str, str], np.ndarray] = field(default_factory=dict, repr=False, compare=False)
 
     def in_window(self, name: str) -> np.ndarray:
         """An output's samples in the analysis window.
@@ -187,7 +193,10 @@ class RideResult:
 
         Means over the window (RMS values and the stroke's mean) are integrals by the trapezoidal rule
         with the window's ends interpolated, so a window of whole periods gives the periodic response's
-        values without an end error. The metrics are steady-state values only when :attr:`status` is
+        values without an end error. The frequency-weighted acceleration is the whole record from rest
+        through the ISO 8041 filter (:meth:`weighted`), then cut to the window, so VDV, peaks and crest
+        factors carry no wrap-around error; on a periodic road the window of whole periods is weighted
+        exactly in the frequency domain. The metrics are steady-state values only when :attr:`status` is
         ``converged``; :meth:`metric_errors` says how far they still move.
 
         Parameters
@@ -200,13 +209,39 @@ class RideResult:
         """
         return self._metrics_over(self.window, weighting, bump_stop)
 
+    def weighted(self, name: str, weighting: str) -> np.ndarray | None:
+        """An output weighted over the whole record from rest (``method="auto"`` of
+        :func:`~ofrf.vehicle.comfort.weight_signal`: the causal ISO 8041 filter, or its zero-padded
+        frequency-domain equal below 1 kHz), ``(T,)``; ``None`` on a periodic road, whose window of whole
+        periods is weighted exactly in the frequency domain instead.
+
+        Parameters
+        ----------
+        name
+            Output name.
+        weighting
+            ``"Wk"``, ``"Wd"``, ``"Wb"``.
+        """
+        from .comfort import weight_signal
+
+        if self.kind == "periodic":
+            return None
+        key = (name, weighting)
+        if key not in self._weighted:
+            if name not in self.outputs:
+                raise ModelError(f"unknown output {name!r} (outputs: {', '.join(self.outputs)})")
+            self._weighted[key] = weight_signal(self.outputs[name], 1.0 / float(self.t[1] - self.t[0]), weighting)
+        return self._weighted[key]
+
     def metric_errors(self, *, weighting: str = "Wk", bump_stop: float = 0.08) -> dict[str, float]:
         """How far each metric of :meth:`metrics` still moves within the window, relative to its value.
 
         On a periodic road the metrics of the window's first and last periods are compared (as many periods,
         up to half the window, as come closest to whole samples; zero up to rounding once the response
-        repeats), on a random road those of its two halves (the statistical
-        spread of a finite record, and any drift); an event has no such estimate (NaN).
+        repeats). On a random road the window is cut into ``B`` batches (up to :data:`RANDOM_BATCHES`, each at
+        least :data:`BATCH_DECAY_TIMES` decay times of the slowest mode, at least 2) and the error is twice
+        the standard error of the batch values, ``2 s_B / √B / |m|`` (about a 95 % bound on the statistical
+        error of a finite record; any drift shows in it too). An event has no such estimate (NaN).
 
         Parameters
         ----------
@@ -224,17 +259,20 @@ class RideResult:
             fs = 1.0 / float(self.t[1] - self.t[0])
             half = max(1, math.floor((t1 - t0) / self.period / 2 + 1e-9))
             k = aligned_periods(self.period, fs, 1, half) * self.period
-            a, b = (t0, t0 + k), (t1 - k, t1)
-        elif self.kind == "random":
-            a, b = (t0, 0.5 * (t0 + t1)), (0.5 * (t0 + t1), t1)
-        else:
+            m1 = self._metrics_over((t0, t0 + k), weighting, bump_stop)
+            m2 = self._metrics_over((t1 - k, t1), weighting, bump_stop)
+            return {k: (abs(m1[k] - m2[k]) / abs(v) if v != 0 else 0.0) for k, v in whole.items()}
+        if self.kind != "random":
             return {k: math.nan for k in whole}
-        m1 = self._metrics_over(a, weighting, bump_stop)
-        m2 = self._metrics_over(b, weighting, bump_stop)
-        return {k: (abs(m1[k] - m2[k]) / abs(v) if v != 0 else 0.0) for k, v in whole.items()}
+        memory = BATCH_DECAY_TIMES * self.decay_time if math.isfinite(self.decay_time) else (t1 - t0) / 2
+        count = int(min(RANDOM_BATCHES, max(2, math.floor((t1 - t0) / memory + 1e-9))))
+        edges = np.linspace(t0, t1, count + 1)
+        batches = [self._metrics_over((float(a), float(b)), weighting, bump_stop) for a, b in zip(edges, edges[1:])]
+        spread = {k: float(np.std([m[k] for m in batches], ddof=1)) for k in whole}
+        return {k: (2 * spread[k] / math.sqrt(count) / abs(v) if v != 0 else 0.0) for k, v in whole.items()}
 
     def _metrics_over(self, window: tuple[float, float], weighting: str, bump_stop: float) -> dict[str, float]:
-        from .comfort import crest_factor, vdv, weighted_rms
+        from .comfort import crest_factor, vdv
 
         fs = 1.0 / float(self.t[1] - self.t[0])
         t0, t1 = window
@@ -247,10 +285,19 @@ class RideResult:
             raise ModelError(f"unknown output 'body_acceleration' (outputs: {', '.join(self.outputs)})")
         acc = self.outputs["body_acceleration"]
         a = acc[m]
+        aw = self.weighted("body_acceleration", weighting)
+        if aw is None:  # (a periodic window: weighted over its whole periods, exactly)
+            from .comfort import weight_signal
+
+            aw_in = weight_signal(a, fs, weighting, method="fft")
+            aw_rms = float(np.sqrt(np.mean(aw_in**2)))
+        else:
+            aw_in = aw[m]
+            aw_rms = math.sqrt(mean(aw**2))
         out = {"body_acceleration_rms": math.sqrt(mean(acc**2)), "body_acceleration_peak": float(np.abs(a).max()),
-               f"body_acceleration_{weighting}_rms": float(weighted_rms(a, fs, weighting)),
-               f"body_acceleration_{weighting}_vdv": float(vdv(a, fs, weighting)),
-               f"body_acceleration_{weighting}_crest": float(crest_factor(a, fs, weighting))}
+               f"body_acceleration_{weighting}_rms": aw_rms,
+               f"body_acceleration_{weighting}_vdv": float(vdv(aw_in, fs, None)),
+               f"body_acceleration_{weighting}_crest": float(crest_factor(aw_in, fs, None))}
         for name, y in self.outputs.items():
             if name.startswith("stroke"):
                 centre = mean(y)
@@ -291,6 +338,11 @@ class RideCase:
     values: Mapping[str, float] | None = None
 
 
+#: batches of a random road's window for :meth:`RideResult.metric_errors` (at most)
+RANDOM_BATCHES = 8
+#: a batch lasts at least this many decay times ``1/σ`` of the slowest mode
+BATCH_DECAY_TIMES = 5.0
+
 #: RK4 step of the compiled rides: this fraction of the fastest mode's period over 2π (ω_max h ≤ 0.05)
 RK4_STEP = 0.05
 
@@ -313,6 +365,7 @@ class _Ride:
     plan: Any
     duration: float
     omega_max: float
+    decay_time: float
     case: RideCase
     sampler: Any = None
 
@@ -326,14 +379,16 @@ def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[flo
     M, C, K = num.M[0].copy(), num.C[0].copy(), num.K[0].copy()
     lam = state_eigenvalues(M, C, K)  # (the slowest mode sets the settling, the fastest the RK4 step)
     decay = decay_of(lam)
+    road = case.road
+    timing = road.timing() if hasattr(road, "timing") else RoadTiming("random")
+    if timing.kind != "periodic":  # (the weighting filters run from rest too: their memory settles as well)
+        decay = (min(decay[0], WEIGHTING_DECAY), decay[1])
     kt = sysv.parameter("kt").value
     ct = sysv.parameter("ct").value if "ct" in sysv.parameter_names else 0.0
     iu = [sysv.dofs.index(zu) for _, zu, _, _ in wheels]
     for i in iu:  # the tyre forces are added explicitly
         K[i, i] -= kt
         C[i, i] -= ct
-    road = case.road
-    timing = road.timing() if hasattr(road, "timing") else RoadTiming("random")
     behind = max(b for _, _, b, _ in wheels)
     if duration == "auto":
         duration = required_duration(timing, case.speed, behind, decay) + 1.0 / fs  # (its last sample after it)
@@ -343,7 +398,8 @@ def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[flo
     plan = plan_window(timing, case.speed, behind, decay, float(duration), window, fs)
     return _Ride(sysv=sysv, num=num, wheels=wheels, loads=loads, Minv=np.linalg.inv(M), C=C, K=K, kt=kt, ct=ct,
                  iu=iu, F0=np.array([loads[name] for name, _, _, _ in wheels]), plan=plan, duration=float(duration),
-                 omega_max=float(np.abs(lam).max()), case=case)
+                 omega_max=float(np.abs(lam).max()), decay_time=1.0 / decay[0] if decay[0] > 0 else math.inf,
+                 case=case)
 
 
 def _check_ride_options(duration: Any, window: Any, contact: str, fs: float) -> tuple[float, float] | None:
@@ -629,7 +685,8 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
                      status=plan.status if finite else Status.DIVERGING,
                      message=(f"{plan.message}; {msg}; {integrator}" if finite
                               else f"the ride's states became non-finite ({integrator})"),
-                     integration_error=None, settling_time=plan.settling_time, period=plan.period, kind=plan.kind)
+                     integration_error=None, settling_time=plan.settling_time, period=plan.period, kind=plan.kind,
+                     decay_time=ride.decay_time)
     return _confirm_periodic(res)
 
 

@@ -30,6 +30,7 @@ import numpy as np
 from ..errors import ModelError, OfrfError
 
 __all__ = ["THESIS_ROAD", "SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road",
+           "grid_profile_and_slope",
            "read_rdf", "RDF_PARAMETERS", "RoadSampler", "RoadTiming", "profile_and_slope",
            "SpeedProfile", "wheel_inputs"]
 
@@ -224,6 +225,9 @@ class RandomRoad(_Road):
         The right track is ``c·left + sqrt(1 − c²)·independent``.
     road_class, gd_n0, seed
         ISO 8608 class, ``Gd(n0)`` (m³) and the seed of the phases.
+    period
+        The length after which the road repeats, m, when its spatial frequencies are the harmonics
+        ``k/period`` (:func:`iso8608_road` with ``period=``); else ``None`` (log-spaced, not periodic).
     """
 
     x: np.ndarray = field(repr=False)
@@ -237,9 +241,12 @@ class RandomRoad(_Road):
     gd_n0: float = 0.0
     seed: int = 0
     mu: float = 1.0
+    period: float | None = None
 
     def timing(self) -> RoadTiming:
-        """Random (stationary) from the start."""
+        """Random (stationary) from the start; periodic with :attr:`period` when the road repeats."""
+        if self.period is not None:
+            return RoadTiming("periodic", 0.0, wavelength=self.period)
         return RoadTiming("random", 0.0)
 
     def _track(self, x: np.ndarray, j: int) -> np.ndarray:
@@ -278,6 +285,51 @@ class RandomRoad(_Road):
             e = np.exp(1j * (2 * np.pi * self.n[:, None] * x[None, :] + self.phase[j][:, None]))
             return self.amplitude @ e.real, -(self.amplitude * 2 * np.pi * self.n) @ e.imag
 
+        return self._mix(one, track)
+
+    def on_grid(self, x0: float, dx: float, count: int,
+                track: Literal["left", "right"] = "left") -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`profile_and_slope` at ``x0 + i·dx``, ``i = 0 … count − 1``, by blocks: the exponential at
+        ``x0 + (b·J + j) dx`` is the product of one at the block's start and one at ``j·dx``, so the whole grid
+        is one complex matrix product (exact as the pointwise sum, hundreds of times faster for long roads).
+
+        Parameters
+        ----------
+        x0, dx
+            First distance and spacing, m.
+        count
+            Number of points.
+        track
+            ``"left"`` or ``"right"``.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            Heights (m) and slopes, ``(count,)`` each.
+
+        Examples
+        --------
+        >>> road = iso8608_road("C", length=10.0, components=50, seed=1)
+        >>> z, dz = road.on_grid(0.5, 0.01, 300, "right")
+        >>> ze, dze = road.profile_and_slope(0.5 + 0.01 * np.arange(300), "right")
+        >>> bool(np.allclose(z, ze, rtol=0, atol=1e-14) and np.allclose(dz, dze, rtol=0, atol=1e-12))
+        True
+        """
+        J = 256
+        blocks = -(-int(count) // J)
+        start = float(x0) + float(dx) * J * np.arange(blocks)
+        w = 2 * np.pi * self.n
+        R = np.exp(1j * w[:, None] * (float(dx) * np.arange(J))[None, :])  # (k, J)
+
+        def one(j: int) -> tuple[np.ndarray, np.ndarray]:
+            E = np.exp(1j * (w[None, :] * start[:, None] + self.phase[j][None, :]))  # (blocks, k)
+            P = np.concatenate([E * self.amplitude, E * (self.amplitude * w)]) @ R  # (2 blocks, J)
+            return P[:blocks].real.reshape(-1)[:count], -P[blocks:].imag.reshape(-1)[:count]
+
+        return self._mix(one, track)
+
+    def _mix(self, one: Any, track: str) -> tuple[np.ndarray, np.ndarray]:
+        """A track's heights and slopes from ``one(j)`` of the phase sets ``j`` (the right track's coherence)."""
         z, dz = one(0)
         if track == "right" and self.coherence != 1.0:
             z2, dz2 = one(1)
@@ -324,8 +376,15 @@ def _class(c: str) -> float:
 
 def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.05, seed: int = 0,
                  n_band: tuple[float, float] = (0.011, 2.83), coherence: float = 0.0, waviness: float = 2.0,
-                 mu: float = 1.0, components: int = 400) -> RandomRoad:
-    """A random road of an ISO 8608 class: ``z(x) = Σ sqrt(2 Gd(n_k) Δn) cos(2π n_k x + φ_k)``.
+                 mu: float = 1.0, components: int = 400, period: float | None = None) -> RandomRoad:
+    """A random road of an ISO 8608 class: ``z(x) = Σ sqrt(2 Gd(n_k) Δn_k) cos(2π n_k x + φ_k)``.
+
+    By default the ``n_k`` are log-spaced over the band (``components`` of them, midpoints of geometric
+    bands ``Δn_k``): the road never repeats. With ``period`` they are the harmonics ``k/period`` inside the
+    band (``Δn = 1/period``, ISO 8608's FFT synthesis) and the road repeats every ``period`` metres: at
+    constant speed a ride then settles to a periodic response, and a window of whole periods holds the
+    discrete spectrum exactly (no statistical error of a finite record), so its mean squares are
+    ``Σ |H(ω_k)|² a_k²/2``, the closed form ``∫ |H|² Gd dn`` to the band's discretisation.
 
     Parameters
     ----------
@@ -348,6 +407,10 @@ def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.
         Friction coefficient.
     components
         Number of cosines (log-spaced over the band; fewer is faster to drive over, coarser in spectrum).
+        Not used with ``period``.
+    period
+        Make the road periodic with this length, m (at least ``1/lo`` of the band, at most 5000 harmonics in
+        the band); ``None``: log-spaced, not periodic.
 
     Returns
     -------
@@ -365,24 +428,42 @@ def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.
     npts = int(round(length / dx)) + 1
     if npts > 5_000_000:
         raise ModelError(f"the road has {npts} points (length/dx); at most 5e6")
-    if not 10 <= components <= 5000:
-        raise ModelError(f"components: expected 10 … 5000 cosines, got {components}")
+    if period is None:
+        if not 10 <= components <= 5000:
+            raise ModelError(f"components: expected 10 … 5000 cosines, got {components}")
+        k = int(components)
+        edges = np.geomspace(lo, hi, k + 1)
+        n = np.sqrt(edges[1:] * edges[:-1])
+        dn = np.diff(edges)
+    else:
+        n, dn = _harmonics(lo, hi, period)
+        k = n.size
     x = np.linspace(0.0, length, npts)
-    k = int(components)
-    edges = np.geomspace(lo, hi, k + 1)
-    n = np.sqrt(edges[1:] * edges[:-1])
-    dn = np.diff(edges)
     amp = np.sqrt(2 * gd0 * (n / N0) ** (-waviness) * dn)
     rng = np.random.default_rng(seed)
     phases = rng.uniform(0, 2 * np.pi, size=(2, k))
     road = RandomRoad(x=x, left=np.empty(0), right=np.empty(0), n=n, amplitude=amp, phase=phases,
-                      coherence=float(coherence), road_class=str(road_class).upper(), gd_n0=gd0, seed=int(seed), mu=mu)
-    chunks = [slice(i, min(i + 20000, npts)) for i in range(0, npts, 20000)]
-    left = np.concatenate([road.profile(x[c], "left") for c in chunks])
-    right = np.concatenate([road.profile(x[c], "right") for c in chunks])
-    object.__setattr__(road, "left", left)
-    object.__setattr__(road, "right", right)
+                      coherence=float(coherence), road_class=str(road_class).upper(), gd_n0=gd0, seed=int(seed), mu=mu,
+                      period=None if period is None else float(period))
+    step = length / (npts - 1) if npts > 1 else 0.0
+    object.__setattr__(road, "left", road.on_grid(0.0, step, npts, "left")[0])
+    object.__setattr__(road, "right", road.on_grid(0.0, step, npts, "right")[0])
     return road
+
+
+def _harmonics(lo: float, hi: float, period: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The harmonics ``k/period`` in ``[lo, hi]`` (cycle/m) and their spacing ``1/period``."""
+    try:
+        p = float(period)
+    except (TypeError, ValueError):
+        raise ModelError(f"period: expected a length in m, got {period!r}") from None
+    if not (math.isfinite(p) and p * lo >= 1.0 - 1e-12):
+        raise ModelError(f"period: expected at least 1/{lo:g} = {1 / lo:.4g} m (the band's lowest frequency "
+                         f"must be a harmonic), got {period!r}")
+    k = np.arange(math.ceil(lo * p - 1e-9), math.floor(hi * p + 1e-9) + 1)
+    if k.size > 5000:
+        raise ModelError(f"period: {k.size} harmonics in the band; at most 5000 (a period ≤ {5000 / (hi - lo):.4g} m)")
+    return k / p, np.full(k.size, 1.0 / p)
 
 
 RDF_PARAMETERS = ("AMPLITUDE", "WAVE_LENGTH", "START", "OFFSET", "MU", "ROTATION_ANGLE_XY_PLANE")
@@ -542,6 +623,7 @@ class RoadSampler:
     def __init__(self, road: Any, x_lo: float, x_hi: float) -> None:
         self.road = road
         self.table: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self.count = 0  # (points of the tables; 0: none, the road is evaluated exactly)
         n_max = _highest_spatial_frequency(road)
         if n_max is None:
             return
@@ -550,20 +632,24 @@ class RoadSampler:
         if count > 4_000_000:  # (a stretch too long to tabulate: exact evaluation)
             return
         self.x0 = float(x_lo)
-        self.grid = self.x0 + self.dx * np.arange(count)
-        for track in ("left", "right"):
-            self.table[track] = profile_and_slope(road, self.grid, track)
+        self.count = count
+
+    def _table(self, track: str) -> tuple[np.ndarray, np.ndarray]:
+        """A track's table, built on first use."""
+        if track not in self.table:
+            self.table[track] = grid_profile_and_slope(self.road, self.x0, self.dx, self.count, track)
+        return self.table[track]
 
     def __call__(self, x: np.ndarray, track: str) -> tuple[np.ndarray, np.ndarray]:
         """Heights (m) and slopes ``dz/dx`` at the distances ``x`` on one track."""
         x = np.asarray(x, dtype=float)
-        if not self.table:
+        if not self.count:
             return profile_and_slope(self.road, x, track)
-        z, dz = self.table[track]
+        z, dz = self._table(track)
         u = (x - self.x0) / self.dx
         i = np.floor(u).astype(np.int64)
-        inside = (i >= 0) & (i < self.grid.size - 1)
-        i = np.clip(i, 0, self.grid.size - 2)
+        inside = (i >= 0) & (i < self.count - 1)
+        i = np.clip(i, 0, self.count - 2)
         t = u - i
         h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
         zi = h00 * z[i] + h10 * self.dx * dz[i] + h01 * z[i + 1] + h11 * self.dx * dz[i + 1]
@@ -610,6 +696,27 @@ def profile_and_slope(road: Any, x: np.ndarray, track: str) -> tuple[np.ndarray,
     h = 1e-4
     z = road.profile(x, track)
     return z, (road.profile(x + h, track) - road.profile(x - h, track)) / (2 * h)
+
+
+def grid_profile_and_slope(road: Any, x0: float, dx: float, count: int, track: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`profile_and_slope` on the grid ``x0 + i·dx`` (``i < count``): random profiles by
+    :meth:`RandomRoad.on_grid`, the other roads pointwise.
+
+    Parameters
+    ----------
+    road
+        A road of this module.
+    x0, dx, count
+        The grid, m.
+    track
+        ``"left"`` or ``"right"``.
+    """
+    if isinstance(road, RandomRoad):
+        return road.on_grid(x0, dx, count, track)  # type: ignore[arg-type]
+    if isinstance(road, _Sum):
+        parts = [grid_profile_and_slope(p, x0, dx, count, track) for p in road.parts]
+        return sum(p[0] for p in parts), sum(p[1] for p in parts)  # type: ignore[return-value]
+    return profile_and_slope(road, x0 + dx * np.arange(count), track)
 
 
 def wheel_inputs(road: Any, speed: SpeedProfile, t: Any, wheels: Sequence[tuple[str, float, str]],
