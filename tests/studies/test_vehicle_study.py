@@ -128,12 +128,52 @@ speed = 5.0
      "function calls are not allowed"),
     ('[[step]]\nname = "r"\nkind = "ride"\nmodel = { builder = "quarter_car_1dof" }\nroad = { type = "rdf" }\n'
      'speeds = [5.0]\n', "needs a vehicle model"),
+    ('[[step]]\nname = "r"\nkind = "ride"\nroad = { type = "csv", file = "bad.csv" }\nspeeds = [5.0]\n',
+     r"step\[0\] \(ride, 'r'\)\.road: bad.csv:4: distance does not increase"),
+    ('[[step]]\nname = "r"\nkind = "ride"\nroad = { type = "rdf" }\nspeeds = [5.0]\nbump_stop = 0.0\n',
+     r"bump_stop: expected the free stroke to the stops, a length > 0 m"),
+    ('[[step]]\nname = "r"\nkind = "ride"\nroad = { type = "iso8608", road_class = "C", period = 20.0 }\n'
+     'speeds = [5.0]\n', r"\.road: period: expected at least 1/0.011"),
 ])
 def test_bad_vehicle_steps(monkeypatch, capsys, tmp_path, body, match):
     p = tmp_path / "study.toml"
     p.write_text(HEAD + body)
+    (tmp_path / "bad.csv").write_text("distance,left\n0,0\n2,0\n1,0\n3,0\n")
     code, _, err = run_cli(monkeypatch, capsys, "run", str(p), "--out", str(tmp_path / "o"))
     assert code == 2 and err.count("\n") == 1 and re.search(match, err), err
+
+
+def test_a_ride_on_a_measured_profile_reruns_when_the_file_changes(tmp_path):
+    import numpy as np
+
+    x = np.arange(0.0, 200.0, 0.1)
+    prof = tmp_path / "road.csv"
+
+    def write(amplitude):
+        z = amplitude * np.sin(2 * np.pi * x / 7.0) * np.minimum(x / 10.0, 1.0)
+        prof.write_text("distance [m], left [mm]\n" + "".join(f"{a:.3f}, {b:.6f}\n" for a, b in zip(x, z)))
+
+    study = tmp_path / "s.toml"
+    study.write_text("""version = 1
+model = { builder = "quarter_car_2dof", damping = 3000.0 }
+
+[[step]]
+name = "measured"
+kind = "ride"
+road = { type = "csv", file = "road.csv" }
+speeds = [10.0]
+duration = 15.0
+""")
+    write(5.0)
+    first = run_study(study, tmp_path / "o")
+    again = run_study(study, tmp_path / "o")
+    write(10.0)
+    changed = run_study(study, tmp_path / "o")
+    assert first.computed == ["measured"] and again.computed == [] and changed.computed == ["measured"]
+    rms = [_rows(r, "measured")[0]["body_acceleration_rms"] for r in (first, changed)]
+    assert rms[1] == pytest.approx(2 * rms[0], rel=1e-6)  # a linear car: twice the road, twice the response
+    manifest = json.loads((tmp_path / "o" / "manifest.json").read_text())
+    assert any(i["file"].endswith("road.csv") for i in manifest["inputs"])
 
 
 def test_vehicle_commands_run_only_their_steps(monkeypatch, capsys, tmp_path):

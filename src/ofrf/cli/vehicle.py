@@ -17,7 +17,7 @@ __all__ = ["PANEL", "register", "road_show", "tyre_show", "vehicle_handling", "v
 
 PANEL = "Vehicles"
 vehicle_app = typer.Typer(help="Vehicle studies: rides over roads and handling manoeuvres.", no_args_is_help=True)
-road_app = typer.Typer(help="Road files (Adams .rdf sine roads).", no_args_is_help=True)
+road_app = typer.Typer(help="Road files (Adams .rdf sine roads, measured profiles as CSV).", no_args_is_help=True)
 tyre_app = typer.Typer(help="Tyre property files (Adams .tir, Fiala).", no_args_is_help=True)
 
 
@@ -60,9 +60,23 @@ FileArg = Annotated[Path, typer.Argument(help="The file.", show_default=False)]
 
 @road_app.command("show")
 def road_show(path: FileArg, as_json: JsonOpt = False) -> None:
-    """The road in SI units, with the excitation frequency it gives at a few speeds."""
-    from ..vehicle.roads import read_rdf
+    """The road in SI units: a sine road with the excitation frequency it gives at a few speeds, a measured
+    profile (``.csv``: distance, left, right) with its extent and RMS heights."""
+    from ..vehicle.roads import read_rdf, read_road_csv
 
+    if path.suffix.lower() == ".csv":
+        import numpy as np
+
+        prof = read_road_csv(path)
+        lo, hi = prof.extent
+        rms = {k: float(np.sqrt(np.mean((v - v.mean()) ** 2))) for k, v in (("left", prof.left), ("right", prof.right))}
+        if as_json:
+            typer.echo(_json.dumps({"file": str(path), "type": "profile", "points": int(prof.x.size), "from_m": lo,
+                                    "to_m": hi, "rms_m": rms}, indent=2))
+        else:
+            typer.echo(f"{path.name}: measured profile, {prof.x.size} points from x = {lo:g} m to {hi:g} m; RMS "
+                       f"height about the mean: left {1e3 * rms['left']:.4g} mm, right {1e3 * rms['right']:.4g} mm")
+        raise typer.Exit(0)
     road = read_rdf(path)
     speeds = [1.0, 5.0, 10.0, 15.0]
     data = {"file": str(path), "type": "sine", "amplitude_m": road.amplitude, "wavelength_m": road.wavelength,

@@ -458,6 +458,17 @@ class StepSpec(SpecModel):
         names += list(getattr(self, "designs", []))
         return list(dict.fromkeys(names))
 
+    def data_files(self, base: Path) -> list[Path]:
+        """The data files the step reads besides its model (a road profile, a tyre file): their contents
+        enter the step's cache key and the manifest's inputs.
+
+        Parameters
+        ----------
+        base
+            Folder of the study file.
+        """
+        return []
+
     def check(self, ctx: CheckContext) -> None:
         """Check everything the step names against its model before anything runs.
 

@@ -191,6 +191,7 @@ def step_key(study: LoadedStudy, index: int, dep_keys: dict[str, str]) -> str:
         "excitation": None if step.excitation is None else excitation_fields(step.excitation),
         "uses": {u: dep_keys[u] for u in step.uses},
         "designs": step.named,
+        "files": [_sha256(f) for f in step.spec.data_files(step.base) if f.is_file()],
     }
     text = json.dumps(payload, sort_keys=True, default=str, separators=(",", ":"))
     return hashlib.sha256(text.encode("utf-8")).hexdigest()

@@ -254,7 +254,7 @@ def load_study(path: str | Path) -> LoadedStudy:
         if s.name in earlier:
             raise ModelError(f"{where}.name: another step is already called '{s.name}'")
         step, more = _load_step(s, where, study, system, exc, road, earlier, p.parent)
-        inputs += more
+        inputs += more + [f for f in s.data_files(p.parent) if f.is_file()]
         earlier[s.name] = s.kind
         steps.append(step)
     return LoadedStudy(path=p.resolve(), spec=study, text=text, sha256=hashlib.sha256(raw).hexdigest(),

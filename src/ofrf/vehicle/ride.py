@@ -274,6 +274,8 @@ class RideResult:
     def _metrics_over(self, window: tuple[float, float], weighting: str, bump_stop: float) -> dict[str, float]:
         from .comfort import crest_factor, vdv
 
+        if not (isinstance(bump_stop, int | float) and math.isfinite(bump_stop) and bump_stop > 0):
+            raise ModelError(f"bump_stop: expected the free stroke to the stops, a length > 0 m, got {bump_stop!r}")
         fs = 1.0 / float(self.t[1] - self.t[0])
         t0, t1 = window
         m = (self.t >= t0) & (self.t <= t1)
@@ -395,11 +397,24 @@ def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[flo
         if not (math.isfinite(duration) and duration * fs <= 2e6):
             raise ModelError(f"duration 'auto': the ride would not settle within {2e6 / fs:.4g} s "
                              f"(slowest decay rate {decay[0]:.3g} 1/s); give a duration")
+    end = _road_end(road)
+    if end is not None and float(case.speed.distance(float(duration))) > end:
+        raise ModelError(f"road: the ride reaches x = {float(case.speed.distance(float(duration))):.6g} m, past the "
+                         f"end of the measured profile at {end:.6g} m; shorten the duration or lengthen the profile")
     plan = plan_window(timing, case.speed, behind, decay, float(duration), window, fs)
     return _Ride(sysv=sysv, num=num, wheels=wheels, loads=loads, Minv=np.linalg.inv(M), C=C, K=K, kt=kt, ct=ct,
                  iu=iu, F0=np.array([loads[name] for name, _, _, _ in wheels]), plan=plan, duration=float(duration),
                  omega_max=float(np.abs(lam).max()), decay_time=1.0 / decay[0] if decay[0] > 0 else math.inf,
                  case=case)
+
+
+def _road_end(road: Any) -> float | None:
+    """The last distance a road is defined to (a measured profile's), m, or ``None`` for a road without end."""
+    ends = [_road_end(p) for p in getattr(road, "parts", ())]
+    if hasattr(road, "extent"):
+        ends.append(road.extent[1])
+    known = [e for e in ends if e is not None]
+    return min(known) if known else None
 
 
 def _check_ride_options(duration: Any, window: Any, contact: str, fs: float) -> tuple[float, float] | None:

@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import ModelError, OfrfError
 
 __all__ = ["THESIS_ROAD", "SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road",
-           "grid_profile_and_slope",
+           "grid_profile_and_slope", "ProfileRoad", "read_road_csv", "ROAD_CSV_COLUMNS", "ROAD_CSV_LIMIT",
            "read_rdf", "RDF_PARAMETERS", "RoadSampler", "RoadTiming", "profile_and_slope",
            "SpeedProfile", "wheel_inputs"]
 
@@ -466,6 +466,195 @@ def _harmonics(lo: float, hi: float, period: Any) -> tuple[np.ndarray, np.ndarra
     return k / p, np.full(k.size, 1.0 / p)
 
 
+#: largest road profile CSV read, bytes (64 MiB: about two million rows)
+ROAD_CSV_LIMIT = 64 * 2**20
+#: the column names of a road profile CSV (``right`` optional: the same as ``left``)
+ROAD_CSV_COLUMNS = ("distance", "left", "right")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProfileRoad(_Road):
+    """A measured road: heights of the left and right tracks at increasing distances, read between them by a
+    cubic spline (continuous height, slope and curvature, so the ride sees no kinks), and held at the first
+    and last heights outside the measured stretch (flat run-up and run-out).
+
+    The heights are about the car's static equilibrium: a profile that does not start at 0 gives a start-up
+    transient that the settling of the ride discards (:mod:`ofrf.vehicle.settling`). A ride that would run
+    past the last distance is refused.
+
+    Parameters
+    ----------
+    x
+        Distances, m, strictly increasing, ``(N,)`` with ``N ≥ 4``.
+    left, right
+        Heights, m, ``(N,)`` each.
+    source
+        Where the profile comes from (a file name), for messages.
+    mu
+        Friction coefficient.
+
+    Examples
+    --------
+    >>> x = np.linspace(0.0, 10.0, 101)
+    >>> road = ProfileRoad(x=x, left=0.01 * np.sin(x), right=0.01 * np.cos(x))
+    >>> z, dz = profile_and_slope(road, np.array([2.05]), "right")  # 0.01 cos, −0.01 sin at 2.05
+    >>> round(float(z[0]), 6), round(float(dz[0]), 6), road.timing().kind
+    (-0.004611, -0.008874, 'random')
+    """
+
+    x: np.ndarray = field(repr=False)
+    left: np.ndarray = field(repr=False)
+    right: np.ndarray = field(repr=False)
+    source: str = "profile"
+    mu: float = 1.0
+
+    def __post_init__(self) -> None:
+        x = np.asarray(self.x, dtype=float)
+        tracks = [np.asarray(v, dtype=float) for v in (self.left, self.right)]
+        if x.ndim != 1 or x.size < 4 or any(v.shape != x.shape for v in tracks):
+            raise ModelError(f"{self.source}: expected at least 4 distances with a left and right height each")
+        if not (np.all(np.isfinite(x)) and all(np.all(np.isfinite(v)) for v in tracks)):
+            raise ModelError(f"{self.source}: distances and heights must be finite numbers")
+        bad = np.flatnonzero(np.diff(x) <= 0)
+        if bad.size:
+            raise ModelError(f"{self.source}: distances must increase strictly; row {bad[0] + 2} (data row, from 1) "
+                             "does not exceed the one before it")
+        from scipy.interpolate import CubicSpline
+
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "left", tracks[0])
+        object.__setattr__(self, "right", tracks[1])
+        object.__setattr__(self, "_splines", {k: CubicSpline(x, v, bc_type="natural")
+                                              for k, v in zip(("left", "right"), tracks)})
+
+    @property
+    def extent(self) -> tuple[float, float]:
+        """First and last measured distance, m."""
+        return float(self.x[0]), float(self.x[-1])
+
+    def timing(self) -> RoadTiming:
+        """Random (a measured profile is treated as a stationary input) from its first distance."""
+        return RoadTiming("random", float(self.x[0]))
+
+    def profile(self, x: Any, track: Literal["left", "right"] = "left") -> np.ndarray:
+        """Height, m (the end heights outside the measured stretch).
+
+        Parameters
+        ----------
+        x
+            Distance, m.
+        track
+            ``"left"`` or ``"right"``.
+        """
+        return self.profile_and_slope(x, track)[0]
+
+    def profile_and_slope(self, x: Any, track: Literal["left", "right"] = "left") -> tuple[np.ndarray, np.ndarray]:
+        """Height (m) and slope ``dz/dx`` of the spline (slope 0 outside the measured stretch).
+
+        Parameters
+        ----------
+        x
+            Distance, m.
+        track
+            ``"left"`` or ``"right"``.
+        """
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        spline = self._splines["right" if track == "right" else "left"]  # type: ignore[attr-defined]
+        xc = np.clip(x, self.x[0], self.x[-1])
+        inside = xc == x
+        return spline(xc), np.where(inside, spline(xc, 1), 0.0)
+
+
+def read_road_csv(path: str | Path) -> ProfileRoad:
+    """A measured road profile from a CSV file: a header naming the columns, then one row per distance.
+
+    The columns are ``distance`` and ``left`` and optionally ``right`` (the same as ``left`` when absent), in
+    any order, each with an optional unit in brackets — ``distance [m], left [mm], right [mm]`` — from
+    ``m``, ``cm``, ``mm`` (m when none is given). Lines starting with ``#`` are comments. Read strictly: a
+    regular UTF-8 file of at most 64 MiB, plain ASCII numbers, the same number of values in every row, at
+    least 4 rows, and distances that increase strictly.
+
+    Parameters
+    ----------
+    path
+        The file.
+
+    Returns
+    -------
+    ProfileRoad
+        In metres.
+
+    Raises
+    ------
+    DataFileError
+        Missing, unreadable or too large file, a missing or unknown column or unit, a malformed row, or
+        distances that do not increase; one line with the file and line (never the file's content).
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> f = os.path.join(tempfile.mkdtemp(), "road.csv")
+    >>> _ = open(f, "w").write("distance [m], left [mm]\\n0, 0\\n1, 5\\n2, 0\\n3, -5\\n")
+    >>> road = read_road_csv(f)
+    >>> road.extent, float(road.profile(1.0, "right")[0])
+    ((0.0, 3.0), 0.005)
+    """
+    from .._input import number_or_reason, NumberSyntaxError, numbered_lines, read_text
+    from ..errors import DataFileError
+
+    text, name = read_text(path, limit=ROAD_CSV_LIMIT, what="road profile")
+    rows = [(i, line) for i, line in numbered_lines(text) if line.strip() and not line.lstrip().startswith("#")]
+    if not rows:
+        raise DataFileError(f"{name}: no header line (expected columns {', '.join(ROAD_CSV_COLUMNS)})")
+    head_line, head = rows[0]
+    columns, scales = _road_csv_header(head, f"{name}:{head_line}")
+    data = np.empty((len(rows) - 1, len(columns)))
+    for r, (i, line) in enumerate(rows[1:]):
+        cells = line.split(",")
+        if len(cells) != len(columns):
+            raise DataFileError(f"{name}:{i}: expected {len(columns)} values, got {len(cells)}")
+        for c, cell in enumerate(cells):
+            try:
+                data[r, c] = number_or_reason(cell) * scales[c]
+            except NumberSyntaxError as e:
+                raise DataFileError(f"{name}:{i}: column {columns[c]}: {e}") from None
+    if data.shape[0] < 4:
+        raise DataFileError(f"{name}: expected at least 4 rows of data, got {data.shape[0]}")
+    x = data[:, columns.index("distance")]
+    bad = np.flatnonzero(np.diff(x) <= 0)
+    if bad.size:
+        raise DataFileError(f"{name}:{rows[bad[0] + 2][0]}: distance does not increase (it must increase "
+                            "strictly from row to row)")
+    left = data[:, columns.index("left")]
+    right = data[:, columns.index("right")] if "right" in columns else left
+    return ProfileRoad(x=x, left=left, right=right, source=name)
+
+
+def _road_csv_header(head: str, where: str) -> tuple[list[str], list[float]]:
+    """Column names and their SI scale factors from a road CSV's header line."""
+    from ..errors import DataFileError
+
+    units = {"m": 1.0, "cm": 1e-2, "mm": 1e-3}
+    columns, scales = [], []
+    for cell in head.split(","):
+        label, _, unit = cell.strip().partition("[")
+        label = label.strip().lower()
+        unit = unit.removesuffix("]").strip().lower() if unit else "m"
+        if label not in ROAD_CSV_COLUMNS:
+            raise DataFileError(f"{where}: unknown column (expected {', '.join(ROAD_CSV_COLUMNS)}, each with an "
+                                "optional unit in brackets)")
+        if label in columns:
+            raise DataFileError(f"{where}: column {label} given twice")
+        if unit not in units:
+            raise DataFileError(f"{where}: column {label}: unknown unit (expected one of {', '.join(units)})")
+        columns.append(label)
+        scales.append(units[unit])
+    for need in ("distance", "left"):
+        if need not in columns:
+            raise DataFileError(f"{where}: no {need} column")
+    return columns, scales
+
+
 RDF_PARAMETERS = ("AMPLITUDE", "WAVE_LENGTH", "START", "OFFSET", "MU", "ROTATION_ANGLE_XY_PLANE")
 """The ``[PARAMETERS]`` keys of an Adams 2-D sine road that :func:`read_rdf` reads (any other is an error)."""
 
@@ -675,8 +864,8 @@ def _highest_spatial_frequency(road: Any) -> float | None:
 
 
 def profile_and_slope(road: Any, x: np.ndarray, track: str) -> tuple[np.ndarray, np.ndarray]:
-    """Height (m) and slope ``dz/dx`` of any road: exact for a random profile, central differences (±0.1 mm)
-    otherwise.
+    """Height (m) and slope ``dz/dx`` of any road: exact for a random or measured profile (its spline), central
+    differences (±0.1 mm) otherwise.
 
     Parameters
     ----------
@@ -687,7 +876,7 @@ def profile_and_slope(road: Any, x: np.ndarray, track: str) -> tuple[np.ndarray,
     track
         ``"left"`` or ``"right"``.
     """
-    if isinstance(road, RandomRoad):
+    if isinstance(road, (RandomRoad, ProfileRoad)):
         z, dz = road.profile_and_slope(np.reshape(x, -1), track)  # type: ignore[arg-type]
         return z.reshape(np.shape(x)), dz.reshape(np.shape(x))
     if isinstance(road, _Sum):

@@ -43,6 +43,12 @@ class RoadIsoSpec(SpecModel):
     seed: int = 0
     coherence: Number = 0.0
     components: int = 400
+    period: Number | None = None  # m: the harmonics of this length (a periodic road), instead of log-spaced
+
+
+class RoadCsvSpec(SpecModel):
+    type: Literal["csv"]
+    file: str  # a measured profile: columns distance, left[, right], relative to the study file
 
 
 class RoadBumpSpec(SpecModel):
@@ -53,7 +59,8 @@ class RoadBumpSpec(SpecModel):
     tracks: Literal["both", "left", "right"] = "both"
 
 
-RoadSpec = Annotated[Union[RoadFileSpec, RoadSineSpec, RoadIsoSpec, RoadBumpSpec], Field(discriminator="type")]
+RoadSpec = Annotated[Union[RoadFileSpec, RoadSineSpec, RoadIsoSpec, RoadBumpSpec, RoadCsvSpec],
+                     Field(discriminator="type")]
 
 
 @register
@@ -80,6 +87,10 @@ class RideStep(StepSpec):
     def check(self, ctx: CheckContext) -> None:
         ctx.check_curves(self.curve)
         _check_ride(self, ctx.base)
+
+    def data_files(self, base: Path) -> list[Path]:
+        file = getattr(self.road, "file", "thesis")
+        return [] if file == "thesis" else [(base / file).resolve()]
 
     def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
         return _run_ride(self, ctx, out)
@@ -115,6 +126,9 @@ class HandlingStep(StepSpec):
         ctx.check_curves(self.curve)
         _check_handling(self, ctx.system, ctx.base)
 
+    def data_files(self, base: Path) -> list[Path]:
+        return [] if self.tyre == "thesis" else [(base / self.tyre).resolve()]
+
     def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
         return _run_handling(self, ctx, out)
 
@@ -129,7 +143,7 @@ def make_road(spec: Any, base: Path) -> Any:
     base
         Folder of the study file (road files are relative to it).
     """
-    from ...vehicle.roads import THESIS_ROAD, Bump, SineRoad, iso8608_road, read_rdf
+    from ...vehicle.roads import THESIS_ROAD, Bump, SineRoad, iso8608_road, read_rdf, read_road_csv
 
     if spec.type == "rdf":
         return read_rdf(THESIS_ROAD if spec.file == "thesis" else (base / spec.file).resolve())
@@ -137,7 +151,9 @@ def make_road(spec: Any, base: Path) -> Any:
         return SineRoad(spec.amplitude, spec.wavelength, start=spec.start)
     if spec.type == "iso8608":
         return iso8608_road(spec.road_class, length=spec.length, dx=spec.dx, seed=spec.seed,
-                            coherence=spec.coherence, components=spec.components)
+                            coherence=spec.coherence, components=spec.components, period=spec.period)
+    if spec.type == "csv":
+        return read_road_csv((base / spec.file).resolve())
     return Bump(spec.height, spec.length, start=spec.start, tracks=spec.tracks)
 
 
@@ -161,6 +177,8 @@ def _check_ride(s: Any, base: Path) -> None:
         raise ModelError(f"rtol: expected 1e-12 … 1e-3, got {s.rtol}")
     if not 0 <= s.ramp < (longest if auto else s.duration):
         raise ModelError(f"ramp: expected 0 ≤ ramp < duration, got {s.ramp}")
+    if not s.bump_stop > 0:
+        raise ModelError(f"bump_stop: expected the free stroke to the stops, a length > 0 m, got {s.bump_stop}")
     try:
         make_road(s.road, base)
     except OfrfError as e:
