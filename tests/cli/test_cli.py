@@ -74,7 +74,7 @@ def test_response_unstable_point_reports_status(monkeypatch, capsys):
          "sweep: 10000000000 points (about "),
         (["sweep", M2, "--grid", "a=0:4000:1000000000", "--out", "x.nc"], "1000000000 values exceeds max_points"),
         (["sweep", M2, "--grid", "a=0:1:2", "--out", "/tmp"], "--out /tmp: expected a file name ending in .nc"),
-        (["sweep", M2, "--grid", "a=0:1:2", "--out", "/tmp/dir.nc/"], "is a folder"),
+        (["sweep", M2, "--grid", "a=0:1:2", "--out", "{tmp}/dir.nc"], "is a folder"),
         (["response", M2, "--set", "a"], "expected name=value"),
         (["response", M2, "--set", "m=-290"], "mass of dof x must be positive"),
         (["response", M2, "--output", "speed"], "unknown output 'speed'"),
@@ -87,8 +87,9 @@ def test_response_unstable_point_reports_status(monkeypatch, capsys):
         (["sweep", M2, "--grid", "a=0:1:2", "--out", "/nonexistent/dir/x.nc"], "does not exist"),
     ],
 )
-def test_bad_input_one_line_exit_2(monkeypatch, capsys, args, fragment):
-    code, out, err = run(monkeypatch, capsys, *args)
+def test_bad_input_one_line_exit_2(monkeypatch, capsys, tmp_path, args, fragment):
+    (tmp_path / "dir.nc").mkdir()  # (an existing folder named like an output file)
+    code, out, err = run(monkeypatch, capsys, *[a.replace("{tmp}", str(tmp_path)) for a in args])
     assert code == 2
     assert fragment in err, err
     assert err.count("\n") == 1 and "Traceback" not in err

@@ -187,3 +187,26 @@ def test_ride_metric_names_carry_their_units():
     assert not {"dynamic_tyre_load_zr", "airborne_zr", "stroke_on_stops"} & set(m)
     per_input = [k for k in m if k.endswith("_zr")]
     assert sorted(per_input) == ["airborne_fraction_zr", "dynamic_tyre_load_ratio_zr"]
+
+
+def test_the_full_cars_metrics_per_corner_per_axle_and_of_the_body_motion():
+    """On a correlated class-C road: per-axle metrics are the worse corner of the axle, the working-space
+    ratio is the peak stroke over the free stroke, pitch and roll accelerations are reported, and the
+    weighted RMS of the window (the whole record through the ISO 8041 filter from rest) equals the same
+    record weighted by zero-padded linear filtering (the independent path) to the filter's accuracy."""
+    from ofrf.vehicle import weight_signal
+    from ofrf.vehicle.ride import AXLES
+
+    road = iso8608_road("C", length=200.0, seed=4, coherence=0.5, components=150)
+    r = simulate_ride(full_car(), road, SpeedProfile(10.0, ramp=0.0), duration=12.0, fs=1000.0)
+    m = r.metrics(bump_stop=0.05)
+    for axle, (a, b) in AXLES.items():
+        for key in ("stroke_{}_peak", "stroke_{}_rms", "body_acceleration_{}_rms"):
+            assert m[key.format(axle)] == max(m[key.format(a)], m[key.format(b)]), key
+        assert m[f"dynamic_tyre_load_ratio_{axle}"] == max(m[f"dynamic_tyre_load_ratio_zr_{a}"],
+                                                          m[f"dynamic_tyre_load_ratio_zr_{b}"])
+    assert m["stroke_fl_working_space_ratio"] == pytest.approx(m["stroke_fl_peak"] / 0.05)
+    assert m["pitch_acceleration_rms"] > 0 and m["roll_acceleration_rms"] > 0
+    win = (r.t >= r.window[0]) & (r.t <= r.window[1])
+    padded = weight_signal(r.outputs["body_acceleration"], 1000.0, "Wk", method="padded")[win]
+    assert m["body_acceleration_Wk_rms"] == pytest.approx(np.sqrt(np.mean(padded**2)), rel=2e-3)

@@ -93,7 +93,7 @@ def plot_surfaces(surfaces: Mapping[str, Mapping[str, np.ndarray]], path: str | 
 
 
 def plot_lines(lines: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | Path, *, xlabel: str, ylabel: str,
-               title: str = "", logx: bool = False, svg: bool = False) -> list[Path]:
+               title: str = "", logx: bool = False, logy: bool = False, svg: bool = False) -> list[Path]:
     """Several curves ``label → (x, y)`` on one axes (NaN gaps where a point has no solution).
 
     Parameters
@@ -106,8 +106,8 @@ def plot_lines(lines: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | P
         Axis labels (with units).
     title
         Axes title (none when empty).
-    logx
-        Logarithmic ``x`` axis.
+    logx, logy
+        Logarithmic ``x`` and ``y`` axes.
     svg
         Also write SVG.
 
@@ -119,7 +119,11 @@ def plot_lines(lines: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | P
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     for label, (x, y) in lines.items():
-        (ax.semilogx if logx else ax.plot)(x, y, label=label, lw=1.4)
+        ax.plot(x, y, label=label, lw=1.4)
+    if logx:
+        ax.set_xscale("log")
+    if logy:
+        ax.set_yscale("log")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:

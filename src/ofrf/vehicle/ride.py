@@ -31,7 +31,7 @@ from .comfort import WEIGHTING_DECAY
 from .roads import RoadSampler, RoadTiming, profile_and_slope
 from .settling import PERIOD_TOL, aligned_periods, decay_of, plan_window, required_duration, state_eigenvalues
 
-__all__ = ["BATCH_DECAY_TIMES", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
+__all__ = ["AXLES", "BATCH_DECAY_TIMES", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
            "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
@@ -185,11 +185,18 @@ class RideResult:
 
         - ``body_acceleration_rms``, ``body_acceleration_peak``, ``body_acceleration_<W>_rms``: m/s²;
           ``body_acceleration_<W>_vdv``: m/s^1.75; ``body_acceleration_<W>_crest``: the crest factor (a ratio);
+        - per corner, ``body_acceleration_<corner>_rms`` (m/s², the body's vertical acceleration above the
+          wheel); ``pitch_acceleration_rms`` and ``roll_acceleration_rms`` (rad/s²) where the body pitches
+          and rolls;
         - per stroke output ``<stroke>``: ``<stroke>_rms`` (about its window mean) and ``<stroke>_peak``, m;
-          ``<stroke>_on_stops_fraction``, the fraction of the window with ``|stroke| ≥ bump_stop``;
+          ``<stroke>_working_space_ratio``, the peak over the free stroke ``bump_stop`` (above 1 the
+          suspension reaches its stops); ``<stroke>_on_stops_fraction``, the fraction of the window with
+          ``|stroke| ≥ bump_stop``;
         - per road input ``<input>``: ``dynamic_tyre_load_ratio_<input>``, the RMS of the tyre force about the
           *static* load over the static load (not about the window mean: a mean shift counts);
-          ``airborne_fraction_<input>``, the fraction of the window with the wheel off the ground.
+          ``airborne_fraction_<input>``, the fraction of the window with the wheel off the ground;
+        - per axle of the full car (``front``, ``rear``: :data:`AXLES`), every corner metric's worse value of
+          the axle's two corners (``stroke_front_peak``, ``dynamic_tyre_load_ratio_rear``, …).
 
         Means over the window (RMS values and the stroke's mean) are integrals by the trapezoidal rule
         with the window's ends interpolated, so a window of whole periods gives the periodic response's
@@ -301,16 +308,40 @@ class RideResult:
                f"body_acceleration_{weighting}_vdv": float(vdv(aw_in, fs, None)),
                f"body_acceleration_{weighting}_crest": float(crest_factor(aw_in, fs, None))}
         for name, y in self.outputs.items():
+            if name.startswith("body_acceleration_") or name in ("pitch_acceleration", "roll_acceleration"):
+                out[f"{name}_rms"] = math.sqrt(mean(y**2))
             if name.startswith("stroke"):
                 centre = mean(y)
                 out[f"{name}_rms"] = math.sqrt(max(mean((y - centre) ** 2), 0.0))
                 out[f"{name}_peak"] = float(np.abs(y[m]).max())
+                out[f"{name}_working_space_ratio"] = out[f"{name}_peak"] / bump_stop
                 out[f"{name}_on_stops_fraction"] = float(np.mean(np.abs(y[m]) >= bump_stop))
         for i, f in self.tyre_force.items():
             out[f"dynamic_tyre_load_ratio_{i}"] = math.sqrt(mean((f - self.static_load[i]) ** 2)) / self.static_load[i]
             out[f"airborne_fraction_{i}"] = (self.airborne[i] if window == self.window and i in self.airborne
                                              else float(np.mean(f[m] <= 0.0)))
-        return out
+        return _per_axle(out)
+
+
+#: the corners of each axle of the full car (their metrics' worst value is the axle's)
+AXLES = {"front": ("fl", "fr"), "rear": ("rl", "rr")}
+
+
+def _per_axle(metrics: dict[str, float]) -> dict[str, float]:
+    """``metrics`` with, for a four-wheel car, each corner metric's worst value over an axle's two corners
+    (``stroke_front_peak`` = the larger of ``stroke_fl_peak`` and ``stroke_fr_peak``; the airborne fraction and
+    tyre-load names end in the road input, ``…_zr_fl``)."""
+    out = dict(metrics)
+    for axle, (a, b) in AXLES.items():
+        for key, value in metrics.items():
+            for sep in ("_zr_", "_"):
+                if f"{sep}{a}" in key and (key.endswith(f"{sep}{a}") or f"{sep}{a}_" in key):
+                    other = key.replace(f"{sep}{a}", f"{sep}{b}", 1)
+                    if other in metrics:
+                        name = key.replace(f"{sep}{a}", f"_{axle}", 1)
+                        out.setdefault(name, max(value, metrics[other]))
+                    break
+    return out
 
 
 def _window_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float:

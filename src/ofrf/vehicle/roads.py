@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import ModelError, OfrfError
 
 __all__ = ["THESIS_ROAD", "SineRoad", "RandomRoad", "Bump", "ISO8608_CLASSES", "iso8608_psd", "iso8608_road",
-           "grid_profile_and_slope", "ProfileRoad", "read_road_csv", "ROAD_CSV_COLUMNS", "ROAD_CSV_LIMIT",
+           "grid_profile_and_slope", "road_psd", "ProfileRoad", "read_road_csv", "ROAD_CSV_COLUMNS", "ROAD_CSV_LIMIT",
            "read_rdf", "RDF_PARAMETERS", "RoadSampler", "RoadTiming", "profile_and_slope",
            "SpeedProfile", "wheel_inputs"]
 
@@ -906,6 +906,53 @@ def grid_profile_and_slope(road: Any, x0: float, dx: float, count: int, track: s
         parts = [grid_profile_and_slope(p, x0, dx, count, track) for p in road.parts]
         return sum(p[0] for p in parts), sum(p[1] for p in parts)  # type: ignore[return-value]
     return profile_and_slope(road, x0 + dx * np.arange(count), track)
+
+
+def road_psd(road: Any, *, segment: float = 100.0) -> tuple[np.ndarray, dict[str, np.ndarray]] | None:
+    """The displacement PSD of a sampled road (a random or measured profile), ``Gd(n)`` in m³ against the
+    spatial frequency ``n`` (cycle/m) — the ISO 8608 convention, so it lies on its class's line — by Welch's
+    method (Hann segments of ``segment`` metres, half overlapping) over the road's own samples.
+
+    Parameters
+    ----------
+    road
+        A :class:`RandomRoad` or :class:`ProfileRoad` (a measured profile is resampled uniformly at its median
+        spacing); any other road gives ``None``.
+    segment
+        Segment length, m (the frequency resolution is ``1/segment``).
+
+    Returns
+    -------
+    tuple or None
+        ``n`` (``(F,)``, without 0) and track → PSD (``(F,)`` each).
+
+    Examples
+    --------
+    >>> n, psd = road_psd(iso8608_road("C", length=2000.0, seed=3))
+    >>> band = (n > 0.05) & (n < 1.0)
+    >>> ratio = psd["left"][band] / iso8608_psd(n[band], "C")
+    >>> bool(0.7 < np.median(ratio) < 1.3)
+    True
+    """
+    from scipy.signal import welch
+
+    if isinstance(road, RandomRoad):
+        x, tracks = road.x, {"left": road.left, "right": road.right}
+    elif isinstance(road, ProfileRoad):
+        dx = float(np.median(np.diff(road.x)))
+        x = np.arange(road.x[0], road.x[-1], dx)
+        tracks = {t: road.profile(x, t) for t in ("left", "right")}  # type: ignore[arg-type]
+    else:
+        return None
+    if x.size < 16:
+        return None
+    dx = float(x[1] - x[0])
+    per = int(min(x.size, max(16, round(segment / dx))))
+    out = {}
+    for t, z in tracks.items():
+        n, p = welch(z, fs=1.0 / dx, window="hann", nperseg=per, detrend="linear")
+        out[t] = p[1:]
+    return n[1:], out
 
 
 def wheel_inputs(road: Any, speed: SpeedProfile, t: Any, wheels: Sequence[tuple[str, float, str]],

@@ -251,6 +251,7 @@ def _run_ride(s: RideStep, ctx: RunContext, out: Writer) -> StepOutcome:
                                           if r["curve"] == name])) for name, _ in curves}
         out.figure(plot_lines(lines, out.folder / "stroke_rms.png", xlabel="speed (m/s)",
                               ylabel="largest suspension stroke RMS (m)", svg=True))
+    _road_psd_figure(road, out)
     worst = worst_status(statuses)
     best = min((r for r in rows if "body_acceleration_rms" in r), key=lambda r: r["body_acceleration_rms"],
                default=None)
@@ -262,6 +263,23 @@ def _run_ride(s: RideStep, ctx: RunContext, out: Writer) -> StepOutcome:
         f"{best['speed (m/s)']:g} m/s)" if best else "")
     return out.outcome(worst, msg, {"rows": rows, "curves": [c for c, _ in curves], "modal_frequencies_hz": modes},
                        warnings)
+
+
+def _road_psd_figure(road: Any, out: Writer) -> None:
+    """The input: the displacement PSD of a random or measured road's tracks, with its ISO 8608 class line."""
+    from ...report.figures import plot_lines
+    from ...vehicle.roads import RandomRoad, iso8608_psd, road_psd
+
+    spectra = road_psd(road)
+    if spectra is None:
+        return
+    n, psd = spectra
+    lines = {f"{t} track": (n, p) for t, p in psd.items()}
+    if isinstance(road, RandomRoad) and road.road_class:
+        lines[f"ISO 8608 class {road.road_class}"] = (n, iso8608_psd(n, road.road_class))
+    out.figure(plot_lines(lines, out.folder / "road_psd.png", xlabel="spatial frequency n (cycle/m)",
+                          ylabel="displacement PSD Gd(n) (m³)", title="road input (Welch, 100-m segments)",
+                          logx=True, logy=True, svg=True))
 
 
 def _compare_with_steady_state(ctx: RunContext, road: Any, curves: list[tuple[str, dict[str, float]]],
