@@ -208,10 +208,10 @@ NOT_CONVERGED: dict[str, Case] = {
     # the non-dissipative damper a = 4000, b = 0: HB converges to an orbit that is unstable
     "response": _args("response", M2, "--set", "a=4000", "--set", "b=0", "--json"),
     "sweep": _out("s.nc", "sweep", M2, "--set", "a=4000", "--grid", "b=0,1641", "--json"),
-    # the undamped linear oscillator: the branch in k from 0.5 runs into the resonance k = ω² = 0.25 (out of
-    # points) and, the other way, fails at k = 1, where the second harmonic (2ω = 1) is resonant
-    "continue": _args("continue", DUFFING, "--param", "k=0:1@0.5", "--set", "g=0", "--set", "c=0",
-                      "--frequency", "0.5", "--harmonics", "3"),
+    # the Duffing oscillator driven ever harder at ω = 1 with three harmonics: far past the fold (at a
+    # forcing of 37) the corrector fails, the step falling below min_step (measured at a forcing of 6.8e5)
+    "continue": _args("continue", DUFFING, "--param", "amplitude=0.1:1e6@1", "--frequency", "1.0",
+                      "--harmonics", "3"),
     # the undamped Duffing oscillator at its resonance: L(jω) singular, ill-conditioned
     "gfrf": _args("gfrf", DUFFING, "--at", "1", "--set", "c=0"),
     # M2 at Yb = 0.05 m: the series diverges

@@ -467,7 +467,7 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
     """Many rides of one model (designs × speeds × roads) in one compiled kernel, threads across rides.
 
     Each ride is integrated from rest at static equilibrium by the fourth-order Runge–Kutta scheme at a
-    fixed step of :data:`RK4_STEP` over the fastest mode's angular frequency (and a whole fraction of the
+    fixed step of :data:`RK4_STEP` over its fastest mode's angular frequency (and a whole fraction of the
     output interval), the road under every wheel precomputed at the half steps; the tyres' contact switches
     fall inside steps (not located: the step is small, and the tests compare the metrics with DOP853's).
 
@@ -488,13 +488,9 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
     Returns
     -------
     list of RideResult
-        In the order of ``cases``.
+        In the order of ``cases``; each ride's numbers do not depend on the batch it is in (its step comes
+        from its own fastest mode).
     """
-    from .._threads import SERIAL_BELOW, kernel_threads
-    from ..solve import kernel_tier
-    from ._ride_kernel import integrate_rides
-    from .roads import wheel_inputs
-
     asked = _check_ride_options(duration, window, contact, fs)
     cases = list(cases)
     if not cases:
@@ -503,11 +499,36 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
         if not isinstance(c, RideCase):
             raise ModelError(f"cases: expected RideCase items, got {type(c).__name__}")
     rides = [_setup(system, c, duration, asked, fs) for c in cases]
-    omega = max(r.omega_max for r in rides)
-    sub = max(1, math.ceil(omega / (fs * RK4_STEP)))
+    inputs = [(name, behind, track) for name, _, behind, track in rides[0].wheels]
+    behind = max(b for _, b, _ in inputs)
+    longest = max(r.duration for r in rides) + 1.0 / fs
+    samplers: dict[int, RoadSampler] = {}
+    for r in rides:  # (one table per road, over the stretch all its rides cover; the same grid for any batch)
+        if id(r.case.road) not in samplers:
+            far = max(float(q.case.speed.distance(longest)) for q in rides if q.case.road is r.case.road)
+            samplers[id(r.case.road)] = RoadSampler(r.case.road, -behind - 1.0, far + 1.0)
+        r.sampler = samplers[id(r.case.road)]
+    # (each ride's RK4 step from its own fastest mode, so a ride gives the same numbers in any batch: rides of
+    # one step size are integrated together)
+    subs = [max(1, math.ceil(r.omega_max / (fs * RK4_STEP))) for r in rides]
+    out: list[RideResult | None] = [None] * len(rides)
+    for sub in sorted(set(subs)):
+        idx = [i for i, s_ in enumerate(subs) if s_ == sub]
+        for i, res in zip(idx, _integrate([rides[i] for i in idx], inputs, sub, fs, contact, threads)):
+            out[i] = res
+    return out  # type: ignore[return-value]
+
+
+def _integrate(rides: list[_Ride], inputs: list[tuple[str, float, str]], sub: int, fs: float, contact: str,
+               threads: int | None) -> list[RideResult]:
+    """Rides of one RK4 step ``1/(fs·sub)`` in one kernel call."""
+    from .._threads import SERIAL_BELOW, kernel_threads
+    from ..solve import kernel_tier
+    from ._ride_kernel import integrate_rides
+    from .roads import wheel_inputs
+
     h = 1.0 / (fs * sub)
     counts = np.array([int(math.floor(r.duration * fs + 1e-9)) + 1 for r in rides], dtype=np.int64)
-    inputs = [(name, behind, track) for name, _, behind, track in rides[0].wheels]
     roads: dict[tuple[int, Any], tuple[int, RideCase]] = {}  # (road, speed) → row of Z, DZ and a case of it
     for r in rides:
         roads.setdefault((id(r.case.road), r.case.speed), (len(roads), r.case))
@@ -515,16 +536,9 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
     t_half = np.arange(2 * steps + 1) * (0.5 * h)
     Z = np.empty((len(roads), t_half.size, len(inputs)))
     DZ = np.empty_like(Z)
-    behind = max(b for _, b, _ in inputs)
-    samplers: dict[int, RoadSampler] = {}
-    for r in rides:  # (one table per road, over the stretch all its rides cover)
-        if id(r.case.road) not in samplers:
-            far = max(float(q.case.speed.distance(q.duration)) for q in rides if q.case.road is r.case.road)
-            samplers[id(r.case.road)] = RoadSampler(r.case.road, -behind - 1.0, far + 1.0)
-    for r in rides:
-        r.sampler = samplers[id(r.case.road)]
     for key, (i, case) in roads.items():
-        w = wheel_inputs(case.road, case.speed, t_half, inputs, sampler=samplers[key[0]])
+        sampler = next(r.sampler for r in rides if id(r.case.road) == key[0])
+        w = wheel_inputs(case.road, case.speed, t_half, inputs, sampler=sampler)
         for j, (name, _, _) in enumerate(inputs):
             Z[i, :, j], DZ[i, :, j] = w[name]
     nums = [r.num for r in rides]
