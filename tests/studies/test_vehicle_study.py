@@ -206,3 +206,57 @@ curve = [{ name = "designed", use = "d" }]
     assert [s["name"] for s in data["steps"]] == ["d", "circle"]  # the design it uses, not the unused step
     code, _, err = run_cli(monkeypatch, capsys, "vehicle", "ride", str(p), "--out", str(tmp_path / "o"))
     assert code == 2 and "no step of kind ride" in err
+
+
+PARETO = """version = 1
+model = { builder = "quarter_car_2dof", damper = "1000*v + 1641*v**3" }
+
+[[step]]
+name = "front"
+kind = "pareto"
+space = { cs = [1500.0, 9000.0], b = [0.0, 6000.0] }
+objectives = ["body_acceleration_Wk_rms", { metric = "dynamic_tyre_load_ratio_zr", over = "mean" }]
+roads = [{ road = { type = "iso8608", road_class = "C", period = 40.0, band = [0.05, 2.83], length = 600.0 }, speeds = [10.0, 20.0] },
+         { road = { type = "bump", height = 0.04, length = 0.5, start = 1.0 }, speeds = [8.0] }]
+limits = { stroke_working_space_ratio = 1.0 }
+bump_stop = 0.03
+constraint = [{ kind = "monotone", law = "cs*v + b*v**3", range = [-1.0, 1.0] }]
+references = [{ name = "linear", set = { cs = 1500.0, b = 0.0 } }]
+laws = [{ name = "damper", law = "cs*v + b*v**3" }]
+samples = 20
+verify = 6
+"""
+
+
+def test_a_pareto_step_writes_the_verified_front_and_its_figures(tmp_path):
+    p = tmp_path / "pareto.toml"
+    p.write_text(PARETO)
+    res = run_study(p, tmp_path / "o")
+    step = res.steps[0]
+    assert step.status.value == "converged" and "verified non-dominated designs" in step.message
+    front = step.summary["front"]
+    assert len(front) >= 3 and all(r["feasible"] and r["stroke_working_space_ratio"] <= 1.0 for r in front)
+    assert front[0]["DOP853 difference"] < 1e-4
+    folder = tmp_path / "o" / "steps" / "front"
+    for f in ("front.csv", "front.png", "law_0.png", "references.csv", "surrogates.csv", "verified.csv"):
+        assert (folder / f).is_file(), f
+    assert step.summary["references"]["linear"]["against the front"].startswith("dominated by")
+    assert run_study(p, tmp_path / "o").computed == []  # cached
+
+
+@pytest.mark.parametrize("edit,match", [
+    (('"body_acceleration_Wk_rms", ', ""), r"objectives: expected at least 2"),
+    (('"body_acceleration_Wk_rms"', '"comfort"'), r"objectives: 'comfort' is not a ride metric of this model"),
+    (("space = { cs = [1500.0, 9000.0], b = [0.0, 6000.0] }", "space = {}"), r"space"),
+    (("space = { cs = [1500.0, 9000.0]", "space = { cz = [1500.0, 9000.0]"), r"space: unknown parameter 'cz'"),
+    (("stroke_working_space_ratio = 1.0", "travel = 1.0"), r"limits: 'travel' is not a ride metric"),
+    (("speeds = [8.0]", "speeds = [-8.0]"), r"roads\[1\]\.speeds: expected positive speeds"),
+    (("bump_stop = 0.03", "bump_stop = 0.0"), r"bump_stop: expected the free stroke"),
+    (("samples = 20", "samples = 2"), r"samples: expected a whole number in \[4, 4096\]"),
+])
+def test_bad_pareto_steps_are_one_line_errors(monkeypatch, capsys, tmp_path, edit, match):
+    p = tmp_path / "pareto.toml"
+    assert edit[0] in PARETO
+    p.write_text(PARETO.replace(edit[0], edit[1], 1))
+    code, _, err = run_cli(monkeypatch, capsys, "run", str(p), "--out", str(tmp_path / "o"))
+    assert code == 2 and err.count("\n") == 1 and re.search(match, err), err

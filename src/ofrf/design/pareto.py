@@ -40,7 +40,8 @@ from ..ofrf_fit.basis import total_degree_basis
 from ..ofrf_fit.doe import check_space, design_points
 from ..status import Status
 
-__all__ = ["Objective", "MetricFit", "fit_metric", "non_dominated", "ParetoPoint", "ParetoResult", "pareto"]
+__all__ = ["Objective", "MetricFit", "fit_metric", "non_dominated", "ParetoPoint", "ParetoResult", "pareto",
+           "ride_metric_names"]
 
 #: how an objective combines a metric over the road cases
 AGGREGATES = ("max", "mean")
@@ -366,18 +367,36 @@ def _objectives(objectives: Any) -> list[Objective]:
     return out
 
 
-def _check_metric_names(prob: _Problem) -> None:
-    """Every metric named exists: the names of a short probe ride of the first case."""
+def ride_metric_names(system: Any, case: Any, *, fs: float = 200.0, contact: str = "unilateral",
+                      weighting: str = "Wk", bump_stop: float = 0.08) -> list[str]:
+    """The names of the ride metrics of ``system`` (:meth:`~ofrf.vehicle.RideResult.metrics`), from a probe
+    ride of 0.05 s on ``case``'s road.
+
+    Parameters
+    ----------
+    system
+        A vehicle model.
+    case
+        A :class:`~ofrf.vehicle.RideCase`.
+    fs, contact, weighting, bump_stop
+        As for the rides.
+    """
     from ..vehicle.ride import simulate_rides
 
-    probe = simulate_rides(prob.system, [prob.cases[0]], duration=0.05, window=(0.0, 0.05), fs=prob.ride["fs"],
-                           contact=prob.ride["contact"])[0]
-    known = probe.metrics(weighting=prob.ride["weighting"], bump_stop=prob.ride["bump_stop"])
+    probe = simulate_rides(system, [case], duration=0.05, window=(0.0, 0.05), fs=fs, contact=contact)[0]
+    return list(probe.metrics(weighting=weighting, bump_stop=bump_stop))
+
+
+def _check_metric_names(prob: _Problem) -> None:
+    """Every metric named exists."""
+    r = prob.ride
+    known = ride_metric_names(prob.system, prob.cases[0], fs=r["fs"], contact=r["contact"], weighting=r["weighting"],
+                              bump_stop=r["bump_stop"])
     for what, names in (("objective", [o.metric for o in prob.objectives]), ("limits", list(prob.limits))):
         for n in names:
             if n not in known:
                 close = [k for k in known if n.split("_")[0] in k][:6]
-                raise ModelError(f"{what} {n!r}: no such ride metric (for example: {', '.join(close or list(known)[:6])})")
+                raise ModelError(f"{what} {n!r}: no such ride metric (for example: {', '.join(close or known[:6])})")
 
 
 def _simulate(prob: _Problem, X: np.ndarray, origin: str, predicted: np.ndarray | None = None) -> list[ParetoPoint]:

@@ -418,7 +418,10 @@ def iso8608_road(road_class: str = "C", *, length: float = 200.0, dx: float = 0.
         Its variance equals ``∫ Gd(n) dn`` over the band (to the discretisation of the band).
     """
     gd0 = _class(road_class)
-    lo, hi = (float(v) for v in n_band)
+    try:
+        lo, hi = (float(v) for v in n_band)
+    except (TypeError, ValueError):
+        raise ModelError(f"n_band: expected (lo, hi) in cycle/m, got {n_band!r}") from None
     if not 0 < lo < hi:
         raise ModelError(f"n_band: expected 0 < lo < hi cycle/m, got {n_band}")
     if not (length > 0 and dx > 0 and hi < 0.5 / dx):

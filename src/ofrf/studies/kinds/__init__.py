@@ -20,11 +20,12 @@ from .design import (
     PublishedTable,
     SurfacesStep,
 )
+from .pareto import ParetoStep
 from .vehicle import HandlingStep, RideStep, make_road
 
 __all__ = [
     "AmplitudeSweepStep", "ContinuationStep", "DamperFitStep", "DesignStep", "GfrfStep", "GridStep", "HandlingStep",
-    "HistoriesStep", "OfrfStep", "PointsStep", "PublishedStep", "PublishedTable", "RealisabilityMapStep",
+    "HistoriesStep", "OfrfStep", "ParetoStep", "PointsStep", "PublishedStep", "PublishedTable", "RealisabilityMapStep",
     "RealisabilityStep", "RideStep", "SteadyStateStep", "SurfacesStep", "SweepStep", "TransmissibilityStep",
     "axis_values", "make_road",
 ]

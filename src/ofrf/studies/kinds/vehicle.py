@@ -44,6 +44,7 @@ class RoadIsoSpec(SpecModel):
     coherence: Number = 0.0
     components: int = 400
     period: Number | None = None  # m: the harmonics of this length (a periodic road), instead of log-spaced
+    band: list[Number] = [0.011, 2.83]  # spatial frequencies, cycle/m (ISO 8608's band)
 
 
 class RoadCsvSpec(SpecModel):
@@ -151,7 +152,8 @@ def make_road(spec: Any, base: Path) -> Any:
         return SineRoad(spec.amplitude, spec.wavelength, start=spec.start)
     if spec.type == "iso8608":
         return iso8608_road(spec.road_class, length=spec.length, dx=spec.dx, seed=spec.seed,
-                            coherence=spec.coherence, components=spec.components, period=spec.period)
+                            coherence=spec.coherence, components=spec.components, period=spec.period,
+                            n_band=spec.band)
     if spec.type == "csv":
         return read_road_csv((base / spec.file).resolve())
     return Bump(spec.height, spec.length, start=spec.start, tracks=spec.tracks)
