@@ -24,6 +24,7 @@ ELSEWHERE = {  # file → the test that runs it
     "thesis_chapter2.toml": "tests/studies/test_thesis_studies.py::test_thesis_chapter2_example",
     "thesis_chapter3.toml": "tests/studies/test_thesis_studies.py::test_thesis_chapter3_example",
     "thesis_chapter4.toml": "tests/studies/test_vehicle_study.py (reduced settings; the full file in the slow suite)",
+    "beyond_thesis_ride.toml": "tests/studies/test_vehicle_study.py (reduced settings; the full file in the slow suite)",
 }
 # the other kinds (ride, handling; points, published, grid, amplitude_sweep, histories, surfaces, damper_fit,
 # realisability, realisability_map) are run by the thesis's studies
@@ -39,6 +40,7 @@ def test_every_step_kind_is_run_by_an_example():
     from ofrf.studies import step_kinds
 
     files = [EXAMPLES / f for f in STUDIES] + [EXAMPLES / f"thesis_chapter{i}.toml" for i in (2, 3, 4)]
+    files.append(EXAMPLES / "beyond_thesis_ride.toml")
     used = {s["kind"] for f in files for s in tomllib.loads(f.read_text())["step"]}
     assert used == set(step_kinds()), set(step_kinds()) ^ used
 

@@ -81,6 +81,7 @@ def test_fit_metric_recovers_a_polynomial_and_non_dominated_handles_nan():
     (dict(cases=[]), "cases: expected at least one RideCase"),
     (dict(bump_stop=0.0), "bump_stop: expected the free stroke"),
     (dict(samples=2), "samples: expected a whole number ≥ 4"),
+    (dict(references={"old": {"zz": 1.0}}), r"references.old: 'zz' is not a parameter of the model"),
 ])
 def test_bad_input_is_a_one_line_error(kwargs, match):
     args = dict(space=SPACE, objectives=OBJECTIVES, cases=CASES[:1])

@@ -260,3 +260,31 @@ def test_bad_pareto_steps_are_one_line_errors(monkeypatch, capsys, tmp_path, edi
     p.write_text(PARETO.replace(edit[0], edit[1], 1))
     code, _, err = run_cli(monkeypatch, capsys, "run", str(p), "--out", str(tmp_path / "o"))
     assert code == 2 and err.count("\n") == 1 and re.search(match, err), err
+
+
+BEYOND = EXAMPLES / "beyond_thesis_ride.toml"
+
+
+def test_the_study_beyond_the_thesis_runs_reduced(tmp_path):
+    """The chapter-5 study with fewer designs and one speed (the full file runs in the slow suite): a verified
+    front on which the thesis's dampers are placed."""
+    text = BEYOND.read_text()
+    for old, new in (("speeds = [15.0, 25.0]", "speeds = [25.0]"), ("samples = 48", "samples = 16"),
+                     ("verify = 12", "verify = 4\ndop853 = 0"), ("duration = 40.0", "duration = 25.0")):
+        assert old in text
+        text = text.replace(old, new)
+    p = tmp_path / "beyond.toml"
+    p.write_text(text)
+    step = run_study(p, tmp_path / "o").steps[0]
+    assert step.status.value == "converged" and step.summary["front"]
+    refs = step.summary["references"]
+    assert set(refs) == {"thesis linear, 1000 N·s/m", "thesis fitted damper (eq. 3.7)", "thesis chapter-3 OFRF design"}
+    assert refs["thesis fitted damper (eq. 3.7)"]["a"] == 1882.0  # a term the space does not vary, set
+    assert (tmp_path / "o" / "steps" / "pareto" / "front_0_2.png").is_file()
+
+
+@pytest.mark.slow
+def test_the_study_beyond_the_thesis_full(tmp_path):
+    step = run_study(BEYOND, tmp_path / "o").steps[0]
+    assert step.status.value == "converged" and len(step.summary["front"]) >= 5
+    assert all(r["against the front"].startswith("dominated by") for r in step.summary["references"].values())

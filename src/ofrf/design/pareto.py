@@ -399,24 +399,29 @@ def _check_metric_names(prob: _Problem) -> None:
                 raise ModelError(f"{what} {n!r}: no such ride metric (for example: {', '.join(close or known[:6])})")
 
 
-def _simulate(prob: _Problem, X: np.ndarray, origin: str, predicted: np.ndarray | None = None) -> list[ParetoPoint]:
-    """Ride every design (rows of ``X``) over every case in one batch and judge it."""
+def _simulate(prob: _Problem, X: np.ndarray, origin: str, predicted: np.ndarray | None = None,
+              fixed: Sequence[Mapping[str, float]] | None = None) -> list[ParetoPoint]:
+    """Ride every design (rows of ``X``; ``fixed``: further parameter values per row) over every case in one
+    batch and judge it."""
     from ..vehicle.ride import RideCase, simulate_rides
 
     names = prob.params
     base = prob.system.parameter_values
-    rides = [RideCase(c.road, c.speed, {**base, **dict(zip(names, map(float, x)))}) for x in X for c in prob.cases]
+    extra = list(fixed) if fixed is not None else [{}] * X.shape[0]
+    rides = [RideCase(c.road, c.speed, {**base, **extra[i], **dict(zip(names, map(float, x)))}, c.duration)
+             for i, x in enumerate(X) for c in prob.cases]
     results = simulate_rides(prob.system, rides, duration=prob.ride["duration"], fs=prob.ride["fs"],
                              contact=prob.ride["contact"])
     k = len(prob.cases)
     return [_judge(prob, X[i], results[i * k:(i + 1) * k], origin,
-                   None if predicted is None else predicted[i]) for i in range(X.shape[0])]
+                   None if predicted is None else predicted[i], extra[i]) for i in range(X.shape[0])]
 
 
-def _judge(prob: _Problem, x: np.ndarray, rides: list[Any], origin: str, predicted: np.ndarray | None) -> ParetoPoint:
+def _judge(prob: _Problem, x: np.ndarray, rides: list[Any], origin: str, predicted: np.ndarray | None,
+           fixed: Mapping[str, float]) -> ParetoPoint:
     """A design's objectives (with errors), limits, margins and feasibility from its rides."""
     w, stop = prob.ride["weighting"], prob.ride["bump_stop"]
-    values = {p: float(v) for p, v in zip(prob.params, x)}
+    values = {**{k: float(v) for k, v in fixed.items()}, **{p: float(v) for p, v in zip(prob.params, x)}}
     bad = [r for r in rides if r.status is not Status.CONVERGED]
     if bad:
         m = [{} for _ in rides]
@@ -521,7 +526,8 @@ def _with_dop853(prob: _Problem, p: ParetoPoint) -> ParetoPoint:
     worst = 0.0
     values = {**prob.system.parameter_values, **p.values}
     for c in prob.cases:
-        kw = dict(duration=prob.ride["duration"], fs=prob.ride["fs"], contact=prob.ride["contact"], values=values)
+        kw = dict(duration=prob.ride["duration"] if c.duration is None else c.duration, fs=prob.ride["fs"],
+                  contact=prob.ride["contact"], values=values)
         a = simulate_ride(prob.system, c.road, c.speed, **kw).metrics(weighting=w, bump_stop=stop)
         b = simulate_ride(prob.system, c.road, c.speed, method="dop853", rtol=1e-9, atol=1e-11,
                           **kw).metrics(weighting=w, bump_stop=stop)
@@ -547,14 +553,16 @@ def pareto(system: Any, space: Mapping[str, tuple[float, float]], objectives: Se
     objectives
         At least two :class:`Objective` (or metric names: their worst value over the cases).
     cases
-        :class:`~ofrf.vehicle.RideCase` road cases (their ``values`` are not used: the design sets them).
+        :class:`~ofrf.vehicle.RideCase` road cases (their ``values`` are not used: the design sets them; a
+        case's own ``duration`` overrides ``duration``).
     limits
         Metric → largest admissible value (its worst over the cases), e.g. ``{"stroke_working_space_ratio": 1}``.
     constraints
         Label → ``g(**values)``, admissible where ``≥ 0`` (the damper realisability margins of
         :func:`ofrf.studies.laws.constraint_functions`, or any function of the parameters).
     references
-        Name → design values, simulated and placed beside the front (e.g. the linear baseline).
+        Name → parameter values (design variables and any other parameter, e.g. a term the space does not
+        vary), simulated and placed beside the front (e.g. the linear baseline).
     samples
         Designs of the space-filling sample the surrogates are fitted to.
     verify
@@ -587,6 +595,10 @@ def pareto(system: Any, space: Mapping[str, tuple[float, float]], objectives: Se
     for name, v in (("samples", samples), ("verify", verify), ("population", population), ("generations", generations)):
         if not (isinstance(v, int) and v >= (4 if name == "samples" else 1)):
             raise ModelError(f"{name}: expected a whole number ≥ {4 if name == 'samples' else 1}, got {v!r}")
+    for n, ref in (references or {}).items():
+        unknown = [p for p in ref if p not in system.parameter_names]
+        if unknown:
+            raise ModelError(f"references.{n}: {unknown[0]!r} is not a parameter of the model")
     _check_metric_names(prob)
     history = []
     grid = design_points(prob.box, samples, kind="sobol", seed=seed)
@@ -651,7 +663,8 @@ def _references(prob: _Problem, references: Mapping[str, Mapping[str, float]],
         return {}
     names = list(references)
     X = np.array([[float(references[n].get(p, prob.system.parameter_values[p])) for p in prob.params] for n in names])
-    pts = _simulate(prob, X, "reference")
+    fixed = [{k: float(v) for k, v in references[n].items() if k not in prob.box} for n in names]
+    pts = _simulate(prob, X, "reference", fixed=fixed)
     labels = [o.label for o in prob.objectives]
     out = {}
     for n, p in zip(names, pts):

@@ -18,9 +18,10 @@ from .base import verdict
 __all__ = ["THESIS_STUDY_FILES", "VERDICTS", "percent", "reproduce_thesis", "summary_line", "thesis_studies",
            "verdict_counts"]
 
-#: the study files of :func:`thesis_studies` (the chapters' studies and the model file chapter 2 uses)
+#: the study files of :func:`thesis_studies` (the chapters' studies, the one beyond the thesis and the model file
+#: chapter 2 uses)
 THESIS_STUDY_FILES = ("thesis_chapter2.toml", "thesis_chapter3.toml", "thesis_chapter4.toml",
-                      "m1_nondimensional.toml")
+                      "beyond_thesis_ride.toml", "m1_nondimensional.toml")
 
 EQ_3_7 = {"v": 937.2, "v^2": 1882.0, "v^3": 1641.0}
 
@@ -28,8 +29,9 @@ EQ_3_7 = {"v": 937.2, "v^2": 1882.0, "v^3": 1641.0}
 def thesis_studies() -> Path:
     """The folder of the thesis's study files, shipped inside the package (``ofrf/data/studies``).
 
-    ``thesis_chapter2.toml``, ``thesis_chapter3.toml``, ``thesis_chapter4.toml`` and the model file
-    ``m1_nondimensional.toml`` they use; a source checkout links them from ``examples/``.
+    ``thesis_chapter2.toml``, ``thesis_chapter3.toml``, ``thesis_chapter4.toml``, the model file
+    ``m1_nondimensional.toml`` they use, and ``beyond_thesis_ride.toml`` (the thesis's chapter-5 future work);
+    a source checkout links them from ``examples/``.
 
     Returns
     -------
@@ -231,8 +233,30 @@ def summary_line(counts: dict[str, int], total: int) -> str:
     return f"{total} thesis values: " + ", ".join(parts)
 
 
+def _beyond(r5: Any) -> list[Any]:
+    """The section of the study beyond the thesis: the verified front and the thesis's dampers beside it."""
+    from ..report.html import Section
+
+    step = next((s for s in r5.steps if s.kind == "pareto"), None)
+    if step is None:
+        return []
+    summ = step.summary
+    keys = list(summ.get("params", [])) + list(summ.get("objectives", []))
+    front = [{k: r.get(k) for k in keys + ["origin"]} for r in summ.get("front", [])]
+    refs = [{"design": n, **{k: r.get(k) for k in keys}, "against the front": r.get("against the front")}
+            for n, r in summ.get("references", {}).items()]
+    return [Section("Beyond the thesis — comfort, working space and road holding on random roads and a bump",
+                    text=[step.message, "The thesis's chapter 5 asks for designs over random roads and pulses, with "
+                          "nonlinear springs, for more than one requirement. Every point of the front is a design "
+                          "ridden again (compiled rides, one checked against DOP853) and not beaten in every "
+                          "objective by any other ridden design; the surrogates only guide the search. "
+                          "The full report is beyond/report.html.",
+                          "Search: " + " | ".join(summ.get("history", []))],
+                    warnings=list(step.warnings)[:6], rows=refs + front, figures=_figures(r5, ("pareto",)))]
+
+
 def _sections(ex: Path, r2: Any, r3: Any, r4: Any, rows: list[dict[str, Any]],
-              trend4: list[dict[str, Any]], summary: str) -> list[Any]:
+              trend4: list[dict[str, Any]], summary: str, r5: Any = None) -> list[Any]:
     from ..report.html import Section
 
     d2, d3 = _summary(r2, "optimum"), _summary(r3, "optimum")
@@ -263,18 +287,20 @@ def _sections(ex: Path, r2: Any, r3: Any, r4: Any, rows: list[dict[str, Any]],
                 figures=_figures(r4, ("sine-road", "stroke", "steady-circle", "step-steer"))),
         Section("Chapter 4 — handling", rows=[r for s in r4.steps if s.kind == "handling"
                                                for r in s.summary.get("rows", [])]),
+        *(_beyond(r5) if r5 is not None else []),
         Section("Study files", code=[(name, (ex / name).read_text(encoding="utf-8")) for name in THESIS_STUDY_FILES]),
     ]
 
 
 def reproduce_thesis(out: str | Path) -> dict[str, Any]:
-    """Run the chapter-2, -3 and -4 studies into ``out`` and write ``out/report.html``.
+    """Run the chapter-2, -3 and -4 studies and the one beyond the thesis into ``out`` and write
+    ``out/report.html``.
 
     Parameters
     ----------
     out
-        Output folder (created if missing); the studies write into ``chapter2/``, ``chapter3/`` and
-        ``chapter4/`` below it (each cached per step, so an interrupted run resumes).
+        Output folder (created if missing); the studies write into ``chapter2/``, ``chapter3/``,
+        ``chapter4/`` and ``beyond/`` below it (each cached per step, so an interrupted run resumes).
 
     Returns
     -------
@@ -292,15 +318,16 @@ def reproduce_thesis(out: str | Path) -> dict[str, Any]:
     r2 = run_study(ex / "thesis_chapter2.toml", outdir / "chapter2")
     r3 = run_study(ex / "thesis_chapter3.toml", outdir / "chapter3")
     r4 = run_study(ex / "thesis_chapter4.toml", outdir / "chapter4")
+    r5 = run_study(ex / "beyond_thesis_ride.toml", outdir / "beyond")
     rows4, trend4 = _rows_ch4(r4)
     rows = [_with_percent(r) for r in _rows_ch2(r2) + _rows_ch3(r3) + rows4]
     (outdir / "thesis_tables.json").write_text(_json.dumps(rows, indent=2), encoding="utf-8")
     verdicts = verdict_counts(rows)
     report = write_report(outdir / "report.html", "ofrf — the thesis reproduced",
-                          _sections(ex, r2, r3, r4, rows, trend4, summary_line(verdicts, len(rows))),
+                          _sections(ex, r2, r3, r4, rows, trend4, summary_line(verdicts, len(rows)), r5),
                           subtitle="Nonlinear frequency-domain analysis and design of vehicle suspensions, "
-                                   "chapters 2, 3 and 4")
-    status = worst_status(s.status for r in (r2, r3, r4) for s in r.steps)
+                                   "chapters 2, 3 and 4, and beyond")
+    status = worst_status(s.status for r in (r2, r3, r4, r5) for s in r.steps)
     return {"report": str(report), "summary": summary_line(verdicts, len(rows)), "verdicts": verdicts,
             "rows": len(rows), "status": status.value,
             "seconds": time.perf_counter() - t0}

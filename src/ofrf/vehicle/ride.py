@@ -364,11 +364,15 @@ class RideCase:
         :class:`~ofrf.vehicle.roads.SpeedProfile`.
     values
         Parameter overrides of the model (a design), or ``None``.
+    duration
+        This ride's simulated time (s, or ``"auto"``), instead of the batch's ``duration`` (a bump ridden
+        for a fixed time beside random roads ridden until settled), or ``None``.
     """
 
     road: Any
     speed: Any
     values: Mapping[str, float] | None = None
+    duration: float | str | None = None
 
 
 #: batches of a random road's window for :meth:`RideResult.metric_errors` (at most)
@@ -498,7 +502,10 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
     for c in cases:
         if not isinstance(c, RideCase):
             raise ModelError(f"cases: expected RideCase items, got {type(c).__name__}")
-    rides = [_setup(system, c, duration, asked, fs) for c in cases]
+    for c in cases:
+        if c.duration is not None:
+            _check_ride_options(c.duration, window, contact, fs)
+    rides = [_setup(system, c, duration if c.duration is None else c.duration, asked, fs) for c in cases]
     inputs = [(name, behind, track) for name, _, behind, track in rides[0].wheels]
     behind = max(b for _, b, _ in inputs)
     longest = max(r.duration for r in rides) + 1.0 / fs

@@ -36,11 +36,13 @@ __all__ = ["ParetoStep"]
 
 
 class RoadCaseSpec(SpecModel):
-    """A road driven at some speeds (constant, after a ramp)."""
+    """A road driven at some speeds (constant, after a ramp), for the step's duration or its own (a bump for
+    a fixed time, so that its metrics cover the same window for every design)."""
 
     road: RoadSpec
     speeds: list[Number]
     ramp: Number = 0.0
+    duration: Union[Number, Literal["auto"], None] = None
 
 
 class ObjectiveSpec(SpecModel):
@@ -125,7 +127,10 @@ def _cases(s: ParetoStep, base: Path) -> list[Any]:
                 raise ModelError(f"roads[{i}].speeds: expected positive speeds in m/s, got {list(rc.speeds)}")
             if not 0 <= rc.ramp < 60:
                 raise ModelError(f"roads[{i}].ramp: expected a time in [0, 60) s, got {rc.ramp}")
-            out.append(RideCase(road, SpeedProfile(float(v), ramp=float(rc.ramp))))
+            if rc.duration is not None and rc.duration != "auto" and not 0 < rc.duration <= 300:
+                raise ModelError(f"roads[{i}].duration: expected 'auto' or a time in (0, 300] s, got {rc.duration}")
+            out.append(RideCase(road, SpeedProfile(float(v), ramp=float(rc.ramp)), None,
+                                None if rc.duration is None else rc.duration))
     return out
 
 
@@ -184,7 +189,9 @@ def _run_pareto(s: ParetoStep, ctx: RunContext, out: Writer) -> StepOutcome:
                              for k, f in res.fits.items()])
     out.table("verified", [p.row() for p in res.verified])
     if res.front:
-        out.figure(res.plot(out.folder / "front.png"))
+        pairs = [(i, j) for i in range(len(res.objectives)) for j in range(i + 1, len(res.objectives))][:3]
+        for i, j in pairs:
+            out.figure(res.plot(out.folder / ("front.png" if (i, j) == (0, 1) else f"front_{i}_{j}.png"), x=i, y=j))
         _law_figures(s, system, res, out)
     warnings = [f"{n}: {p.message}" for n, p in res.references.items() if "not dominated" in p.message]
     warnings += [f"surrogate of {k}: held-out error {f.validation_error:.2g} (the search may miss the front; the "
