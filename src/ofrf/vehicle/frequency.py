@@ -10,6 +10,8 @@ a model for other input frequencies.)
 
 These models keep the bilateral tyre; check the design in the time domain with
 :func:`~ofrf.vehicle.ride.simulate_ride`, which says when the wheels would leave the ground.
+:func:`unilateral_tyre` rewrites a quarter car about the road so that its tyre cannot pull: harmonic balance
+then gives the periodic response with the wheel airborne part of the period.
 
 Examples
 --------
@@ -26,9 +28,11 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
+
 from ..errors import ModelError
 
-__all__ = ["delayed_single_input", "sine_road_excitation", "lift_off"]
+__all__ = ["delayed_single_input", "sine_road_excitation", "lift_off", "unilateral_tyre"]
 
 
 def _combine(maps: list[tuple[dict[str, Any], float]]) -> dict[str, Any]:
@@ -174,3 +178,76 @@ def lift_off(result: Any, index: int = 0) -> dict[str, float]:
         if lowest < 0:
             out[name] = lowest
     return out
+
+
+def unilateral_tyre(system: Any, *, name: str = "road") -> Any:
+    """A quarter car whose tyre cannot pull, for the frequency domain: harmonic balance (with Floquet stability)
+    and the time domain then give the periodic response with the wheel airborne part of the period.
+
+    The model is rewritten about the road: ``q = q' + e·zr`` with ``e`` the rigid translation of the car
+    (every dof moves with the road), so the suspension stroke keeps its form, the tyre's deflection
+    ``d = zu' = zu − zr`` becomes a coordinate of the dofs, and the road enters as the inertial forcing
+    ``−M e z̈r`` (exact: the springs and the tyre do not stretch under a rigid translation). The contact force
+    ``max(0, F0 − kt d)`` is the linear tyre plus two windowed terms that act where ``d ≥ F0/kt`` (the wheel
+    lifted by more than its static deflection): ``F0 − kt d``, replacing the linear tyre's pull by no force.
+    ``F0`` is the static wheel load (:func:`~ofrf.vehicle.ride.static_wheel_loads`).
+
+    Outputs keep their names and meaning: ``body_acceleration`` (absolute, ``z̈s' + z̈r``), ``stroke``,
+    ``suspension_force``, ``tyre_force`` (the dynamic contact force, ``−F0`` while airborne). The road input
+    is called ``name`` (not ``zr``): the model is for :func:`~ofrf.solve.steady_state` and sweeps, not for
+    :func:`~ofrf.vehicle.simulate_ride`, which takes the original model and treats the contact itself. The
+    Volterra layer refuses it (its windowed terms have no power series).
+
+    Parameters
+    ----------
+    system
+        :func:`~ofrf.vehicle.models.quarter_car_2dof` (one corner), with a tyre without damping (``ct = 0``: the
+        contact then depends on the tyre's deflection alone).
+    name
+        Name of the road input.
+
+    Returns
+    -------
+    PolynomialSystem
+
+    Raises
+    ------
+    ModelError
+        For a model with more than one road input (a half or full car: its strokes would still hold road
+        inputs after the change of coordinates) or with tyre damping.
+    """
+    from ..model.system import Coordinate, Input, Output, Term
+    from .ride import static_wheel_loads
+
+    inputs = [i.name for i in system.inputs]
+    if inputs != ["zr"] or "zu" not in system.dofs:
+        raise ModelError("unilateral_tyre: needs a quarter car (one road input zr, one wheel zu); a half or full "
+                         "car's strokes would still hold road inputs after the change of coordinates")
+    if "ct" in system.parameter_names and system.parameter("ct").value != 0:
+        raise ModelError("unilateral_tyre: the tyre must have no damping (ct = 0): with damping the contact "
+                         "depends on the deflection rate too, which a window on one coordinate cannot express")
+    F0 = static_wheel_loads(system)["zr"]
+    num = system.numeric()
+    masses = {d: float(num.M[0][i, i]) for i, d in enumerate(system.dofs)}
+    if np.count_nonzero(num.M[0] - np.diag(np.diag(num.M[0]))):
+        raise ModelError("unilateral_tyre: expected a diagonal mass matrix")
+    kt = system.parameter("kt").value
+    tyre = Coordinate("tyre_deflection", {"zu": 1.0})
+    window = ("tyre_deflection", "displacement", F0 / kt, math.inf)
+    lift = [Term(-kt, displacement={"tyre_deflection": 1}, acts_on="zu", name="lift_off", window=window),
+            Term(F0, acts_on="zu", name="lift_off", window=window)]
+    road = Input(name, kind="displacement", forcing_acceleration={d: -m for d, m in masses.items()}, unit="m")
+    outputs = []
+    for o in system.outputs:
+        if o.name == "tyre_force":
+            outputs.append(Output("tyre_force", displacement={"zu": "-kt"}, terms={"lift_off": -1}, unit="N",
+                                  description="dynamic contact force (−static load while the wheel is airborne)"))
+        elif o.acceleration:  # an absolute acceleration: the body's relative one plus the road's
+            outputs.append(dataclasses.replace(o, input_acceleration={name: sum(w for w in dict(o.acceleration).values())}))
+        else:
+            outputs.append(o)
+    return dataclasses.replace(system, coordinates=tuple(system.coordinates) + (tyre,), inputs=(road,),
+                               terms=tuple(system.terms) + tuple(lift), outputs=tuple(outputs),
+                               name=f"{system.name}, unilateral tyre",
+                               description=f"{system.description}; about the road, the tyre cannot pull "
+                                           f"(static load {F0:.6g} N)")

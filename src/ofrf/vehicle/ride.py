@@ -31,7 +31,7 @@ from .comfort import WEIGHTING_DECAY
 from .roads import RoadSampler, RoadTiming, profile_and_slope
 from .settling import PERIOD_TOL, aligned_periods, decay_of, plan_window, required_duration, state_eigenvalues
 
-__all__ = ["AXLES", "BATCH_DECAY_TIMES", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
+__all__ = ["AXLES", "BATCH_DECAY_TIMES", "REPEAT_TOL", "SUBHARMONIC_MAX", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
            "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
@@ -757,8 +757,18 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
     return _confirm_periodic(res)
 
 
+#: longest subharmonic a ride on a periodic road is checked for (its response repeating every p road periods)
+SUBHARMONIC_MAX = 8
+#: a periodic ride's body acceleration over its last road period repeats the one before to this fraction of its
+#: peak (sample by sample: with the wheel lifting off, the contact switches inside RK4 steps shift events by up
+#: to a step, so the samples near them differ by some per cent while the metrics agree to 1e-4)
+REPEAT_TOL = 0.05
+
+
 def _confirm_periodic(res: RideResult) -> RideResult:
-    """A periodic ride is settled only when its window's first and last periods agree (else ``not-settled``)."""
+    """A periodic ride is settled only when its window's first and last periods agree (else ``not-settled``)
+    and its response repeats after one road period (else ``not-periodic``: a subharmonic, whose period is
+    said, or no period at all)."""
     from dataclasses import replace
 
     if res.kind != "periodic" or res.status is not Status.CONVERGED:
@@ -766,9 +776,36 @@ def _confirm_periodic(res: RideResult) -> RideResult:
     errors = res.metric_errors()
     keys = ["body_acceleration_rms"] + [k for k in errors if k.startswith("dynamic_tyre_load_ratio")]
     worst = max(keys, key=lambda k: errors[k])
-    if errors[worst] <= PERIOD_TOL:
+    rest = res.message.split("; ", 1)[-1]
+    if errors[worst] > PERIOD_TOL:
+        return replace(res, status=Status.NOT_SETTLED,
+                       message=(f"the response does not repeat yet: {worst} differs by {errors[worst]:.2g} between "
+                                f"the window's first and last periods (tolerance {PERIOD_TOL:g}); run longer; {rest}"))
+    miss = _repeat_error(res, 1)
+    if miss <= REPEAT_TOL:
         return res
-    return replace(res, status=Status.NOT_SETTLED,
-                   message=(f"the response does not repeat yet: {worst} differs by {errors[worst]:.2g} between the "
-                            f"window's first and last periods (tolerance {PERIOD_TOL:g}); run longer; "
-                            + res.message.split("; ", 1)[-1]))
+    tried = {p: _repeat_error(res, p) for p in range(2, SUBHARMONIC_MAX + 1)}
+    fits = [p for p, e in tried.items() if e <= REPEAT_TOL / 10]
+    checked = [p for p, e in tried.items() if math.isfinite(e)]
+    what = (f"it repeats every {fits[0]} road periods (a subharmonic response of period {fits[0] * res.period:.4g} s)"
+            if fits else f"nor after 2 … {max(checked)} of them" if checked else
+            "the run is too short after settling to look for a subharmonic")
+    return replace(res, status=Status.NOT_PERIODIC,
+                   message=(f"the response does not repeat after one road period ({res.period:.4g} s; its body "
+                            f"acceleration differs by {miss:.2g} of its peak); {what}; {rest}"))
+
+
+def _repeat_error(res: RideResult, p: int) -> float:
+    """How far the body acceleration over the last road period differs from itself ``p`` periods earlier, relative
+    to its peak (the earlier samples read by a cubic spline: the period is not a whole number of samples);
+    ``inf`` when the record is too short."""
+    from scipy.interpolate import CubicSpline
+
+    a, t = res.outputs["body_acceleration"], res.t
+    T = float(res.period)  # type: ignore[arg-type]
+    last = t >= t[-1] - T
+    if t[-1] - (p + 1) * T < res.settling_time - 1e-9:
+        return math.inf
+    earlier = CubicSpline(t, a)(t[last] - p * T)
+    peak = float(np.abs(a[last]).max())
+    return float(np.abs(a[last] - earlier).max()) / peak if peak > 0 else 0.0
