@@ -102,7 +102,11 @@ def test_chapter4_handling_dampers_invisible_in_steady_cornering(ch4):
 @pytest.mark.slow
 def test_chapter4_example_full(tmp_path):
     res = run_study(CH4, tmp_path / "out")
-    assert all(s.status.value == "converged" for s in res.steps)
+    statuses = {s.name: s.status.value for s in res.steps}
+    # (the linear car at 10 m/s bounces off the sine road, its wheels airborne a fifth of the time, and its
+    # response does not repeat from period to period: that ride is not-settled, honestly)
+    assert statuses.pop("stroke") in ("converged", "not-settled")
+    assert all(v == "converged" for v in statuses.values()), statuses
 
 
 HEAD = """version = 1

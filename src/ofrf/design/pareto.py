@@ -126,12 +126,24 @@ class MetricFit:
     validation_error: float
 
     def evaluate(self, X: Any) -> np.ndarray:
-        """Values at the rows of ``X`` (``(N, P)``, variables in :attr:`params` order), ``(N,)``."""
+        """Values at the rows of ``X``, ``(N,)``.
+
+        Parameters
+        ----------
+        X
+            ``(N, P)`` design points, the variables in :attr:`params` order.
+        """
         return _monomials(_scaled(np.atleast_2d(np.asarray(X, dtype=float)), self.box, self.params),
                           self.exponents) @ self.coefficients
 
     def __call__(self, **values: Any) -> np.ndarray:
-        """Values at ``variable=value`` (arrays broadcast)."""
+        """Values at ``variable=value`` (arrays broadcast).
+
+        Parameters
+        ----------
+        **values
+            Every design variable's value or values.
+        """
         missing = [p for p in self.params if p not in values]
         if missing:
             raise ModelError(f"{self.name}: missing value of {', '.join(missing)}")

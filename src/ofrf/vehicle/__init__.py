@@ -9,10 +9,12 @@
 - :mod:`~ofrf.vehicle.tyre`: the Fiala tyre (.tir) and its lateral force;
 - :mod:`~ofrf.vehicle.handling`: a yaw–roll car on Fiala tyres with load transfer: steady circular test
   (understeer gradient, characteristic speed) and step steer (where the dampers show);
-- :mod:`~ofrf.vehicle.frequency`: a car at constant speed on a sine road as a one-input model.
+- :mod:`~ofrf.vehicle.frequency`: a car at constant speed on a sine road as a one-input model; a quarter car
+  whose tyre cannot pull, for harmonic balance.
 """
 
 from .comfort import WEIGHTINGS, Weighting, crest_factor, vdv, weight_signal, weighted_rms, weighting_response
+from .frequency import sine_road_excitation, unilateral_tyre
 from .handling import HandlingModel, handling_model, steady_circle, steady_turn, step_steer
 from .models import CORNERS, VehicleGeometry, full_car, half_car, modal_frequencies, quarter_car_2dof
 from .ride import RideCase, RideResult, simulate_ride, simulate_rides, static_wheel_loads
@@ -37,4 +39,4 @@ __all__ = ["CORNERS", "VehicleGeometry", "quarter_car_2dof", "half_car", "full_c
            "RandomRoad", "ProfileRoad", "Bump", "SpeedProfile",
            "iso8608_psd", "iso8608_road", "read_rdf", "read_road_csv", "wheel_inputs", "FialaTyre", "read_tir",
            "THESIS_ROAD", "THESIS_TYRE", "HandlingModel", "handling_model", "steady_circle", "steady_turn",
-           "step_steer"]
+           "step_steer", "sine_road_excitation", "unilateral_tyre"]
