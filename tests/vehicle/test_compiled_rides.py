@@ -73,3 +73,22 @@ def test_the_road_sampler_reads_a_random_road_to_its_interpolation_error():
         assert np.abs(z - ze).max() < 1e-5 * ze.std() and np.abs(dz - dze).max() < 1e-3 * dze.std()
     far = np.array([150.0, -20.0])  # outside the table: exact
     assert np.allclose(read(far, "left")[0], road.profile(far, "left"), atol=1e-14)
+
+
+def test_a_car_braking_over_a_bump_equals_dop853_and_its_speed_profile_is_consistent():
+    """20 → 8 m/s in 3 s, the bump met during the braking: the compiled ride equals DOP853 (both read the
+    same speed profile), and the profile's distance, speed and inverse agree."""
+    brake = SpeedProfile(8.0, ramp=3.0, start=20.0)
+    t = np.linspace(0.0, 6.0, 601)
+    x = brake.distance(t)
+    assert np.allclose(np.gradient(x, t), brake.velocity(t), atol=0.02)  # (second-order differences)
+    assert np.allclose([brake.time_at(d) for d in x[1:]], t[1:], atol=1e-12)
+    car = quarter_car_2dof(damping=3000.0)
+    kw = dict(duration=8.0, fs=500.0)
+    bump = Bump(0.05, 0.5, start=30.0)  # reached at about 1.9 s
+    a = simulate_ride(car, bump, brake, **kw).metrics()
+    b = simulate_ride(car, bump, brake, method="dop853", rtol=1e-10, atol=1e-12, **kw).metrics()
+    for k in ("body_acceleration_peak", "stroke_peak", "dynamic_tyre_load_ratio_zr"):
+        assert a[k] == pytest.approx(b[k], rel=1e-5), k
+    with pytest.raises(OfrfError, match="start speed"):
+        SpeedProfile(8.0, ramp=1.0, start=-1.0)

@@ -722,24 +722,36 @@ def read_rdf(path: str | Path) -> SineRoad:
 
 @dataclass(frozen=True)
 class SpeedProfile:
-    """Speed ramps linearly from 0 to ``speed`` in ``ramp`` seconds, then stays constant (the thesis's STEP).
+    """The speed changes linearly from ``start`` to ``speed`` in ``ramp`` seconds, then stays constant: the
+    thesis's STEP from rest (``start = 0``), or a car that brakes or accelerates before a road event.
 
     Parameters
     ----------
     speed
         Final speed, m/s.
     ramp
-        Ramp time, s (0: constant speed from the start).
+        Time to reach it, s (0: constant speed from the start).
+    start
+        Speed at ``t = 0``, m/s (≥ 0; not used when ``ramp`` is 0).
+
+    Examples
+    --------
+    >>> brake = SpeedProfile(10.0, ramp=2.0, start=20.0)     # 20 → 10 m/s in 2 s
+    >>> float(brake.velocity(1.0)), float(brake.distance(2.0)), brake.time_at(30.0)
+    (15.0, 30.0, 2.0)
     """
 
     speed: float
     ramp: float = 0.1
+    start: float = 0.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.speed) and self.speed > 0):
             raise ModelError(f"speed: expected a positive speed in m/s, got {self.speed}")
         if not (math.isfinite(self.ramp) and self.ramp >= 0):
             raise ModelError(f"ramp: expected a time ≥ 0 s, got {self.ramp}")
+        if not (math.isfinite(self.start) and self.start >= 0):
+            raise ModelError(f"start speed: expected a speed ≥ 0 m/s, got {self.start}")
 
     def velocity(self, t: Any) -> np.ndarray:
         """Speed at times ``t``, m/s.
@@ -752,7 +764,7 @@ class SpeedProfile:
         t = np.asarray(t, dtype=float)
         if self.ramp == 0:
             return np.full_like(t, self.speed)
-        return self.speed * np.clip(t / self.ramp, 0.0, 1.0)
+        return self.start + (self.speed - self.start) * np.clip(t / self.ramp, 0.0, 1.0)
 
     def distance(self, t: Any) -> np.ndarray:
         """Distance travelled at times ``t``, m.
@@ -765,8 +777,9 @@ class SpeedProfile:
         t = np.asarray(t, dtype=float)
         if self.ramp == 0:
             return self.speed * t
-        r = self.ramp
-        return np.where(t < r, 0.5 * self.speed * t**2 / r, self.speed * (t - 0.5 * r))
+        r, a = self.ramp, (self.speed - self.start) / self.ramp
+        during = self.start * t + 0.5 * a * t**2
+        return np.where(t < r, during, 0.5 * (self.start + self.speed) * r + self.speed * (t - r))
 
     def time_at(self, distance: float) -> float:
         """The time at which the car has travelled ``distance`` (m), s (0 for a distance ≤ 0).
@@ -786,9 +799,12 @@ class SpeedProfile:
         if d <= 0:
             return 0.0
         r = self.ramp
-        if r == 0 or d >= 0.5 * self.speed * r:
-            return d / self.speed + 0.5 * r
-        return math.sqrt(2.0 * d * r / self.speed)
+        reach = 0.5 * (self.start + self.speed) * r
+        if r == 0 or d >= reach:
+            return r + (d - reach) / self.speed
+        a = (self.speed - self.start) / r
+        # (the root of start·t + a t²/2 = d that comes first, in a form stable for either sign of a)
+        return 2.0 * d / (self.start + math.sqrt(self.start**2 + 2.0 * a * d))
 
 
 #: points per shortest wavelength of a :class:`RoadSampler`'s table

@@ -42,6 +42,7 @@ class RoadCaseSpec(SpecModel):
     road: RoadSpec
     speeds: list[Number]
     ramp: Number = 0.0
+    start_speed: Number = 0.0  # m/s at t = 0 (braking or accelerating during the ramp)
     duration: Union[Number, Literal["auto"], None] = None
 
 
@@ -129,7 +130,9 @@ def _cases(s: ParetoStep, base: Path) -> list[Any]:
                 raise ModelError(f"roads[{i}].ramp: expected a time in [0, 60) s, got {rc.ramp}")
             if rc.duration is not None and rc.duration != "auto" and not 0 < rc.duration <= 300:
                 raise ModelError(f"roads[{i}].duration: expected 'auto' or a time in (0, 300] s, got {rc.duration}")
-            out.append(RideCase(road, SpeedProfile(float(v), ramp=float(rc.ramp)), None,
+            if not (math.isfinite(rc.start_speed) and rc.start_speed >= 0):
+                raise ModelError(f"roads[{i}].start_speed: expected a speed ≥ 0 m/s, got {rc.start_speed}")
+            out.append(RideCase(road, SpeedProfile(float(v), ramp=float(rc.ramp), start=float(rc.start_speed)), None,
                                 None if rc.duration is None else rc.duration))
     return out
 

@@ -74,6 +74,7 @@ class RideStep(StepSpec):
     duration: Union[Number, Literal["auto"]] = "auto"  # s, or just long enough to settle (ofrf.vehicle.settling)
     window: list[Number] | None = None
     ramp: Number = 0.1
+    start_speed: Number = 0.0    # m/s at t = 0: the speed changes linearly from it to each speed during the ramp
     contact: Literal["unilateral", "bilateral"] = "unilateral"
     fs: Number = 200.0
     method: Literal["rk4", "dop853"] = "rk4"  # the compiled batch, or scipy's DOP853 ride by ride
@@ -181,6 +182,8 @@ def _check_ride(s: Any, base: Path) -> None:
         raise ModelError(f"ramp: expected 0 ≤ ramp < duration, got {s.ramp}")
     if not s.bump_stop > 0:
         raise ModelError(f"bump_stop: expected the free stroke to the stops, a length > 0 m, got {s.bump_stop}")
+    if not (math.isfinite(s.start_speed) and s.start_speed >= 0):
+        raise ModelError(f"start_speed: expected a speed ≥ 0 m/s, got {s.start_speed}")
     try:
         make_road(s.road, base)
     except OfrfError as e:
@@ -320,7 +323,8 @@ def _rides(s: RideStep, ctx: RunContext, road: Any, curves: list[tuple[str, dict
     from ...vehicle.roads import SpeedProfile
 
     win = tuple(s.window) if s.window is not None else None
-    cases = [RideCase(road, SpeedProfile(float(v), ramp=s.ramp), values or None) for _, values in curves
+    cases = [RideCase(road, SpeedProfile(float(v), ramp=s.ramp, start=s.start_speed), values or None)
+             for _, values in curves
              for v in s.speeds]
     if s.method == "rk4":
         return simulate_rides(ctx.system, cases, duration=s.duration, window=win, contact=s.contact, fs=s.fs)
