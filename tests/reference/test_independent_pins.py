@@ -30,7 +30,9 @@ def _orbit(rhs, w: float, guess: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         return sol.y[:, -1] - y0
 
     y0, info, ok, msg = fsolve(period_map, guess, xtol=1e-13, full_output=True)
-    assert ok == 1, msg
+    # (5, "not making good progress": the period map's residual is down at the integrator's noise, below what
+    # xtol asks; the residual check below decides whether the orbit is periodic)
+    assert ok in (1, 5), msg
     t = np.arange(512) * T / 512
     sol = solve_ivp(rhs, (0.0, T), y0, method="DOP853", rtol=1e-12, atol=1e-14, dense_output=True)
     assert np.max(np.abs(period_map(y0))) < 1e-9 * max(1.0, np.max(np.abs(y0)))

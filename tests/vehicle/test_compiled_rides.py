@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ofrf.components import ProgressiveSpring
 from ofrf.errors import OfrfError
 from ofrf.vehicle import (Bump, RideCase, SpeedProfile, full_car, iso8608_road, quarter_car_2dof, read_rdf,
                           simulate_ride, simulate_rides)
@@ -13,8 +14,12 @@ from ofrf.vehicle.roads import THESIS_ROAD, RoadSampler
 CASES = {
     # smooth: the wheel stays on the ground
     "quarter car, sine road": (quarter_car_2dof(damping=3000.0), read_rdf(THESIS_ROAD), 2.0, 6.0),
-    # near the body resonance the wheel leaves the ground half of the time (contact switches inside steps)
+    # near the body resonance the wheel leaves the ground half of the time (steps across a contact switch are
+    # integrated again in substeps)
     "quarter car, lift-off": (quarter_car_2dof(), read_rdf(THESIS_ROAD), 5.35, 5.0),
+    # a bump onto stiff bump stops 2 cm from equilibrium (the spring's windowed terms switch on and off)
+    "quarter car, bump stops": (quarter_car_2dof(damper=ProgressiveSpring(0.0, gap=0.02, bump_stiffness=2e5)),
+                                Bump(0.08, 0.5, start=1.0), 5.0, 4.0),
     # seven dofs, cubic dampers, a bump under the left wheels
     "full car, bump": (full_car(damper="1000*v + 1641*v**3"), Bump(0.05, 0.6, start=2.0, tracks="left"), 5.0,
                        4.0),
@@ -31,8 +36,8 @@ def test_the_compiled_ride_equals_dop853(case):
     rk4 = simulate_ride(car, road, SpeedProfile(v), **kw)
     ref = simulate_ride(car, road, SpeedProfile(v), method="dop853", rtol=1e-10, atol=1e-12, **kw)
     a, b = rk4.metrics(), ref.metrics()
-    # (lift-off: contact switches inside steps; the random road: read from the sampler's table)
-    tol = {"quarter car, lift-off": 2e-5, "full car, ISO C": 1e-5}.get(case, 1e-6)
+    # (switches: measured 1e-8 with lift-off, 2.4e-7 on the stops; the random road: read from the sampler's table)
+    tol = {"full car, ISO C": 1e-5}.get(case, 1e-6)
     keys = [k for k in b if k.endswith(("_rms", "_peak")) or k.startswith("dynamic_tyre_load")]
     for k in keys:
         assert a[k] == pytest.approx(b[k], rel=tol, abs=1e-9), k

@@ -472,8 +472,9 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
 
     Each ride is integrated from rest at static equilibrium by the fourth-order Runge–Kutta scheme at a
     fixed step of :data:`RK4_STEP` over its fastest mode's angular frequency (and a whole fraction of the
-    output interval), the road under every wheel precomputed at the half steps; the tyres' contact switches
-    fall inside steps (not located: the step is small, and the tests compare the metrics with DOP853's).
+    output interval), the road under every wheel precomputed at the half steps; a step across which a tyre's
+    contact or a term's window switches is integrated again in substeps (:mod:`ofrf.vehicle._ride_kernel`;
+    the tests compare the metrics with DOP853's: 1e-8 with lift-off).
 
     Parameters
     ----------
