@@ -53,6 +53,14 @@ def test_every_front_point_is_reproduced_by_fresh_rides_within_its_errors(result
     assert checked.integration_error is not None and checked.integration_error < 1e-4  # against DOP853
 
 
+def test_the_result_plots_and_shows_as_a_table(result, tmp_path):
+    fig = result.plot(x=0, y=1)
+    assert len(fig.axes) == 1 and fig.axes[0].get_xlabel() == result.objectives[0]
+    paths = result.plot(tmp_path / "front.png")
+    assert all(p.is_file() for p in paths)
+    assert "<table" in result._repr_html_() and "verified non-dominated" in result._repr_html_()
+
+
 def test_the_surrogates_and_the_reference(result):
     for fit in result.fits.values():
         assert fit.validation_error < 0.05

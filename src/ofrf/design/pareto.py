@@ -313,6 +313,11 @@ class ParetoResult:
         """The front as table rows."""
         return [p.row() for p in self.front]
 
+    def _repr_html_(self) -> str:
+        from ..report.notebook import repr_html
+
+        return repr_html("ParetoResult", self.rows(), note=self.message)
+
     def plot(self, path: Any = None, *, x: int = 0, y: int = 1) -> Any:
         """The verified designs and the front in the plane of two objectives, the references marked.
 
@@ -323,13 +328,10 @@ class ParetoResult:
         x, y
             Indices of the objectives on the axes.
         """
-        import matplotlib
+        from matplotlib.figure import Figure
 
-        if path is not None:
-            matplotlib.use("Agg", force=False)
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(6.4, 4.4))
+        fig = Figure(figsize=(6.4, 4.4))  # (no pyplot: the caller's backend is left alone)
+        ax = fig.subplots()
         kx, ky = self.objectives[x], self.objectives[y]
         pts = [p for p in self.verified if p.feasible]
         ax.plot([p.objectives[kx] for p in pts], [p.objectives[ky] for p in pts], "o", ms=3, color="0.7",
@@ -349,7 +351,6 @@ class ParetoResult:
         p = Path(path)
         fig.savefig(p.with_suffix(".png"), dpi=110, bbox_inches="tight")
         fig.savefig(p.with_suffix(".svg"), bbox_inches="tight")
-        plt.close(fig)
         return [p.with_suffix(".png"), p.with_suffix(".svg")]
 
 
