@@ -623,14 +623,15 @@ def pareto(system: Any, space: Mapping[str, tuple[float, float]], objectives: Se
     history.append("surrogates: " + "; ".join(f"{k} degree {f.degree}, held-out error {f.validation_error:.2g}"
                                              for k, f in fits.items()))
     Xs, Fs = _search(prob, fits, population=population, generations=generations, seed=seed)
-    Xs, first = np.unique(np.round(Xs, 12), axis=0, return_index=True)
-    Fs = Fs[first]
+    Xs, kept = np.unique(np.round(Xs, 12), axis=0, return_index=True)
+    Fs = Fs[kept]
     pick = _spread(Fs, verify) if Xs.shape[0] else np.empty(0, dtype=int)
     searched = _simulate(prob, Xs[pick], "search", Fs[pick]) if pick.size else []
     history.append(f"NSGA-II: {Xs.shape[0]} surrogate-front designs, {len(searched)} re-simulated")
     pool = sampled + searched
     F = np.array([[p.objectives[o.label] if p.feasible else math.nan for o in prob.objectives] for p in pool])
-    front = sorted((p for p, on in zip(pool, non_dominated(F)) if on), key=lambda p: p.objectives[prob.objectives[0].label])
+    lead = prob.objectives[0].label
+    front = sorted((p for p, on in zip(pool, non_dominated(F)) if on), key=lambda p: p.objectives[lead])
     front = [_with_dop853(prob, p) if i < check else p for i, p in enumerate(front)]
     refs = _references(prob, references or {}, front)
     status = Status.CONVERGED if front else Status.FAILED

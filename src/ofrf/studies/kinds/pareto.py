@@ -217,6 +217,7 @@ def _law_figures(s: ParetoStep, system: Any, res: Any, out: Writer) -> None:
     chosen.update({n: p.values for n, p in res.references.items()})
     for j, law in enumerate(s.laws):
         v = np.linspace(float(law.range[0]), float(law.range[1]), 201)
-        lines = {name: (v, damper_law(law.law, {**base, **vals}, f"laws[{j}]").force(v)) for name, vals in chosen.items()}
+        lines = {name: (v, damper_law(law.law, {**base, **vals}, f"laws[{j}]").force(v))
+                 for name, vals in chosen.items()}
         out.figure(plot_lines(lines, out.folder / f"law_{j}.png", xlabel="stroke velocity v (m/s)",
                               ylabel="force (N)", title=law.name, svg=True))
