@@ -279,8 +279,15 @@ def test_the_study_beyond_the_thesis_runs_reduced(tmp_path):
         text = text.replace(old, new)
     p = tmp_path / "beyond.toml"
     p.write_text(text)
-    step = run_study(p, tmp_path / "o").steps[0]
+    res = run_study(p, tmp_path / "o")
+    step = res.steps[0]
     assert step.status.value == "converged" and step.summary["front"]
+    from ofrf.report.html import render_report
+    from ofrf.studies.reproduce import _beyond
+
+    (section,) = _beyond(res)  # the section of `ofrf reproduce thesis` beyond the thesis
+    html = render_report("beyond", [section])
+    assert "Beyond the thesis" in html and "thesis fitted damper (eq. 3.7)" in html and "<img" in html
     refs = step.summary["references"]
     assert set(refs) == {"thesis linear, 1000 N·s/m", "thesis fitted damper (eq. 3.7)", "thesis chapter-3 OFRF design"}
     assert refs["thesis fitted damper (eq. 3.7)"]["a"] == 1882.0  # a term the space does not vary, set
