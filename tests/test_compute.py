@@ -292,3 +292,24 @@ def test_continuation_batches_on_a_cluster_equal_the_local_run(dask_cluster):
         np.testing.assert_allclose(xa["dof_harmonics"].values, xc["dof_harmonics"].values, rtol=0, atol=1e-12)
     with pytest.raises(OfrfError, match="chunk_size must be ≥ 1"):
         continue_branches(*args, values=values, chunk_size=0)
+
+
+def test_a_local_cluster_rides_a_batch_to_the_local_results(dask_cluster):
+    """Rides in chunks on two workers (a scheduler address, as `--scheduler` gives): the same numbers as in
+    this process, ride by ride (a ride's step does not depend on its batch)."""
+    import numpy as np
+
+    from ofrf.vehicle import RideCase, SpeedProfile, iso8608_road, quarter_car_2dof, simulate_rides
+    from ofrf.vehicle.ride import CLUSTER_CHUNK
+
+    lc, _ = dask_cluster
+    car = quarter_car_2dof(damper="1000*v + 1641*v**3")
+    road = iso8608_road("C", length=200.0, seed=1, components=80)
+    cases = [RideCase(road, SpeedProfile(v, ramp=0.0), {"cs": c, "b": b}) for v in (8.0, 15.0)
+             for c in (800.0, 2500.0, 6000.0) for b in (0.0, 3000.0, 6000.0)]
+    assert len(cases) > CLUSTER_CHUNK  # (more than one task)
+    here = simulate_rides(car, cases, duration=6.0, fs=200.0)
+    there = simulate_rides(car, cases, duration=6.0, fs=200.0, compute=Compute(scheduler=lc.scheduler_address))
+    for a, b in zip(here, there):
+        assert np.array_equal(a.outputs["body_acceleration"], b.outputs["body_acceleration"])
+        assert a.status == b.status and a.window == b.window

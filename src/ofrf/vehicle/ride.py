@@ -31,7 +31,7 @@ from .comfort import WEIGHTING_DECAY
 from .roads import RoadSampler, RoadTiming, profile_and_slope
 from .settling import PERIOD_TOL, aligned_periods, decay_of, plan_window, required_duration, state_eigenvalues
 
-__all__ = ["AXLES", "BATCH_DECAY_TIMES", "REPEAT_TOL", "SUBHARMONIC_MAX", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
+__all__ = ["AXLES", "BATCH_DECAY_TIMES", "CLUSTER_CHUNK", "ride_chunk", "REPEAT_TOL", "SUBHARMONIC_MAX", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
            "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
@@ -467,7 +467,7 @@ def _check_ride_options(duration: Any, window: Any, contact: str, fs: float) -> 
 
 def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tuple[float, float] | None = None,
                    contact: Literal["unilateral", "bilateral"] = "unilateral", fs: float = 1000.0,
-                   threads: int | None = None) -> list[RideResult]:
+                   threads: int | None = None, compute: Any = None) -> list[RideResult]:
     """Many rides of one model (designs × speeds × roads) in one compiled kernel, threads across rides.
 
     Each ride is integrated from rest at static equilibrium by the fourth-order Runge–Kutta scheme at a
@@ -489,12 +489,15 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
         As for :func:`simulate_ride`.
     threads
         Threads across rides (default: by batch size and free cores, see :mod:`ofrf._threads`).
+    compute
+        A :class:`~ofrf.compute.Compute` to run the rides on a ``dask.distributed`` cluster, in chunks of
+        :data:`CLUSTER_CHUNK` rides (a chunk whose worker is lost is run again); ``None``: in this process.
 
     Returns
     -------
     list of RideResult
         In the order of ``cases``; each ride's numbers do not depend on the batch it is in (its step comes
-        from its own fastest mode).
+        from its own fastest mode), so a cluster's results equal the local ones.
     """
     asked = _check_ride_options(duration, window, contact, fs)
     cases = list(cases)
@@ -506,6 +509,8 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
     for c in cases:
         if c.duration is not None:
             _check_ride_options(c.duration, window, contact, fs)
+    if compute is not None and getattr(compute, "distributed", False):
+        return _rides_on_cluster(system, cases, compute, duration=duration, window=window, contact=contact, fs=fs)
     rides = [_setup(system, c, duration if c.duration is None else c.duration, asked, fs) for c in cases]
     inputs = [(name, behind, track) for name, _, behind, track in rides[0].wheels]
     behind = max(b for _, b, _ in inputs)
@@ -525,6 +530,37 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
         for i, res in zip(idx, _integrate([rides[i] for i in idx], inputs, sub, fs, contact, threads)):
             out[i] = res
     return out  # type: ignore[return-value]
+
+
+#: rides per task on a cluster (:func:`simulate_rides` with ``compute``)
+CLUSTER_CHUNK = 16
+
+
+def _rides_on_cluster(system: Any, cases: list[RideCase], compute: Any, **options: Any) -> list[RideResult]:
+    """The rides in chunks on a cluster, results in the order of ``cases``."""
+    from ..compute import cluster, run_tasks
+
+    chunks = [cases[i:i + CLUSTER_CHUNK] for i in range(0, len(cases), CLUSTER_CHUNK)]
+    got: dict[int, list[RideResult]] = {}
+    with cluster(compute) as client:
+        run_tasks(ride_chunk, [(system, chunk, options) for chunk in chunks], client=client,
+                  on_result=got.__setitem__)
+    return [r for i in range(len(chunks)) for r in got[i]]
+
+
+def ride_chunk(system: Any, cases: list[RideCase], options: dict[str, Any]) -> list[RideResult]:
+    """One cluster task of :func:`simulate_rides`: its rides in the worker's process, one thread.
+
+    Parameters
+    ----------
+    system
+        The model.
+    cases
+        The chunk's rides.
+    options
+        ``duration``, ``window``, ``contact``, ``fs``.
+    """
+    return simulate_rides(system, cases, threads=1, **options)
 
 
 def _integrate(rides: list[_Ride], inputs: list[tuple[str, float, str]], sub: int, fs: float, contact: str,

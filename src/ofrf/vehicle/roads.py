@@ -315,16 +315,26 @@ class RandomRoad(_Road):
         >>> bool(np.allclose(z, ze, rtol=0, atol=1e-14) and np.allclose(dz, dze, rtol=0, atol=1e-12))
         True
         """
-        J = 256
+        from .._threads import single_blas_thread
+
+        J, G = 256, 32  # (points per block; blocks per matrix product, padded: every product has one shape,
+        # so a point's value never depends on how long the grid is or on the BLAS's choice of kernel for it)
         blocks = -(-int(count) // J)
-        start = float(x0) + float(dx) * J * np.arange(blocks)
+        groups = -(-blocks // G)
+        start = float(x0) + float(dx) * J * np.arange(groups * G)
         w = 2 * np.pi * self.n
         R = np.exp(1j * w[:, None] * (float(dx) * np.arange(J))[None, :])  # (k, J)
 
         def one(j: int) -> tuple[np.ndarray, np.ndarray]:
-            E = np.exp(1j * (w[None, :] * start[:, None] + self.phase[j][None, :]))  # (blocks, k)
-            P = np.concatenate([E * self.amplitude, E * (self.amplitude * w)]) @ R  # (2 blocks, J)
-            return P[:blocks].real.reshape(-1)[:count], -P[blocks:].imag.reshape(-1)[:count]
+            z = np.empty((groups * G, J))
+            dz = np.empty((groups * G, J))
+            with single_blas_thread():  # (one BLAS thread: the same rounding in every process)
+                for g in range(groups):
+                    rows = slice(g * G, (g + 1) * G)
+                    E = np.exp(1j * (w[None, :] * start[rows, None] + self.phase[j][None, :]))  # (G, k)
+                    P = np.concatenate([E * self.amplitude, E * (self.amplitude * w)]) @ R  # (2G, J)
+                    z[rows], dz[rows] = P[:G].real, -P[G:].imag
+            return z.reshape(-1)[:count], dz.reshape(-1)[:count]
 
         return self._mix(one, track)
 
