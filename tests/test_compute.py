@@ -313,3 +313,20 @@ def test_a_local_cluster_rides_a_batch_to_the_local_results(dask_cluster):
     for a, b in zip(here, there):
         assert np.array_equal(a.outputs["body_acceleration"], b.outputs["body_acceleration"])
         assert a.status == b.status and a.window == b.window
+
+
+def test_a_pareto_design_on_a_cluster_equals_the_local_one(dask_cluster):
+    """The sampled and verification rides of a Pareto design on two workers: the same front."""
+    from ofrf.design import pareto
+    from ofrf.vehicle import RideCase, SpeedProfile, iso8608_road, quarter_car_2dof
+
+    lc, _ = dask_cluster
+    car = quarter_car_2dof(damper="1000*v + 1641*v**3")
+    road = iso8608_road("C", length=400.0, seed=1, period=40.0, n_band=(0.05, 2.83))
+    cases = [RideCase(road, SpeedProfile(15.0, ramp=0.0))]
+    kw = dict(samples=12, verify=3, check=0, population=20, generations=10)
+    objectives = ["body_acceleration_Wk_rms", "dynamic_tyre_load_ratio_zr"]
+    space = {"cs": (1500.0, 9000.0), "b": (0.0, 6000.0)}
+    here = pareto(car, space, objectives, cases, **kw)
+    there = pareto(car, space, objectives, cases, compute=Compute(scheduler=lc.scheduler_address), **kw)
+    assert here.rows() == there.rows() and here.rows()

@@ -424,7 +424,7 @@ def _simulate(prob: _Problem, X: np.ndarray, origin: str, predicted: np.ndarray 
     rides = [RideCase(c.road, c.speed, {**base, **extra[i], **dict(zip(names, map(float, x)))}, c.duration)
              for i, x in enumerate(X) for c in prob.cases]
     results = simulate_rides(prob.system, rides, duration=prob.ride["duration"], fs=prob.ride["fs"],
-                             contact=prob.ride["contact"])
+                             contact=prob.ride["contact"], compute=prob.ride["compute"])
     k = len(prob.cases)
     return [_judge(prob, X[i], results[i * k:(i + 1) * k], origin,
                    None if predicted is None else predicted[i], extra[i]) for i in range(X.shape[0])]
@@ -554,7 +554,8 @@ def pareto(system: Any, space: Mapping[str, tuple[float, float]], objectives: Se
            references: Mapping[str, Mapping[str, float]] | None = None, samples: int = 48, verify: int = 12,
            check: int = 1, duration: float | str = "auto", fs: float = 200.0,
            contact: Literal["unilateral", "bilateral"] = "unilateral", weighting: str = "Wk", bump_stop: float = 0.08,
-           population: int = 60, generations: int = 60, max_degree: int = 3, seed: int = 0) -> ParetoResult:
+           population: int = 60, generations: int = 60, max_degree: int = 3, seed: int = 0,
+           compute: Any = None) -> ParetoResult:
     """The Pareto front of ride objectives over a box of design variables (see the module's text).
 
     Parameters
@@ -592,6 +593,9 @@ def pareto(system: Any, space: Mapping[str, tuple[float, float]], objectives: Se
         Highest surrogate degree tried.
     seed
         Seed of the sample, the held-out split and the search.
+    compute
+        A :class:`~ofrf.compute.Compute`: the sampled and the verification rides on a ``dask.distributed``
+        cluster (the same results as in this process); ``None``: here.
 
     Returns
     -------
@@ -604,7 +608,8 @@ def pareto(system: Any, space: Mapping[str, tuple[float, float]], objectives: Se
         not exist, no road case, a limit that is not a finite number; one line each.
     """
     prob = _problem(system, space, objectives, cases, limits, constraints,
-                    dict(duration=duration, fs=fs, contact=contact, weighting=weighting, bump_stop=bump_stop))
+                    dict(duration=duration, fs=fs, contact=contact, weighting=weighting, bump_stop=bump_stop,
+                         compute=compute))
     for name, v in (("samples", samples), ("verify", verify), ("population", population), ("generations", generations)):
         if not (isinstance(v, int) and v >= (4 if name == "samples" else 1)):
             raise ModelError(f"{name}: expected a whole number ≥ {4 if name == 'samples' else 1}, got {v!r}")
