@@ -104,17 +104,11 @@ class Weighting:
             Frequencies, Hz (≥ 0).
         """
         s = 2j * np.pi * np.asarray(f, dtype=float)
-        w1, w2, w3, w4 = (2 * np.pi * x for x in (self.f1, self.f2, self.f3, self.f4))
-        q = 1 / np.sqrt(2.0)
+        out = np.full(s.shape, complex(self.gain))
         with np.errstate(divide="ignore", invalid="ignore"):
-            hh = s**2 / (s**2 + w1 * s / q + w1**2)
-            hl = w2**2 / (s**2 + w2 * s / q + w2**2)
-            ht = (1 + s / w3) / (1 + s / (self.q4 * w4) + (s / w4) ** 2)
-            hs = 1.0
-            if self.f5 is not None:
-                w5, w6 = 2 * np.pi * self.f5, 2 * np.pi * self.f6
-                hs = (s**2 + w5 * s / self.q5 + w5**2) / (s**2 + w6 * s / self.q6 + w6**2)
-        return self.gain * hh * hl * ht * hs
+            for (b2, b1, b0), (a2, a1, a0), _ in self.sections():
+                out = out * ((b2 * s + b1) * s + b0) / ((a2 * s + a1) * s + a0)
+        return out
 
     def sections(self) -> list[tuple[tuple[float, float, float], tuple[float, float, float], float]]:
         """The analogue sections ``(b, a, f)``: numerator and denominator coefficients of ``s²``, ``s``,

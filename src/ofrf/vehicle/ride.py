@@ -818,10 +818,13 @@ def _confirm_periodic(res: RideResult) -> RideResult:
         return replace(res, status=Status.NOT_SETTLED,
                        message=(f"the response does not repeat yet: {worst} differs by {errors[worst]:.2g} between "
                                 f"the window's first and last periods (tolerance {PERIOD_TOL:g}); run longer; {rest}"))
-    miss = _repeat_error(res, 1)
+    from scipy.interpolate import CubicSpline
+
+    spline = CubicSpline(res.t, res.outputs["body_acceleration"])
+    miss = _repeat_error(res, spline, 1)
     if miss <= REPEAT_TOL:
         return res
-    tried = {p: _repeat_error(res, p) for p in range(2, SUBHARMONIC_MAX + 1)}
+    tried = {p: _repeat_error(res, spline, p) for p in range(2, SUBHARMONIC_MAX + 1)}
     fits = [p for p, e in tried.items() if e <= REPEAT_TOL / 10]
     checked = [p for p, e in tried.items() if math.isfinite(e)]
     what = (f"it repeats every {fits[0]} road periods (a subharmonic response of period {fits[0] * res.period:.4g} s)"
@@ -832,17 +835,15 @@ def _confirm_periodic(res: RideResult) -> RideResult:
                             f"acceleration differs by {miss:.2g} of its peak); {what}; {rest}"))
 
 
-def _repeat_error(res: RideResult, p: int) -> float:
+def _repeat_error(res: RideResult, spline: Any, p: int) -> float:
     """How far the body acceleration over the last road period differs from itself ``p`` periods earlier, relative
-    to its peak (the earlier samples read by a cubic spline: the period is not a whole number of samples);
-    ``inf`` when the record is too short."""
-    from scipy.interpolate import CubicSpline
-
+    to its peak (the earlier samples read by ``spline``, a cubic spline of the record: the period is not a whole
+    number of samples); ``inf`` when the record is too short."""
     a, t = res.outputs["body_acceleration"], res.t
     T = float(res.period)  # type: ignore[arg-type]
     last = t >= t[-1] - T
     if t[-1] - (p + 1) * T < res.settling_time - 1e-9:
         return math.inf
-    earlier = CubicSpline(t, a)(t[last] - p * T)
+    earlier = spline(t[last] - p * T)
     peak = float(np.abs(a[last]).max())
     return float(np.abs(a[last] - earlier).max()) / peak if peak > 0 else 0.0
