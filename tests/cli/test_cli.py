@@ -168,7 +168,7 @@ def test_compile_command_readies_every_kernel_group(monkeypatch, capsys):
 
     code, out, _ = run(monkeypatch, capsys, "compile", "--processes", "1")
     assert code == 0 and "kernels ready" in out
-    for group in GROUPS:
+    for group in (*GROUPS, "rides"):  # (the ride kernel: a group ofrf.vehicle adds)
         assert f"{group}: " in out
     assert set(precompile(processes=2)) == set(GROUPS)
     with pytest.raises(ValueError, match="unknown kernel group 'gpu'"):

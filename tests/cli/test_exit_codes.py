@@ -129,7 +129,7 @@ def _compile(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> list[str]:
     """``ofrf compile`` over a fake precompile (the real one: test_cli.py::test_compile_command_...)."""
     import ofrf.solve.precompile
 
-    monkeypatch.setattr(ofrf.solve.precompile, "precompile", lambda processes=None: {"hb": 0.0})
+    monkeypatch.setattr(ofrf.solve.precompile, "precompile", lambda processes=None, extra=None: {"hb": 0.0})
     return ["compile", "--processes", "1"]
 
 

@@ -15,7 +15,7 @@ CASES = {
     # smooth: the wheel stays on the ground
     "quarter car, sine road": (quarter_car_2dof(damping=3000.0), read_rdf(THESIS_ROAD), 2.0, 6.0),
     # near the body resonance the wheel leaves the ground half of the time (steps across a contact switch are
-    # integrated again in substeps)
+    # integrated again in pieces that end at the switches)
     "quarter car, lift-off": (quarter_car_2dof(), read_rdf(THESIS_ROAD), 5.35, 5.0),
     # a bump onto stiff bump stops 2 cm from equilibrium (the spring's windowed terms switch on and off)
     "quarter car, bump stops": (quarter_car_2dof(damper=ProgressiveSpring(0.0, gap=0.02, bump_stiffness=2e5)),
@@ -36,8 +36,9 @@ def test_the_compiled_ride_equals_dop853(case):
     rk4 = simulate_ride(car, road, SpeedProfile(v), **kw)
     ref = simulate_ride(car, road, SpeedProfile(v), method="dop853", rtol=1e-10, atol=1e-12, **kw)
     a, b = rk4.metrics(), ref.metrics()
-    # (switches: measured 1e-8 with lift-off, 2.4e-7 on the stops; the random road: read from the sampler's table)
-    tol = {"full car, ISO C": 1e-5}.get(case, 1e-6)
+    # (measured: 5e-8 sine road, 2.7e-7 with lift-off, 6e-6 on the stiff stops (their fast mode at ω h = 0.11),
+    # 6e-7 the full car's bump, 1e-6 the random road)
+    tol = {"full car, ISO C": 1e-5, "quarter car, bump stops": 1e-5}.get(case, 1e-6)
     keys = [k for k in b if k.endswith(("_rms", "_peak")) or k.startswith("dynamic_tyre_load")]
     for k in keys:
         assert a[k] == pytest.approx(b[k], rel=tol, abs=1e-9), k
@@ -59,6 +60,39 @@ def test_a_batch_gives_each_ride_as_alone():
         simulate_rides(car, [road], duration=1.0)
     with pytest.raises(OfrfError, match="method"):
         simulate_ride(car, road, SpeedProfile(1.0), duration=1.0, method="euler")
+
+
+def test_a_ride_gives_the_same_numbers_in_any_lane_of_any_pack():
+    """The kernel integrates the rides in packs of LANES side by side (vector instructions over the pack):
+    with the batch rotated, every ride lands in another lane and pack, some beside lanes that switch contact
+    (the wheel lifts off at 5.35 m/s), and its numbers stay the same to the last bit."""
+    from ofrf.vehicle._ride_kernel import LANES
+
+    car = quarter_car_2dof()
+    road = read_rdf(THESIS_ROAD)
+    cases = [RideCase(road, SpeedProfile(v), {"cs": c}) for v in (2.0, 5.35) for c in (800.0, 1500.0, 2500.0,
+                                                                                        4000.0, 6000.0, 9000.0)]
+    assert len(cases) > LANES  # (two packs, the second with filler lanes)
+    ref = simulate_rides(car, cases, duration=3.0, fs=200.0)
+    assert any(r.airborne["zr"] > 0 for r in ref) and any(r.airborne["zr"] == 0 for r in ref)
+    for shift in (1, 3, 5):
+        order = list(range(shift, len(cases))) + list(range(shift))
+        got = simulate_rides(car, [cases[i] for i in order], duration=3.0, fs=200.0)
+        for g, i in zip(got, order):
+            assert np.array_equal(g.outputs["body_acceleration"], ref[i].outputs["body_acceleration"]), (shift, i)
+            assert np.array_equal(g.tyre_force["zr"], ref[i].tyre_force["zr"]), (shift, i)
+
+
+def test_the_step_resolves_the_bump_stops_fastest_mode():
+    """Stiff bump stops raise the fastest mode when they engage; the RK4 step is taken from that mode."""
+    soft = quarter_car_2dof(damper=ProgressiveSpring(0.0))
+    stiff = quarter_car_2dof(damper=ProgressiveSpring(0.0, gap=0.02, bump_stiffness=2e5))
+
+    def step(car):
+        r = simulate_ride(car, Bump(0.01, 0.5, start=0.5), SpeedProfile(5.0), duration=1.0, fs=1000.0)
+        return float(r.message.rsplit("RK4, step ", 1)[1].split(" s")[0])
+
+    assert step(stiff) < step(soft)
 
 
 def test_check_compares_the_compiled_ride_with_dop853():

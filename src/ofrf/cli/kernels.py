@@ -33,9 +33,10 @@ def compile_kernels(
     installation compiles its kernels on the spot (one to three minutes).
     """
     from ..solve.precompile import precompile
+    from ..vehicle.ride import compile_ride_kernel
 
     t0 = time.perf_counter()
-    seconds = precompile(processes=processes)
+    seconds = precompile(processes=processes, extra={"rides": compile_ride_kernel})
     for group, t in seconds.items():
         typer.echo(f"{group}: {t:.1f} s")
     typer.echo(f"kernels ready in {time.perf_counter() - t0:.1f} s")

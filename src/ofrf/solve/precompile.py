@@ -71,29 +71,42 @@ def _compile_group_here(name: str) -> float:
     return time.perf_counter() - t0
 
 
-def precompile(*, processes: int | None = None) -> dict[str, float]:
+def precompile(*, processes: int | None = None,
+               extra: dict[str, Callable[[], Any]] | None = None) -> dict[str, float]:
     """Compile the solvers' kernels (those not cached yet), the groups in parallel processes.
 
     Parameters
     ----------
     processes
         Worker processes (default: the CPU count, at most one per group; 1 compiles in this process).
+    extra
+        More groups: name → a module-level function that compiles them by a small call (the packages above
+        the solvers add theirs, e.g. the ride kernel of :mod:`ofrf.vehicle`).
 
     Returns
     -------
     dict
         Group name → seconds its compilation (or loading from the cache) took.
     """
-    workers = min(len(GROUPS), max(1, int(processes or os.cpu_count() or 1)))
+    jobs: dict[str, tuple[Callable[..., float], tuple[Any, ...]]] = {g: (_compile_group, (g,)) for g in GROUPS}
+    jobs.update({g: (_timed, (f,)) for g, f in (extra or {}).items()})
+    workers = min(len(jobs), max(1, int(processes or os.cpu_count() or 1)))
     if workers == 1:
-        return {g: _compile_group(g) for g in GROUPS}
+        return {g: f(*a) for g, (f, a) in jobs.items()}
     # (spawned, not forked: a fork of a process whose numba threads already run is unsafe)
     try:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = {g: pool.submit(_compile_group, g) for g in GROUPS}
-            return {g: f.result() for g, f in futures.items()}
+            futures = {g: pool.submit(f, *a) for g, (f, a) in jobs.items()}
+            return {g: fut.result() for g, fut in futures.items()}
     except (OSError, BrokenProcessPool):  # no worker processes here: compile in this one
-        return {g: _compile_group(g) for g in GROUPS}
+        return {g: f(*a) for g, (f, a) in jobs.items()}
+
+
+def _timed(compile_group: Callable[[], Any]) -> float:
+    """Seconds ``compile_group()`` took."""
+    t0 = time.perf_counter()
+    compile_group()
+    return time.perf_counter() - t0
 
 
 @contextlib.contextmanager

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Literal
 
 import numpy as np
@@ -31,7 +31,7 @@ from .comfort import WEIGHTING_DECAY
 from .roads import RoadSampler, RoadTiming, profile_and_slope
 from .settling import PERIOD_TOL, aligned_periods, decay_of, plan_window, required_duration, state_eigenvalues
 
-__all__ = ["AXLES", "BATCH_DECAY_TIMES", "CLUSTER_CHUNK", "ride_chunk", "REPEAT_TOL", "SUBHARMONIC_MAX", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
+__all__ = ["AXLES", "BATCH_DECAY_TIMES", "CLUSTER_CHUNK", "compile_ride_kernel", "ride_chunk", "REPEAT_TOL", "SUBHARMONIC_MAX", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
            "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
@@ -380,13 +380,16 @@ RANDOM_BATCHES = 8
 #: a batch lasts at least this many decay times ``1/σ`` of the slowest mode
 BATCH_DECAY_TIMES = 5.0
 
-#: RK4 step of the compiled rides: this fraction of the fastest mode's period over 2π (ω_max h ≤ 0.05)
-RK4_STEP = 0.05
+#: RK4 step of the compiled rides: ``ω_max h ≤ RK4_STEP``, ω_max the fastest mode's angular frequency with
+#: the windowed linear terms (bump stops, piecewise dampers) engaged. Measured against DOP853 at rtol 1e-11
+#: (``benchmarks/ride.py``, ``tests/vehicle/test_compiled_rides.py``): metrics within 1.2e-6 on class-C roads
+#: (3e-7 at 0.1, 2.9e-6 at 0.2), 6e-6 over stiff bump stops
+RK4_STEP = 0.15
 
 
 @dataclass(kw_only=True)
-class _Ride:
-    """Everything one ride needs before and after its integration."""
+class _Design:
+    """What the rides of one design (model and parameter values) share."""
 
     sysv: Any
     num: Any
@@ -398,34 +401,69 @@ class _Ride:
     kt: float
     ct: float
     iu: list[int]
+    lam: np.ndarray
+    omega_max: float
+
+
+@dataclass(kw_only=True)
+class _Ride(_Design):
+    """Everything one ride needs before and after its integration: its design's, and its own."""
+
     F0: np.ndarray
     plan: Any
     duration: float
-    omega_max: float
     decay_time: float
     case: RideCase
     sampler: Any = None
 
 
-def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[float, float] | None,
-           fs: float) -> _Ride:
-    sysv = system.with_values(**case.values) if case.values else system
+def _fastest_mode(num: Any, M: np.ndarray, C: np.ndarray, K: np.ndarray, lam: np.ndarray) -> float:
+    """The largest angular frequency of the linear model and of it with every windowed linear term engaged
+    (a bump stop's stiffness, a piecewise damper's slope), rad/s: the RK4 step's scale."""
+    W, coef, acts, pd, pv, win = num.W[0], num.coef[0], num.acts[0], num.pd, num.pv, num.win
+    Ke, Ce = K.copy(), C.copy()
+    for t in range(pd.shape[0]):
+        if win[t, 0] < 0 or pd[t].sum() + pv[t].sum() != 1:
+            continue
+        c = int(np.flatnonzero(pd[t] + pv[t])[0])
+        (Ke if pd[t, c] else Ce)[:] += coef[t] * np.outer(acts[t], W[c])
+    if np.array_equal(Ke, K) and np.array_equal(Ce, C):
+        return float(np.abs(lam).max())
+    return float(max(np.abs(lam).max(), np.abs(state_eigenvalues(M, Ce, Ke)).max()))
+
+
+def _design(system: Any, values: dict[str, float]) -> _Design:
+    sysv = system.with_values(**values) if values else system
     wheels = wheel_layout(sysv)
-    loads = static_wheel_loads(sysv)
     num = sysv.numeric()
     M, C, K = num.M[0].copy(), num.C[0].copy(), num.K[0].copy()
     lam = state_eigenvalues(M, C, K)  # (the slowest mode sets the settling, the fastest the RK4 step)
-    decay = decay_of(lam)
-    road = case.road
-    timing = road.timing() if hasattr(road, "timing") else RoadTiming("random")
-    if timing.kind != "periodic":  # (the weighting filters run from rest too: their memory settles as well)
-        decay = (min(decay[0], WEIGHTING_DECAY), decay[1])
     kt = sysv.parameter("kt").value
     ct = sysv.parameter("ct").value if "ct" in sysv.parameter_names else 0.0
     iu = [sysv.dofs.index(zu) for _, zu, _, _ in wheels]
     for i in iu:  # the tyre forces are added explicitly
         K[i, i] -= kt
         C[i, i] -= ct
+    omega = _fastest_mode(num, M, num.C[0], num.K[0], lam)
+    return _Design(sysv=sysv, num=num, wheels=wheels, loads=static_wheel_loads(sysv), Minv=np.linalg.inv(M), C=C,
+                   K=K, kt=kt, ct=ct, iu=iu, lam=lam, omega_max=omega)
+
+
+def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[float, float] | None,
+           fs: float, designs: dict[Any, _Design] | None = None) -> _Ride:
+    """One ride's set-up (``designs``: the designs set up so far, by their parameter values)."""
+    key = tuple(sorted((case.values or {}).items()))
+    d = designs.get(key) if designs is not None else None
+    if d is None:
+        d = _design(system, case.values or {})
+        if designs is not None:
+            designs[key] = d
+    wheels, loads = d.wheels, d.loads
+    decay = decay_of(d.lam)
+    road = case.road
+    timing = road.timing() if hasattr(road, "timing") else RoadTiming("random")
+    if timing.kind != "periodic":  # (the weighting filters run from rest too: their memory settles as well)
+        decay = (min(decay[0], WEIGHTING_DECAY), decay[1])
     behind = max(b for _, _, b, _ in wheels)
     if duration == "auto":
         duration = required_duration(timing, case.speed, behind, decay) + 1.0 / fs  # (its last sample after it)
@@ -437,10 +475,9 @@ def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[flo
         raise ModelError(f"road: the ride reaches x = {float(case.speed.distance(float(duration))):.6g} m, past the "
                          f"end of the measured profile at {end:.6g} m; shorten the duration or lengthen the profile")
     plan = plan_window(timing, case.speed, behind, decay, float(duration), window, fs)
-    return _Ride(sysv=sysv, num=num, wheels=wheels, loads=loads, Minv=np.linalg.inv(M), C=C, K=K, kt=kt, ct=ct,
-                 iu=iu, F0=np.array([loads[name] for name, _, _, _ in wheels]), plan=plan, duration=float(duration),
-                 omega_max=float(np.abs(lam).max()), decay_time=1.0 / decay[0] if decay[0] > 0 else math.inf,
-                 case=case)
+    shared = {f.name: getattr(d, f.name) for f in fields(_Design)}
+    return _Ride(**shared, F0=np.array([loads[name] for name, _, _, _ in wheels]), plan=plan,
+                 duration=float(duration), decay_time=1.0 / decay[0] if decay[0] > 0 else math.inf, case=case)
 
 
 def _road_end(road: Any) -> float | None:
@@ -473,8 +510,9 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
     Each ride is integrated from rest at static equilibrium by the fourth-order Runge–Kutta scheme at a
     fixed step of :data:`RK4_STEP` over its fastest mode's angular frequency (and a whole fraction of the
     output interval), the road under every wheel precomputed at the half steps; a step across which a tyre's
-    contact or a term's window switches is integrated again in substeps (:mod:`ofrf.vehicle._ride_kernel`;
-    the tests compare the metrics with DOP853's: 1e-8 with lift-off).
+    contact or a term's window switches is integrated again in pieces that end at the switches
+    (:mod:`ofrf.vehicle._ride_kernel`; the tests compare the metrics with DOP853's: 2.7e-7 with lift-off,
+    6e-6 over stiff bump stops).
 
     Parameters
     ----------
@@ -511,7 +549,8 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
             _check_ride_options(c.duration, window, contact, fs)
     if compute is not None and getattr(compute, "distributed", False):
         return _rides_on_cluster(system, cases, compute, duration=duration, window=window, contact=contact, fs=fs)
-    rides = [_setup(system, c, duration if c.duration is None else c.duration, asked, fs) for c in cases]
+    designs: dict[Any, _Design] = {}
+    rides = [_setup(system, c, duration if c.duration is None else c.duration, asked, fs, designs) for c in cases]
     inputs = [(name, behind, track) for name, _, behind, track in rides[0].wheels]
     behind = max(b for _, b, _ in inputs)
     longest = max(r.duration for r in rides) + 1.0 / fs
@@ -530,6 +569,16 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
         for i, res in zip(idx, _integrate([rides[i] for i in idx], inputs, sub, fs, contact, threads)):
             out[i] = res
     return out  # type: ignore[return-value]
+
+
+def compile_ride_kernel() -> None:
+    """Compile the ride kernel (or load it from numba's cache) by one short ride: ``ofrf compile`` does it
+    ahead of the first ride. The kernel has one specialisation, for every model."""
+    from .models import quarter_car_2dof
+    from .roads import Bump, SpeedProfile
+
+    simulate_rides(quarter_car_2dof(), [RideCase(Bump(0.05, 0.5, start=0.1), SpeedProfile(5.0))], duration=0.3,
+                   fs=200.0, threads=1)
 
 
 #: rides per task on a cluster (:func:`simulate_rides` with ``compute``)
@@ -590,7 +639,7 @@ def _integrate(rides: list[_Ride], inputs: list[tuple[str, float, str]], sub: in
     stack = np.ascontiguousarray
     # (a ride is thousands of steps: worth a thread of its own, unlike a steady-state point)
     with kernel_threads(len(rides) * SERIAL_BELOW, threads=threads):
-        Q, DQ = integrate_rides(
+        Q, DQ, DDQ = integrate_rides(
             stack([r.Minv for r in rides]), stack([r.C for r in rides]), stack([r.K for r in rides]),
             stack([n.W[0] for n in nums]), stack([n.coef[0] for n in nums]), stack([n.acts[0] for n in nums]),
             nums[0].pd, nums[0].pv, nums[0].win, np.array(rides[0].iu, dtype=np.int64),
@@ -599,7 +648,8 @@ def _integrate(rides: list[_Ride], inputs: list[tuple[str, float, str]], sub: in
     with kernel_tier("compiled"):  # (a ride's record is thousands of samples)
         # (the road at the output times: every 2·sub-th half step of the kernel's input)
         return [_assemble(r, Q[b, :counts[b]], DQ[b, :counts[b]], contact, fs, f"RK4, step {h:.3g} s",
-                          road=(Z[road_of[b], ::2 * sub][:counts[b]], DZ[road_of[b], ::2 * sub][:counts[b]]))
+                          road=(Z[road_of[b], ::2 * sub][:counts[b]], DZ[road_of[b], ::2 * sub][:counts[b]]),
+                          ddq=DDQ[b, :counts[b]])
                 for b, r in enumerate(rides)]
 
 
@@ -736,9 +786,10 @@ def _nonlinear(ride: _Ride, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
 
 
 def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: float, integrator: str, *,
-              road: tuple[np.ndarray, np.ndarray] | None = None) -> RideResult:
+              road: tuple[np.ndarray, np.ndarray] | None = None, ddq: np.ndarray | None = None) -> RideResult:
     """The ride's outputs, tyre forces and window status from its states ``q, dq (T, n)`` at ``t = i/fs``
-    (``road``: the road heights and rates under the wheels there, ``(T, w)`` each, if already known)."""
+    (``road``: the road heights and rates under the wheels there, ``(T, w)`` each, and ``ddq`` the
+    accelerations, if already known)."""
     from ..solve.time_domain import equations_of_motion
     from .roads import wheel_inputs
 
@@ -758,23 +809,30 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
     force = np.zeros_like(q)
     force[:, iu] = F - F0
     has_terms = num.coef.shape[1] > 0
-    acc = equations_of_motion(q, dq, force, Minv=ride.Minv, C=ride.C, K=ride.K,
-                              nonlinear=(lambda a, b: _nonlinear(ride, a, b)) if has_terms else None)
+    acc = ddq if ddq is not None else equations_of_motion(
+        q, dq, force, Minv=ride.Minv, C=ride.C, K=ride.K,
+        nonlinear=(lambda a, b: _nonlinear(ride, a, b)) if has_terms else None)
     outputs: dict[str, np.ndarray] = {}
-    U = np.zeros((t_out.size, 3, len(sysv.inputs)))
     names_in = [i.name for i in sysv.inputs]
+    U = np.zeros((t_out.size, 2, len(names_in)))  # (the road's heights and rates; no input has a 2nd derivative)
     for j, (name, _, _) in enumerate(inputs):
         U[:, 0, names_in.index(name)] = zr[:, j]
         U[:, 1, names_in.index(name)] = dzr[:, j]
+    linear = [o_i for o_i, o in enumerate(sysv.output_names)
+              if not o.startswith("tyre_force") and not np.any(num.out_terms[0, o_i] != 0)]
+    # (outputs that need the nonlinear term values, the suspension forces, are not reported here)
+    if linear:  # (all of them in one product: [q, q̇, q̈, u] times the outputs' weights)
+        X = np.concatenate([q, dq, acc, U.reshape(t_out.size, -1)], axis=1)
+        Wt = np.concatenate([num.out_q[0, linear], num.out_dq[0, linear], num.out_ddq[0, linear],
+                             num.out_u[0, linear, :2, :len(names_in)].reshape(len(linear), -1)], axis=1)
+        Y = Wt @ X.T
+        for k, o_i in enumerate(linear):
+            outputs[sysv.output_names[o_i]] = Y[k]
     for o_i, o in enumerate(sysv.output_names):
         if o.startswith("tyre_force"):
             j = [name for name, _, _ in inputs].index(f"zr{o[len('tyre_force'):]}")
             outputs[o] = F[:, j] - F0[j]
-            continue
-        if np.any(num.out_terms[0, o_i] != 0):
-            continue  # needs the nonlinear term values (suspension forces): not reported here
-        outputs[o] = (q @ num.out_q[0, o_i] + dq @ num.out_dq[0, o_i] + acc @ num.out_ddq[0, o_i]
-                      + np.einsum("tdi,di->t", U, num.out_u[0, o_i, :, :len(names_in)]))
+    outputs = {o: outputs[o] for o in sysv.output_names if o in outputs}  # (the model's order)
     win = plan.window
     m = (t_out >= win[0]) & (t_out <= win[1])
     airborne = {name: float(np.mean(F[m, j] <= 0.0)) for j, (name, _, _) in enumerate(inputs)}

@@ -869,10 +869,13 @@ class RoadSampler:
         inside = (i >= 0) & (i < self.count - 1)
         i = np.clip(i, 0, self.count - 2)
         t = u - i
-        h00, h10, h01, h11 = 2 * t**3 - 3 * t**2 + 1, t**3 - 2 * t**2 + t, -2 * t**3 + 3 * t**2, t**3 - t**2
-        zi = h00 * z[i] + h10 * self.dx * dz[i] + h01 * z[i + 1] + h11 * self.dx * dz[i + 1]
-        g00, g10, g01, g11 = 6 * t**2 - 6 * t, 3 * t**2 - 4 * t + 1, -6 * t**2 + 6 * t, 3 * t**2 - 2 * t
-        dzi = (g00 * z[i] + g01 * z[i + 1]) / self.dx + g10 * dz[i] + g11 * dz[i + 1]
+        # (the cubic Hermite interpolant a + b t + c t² + d t³ through the heights and slopes at i, i + 1)
+        a, a1 = z[i], z[i + 1]
+        b, b1 = self.dx * dz[i], self.dx * dz[i + 1]
+        d = 2.0 * (a - a1) + b + b1
+        c = (a1 - a) - b - d
+        zi = a + t * (b + t * (c + t * d))
+        dzi = (b + t * (2.0 * c + t * (3.0 * d))) / self.dx
         if not inside.all():
             ze, dze = profile_and_slope(self.road, x[~inside], track)
             zi[~inside], dzi[~inside] = ze, dze
