@@ -84,6 +84,11 @@ BAD = [
     ("frequencies", HEAD + '[[step]]\nname = "t"\nkind = "transmissibility"\nfrequencies = [10, 1, 5]\n',
      "study.toml: step[0] (transmissibility).frequencies: expected [start, stop, count] with 0 < start < stop"),
     # sized from their counts, refused before any array is built (a 7.45 GiB axis or a 2.6 GB band before)
+    ("marks on a line", HEAD + '[[step]]\nname = "g"\nkind = "sweep"\ngrid = { a = [0, 4000, 3] }\n'
+     'marks = ["x"]\n',
+     "study.toml: step[0] (sweep, 'g').marks: designs are marked on a map of two grid axes; this grid has 1"),
+    ("unknown mark", HEAD + '[[step]]\nname = "g"\nkind = "sweep"\ngrid = { a = [0, 4000, 3], b = [0, 4000, 3] }'
+     '\nmarks = ["nowhere"]\n', "marks[0].use: unknown design 'nowhere'"),
     ("huge grid", HEAD + '[[step]]\nname = "g"\nkind = "sweep"\ngrid = { a = [0, 4000, 1000000000] }\n',
      "study.toml: step[0] (sweep).grid: the grid has 1000000000 points; at most 1000000 per step"),
     ("huge band", HEAD + '[[step]]\nname = "t"\nkind = "transmissibility"\nfrequencies = [2, 40, 1e8]\n',
@@ -122,6 +127,37 @@ def test_model_table_errors_name_the_key_not_the_parser(tmp_path, model, expecte
         load_study(p)
     msg = str(info.value)
     assert expected in msg and "tagged-union" not in msg and "Spec" not in msg and "\n" not in msg
+
+
+def test_a_map_marks_designs_and_shades_unstable_orbits(tmp_path):
+    """A two-axis sweep with ``marks``: the designs (a named one and an earlier design step's optimum, which
+    the sweep then depends on) are drawn where their values put them; the unstable orbits are counted."""
+    from ofrf.studies import load_study
+
+    p = write(tmp_path, """
+[designs]
+soft = { a = 500.0, b = 800.0 }
+
+[[step]]
+name = "best"
+kind = "design"
+space = { a = [0.0, 4000.0], b = [0.0, 4000.0] }
+output = "transmitted_force"
+seed = 1
+
+[[step]]
+name = "map"
+kind = "sweep"
+grid = { a = [0, 4000, 5], b = [0, 4000, 4] }
+output = "transmitted_force"
+marks = ["soft", "best"]
+""")
+    study = load_study(p)
+    assert study.steps[1].uses == ("best",)  # (its cache key holds the design step's)
+    res = run_study(p, tmp_path / "out")
+    rec = res.steps[1]
+    assert rec.summary["points"] == 20 and (rec.folder / "sweep.png").stat().st_size > 0
+    assert sum(rec.summary["status_counts"].values()) == 20
 
 
 def test_steps_match_the_library(tmp_path):

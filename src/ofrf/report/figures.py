@@ -133,8 +133,11 @@ def plot_lines(lines: Mapping[str, tuple[np.ndarray, np.ndarray]], path: str | P
 
 
 def plot_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, path: str | Path, *, xlabel: str, ylabel: str,
-             zlabel: str, marks: np.ndarray | None = None, title: str = "", svg: bool = False) -> list[Path]:
-    """A quantity over a 2-D grid (colour map); ``marks`` flags points without a valid value.
+             zlabel: str, marks: np.ndarray | None = None, shade: np.ndarray | None = None,
+             points: Mapping[str, tuple[float, float]] | None = None, title: str = "",
+             svg: bool = False) -> list[Path]:
+    """A quantity over a 2-D grid (colour map); ``marks`` flags points without a valid value, ``shade`` a
+    region drawn grey (e.g. where the periodic orbit found is unstable), ``points`` labelled designs.
 
     Parameters
     ----------
@@ -148,6 +151,10 @@ def plot_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, path: str | Path, *, x
         Labels (with units) of the axes and of the colour bar.
     marks
         Boolean ``(nx, ny)``: points drawn as small crosses (e.g. not converged).
+    shade
+        Boolean ``(nx, ny)``: points drawn grey, labelled "periodic orbit unstable".
+    points
+        Label → ``(x, y)``: designs drawn as triangles with their labels.
     title
         Axes title (none when empty).
     svg
@@ -158,16 +165,35 @@ def plot_map(x: np.ndarray, y: np.ndarray, z: np.ndarray, path: str | Path, *, x
     list of pathlib.Path
         The PNG file, then the SVG file when asked.
     """
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     zz = np.ma.masked_invalid(np.asarray(z, dtype=float))
     if zz.count():
-        mesh = ax.pcolormesh(x, y, zz.T, shading="nearest", cmap="viridis")
+        from matplotlib.colors import LogNorm
+
+        lo, hi = float(zz.min()), float(zz.max())
+        norm = LogNorm(lo, hi) if lo > 0 and hi > 100 * lo else None  # (a wide range: the small values visible)
+        mesh = ax.pcolormesh(x, y, zz.T, shading="nearest", cmap="viridis", norm=norm)
         fig.colorbar(mesh, ax=ax, label=zlabel)
+    handles = []
+    if shade is not None and np.any(shade):
+        ax.pcolormesh(x, y, np.ma.masked_where(~np.asarray(shade).T, np.ones(np.shape(shade)).T),
+                      shading="nearest", cmap=ListedColormap(["#b0b0b0"]), vmin=0.0, vmax=1.0)
+        handles.append(Patch(color="#b0b0b0", label="periodic orbit unstable"))
     if marks is not None and np.any(marks):
         X, Y = np.meshgrid(x, y, indexing="ij")
-        ax.plot(X[marks], Y[marks], "x", color="#c0392b", ms=4, label="not converged")
-        ax.legend(fontsize=8, loc="upper right")
+        handles += ax.plot(X[marks], Y[marks], "x", color="#c0392b", ms=4, label="not converged")
+    middle = 0.5 * (float(np.min(x)) + float(np.max(x)))
+    for k, (name, pt) in enumerate((points or {}).items()):
+        ax.plot(*pt, "^", color="white", mec="black", ms=8)
+        right = pt[0] > middle  # (the label on the side with room)
+        ax.annotate(name, pt, fontsize=7, xytext=(-8 if right else 8, 8 + 11 * k), textcoords="offset points",
+                    ha="right" if right else "left", bbox={"boxstyle": "round,pad=0.2", "fc": "white", "alpha": 0.8})
+    if handles:
+        ax.legend(handles=handles, fontsize=8, loc="upper right")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:

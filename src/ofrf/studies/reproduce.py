@@ -268,8 +268,12 @@ def _sections(ex: Path, r2: Any, r3: Any, r4: Any, rows: list[dict[str, Any]],
             "and the evidence behind each verdict are those of the package's reference table "
             "(ofrf/data/thesis_reference.toml)."], rows=rows),
         Section("Chapter 2 — verified optimum of M1", warnings=_warnings(r2, "transmissibility"),
-                text=[d2.get("message", ""), "Search: " + " | ".join(d2.get("history", []))],
-                rows=_rows(r2, "table-2.1"), figures=_figures(r2, ("transmissibility", "surfaces"))),
+                text=[d2.get("message", ""), "Search: " + " | ".join(d2.get("history", [])),
+                      "The objective map is the box at Ω = 1 by harmonic balance: grey where the periodic orbit it "
+                      "finds is unstable (Floquet), with the thesis's point, the optimum at resonance only and the "
+                      "optimum with a stable response over Ω ∈ [0.1, 10]."],
+                rows=_rows(r2, "table-2.1"),
+                figures=_figures(r2, ("objective-map", "transmissibility", "surfaces"))),
         Section("Chapter 2 — transmissibility", rows=_summary(r2, "transmissibility").get("curves", [])),
         Section("Chapter 3 — damper fit of the Eberhard et al. curve", rows=_rows(r3, "damper-fit")),
         Section("Chapter 3 — realisability", rows=_rows(r3, "realisability"),

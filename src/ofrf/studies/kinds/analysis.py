@@ -116,6 +116,7 @@ class SweepStep(StepSpec):
     solver: SolverOptions = {}
     output: str | None = None
     harmonic: int = 1
+    marks: list[Curve] = []
 
     @field_validator("grid")
     @classmethod
@@ -147,9 +148,32 @@ class SweepStep(StepSpec):
         fields_ = set(ctx.excitation.sweepable)
         ctx.check_names([n for n in self.grid if n not in fields_], "grid")
         ctx.check_output(self.output)
+        if self.marks:
+            if len(self.grid) != 2:
+                raise ModelError(f"marks: designs are marked on a map of two grid axes; this grid has "
+                                 f"{len(self.grid)}")
+            ctx.check_curves(self.marks, "marks")
+
+    def design_names(self) -> list[str]:
+        return list(dict.fromkeys(super().design_names() + [c.use for c in self.marks if c.use]))
 
     def run(self, ctx: RunContext, out: Writer) -> StepOutcome:
-        return _sweep(self, ctx.system, ctx.excitation, out, ctx.progress)
+        return _sweep(self, ctx.system, ctx.excitation, out, ctx.progress, _marks(self, ctx))
+
+
+def _marks(s: SweepStep, ctx: RunContext) -> dict[str, tuple[float, float]]:
+    """The marked designs' points on the map: their values of the two grid axes (the model's, or the
+    excitation's, where a design does not set one)."""
+    axes = list(s.grid)
+
+    def value(values: dict[str, float], axis: str) -> float:
+        if axis in values:
+            return float(values[axis])
+        if axis in ctx.system.parameter_names:
+            return float(ctx.system.parameter(axis).value)
+        return float(np.ravel(getattr(ctx.excitation, axis))[0])
+
+    return {name: (value(v, axes[0]), value(v, axes[1])) for name, v in ctx.curves(s.marks)} if s.marks else {}
 
 
 @register
@@ -338,7 +362,8 @@ def _steady_state(step: Any, system: Any, exc: Any, out: Writer, progress: Calla
 # ---------------------------------------------------------------------------
 # sweep
 # ---------------------------------------------------------------------------
-def _sweep(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[int, int], None]) -> StepOutcome:
+def _sweep(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[int, int], None],
+           marks: dict[str, tuple[float, float]] | None = None) -> StepOutcome:
     from ...report.figures import plot_lines, plot_map
     from ...solve.sweep import sweep
     
@@ -361,8 +386,10 @@ def _sweep(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[in
                 for i, x in enumerate(grid[names[0]])]
         out.table("sweep", rows)
     elif len(names) == 2:
+        unstable = np.asarray(ds["status"].values) == Status.UNSTABLE.value
         out.figure(plot_map(grid[names[0]], grid[names[1]], np.where(ok, amp, np.nan), out.folder / "sweep.png",
-                            xlabel=names[0], ylabel=names[1], zlabel=label, marks=~ok, svg=True))
+                            xlabel=names[0], ylabel=names[1], zlabel=label, marks=~ok & ~unstable, shade=unstable,
+                            points=marks, svg=True))
     out.table("status", [{"status": k, "points": v} for k, v in counts.items()])
     worst = worst_status(status)
     finite = amp[ok]
@@ -378,7 +405,7 @@ def _sweep(step: Any, system: Any, exc: Any, out: Writer, progress: Callable[[in
     if bad:
         warnings.append(f"{bad} of {status.size} points not converged: "
                         + ", ".join(f"{v} {k}" for k, v in counts.items() if k != "converged")
-                        + " (masked in the figure; statuses in sweep.nc)")
+                        + " (left out of the figure's colours, unstable orbits shaded; statuses in sweep.nc)")
     msg = f"{status.size} points: " + ", ".join(f"{v} {k}" for k, v in counts.items())
     return out.outcome(worst, msg, summary, warnings)
 
