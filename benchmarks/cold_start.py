@@ -39,6 +39,7 @@ import json, sys, time
 from collections import defaultdict
 import numba.core.event as ev
 from ofrf.solve.precompile import GROUPS, _compile_group
+from ofrf.vehicle.ride import compile_ride_kernel
 
 out = {"groups": {}, "kernels": {}}
 with ev.install_recorder("numba:compile") as rec:
@@ -46,6 +47,9 @@ with ev.install_recorder("numba:compile") as rec:
         t = time.perf_counter()
         _compile_group(g)
         out["groups"][g] = time.perf_counter() - t
+    t = time.perf_counter()
+    compile_ride_kernel()  # (the group ofrf.vehicle adds to `ofrf compile`)
+    out["groups"]["rides"] = time.perf_counter() - t
 start, total, count = {}, defaultdict(float), defaultdict(int)
 for t, e in rec.buffer:
     d = e.data["dispatcher"]

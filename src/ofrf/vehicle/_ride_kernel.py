@@ -253,7 +253,7 @@ def _rk4(Y, road, rm, re, h, F, I, Bd, S, Wk):
     the road at the midpoint in rows ``rm …`` of ``road`` and at the end in rows ``re …`` (as in
     :func:`_accel`); ``q, q̇`` updated in place. ``Wk``: (7 n, L) scratch."""
     n = I[0]
-    oqt, odqt, ok2q, ok2v, ok3q, ok3v, ok4v = 0, n, 2 * n, 3 * n, 4 * n, 5 * n, 6 * n
+    oqt, odqt, ok2q, ok2v, ok3q, ok3v, ok4v = np.int64(0), n, 2 * n, 3 * n, 4 * n, 5 * n, 6 * n
     hv = _ld1(h)
     hh = _scale(0.5, hv)
     for j in range(n):
@@ -365,7 +365,7 @@ def _pieces(Y, road, h, F, I, Bd, S, Wk, roots, most, hv, theta):
             theta[l] = roots[m, l] if m < most else 1.0
         _road_between(road, w, h, theta, 8 * w)
         _rk4(Y, road, 6 * w, 8 * w, hv, F, I, Bd, S, Wk)
-        _accel(Y, 0, n, road, 8 * w, F, I, Bd, S, Y, 2 * n)
+        _accel(Y, np.int64(0), n, road, 8 * w, F, I, Bd, S, Y, 2 * n)
 
 
 @njit(cache=True, nogil=True)
@@ -387,6 +387,7 @@ def _ride_packs(lo, hi, F, I, Bd, rides, road_of, Z, DZ, h, sub, counts, Q, DQ, 
     hfull = np.full(LANES, h)
     hv = np.zeros(LANES)
     theta = np.zeros(LANES)
+    zero = np.int64(0)  # (not a literal 0: that would compile the callees a second time)
     for p in range(lo, hi):
         Fp = F[p]
         steps = 0
@@ -395,17 +396,17 @@ def _ride_packs(lo, hi, F, I, Bd, rides, road_of, Z, DZ, h, sub, counts, Q, DQ, 
             rows[l] = road_of[b if b >= 0 else rides[p, 0]]
             if b >= 0:
                 steps = max(steps, (counts[b] - 1) * sub)
-        Y[:] = 0.0
-        _load_road(Z, DZ, rows, 0, road, 0)
-        _accel(Y, 0, n, road, 0, Fp, I, Bd, S, Y, 2 * n)
-        _guards(Y, 0, n, road, 0, Fp, I, Bd, g0)
-        _record(Y, rides[p], 0, counts, Q, DQ, DDQ)
+        _fill(Y, 0.0)
+        _load_road(Z, DZ, rows, zero, road, zero)
+        _accel(Y, zero, n, road, zero, Fp, I, Bd, S, Y, 2 * n)
+        _guards(Y, zero, n, road, zero, Fp, I, Bd, g0)
+        _record(Y, rides[p], zero, counts, Q, DQ, DDQ)
         for k in range(steps):
             _load_road(Z, DZ, rows, 2 * k + 1, road, 2 * w)
             _load_road(Z, DZ, rows, 2 * k + 2, road, 4 * w)
-            st[:3 * n] = Y
+            _copy_rows(Y, zero, st, zero, 3 * n)
             _rk4(Y, road, 2 * w, 4 * w, hfull, Fp, I, Bd, S, Wk)
-            _guards(Y, 0, n, road, 4 * w, Fp, I, Bd, g1)
+            _guards(Y, zero, n, road, 4 * w, Fp, I, Bd, g1)
             switched = False
             for l in range(LANES):
                 moved[l] = False
@@ -414,20 +415,20 @@ def _ride_packs(lo, hi, F, I, Bd, rides, road_of, Z, DZ, h, sub, counts, Q, DQ, 
                         moved[l] = True
                 switched = switched or moved[l]
             if switched:  # (again in pieces that end at the switches, kept for the rides that switched)
-                _accel(Y, 0, n, road, 4 * w, Fp, I, Bd, S, Y, 2 * n)
-                st[3 * n:] = Y
+                _accel(Y, zero, n, road, 4 * w, Fp, I, Bd, S, Y, 2 * n)
+                _copy_rows(Y, zero, st, 3 * n, 3 * n)
                 most = _switches(st, g0, g1, road, h, Fp, I, moved, roots)
-                Y[:] = st[:3 * n]
+                _copy_rows(st, zero, Y, zero, 3 * n)
                 _pieces(Y, road, h, Fp, I, Bd, S, Wk, roots, most, hv, theta)
                 for l in range(LANES):
                     if not moved[l]:
                         for j in range(2 * n):
                             Y[j, l] = st[3 * n + j, l]
-                _guards(Y, 0, n, road, 4 * w, Fp, I, Bd, g1)
-            g0[:] = g1
+                _guards(Y, zero, n, road, 4 * w, Fp, I, Bd, g1)
+            _copy_rows(g1, zero, g0, zero, R)
             # the acceleration at the new state (stage 1 of the next step)
-            _accel(Y, 0, n, road, 4 * w, Fp, I, Bd, S, Y, 2 * n)
-            road[:2 * w] = road[4 * w:6 * w]
+            _accel(Y, zero, n, road, 4 * w, Fp, I, Bd, S, Y, 2 * n)
+            _copy_rows(road, 4 * w, road, zero, 2 * w)
             if (k + 1) % sub == 0:
                 _record(Y, rides[p], (k + 1) // sub, counts, Q, DQ, DDQ)
         for l in range(LANES):  # (NaN beyond a ride's end)
@@ -438,6 +439,22 @@ def _ride_packs(lo, hi, F, I, Bd, rides, road_of, Z, DZ, h, sub, counts, Q, DQ, 
                         Q[b, o, j] = np.nan
                         DQ[b, o, j] = np.nan
                         DDQ[b, o, j] = np.nan
+
+
+@njit(cache=True, nogil=True)
+def _copy_rows(src, s0, dst, d0, rows):
+    """Rows ``s0 …`` of ``src`` into rows ``d0 …`` of ``dst`` (element loops: a slice assignment compiles
+    numba's shape-error machinery, seconds of compile time)."""
+    for i in range(rows):
+        for l in range(LANES):
+            dst[d0 + i, l] = src[s0 + i, l]
+
+
+@njit(cache=True, nogil=True)
+def _fill(a, v):
+    for i in range(a.shape[0]):
+        for l in range(LANES):
+            a[i, l] = v
 
 
 @njit(cache=True, nogil=True)
@@ -542,7 +559,10 @@ def _vectorizing() -> Iterator[None]:
     setting when it optimises a function; loading a cached kernel does not compile)."""
     import numba
 
-    old = numba.config.SLP_VECTORIZE
+    old = getattr(numba.config, "SLP_VECTORIZE", None)
+    if old is None:  # (a numba without the setting: the kernel compiles without it, slower)
+        yield
+        return
     numba.config.SLP_VECTORIZE = 1
     try:
         yield
