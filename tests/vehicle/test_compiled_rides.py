@@ -83,6 +83,16 @@ def test_a_ride_gives_the_same_numbers_in_any_lane_of_any_pack():
             assert np.array_equal(g.tyre_force["zr"], ref[i].tyre_force["zr"]), (shift, i)
 
 
+def test_the_vectorizer_setting_is_restored_after_a_ride():
+    """The ride kernel compiles with numba's SLP vectorizer on (off by default): the setting is numba's again
+    afterwards, for whatever else the process compiles."""
+    import numba
+
+    before = numba.config.SLP_VECTORIZE
+    simulate_rides(quarter_car_2dof(), [RideCase(Bump(0.02, 0.5, start=0.1), SpeedProfile(5.0))], duration=0.2)
+    assert numba.config.SLP_VECTORIZE == before
+
+
 def test_the_step_resolves_the_bump_stops_fastest_mode():
     """Stiff bump stops raise the fastest mode when they engage; the RK4 step is taken from that mode."""
     soft = quarter_car_2dof(damper=ProgressiveSpring(0.0))

@@ -547,16 +547,18 @@ def integrate_rides(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unil
     rides[:B] = np.arange(B)
     rides = rides.reshape(packs, LANES)
     F, I, Bd = _tables(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, bool(unilateral), rides)
-    with _vectorizing():
-        run_blocks(_ride_packs, packs, F, I, Bd, rides, np.asarray(road_of, dtype=np.int64), Z, DZ, float(h),
-                   int(sub), counts, Q, DQ, DDQ)
+    args = (F, I, Bd, rides, np.asarray(road_of, dtype=np.int64), Z, DZ, float(h), int(sub), counts, Q, DQ, DDQ)
+    with _vectorizing():  # (an empty range: the kernel compiles here, or loads from the cache, and runs nothing)
+        _ride_packs(0, 0, *args)
+    run_blocks(_ride_packs, packs, *args)
     return Q, DQ, DDQ
 
 
 @contextlib.contextmanager
 def _vectorizing() -> Iterator[None]:
-    """LLVM's superword-level-parallelism vectorizer on while numba compiles inside the block (it reads the
-    setting when it optimises a function; loading a cached kernel does not compile)."""
+    """LLVM's superword-level-parallelism vectorizer on inside the block, for the ride kernel's compilation
+    (numba reads the setting when it optimises a function; it is restored after, so nothing else compiled
+    in the process is affected)."""
     import numba
 
     old = getattr(numba.config, "SLP_VECTORIZE", None)
