@@ -16,6 +16,8 @@ import pytest
 
 from ofrf.studies.reproduce import THESIS_STUDY_FILES
 
+from .conftest import render_in_browser
+
 from .conftest import ROOT
 
 DATA = ("eberhard1999_comfort_damper.csv", "thesis_fiala.tir", "thesis_reference.toml", "thesis_sine_road.rdf")
@@ -98,3 +100,10 @@ def test_the_thesis_is_reproduced_from_an_empty_folder_of_a_plain_install(instal
     text = report.read_text(encoding="utf-8")
     assert "reference-results.md" not in text and "spec/" not in text  # (no path outside the install)
     assert summary["verdicts"].get("reproduced", 0) >= 25
+    # rendered as a reader sees it: the summary line, every section with its table, the figures loaded
+    dom = render_in_browser(report, installed[1] / "report.png", height=6000)
+    assert summary["summary"] in dom
+    for title in ("Thesis values against ours", "Chapter 2 — verified optimum of M1", "Chapter 3 — realisability",
+                  "Chapter 4 — handling", "Beyond the thesis"):
+        assert title in dom, title
+    assert dom.count("<table") >= 8 and "../shared" not in dom and "file://" not in dom
