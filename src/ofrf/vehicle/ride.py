@@ -403,6 +403,34 @@ class _Design:
     iu: list[int]
     lam: np.ndarray
     omega_max: float
+    outs: _OutputTable
+
+
+@dataclass(frozen=True, kw_only=True)
+class _OutputTable:
+    """How a design's reported outputs follow from a ride's record: ``Σ_k weights[k] @ [q, q̇, q̈, zr, żr][k]``
+    for the ``linear`` ones (``zr, żr``: the road heights and rates under the wheels), the dynamic contact
+    force of wheel ``j`` for the ``tyre`` ones; ``order`` the model's."""
+
+    linear: list[str]
+    weights: tuple[np.ndarray, ...]
+    tyre: list[tuple[str, int]]
+    order: list[str]
+
+
+def _output_table(sysv: Any, num: Any, wheels: list[tuple[str, str, float, str]]) -> _OutputTable:
+    names, names_in = sysv.output_names, [i.name for i in sysv.inputs]
+    inputs = [name for name, _, _, _ in wheels]
+    tyre = [(o, inputs.index(f"zr{o[len('tyre_force'):]}")) for o in names if o.startswith("tyre_force")]
+    # (outputs that need the nonlinear term values, the suspension forces, are not reported here)
+    linear = [i for i, o in enumerate(names) if not o.startswith("tyre_force") and not np.any(num.out_terms[0, i])]
+    cols = [names_in.index(name) for name in inputs]
+    weights = tuple(np.ascontiguousarray(w) for w in (num.out_q[0, linear], num.out_dq[0, linear],
+                                                      num.out_ddq[0, linear], num.out_u[0, linear, 0][:, cols],
+                                                      num.out_u[0, linear, 1][:, cols]))
+    reported = {names[i] for i in linear} | {o for o, _ in tyre}
+    return _OutputTable(linear=[names[i] for i in linear], weights=weights, tyre=tyre,
+                        order=[o for o in names if o in reported])
 
 
 @dataclass(kw_only=True)
@@ -446,7 +474,7 @@ def _design(system: Any, values: dict[str, float]) -> _Design:
         C[i, i] -= ct
     omega = _fastest_mode(num, M, num.C[0], num.K[0], lam)
     return _Design(sysv=sysv, num=num, wheels=wheels, loads=static_wheel_loads(sysv), Minv=np.linalg.inv(M), C=C,
-                   K=K, kt=kt, ct=ct, iu=iu, lam=lam, omega_max=omega)
+                   K=K, kt=kt, ct=ct, iu=iu, lam=lam, omega_max=omega, outs=_output_table(sysv, num, wheels))
 
 
 def _setup(system: Any, case: RideCase, duration: float | str, window: tuple[float, float] | None,
@@ -793,7 +821,7 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
     from ..solve.time_domain import equations_of_motion
     from .roads import wheel_inputs
 
-    sysv, num, wheels, loads, plan = ride.sysv, ride.num, ride.wheels, ride.loads, ride.plan
+    num, wheels, loads, plan = ride.num, ride.wheels, ride.loads, ride.plan
     t_out = np.arange(q.shape[0]) / fs
     inputs = [(name, behind, track) for name, _, behind, track in wheels]
     iu, F0 = ride.iu, ride.F0
@@ -812,27 +840,14 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
     acc = ddq if ddq is not None else equations_of_motion(
         q, dq, force, Minv=ride.Minv, C=ride.C, K=ride.K,
         nonlinear=(lambda a, b: _nonlinear(ride, a, b)) if has_terms else None)
+    tab = ride.outs
     outputs: dict[str, np.ndarray] = {}
-    names_in = [i.name for i in sysv.inputs]
-    U = np.zeros((t_out.size, 2, len(names_in)))  # (the road's heights and rates; no input has a 2nd derivative)
-    for j, (name, _, _) in enumerate(inputs):
-        U[:, 0, names_in.index(name)] = zr[:, j]
-        U[:, 1, names_in.index(name)] = dzr[:, j]
-    linear = [o_i for o_i, o in enumerate(sysv.output_names)
-              if not o.startswith("tyre_force") and not np.any(num.out_terms[0, o_i] != 0)]
-    # (outputs that need the nonlinear term values, the suspension forces, are not reported here)
-    if linear:  # (all of them in one product: [q, q̇, q̈, u] times the outputs' weights)
-        X = np.concatenate([q, dq, acc, U.reshape(t_out.size, -1)], axis=1)
-        Wt = np.concatenate([num.out_q[0, linear], num.out_dq[0, linear], num.out_ddq[0, linear],
-                             num.out_u[0, linear, :2, :len(names_in)].reshape(len(linear), -1)], axis=1)
-        Y = Wt @ X.T
-        for k, o_i in enumerate(linear):
-            outputs[sysv.output_names[o_i]] = Y[k]
-    for o_i, o in enumerate(sysv.output_names):
-        if o.startswith("tyre_force"):
-            j = [name for name, _, _ in inputs].index(f"zr{o[len('tyre_force'):]}")
-            outputs[o] = F[:, j] - F0[j]
-    outputs = {o: outputs[o] for o in sysv.output_names if o in outputs}  # (the model's order)
+    if tab.linear:  # (all of them in a few products; no road input has a second derivative here)
+        Y = sum(w @ x.T for w, x in zip(tab.weights, (q, dq, acc, zr, dzr)))
+        outputs.update(zip(tab.linear, Y))
+    for o, j in tab.tyre:
+        outputs[o] = F[:, j] - F0[j]
+    outputs = {o: outputs[o] for o in tab.order}
     win = plan.window
     m = (t_out >= win[0]) & (t_out <= win[1])
     airborne = {name: float(np.mean(F[m, j] <= 0.0)) for j, (name, _, _) in enumerate(inputs)}
