@@ -121,7 +121,8 @@ def _inside(x, y, lo, hi):
 # and M⁻¹ times their actions (nt·n, t·n + j), the terms' coefficients (nt), the tyre force floors (w), kt, ct —
 # and the integers ``I`` shared by the packs — n, w, nu, nt, nf, then the wheels' dofs (w), the terms' factor
 # offsets (nt + 1), the factors' coordinates, kinds (1: velocity) and powers (nf each), the windows'
-# coordinates (nt, −1: none) and kinds (nt); the windows' bounds ``Bd`` (2, nt).
+# coordinates (nt, −1: none) and kinds (nt), the count of windowed terms and their indices; the windows'
+# bounds ``Bd`` (2, nt).
 
 
 @njit(cache=True, nogil=True)
@@ -188,8 +189,8 @@ def _accel(X, oq, odq, road, rz, F, I, Bd, S, out, oo):
 @njit(cache=True, nogil=True, fastmath=_FAST)
 def _guards(X, oq, odq, road, rz, F, I, Bd, g):
     """The switching functions of the pack at one state into ``g`` (rows: the wheels' tyre forces less their
-    floors, ≥ 0 in contact; then per term its coordinate less the window's lower and upper bounds, inside the
-    window where the first is ≥ 0 and the second < 0); the state and the road as in :func:`_accel`."""
+    floors, ≥ 0 in contact; then per windowed term its coordinate less the window's lower and upper bounds,
+    inside the window where the first is ≥ 0 and the second < 0); the state and the road as in :func:`_accel`."""
     n, w, nt, nf = I[0], I[1], I[3], I[4]
     offs = _offsets(I)
     oW, olo, okt, oct_ = offs[3], offs[6], offs[7], offs[8]
@@ -200,17 +201,16 @@ def _guards(X, oq, odq, road, rz, F, I, Bd, g):
                  _mul(ctv, _sub(_ld2(road, rz + w + i), _ld2(X, odq + u))))
         _st2(g, i, _sub(d, _ld2(F, olo + i)))
     ow = 5 + w + nt + 1 + 3 * nf
-    for t in range(nt):
+    for k in range(I[ow + 2 * nt]):  # (the windowed terms only)
+        t = I[ow + 2 * nt + 1 + k]
         c = I[ow + t]
         x = _ZERO
-        if c >= 0:
-            vel = I[ow + nt + t]
-            for j in range(n):
-                x = _fma(_ld2(F, oW + c * n + j), _ld2(X, (odq if vel else oq) + j), x)
-        b0 = Bd[0, t] if c >= 0 else -np.inf
-        b1 = Bd[1, t] if c >= 0 else np.inf
-        _st2(g, w + 2 * t, _sub(x, (b0, b0, b0, b0, b0, b0, b0, b0)))
-        _st2(g, w + 2 * t + 1, _sub(x, (b1, b1, b1, b1, b1, b1, b1, b1)))
+        vel = I[ow + nt + t]
+        for j in range(n):
+            x = _fma(_ld2(F, oW + c * n + j), _ld2(X, (odq if vel else oq) + j), x)
+        b0, b1 = Bd[0, t], Bd[1, t]
+        _st2(g, w + 2 * k, _sub(x, (b0, b0, b0, b0, b0, b0, b0, b0)))
+        _st2(g, w + 2 * k + 1, _sub(x, (b1, b1, b1, b1, b1, b1, b1, b1)))
 
 
 @njit(cache=True, nogil=True)
@@ -327,7 +327,7 @@ def _switches(st, g0, g1, road, h, F, I, moved, roots):
                     s1 = h * (kt * (road[5 * w + e, l] - st[4 * n + u, l])
                               + ct * (_slope_rate(road, w, e, l, h, 1.0) - st[5 * n + u, l]))
                 else:  # a window's bound: the rate of the term's coordinate
-                    t = (e - w) // 2
+                    t = I[ow + 2 * nt + 1 + (e - w) // 2]
                     c, o = I[ow + t], n if I[ow + nt + t] else 0
                     s0 = s1 = 0.0
                     for j in range(n):
@@ -373,7 +373,7 @@ def _ride_packs(lo, hi, F, I, Bd, rides, road_of, Z, DZ, h, sub, counts, Q, DQ, 
     """Packs ``lo … hi-1`` (see :func:`integrate_rides`): ``F`` (packs, rows, L), ``I``, ``Bd`` the tables,
     ``rides`` (packs, L) the ride of each lane (−1: a filler lane)."""
     n, w, nu, nt = I[0], I[1], I[2], I[3]
-    R = w + 2 * nt
+    R = w + 2 * I[5 + w + nt + 1 + 3 * I[4] + 2 * nt]  # (two rows per windowed term)
     Y = np.zeros((3 * n, LANES))  # [q; q̇; q̈]
     st = np.zeros((6 * n, LANES))  # the step's start and its plain end
     Wk = np.zeros((7 * n, LANES))
@@ -488,7 +488,9 @@ def _tables(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unilateral, 
     iu = [int(i) for i in iu]
     wc = [slot[int(c)] if c >= 0 else -1 for c in win[:, 0]]
     wv = [int(x > 0.5) for x in win[:, 1]]
-    I = np.array([n, len(iu), len(used), nt, len(fc)] + iu + foff + fc + fv + fp + wc + wv, dtype=np.int64)
+    windowed = [t for t in range(nt) if wc[t] >= 0]
+    I = np.array([n, len(iu), len(used), nt, len(fc)] + iu + foff + fc + fv + fp + wc + wv + [len(windowed)]
+                 + windowed, dtype=np.int64)
     Wu = W[:, used, :] if used else np.zeros((B, 0, n))
     lo = np.where(unilateral, -np.asarray(F0, dtype=float), -np.inf)
     per_ride = np.concatenate([  # (B, rows)
