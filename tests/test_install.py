@@ -106,4 +106,4 @@ def test_the_thesis_is_reproduced_from_an_empty_folder_of_a_plain_install(instal
     for title in ("Thesis values against ours", "Chapter 2 — verified optimum of M1", "Chapter 3 — realisability",
                   "Chapter 4 — handling", "Beyond the thesis"):
         assert title in dom, title
-    assert dom.count("<table") >= 8 and "../shared" not in dom and "file://" not in dom
+    assert dom.count("<table") >= 8 and "spec/" not in dom and "file://" not in dom
