@@ -834,12 +834,12 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
     F = F0 + ride.kt * (zr - q[:, iu]) + ride.ct * (dzr - dq[:, iu])
     if contact == "unilateral":
         F = np.maximum(F, 0.0)
-    force = np.zeros_like(q)
-    force[:, iu] = F - F0
-    has_terms = num.coef.shape[1] > 0
-    acc = ddq if ddq is not None else equations_of_motion(
-        q, dq, force, Minv=ride.Minv, C=ride.C, K=ride.K,
-        nonlinear=(lambda a, b: _nonlinear(ride, a, b)) if has_terms else None)
+    acc = ddq
+    if acc is None:  # (the compiled rides record it; the DOP853 path does not)
+        force = np.zeros_like(q)
+        force[:, iu] = F - F0
+        acc = equations_of_motion(q, dq, force, Minv=ride.Minv, C=ride.C, K=ride.K,
+                                  nonlinear=(lambda a, b: _nonlinear(ride, a, b)) if num.coef.shape[1] else None)
     tab = ride.outs
     outputs: dict[str, np.ndarray] = {}
     if tab.linear:  # (all of them in a few products; no road input has a second derivative here)
@@ -870,8 +870,8 @@ def _assemble(ride: _Ride, q: np.ndarray, dq: np.ndarray, contact: str, fs: floa
 #: longest subharmonic a ride on a periodic road is checked for (its response repeating every p road periods)
 SUBHARMONIC_MAX = 8
 #: a periodic ride's body acceleration over its last road period repeats the one before to this fraction of its
-#: peak (sample by sample: with the wheel lifting off, the contact switches inside RK4 steps shift events by up
-#: to a step, so the samples near them differ by some per cent while the metrics agree to 1e-4)
+#: peak (sample by sample: with the wheel lifting off, the samples next to the contact switches differ by some
+#: per cent from one period to the next while the metrics agree to 1e-4)
 REPEAT_TOL = 0.05
 
 
