@@ -330,3 +330,84 @@ def test_a_pareto_design_on_a_cluster_equals_the_local_one(dask_cluster):
     here = pareto(car, space, objectives, cases, **kw)
     there = pareto(car, space, objectives, cases, compute=Compute(scheduler=lc.scheduler_address), **kw)
     assert here.rows() == there.rows() and here.rows()
+
+
+def _tasks_named(stream, name: str) -> int:
+    """How many tasks of a ``get_task_stream`` record ran ``name`` (its key starts with the function's name)."""
+    return sum(str(t["key"]).split("-")[0] == name for t in stream.data)
+
+
+def test_a_chunked_batch_joins_its_chunks_in_order_and_equals_it_on_a_cluster(dask_cluster):
+    """3000 chained points (60 bands of 50 frequencies) on the worst stable orbit: chunks of whole bands, joined
+    in order; the same bit for bit on two workers; each chunk as its own call; the unsplit call (whose
+    truncation order is chosen over all points) within harmonic balance's truncation target."""
+    import distributed
+
+    from ofrf import BaseSine, quarter_car_1dof
+    from ofrf.solve import kernel_tier, steady_state, steady_state_chunked
+
+    _, client = dask_cluster
+    car = quarter_car_1dof()
+    rows, nb = 60, 50
+    values = {"b": np.repeat(np.linspace(0.0, 3000.0, rows), nb)}
+    chain = np.ones(rows * nb, dtype=bool)
+    chain[::nb] = False
+    exc = BaseSine(0.05, np.tile(np.linspace(3.0, 15.0, nb), rows))
+    kw = dict(values=values, chain=chain, response="worst-stable", outputs=["transmitted_force"])
+    here = steady_state_chunked(car, exc, group=nb, **kw)
+    bounds = chunk_bounds((rows, nb))
+    assert len(bounds) == 3 and all(lo % nb == 0 for lo, _ in bounds)
+    with distributed.get_task_stream(client) as stream:
+        there = steady_state_chunked(car, exc, group=nb, client=client, **kw)
+    assert _tasks_named(stream, "_solve_task") == len(bounds)
+    assert here.to_xarray().identical(there.to_xarray())
+    assert here.message == there.message and len(here.details["stable_orbits"]) == rows * nb
+    lo, hi = bounds[1]
+    part_chain = chain[lo:hi].copy()
+    with kernel_tier("compiled"):
+        part = steady_state(car, BaseSine(0.05, exc.frequency[lo:hi]), values={"b": values["b"][lo:hi]},
+                            chain=part_chain, response="worst-stable", outputs=["transmitted_force"])
+        whole = steady_state(car, exc, **kw)
+    H = part.dof_harmonics.shape[-1]
+    assert np.array_equal(here.dof_harmonics[lo:hi, :, :H], part.dof_harmonics, equal_nan=True)
+    assert not np.any(here.dof_harmonics[lo:hi, :, H:])  # (padded with zeros above the chunk's order)
+    assert list(here.status) == list(whole.status) and here.status[0].value == "converged"
+    from ofrf.solve import HarmonicBalance
+
+    h = min(H, whole.dof_harmonics.shape[-1])
+    np.testing.assert_allclose(here.dof_harmonics[..., :h], whole.dof_harmonics[..., :h], rtol=0,
+                               atol=HarmonicBalance().harmonic_tol * np.nanmax(np.abs(whole.dof_harmonics)))
+
+
+def _text(design) -> str:
+    """A design result as text (NaN compares equal to NaN there)."""
+    return json.dumps(design.to_dict(), sort_keys=True, default=str)
+
+
+def test_designs_on_a_cluster_equal_the_local_ones(dask_cluster):
+    """``optimize`` with a band of 200 frequencies (its band checks in chunks) and ``optimize_conditions``
+    (its local descents side by side): on two workers the same designs as here, history included."""
+    import distributed
+
+    from ofrf import BaseSine, quarter_car_1dof
+    from ofrf.design import optimize, optimize_conditions
+
+    lc, client = dask_cluster
+    on = Compute(scheduler=lc.scheduler_address)
+    car = quarter_car_1dof()
+    args = (car, BaseSine(0.05, 7.6), {"b": (0.0, 4000.0)})
+    kw = dict(starts=8, seed=0, band=np.linspace(2.0, 20.0, 200))
+    here = optimize(*args, **kw)
+    with distributed.get_task_stream(client) as stream:
+        there = optimize(*args, compute=on, **kw)
+    assert _tasks_named(stream, "_solve_task") >= 2
+    assert str(here.status) == "converged", here.message
+    assert _text(here) == _text(there)
+    conds = [BaseSine(A, 7.6) for A in (0.01, 0.05, 0.1)]
+    ckw = dict(combine="max", normalise=False, starts=8, local_starts=3, seed=1)
+    here = optimize_conditions(car, conds, {"a": (0.0, 3000.0), "b": (0.0, 4000.0)}, **ckw)
+    with distributed.get_task_stream(client) as stream:
+        there = optimize_conditions(car, conds, {"a": (0.0, 3000.0), "b": (0.0, 4000.0)}, compute=on, **ckw)
+    assert _tasks_named(stream, "_descend") == 3
+    assert str(here.status) == "converged", here.message
+    assert _text(here) == _text(there) and len(here.history) == 4

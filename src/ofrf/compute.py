@@ -7,7 +7,10 @@ result to a callback as soon as it is there. Local runs need no Dask; the
 cluster runs need the optional extra ``ofrf[distributed]``.
 
 The same function computes a task in both cases, so a distributed result is
-identical to the local one. The callback runs in the calling process only,
+identical to the local one. While a cluster is open, :func:`current_client`
+returns its client: work deep inside a call (a design's fits and checks,
+:mod:`ofrf.solve._chunked`) finds the cluster its caller opened without the
+client being handed down through every layer. The callback runs in the calling process only,
 one result at a time: that is where results are written, so two workers
 never write the same file. A task whose worker is lost is run again on
 another worker (by the scheduler, and once more here if the scheduler gives
@@ -26,6 +29,7 @@ For example, in this process:
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import logging
 import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -34,7 +38,7 @@ from typing import Any
 
 from .errors import OfrfError
 
-__all__ = ["Compute", "ComputeError", "RETRIES", "cluster", "run_tasks"]
+__all__ = ["Compute", "ComputeError", "RETRIES", "cluster", "current_client", "run_tasks"]
 
 #: how often a task is submitted again after its worker was lost (beyond the scheduler's own retries)
 RETRIES = 3
@@ -44,6 +48,10 @@ CONNECT_TIMEOUT = 5.0
 
 #: the largest ``workers`` of a local cluster (a typing slip such as 1000 would start 1000 processes)
 MAX_LOCAL_WORKERS = 256
+
+
+#: the client of the cluster open in this context (see :func:`current_client`)
+_CURRENT: contextvars.ContextVar[Any] = contextvars.ContextVar("ofrf_cluster_client", default=None)
 
 
 class ComputeError(OfrfError):
@@ -136,6 +144,28 @@ def cluster(compute: Compute | None) -> Iterator[Any]:
     if compute is None or not compute.distributed:
         yield None
         return
+    with _open(compute) as client:
+        token = _CURRENT.set(client)
+        try:
+            yield client
+        finally:
+            _CURRENT.reset(token)
+
+
+def current_client() -> Any:
+    """The client of the cluster opened by the innermost :func:`cluster` block around this call, else ``None``.
+
+    Examples
+    --------
+    >>> current_client() is None
+    True
+    """
+    return _CURRENT.get()
+
+
+@contextlib.contextmanager
+def _open(compute: Compute) -> Iterator[Any]:
+    """The client of the cluster ``compute`` names (a distributed one)."""
     distributed = _distributed()
     if compute.scheduler is not None:
         try:

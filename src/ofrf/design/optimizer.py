@@ -24,6 +24,12 @@ boundary search), ``_surrogate_search`` (the two, with local refits),
 ``_refine`` (the design points re-judged and the solver's compass search) and
 ``_confirm`` (the time-domain check and the result).
 
+The solver runs on the compiled kernels throughout, and batches of more than
+a thousand points or so (the fit's draws, the band checks) are solved in the
+chunks of :func:`~ofrf.solve.steady_state_chunked`: with ``compute`` naming a
+``dask.distributed`` cluster the chunks run on its workers, and the result is
+the same bit for bit as in this process.
+
 Examples
 --------
 >>> from ofrf.model import quarter_car_1dof
@@ -43,9 +49,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._arrays import as_int
+from ..compute import Compute, cluster, run_tasks
 from ..errors import OfrfError
 from ..ofrf_fit import fit_ofrf
 from ..ofrf_fit.doe import check_space, design_points
+from ..solve import kernel_tier
 from ..status import Status
 from ..surrogate import Surrogate, box_text
 
@@ -348,7 +356,7 @@ class _Problem(_Bounds):
 
     def band_ok(self, X: np.ndarray) -> np.ndarray:
         """Each row has a converged, stable periodic response at every band frequency (swept upwards)."""
-        from ..solve import steady_state
+        from ..solve import steady_state_chunked
 
         if self.band is None:
             return np.ones(len(X), dtype=bool)
@@ -357,15 +365,15 @@ class _Problem(_Bounds):
         chain = np.ones(len(X) * nb, dtype=bool)
         chain[::nb] = False
         freq = np.tile(self.band, len(X))
-        r = steady_state(self.system, self.excitation.with_fields(frequency=freq), values=vals, method="hb",
-                         chain=chain, outputs=[self.output])
+        r = steady_state_chunked(self.system, self.excitation.with_fields(frequency=freq), values=vals,
+                                 method="hb", chain=chain, group=nb, outputs=[self.output])
         good = r.status == Status.CONVERGED
         if self.response != "hb" and not good.all():
             # where HB's own orbit is not a stable one, look for a stable orbit there (the resolver's starts)
             bad = np.flatnonzero(~good)
-            again = steady_state(self.system, self.excitation.with_fields(frequency=freq[bad]),
-                                 values={p: v[bad] for p, v in vals.items()}, method="hb", outputs=[self.output],
-                                 response="stable")
+            again = steady_state_chunked(self.system, self.excitation.with_fields(frequency=freq[bad]),
+                                         values={p: v[bad] for p, v in vals.items()}, method="hb",
+                                         outputs=[self.output], response="stable")
             good[bad] = again.status == Status.CONVERGED
         return np.all(good.reshape(len(X), nb), axis=1)
 
@@ -374,10 +382,11 @@ class _Problem(_Bounds):
 
         With ``band`` False the band is not checked and the rows are not recorded as verified.
         """
-        from ..solve import steady_state
+        from ..solve import steady_state_chunked
 
-        res = steady_state(self.system, self.excitation, values={p: X[:, i] for i, p in enumerate(self.names)},
-                           method="hb", outputs=[self.output], response=self.response, objective=self.output)
+        res = steady_state_chunked(self.system, self.excitation,
+                                   values={p: X[:, i] for i, p in enumerate(self.names)}, method="hb",
+                                   outputs=[self.output], response=self.response, objective=self.output)
         amp = res.amplitude(self.output, self.harmonic) if self.harmonic else np.abs(res.mean(self.output))
         mu = np.abs(res.floquet_multipliers).max(axis=1) if res.floquet_multipliers is not None else np.zeros(len(X))
         ok = (res.status == Status.CONVERGED) & (mu <= 1.0 - self.stability_margin)
@@ -662,6 +671,7 @@ def optimize(
     seed: int = 0,
     fit_options: Mapping[str, Any] | None = None,
     response: str = "worst-stable",
+    compute: Compute | None = None,
 ) -> DesignResult:
     """Minimise the amplitude of an output harmonic over a box, verified by HB and the time domain.
 
@@ -723,6 +733,9 @@ def optimize(
         :func:`~ofrf.solve.steady_state`): ``"worst-stable"`` (default),
         ``"stable"``, ``"from-rest"`` or ``"hb"`` (harmonic balance's own
         orbit, as the thesis does).
+    compute
+        Where the large batches run (:class:`~ofrf.compute.Compute`; default this process): the fit's
+        draws and the band checks are solved in chunks on the cluster's workers. The result is the same.
 
     Returns
     -------
@@ -733,14 +746,15 @@ def optimize(
                     local_starts=local_starts, tol=tol, max_refinements=max_refinements, seed=seed,
                     fit_options=fit_options, response=response)
     history: list[str] = []
-    sur = surrogate
-    if sur is None:
-        sur = prob.fit(prob.box)
-        history.append(f"surrogate over the box: {sur.message}")
-    best = _Best()
-    cur_sur, refinements, gap = _surrogate_search(prob, sur, best, history)  # search + verify (+ local refits)
-    best_sampled = _refine(prob, cur_sur, sur, best, history)  # the solver's own search
-    return _confirm(prob, best, cur_sur, gap, refinements, best_sampled, history)
+    with cluster(compute), kernel_tier("compiled"):
+        sur = surrogate
+        if sur is None:
+            sur = prob.fit(prob.box)
+            history.append(f"surrogate over the box: {sur.message}")
+        best = _Best()
+        cur_sur, refinements, gap = _surrogate_search(prob, sur, best, history)  # search + verify (+ local refits)
+        best_sampled = _refine(prob, cur_sur, sur, best, history)  # the solver's own search
+        return _confirm(prob, best, cur_sur, gap, refinements, best_sampled, history)
 
 
 def _boundary_search(verify: Callable, good: np.ndarray, bad: np.ndarray, rounds: int = 3,
@@ -871,7 +885,7 @@ class _Conditions(_Bounds):
     def evaluate(self, X: np.ndarray, method: str = "hb", initial: Any = None) -> tuple[np.ndarray, np.ndarray,
                                                                                         np.ndarray, Any]:
         """Objective ``(n,)``, admissible ``(n,)``, per-condition ratio ``(n, C)`` and the solution, at rows of X."""
-        from ..solve import steady_state
+        from ..solve import steady_state_chunked
 
         n, C = X.shape[0], self.size
         vals = {p: np.repeat(X[:, i], C) for i, p in enumerate(self.names)}
@@ -880,7 +894,7 @@ class _Conditions(_Bounds):
         exc = self.base.with_fields(amplitude=np.tile(self.amps, n), frequency=np.tile(self.freqs, n))
         opts = {"chain": chain, "response": self.response, "objective": self.output} if method == "hb" else {
             "tol": _TIME_TOL, "steps_per_period": _TIME_STEPS, "initial": initial}
-        r = steady_state(self.system, exc, values=vals, method=method, outputs=[self.output], **opts)
+        r = steady_state_chunked(self.system, exc, values=vals, method=method, outputs=[self.output], group=C, **opts)
         a = (r.amplitude(self.output, self.harmonic) if self.harmonic else np.abs(r.mean(self.output))).reshape(n, C)
         ratio = a / self.amps if self.normalise else a
         w = self.weights
@@ -997,6 +1011,7 @@ def optimize_conditions(
     max_iter: int = 100,
     seed: int = 0,
     response: str = "worst-stable",
+    compute: Compute | None = None,
 ) -> DesignResult:
     """Minimise an objective over several excitations (a band, a set of amplitudes) directly with the solver.
 
@@ -1040,6 +1055,11 @@ def optimize_conditions(
         :func:`~ofrf.solve.steady_state`): ``"worst-stable"`` (default: the
         worst of the stable orbits found), ``"stable"``, ``"from-rest"`` or
         ``"hb"`` (harmonic balance's own orbit).
+    compute
+        Where the work runs (:class:`~ofrf.compute.Compute`; default this
+        process): on a ``dask.distributed`` cluster the local descents run
+        on its workers side by side, and a large batch of starts in chunks.
+        The result is the same.
 
     Returns
     -------
@@ -1051,16 +1071,28 @@ def optimize_conditions(
                       harmonic=harmonic, normalise=normalise, response=response)
     pts = design_points(obj.box, starts, kind="sobol", seed=seed)
     X = np.stack([pts[p] for p in obj.names], axis=1)
-    J, ok, _, _ = obj.evaluate(X)
-    history = [f"{ok.sum()} of {len(X)} starts admissible over {obj.size} conditions"]
-    if not np.any(ok):
-        raise OfrfError(f"no admissible start: no Sobol start has a stable response under all {obj.size} conditions")
-    best_x, best_J = None, np.inf
-    for i in np.flatnonzero(ok)[np.argsort(J[ok])][:local_starts]:
-        xi = steepest_descent(obj.fun, obj.grad, X[i], obj.lo, obj.hi, max_iter=max_iter, tol=_DESCENT_TOL)
-        fi = obj.fun(xi)
-        history.append(f"start {_fmt(obj.names, X[i])} ({J[i]:.6g}) → {_fmt(obj.names, xi)} ({fi:.6g})")
-        if fi < best_J:
-            best_x, best_J = xi, fi
-    assert best_x is not None
-    return _conditions_result(obj, best_x, history)
+    with cluster(compute) as client, kernel_tier("compiled"):
+        J, ok, _, _ = obj.evaluate(X)
+        history = [f"{ok.sum()} of {len(X)} starts admissible over {obj.size} conditions"]
+        if not np.any(ok):
+            raise OfrfError(f"no admissible start: no Sobol start has a stable response under all {obj.size} "
+                            "conditions")
+        chosen = np.flatnonzero(ok)[np.argsort(J[ok])][:local_starts]
+        ends: dict[int, tuple[np.ndarray, float]] = {}
+        run_tasks(_descend, [(obj, X[i], max_iter) for i in chosen], client=client, on_result=ends.__setitem__)
+        best_x, best_J = None, np.inf
+        for k, i in enumerate(chosen):  # (in the order of the starts, wherever they finished first)
+            xi, fi = ends[k]
+            history.append(f"start {_fmt(obj.names, X[i])} ({J[i]:.6g}) → {_fmt(obj.names, xi)} ({fi:.6g})")
+            if fi < best_J:
+                best_x, best_J = xi, fi
+        assert best_x is not None
+        return _conditions_result(obj, best_x, history)
+
+
+def _descend(obj: _Conditions, x0: np.ndarray, max_iter: int) -> tuple[np.ndarray, float]:
+    """One local descent of :func:`optimize_conditions` from ``x0``: its end and objective (here or on a
+    worker, on the compiled kernels)."""
+    with kernel_tier("compiled"):
+        xi = steepest_descent(obj.fun, obj.grad, x0, obj.lo, obj.hi, max_iter=max_iter, tol=_DESCENT_TOL)
+        return xi, obj.fun(xi)

@@ -42,6 +42,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .._arrays import as_int
+from ..compute import Compute, cluster
 from ..errors import OfrfError
 from ..status import Status
 from ..surrogate import OFRF, FitValidation, OFRFTerm, PiecewiseOFRF
@@ -160,9 +161,10 @@ class _Context:
         return self.bases[level]
 
     def solve(self, pts: dict[str, np.ndarray]) -> None:
-        from ..solve import steady_state
+        from ..solve import steady_state_chunked
 
-        res = steady_state(self.system, self.excitation, method=self.solver, values=pts, **self.solver_options)
+        res = steady_state_chunked(self.system, self.excitation, method=self.solver, values=pts,
+                                   **self.solver_options)
         F = res.harmonics(self.output)[:, self.harmonic]
         vals = np.stack([pts[p] for p in self.names], axis=1)
         pool = self.pool
@@ -407,6 +409,7 @@ def fit_ofrf(
     seed: int = 0,
     method: Any = "hb",
     max_excluded: float = 0.1,
+    compute: Compute | None = None,
     **solver_options: Any,
 ) -> OFRF | PiecewiseOFRF:
     """Fit the OFRF of one output harmonic over a box of parameters.
@@ -462,6 +465,13 @@ def fit_ofrf(
         (unstable, failed, …) for the piece to count as ``converged``; above
         it the piece is ``failed``. Either way the OFRF is validated only near
         the valid points: evaluated elsewhere it gives NaN.
+    compute
+        Where the solver points are computed (:class:`~ofrf.compute.Compute`;
+        default this process, or the cluster a caller opened): a draw of
+        more than a thousand points or so is solved in chunks
+        (:func:`~ofrf.solve.steady_state_chunked`), on the cluster's workers
+        when there is one. Always on the compiled kernels, so the fit is the
+        same bit for bit wherever it runs.
 
     Returns
     -------
@@ -497,7 +507,10 @@ def fit_ofrf(
                    oversample=float(oversample), max_pieces=int(max_pieces), seed=int(seed), solver=method,
                    solver_options=dict(solver_options), max_excluded=float(max_excluded), pool=_Pool(names))
     rng = np.random.default_rng(seed)
-    done = _refine_pieces(ctx, _explicit_pieces(box, pieces), rng)
+    from ..solve import kernel_tier
+
+    with cluster(compute), kernel_tier("compiled"):
+        done = _refine_pieces(ctx, _explicit_pieces(box, pieces), rng)
     if len(done) == 1:
         b, att, hist = done[0]
         result: OFRF | PiecewiseOFRF = _make_ofrf(ctx, b, att, hist, None)
