@@ -22,7 +22,7 @@ import numpy as np
 from .._threads import run_blocks
 from ._codes import (HB_CONVERGED, HB_MAX_ITER, HB_NO_DESCENT, HB_NONFINITE, HB_SINGULAR, MARCH_ACTIVE,
                      MARCH_END, MARCH_FAILED, MARCH_MAX_POINTS, TD_CONVERGED, TD_DIVERGED, TD_SLOW)
-from ._jit import jit_decorator
+from ._jit import INTERPRETED_MODULE, jit_decorator
 
 # numba's njit here; the identity in the interpreted copy of this module (see :mod:`._backend`)
 njit = jit_decorator(__name__)
@@ -184,7 +184,9 @@ def _nonlinear_forces_rows(lo, hi, q, dq, W, coef, acts, pd, pv, win, out):
         Gq = np.empty((1, 1, 1))
         _nl_at_samples(q[b].T.copy(), dq[b].T.copy(), W[b], coef[b], acts[b], pd, pv, win, np.bool_(False), Z, V, val, val, f,
                        Gq, Gq)
-        out[b] = f.T
+        for i in range(N):  # (element loops: an array assignment compiles numba's shape-error messages)
+            for j in range(n):
+                out[b, i, j] = f[j, i]
 
 
 def nonlinear_forces_batch(q, dq, W, coef, acts, pd, pv, win):
@@ -780,6 +782,32 @@ def _lu_solve(A, b, out):
 # above this many unknowns LAPACK's blocked LU beats the loop above (2.5× at 105, 7× at 679, one thread)
 _LAPACK_UNKNOWNS = 48
 
+if __name__ != INTERPRETED_MODULE:
+    # LAPACK's dgesv as SciPy exports it: the routine numpy.linalg.solve reaches in numba, without its wrapper,
+    # whose checks and error messages took some 5 s of compilation. Called by the symbol's name, so a cached
+    # kernel finds it again in a new process (registered here, before any kernel is loaded).
+    import llvmlite.binding as _llvm
+    from numba import types as _types
+    from numba.extending import get_cython_function_address as _cython_address
+
+    _llvm.add_symbol("ofrf_dgesv", _cython_address("scipy.linalg.cython_lapack", "dgesv"))
+    _dgesv = _types.ExternalFunction("ofrf_dgesv", _types.void(*([_types.voidptr] * 8)))
+
+    @njit(cache=True)
+    def _gesv(a, x, ipiv, ints):
+        """LAPACK ``dgesv``: ``a`` (``n²``, Fortran order) → its LU factors, ``x`` (``n``) → the solution;
+        ``ints`` holds ``n, 1, info, n``."""
+        _dgesv(ints[0:].ctypes, ints[1:].ctypes, a.ctypes, ints[3:].ctypes, ipiv.ctypes, x.ctypes, ints[3:].ctypes,
+               ints[2:].ctypes)
+else:
+    def _gesv(a, x, ipiv, ints):
+        """The same by numpy's LAPACK (the interpreted copy loads no numba: rounding may differ)."""
+        n = int(ints[0])
+        try:
+            x[:] = np.linalg.solve(a.reshape(n, n).T, x)
+        except np.linalg.LinAlgError:
+            ints[2] = 1
+
 
 @njit(cache=True)
 def _lapack_solve(A, b, out):
@@ -798,9 +826,21 @@ def _lapack_solve(A, b, out):
             s += abs(A[i, j])
         anorm = max(anorm, s)
         bnorm = max(bnorm, abs(b[i]))
-    try:
-        x = np.linalg.solve(A, b)
-    except Exception:
+    a = np.empty(n * n)  # A in Fortran (column) order, overwritten by its LU factors
+    for i in range(n):
+        for j in range(n):
+            a[j * n + i] = A[i, j]
+    x = np.empty(n)
+    for i in range(n):
+        x[i] = b[i]
+    ipiv = np.empty(n, dtype=np.int32)
+    ints = np.empty(4, dtype=np.int32)  # n, nrhs, info, and n again as lda = ldb
+    ints[0] = n
+    ints[1] = 1
+    ints[2] = 0
+    ints[3] = n
+    _gesv(a, x, ipiv, ints)
+    if ints[2] != 0:  # (a zero pivot: singular)
         return 0.0
     xn = 0.0
     for i in range(n):
