@@ -103,3 +103,27 @@ def test_singular_jacobian_is_reported_by_both_linear_solvers(H):
     assert ok.status[0] is Status.UNCHECKED  # solved; its stability was not asked for
     assert "stability not checked" in ok.message[0]
     assert 1e-12 < ok.details["min_pivot_ratio"][0] <= 1.0
+
+
+@pytest.mark.parametrize("tier", ["compiled", "interpreted"])
+def test_the_lapack_solve_solves_and_flags_a_singular_matrix(tier):
+    """``_lapack_solve`` (LAPACK's dgesv by its SciPy symbol when compiled, numpy's LAPACK interpreted): the
+    solution of a random system of 100 unknowns to rounding, the conditioning ratio in (0, 1], a zero matrix
+    and a matrix with a zero column flagged by 0; the matrix and right-hand side are left as they were."""
+    from ofrf.solve._backend import kernel_tier, kernels
+
+    with kernel_tier(tier):
+        k = kernels(1 if tier == "interpreted" else 10**6)
+    assert (k.__name__ == kern.__name__) == (tier == "compiled")
+    rng = np.random.default_rng(3)
+    A = rng.normal(size=(100, 100)) + 10.0 * np.eye(100)
+    b = rng.normal(size=100)
+    A0, b0, out = A.copy(), b.copy(), np.empty(100)
+    ratio = k._lapack_solve(A, b, out)
+    assert np.array_equal(A, A0) and np.array_equal(b, b0)
+    assert 0.0 < ratio <= 1.0
+    np.testing.assert_allclose(A @ out, b, rtol=0, atol=1e-12 * np.abs(b).max())
+    assert k._lapack_solve(np.zeros((60, 60)), np.ones(60), np.empty(60)) == 0.0
+    S = rng.normal(size=(60, 60))
+    S[:, 7] = 0.0  # (an exactly zero pivot whatever the elimination's order)
+    assert k._lapack_solve(S, np.ones(60), np.empty(60)) == 0.0
