@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ofrf import _threads
-from ofrf._threads import SERIAL_BELOW, choose_threads, current_threads, kernel_threads, run_blocks
+from ofrf._threads import SERIAL_BELOW, SHARE_BUSY_FROM, choose_threads, current_threads, kernel_threads, run_blocks
 from ofrf.errors import SolverOptionError
 from ofrf.excitation import BaseSine
 from ofrf.model import quarter_car_1dof
@@ -25,9 +25,12 @@ def test_small_batches_run_on_one_thread_large_ones_on_the_free_cores(monkeypatc
     assert choose_threads(SERIAL_BELOW, available=8) == 8
     assert choose_threads(10_000, available=4) == 4  # never more than numba has
     monkeypatch.setattr(_threads, "busy_cores", lambda: 3)  # three cores taken by other processes
-    assert choose_threads(10_000, available=8) == 5
+    assert choose_threads(SHARE_BUSY_FROM - 1, available=8) == 5
+    assert choose_threads(SHARE_BUSY_FROM, available=8) == 6  # (a large batch takes one more)
     monkeypatch.setattr(_threads, "busy_cores", lambda: 50)
-    assert choose_threads(10_000, available=8) == 1
+    assert choose_threads(SHARE_BUSY_FROM - 1, available=8) == 1
+    assert choose_threads(10_000, available=8) == 2
+    assert choose_threads(10_000, available=1) == 1
 
 
 def test_the_caller_and_the_environment_override_the_rule(monkeypatch):

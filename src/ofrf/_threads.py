@@ -16,7 +16,8 @@ process: a single HB point took 28–60 ms on 2 threads against 1.7–3.5 ms on
 one). :func:`choose_threads` therefore runs a batch below
 :data:`SERIAL_BELOW` points on one thread, and a larger one on at most as
 many threads as there are cores not busy with other processes right now
-(from ``procs_running`` of ``/proc/stat`` where it exists). ``threads=`` of
+(from ``procs_running`` of ``/proc/stat`` where it exists), and a batch of
+:data:`SHARE_BUSY_FROM` points or more on one thread more than that. ``threads=`` of
 a call or the ``OFRF_THREADS`` environment variable set the count instead.
 
 **One BLAS thread.** The solvers alternate compiled kernels with small
@@ -40,12 +41,18 @@ from typing import Any, TypeVar
 
 from .errors import SolverOptionError
 
-__all__ = ["SERIAL_BELOW", "busy_cores", "choose_threads", "current_threads", "kernel_threads", "run_blocks",
+__all__ = ["SERIAL_BELOW", "SHARE_BUSY_FROM", "busy_cores", "choose_threads", "current_threads", "kernel_threads", "run_blocks",
            "single_blas_thread", "with_single_blas_thread"]
 
 #: batches smaller than this run on one thread (below it, waking and synchronising threads costs more than
 #: the shared work saves; measured by ``benchmarks/threads.py``)
 SERIAL_BELOW = 256
+
+#: from this many points on, a call on a loaded machine takes one thread more than the cores left free: its
+#: threads share out the batch in many pieces, so one that waits for a busy core holds the others up little
+#: (measured by ``benchmarks/threads.py`` with one busy process on 2 cores: two threads 16–27 % faster than one
+#: from 2048 points on, about even at 1024, 1.6× slower at 512)
+SHARE_BUSY_FROM = 2048
 
 #: the environment variable that sets the thread count of every call (an integer ≥ 1)
 ENV = "OFRF_THREADS"
@@ -293,7 +300,8 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
     -------
     int
         1 below :data:`SERIAL_BELOW` points; otherwise the cores not busy with other processes, at least 1
-        and at most ``available``. ``threads`` or ``OFRF_THREADS`` replace the rule.
+        and at most ``available``, and from :data:`SHARE_BUSY_FROM` points on one more than those where other
+        processes keep cores busy. ``threads`` or ``OFRF_THREADS`` replace the rule.
 
     Raises
     ------
@@ -315,7 +323,10 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
     if points < SERIAL_BELOW or available <= 1:
         return 1
     cores = os.cpu_count() or 1
-    return max(1, min(available, cores - busy_cores()))
+    free = max(1, min(available, cores - busy_cores()))
+    if points >= SHARE_BUSY_FROM and free < available:
+        return free + 1
+    return free
 
 
 def _available_threads() -> int:
