@@ -411,3 +411,39 @@ def test_designs_on_a_cluster_equal_the_local_ones(dask_cluster):
     assert _tasks_named(stream, "_descend") == 3
     assert str(here.status) == "converged", here.message
     assert _text(here) == _text(there) and len(here.history) == 4
+
+
+def test_a_design_step_on_a_cluster_fans_its_band_checks_out(tmp_path, dask_cluster):
+    """A study whose one step is a design with a 200-frequency band, on two workers: the step is one task,
+    its band checks run as tasks of their own on the cluster, and the step's record equals the local one."""
+    import distributed
+
+    from ofrf.studies.runner import run_study
+
+    lc, client = dask_cluster
+    study = tmp_path / "design.toml"
+    study.write_text(f'''version = 1
+name = "M2 design with a band"
+model = {str(M2)!r}
+set = {{ a = 1882.0 }}
+
+[excitation]
+type = "base_sine"
+amplitude = 0.05
+frequency = 7.6
+
+[[step]]
+name = "optimum"
+kind = "design"
+space = {{ b = [0, 4000] }}
+output = "transmitted_force"
+starts = 8
+band = [2.0, 20.0, 200]
+''', encoding="utf-8")
+    here = run_study(study, tmp_path / "here", report=False)
+    with distributed.get_task_stream(client) as stream:
+        there = run_study(study, tmp_path / "there", report=False, compute=Compute(scheduler=lc.scheduler_address))
+    assert _tasks_named(stream, "_compute") == 1 and _tasks_named(stream, "_solve_task") >= 2
+    (a,), (b,) = here.steps, there.steps
+    assert a.status.value == "converged", a.message
+    assert (a.key, a.status, a.files, a.summary) == (b.key, b.status, b.files, b.summary)

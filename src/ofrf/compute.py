@@ -32,13 +32,14 @@ import contextlib
 import contextvars
 import logging
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from .errors import OfrfError
 
-__all__ = ["Compute", "ComputeError", "RETRIES", "cluster", "current_client", "run_tasks"]
+__all__ = ["Compute", "ComputeError", "RETRIES", "cluster", "current_client", "run_tasks", "task_cluster"]
 
 #: how often a task is submitted again after its worker was lost (beyond the scheduler's own retries)
 RETRIES = 3
@@ -161,6 +162,39 @@ def current_client() -> Any:
     True
     """
     return _CURRENT.get()
+
+
+@contextlib.contextmanager
+def task_cluster() -> Iterator[Any]:
+    """Inside a task that runs on a Dask worker: the cluster's client for the block, else ``None``.
+
+    A study's step runs as one task; inside this block the large batches of that step (a design's fits and
+    band checks, see :func:`current_client`) run as tasks of their own on the whole cluster. The step's
+    task leaves its worker's slot while it waits for them (``distributed.worker_client``), so a cluster
+    of one-thread workers does not stall. Outside a worker (a local run) the block changes nothing and
+    imports nothing.
+
+    Examples
+    --------
+    >>> with task_cluster() as client:
+    ...     client is None
+    True
+    """
+    distributed = sys.modules.get("distributed")
+    if distributed is None:
+        yield None
+        return
+    try:
+        distributed.get_worker()
+    except ValueError:  # (not in a worker's task)
+        yield None
+        return
+    with distributed.worker_client() as client:
+        token = _CURRENT.set(client)
+        try:
+            yield client
+        finally:
+            _CURRENT.reset(token)
 
 
 @contextlib.contextmanager

@@ -37,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..compute import Compute, cluster, run_tasks
+from ..compute import Compute, cluster, run_tasks, task_cluster
 from ..errors import OfrfError, caused_by_interrupt
 from ..solve import kernel_tier
 from ..status import Status, worst_status
@@ -532,8 +532,9 @@ def run_step(step: LoadedStep, folder: Path, *, designs: dict[str, dict[str, flo
         system = system.with_values(**{**designs[spec.use], **spec.set})
     ctx = RunContext(system=system, excitation=step.excitation, base=step.base, designs=designs,
                      progress=progress or no_progress)
-    # (compiled kernels only: a step's files must not depend on which process ran it, see kernel_tier)
-    with kernel_tier("compiled"):
+    # (compiled kernels only: a step's files must not depend on which process ran it, see kernel_tier; on a
+    # worker, the step's large batches fan out to the whole cluster)
+    with kernel_tier("compiled"), task_cluster():
         return spec.run(ctx, Writer(folder))
 
 
