@@ -447,3 +447,35 @@ band = [2.0, 20.0, 200]
     (a,), (b,) = here.steps, there.steps
     assert a.status.value == "converged", a.message
     assert (a.key, a.status, a.files, a.summary) == (b.key, b.status, b.files, b.summary)
+
+
+def test_a_sweep_step_on_a_cluster_fans_its_chunks_out(tmp_path, dask_cluster):
+    """A study whose one step is a 4 × 600 sweep, on two workers: the step is one task, its four chunks tasks
+    of their own, and the step's files equal the local ones."""
+    import distributed
+
+    from ofrf.studies.runner import run_study
+
+    lc, client = dask_cluster
+    study = tmp_path / "sweep.toml"
+    study.write_text(f'''version = 1
+name = "M2 sweep"
+model = {str(M2)!r}
+
+[excitation]
+type = "base_sine"
+amplitude = 0.05
+frequency = 7.6
+
+[[step]]
+name = "grid"
+kind = "sweep"
+grid = {{ a = [0, 4000, 4], frequency = [2, 20, 600] }}
+''', encoding="utf-8")
+    assert len(chunk_bounds((4, 600))) == 4
+    here = run_study(study, tmp_path / "here", report=False)
+    with distributed.get_task_stream(client) as stream:
+        there = run_study(study, tmp_path / "there", report=False, compute=Compute(scheduler=lc.scheduler_address))
+    assert _tasks_named(stream, "_compute") == 1 and _tasks_named(stream, "_solve_chunk") == 4
+    (a,), (b,) = here.steps, there.steps
+    assert (a.key, a.status, a.files, a.summary) == (b.key, b.status, b.files, b.summary) and a.files

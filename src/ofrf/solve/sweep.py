@@ -14,7 +14,7 @@ import numpy as np
 
 from .._input import NumberSyntaxError, number_or_reason
 from .._limits import MAX_POINTS, check_cost
-from ..compute import Compute, cluster, run_tasks
+from ..compute import Compute, cluster, current_client, run_tasks
 from ..errors import OfrfError, SolverOptionError
 from ..excitation.signals import Excitation, excitation_fields
 from ..model.system import PolynomialSystem
@@ -176,7 +176,8 @@ def sweep(
         threads of the compiled kernels per chunk (default: chosen by the chunk's size and the cores free right now; see
         :func:`ofrf._threads.choose_threads`).
     compute
-        Where the chunks run (:class:`ofrf.compute.Compute`; default this process). The result is the same.
+        Where the chunks run (:class:`ofrf.compute.Compute`; default the cluster open around the call, see
+        :func:`ofrf.compute.current_client`, else this process). The result is the same.
     store
         A folder (Zarr) to which each chunk's result is written as it comes: a sweep that was interrupted
         (Ctrl-C, a lost machine) resumes from the chunks written there when it is run again with the same
@@ -249,7 +250,8 @@ def sweep(
             if progress is not None:
                 progress(done, total)
 
-        client = stack.enter_context(cluster(compute))
+        # (no cluster named: the one open around the call, e.g. the cluster of a study whose step this is)
+        client = stack.enter_context(cluster(compute)) or current_client()
         run_tasks(_solve_chunk, [tasks[i] for i in todo], client=client, on_result=finished)
     data, coords = _variables(system, axes, chunks)
     attrs = {
