@@ -7,14 +7,18 @@ result to a callback as soon as it is there. Local runs need no Dask; the
 cluster runs need the optional extra ``ofrf[distributed]``.
 
 The same function computes a task in both cases, so a distributed result is
-identical to the local one. While a cluster is open, :func:`current_client`
-returns its client: work deep inside a call (a design's fits and checks,
-:mod:`ofrf.solve._chunked`) finds the cluster its caller opened without the
-client being handed down through every layer. The callback runs in the calling process only,
+identical to the local one. The callback runs in the calling process only,
 one result at a time: that is where results are written, so two workers
 never write the same file. A task whose worker is lost is run again on
 another worker (by the scheduler, and once more here if the scheduler gives
 up on it), up to :data:`RETRIES` times.
+
+While a cluster is open, :func:`current_client` returns its client: work
+deep inside a call (a design's fits and band checks, through
+:func:`ofrf.solve.steady_state_chunked`; a sweep's chunks) finds the cluster
+its caller opened without the client being handed down through every layer.
+Inside a task on a worker, :func:`task_cluster` makes the cluster the open
+one, so a study step's own batches fan out to the whole cluster.
 
 For example, in this process:
 
