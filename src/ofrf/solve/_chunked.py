@@ -23,9 +23,11 @@ import numpy as np
 
 from ..compute import current_client, run_tasks
 from ..excitation.signals import Excitation
+from ..model.numeric import batch_values
 from ..model.system import PolynomialSystem
 from ._backend import kernel_tier
 from .api import _evaluated, steady_state
+from .resolve import _combine
 from .result import SteadyState
 from .sweep import chunk_bounds
 
@@ -54,20 +56,18 @@ def steady_state_chunked(system: PolynomialSystem, excitation: Excitation, *, va
     SteadyState
         The whole batch in order; ``details`` joined per key (per-point arrays concatenated, timings summed).
     """
-    numeric, spectrum = _evaluated(system, excitation, values)  # (checks the batch; the joined result's arrays)
-    B = numeric.size
+    B = max(batch_values(system, values)[1], excitation.size)  # (the model is evaluated only for a split)
     group = max(1, int(group))
-    if B % group:
-        raise ValueError(f"internal: a batch of {B} points is not made of groups of {group}")  # pragma: no cover
-    bounds = chunk_bounds((B // group, group))
+    bounds = chunk_bounds((B // group, group)) if B % group == 0 else [(0, B)]
     if len(bounds) == 1:
         return _solve_part(system, excitation, values, chain, options)
+    numeric, spectrum = _evaluated(system, excitation, values)  # (checks the batch; the joined result's arrays)
     tasks = [(system, _part_excitation(excitation, lo, hi, B), _part_values(values, lo, hi, B),
               _part_chain(chain, lo, hi), _part_options(options, lo, hi)) for lo, hi in bounds]
     parts: list[Any] = [None] * len(bounds)
     run_tasks(_solve_task, tasks, client=current_client() if client is None else client,
               on_result=parts.__setitem__)
-    return _join(parts, system, excitation, numeric, spectrum)
+    return _join(parts, bounds, excitation, numeric, spectrum)
 
 
 def _solve_part(system: PolynomialSystem, excitation: Excitation, values: Mapping[str, Any] | None,
@@ -85,14 +85,14 @@ def _solve_task(system: PolynomialSystem, excitation: Excitation, values: Mappin
 
 
 def _sliced(value: Any, lo: int, hi: int, B: int) -> Any:
+    """Rows ``lo:hi`` of a per-point array of the batch (``B > 1``); anything else (a scalar) as it is."""
     arr = np.asarray(value)
-    return arr[lo:hi] if arr.ndim >= 1 and arr.shape[0] == B and B > 1 else value
+    return arr[lo:hi] if arr.ndim >= 1 and arr.shape[0] == B else value
 
 
 def _part_excitation(excitation: Excitation, lo: int, hi: int, B: int) -> Excitation:
-    fields = {f: _sliced(getattr(excitation, f), lo, hi, B) for f in excitation.sweepable
-              if np.asarray(getattr(excitation, f)).size == B and B > 1}
-    return excitation.with_fields(**fields) if fields else excitation
+    fields = {f: np.asarray(getattr(excitation, f)) for f in excitation.sweepable}
+    return excitation.with_fields(**{f: v[lo:hi] for f, v in fields.items() if v.size == B})
 
 
 def _part_values(values: Mapping[str, Any] | None, lo: int, hi: int, B: int) -> dict[str, Any] | None:
@@ -112,14 +112,6 @@ def _part_options(options: Mapping[str, Any], lo: int, hi: int) -> dict[str, Any
     init = out.get("initial")
     if init is not None:
         out["initial"] = np.asarray(init.dof_harmonics if isinstance(init, SteadyState) else init)[lo:hi]
-    return out
-
-
-def _pad(Q: np.ndarray, H: int) -> np.ndarray:
-    if Q.shape[-1] == H + 1:
-        return Q
-    out = np.zeros(Q.shape[:-1] + (H + 1,), dtype=complex)
-    out[..., : Q.shape[-1]] = Q
     return out
 
 
@@ -144,24 +136,13 @@ def _join_details(parts: list[SteadyState]) -> dict[str, Any]:
     return out
 
 
-def _join(parts: list[SteadyState], system: PolynomialSystem, excitation: Excitation, numeric: Any,
+def _join(parts: list[SteadyState], bounds: list[tuple[int, int]], excitation: Excitation, numeric: Any,
           spectrum: Any) -> SteadyState:
-    """The chunks' results as one, in order."""
-    H = max(p.dof_harmonics.shape[-1] for p in parts) - 1
-    first = parts[0]
-    n = first.dof_harmonics.shape[1]
-    if all(p.floquet_multipliers is None for p in parts):
-        mu = None
-    else:
-        mu = np.concatenate([p.floquet_multipliers if p.floquet_multipliers is not None else
-                             np.full((p.size, 2 * n), np.nan + 0j) for p in parts])
-    return dataclasses.replace(
-        first, excitation=excitation, values=numeric.values, frequency=spectrum.omega,
-        dof_harmonics=np.concatenate([_pad(p.dof_harmonics, H) for p in parts]),
-        output_harmonics={k: np.concatenate([_pad(p.output_harmonics[k], H) for p in parts])
-                          for k in first.output_harmonics},
-        status=np.concatenate([p.status for p in parts]), message=tuple(m for p in parts for m in p.message),
-        harmonics_used=np.concatenate([np.asarray(p.harmonics_used) for p in parts]),
-        residual=np.concatenate([np.asarray(p.residual) for p in parts]),
-        iterations=np.concatenate([np.asarray(p.iterations) for p in parts]), floquet_multipliers=mu,
-        details=_join_details(parts), _numeric=numeric, _spectrum=spectrum)
+    """The chunks' results as one, in order (:func:`~ofrf.solve.resolve._combine`, with the whole batch's
+    excitation and arrays, and no multipliers where no chunk has any)."""
+    B = numeric.size
+    pieces = [(p, np.arange(p.size), np.arange(lo, hi)) for p, (lo, hi) in zip(parts, bounds)]
+    out = _combine(B, pieces, [""] * B, _join_details(parts))
+    mu = None if all(p.floquet_multipliers is None for p in parts) else out.floquet_multipliers
+    return dataclasses.replace(out, excitation=excitation, values=numeric.values, frequency=spectrum.omega,
+                               floquet_multipliers=mu, _numeric=numeric, _spectrum=spectrum)
