@@ -853,69 +853,6 @@ def _lapack_solve(A, b, out):
     return bnorm / (anorm * xn)
 
 
-@njit(cache=True)
-def _hb_newton_point(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, tol, max_iter, R, J, dx,
-                     xt, scratch):
-    """Damped Newton for one point (``x`` updated in place; ``R, J, dx, xt, scratch`` are work arrays).
-
-    Each iteration evaluates the residual at the full step; the Jacobian is
-    assembled only when the step is accepted and the point has not yet
-    converged, and cheaper residual-only evaluations backtrack when the full
-    step does not reduce the residual.
-
-    Returns (status, relative residual, iterations, pivot ratio).
-    """
-    n, L = x.shape
-    nt = pd.shape[0]
-    nu = n * L
-    scale = 0.0
-    for j in range(n):
-        for r in range(L):
-            scale = max(scale, abs(Fext[j, r]))
-    if scale == 0.0:
-        scale = 1.0
-    _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, np.bool_(True), R, scratch)
-    rnorm = _maxabs(R)
-    p_ratio = 1.0
-    it = 0
-    while True:
-        if not np.isfinite(rnorm):
-            return HB_NONFINITE, rnorm / scale, it, p_ratio
-        if rnorm <= tol * scale:
-            return HB_CONVERGED, rnorm / scale, it, p_ratio
-        if it == max_iter:
-            return HB_MAX_ITER, rnorm / scale, it, p_ratio
-        it += 1
-        _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch)
-        for r in range(nu):
-            R[r] = -R[r]
-        p_ratio = _lapack_solve(J, R, dx) if nu > _LAPACK_UNKNOWNS else _lu_solve(J, R, dx)
-        if p_ratio < 1e-15:
-            return HB_SINGULAR, rnorm / scale, it, p_ratio
-        # full step first, then backtracking on the residual
-        alpha = 1.0
-        accepted = False
-        for _ in range(12):
-            for j in range(n):
-                for r in range(L):
-                    xt[j, r] = x[j, r] + alpha * dx[j * L + r]
-            _hb_residual(xt, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, np.bool_(True), R, scratch)
-            rt = _maxabs(R)
-            if np.isfinite(rt) and (rt < (1.0 - 1e-4 * alpha) * rnorm or rt <= tol * scale):
-                accepted = True
-                break
-            alpha *= 0.5
-        if not accepted:
-            # stagnation at rounding level counts as convergence
-            if rnorm <= 1e3 * tol * scale:
-                return HB_CONVERGED, rnorm / scale, it, p_ratio
-            return HB_NO_DESCENT, rnorm / scale, it, p_ratio
-        for j in range(n):  # (element loops, not slice assignments: those compile numba's shape-error
-            for r in range(L):  # machinery, seconds of compile time)
-                x[j, r] = xt[j, r]
-        rnorm = rt
-
-
 @njit(cache=True, inline="always")
 def _maxabs(R):
     m = 0.0
@@ -929,14 +866,23 @@ def _maxabs(R):
 @njit(cache=True, nogil=True)
 def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol,
                       max_iter, blocks, code, res, iters, piv):
-    """Blocks ``b0 … b1-1`` of :func:`hb_newton` (work arrays allocated once for them)."""
+    """Blocks ``b0 … b1-1`` of :func:`hb_newton` (work arrays allocated once for them).
+
+    Per point, a damped Newton: each iteration evaluates the residual at the
+    full step; the Jacobian is assembled only when the step is accepted and
+    the point has not yet converged, and cheaper residual-only evaluations
+    backtrack when the full step does not reduce the residual. (The Newton
+    loop is written here, not as a function of one point called from here:
+    numba would compile it twice, in its own module and again in this one.)
+    """
     B, n, L = x0.shape
-    nc = pd.shape[1]
+    nt, nc = pd.shape
     N = cosT.shape[1]
+    nu = n * L
     scratch = hb_scratch(n, nc, N, H)
-    R = np.empty(n * L)
-    J = np.empty((n * L, n * L))
-    dx = np.empty(n * L)
+    R = np.empty(nu)
+    J = np.empty((nu, nu))
+    dx = np.empty(nu)
     xt = np.empty((n, L))
     for blk in range(b0, b1):
         for b in range(blocks[blk], blocks[blk + 1]):
@@ -948,20 +894,76 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
                         x_out[b, j, r] = x_out[b - 1, j, r]
                         if secant:
                             x_out[b, j, r] += x_out[b - 1, j, r] - x_out[b - 2, j, r]
-            c, r, it, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b], pd,
-                                           pv, win, Fext[b], cosT, sinT, tol, max_iter, R, J, dx, xt, scratch)
-            if warm and c != HB_CONVERGED:
-                for j in range(n):
-                    for r in range(L):
-                        x_out[b, j, r] = x0[b, j, r]
-                c, r, it2, p = _hb_newton_point(x_out[b], omega[b], H, M[b], C[b], K[b], W[b], coef[b], acts[b],
-                                                pd, pv, win, Fext[b], cosT, sinT, tol, max_iter, R, J, dx, xt,
-                                                scratch)
-                it += it2
+            x, om, Mb, Cb, Kb, Wb, cb, ab, Fb = x_out[b], omega[b], M[b], C[b], K[b], W[b], coef[b], acts[b], Fext[b]
+            scale = 0.0
+            for j in range(n):
+                for r in range(L):
+                    scale = max(scale, abs(Fb[j, r]))
+            if scale == 0.0:
+                scale = 1.0
+            total = 0
+            c = HB_MAX_ITER
+            rnorm = np.inf
+            p_ratio = 1.0
+            # a warm start that fails is retried once from the point's own x0
+            for attempt in range(2):
+                if attempt == 1:
+                    if not warm or c == HB_CONVERGED:
+                        break
+                    for j in range(n):
+                        for r in range(L):
+                            x[j, r] = x0[b, j, r]
+                _hb_residual(x, om, H, Mb, Cb, Kb, Wb, cb, ab, pd, pv, win, Fb, cosT, sinT, np.bool_(True), R,
+                             scratch)
+                rnorm = _maxabs(R)
+                p_ratio = 1.0
+                it = 0
+                while True:
+                    if not np.isfinite(rnorm):
+                        c = HB_NONFINITE
+                        break
+                    if rnorm <= tol * scale:
+                        c = HB_CONVERGED
+                        break
+                    if it == max_iter:
+                        c = HB_MAX_ITER
+                        break
+                    it += 1
+                    _hb_jacobian(om, H, Mb, Cb, Kb, cosT, sinT, nt, J, scratch)
+                    for r in range(nu):
+                        R[r] = -R[r]
+                    p_ratio = _lapack_solve(J, R, dx) if nu > _LAPACK_UNKNOWNS else _lu_solve(J, R, dx)
+                    if p_ratio < 1e-15:
+                        c = HB_SINGULAR
+                        break
+                    # full step first, then backtracking on the residual
+                    alpha = 1.0
+                    accepted = False
+                    rt = np.inf
+                    for _ in range(12):
+                        for j in range(n):
+                            for r in range(L):
+                                xt[j, r] = x[j, r] + alpha * dx[j * L + r]
+                        _hb_residual(xt, om, H, Mb, Cb, Kb, Wb, cb, ab, pd, pv, win, Fb, cosT, sinT,
+                                     np.bool_(True), R, scratch)
+                        rt = _maxabs(R)
+                        if np.isfinite(rt) and (rt < (1.0 - 1e-4 * alpha) * rnorm or rt <= tol * scale):
+                            accepted = True
+                            break
+                        alpha *= 0.5
+                    if not accepted:
+                        # stagnation at rounding level counts as convergence
+                        c = HB_CONVERGED if rnorm <= 1e3 * tol * scale else HB_NO_DESCENT
+                        break
+                    for j in range(n):  # (element loops, not slice assignments: those compile numba's
+                        for r in range(L):  # shape-error machinery, seconds of compile time)
+                            x[j, r] = xt[j, r]
+                    rnorm = rt
+                total += it
             code[b] = c
-            res[b] = r
-            iters[b] = it
-            piv[b] = p
+            res[b] = rnorm / scale
+            iters[b] = total
+            piv[b] = p_ratio
 
 
 def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, threads):
@@ -1223,83 +1225,75 @@ def _lane_work(n, nc, nt, H, N):
 
 
 
-@njit(cache=True)
-def _march_lane(b, y, t, h, count, state, Yout, Tout, Dout, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P,
-                pd, pv, win, cosT, sinT, H, fopts, iopts, work, buf):
-    """Steps of lane ``b`` of :func:`hb_march` until it stops or its output rows are full; returns the rows used."""
-    Mp, Cp, Kp, Wp, coefp, actsp, Fp = P
-    ln = lanes[b]
-    tol, min_step, max_step, cos_turn, lo, hi = fopts[0], fopts[1], fopts[2], fopts[3], fopts[4], fopts[5]
-    max_iter, max_points = iopts[0], iopts[1]
-    yp, c, tn, yb, e = buf
-    m = y.shape[1]
-    k = 0
-    while state[b] == MARCH_ACTIVE and k < Yout.shape[1]:
-        g = 0.0
-        for i in range(m):
-            c[i] = t[b, i]
-            yp[i] = y[b, i] + h[b] * t[b, i]
-            g += c[i] * yp[i]
-        ok, it, sg = _correct_lane(yp, c, g, c, xs[b], ls, fs[b], zref, e0, omega0[ln], omega_is_lam, Mp[ln],
-                                   Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln], pd, pv, win, cosT, sinT,
-                                   H, tol, max_iter, work, tn)
-        dot = 0.0
-        fin = 0.0
-        for i in range(m):
-            dot += tn[i] * c[i]
-            fin += yp[i] + tn[i]
-        ok = ok and np.isfinite(fin) and dot >= cos_turn
-        out = ok and (yp[m - 1] > hi or yp[m - 1] < lo)
-        if out:  # the step leaves the span: the last point is put on the bound itself
-            bound = hi if yp[m - 1] > hi else lo
-            frac = (bound - y[b, m - 1]) / (yp[m - 1] - y[b, m - 1])
-            for i in range(m):
-                yb[i] = y[b, i] + frac * (yp[i] - y[b, i])
-                e[i] = 0.0
-                c[i] = t[b, i]
-            e[m - 1] = 1.0
-            ok, _, sg = _correct_lane(yb, e, bound, c, xs[b], ls, fs[b], zref, e0, omega0[ln], omega_is_lam,
-                                      Mp[ln], Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln], pd, pv, win,
-                                      cosT, sinT, H, tol, max_iter, work, tn)
-            fin = 0.0
-            for i in range(m):
-                yp[i] = yb[i]
-                fin += yb[i] + tn[i]
-            ok = ok and np.isfinite(fin)
-        if ok:
-            for i in range(m):
-                Yout[b, k, i] = yp[i]
-                Tout[b, k, i] = tn[i]
-                y[b, i] = yp[i]
-                t[b, i] = tn[i]
-            Dout[b, k] = sg
-            k += 1
-            count[b] += 1
-            if out:
-                state[b] = MARCH_END
-            elif count[b] >= max_points:
-                state[b] = MARCH_MAX_POINTS
-            else:
-                grow = 1.6 if it <= 2 else (1.25 if it <= 4 else (0.7 if it >= 7 else 1.0))
-                h[b] = min(h[b] * grow, max_step)
-        else:
-            h[b] *= 0.5
-            if h[b] < min_step:
-                state[b] = MARCH_FAILED
-    return k
-
-
 @njit(cache=True, nogil=True)
 def _march_rows(b0, b1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
                 omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts):
-    """Lanes ``b0 … b1-1`` of :func:`hb_march` (work arrays allocated once for them)."""
+    """Lanes ``b0 … b1-1`` of :func:`hb_march`, each until it stops or its output rows are full (work arrays
+    allocated once for them; one function rather than a loop calling a lane function, which numba would
+    compile twice)."""
     m = y.shape[1]
     n = int(np.sqrt(P[0].shape[2]))
     work = _lane_work(n, P[3].shape[2] // n, P[4].shape[2], H, cosT.shape[1])
-    buf = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m))
+    yp, c, tn, yb, e = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    Mp, Cp, Kp, Wp, coefp, actsp, Fp = P
+    tol, min_step, max_step, cos_turn, lo, hi = fopts[0], fopts[1], fopts[2], fopts[3], fopts[4], fopts[5]
+    max_iter, max_points = iopts[0], iopts[1]
     for b in range(b0, b1):
-        nout[b] = _march_lane(b, y, t, h, count, state, Yout, Tout, Dout, lanes, xs, ls, fs, zref, e0, omega0,
-                              omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts, work, buf)
+        ln = lanes[b]
+        k = 0
+        while state[b] == MARCH_ACTIVE and k < Yout.shape[1]:
+            g = 0.0
+            for i in range(m):
+                c[i] = t[b, i]
+                yp[i] = y[b, i] + h[b] * t[b, i]
+                g += c[i] * yp[i]
+            ok, it, sg = _correct_lane(yp, c, g, c, xs[b], ls, fs[b], zref, e0, omega0[ln], omega_is_lam, Mp[ln],
+                                       Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln], pd, pv, win, cosT, sinT,
+                                       H, tol, max_iter, work, tn)
+            dot = 0.0
+            fin = 0.0
+            for i in range(m):
+                dot += tn[i] * c[i]
+                fin += yp[i] + tn[i]
+            ok = ok and np.isfinite(fin) and dot >= cos_turn
+            out = ok and (yp[m - 1] > hi or yp[m - 1] < lo)
+            if out:  # the step leaves the span: the last point is put on the bound itself
+                bound = hi if yp[m - 1] > hi else lo
+                frac = (bound - y[b, m - 1]) / (yp[m - 1] - y[b, m - 1])
+                for i in range(m):
+                    yb[i] = y[b, i] + frac * (yp[i] - y[b, i])
+                    e[i] = 0.0
+                    c[i] = t[b, i]
+                e[m - 1] = 1.0
+                ok, _, sg = _correct_lane(yb, e, bound, c, xs[b], ls, fs[b], zref, e0, omega0[ln], omega_is_lam,
+                                          Mp[ln], Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln], pd, pv, win,
+                                          cosT, sinT, H, tol, max_iter, work, tn)
+                fin = 0.0
+                for i in range(m):
+                    yp[i] = yb[i]
+                    fin += yb[i] + tn[i]
+                ok = ok and np.isfinite(fin)
+            if ok:
+                for i in range(m):
+                    Yout[b, k, i] = yp[i]
+                    Tout[b, k, i] = tn[i]
+                    y[b, i] = yp[i]
+                    t[b, i] = tn[i]
+                Dout[b, k] = sg
+                k += 1
+                count[b] += 1
+                if out:
+                    state[b] = MARCH_END
+                elif count[b] >= max_points:
+                    state[b] = MARCH_MAX_POINTS
+                else:
+                    grow = 1.6 if it <= 2 else (1.25 if it <= 4 else (0.7 if it >= 7 else 1.0))
+                    h[b] = min(h[b] * grow, max_step)
+            else:
+                h[b] *= 0.5
+                if h[b] < min_step:
+                    state[b] = MARCH_FAILED
+        nout[b] = k
 
 
 def hb_march(y, t, h, count, state, capacity, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win,
@@ -1389,33 +1383,27 @@ def _monodromy_chunks(ch0, ch1, chunk, x, omega, Minv_all, C, K, W, coef, acts, 
         k = np.empty((ns, ns, Lc))
         acc = np.empty((ns, ns, Lc))
         for s in range(S):
-            # stage 1
-            _state_matmul(Aq, Av, 2 * s, Phi, k, n, Lc)
+            # the four stages in one loop (one copy of the products to compile, not four): stage ``st`` takes
+            # the matrix at phase 2s + (0, 1, 1, 2)[st] and adds (1, 2, 2, 1)[st] k to the accumulated slope
             for r in range(ns):
                 for c in range(ns):
                     for bl in range(Lc):
-                        acc[r, c, bl] = k[r, c, bl]
-                        T[r, c, bl] = Phi[r, c, bl] + 0.5 * hl[bl] * k[r, c, bl]
-            # stage 2
-            _state_matmul(Aq, Av, 2 * s + 1, T, k, n, Lc)
-            for r in range(ns):
-                for c in range(ns):
-                    for bl in range(Lc):
-                        acc[r, c, bl] += 2.0 * k[r, c, bl]
-                        T[r, c, bl] = Phi[r, c, bl] + 0.5 * hl[bl] * k[r, c, bl]
-            # stage 3
-            _state_matmul(Aq, Av, 2 * s + 1, T, k, n, Lc)
-            for r in range(ns):
-                for c in range(ns):
-                    for bl in range(Lc):
-                        acc[r, c, bl] += 2.0 * k[r, c, bl]
-                        T[r, c, bl] = Phi[r, c, bl] + hl[bl] * k[r, c, bl]
-            # stage 4
-            _state_matmul(Aq, Av, 2 * s + 2, T, k, n, Lc)
-            for r in range(ns):
-                for c in range(ns):
-                    for bl in range(Lc):
-                        Phi[r, c, bl] += (hl[bl] / 6.0) * (acc[r, c, bl] + k[r, c, bl])
+                        acc[r, c, bl] = 0.0
+            for st in range(4):
+                _state_matmul(Aq, Av, 2 * s + (st + 1) // 2, Phi if st == 0 else T, k, n, Lc)
+                if st < 3:
+                    wk = 1.0 if st == 0 else 2.0
+                    half = 1.0 if st == 2 else 0.5
+                    for r in range(ns):
+                        for c in range(ns):
+                            for bl in range(Lc):
+                                acc[r, c, bl] += wk * k[r, c, bl]
+                                T[r, c, bl] = Phi[r, c, bl] + half * hl[bl] * k[r, c, bl]
+                else:
+                    for r in range(ns):
+                        for c in range(ns):
+                            for bl in range(Lc):
+                                Phi[r, c, bl] += (hl[bl] / 6.0) * (acc[r, c, bl] + k[r, c, bl])
         for bl in range(Lc):
             for r in range(ns):
                 for c in range(ns):
@@ -2009,368 +1997,15 @@ def _restore_state(ql, dql, prev, x, b, n):
         prev[k, b] = x[k, b]
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
-def _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
-              min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate, slow_needed):
-    """:func:`td_run` for the points ``g`` (global indices; one thread)."""
-    n = q0.shape[0]
-    nt, nc = pd.shape
-    S = Tf.shape[0] // 2
-    ns = 2 * n
-    hd = max(depth, 1)
-    L = g.size
-    Lw = _padded_width(L)  # (the batch-last work arrays are Lw wide; the first L columns are used)
-    ql = _gather_columns(q0, g, Lw)
-    dql = _gather_columns(dq0, g, Lw)
-    # the forcing at the half-step phases, synthesised batch-last: one column where every point has the same
-    shared = Fk.shape[0] == 1
-    Lf = 1 if shared else L
-    Fl = np.zeros((2 * S, n, 1 if shared else Lw))
-    nk = Fk.shape[2]
-    Al = np.empty((nk, n, Lf))
-    for b in range(Lf):
-        gb = 0 if shared else g[b]
-        for j in range(n):
-            for c in range(nk):
-                Al[c, j, b] = Fk[gb, j, c] * fscale[gb]
-    for c in range(nk):
-        for j in range(n):
-            used = False
-            for b in range(Lf):
-                used = used or Al[c, j, b] != 0.0
-            if used:  # (row by row along the batch)
-                for k in range(2 * S):
-                    t = Tf[k, c]
-                    for b in range(Lf):
-                        Fl[k, j, b] += Al[c, j, b] * t
-    mixed = np.bool_(False)  # whether the fused polynomial has monomials of _CUBIC_MIXED
-    if fused:
-        Pl = _gather_columns(P, g, Lw)
-        for m in _CUBIC_MIXED:
-            for b in range(L):
-                mixed = mixed or Pl[m, b] != 0.0
-        Ml, Cl, Kl, Wl, al = Minv[:, :, :0].copy(), C[:, :, :0].copy(), K[:, :, :0].copy(), W[:, :, :0].copy(), \
-            acts[:, :, :0].copy()
-        cl = coef[:, :0].copy()
-    else:
-        Pl = P[:, :0].copy()
-        Ml, Cl, Kl, Wl, al = Minv[:, :, g], C[:, :, g], K[:, :, g], W[:, :, g], acts[:, :, g]
-        cl = coef[:, g]
-    hl = _gather_columns(h.reshape(1, -1), g, Lw)[0]
-    sl = _gather_columns(qscale.reshape(1, -1), g, Lw)[0]
-    prev = np.empty((ns, Lw))
-    for j in range(n):
-        for b in range(L):
-            prev[j, b] = ql[j, b]
-            prev[n + j, b] = dql[j, b]
-    d_prev = np.full(L, np.inf)
-    Xr = np.zeros((hd, ns, Lw))  # ring of the last ``depth`` pairs: period starts and residuals P(x) - x
-    Fr = np.zeros((hd, ns, Lw))
-    head = 0  # the ring slot written next (every active point adds one pair per period)
-    cnt = np.full(L, -skip, dtype=np.int64)  # pairs in the window (the first ``skip`` periods do not count)
-    rho_m = np.full(L, np.nan)
-    rec = np.zeros(L, dtype=np.bool_)
-    remove = np.zeros(L, dtype=np.bool_)
-    nrec = 0
-    buf = np.empty((S, ns, Lw))  # the current period's states at the step starts, batch-last
-    mq = np.empty(Lw)
-    mv = np.empty(Lw)
-    work = np.empty((10, n, Lw))
-    z = np.empty((nc, Lw))
-    v = np.empty((nc, Lw))
-    val = np.empty(Lw)
-    scale = np.empty(ns)
-    xs = np.empty(ns)
-    U = np.empty((hd, 2 * ns))
-    Dm = np.empty((ns, 2 * hd))
-    R = np.zeros((hd, hd))
-    Am = np.zeros((3, hd, hd))
-    yv = np.empty(hd)
-    cv = np.empty(hd)
-    xs2 = np.empty((2, Lw))  # one dof: every point's extrapolation (:func:`_secant_lanes2`)
-    rate2 = np.empty(Lw)
-    ok2 = np.zeros(Lw, dtype=np.bool_)
-    t1 = np.empty(L)
-    t2 = np.empty(L)
-    el = np.full(L, np.inf)  # latest estimate of the distance to the orbit
-    dl = np.empty(L)
-    rl = np.empty(L)
-    fin = np.zeros(L, dtype=np.bool_)
-    st = np.zeros(L, dtype=np.bool_)
-    own = np.zeros(L, dtype=np.bool_)
-    ev = np.zeros(L, dtype=np.bool_)
-    jx = np.empty((ns, Lw))  # the state an extrapolation replaced, restored if the jump escapes
-    x0l = prev.copy()  # the initial states (a point restarts there where the coarse periods do not serve it)
-    sw = np.zeros(L, dtype=np.bool_)  # extrapolated at the end of the coarse periods (their pairs are shifted)
-    chord = np.zeros(L, dtype=np.bool_)  # this period starts from a chord step
-    jumped = np.zeros(L, dtype=np.bool_)  # this period started from an extrapolated state
-    moved = np.zeros(L, dtype=np.bool_)  # the trajectory has been extrapolated (or integrated coarsely)
-    plain = np.zeros(L, dtype=np.bool_)  # restarted from its initial state, extrapolations off
-    back = np.zeros(L, dtype=np.bool_)
-    late = np.zeros(L, dtype=np.bool_)
-    fl = np.empty(L, dtype=np.int64)  # the points whose recorded period ends now
-    mdst = np.empty(L, dtype=np.int64)  # the compaction moves of a period
-    msrc = np.empty(L, dtype=np.int64)
-    since = np.zeros(L, dtype=np.int64)  # consecutive iterates among the pairs (since the last jump)
-    done = 0
-    for p in range(max_periods + 1):
-        if L == 0 or (p == max_periods and nrec == 0):
-            break
-        # the first ``ncoarse`` periods (the transient up to the first extrapolation) take S/2 steps of 2h
-        coarse = p < ncoarse
-        stride = 2 if coarse else 1
-        if p == ncoarse and ncoarse > 0:  # the first period at full resolution: its map differs slightly
-            for b in range(L):
-                d_prev[b] = np.inf
-                # a coarse extrapolation is refined where its contraction rate is well below 1 (the two maps'
-                # rates differ by ~1e-3, which would mislead the distance estimate d/(1-ρ) near 1); a point
-                # that was not extrapolated, or contracts slowly, restarts from its initial state
-                sw[b] = jumped[b] and rho_m[b] <= _COARSE_MAX_RATE
-                # (this period is judged by no coarse rate: unrecordable where the chord step follows)
-                rho_m[b] = np.nan
-                if not sw[b]:
-                    _restore_state(ql, dql, prev, x0l, b, n)
-                    cnt[b] = -skip
-                    since[b] = 0
-                    jumped[b] = False
-        for b in range(L):
-            mq[b] = 0.0
-            mv[b] = 0.0
-        for s in range(S // stride):
-            if fused:  # (the step stores its start state in the buffer)
-                _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv, buf[s], mixed, stride)
-            else:
-                for j in range(n):
-                    for b in range(L):
-                        buf[s, j, b] = ql[j, b]
-                        buf[s, n + j, b] = dql[j, b]
-                _rk4_step(ql, dql, Fl, s, S, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, hl, L, work, z, v, val,
-                          mq, mv, stride)
-        # per-point bookkeeping in passes along the batch (conditions combined with ``&``/``|``, which do not
-        # branch as numba's short-circuit ``and``/``or`` do) ...
-        for b in range(L):
-            t1[b] = 0.0
-            t2[b] = 0.0
-            fin[b] = np.isfinite(mq[b]) & np.isfinite(mv[b])
-        for j in range(n):
-            for b in range(L):
-                t1[b] = max(t1[b], abs(ql[j, b] - prev[j, b]))
-                t2[b] = max(t2[b], abs(dql[j, b] - prev[n + j, b]))
-                fin[b] = fin[b] & np.isfinite(ql[j, b]) & np.isfinite(dql[j, b])
-        nd = 0  # points whose extrapolation is due
-        for b in range(L):
-            d = max(t1[b] / mq[b] if mq[b] > 0 else 0.0, t2[b] / mv[b] if mv[b] > 0 else 0.0)
-            # after a chord step with the coarse model G = (I - J_c)⁻¹ the residual shrank by κ = d/d_prev
-            # (d_prev: the residual before the step); the chord iteration contracts by κ, so the distance to
-            # the orbit is up to ‖G‖ d/(1-κ), ‖G‖ ≈ 1/(1-ρ_c): the rate 1 - (1-ρ_c)(1-κ). Near a fold, where
-            # the two maps differ most, κ is close to 1 and the estimate stays large
-            kappa = min(d / d_prev[b], 1.0) if d_prev[b] > 0 else 1.0
-            e, rho = orbit_estimate(d, np.inf if chord[b] else d_prev[b],
-                                    1.0 - (1.0 - rho_m[b]) * (1.0 - kappa) if chord[b] else rho_m[b])
-            # the period's own start was already this close to the orbit (geometric series of the differences)
-            e0 = d / (1.0 - rho) if e < np.inf else np.inf
-            escaped = (not fin[b]) | (not mq[b] <= escape * sl[b])
-            # an escape from an extrapolated state, or in a coarse period (whose steps may be too long for the
-            # model), goes back to the state before
-            # an escape some periods after an extrapolation: the jump may have left the attractor's basin (a
-            # softening spring's, say), so the escape says nothing of the system: the point restarts plainly
-            late[b] = escaped & moved[b] & (not plain[b]) & (not jumped[b]) & (not coarse)
-            back[b] = escaped & (jumped[b] | coarse | late[b])
-            jumped[b] = False
-            since[b] = min(since[b] + 1, depth)
-            # (a distance estimate needs a contraction rate: measured over two periods or by an extrapolation)
-            ok_p = ((not coarse) & (p + 1 >= min_periods) & (not escaped) & (not rec[b])
-                    & ((d_prev[b] < np.inf) | np.isfinite(rho_m[b])))
-            own[b] = ok_p & (e0 <= tol)
-            st[b] = ok_p & (e <= tol) & (not own[b])
-            el[b] = e0 if own[b] else (el[b] if escaped | rec[b] else e)
-            dl[b] = d
-            rl[b] = rho
-            d_prev[b] = d_prev[b] if st[b] else d
-            # (a chord step that did not settle the point: its coarse rate is not used again)
-            rho_m[b] = (rho_m[b] if own[b] | st[b] else np.nan) if chord[b] else rho_m[b]
-            chord[b] = False
-            fin[b] = not escaped
-            cnt[b] = min(cnt[b] + 1, depth)
-            due = (depth > 0) & (cnt[b] == depth) & (not st[b]) & (not plain[b])
-            ends = escaped | rec[b] | own[b]
-            ev[b] = ends | due
-            nd += 1 if due & (not ends) else 0
-        if depth > 0:
-            for j in range(n):
-                for b in range(L):
-                    Xr[head, j, b] = prev[j, b]
-                    Xr[head, n + j, b] = prev[n + j, b]
-                    Fr[head, j, b] = ql[j, b] - prev[j, b]
-                    Fr[head, n + j, b] = dql[j, b] - prev[n + j, b]
-            if p == ncoarse and ncoarse > 0:
-                # the fine map is the coarse one plus a nearly constant offset: at the coarse fixed point, which
-                # the extrapolation took, that offset is this period's residual. Shifted by it, the coarse pairs
-                # describe the fine map, and the next extrapolation refines the point (a chord step)
-                for k in range(depth):
-                    if k != head:
-                        for j in range(ns):
-                            for b in range(L):
-                                if sw[b]:
-                                    Fr[k, j, b] += Fr[head, j, b]
-            head = (head + 1) % depth
-        for j in range(n):
-            for b in range(L):
-                prev[j, b] = ql[j, b]
-                prev[n + j, b] = dql[j, b]
-        # ... and the rare events (finished, diverged, extrapolation due) one by one; for one dof the
-        # extrapolations of every point are formed at once (vectorised) where any is due
-        if ns == 2 and nd > 0:
-            _secant_lanes2(Xr, Fr, head, mq, mv, 0.999, L, xs2, rate2, ok2)
-        nf = 0
-        for b in range(L):
-            remove[b] = False
-            if not ev[b]:
-                continue
-            gb = g[b]
-            if late[b]:  # a late escape: from the initial state, no extrapolation
-                _restore_state(ql, dql, prev, x0l, b, n)
-                plain[b] = True
-                cnt[b] = 0
-                since[b] = 0
-                d_prev[b] = np.inf
-                rho_m[b] = np.nan
-                continue
-            if back[b]:  # the extrapolated state escaped: back to the one it replaced, on fresh pairs
-                # (in a coarse period: back to the initial state)
-                _restore_state(ql, dql, prev, x0l if coarse else jx, b, n)
-                cnt[b] = -skip if coarse else 0
-                since[b] = 0
-                d_prev[b] = np.inf
-                rho_m[b] = np.nan
-                continue
-            if not fin[b] or rec[b] or own[b]:
-                code[gb] = TD_CONVERGED if fin[b] else TD_DIVERGED
-                periods[gb] = p + 1
-                err[gb] = el[b]
-                remove[b] = True
-                if fin[b]:  # this period is the recorded one (copied below, with the others that finish now)
-                    fl[nf] = b
-                    nf += 1
-                else:
-                    samples[gb] = 0.0
-                continue
-            # extrapolation due (the window is full)
-            for j in range(n):
-                scale[j] = mq[b] if mq[b] > 0 else 1.0
-                scale[n + j] = mv[b] if mv[b] > 0 else 1.0
-            if ns == 2:  # (formed for every point above)
-                rate, ok = rate2[b], ok2[b]
-                xs[0] = xs2[0, b]
-                xs[1] = xs2[1, b]
-            else:
-                rate, ok = _secant_point(Xr, Fr, (head - cnt[b]) % depth, cnt[b], b, scale, 0.999, xs, U, Dm, R,
-                                         Am, yv, cv)
-            slow = not ok and since[b] >= depth and rate >= 0.999 and rate < 1.0
-            if slow:  # (the periods still needed, only where the step is refused for a slow contraction)
-                dist = dl[b] * rate / (1.0 - rate)
-                needed = np.log(tol / dist) / np.log(rate)
-                slow = p + 1 + needed > max_periods
-            if slow:
-                # contracting, but too slowly to settle within max_periods: say so now
-                code[gb] = TD_SLOW
-                periods[gb] = p + 1
-                err[gb] = dist
-                slow_rate[gb] = rate
-                slow_needed[gb] = p + 1 + needed
-                samples[gb] = 0.0
-                remove[b] = True
-                continue
-            if ok:  # the pairs stay: the next period adds the extrapolated state's own
-                for j in range(n):
-                    jx[j, b] = ql[j, b]
-                    jx[n + j, b] = dql[j, b]
-                    ql[j, b] = xs[j]
-                    dql[j, b] = xs[n + j]
-                for k in range(ns):
-                    prev[k, b] = xs[k]
-                rho_m[b] = rate
-                d_prev[b] = np.inf
-                jumped[b] = True
-                moved[b] = True
-                since[b] = 0
-                if p == ncoarse and sw[b]:
-                    # the chord step. Its rate is the coarse model's; the next period measures how well the
-                    # step worked (see ``chord`` above). The shifted pairs leave the window (this period's own
-                    # stays)
-                    d_prev[b] = dl[b]
-                    chord[b] = True
-                    cnt[b] = 1
-        for i in range(nf):  # point by point: the rows of ``samples`` are written contiguously
-            gi = g[fl[i]]
-            bi = fl[i]
-            for k in range(ns):
-                for s in range(S):
-                    samples[gi, k, s] = buf[s, k, bi]
-        for b in range(L):
-            rec[b] = st[b]
-        done = p + 1
-        # compaction: finished points leave, the last active point takes the place
-        nm = 0
-        b = 0
-        while b < L:
-            if not remove[b]:
-                b += 1
-                continue
-            last = L - 1
-            if b != last:
-                mdst[nm] = b
-                msrc[nm] = last
-                nm += 1
-                remove[b] = remove[last]
-            L -= 1
-        if nm > 0:
-            _move2(ql, mdst, msrc, nm)
-            _move2(dql, mdst, msrc, nm)
-            if not shared:
-                _move3(Fl, mdst, msrc, nm)
-            if fused:
-                _move2(Pl, mdst, msrc, nm)
-            else:
-                _move3(Ml, mdst, msrc, nm)
-                _move3(Cl, mdst, msrc, nm)
-                _move3(Kl, mdst, msrc, nm)
-                _move3(Wl, mdst, msrc, nm)
-                _move2(cl, mdst, msrc, nm)
-                _move3(al, mdst, msrc, nm)
-            _move1(hl, mdst, msrc, nm)
-            _move1(sl, mdst, msrc, nm)
-            _move1(g, mdst, msrc, nm)
-            _move2(prev, mdst, msrc, nm)
-            _move1(d_prev, mdst, msrc, nm)
-            _move3(Xr, mdst, msrc, nm)
-            _move3(Fr, mdst, msrc, nm)
-            _move2(jx, mdst, msrc, nm)
-            _move2(x0l, mdst, msrc, nm)
-            _move1(moved, mdst, msrc, nm)
-            _move1(plain, mdst, msrc, nm)
-            if p == ncoarse:
-                _move1(chord, mdst, msrc, nm)
-            _move1(jumped, mdst, msrc, nm)
-            _move1(since, mdst, msrc, nm)
-            _move1(cnt, mdst, msrc, nm)
-            _move1(rho_m, mdst, msrc, nm)
-            _move1(rec, mdst, msrc, nm)
-            _move1(el, mdst, msrc, nm)
-        nrec = 0
-        for b in range(L):
-            nrec += rec[b]
-    for b in range(L):  # still transient after max_periods
-        periods[g[b]] = done
-        err[g[b]] = el[b]
-        samples[g[b]] = 0.0
-
-
 @njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
 def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape,
                tol, min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate,
                slow_needed):
-    """Chunks ``ch0 … ch1-1`` of the ``nchunks`` of :func:`td_run`."""
+    """Chunks ``ch0 … ch1-1`` of the ``nchunks`` of :func:`td_run`, one after the other (one thread).
+
+    (One function rather than a loop calling a chunk function: numba re-optimises and re-emits the whole
+    code of a callee in its caller's module, which cost some 9 s of compilation here.)
+    """
     B = q0.shape[1]
     fused = P.shape[1] == B and B > 0
     run = max(1, min(_OUT_BLOCK, (B + nchunks - 1) // max(nchunks, 1)))  # (a small batch: one run per chunk)
@@ -2387,8 +2022,358 @@ def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, 
             for b in range(r * run, min(B, (r + 1) * run)):
                 g[size] = b
                 size += 1
-        _td_chunk(g, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, fused, h, qscale, escape, tol,
-                  min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate, slow_needed)
+        n = q0.shape[0]
+        nt, nc = pd.shape
+        S = Tf.shape[0] // 2
+        ns = 2 * n
+        hd = max(depth, 1)
+        L = g.size
+        Lw = _padded_width(L)  # (the batch-last work arrays are Lw wide; the first L columns are used)
+        ql = _gather_columns(q0, g, Lw)
+        dql = _gather_columns(dq0, g, Lw)
+        # the forcing at the half-step phases, synthesised batch-last: one column where every point has the same
+        shared = Fk.shape[0] == 1
+        Lf = 1 if shared else L
+        Fl = np.zeros((2 * S, n, 1 if shared else Lw))
+        nk = Fk.shape[2]
+        Al = np.empty((nk, n, Lf))
+        for b in range(Lf):
+            gb = 0 if shared else g[b]
+            for j in range(n):
+                for c in range(nk):
+                    Al[c, j, b] = Fk[gb, j, c] * fscale[gb]
+        for c in range(nk):
+            for j in range(n):
+                used = False
+                for b in range(Lf):
+                    used = used or Al[c, j, b] != 0.0
+                if used:  # (row by row along the batch)
+                    for k in range(2 * S):
+                        t = Tf[k, c]
+                        for b in range(Lf):
+                            Fl[k, j, b] += Al[c, j, b] * t
+        mixed = np.bool_(False)  # whether the fused polynomial has monomials of _CUBIC_MIXED
+        if fused:
+            Pl = _gather_columns(P, g, Lw)
+            for m in _CUBIC_MIXED:
+                for b in range(L):
+                    mixed = mixed or Pl[m, b] != 0.0
+            Ml, Cl, Kl, Wl, al = Minv[:, :, :0].copy(), C[:, :, :0].copy(), K[:, :, :0].copy(), W[:, :, :0].copy(), \
+                acts[:, :, :0].copy()
+            cl = coef[:, :0].copy()
+        else:
+            Pl = P[:, :0].copy()
+            Ml, Cl, Kl, Wl, al = Minv[:, :, g], C[:, :, g], K[:, :, g], W[:, :, g], acts[:, :, g]
+            cl = coef[:, g]
+        hl = _gather_columns(h.reshape(1, -1), g, Lw)[0]
+        sl = _gather_columns(qscale.reshape(1, -1), g, Lw)[0]
+        prev = np.empty((ns, Lw))
+        for j in range(n):
+            for b in range(L):
+                prev[j, b] = ql[j, b]
+                prev[n + j, b] = dql[j, b]
+        d_prev = np.full(L, np.inf)
+        Xr = np.zeros((hd, ns, Lw))  # ring of the last ``depth`` pairs: period starts and residuals P(x) - x
+        Fr = np.zeros((hd, ns, Lw))
+        head = 0  # the ring slot written next (every active point adds one pair per period)
+        cnt = np.full(L, -skip, dtype=np.int64)  # pairs in the window (the first ``skip`` periods do not count)
+        rho_m = np.full(L, np.nan)
+        rec = np.zeros(L, dtype=np.bool_)
+        remove = np.zeros(L, dtype=np.bool_)
+        nrec = 0
+        buf = np.empty((S, ns, Lw))  # the current period's states at the step starts, batch-last
+        mq = np.empty(Lw)
+        mv = np.empty(Lw)
+        work = np.empty((10, n, Lw))
+        z = np.empty((nc, Lw))
+        v = np.empty((nc, Lw))
+        val = np.empty(Lw)
+        scale = np.empty(ns)
+        xs = np.empty(ns)
+        U = np.empty((hd, 2 * ns))
+        Dm = np.empty((ns, 2 * hd))
+        R = np.zeros((hd, hd))
+        Am = np.zeros((3, hd, hd))
+        yv = np.empty(hd)
+        cv = np.empty(hd)
+        xs2 = np.empty((2, Lw))  # one dof: every point's extrapolation (:func:`_secant_lanes2`)
+        rate2 = np.empty(Lw)
+        ok2 = np.zeros(Lw, dtype=np.bool_)
+        t1 = np.empty(L)
+        t2 = np.empty(L)
+        el = np.full(L, np.inf)  # latest estimate of the distance to the orbit
+        dl = np.empty(L)
+        rl = np.empty(L)
+        fin = np.zeros(L, dtype=np.bool_)
+        st = np.zeros(L, dtype=np.bool_)
+        own = np.zeros(L, dtype=np.bool_)
+        ev = np.zeros(L, dtype=np.bool_)
+        jx = np.empty((ns, Lw))  # the state an extrapolation replaced, restored if the jump escapes
+        x0l = prev.copy()  # the initial states (a point restarts there where the coarse periods do not serve it)
+        sw = np.zeros(L, dtype=np.bool_)  # extrapolated at the end of the coarse periods (their pairs are shifted)
+        chord = np.zeros(L, dtype=np.bool_)  # this period starts from a chord step
+        jumped = np.zeros(L, dtype=np.bool_)  # this period started from an extrapolated state
+        moved = np.zeros(L, dtype=np.bool_)  # the trajectory has been extrapolated (or integrated coarsely)
+        plain = np.zeros(L, dtype=np.bool_)  # restarted from its initial state, extrapolations off
+        back = np.zeros(L, dtype=np.bool_)
+        late = np.zeros(L, dtype=np.bool_)
+        fl = np.empty(L, dtype=np.int64)  # the points whose recorded period ends now
+        mdst = np.empty(L, dtype=np.int64)  # the compaction moves of a period
+        msrc = np.empty(L, dtype=np.int64)
+        since = np.zeros(L, dtype=np.int64)  # consecutive iterates among the pairs (since the last jump)
+        done = 0
+        for p in range(max_periods + 1):
+            if L == 0 or (p == max_periods and nrec == 0):
+                break
+            # the first ``ncoarse`` periods (the transient up to the first extrapolation) take S/2 steps of 2h
+            coarse = p < ncoarse
+            stride = 2 if coarse else 1
+            if p == ncoarse and ncoarse > 0:  # the first period at full resolution: its map differs slightly
+                for b in range(L):
+                    d_prev[b] = np.inf
+                    # a coarse extrapolation is refined where its contraction rate is well below 1 (the two maps'
+                    # rates differ by ~1e-3, which would mislead the distance estimate d/(1-ρ) near 1); a point
+                    # that was not extrapolated, or contracts slowly, restarts from its initial state
+                    sw[b] = jumped[b] and rho_m[b] <= _COARSE_MAX_RATE
+                    # (this period is judged by no coarse rate: unrecordable where the chord step follows)
+                    rho_m[b] = np.nan
+                    if not sw[b]:
+                        _restore_state(ql, dql, prev, x0l, b, n)
+                        cnt[b] = -skip
+                        since[b] = 0
+                        jumped[b] = False
+            for b in range(L):
+                mq[b] = 0.0
+                mv[b] = 0.0
+            for s in range(S // stride):
+                if fused:  # (the step stores its start state in the buffer)
+                    _rk4_step_cubic(ql, dql, Fl, s, S, Pl, hl, L, mq, mv, buf[s], mixed, stride)
+                else:
+                    for j in range(n):
+                        for b in range(L):
+                            buf[s, j, b] = ql[j, b]
+                            buf[s, n + j, b] = dql[j, b]
+                    _rk4_step(ql, dql, Fl, s, S, Ml, Cl, Kl, Wl, cl, al, pd, pv, win, hl, L, work, z, v, val,
+                              mq, mv, stride)
+            # per-point bookkeeping in passes along the batch (conditions combined with ``&``/``|``, which do not
+            # branch as numba's short-circuit ``and``/``or`` do) ...
+            for b in range(L):
+                t1[b] = 0.0
+                t2[b] = 0.0
+                fin[b] = np.isfinite(mq[b]) & np.isfinite(mv[b])
+            for j in range(n):
+                for b in range(L):
+                    t1[b] = max(t1[b], abs(ql[j, b] - prev[j, b]))
+                    t2[b] = max(t2[b], abs(dql[j, b] - prev[n + j, b]))
+                    fin[b] = fin[b] & np.isfinite(ql[j, b]) & np.isfinite(dql[j, b])
+            nd = 0  # points whose extrapolation is due
+            for b in range(L):
+                d = max(t1[b] / mq[b] if mq[b] > 0 else 0.0, t2[b] / mv[b] if mv[b] > 0 else 0.0)
+                # after a chord step with the coarse model G = (I - J_c)⁻¹ the residual shrank by
+                # κ = d/d_prev (d_prev: the residual before the step); the chord iteration contracts by κ, so
+                # the distance to the orbit is up to ‖G‖ d/(1-κ), ‖G‖ ≈ 1/(1-ρ_c): the rate
+                # 1 - (1-ρ_c)(1-κ). Near a fold, where the two maps differ most, κ is close to 1 and the
+                # estimate stays large
+                kappa = min(d / d_prev[b], 1.0) if d_prev[b] > 0 else 1.0
+                e, rho = orbit_estimate(d, np.inf if chord[b] else d_prev[b],
+                                        1.0 - (1.0 - rho_m[b]) * (1.0 - kappa) if chord[b] else rho_m[b])
+                # the period's own start was already this close to the orbit (geometric series of the differences)
+                e0 = d / (1.0 - rho) if e < np.inf else np.inf
+                escaped = (not fin[b]) | (not mq[b] <= escape * sl[b])
+                # an escape from an extrapolated state, or in a coarse period (whose steps may be too long for the
+                # model), goes back to the state before
+                # an escape some periods after an extrapolation: the jump may have left the attractor's basin (a
+                # softening spring's, say), so the escape says nothing of the system: the point restarts plainly
+                late[b] = escaped & moved[b] & (not plain[b]) & (not jumped[b]) & (not coarse)
+                back[b] = escaped & (jumped[b] | coarse | late[b])
+                jumped[b] = False
+                since[b] = min(since[b] + 1, depth)
+                # (a distance estimate needs a contraction rate: measured over two periods or by an extrapolation)
+                ok_p = ((not coarse) & (p + 1 >= min_periods) & (not escaped) & (not rec[b])
+                        & ((d_prev[b] < np.inf) | np.isfinite(rho_m[b])))
+                own[b] = ok_p & (e0 <= tol)
+                st[b] = ok_p & (e <= tol) & (not own[b])
+                el[b] = e0 if own[b] else (el[b] if escaped | rec[b] else e)
+                dl[b] = d
+                rl[b] = rho
+                d_prev[b] = d_prev[b] if st[b] else d
+                # (a chord step that did not settle the point: its coarse rate is not used again)
+                rho_m[b] = (rho_m[b] if own[b] | st[b] else np.nan) if chord[b] else rho_m[b]
+                chord[b] = False
+                fin[b] = not escaped
+                cnt[b] = min(cnt[b] + 1, depth)
+                due = (depth > 0) & (cnt[b] == depth) & (not st[b]) & (not plain[b])
+                ends = escaped | rec[b] | own[b]
+                ev[b] = ends | due
+                nd += 1 if due & (not ends) else 0
+            if depth > 0:
+                for j in range(n):
+                    for b in range(L):
+                        Xr[head, j, b] = prev[j, b]
+                        Xr[head, n + j, b] = prev[n + j, b]
+                        Fr[head, j, b] = ql[j, b] - prev[j, b]
+                        Fr[head, n + j, b] = dql[j, b] - prev[n + j, b]
+                if p == ncoarse and ncoarse > 0:
+                    # the fine map is the coarse one plus a nearly constant offset: at the coarse fixed point, which
+                    # the extrapolation took, that offset is this period's residual. Shifted by it, the coarse pairs
+                    # describe the fine map, and the next extrapolation refines the point (a chord step)
+                    for k in range(depth):
+                        if k != head:
+                            for j in range(ns):
+                                for b in range(L):
+                                    if sw[b]:
+                                        Fr[k, j, b] += Fr[head, j, b]
+                head = (head + 1) % depth
+            for j in range(n):
+                for b in range(L):
+                    prev[j, b] = ql[j, b]
+                    prev[n + j, b] = dql[j, b]
+            # ... and the rare events (finished, diverged, extrapolation due) one by one; for one dof the
+            # extrapolations of every point are formed at once (vectorised) where any is due
+            if ns == 2 and nd > 0:
+                _secant_lanes2(Xr, Fr, head, mq, mv, 0.999, L, xs2, rate2, ok2)
+            nf = 0
+            for b in range(L):
+                remove[b] = False
+                if not ev[b]:
+                    continue
+                gb = g[b]
+                if late[b]:  # a late escape: from the initial state, no extrapolation
+                    _restore_state(ql, dql, prev, x0l, b, n)
+                    plain[b] = True
+                    cnt[b] = 0
+                    since[b] = 0
+                    d_prev[b] = np.inf
+                    rho_m[b] = np.nan
+                    continue
+                if back[b]:  # the extrapolated state escaped: back to the one it replaced, on fresh pairs
+                    # (in a coarse period: back to the initial state)
+                    _restore_state(ql, dql, prev, x0l if coarse else jx, b, n)
+                    cnt[b] = -skip if coarse else 0
+                    since[b] = 0
+                    d_prev[b] = np.inf
+                    rho_m[b] = np.nan
+                    continue
+                if not fin[b] or rec[b] or own[b]:
+                    code[gb] = TD_CONVERGED if fin[b] else TD_DIVERGED
+                    periods[gb] = p + 1
+                    err[gb] = el[b]
+                    remove[b] = True
+                    if fin[b]:  # this period is the recorded one (copied below, with the others that finish now)
+                        fl[nf] = b
+                        nf += 1
+                    else:
+                        samples[gb] = 0.0
+                    continue
+                # extrapolation due (the window is full)
+                for j in range(n):
+                    scale[j] = mq[b] if mq[b] > 0 else 1.0
+                    scale[n + j] = mv[b] if mv[b] > 0 else 1.0
+                if ns == 2:  # (formed for every point above)
+                    rate, ok = rate2[b], ok2[b]
+                    xs[0] = xs2[0, b]
+                    xs[1] = xs2[1, b]
+                else:
+                    rate, ok = _secant_point(Xr, Fr, (head - cnt[b]) % depth, cnt[b], b, scale, 0.999, xs, U, Dm, R,
+                                             Am, yv, cv)
+                slow = not ok and since[b] >= depth and rate >= 0.999 and rate < 1.0
+                if slow:  # (the periods still needed, only where the step is refused for a slow contraction)
+                    dist = dl[b] * rate / (1.0 - rate)
+                    needed = np.log(tol / dist) / np.log(rate)
+                    slow = p + 1 + needed > max_periods
+                if slow:
+                    # contracting, but too slowly to settle within max_periods: say so now
+                    code[gb] = TD_SLOW
+                    periods[gb] = p + 1
+                    err[gb] = dist
+                    slow_rate[gb] = rate
+                    slow_needed[gb] = p + 1 + needed
+                    samples[gb] = 0.0
+                    remove[b] = True
+                    continue
+                if ok:  # the pairs stay: the next period adds the extrapolated state's own
+                    for j in range(n):
+                        jx[j, b] = ql[j, b]
+                        jx[n + j, b] = dql[j, b]
+                        ql[j, b] = xs[j]
+                        dql[j, b] = xs[n + j]
+                    for k in range(ns):
+                        prev[k, b] = xs[k]
+                    rho_m[b] = rate
+                    d_prev[b] = np.inf
+                    jumped[b] = True
+                    moved[b] = True
+                    since[b] = 0
+                    if p == ncoarse and sw[b]:
+                        # the chord step. Its rate is the coarse model's; the next period measures how well the
+                        # step worked (see ``chord`` above). The shifted pairs leave the window (this period's own
+                        # stays)
+                        d_prev[b] = dl[b]
+                        chord[b] = True
+                        cnt[b] = 1
+            for i in range(nf):  # point by point: the rows of ``samples`` are written contiguously
+                gi = g[fl[i]]
+                bi = fl[i]
+                for k in range(ns):
+                    for s in range(S):
+                        samples[gi, k, s] = buf[s, k, bi]
+            for b in range(L):
+                rec[b] = st[b]
+            done = p + 1
+            # compaction: finished points leave, the last active point takes the place
+            nm = 0
+            b = 0
+            while b < L:
+                if not remove[b]:
+                    b += 1
+                    continue
+                last = L - 1
+                if b != last:
+                    mdst[nm] = b
+                    msrc[nm] = last
+                    nm += 1
+                    remove[b] = remove[last]
+                L -= 1
+            if nm > 0:
+                _move2(ql, mdst, msrc, nm)
+                _move2(dql, mdst, msrc, nm)
+                if not shared:
+                    _move3(Fl, mdst, msrc, nm)
+                if fused:
+                    _move2(Pl, mdst, msrc, nm)
+                else:
+                    _move3(Ml, mdst, msrc, nm)
+                    _move3(Cl, mdst, msrc, nm)
+                    _move3(Kl, mdst, msrc, nm)
+                    _move3(Wl, mdst, msrc, nm)
+                    _move2(cl, mdst, msrc, nm)
+                    _move3(al, mdst, msrc, nm)
+                _move1(hl, mdst, msrc, nm)
+                _move1(sl, mdst, msrc, nm)
+                _move1(g, mdst, msrc, nm)
+                _move2(prev, mdst, msrc, nm)
+                _move1(d_prev, mdst, msrc, nm)
+                _move3(Xr, mdst, msrc, nm)
+                _move3(Fr, mdst, msrc, nm)
+                _move2(jx, mdst, msrc, nm)
+                _move2(x0l, mdst, msrc, nm)
+                _move1(moved, mdst, msrc, nm)
+                _move1(plain, mdst, msrc, nm)
+                if p == ncoarse:
+                    _move1(chord, mdst, msrc, nm)
+                _move1(jumped, mdst, msrc, nm)
+                _move1(since, mdst, msrc, nm)
+                _move1(cnt, mdst, msrc, nm)
+                _move1(rho_m, mdst, msrc, nm)
+                _move1(rec, mdst, msrc, nm)
+                _move1(el, mdst, msrc, nm)
+            nrec = 0
+            for b in range(L):
+                nrec += rec[b]
+        for b in range(L):  # still transient after max_periods
+            periods[g[b]] = done
+            err[g[b]] = el[b]
+            samples[g[b]] = 0.0
 
 
 def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
