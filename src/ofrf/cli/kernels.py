@@ -30,13 +30,13 @@ def compile_kernels(
     """Compile the solvers' kernels ahead of their first use, the independent groups in parallel processes.
 
     The compiled code is cached on disk; later runs load it. Without this, the first solve in a fresh
-    installation compiles its kernels on the spot (one to three minutes).
+    installation compiles its kernels on the spot (up to about a minute on 2 cores).
     """
     from ..solve.precompile import precompile
-    from ..vehicle.ride import compile_ride_kernel
+    from ..vehicle.ride import RIDE_COMPILE_SECONDS, compile_ride_kernel
 
     t0 = time.perf_counter()
-    seconds = precompile(processes=processes, extra={"rides": compile_ride_kernel})
+    seconds = precompile(processes=processes, extra={"rides": (compile_ride_kernel, RIDE_COMPILE_SECONDS)})
     for group, t in seconds.items():
         typer.echo(f"{group}: {t:.1f} s")
     typer.echo(f"kernels ready in {time.perf_counter() - t0:.1f} s")

@@ -22,15 +22,20 @@ from multiprocessing import get_context
 
 import numpy as np
 
-__all__ = ["COMPILE_NOTICE", "GROUPS", "first_compile_notice", "precompile"]
+__all__ = ["COMPILE_NOTICE", "GROUP_SECONDS", "GROUPS", "first_compile_notice", "precompile"]
 
 #: what :func:`first_compile_notice` says (the command line prints it on stderr)
 COMPILE_NOTICE = ("compiling the solvers' kernels on their first use (once after installing or upgrading: "
                   "about a minute on 2 cores; later runs load them from the cache, and `ofrf compile` does it "
                   "ahead of time)")
 
-#: The kernel groups, largest first; no two share a compiled function.
-GROUPS = ("time_domain", "harmonic_balance", "outputs")
+#: The kernel groups, largest first; no two share a compiled function (a function two groups compiled in
+#: separate processes would be compiled twice).
+GROUPS = ("harmonic_balance", "time_domain", "outputs")
+
+#: about how long each group compiles, in seconds on 2 cores (``benchmarks/cold_start.py``): the workers
+#: take the groups largest first, so that the small ones fill in at the end
+GROUP_SECONDS = {"harmonic_balance": 36.0, "time_domain": 25.0, "outputs": 4.0}
 
 
 def _compile_group(name: str) -> float:
@@ -45,15 +50,14 @@ def _compile_group_here(name: str) -> float:
     t0 = time.perf_counter()
     from ..excitation import BaseSine
     from ..model import quarter_car_1dof
-    from .evaluate import nonlinear_forces, output_harmonics, output_samples
+    from ._backend import compiled
     from .harmonic_balance import HarmonicBalance
-    from .harmonics import sample_phases
     from .time_domain import TimeDomain
 
     system = quarter_car_1dof(a=1882.0, b=1641.0)
     numeric = system.numeric({"a": np.array([0.0, 1882.0])})
     spectrum = BaseSine(0.05, 7.6).spectrum(numeric)
-    if name == "time_domain":  # (the strategy alone: the output pass is the third group's)
+    if name == "time_domain":  # (the strategy alone: the outputs' harmonics are computed by the HB group)
         TimeDomain(steps_per_period=16, harmonics=3, max_periods=8).solve(numeric, spectrum)
     elif name == "harmonic_balance":
         HarmonicBalance(harmonics=3).solve(numeric, spectrum)
@@ -61,18 +65,21 @@ def _compile_group_here(name: str) -> float:
 
         continue_branch(system, BaseSine(0.05, 7.6), "frequency", (7.0, 7.6), harmonics=2, max_points=3)
     elif name == "outputs":
-        theta = sample_phases(16)
-        q = np.zeros((numeric.size, theta.size, numeric.n))
-        output_harmonics(numeric, spectrum, 3, samples=np.zeros((numeric.size, 2 * numeric.n, 16)))
-        output_samples(numeric, spectrum, theta, q, q)
-        nonlinear_forces(numeric, q, q)
+        # the outputs at samples, by the kernel itself: output_samples would also synthesise the inputs by the
+        # HB group's product kernel (and the outputs' harmonics are computed by the HB group's solves)
+        B, n, N, m = numeric.size, numeric.n, 16, spectrum.U.shape[1]
+        q = np.zeros((B, N, n))
+        compiled().output_kernel(q, q, q.copy(), np.zeros((3, B, N, m)), numeric.W, numeric.coef, numeric.acts,
+                                 numeric.pd, numeric.pv, numeric.win, numeric.out_q, numeric.out_dq, numeric.out_ddq,
+                                 numeric.out_u, numeric.out_terms, numeric.Minv, numeric.C, numeric.K, numeric.forcing,
+                                 True)
     else:
         raise ValueError(f"unknown kernel group {name!r} (groups: {', '.join(GROUPS)})")
     return time.perf_counter() - t0
 
 
 def precompile(*, processes: int | None = None,
-               extra: dict[str, Callable[[], Any]] | None = None) -> dict[str, float]:
+               extra: dict[str, tuple[Callable[[], Any], float]] | None = None) -> dict[str, float]:
     """Compile the solvers' kernels (those not cached yet), the groups in parallel processes.
 
     Parameters
@@ -80,8 +87,9 @@ def precompile(*, processes: int | None = None,
     processes
         Worker processes (default: the CPU count, at most one per group; 1 compiles in this process).
     extra
-        More groups: name → a module-level function that compiles them by a small call (the packages above
-        the solvers add theirs, e.g. the ride kernel of :mod:`ofrf.vehicle`).
+        More groups: name → a module-level function that compiles them by a small call, and about how many
+        seconds it takes (as :data:`GROUP_SECONDS`); the packages above the solvers add theirs, e.g. the ride
+        kernel of :mod:`ofrf.vehicle`.
 
     Returns
     -------
@@ -89,7 +97,9 @@ def precompile(*, processes: int | None = None,
         Group name → seconds its compilation (or loading from the cache) took.
     """
     jobs: dict[str, tuple[Callable[..., float], tuple[Any, ...]]] = {g: (_compile_group, (g,)) for g in GROUPS}
-    jobs.update({g: (_timed, (f,)) for g, f in (extra or {}).items()})
+    jobs.update({g: (_timed, (f,)) for g, (f, _) in (extra or {}).items()})
+    cost = {**GROUP_SECONDS, **{g: float(t) for g, (_, t) in (extra or {}).items()}}
+    jobs = dict(sorted(jobs.items(), key=lambda job: -cost[job[0]]))  # (largest first: see GROUP_SECONDS)
     workers = min(len(jobs), max(1, int(processes or os.cpu_count() or 1)))
     if workers == 1:
         return {g: f(*a) for g, (f, a) in jobs.items()}

@@ -31,7 +31,7 @@ from .comfort import WEIGHTING_DECAY
 from .roads import RoadSampler, RoadTiming, profile_and_slope
 from .settling import PERIOD_TOL, aligned_periods, decay_of, plan_window, required_duration, state_eigenvalues
 
-__all__ = ["AXLES", "BATCH_DECAY_TIMES", "CLUSTER_CHUNK", "compile_ride_kernel", "ride_chunk", "REPEAT_TOL", "SUBHARMONIC_MAX", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
+__all__ = ["AXLES", "BATCH_DECAY_TIMES", "CLUSTER_CHUNK", "compile_ride_kernel", "RIDE_COMPILE_SECONDS", "ride_chunk", "REPEAT_TOL", "SUBHARMONIC_MAX", "RANDOM_BATCHES", "RK4_STEP", "RideCase", "RideResult", "simulate_ride", "simulate_rides", "wheel_layout",
            "static_wheel_loads", "constant_value", "GRAVITY"]
 
 GRAVITY = 9.80665  # m/s²
@@ -597,6 +597,11 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
         for i, res in zip(idx, _integrate([rides[i] for i in idx], inputs, sub, fs, contact, threads)):
             out[i] = res
     return out  # type: ignore[return-value]
+
+
+#: about how long the ride kernel compiles, in seconds on 2 cores (``benchmarks/cold_start.py``; for the order
+#: in which ``ofrf compile`` hands out its groups, see :data:`ofrf.solve.precompile.GROUP_SECONDS`)
+RIDE_COMPILE_SECONDS = 13.0
 
 
 def compile_ride_kernel() -> None:
