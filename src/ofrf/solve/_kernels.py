@@ -2023,7 +2023,7 @@ def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, 
                 g[size] = b
                 size += 1
         n = q0.shape[0]
-        nt, nc = pd.shape
+        nc = pd.shape[1]
         S = Tf.shape[0] // 2
         ns = 2 * n
         hd = max(depth, 1)
