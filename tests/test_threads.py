@@ -94,13 +94,19 @@ def test_run_blocks_covers_the_range_once_on_the_threads_asked_for():
 
 @pytest.mark.parametrize("method", ["hb", "time"])
 def test_the_thread_count_does_not_change_a_number(method):
-    a, b = np.meshgrid(np.linspace(0, 4000, 24), np.linspace(0, 4000, 24))
+    a, b = np.meshgrid(np.linspace(0, 4000, 20), np.linspace(0, 4000, 20))
     values = {"a": a.ravel(), "b": b.ravel()}
     runs = [steady_state(quarter_car_1dof(), BaseSine(0.05, 7.6), values=values, method=method, threads=t)
             for t in (1, min(2, numba.config.NUMBA_NUM_THREADS))]
     assert np.array_equal(runs[0].amplitude("transmitted_force"), runs[1].amplitude("transmitted_force"),
                           equal_nan=True)
     assert list(runs[0].status) == list(runs[1].status)
+    # the diagnostics too, also of the points that never settle (the time domain's error estimate and period
+    # count of those once depended on the chunk a point fell in)
+    assert np.array_equal(runs[0].residual, runs[1].residual, equal_nan=True)
+    assert np.array_equal(runs[0].iterations, runs[1].iterations)
+    if method == "time":
+        assert sum(s.value == "not-periodic" for s in runs[0].status) > 0  # (the grid has such points)
 
 
 def test_the_command_line_reports_a_bad_environment_value(monkeypatch, capsys):

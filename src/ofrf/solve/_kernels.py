@@ -1852,7 +1852,9 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
     return np.inf, False
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+# (IEEE arithmetic, no fast-math: the loop vectorises, and with fast-math its vector body and scalar remainder
+# rounded differently, so a point's extrapolation depended on its column in the chunk, i.e. on the thread count)
+@njit(cache=True, error_model="numpy")
 def _secant_lanes2(X, F, first, mq, mv, max_rate, L, xs, rate, ok):
     """:func:`_secant_point` for a single-dof model (state of 2, three pairs), in closed form, for the
     points ``b < L`` at once.
@@ -1997,7 +1999,9 @@ def _restore_state(ql, dql, prev, x, b, n):
         prev[k, b] = x[k, b]
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST, error_model="numpy")
+# (no fast-math here either, see _secant_lanes2: the per-period bookkeeping's loops over the points vectorise;
+# the RK4 steps keep theirs, in their own functions)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape,
                tol, min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate,
                slow_needed):
