@@ -119,3 +119,19 @@ def test_from_rest_where_the_time_domain_diverges_holds_no_numbers(m1):
     r = steady_state(m1, Sine(5.0, 1.0), values={"a": [1.0, 9.0], "b": -1.0}, response="from-rest")
     assert [s.value for s in r.status] == ["diverging", "diverging"]
     assert np.all(np.isnan(r.amplitude("transmitted_force"))) and np.all(np.isnan(r.dof_harmonics))
+
+
+def test_a_combined_result_has_the_whole_batch_whatever_piece_comes_first(m1):
+    """Pieces solved on a subset carry the subset's values; the combination must carry the batch's (a
+    refinement listed its subset first, and a design's band check got 23 points back for 34)."""
+    from ofrf.solve.resolve import _combine
+
+    a = np.linspace(0.5, 3.0, 6)
+    exc = Sine(0.2, 1.0)
+    full = steady_state(m1, exc, values={"a": a, "b": -0.5 * np.ones(6)}, harmonics=5)
+    sub = steady_state(m1, exc, values={"a": a[:2], "b": -0.5 * np.ones(2)}, harmonics=5)
+    out = _combine(6, [(sub, np.arange(2), np.arange(2)), (full, np.arange(2, 6), np.arange(2, 6))], [""] * 6, {})
+    assert out.size == 6
+    assert np.array_equal(out.values["a"], a)
+    assert np.array_equal(out.dof_harmonics[:2], sub.dof_harmonics)
+    assert np.array_equal(out.dof_harmonics[2:], full.dof_harmonics[2:])

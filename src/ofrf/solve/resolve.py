@@ -92,9 +92,11 @@ def _combine(B: int, pieces: list[tuple[SteadyState, np.ndarray, np.ndarray]], n
              extra: dict[str, Any]) -> SteadyState:
     """A result of ``B`` points whose rows ``dst`` come from rows ``src`` of each piece's result.
 
-    Every point must be covered; ``notes[b]`` (if not empty) is appended to point ``b``'s message.
+    Every point must be covered; ``notes[b]`` (if not empty) is appended to point ``b``'s message. The
+    batch's own fields (values, frequency, model arrays) come from the first piece that holds the whole
+    batch (a piece solved on a subset has only the subset's; with none, the caller sets them).
     """
-    first = pieces[0][0]
+    first = next((p[0] for p in pieces if p[0].size == B), pieces[0][0])
     H = max(p[0].dof_harmonics.shape[-1] - 1 for p in pieces)
     n = first.dof_harmonics.shape[1]
     Q = np.zeros((B, n, H + 1), dtype=complex)
@@ -263,7 +265,7 @@ def _refine(hb: HarmonicBalance, td: SteadyState, problem: Problem) -> SteadySta
         return td
     sub = run_strategy(hb, problem.take(ok), init=td.dof_harmonics[ok])
     other = np.setdiff1d(np.arange(td.size), ok)
-    return _combine(td.size, [(sub, np.arange(ok.size), ok), (td, other, other)], [""] * td.size, {})
+    return _combine(td.size, [(td, other, other), (sub, np.arange(ok.size), ok)], [""] * td.size, {})
 
 
 def _amplitude_of(ss: SteadyState, objective: str) -> np.ndarray:
