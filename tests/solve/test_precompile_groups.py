@@ -11,12 +11,12 @@ import pytest
 
 from ofrf.solve.precompile import GROUPS
 
-CHILD = r"""
-import json, sys
+#: (in both child scripts) ``names`` collects the ofrf functions numba compiles after ``record()``
+RECORD = r"""
 import numba.core.event as ev
-from ofrf.solve.precompile import _compile_group
 
 names = set()
+
 
 class Record(ev.Listener):
     def on_start(self, e):
@@ -27,7 +27,16 @@ class Record(ev.Listener):
         if f.__module__.startswith("ofrf."):
             names.add(f"{f.__module__}.{f.__qualname__}")
 
-ev.register("numba:compile", Record())
+
+def record():
+    ev.register("numba:compile", Record())
+"""
+
+CHILD = RECORD + r"""
+import json, sys
+from ofrf.solve.precompile import _compile_group
+
+record()
 if sys.argv[1] == "rides":
     from ofrf.vehicle.ride import compile_ride_kernel
     compile_ride_kernel()
@@ -50,10 +59,9 @@ def test_no_two_kernel_groups_compile_the_same_function(tmp_path):
         assert not compiled[a] & compiled[b], f"{a} and {b} both compile {sorted(compiled[a] & compiled[b])}"
 
 
-READY = r"""
+READY = RECORD + r"""
 import json, sys
 import numpy as np
-import numba.core.event as ev
 from ofrf.excitation import BaseSine
 from ofrf.model import quarter_car_1dof
 from ofrf.solve import kernel_tier, steady_state
@@ -66,18 +74,7 @@ from ofrf.vehicle.roads import Bump, SpeedProfile
 for group in GROUPS:
     _compile_group(group)
 compile_ride_kernel()
-names = set()
-
-class Record(ev.Listener):
-    def on_start(self, e):
-        pass
-
-    def on_end(self, e):
-        f = e.data["dispatcher"].py_func
-        if f.__module__.startswith("ofrf."):
-            names.add(f"{f.__module__}.{f.__qualname__}")
-
-ev.register("numba:compile", Record())
+record()
 system, exc = quarter_car_1dof(), BaseSine(0.05, 7.6)
 values = {"a": np.linspace(0.0, 3000.0, 9), "b": np.linspace(0.0, 2000.0, 9)}
 with kernel_tier("compiled"):

@@ -265,7 +265,7 @@ def _refine(hb: HarmonicBalance, td: SteadyState, problem: Problem) -> SteadySta
         return td
     sub = run_strategy(hb, problem.take(ok), init=td.dof_harmonics[ok])
     other = np.setdiff1d(np.arange(td.size), ok)
-    return _combine(td.size, [(td, other, other), (sub, np.arange(ok.size), ok)], [""] * td.size, {})
+    return _combine(td.size, [(sub, np.arange(ok.size), ok), (td, other, other)], [""] * td.size, {})
 
 
 def _amplitude_of(ss: SteadyState, objective: str) -> np.ndarray:
