@@ -31,21 +31,17 @@ def mixed_system():
 
 
 def residual(num, x, H, omega, want_jac):
+    """The compiled residual (and Jacobian) at one point, through the kernels' batch entry."""
     n = num.n
-    nt, nc = num.pd.shape
     N = aliasing_free_samples(H, num.max_degree)
     cosT, sinT = fourier_tables(2 * H, N)
     L = 2 * H + 1
-    scratch = kern.hb_scratch(n, nc, N, H)
-    R = np.empty(n * L)
-    J = np.empty((n * L, n * L))
-    Fext = np.zeros((n, L))
-    Fext[0, 1] = 1.0
-    kern._hb_residual(np.ascontiguousarray(x), omega, H, num.M[0], num.C[0], num.K[0], num.W[0], num.coef[0],
-                      num.acts[0], num.pd, num.pv, num.win, Fext, cosT, sinT, want_jac, R, scratch)
-    if want_jac:
-        kern._hb_jacobian(omega, H, num.M[0], num.C[0], num.K[0], cosT, sinT, nt, J, scratch)
-    return R.copy(), J.copy()
+    Fext = np.zeros((1, n, L))
+    Fext[0, 0, 1] = 1.0
+    R, J = kern.hb_residual_batch(np.ascontiguousarray(x)[None], np.array([float(omega)]), num.M[:1], num.C[:1],
+                                  num.K[:1], num.W[:1], num.coef[:1], num.acts[:1], num.pd, num.pv, num.win, Fext,
+                                  cosT, sinT, H, bool(want_jac), False)
+    return R[0].copy(), J[0].copy()
 
 
 @pytest.mark.parametrize("H", [1, 4, 7])

@@ -1,4 +1,5 @@
-"""The decorator of the kernel module: numba's ``njit``, or the identity in the module's interpreted copy.
+"""The decorators of the kernel modules: numba's ``njit`` (with or without a Python entry), or the identity
+in the kernel module's interpreted copy.
 
 :mod:`._kernels` is loaded twice at most: as itself (compiled by numba) and, by :mod:`._backend`, as
 :data:`INTERPRETED_MODULE`, the same source run by Python.
@@ -6,6 +7,7 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from typing import Any
 
@@ -15,19 +17,24 @@ __all__ = ["INTERPRETED_MODULE", "jit_decorator"]
 INTERPRETED_MODULE = f"{__package__}._kernels_interpreted"
 
 
-def jit_decorator(module_name: str) -> Callable[..., Any]:
-    """numba's ``njit`` for the kernel module, the identity decorator for its interpreted copy.
+def jit_decorator(module_name: str, *, helper: bool = False) -> Callable[..., Any]:
+    """numba's ``njit`` for a kernel module, the identity decorator for the kernels' interpreted copy.
 
     Parameters
     ----------
     module_name
         ``__name__`` of the module that decorates its kernels.
+    helper
+        For the functions that only other kernels call: compiled without numba's Python entry (the wrapper
+        that unboxes a Python call's arguments, a large share of a small function's compile time: some 10 %
+        of the whole kernel groups'). Calling one from Python raises :class:`TypeError` (numba itself would
+        crash the interpreter: there is nothing to call).
 
     Returns
     -------
     callable
-        ``numba.njit``; in :data:`INTERPRETED_MODULE` a decorator that returns the function itself, used as
-        ``@njit`` or ``@njit(cache=True, ...)`` alike.
+        ``numba.njit`` (``helper``: a variant of it); in :data:`INTERPRETED_MODULE` a decorator that returns
+        the function itself, used as ``@njit`` or ``@njit(cache=True, ...)`` alike.
 
     Examples
     --------
@@ -35,11 +42,16 @@ def jit_decorator(module_name: str) -> Callable[..., Any]:
     >>> f = identity(cache=True)(lambda x: x + 1)
     >>> f(1), identity(f) is f
     (2, True)
+    >>> inner = jit_decorator(__name__, helper=True)(lambda x: x + 1)
+    >>> inner(1)
+    Traceback (most recent call last):
+    ...
+    TypeError: <lambda> runs inside compiled kernels only: it has no Python entry
     """
     if module_name != INTERPRETED_MODULE:
         from numba import njit
 
-        return njit
+        return _without_python_entry(njit) if helper else njit
 
     def identity(*args: Any, **options: Any) -> Any:
         if len(args) == 1 and callable(args[0]) and not options:
@@ -47,3 +59,31 @@ def jit_decorator(module_name: str) -> Callable[..., Any]:
         return lambda f: f
 
     return identity
+
+
+def _without_python_entry(njit: Callable[..., Any]) -> Callable[..., Any]:
+    """``njit`` whose dispatchers have no Python (nor C-callback) wrapper and refuse calls from Python."""
+
+    def decorate(*args: Any, **options: Any) -> Any:
+        def build(func: Callable[..., Any]) -> Any:
+            dispatcher = njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(func)
+            dispatcher.__class__ = _refusing(type(dispatcher))
+            return dispatcher
+
+        if len(args) == 1 and callable(args[0]) and not options:
+            return build(args[0])
+        return build
+
+    return decorate
+
+
+@functools.cache
+def _refusing(base: type) -> type:
+    """A subclass of numba's dispatcher class whose Python call raises (compiled callers do not go through
+    it)."""
+
+    class KernelHelper(base):  # type: ignore[misc, valid-type]
+        def __call__(self, *args: Any, **kwargs: Any) -> Any:
+            raise TypeError(f"{self.py_func.__name__} runs inside compiled kernels only: it has no Python entry")
+
+    return KernelHelper

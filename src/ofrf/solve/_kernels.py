@@ -24,8 +24,10 @@ from ._codes import (HB_CONVERGED, HB_MAX_ITER, HB_NO_DESCENT, HB_NONFINITE, HB_
                      MARCH_END, MARCH_FAILED, MARCH_MAX_POINTS, TD_CONVERGED, TD_DIVERGED, TD_SLOW)
 from ._jit import INTERPRETED_MODULE, jit_decorator
 
-# numba's njit here; the identity in the interpreted copy of this module (see :mod:`._backend`)
+# numba's njit here, the identity in the interpreted copy of this module (see :mod:`._backend`): njit for the
+# kernels called from Python, helper for those only other kernels call (no Python entry compiled)
 njit = jit_decorator(__name__)
+helper = jit_decorator(__name__, helper=True)
 
 # largest contraction rate of a coarse-transient extrapolation that is refined at full resolution (above it
 # the point restarts at full resolution: see :func:`td_run`)
@@ -38,7 +40,7 @@ _COARSE_MAX_RATE = 0.98
 _FAST = {"reassoc", "contract", "arcp", "nsz"}
 
 
-@njit(cache=True, inline="always")
+@helper(cache=True, inline="always")
 def _monomial_times(val, Z, V, ed, ev, L, drop_c=-1, drop_kind=0):
     """``val[i] *= Π_c Z[c, i]^ed[c] · V[c, i]^ev[c]`` for columns ``i < L``.
 
@@ -66,7 +68,7 @@ def _monomial_times(val, Z, V, ed, ev, L, drop_c=-1, drop_kind=0):
                 val[i] *= V[c, i]
 
 
-@njit(cache=True, inline="always")
+@helper(cache=True, inline="always")
 def _window_times(val, Z, V, w, L):
     """Zero ``val[i]`` where the term's window excludes sample ``i``.
 
@@ -93,7 +95,7 @@ def _window_times(val, Z, V, w, L):
 _OUT_BLOCK = 64  # rows or points per block (work arrays, parallel tasks) in the batched kernels
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _rows_times(X, rows, T, out):
     """``out[r] = X[r] @ T`` for the first ``rows`` rows (``T (K, M)`` a small table, ``out (·, M)``).
 
@@ -111,7 +113,7 @@ def _rows_times(X, rows, T, out):
                     out[r, c] += x * T[k, c]
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _project_rows(X, rows, St, out):
     """Harmonics ``out[r]`` (interleaved ``(re, im)``, k = 0…H) of the first ``rows`` rows of samples ``X``.
 
@@ -214,7 +216,7 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
 
 
 
-@njit(cache=True, inline="always")
+@helper(cache=True, inline="always")
 def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
     """``vals[t, i]``: every term of one point at its samples (states sample-last, ``qT, dqT (n, N)``).
 
@@ -237,7 +239,7 @@ def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
         _window_times(vals[t], Z, V, win[t], N)
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
     """``acc = M⁻¹(F − C q̇ − K q − Σ_t acts_t vals_t)`` of point ``b`` along a last axis of length ``L``.
 
@@ -277,7 +279,7 @@ def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
                 acc[j, i] += w * f[l2, i]
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq, vals, u, L, y):
     """``y[o] = Σ`` weights of point ``b`` × ``q, q̇, q̈ (n, ·)``, terms ``vals (nt, ·)`` and inputs
     ``u (3, m, ·)``, along a last axis of length ``L`` (samples or interleaved harmonics); ``y (no, ·)``.
@@ -312,7 +314,7 @@ def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq,
                     acc[i] += w * vals[t, i]
 
 
-@njit(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _times_jkw(src, dst, w, M2):
     """``dst = (jkω) src`` for interleaved complex coefficients k = 0…M2/2−1."""
     for k in range(M2 // 2):
@@ -479,7 +481,7 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
 # ---------------------------------------------------------------------------
 # harmonic balance
 # ---------------------------------------------------------------------------
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval, f, Gq, Gv):
     """Generalised nonlinear forces at ``N`` samples of one point (loops vectorised over the samples).
 
@@ -551,7 +553,7 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval
                                 Gv[j, l2, i] += w * dval[i]
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
     """Displacements and velocities ``qs, vs (n, N)`` at the table's phases from real coefficients ``x``."""
     n = x.shape[0]
@@ -573,7 +575,7 @@ def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
             vs[j, i] *= omega
 
 
-@njit(cache=True)
+@helper(cache=True)
 def hb_scratch(n, nc, N, H):
     """Work arrays of one harmonic-balance point (allocated once per thread and reused).
 
@@ -589,7 +591,7 @@ def hb_scratch(n, nc, N, H):
     )
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, want_derivs, R, scratch):
     """Residual ``R (n*(2H+1),)`` of the AFT harmonic balance at ``x (n, 2H+1)``.
 
@@ -628,7 +630,7 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, s
                 R[base + 2 * k] += -Bm * x[l2, 2 * k - 1] + A * x[l2, 2 * k]
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _fourier_cs(G, j, l2, N, M2, cosT, sinT, c, s):
     """``c_m, s_m = (1/N) Σ_i G[j, l2, i] (cos, sin)(mθ_i)`` for m = 0…M2; False (nothing written) if all zero."""
     nz = False
@@ -651,7 +653,7 @@ def _fourier_cs(G, j, l2, N, M2, cosT, sinT, c, s):
     return True
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
     """Jacobian ``J (n(2H+1), n(2H+1))`` of :func:`_hb_residual` from the derivative samples it left in ``scratch``.
 
@@ -723,7 +725,7 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
                         J[r0 + 2 * k, c0 + 2 * p] += lw * (sv[k + p] + sd)
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _lu_solve_sign(A, b, out):
     """Solve ``A x = b`` by Gaussian elimination with partial pivoting (A, b overwritten).
 
@@ -773,7 +775,7 @@ def _lu_solve_sign(A, b, out):
     return pmin / pmax, sign
 
 
-@njit(cache=True, inline="always")
+@helper(cache=True, inline="always")
 def _lu_solve(A, b, out):
     """:func:`_lu_solve_sign`'s pivot ratio only (0 when singular)."""
     return _lu_solve_sign(A, b, out)[0]
@@ -793,7 +795,7 @@ if __name__ != INTERPRETED_MODULE:
     _llvm.add_symbol("ofrf_dgesv", _cython_address("scipy.linalg.cython_lapack", "dgesv"))
     _dgesv = _types.ExternalFunction("ofrf_dgesv", _types.void(*([_types.voidptr] * 8)))
 
-    @njit(cache=True)
+    @helper(cache=True)
     def _gesv(a, x, ipiv, ints):
         """LAPACK ``dgesv``: ``a`` (``n²``, Fortran order) → its LU factors, ``x`` (``n``) → the solution;
         ``ints`` holds ``n, 1, info, n``."""
@@ -809,7 +811,7 @@ else:
             ints[2] = 1
 
 
-@njit(cache=True)
+@njit(cache=True)  # (the tests call it from Python)
 def _lapack_solve(A, b, out):
     """Solve ``A x = b`` by LAPACK (``gesv``) into ``out``; returns ``‖b‖∞ / (‖A‖∞ ‖x‖∞)``.
 
@@ -853,7 +855,7 @@ def _lapack_solve(A, b, out):
     return bnorm / (anorm * xn)
 
 
-@njit(cache=True, inline="always")
+@helper(cache=True, inline="always")
 def _maxabs(R):
     m = 0.0
     for r in range(R.shape[0]):
@@ -1046,7 +1048,7 @@ def hb_residual_batch(x, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT,
     return R, J
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _poly_eval(P, e0, z, out):
     """``out = Σ_p P[p] z^(p + e0)`` for a stack of coefficient arrays ``P (np, m)`` (flattened)."""
     m = out.shape[0]
@@ -1058,7 +1060,7 @@ def _poly_eval(P, e0, z, out):
             out[i] += P[p, i] * zp
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _family_arrays(lam, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp, M, C, K, W, coef, acts,
                    Fext):
     """The model arrays of one lane at parameter ``lam`` from their polynomials in ``z = lam / zref``.
@@ -1076,7 +1078,7 @@ def _family_arrays(lam, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, a
     return lam if omega_is_lam else omega0
 
 
-@njit(cache=True)
+@helper(cache=True)
 def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp,
                   pd, pv, win, cosT, sinT, H, tol, max_iter, work, t_out):
     """Bordered Newton corrector of one lane (``y`` updated in place) and the tangent at its solution.
@@ -1165,35 +1167,20 @@ def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, M
     return ok, it, sign
 
 
-@njit(cache=True, nogil=True)
-def _correct_rows(b0, b1, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp,
-                  actsp, Fp, pd, pv, win, cosT, sinT, H, tol, max_iter, ok, iters, tan, det):
-    """Rows ``b0 … b1-1`` of :func:`hb_correct` (work arrays allocated once for them)."""
-    n = int(np.sqrt(Mp.shape[2]))
-    work = _lane_work(n, Wp.shape[2] // n, coefp.shape[2], H, cosT.shape[1])
-    for b in range(b0, b1):
-        ln = lanes[b]
-        o, it, sg = _correct_lane(y[b], c[b], g[b], t_prev[b], xs[b], ls, fs[b], zref, e0, omega0[ln],
-                                  omega_is_lam, Mp[ln], Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln],
-                                  pd, pv, win, cosT, sinT, H, tol, max_iter, work, tan[b])
-        ok[b] = o
-        iters[b] = it
-        det[b] = sg
-
-
-def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp,
-               pd, pv, win, cosT, sinT, H, tol, max_iter, threads):
+def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win, cosT, sinT, H,
+               tol, max_iter, threads):
     """Arclength correctors of many lanes (branch directions) in one call; see :func:`_correct_lane`.
 
-    With ``threads`` False the rows run on the calling thread (no thread-pool launch: a few lanes cost
-    less than waking the pool).
+    Run by :func:`_march_rows` (one compiled function for both: a second caller of the corrector would compile
+    it again). With ``threads`` False the rows run on the calling thread (no thread-pool launch: a few lanes
+    cost less than waking the pool).
 
     Parameters
     ----------
     y : (B, nu+1) scaled starts (overwritten with the solutions); c, t_prev : (B, nu+1); g : (B,)
-    lanes : (B,) the branch of each row, indexing ``omega0 (branches,)`` and the polynomial coefficients
-        ``Mp (lanes, np, n*n)``, ``Cp``, ``Kp``, ``Wp (lanes, np, nc*n)``,
-        ``coefp (lanes, np, nt)``, ``actsp (lanes, np, nt*n)``, ``Fp (lanes, np, n*(2H+1))``
+    lanes : (B,) the branch of each row, indexing ``omega0 (branches,)`` and the seven polynomial coefficient
+        stacks ``P = (Mp, Cp, Kp, Wp, coefp, actsp, Fp)``: ``Mp (lanes, np, n*n)``, ``Cp``, ``Kp``,
+        ``Wp (lanes, np, nc*n)``, ``coefp (lanes, np, nt)``, ``actsp (lanes, np, nt*n)``, ``Fp (lanes, np, n*(2H+1))``
     xs, fs : (B,) scales of the unknowns and of the residual rows; ls, zref : scalars; e0 : lowest exponent
 
     Returns
@@ -1201,17 +1188,19 @@ def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_la
     ok : (B,) bool; iterations : (B,); tangent : (B, nu+1); det_sign : (B,)
     """
     B, m = y.shape
-    ok = np.zeros(B, dtype=np.bool_)
+    state = np.zeros(B, dtype=np.int64)
     iters = np.zeros(B, dtype=np.int64)
-    tan = np.zeros((B, m))
-    det = np.zeros(B)
-    run_blocks(_correct_rows, B, y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp,
-               coefp, actsp, Fp, pd, pv, win, cosT, sinT, H, tol, max_iter, ok, iters, tan, det,
-               threads=None if threads else 1)
-    return ok, iters, tan, det
+    tan = np.zeros((B, 1, m))
+    det = np.zeros((B, 1))
+    fopts = np.array([tol, 0.0, 0.0, 0.0, 0.0, 0.0])
+    iopts = np.array([max_iter, 0], dtype=np.int64)
+    run_blocks(_march_rows, B, np.bool_(True), y, t_prev, c, g, np.zeros(B), np.zeros(B, dtype=np.int64), state,
+               np.zeros((B, 1, m)), tan, det, iters, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv,
+               win, cosT, sinT, H, fopts, iopts, threads=None if threads else 1)
+    return state == 1, iters, tan[:, 0], det[:, 0]
 
 
-@njit(cache=True)
+@helper(cache=True)
 def _lane_work(n, nc, nt, H, N):
     """Work arrays of :func:`_correct_lane` for models of ``n`` dofs, ``nc`` columns and ``nt`` terms."""
     L = 2 * H + 1
@@ -1226,11 +1215,14 @@ def _lane_work(n, nc, nt, H, N):
 
 
 @njit(cache=True, nogil=True)
-def _march_rows(b0, b1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
-                omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts):
-    """Lanes ``b0 … b1-1`` of :func:`hb_march`, each until it stops or its output rows are full (work arrays
-    allocated once for them; one function rather than a loop calling a lane function, which numba would
-    compile twice)."""
+def _march_rows(b0, b1, correct_only, y, t, cs, gs, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs,
+                zref, e0, omega0, omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts):
+    """Lanes ``b0 … b1-1`` of :func:`hb_march`, each until it stops or its output rows are full; with
+    ``correct_only``, rows ``b0 … b1-1`` of :func:`hb_correct` (``t`` the previous tangents, ``cs, gs`` the
+    hyperplanes; ``state`` 1 where the corrector converged, ``nout`` its iterations, ``Tout[:, 0]`` and
+    ``Dout[:, 0]`` the tangent and the determinant's sign). Work arrays are allocated once for the rows;
+    one function for both, and no loop calling a lane function: numba would compile the corrector, or the
+    lane function, once in each caller."""
     m = y.shape[1]
     n = int(np.sqrt(P[0].shape[2]))
     work = _lane_work(n, P[3].shape[2] // n, P[4].shape[2], H, cosT.shape[1])
@@ -1238,6 +1230,16 @@ def _march_rows(b0, b1, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs
     Mp, Cp, Kp, Wp, coefp, actsp, Fp = P
     tol, min_step, max_step, cos_turn, lo, hi = fopts[0], fopts[1], fopts[2], fopts[3], fopts[4], fopts[5]
     max_iter, max_points = iopts[0], iopts[1]
+    if correct_only:
+        for b in range(b0, b1):
+            ln = lanes[b]
+            ok, it, sg = _correct_lane(y[b], cs[b], gs[b], t[b], xs[b], ls, fs[b], zref, e0, omega0[ln],
+                                       omega_is_lam, Mp[ln], Cp[ln], Kp[ln], Wp[ln], coefp[ln], actsp[ln], Fp[ln],
+                                       pd, pv, win, cosT, sinT, H, tol, max_iter, work, Tout[b, 0])
+            state[b] = 1 if ok else 0
+            nout[b] = it
+            Dout[b, 0] = sg
+        return
     for b in range(b0, b1):
         ln = lanes[b]
         k = 0
@@ -1327,8 +1329,9 @@ def hb_march(y, t, h, count, state, capacity, lanes, xs, ls, fs, zref, e0, omega
     Dout = np.zeros((B, capacity))
     nout = np.zeros(B, dtype=np.int64)
     # (lanes differ in length: the pieces are handed out as threads come free)
-    run_blocks(_march_rows, B, y, t, h, count, state, Yout, Tout, Dout, nout, lanes, xs, ls, fs, zref, e0, omega0,
-               omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts, threads=None if threads else 1)
+    run_blocks(_march_rows, B, np.bool_(False), y, t, np.zeros((B, m)), np.zeros(B), h, count, state, Yout, Tout,
+               Dout, nout, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts,
+               iopts, threads=None if threads else 1)
     return Yout, Tout, Dout, nout
 
 
@@ -1433,7 +1436,7 @@ def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sin
     return Phi_out
 
 
-@njit(cache=True, inline="always")
+@helper(cache=True, inline="always")
 def _state_matmul(Aq, Av, i, X, out, n, Lc):
     """``out = A_i X`` for the state matrix ``A_i = [[0, I], [Aq_i, Av_i]]``, batch-last ``(2n, 2n, Lc)``."""
     ns = 2 * n
@@ -1450,7 +1453,7 @@ def _state_matmul(Aq, Av, i, X, out, n, Lc):
 # ---------------------------------------------------------------------------
 # time domain: fixed-step RK4, vectorised across the batch
 # ---------------------------------------------------------------------------
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, win, Lc, z, v, val, f, acc):
     """Accelerations of the first ``Lc`` points (chunk-local, batch-last arrays), written to ``acc (n, ·)``."""
     n = q.shape[0]
@@ -1497,7 +1500,7 @@ def _td_deriv(q, dq, Fi, Minv, C, K, W, coef, acts, pd, pv, win, Lc, z, v, val, 
 _CUBIC_MIXED = (3, 4, 6, 7, 8)
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _cubic(P, b, x, y, mixed):
     """``Σ_m P[m, b] x^i y^j`` over :data:`~._codes.CUBIC_MONOMIALS`; without ``mixed`` (a literal) the
     monomials of :data:`_CUBIC_MIXED` are left out (zero in a damper polynomial in ``q̇``)."""
@@ -1507,7 +1510,7 @@ def _cubic(P, b, x, y, mixed):
     return v
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _rk4_point_cubic(q, dq, f0, f1, f2, P, b, hb, mq, mv, start, mixed):
     """One RK4 step of single-dof point ``b`` (see :func:`_rk4_step_cubic`); ``f0, f1, f2`` the forcing at
     the step's start, middle and end."""
@@ -1536,7 +1539,7 @@ def _rk4_point_cubic(q, dq, f0, f1, f2, P, b, hb, mq, mv, start, mixed):
     mv[b] = np.maximum(mv[b], abs(yn))
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@helper(cache=True, fastmath=_FAST, error_model="numpy")
 def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed, stride):
     """One RK4 step of the first ``L`` single-dof points, ``q̈ = F(t) + Σ_m P_m q^i q̇^j``, in place.
 
@@ -1573,7 +1576,7 @@ def _rk4_step_cubic(q, dq, F, s, S, P, h, L, mq, mv, start, mixed, stride):
                              False)
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _rk4_stage(q, dq, vel, acc, kq, qt, dqt, c, h, L):
     """Store the stage slope ``kq = vel`` and form the next stage state ``q + c h vel, q̇ + c h acc``.
 
@@ -1586,7 +1589,7 @@ def _rk4_stage(q, dq, vel, acc, kq, qt, dqt, c, h, L):
             qt[j, b] = q[j, b] + c * h[b] * kq[j, b]
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@helper(cache=True, fastmath=_FAST, error_model="numpy")
 def _rk4_step(q, dq, F, s, S, Minv, C, K, W, coef, acts, pd, pv, win, h, L, work, z, v, val, mq, mv, stride):
     """One RK4 step of the first ``L`` points of any model (batch-last arrays), in place.
 
@@ -1642,7 +1645,7 @@ def orbit_estimate(d, d_prev, rho_measured):
     return (0.0 if d == 0.0 else e), rho
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, fastmath=_FAST, error_model="numpy")  # (the tests call it from Python)
 def _spectral_radius(A, m, Q, rtol):
     """Largest eigenvalue modulus ``ρ`` of the leading ``m × m`` block of the real matrix ``A``.
 
@@ -1694,7 +1697,7 @@ def _spectral_radius(A, m, Q, rtol):
     return np.exp(log_est)
 
 
-@njit(cache=True, fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _mgs_column(D, R, k0, i, ns):
     """Modified Gram-Schmidt step: column ``k0 + i`` of ``D (ns, ·)`` against columns ``k0 … k0+i-1``
     (orthonormal already), coefficients into ``R[:i+1, i]``.
@@ -1729,7 +1732,7 @@ def _mgs_column(D, R, k0, i, ns):
     return False
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")
+@njit(cache=True, fastmath=_FAST, error_model="numpy")  # (the tests call it from Python)
 def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
     """Multisecant extrapolation of one point's Poincaré map to its fixed point.
 
@@ -1854,7 +1857,7 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
 
 # (IEEE arithmetic, no fast-math: the loop vectorises, and with fast-math its vector body and scalar remainder
 # rounded differently, so a point's extrapolation depended on its column in the chunk, i.e. on the thread count)
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy")  # (the tests call it from Python)
 def _secant_lanes2(X, F, first, mq, mv, max_rate, L, xs, rate, ok):
     """:func:`_secant_point` for a single-dof model (state of 2, three pairs), in closed form, for the
     points ``b < L`` at once.
@@ -1948,26 +1951,26 @@ def _secant_lanes2(X, F, first, mq, mv, max_rate, L, xs, rate, ok):
 # Compaction of batch-last arrays: the moves ``a[..., dst[i]] = a[..., src[i]]`` (i < nm, in order), applied
 # row by row, so that each row (contiguous along the batch) is read once for all the moves of a period rather
 # than once per moved point.
-@njit(cache=True)
+@helper(cache=True)
 def _move1(a, dst, src, nm):
     for i in range(nm):
         a[dst[i]] = a[src[i]]
 
 
-@njit(cache=True)
+@helper(cache=True)
 def _move2(a, dst, src, nm):
     for r in range(a.shape[0]):
         _move1(a[r], dst, src, nm)
 
 
-@njit(cache=True)
+@helper(cache=True)
 def _move3(a, dst, src, nm):
     for r in range(a.shape[0]):
         for r2 in range(a.shape[1]):
             _move1(a[r, r2], dst, src, nm)
 
 
-@njit(cache=True)
+@helper(cache=True)
 def _padded_width(L):
     """Width of the batch-last work arrays of a chunk of ``L`` points: ``≡ 24 (mod 64)``, at least ``L``.
 
@@ -1978,7 +1981,7 @@ def _padded_width(L):
     return 64 * ((L + 63) // 64) + 24
 
 
-@njit(cache=True)
+@helper(cache=True)
 def _gather_columns(a, g, Lw):
     """``a[:, g]`` in the first ``g.size`` columns of a zeroed ``(rows, Lw)`` array."""
     out = np.zeros((a.shape[0], Lw))
@@ -1988,7 +1991,7 @@ def _gather_columns(a, g, Lw):
     return out
 
 
-@njit(cache=True)
+@helper(cache=True)
 def _restore_state(ql, dql, prev, x, b, n):
     """Point ``b`` starts the next period at the state ``x[:, b]`` (``(q, q̇)`` stacked): its states and its
     period start."""

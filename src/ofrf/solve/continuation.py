@@ -642,7 +642,7 @@ class _Scaled:
             ok, iters, t, det = compiled().hb_correct(
                 y, np.ascontiguousarray(c), np.ascontiguousarray(g, dtype=float), np.ascontiguousarray(t_prev),
                 self.rows[lanes], self.xs[lanes], float(self.ls), self.fs[lanes], float(zref),
-                int(e0), omega0, fam.parameter == "frequency", *P, fam.pd, fam.pv, fam.win, fam.cosT, fam.sinT,
+                int(e0), omega0, fam.parameter == "frequency", P, fam.pd, fam.pv, fam.win, fam.cosT, fam.sinT,
                 fam.H, float(tol), int(max_iter), work >= _THREADED_WORK)
             ok &= np.isfinite(y.sum(axis=1) + t.sum(axis=1))
             return y, ok, iters, t, det

@@ -33,9 +33,13 @@ import contextlib
 from collections.abc import Iterator
 
 import numpy as np
-from numba import njit
 
 from .._threads import run_blocks
+from ..solve._jit import jit_decorator
+
+# the kernel called from Python, and the helpers only kernels call (compiled without a Python entry)
+njit = jit_decorator(__name__)
+helper = jit_decorator(__name__, helper=True)
 
 __all__ = ["LANES", "integrate_rides"]
 
@@ -51,64 +55,64 @@ _ZERO = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 # lane tuples: one float per ride of the pack
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _ld1(a):
     return (a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7])
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _ld2(a, i):
     return (a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5], a[i, 6], a[i, 7])
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _st2(a, i, x):
     a[i, 0], a[i, 1], a[i, 2], a[i, 3] = x[0], x[1], x[2], x[3]
     a[i, 4], a[i, 5], a[i, 6], a[i, 7] = x[4], x[5], x[6], x[7]
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _fma(x, y, z):
     """``x y + z``."""
     return (x[0] * y[0] + z[0], x[1] * y[1] + z[1], x[2] * y[2] + z[2], x[3] * y[3] + z[3],
             x[4] * y[4] + z[4], x[5] * y[5] + z[5], x[6] * y[6] + z[6], x[7] * y[7] + z[7])
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _fnma(x, y, z):
     """``z − x y``."""
     return (z[0] - x[0] * y[0], z[1] - x[1] * y[1], z[2] - x[2] * y[2], z[3] - x[3] * y[3],
             z[4] - x[4] * y[4], z[5] - x[5] * y[5], z[6] - x[6] * y[6], z[7] - x[7] * y[7])
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _mul(x, y):
     return (x[0] * y[0], x[1] * y[1], x[2] * y[2], x[3] * y[3], x[4] * y[4], x[5] * y[5], x[6] * y[6], x[7] * y[7])
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _add(x, y):
     return (x[0] + y[0], x[1] + y[1], x[2] + y[2], x[3] + y[3], x[4] + y[4], x[5] + y[5], x[6] + y[6], x[7] + y[7])
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _sub(x, y):
     return (x[0] - y[0], x[1] - y[1], x[2] - y[2], x[3] - y[3], x[4] - y[4], x[5] - y[5], x[6] - y[6], x[7] - y[7])
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _scale(c, x):
     """``c x``, ``c`` a number."""
     return (c * x[0], c * x[1], c * x[2], c * x[3], c * x[4], c * x[5], c * x[6], c * x[7])
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _max(x, y):
     return (max(x[0], y[0]), max(x[1], y[1]), max(x[2], y[2]), max(x[3], y[3]), max(x[4], y[4]), max(x[5], y[5]),
             max(x[6], y[6]), max(x[7], y[7]))
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _inside(x, y, lo, hi):
     """``x`` where ``lo ≤ y < hi``, else 0."""
     return (x[0] if lo <= y[0] < hi else 0.0, x[1] if lo <= y[1] < hi else 0.0, x[2] if lo <= y[2] < hi else 0.0,
@@ -125,7 +129,7 @@ def _inside(x, y, lo, hi):
 # bounds ``Bd`` (2, nt).
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _offsets(I):
     """The float table's row offsets: ``M⁻¹C, M⁻¹K, G, W, Am, coef, lo, kt, ct``."""
     n, w, nu, nt = I[0], I[1], I[2], I[3]
@@ -137,7 +141,7 @@ def _offsets(I):
     return 0, n * n, oG, oW, oAm, oc, olo, olo + w, olo + w + 1
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _accel(X, oq, odq, road, rz, F, I, Bd, S, out, oo):
     """The pack's accelerations ``q̈ = −M⁻¹C q̇ − M⁻¹K q + Σ_i M⁻¹e_i (F_i − F0_i) − Σ_t M⁻¹a_t m_t(q, q̇)``
     into rows ``oo …`` of ``out``, the displacements in rows ``oq …`` and the velocities in rows ``odq …`` of
@@ -186,7 +190,7 @@ def _accel(X, oq, odq, road, rz, F, I, Bd, S, out, oo):
         _st2(out, oo + j, s)
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _guards(X, oq, odq, road, rz, F, I, Bd, g):
     """The switching functions of the pack at one state into ``g`` (rows: the wheels' tyre forces less their
     floors, ≥ 0 in contact; then per windowed term its coordinate less the window's lower and upper bounds,
@@ -213,7 +217,7 @@ def _guards(X, oq, odq, road, rz, F, I, Bd, g):
         _st2(g, w + 2 * k + 1, _sub(x, (b1, b1, b1, b1, b1, b1, b1, b1)))
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _road_between(road, w, h, theta, r):
     """The pack's road heights and rates at ``t_k + θ_l h`` by cubic Hermite interpolation between the step's
     ends (rows ``0 … 2w`` and ``4w … 6w`` of ``road``) into rows ``r … r + 2w`` (``theta``: (L,))."""
@@ -227,13 +231,13 @@ def _road_between(road, w, h, theta, r):
             road[r + w + i, l] = (g00 * z0 + g01 * z1) / h + g10 * d0 + g11 * d1
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _cubic(y0, s0, y1, s1, t):
     """The cubic with values ``y0, y1`` and slopes ``s0, s1`` (per unit ``t``) at ``t = 0, 1``, at ``t``."""
     return ((2 * t - 3) * t * t + 1) * y0 + ((t - 2) * t + 1) * t * s0 + (3 - 2 * t) * t * t * y1 + (t - 1) * t * t * s1
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _root(y0, s0, y1, s1):
     """The root in ``(0, 1)`` of the cubic of :func:`_cubic` whose ends differ in sign, by bisection."""
     a, b = 0.0, 1.0
@@ -247,7 +251,7 @@ def _root(y0, s0, y1, s1):
     return 0.5 * (a + b)
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _rk4(Y, road, rm, re, h, F, I, Bd, S, Wk):
     """One RK4 step of the pack, of length ``h[l]`` for ride ``l``, from the state ``Y = [q; q̇; q̈]`` (3 n, L),
     the road at the midpoint in rows ``rm …`` of ``road`` and at the end in rows ``re …`` (as in
@@ -273,7 +277,7 @@ def _rk4(Y, road, rm, re, h, F, I, Bd, S, Wk):
         _st2(Y, n + j, _fma(h6, sv, _ld2(Y, n + j)))
 
 
-@njit(cache=True, nogil=True, fastmath=_FAST)
+@helper(cache=True, nogil=True, fastmath=_FAST)
 def _next_stage(Y, Wk, n, c, okq, okv):
     """Keep the stage's velocity (rows ``n …`` of ``Wk``) as its ``k_q`` (rows ``okq …``) and set the next
     stage's state ``(q, q̇) + c (k_q, k_v)`` in rows ``0 … 2n`` (``k_v``: rows ``okv …``; ``c``: per ride)."""
@@ -284,7 +288,7 @@ def _next_stage(Y, Wk, n, c, okq, okv):
         _st2(Wk, n + j, _fma(c, _ld2(Wk, okv + j), _ld2(Y, n + j)))
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _load_road(Z, DZ, rows, k, road, r):
     """The pack's road heights and rates at half step ``k`` (``rows``: each ride's road) into rows ``r …`` of
     ``road``."""
@@ -295,7 +299,7 @@ def _load_road(Z, DZ, rows, k, road, r):
             road[r + w + i, l] = DZ[rows[l], k, i]
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _slope_rate(road, w, i, l, h, t):
     """The rate of change of the road's Hermite-interpolated rate at ``θ = t`` (the road's second derivative)
     for wheel ``i`` of ride ``l``."""
@@ -303,7 +307,7 @@ def _slope_rate(road, w, i, l, h, t):
     return ((12 * t - 6) * (z0 - z1) / h + (6 * t - 4) * d0 + (6 * t - 2) * d1) / h
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _switches(st, g0, g1, road, h, F, I, moved, roots):
     """The instants (fractions of the step, ascending, 1 after the last) of the switches inside the step of the
     rides that ``moved``, into ``roots``; returns the largest count. ``st``: the step's start and end states
@@ -348,7 +352,7 @@ def _switches(st, g0, g1, road, h, F, I, moved, roots):
     return most
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _pieces(Y, road, h, F, I, Bd, S, Wk, roots, most, hv, theta):
     """The step from ``Y = [q; q̇; q̈]`` again, in RK4 steps that end at the switches ``roots[:most]`` and at
     the step's end (the road inside the step by Hermite interpolation into rows ``6w … 10w`` of ``road``);
@@ -441,7 +445,7 @@ def _ride_packs(lo, hi, F, I, Bd, rides, road_of, Z, DZ, h, sub, counts, Q, DQ, 
                         DDQ[b, o, j] = np.nan
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _copy_rows(src, s0, dst, d0, rows):
     """Rows ``s0 …`` of ``src`` into rows ``d0 …`` of ``dst`` (element loops: a slice assignment compiles
     numba's shape-error machinery, seconds of compile time)."""
@@ -450,14 +454,14 @@ def _copy_rows(src, s0, dst, d0, rows):
             dst[d0 + i, l] = src[s0 + i, l]
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _fill(a, v):
     for i in range(a.shape[0]):
         for l in range(LANES):
             a[i, l] = v
 
 
-@njit(cache=True, nogil=True)
+@helper(cache=True, nogil=True)
 def _record(Y, lanes, o, counts, Q, DQ, DDQ):
     """The pack's state ``Y = [q; q̇; q̈]`` as output sample ``o`` of its rides (``lanes``: the ride of each)."""
     n = Q.shape[2]

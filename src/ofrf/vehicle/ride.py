@@ -601,7 +601,7 @@ def simulate_rides(system: Any, cases: Any, *, duration: float | str, window: tu
 
 #: about how long the ride kernel compiles, in seconds on 2 cores (``benchmarks/cold_start.py``; for the order
 #: in which ``ofrf compile`` hands out its groups, see :data:`ofrf.solve.precompile.GROUP_SECONDS`)
-RIDE_COMPILE_SECONDS = 13.0
+RIDE_COMPILE_SECONDS = 8.0
 
 
 def compile_ride_kernel() -> None:
