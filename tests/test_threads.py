@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ofrf import _threads
-from ofrf._threads import SERIAL_BELOW, SHARE_BUSY_FROM, choose_threads, current_threads, kernel_threads, run_blocks
+from ofrf._threads import POINTS_PER_THREAD, SERIAL_BELOW, SHARE_BUSY_FROM, choose_threads, current_threads, kernel_threads, run_blocks
 from ofrf.errors import SolverOptionError
 from ofrf.excitation import BaseSine
 from ofrf.model import quarter_car_1dof
@@ -16,13 +16,15 @@ from ofrf.solve import steady_state
 from .conftest import EXAMPLES, run_cli
 
 
-def test_small_batches_run_on_one_thread_large_ones_on_the_free_cores(monkeypatch):
+def test_small_batches_run_on_one_thread_large_ones_on_the_free_cores_a_share_each(monkeypatch):
     monkeypatch.delenv("OFRF_THREADS", raising=False)
     monkeypatch.setattr(_threads.os, "cpu_count", lambda: 8)
     monkeypatch.setattr(_threads, "busy_cores", lambda: 0)
     assert choose_threads(1, available=8) == 1
     assert choose_threads(SERIAL_BELOW - 1, available=8) == 1
-    assert choose_threads(SERIAL_BELOW, available=8) == 8
+    assert choose_threads(SERIAL_BELOW, available=8) == SERIAL_BELOW // POINTS_PER_THREAD == 2
+    assert choose_threads(4 * POINTS_PER_THREAD - 1, available=8) == 3  # (one thread per full share)
+    assert choose_threads(8 * POINTS_PER_THREAD, available=8) == 8
     assert choose_threads(10_000, available=4) == 4  # never more than numba has
     monkeypatch.setattr(_threads, "busy_cores", lambda: 3)  # three cores taken by other processes
     assert choose_threads(SHARE_BUSY_FROM - 1, available=8) == 5

@@ -17,8 +17,10 @@ one). :func:`choose_threads` therefore runs a batch below
 :data:`SERIAL_BELOW` points on one thread, and a larger one on at most as
 many threads as there are cores not busy with other processes right now
 (from ``procs_running`` of ``/proc/stat`` where it exists), and a batch of
-:data:`SHARE_BUSY_FROM` points or more on one thread more than that. ``threads=`` of
-a call or the ``OFRF_THREADS`` environment variable set the count instead.
+:data:`SHARE_BUSY_FROM` points or more on one thread more than that, and never
+on more threads than the batch has shares of :data:`POINTS_PER_THREAD` points.
+``threads=`` of a call or the ``OFRF_THREADS`` environment variable set the count
+instead.
 
 **One BLAS thread.** The solvers alternate compiled kernels with small
 numpy linear-algebra calls. An OpenBLAS call that runs multi-threaded leaves
@@ -41,12 +43,17 @@ from typing import Any, TypeVar
 
 from .errors import SolverOptionError
 
-__all__ = ["SERIAL_BELOW", "SHARE_BUSY_FROM", "busy_cores", "choose_threads", "current_threads", "kernel_threads", "run_blocks",
+__all__ = ["POINTS_PER_THREAD", "SERIAL_BELOW", "SHARE_BUSY_FROM", "busy_cores", "choose_threads", "current_threads", "kernel_threads", "run_blocks",
            "single_blas_thread", "with_single_blas_thread"]
 
 #: batches smaller than this run on one thread (below it, waking and synchronising threads costs more than
 #: the shared work saves; measured by ``benchmarks/threads.py``)
 SERIAL_BELOW = 256
+
+#: fewest points per thread: a call takes no more threads than its batch has shares of this size (the
+#: break-even above, two threads from 256 points, gives each thread at least 128: measured on 2 cores, and
+#: on a larger machine it keeps a small batch from waking every core for a few points each)
+POINTS_PER_THREAD = SERIAL_BELOW // 2
 
 #: from this many points on, a call on a loaded machine takes one thread more than the cores left free: its
 #: threads share out the batch in many pieces, so one that waits for a busy core holds the others up little
@@ -301,7 +308,8 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
     int
         1 below :data:`SERIAL_BELOW` points; otherwise the cores not busy with other processes, at least 1
         and at most ``available``, and from :data:`SHARE_BUSY_FROM` points on one more than those where other
-        processes keep cores busy. ``threads`` or ``OFRF_THREADS`` replace the rule.
+        processes keep cores busy; never more than one per :data:`POINTS_PER_THREAD` points.
+        ``threads`` or ``OFRF_THREADS`` replace the rule.
 
     Raises
     ------
@@ -325,8 +333,8 @@ def choose_threads(points: int, *, threads: int | None = None, available: int | 
     cores = os.cpu_count() or 1
     free = max(1, min(available, cores - busy_cores()))
     if points >= SHARE_BUSY_FROM and free < available:
-        return free + 1
-    return free
+        free += 1
+    return max(1, min(free, points // POINTS_PER_THREAD))
 
 
 def _available_threads() -> int:
