@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from ofrf import _threads
-from ofrf._threads import POINTS_PER_THREAD, SERIAL_BELOW, SHARE_BUSY_FROM, choose_threads, current_threads, kernel_threads, run_blocks
+from ofrf._threads import (POINTS_PER_THREAD, SERIAL_BELOW, SHARE_BUSY_FROM, choose_threads, current_threads,
+                           kernel_threads, run_blocks)
 from ofrf.errors import SolverOptionError
 from ofrf.excitation import BaseSine
 from ofrf.model import quarter_car_1dof

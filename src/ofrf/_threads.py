@@ -43,8 +43,8 @@ from typing import Any, TypeVar
 
 from .errors import SolverOptionError
 
-__all__ = ["POINTS_PER_THREAD", "SERIAL_BELOW", "SHARE_BUSY_FROM", "busy_cores", "choose_threads", "current_threads", "kernel_threads", "run_blocks",
-           "single_blas_thread", "with_single_blas_thread"]
+__all__ = ["POINTS_PER_THREAD", "SERIAL_BELOW", "SHARE_BUSY_FROM", "busy_cores", "choose_threads", "current_threads",
+           "kernel_threads", "run_blocks", "single_blas_thread", "with_single_blas_thread"]
 
 #: batches smaller than this run on one thread (below it, waking and synchronising threads costs more than
 #: the shared work saves; measured by ``benchmarks/threads.py``)
