@@ -22,7 +22,7 @@ SRC = Path(ofrf.__file__).resolve().parent
 #: the layers, bottom to top (docs/architecture.md); a module may import its own subpackage and lower layers
 LAYERS: list[tuple[str, ...]] = [
     ("ofrf", "ofrf.status", "ofrf.errors", "ofrf._arrays", "ofrf._json", "ofrf._limits", "ofrf._input",
-     "ofrf._threads", "ofrf._monomials", "ofrf.report.notebook", "ofrf.report.figures", "ofrf.report.html",
+     "ofrf._threads", "ofrf._monomials", "ofrf._jit", "ofrf.report.notebook", "ofrf.report.figures", "ofrf.report.html",
      "ofrf.report", "ofrf.compute"),
     ("ofrf.model",),
     ("ofrf.excitation",),
@@ -39,7 +39,7 @@ LAYERS: list[tuple[str, ...]] = [
 ]
 
 #: the package's shared private modules (layer 0): every subpackage may use them
-SHARED_PRIVATE = {"ofrf._arrays", "ofrf._json", "ofrf._limits", "ofrf._input", "ofrf._threads", "ofrf._monomials"}
+SHARED_PRIVATE = {"ofrf._arrays", "ofrf._json", "ofrf._limits", "ofrf._input", "ofrf._threads", "ofrf._monomials", "ofrf._jit"}
 
 
 def _modules() -> dict[str, Path]:

@@ -40,7 +40,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import SolverOptionError
-from ._jit import INTERPRETED_MODULE as _INTERPRETED
+from .._jit import INTERPRETED_MODULE as _INTERPRETED
 
 __all__ = ["ENV", "INTERPRETED_BUDGET", "INTERPRETED_POINTS", "TIERS", "compiled", "interpreted_work", "kernel_tier",
            "kernels", "on_compiled_load"]

@@ -22,7 +22,7 @@ import numpy as np
 from .._threads import run_blocks
 from ._codes import (HB_CONVERGED, HB_MAX_ITER, HB_NO_DESCENT, HB_NONFINITE, HB_SINGULAR, MARCH_ACTIVE,
                      MARCH_END, MARCH_FAILED, MARCH_MAX_POINTS, TD_CONVERGED, TD_DIVERGED, TD_SLOW)
-from ._jit import INTERPRETED_MODULE, jit_decorator
+from .._jit import INTERPRETED_MODULE, jit_decorator
 
 # numba's njit here, the identity in the interpreted copy of this module (see :mod:`._backend`): njit for the
 # kernels called from Python, helper for those only other kernels call (no Python entry compiled)

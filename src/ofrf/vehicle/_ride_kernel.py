@@ -35,7 +35,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .._threads import run_blocks
-from ..solve._jit import jit_decorator
+from .._jit import jit_decorator
 
 # the kernel called from Python, and the helpers only kernels call (compiled without a Python entry)
 njit = jit_decorator(__name__)

@@ -1,8 +1,8 @@
-"""The decorators of the kernel modules: numba's ``njit`` (with or without a Python entry), or the identity
-in the kernel module's interpreted copy.
+"""The decorators of the compiled kernels (:mod:`ofrf.solve._kernels`, :mod:`ofrf.vehicle._ride_kernel`):
+numba's ``njit`` (with or without a Python entry), or the identity in the solvers' interpreted copy.
 
-:mod:`._kernels` is loaded twice at most: as itself (compiled by numba) and, by :mod:`._backend`, as
-:data:`INTERPRETED_MODULE`, the same source run by Python.
+:mod:`ofrf.solve._kernels` is loaded twice at most: as itself (compiled by numba) and, by
+:mod:`ofrf.solve._backend`, as :data:`INTERPRETED_MODULE`, the same source run by Python.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ from typing import Any
 
 __all__ = ["INTERPRETED_MODULE", "jit_decorator"]
 
-#: the module name of the kernels' interpreted copy
-INTERPRETED_MODULE = f"{__package__}._kernels_interpreted"
+#: the module name of the solver kernels' interpreted copy (inside :mod:`ofrf.solve`, for its relative imports)
+INTERPRETED_MODULE = "ofrf.solve._kernels_interpreted"
 
 
 def jit_decorator(module_name: str, *, helper: bool = False) -> Callable[..., Any]:
