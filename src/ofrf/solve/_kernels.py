@@ -17,6 +17,8 @@ Integer status codes never leave this module's callers: they are mapped to
 
 from __future__ import annotations
 
+from collections import namedtuple
+
 import numpy as np
 
 from .._threads import run_blocks
@@ -38,6 +40,13 @@ _COARSE_MAX_RATE = 0.98
 
 # fast-math flags that allow reassociation/vectorisation but keep NaN and inf semantics
 _FAST = {"reassoc", "contract", "arcp", "nsz"}
+
+#: the model arrays of the time domain's period loop, batch-last (see :func:`td_run`)
+TDModel = namedtuple("TDModel", "Minv C K W coef acts pd pv win P")
+#: the settings of the time domain's period loop (see :func:`td_run`)
+TDSettings = namedtuple("TDSettings", "h qscale escape tol min_periods max_periods depth skip ncoarse")
+#: what the time domain's period loop writes per point (see :func:`td_run`)
+TDOutcome = namedtuple("TDOutcome", "samples code periods err slow_rate slow_needed")
 
 
 @helper(cache=True, inline="always")
@@ -2005,14 +2014,15 @@ def _restore_state(ql, dql, prev, x, b, n):
 # (no fast-math here either, see _secant_lanes2: the per-period bookkeeping's loops over the points vectorise;
 # the RK4 steps keep theirs, in their own functions)
 @njit(cache=True, nogil=True, error_model="numpy")
-def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape,
-               tol, min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err, slow_rate,
-               slow_needed):
+def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, model, settings, outcome):
     """Chunks ``ch0 … ch1-1`` of the ``nchunks`` of :func:`td_run`, one after the other (one thread).
 
     (One function rather than a loop calling a chunk function: numba re-optimises and re-emits the whole
     code of a callee in its caller's module, which cost some 9 s of compilation here.)
     """
+    Minv, C, K, W, coef, acts, pd, pv, win, P = model
+    h, qscale, escape, tol, min_periods, max_periods, depth, skip, ncoarse = settings
+    samples, code, periods, err, slow_rate, slow_needed = outcome
     B = q0.shape[1]
     fused = P.shape[1] == B and B > 0
     run = max(1, min(_OUT_BLOCK, (B + nchunks - 1) // max(nchunks, 1)))  # (a small batch: one run per chunk)
@@ -2383,8 +2393,7 @@ def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, 
             samples[g[b]] = 0.0
 
 
-def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h, qscale, escape, tol, min_periods,
-           max_periods, depth, skip, ncoarse, chunk, samples, code, periods, err, slow_rate, slow_needed):
+def td_run(q0, dq0, Fk, Tf, fscale, model, settings, chunk, outcome):
     """Integrate every point period by period until it settles on a periodic orbit, diverges or runs out.
 
     Arrays are batch-last (the point index is the last axis) so that the
@@ -2418,10 +2427,13 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
     Tf : (2S, 2(K+1)) synthesis table at the half-step phases ``πi/S`` of one period (``S`` steps)
         (:func:`~ofrf.solve.harmonics.synthesis_table` for ``2S`` samples, transposed)
     fscale : (B,) factor on the forcing (the inverse mass for a fused single-dof model, else 1)
-    Minv, C, K : (n, n, B); W : (nc, n, B); coef : (nt, B); acts : (nt, n, B); pd, pv, win : term tables
-        (the batch-last arrays may have zero width for a fused model, which does not use them)
-    P : (10, B) single-dof polynomial of :data:`~._codes.CUBIC_MONOMIALS` (fused step), or (10, 0) for the generic step
+    model : :data:`TDModel`: ``Minv, C, K (n, n, B)``; ``W (nc, n, B)``; ``coef (nt, B)``; ``acts (nt, n, B)``;
+        ``pd, pv, win`` the term tables (the batch-last arrays may have zero width for a fused model, which
+        does not use them); ``P (10, B)`` the single-dof polynomial of :data:`~._codes.CUBIC_MONOMIALS`
+        (fused step), or ``(10, 0)`` for the generic step
+    settings : :data:`TDSettings`, as follows
     h, qscale : (B,) step size and linear response amplitude
+    escape, tol, min_periods, max_periods : as the strategy's options
     depth, skip : pairs in the extrapolation window (0: no extrapolation); leading periods left out of it
     ncoarse : leading periods integrated with ``S/2`` steps of ``2h`` (``S`` even; 0: none): the transient up
         to the first extrapolation (``skip + depth``). They are never recorded; where one escapes, the point
@@ -2430,14 +2442,14 @@ def td_run(q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h
         in the window are shifted by that period's residual (the offset between the two maps at the coarse
         fixed point), so that the next extrapolation is a chord step to the full-resolution orbit. Any other
         point restarts from its initial state at full resolution
-    samples : (B, 2n, S) output: the recorded period's states ``(q, q̇)`` at the step starts (zero where
-        none was recorded)
-    code, periods, err, slow_rate, slow_needed : (B,) outputs (``code`` preset to ``TD_MAX_PERIODS``)
+    chunk : about how many points a parallel task takes
+    outcome : :data:`TDOutcome`, written by the kernel:
+    samples : (B, 2n, S) the recorded period's states ``(q, q̇)`` at the step starts (zero where none was
+        recorded)
+    code, periods, err, slow_rate, slow_needed : (B,) (``code`` preset to ``TD_MAX_PERIODS``)
     """
     B = q0.shape[1]
     nchunks = (B + chunk - 1) // chunk
-    run_blocks(_td_chunks, nchunks, nchunks, q0, dq0, Fk, Tf, fscale, Minv, C, K, W, coef, acts, pd, pv, win, P, h,
-               qscale, escape, tol, min_periods, max_periods, depth, skip, ncoarse, samples, code, periods, err,
-               slow_rate, slow_needed)
+    run_blocks(_td_chunks, nchunks, nchunks, q0, dq0, Fk, Tf, fscale, model, settings, outcome)
 
 

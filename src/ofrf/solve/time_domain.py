@@ -381,11 +381,14 @@ class TimeDomain:
         if not (self.coarse_transient and depth > 0 and S % 2 == 0 and not given
                 and self.max_periods >= ncoarse + 2):
             ncoarse = 0
-        kernels(B).td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
-                          np.ascontiguousarray(fscale, dtype=float), *generic, numeric.pd, numeric.pv, numeric.win, P,
-                          np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
-                          float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods), depth,
-                          skip, ncoarse, chunk, samples, code, periods, err, slow_rate, slow_needed)
+        kern = kernels(B)
+        model = kern.TDModel(*generic, numeric.pd, numeric.pv, numeric.win, P)
+        settings = kern.TDSettings(np.ascontiguousarray(h, dtype=float), np.ascontiguousarray(qscale, dtype=float),
+                                   float(self.escape), float(self.tol), int(self.min_periods), int(self.max_periods),
+                                   int(depth), int(skip), int(ncoarse))
+        outcome = kern.TDOutcome(samples, code, periods, err, slow_rate, slow_needed)
+        kern.td_run(np.ascontiguousarray(y0[:, :n].T), np.ascontiguousarray(y0[:, n:].T), Fk, Tf,
+                    np.ascontiguousarray(fscale, dtype=float), model, settings, chunk, outcome)
         return code, periods, err, samples, (slow_rate, slow_needed)
 
     def _scipy(self, numeric: NumericSystem, spectrum: InputSpectrum, y0: np.ndarray,
