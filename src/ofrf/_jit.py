@@ -64,10 +64,13 @@ def jit_decorator(module_name: str, *, helper: bool = False) -> Callable[..., An
 def _without_python_entry(njit: Callable[..., Any]) -> Callable[..., Any]:
     """``njit`` whose dispatchers have no Python (nor C-callback) wrapper and refuse calls from Python."""
 
+    from numba.extending import is_jitted
+
     def decorate(*args: Any, **options: Any) -> Any:
         def build(func: Callable[..., Any]) -> Any:
             dispatcher = njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(func)
-            dispatcher.__class__ = _refusing(type(dispatcher))
+            if is_jitted(dispatcher):  # (with NUMBA_DISABLE_JIT=1 numba gives the function back: left as it is)
+                dispatcher.__class__ = _refusing(type(dispatcher))
             return dispatcher
 
         if len(args) == 1 and callable(args[0]) and not options:

@@ -128,6 +128,35 @@ def test_small_calls_go_compiled_once_the_interpreted_budget_is_spent():
     assert res.stdout.split() == ["True", "0"]
 
 
+DISABLED = r"""
+import json
+import numpy as np
+from ofrf.excitation import BaseSine
+from ofrf.model import quarter_car_1dof
+from ofrf.solve import steady_state
+from ofrf.vehicle import _ride_kernel  # (its helpers too)
+
+res = steady_state(quarter_car_1dof(), BaseSine(0.05, 7.6), values={"a": np.array([0.0, 1882.0])}, harmonics=7)
+print(json.dumps({"status": [str(s) for s in res.status],
+                  "amplitude": res.amplitude("transmitted_force").tolist()}))
+"""
+
+
+def test_the_kernels_run_with_numba_jit_disabled():
+    """numba's debugging switch NUMBA_DISABLE_JIT=1 makes njit return the plain function: the kernel modules
+    still import (the helper decorator leaves such a function as it is) and the compiled tier solves."""
+    env = {**os.environ, ENV: "compiled", "NUMBA_DISABLE_JIT": "1"}
+    res = subprocess.run([sys.executable, "-c", DISABLED], capture_output=True, text=True, env=env, cwd=ROOT,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out = json.loads(res.stdout)
+    with kernel_tier("compiled"):
+        ref = steady_state(quarter_car_1dof(), BaseSine(0.05, 7.6), values={"a": np.array([0.0, 1882.0])},
+                           harmonics=7)
+    assert out["status"] == [str(s) for s in ref.status] == ["converged", "converged"]
+    np.testing.assert_allclose(out["amplitude"], ref.amplitude("transmitted_force"), rtol=1e-9)
+
+
 def test_a_first_response_on_an_empty_cache_compiles_nothing(tmp_path):
     """A fresh install's first command: answered by the interpreted kernels, so numba writes no cache file
     and the command prints no compile note."""
