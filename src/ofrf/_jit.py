@@ -54,11 +54,16 @@ def jit_decorator(module_name: str, *, helper: bool = False) -> Callable[..., An
         return _without_python_entry(njit) if helper else njit
 
     def identity(*args: Any, **options: Any) -> Any:
-        if len(args) == 1 and callable(args[0]) and not options:
-            return args[0]
-        return lambda f: f
+        return _applied(lambda f: f, args, options)
 
     return identity
+
+
+def _applied(build: Callable[[Callable[..., Any]], Any], args: tuple[Any, ...], options: dict[str, Any]) -> Any:
+    """``build(f)`` for a bare ``@decorator``, ``build`` itself for ``@decorator(option=...)``."""
+    if len(args) == 1 and callable(args[0]) and not options:
+        return build(args[0])
+    return build
 
 
 def _without_python_entry(njit: Callable[..., Any]) -> Callable[..., Any]:
@@ -73,9 +78,7 @@ def _without_python_entry(njit: Callable[..., Any]) -> Callable[..., Any]:
                 dispatcher.__class__ = _refusing(type(dispatcher))
             return dispatcher
 
-        if len(args) == 1 and callable(args[0]) and not options:
-            return build(args[0])
-        return build
+        return _applied(build, args, options)
 
     return decorate
 
