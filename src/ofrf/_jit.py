@@ -17,7 +17,7 @@ __all__ = ["INTERPRETED_MODULE", "jit_decorator"]
 INTERPRETED_MODULE = "ofrf.solve._kernels_interpreted"
 
 
-def jit_decorator(module_name: str, *, helper: bool = False) -> Callable[..., Any]:
+def jit_decorator(module_name: str, *, helper: bool = False, allocates: bool = False) -> Callable[..., Any]:
     """numba's ``njit`` for a kernel module, the identity decorator for the kernels' interpreted copy.
 
     Parameters
@@ -29,6 +29,13 @@ def jit_decorator(module_name: str, *, helper: bool = False) -> Callable[..., An
         that unboxes a Python call's arguments, a large share of a small function's compile time: some 10 %
         of the whole kernel groups'). Calling one from Python raises :class:`TypeError` (numba itself would
         crash the interpreter: there is nothing to call).
+    allocates
+        For a ``helper`` that creates arrays. Every other helper is compiled without numba's reference counting
+        (``_nrt=False``): numba counts the references to each array a function receives, views and tuples of
+        arrays included, by atomic increments and decrements at its entry, its exits and around its calls,
+        and on 2 cores these took about 70 % of a harmonic-balance residual of 15 unknowns (0.91 µs against
+        0.32 µs without). A helper without it cannot allocate (numba refuses to compile one that does) and
+        must not return an array it did not receive.
 
     Returns
     -------
@@ -51,7 +58,7 @@ def jit_decorator(module_name: str, *, helper: bool = False) -> Callable[..., An
     if module_name != INTERPRETED_MODULE:
         from numba import njit
 
-        return _without_python_entry(njit) if helper else njit
+        return _without_python_entry(njit, counted=allocates) if helper else njit
 
     def identity(*args: Any, **options: Any) -> Any:
         return _applied(lambda f: f, args, options)
@@ -66,14 +73,16 @@ def _applied(build: Callable[[Callable[..., Any]], Any], args: tuple[Any, ...], 
     return build
 
 
-def _without_python_entry(njit: Callable[..., Any]) -> Callable[..., Any]:
-    """``njit`` whose dispatchers have no Python (nor C-callback) wrapper and refuse calls from Python."""
+def _without_python_entry(njit: Callable[..., Any], *, counted: bool) -> Callable[..., Any]:
+    """``njit`` whose dispatchers have no Python (nor C-callback) wrapper and refuse calls from Python, and
+    without reference counting unless ``counted``."""
 
     from numba.extending import is_jitted
 
     def decorate(*args: Any, **options: Any) -> Any:
         def build(func: Callable[..., Any]) -> Any:
-            dispatcher = njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **options)(func)
+            extra = {} if counted else {"_nrt": False}
+            dispatcher = njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **extra, **options)(func)
             if is_jitted(dispatcher):  # (with NUMBA_DISABLE_JIT=1 numba gives the function back: left as it is)
                 dispatcher.__class__ = _refusing(type(dispatcher))
             return dispatcher

@@ -30,6 +30,7 @@ from .._jit import INTERPRETED_MODULE, jit_decorator
 # kernels called from Python, helper for those only other kernels call (no Python entry compiled)
 njit = jit_decorator(__name__)
 helper = jit_decorator(__name__, helper=True)
+allocating_helper = jit_decorator(__name__, helper=True, allocates=True)
 
 # largest contraction rate of a coarse-transient extrapolation that is refined at full resolution (above it
 # the point restarts at full resolution: see :func:`td_run`)
@@ -187,15 +188,20 @@ def _nonlinear_forces_rows(lo, hi, q, dq, W, coef, acts, pd, pv, win, out):
     """Points ``lo … hi-1`` of :func:`nonlinear_forces_batch`."""
     B, N, n = q.shape
     nt, nc = pd.shape
+    Z = np.empty((nc, N))  # (work arrays allocated once for the range: an allocation costs as much as a point)
+    V = np.empty((nc, N))
+    val = np.empty(N)
+    f = np.empty((n, N))
+    qT = np.empty((n, N))
+    dqT = np.empty((n, N))
+    Gq = np.empty((1, 1, 1))
     for b in range(lo, hi):
-        Z = np.empty((nc, N))
-        V = np.empty((nc, N))
-        val = np.empty(N)
-        f = np.empty((n, N))
-        Gq = np.empty((1, 1, 1))
-        _nl_at_samples(q[b].T.copy(), dq[b].T.copy(), W[b], coef[b], acts[b], pd, pv, win, np.bool_(False), Z, V, val, val, f,
-                       Gq, Gq)
         for i in range(N):  # (element loops: an array assignment compiles numba's shape-error messages)
+            for j in range(n):
+                qT[j, i] = q[b, i, j]
+                dqT[j, i] = dq[b, i, j]
+        _nl_at_samples(qT, dqT, W[b], coef[b], acts[b], pd, pv, win, np.bool_(False), Z, V, val, val, f, Gq, Gq)
+        for i in range(N):
             for j in range(n):
                 out[b, i, j] = f[j, i]
 
@@ -584,7 +590,7 @@ def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
             vs[j, i] *= omega
 
 
-@helper(cache=True)
+@allocating_helper(cache=True)
 def hb_scratch(n, nc, N, H):
     """Work arrays of one harmonic-balance point (allocated once per thread and reused).
 
@@ -1209,7 +1215,7 @@ def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_la
     return state == 1, iters, tan[:, 0], det[:, 0]
 
 
-@helper(cache=True)
+@allocating_helper(cache=True)
 def _lane_work(n, nc, nt, H, N):
     """Work arrays of :func:`_correct_lane` for models of ``n`` dofs, ``nc`` columns and ``nt`` terms."""
     L = 2 * H + 1
@@ -1990,7 +1996,7 @@ def _padded_width(L):
     return 64 * ((L + 63) // 64) + 24
 
 
-@helper(cache=True)
+@allocating_helper(cache=True)
 def _gather_columns(a, g, Lw):
     """``a[:, g]`` in the first ``g.size`` columns of a zeroed ``(rows, Lw)`` array."""
     out = np.zeros((a.shape[0], Lw))
