@@ -7,11 +7,12 @@ numba's ``njit`` (with or without a Python entry), or the identity in the solver
 
 from __future__ import annotations
 
+import contextlib
 import functools
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
-__all__ = ["INTERPRETED_MODULE", "jit_decorator"]
+__all__ = ["INTERPRETED_MODULE", "compile_vectorized", "jit_decorator", "vectorizing"]
 
 #: the module name of the solver kernels' interpreted copy (inside :mod:`ofrf.solve`, for its relative imports)
 INTERPRETED_MODULE = "ofrf.solve._kernels_interpreted"
@@ -102,3 +103,35 @@ def _refusing(base: type) -> type:
             raise TypeError(f"{self.py_func.__name__} runs inside compiled kernels only: it has no Python entry")
 
     return KernelHelper
+
+
+def compile_vectorized(kernel: Any, *args: Any) -> None:
+    """Compile a range kernel, ``kernel(lo, hi, *args)``, with LLVM's superword-level-parallelism vectorizer
+    on (:func:`vectorizing`), by a call on the empty range ``(0, 0)`` that runs nothing.
+
+    For the kernels written on tuples of numbers that the pass turns into vector instructions (the ride
+    kernel's lanes, the LU's row chunks). Nothing is done once ``kernel`` has compiled or loaded its code
+    in this process, nor for a plain Python function (the interpreted copy).
+    """
+    if getattr(kernel, "overloads", None) is None or kernel.overloads:
+        return
+    with vectorizing():  # (the kernel compiles here, or loads from the cache)
+        kernel(0, 0, *args)
+
+
+@contextlib.contextmanager
+def vectorizing() -> Iterator[None]:
+    """LLVM's superword-level-parallelism vectorizer on inside the block, for the compilation of the kernels
+    that need it (numba reads the setting when it optimises a function and leaves the pass off by default;
+    it is restored after, so nothing else compiled in the process is affected)."""
+    import numba
+
+    old = getattr(numba.config, "SLP_VECTORIZE", None)
+    if old is None:  # (a numba without the setting: the kernels compile without it, slower)
+        yield
+        return
+    numba.config.SLP_VECTORIZE = 1
+    try:
+        yield
+    finally:
+        numba.config.SLP_VECTORIZE = old

@@ -24,7 +24,7 @@ import numpy as np
 from .._threads import run_blocks
 from ._codes import (HB_CONVERGED, HB_MAX_ITER, HB_NO_DESCENT, HB_NONFINITE, HB_SINGULAR, MARCH_ACTIVE,
                      MARCH_END, MARCH_FAILED, MARCH_MAX_POINTS, TD_CONVERGED, TD_DIVERGED, TD_SLOW)
-from .._jit import INTERPRETED_MODULE, jit_decorator
+from .._jit import INTERPRETED_MODULE, compile_vectorized, jit_decorator
 
 # numba's njit here, the identity in the interpreted copy of this module (see :mod:`._backend`): njit for the
 # kernels called from Python, helper for those only other kernels call (no Python entry compiled)
@@ -740,14 +740,49 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
                         J[r0 + 2 * k, c0 + 2 * p] += lw * (sv[k + p] + sd)
 
 
+#: columns the LU's row operations take at a time: its matrices' rows are padded to a multiple of this with
+#: zeros (:func:`_padded_row`), and LLVM's superword-level-parallelism pass turns each group into vector
+#: instructions (see :func:`ofrf._jit.compile_vectorized`)
+_ROW_CHUNK = 8
+
+
+@helper(cache=True)
+def _padded_row(n):
+    """Row length of an ``n × n`` matrix for :func:`_lu_solve_sign`: ``n`` rounded up to :data:`_ROW_CHUNK`."""
+    return _ROW_CHUNK * ((n + _ROW_CHUNK - 1) // _ROW_CHUNK)
+
+
+@helper(cache=True)
+def _chunk(A3, i, j):
+    return (A3[i, j, 0], A3[i, j, 1], A3[i, j, 2], A3[i, j, 3], A3[i, j, 4], A3[i, j, 5], A3[i, j, 6], A3[i, j, 7])
+
+
+@helper(cache=True)
+def _put_chunk(A3, i, j, x):
+    A3[i, j, 0], A3[i, j, 1], A3[i, j, 2], A3[i, j, 3] = x[0], x[1], x[2], x[3]
+    A3[i, j, 4], A3[i, j, 5], A3[i, j, 6], A3[i, j, 7] = x[4], x[5], x[6], x[7]
+
+
+@helper(cache=True, fastmath=_FAST)
+def _less_times(x, f, y):
+    """``x − f y`` for a chunk ``x, y`` and a number ``f``."""
+    return (x[0] - f * y[0], x[1] - f * y[1], x[2] - f * y[2], x[3] - f * y[3], x[4] - f * y[4], x[5] - f * y[5],
+            x[6] - f * y[6], x[7] - f * y[7])
+
+
 @helper(cache=True, fastmath=_FAST)
 def _lu_solve_sign(A, b, out):
     """Solve ``A x = b`` by Gaussian elimination with partial pivoting (A, b overwritten).
 
-    Returns the ratio of smallest to largest pivot magnitude and the sign of
-    ``det A`` (both 0 when singular or not finite).
+    ``A`` is ``(n, m)``: an ``n × n`` matrix whose rows are padded with zeros to ``m = _padded_row(n)``
+    columns. The row operations run on chunks of :data:`_ROW_CHUNK` columns from the one holding the pivot's
+    (entries left of the pivot are never read again, so updating those of its chunk is harmless).
+    Returns the ratio of smallest to largest pivot magnitude and the sign of ``det A`` (both 0 when
+    singular or not finite).
     """
     n = A.shape[0]
+    A3 = A.reshape(n, A.shape[1] // _ROW_CHUNK, _ROW_CHUNK)
+    nch = A3.shape[1]
     pmax = 0.0
     pmin = np.inf
     sign = 1.0
@@ -760,16 +795,15 @@ def _lu_solve_sign(A, b, out):
                 p = i
         if best == 0.0 or not np.isfinite(best):
             return 0.0, 0.0
-        if best > pmax:
-            pmax = best
-        if best < pmin:
-            pmin = best
+        pmax = max(pmax, best)
+        pmin = min(pmin, best)
+        k0 = k // _ROW_CHUNK
         if p != k:
             sign = -sign
-            for c in range(k, n):
-                tmp = A[k, c]
-                A[k, c] = A[p, c]
-                A[p, c] = tmp
+            for ch in range(k0, nch):
+                row = _chunk(A3, k, ch)
+                _put_chunk(A3, k, ch, _chunk(A3, p, ch))
+                _put_chunk(A3, p, ch, row)
             tmp = b[k]
             b[k] = b[p]
             b[p] = tmp
@@ -779,8 +813,8 @@ def _lu_solve_sign(A, b, out):
         for i in range(k + 1, n):
             f = A[i, k] * inv
             if f != 0.0:
-                for c in range(k + 1, n):
-                    A[i, c] -= f * A[k, c]
+                for ch in range(k0, nch):
+                    _put_chunk(A3, i, ch, _less_times(_chunk(A3, i, ch), f, _chunk(A3, k, ch)))
                 b[i] -= f * b[k]
     for i in range(n - 1, -1, -1):
         s = b[i]
@@ -788,12 +822,6 @@ def _lu_solve_sign(A, b, out):
             s -= A[i, c] * out[c]
         out[i] = s / A[i, i]
     return pmin / pmax, sign
-
-
-@helper(cache=True, inline="always")
-def _lu_solve(A, b, out):
-    """:func:`_lu_solve_sign`'s pivot ratio only (0 when singular)."""
-    return _lu_solve_sign(A, b, out)[0]
 
 
 # above this many unknowns LAPACK's blocked LU beats the loop above (2.5× at 105, 7× at 679, one thread)
@@ -831,7 +859,7 @@ def _lapack_solve(A, b, out):
     """Solve ``A x = b`` by LAPACK (``gesv``) into ``out``; returns ``‖b‖∞ / (‖A‖∞ ‖x‖∞)``.
 
     That ratio lies between ``1/κ∞(A)`` and 1, so a tiny value flags a
-    (nearly) singular matrix as the pivot ratio of :func:`_lu_solve` does; 0
+    (nearly) singular matrix as the pivot ratio of :func:`_lu_solve_sign` does; 0
     when LAPACK finds the matrix singular or the solution is not finite.
     """
     n = A.shape[0]
@@ -898,7 +926,7 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
     nu = n * L
     scratch = hb_scratch(n, nc, N, H)
     R = np.empty(nu)
-    J = np.empty((nu, nu))
+    J = np.zeros((nu, _padded_row(nu)))  # (rows padded for the LU: see _lu_solve_sign)
     dx = np.empty(nu)
     xt = np.empty((n, L))
     for blk in range(b0, b1):
@@ -949,7 +977,7 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
                     _hb_jacobian(om, H, Mb, Cb, Kb, cosT, sinT, nt, J, scratch)
                     for r in range(nu):
                         R[r] = -R[r]
-                    p_ratio = _lapack_solve(J, R, dx) if nu > _LAPACK_UNKNOWNS else _lu_solve(J, R, dx)
+                    p_ratio = _lapack_solve(J, R, dx) if nu > _LAPACK_UNKNOWNS else _lu_solve_sign(J, R, dx)[0]
                     if p_ratio < 1e-15:
                         c = HB_SINGULAR
                         break
@@ -1015,8 +1043,10 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, 
     res = np.zeros(B)
     iters = np.zeros(B, dtype=np.int64)
     piv = np.zeros(B)
-    run_blocks(_hb_newton_blocks, blocks.shape[0] - 1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext,
-               cosT, sinT, H, tol, max_iter, blocks, code, res, iters, piv, threads=None if threads else 1)
+    args = (x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, code,
+            res, iters, piv)
+    compile_vectorized(_hb_newton_blocks, *args)  # (the LU's row chunks: see _lu_solve_sign)
+    run_blocks(_hb_newton_blocks, blocks.shape[0] - 1, *args, threads=None if threads else 1)
     return x_out, code, res, iters, piv
 
 
@@ -1209,9 +1239,10 @@ def hb_correct(y, c, g, t_prev, lanes, xs, ls, fs, zref, e0, omega0, omega_is_la
     det = np.zeros((B, 1))
     fopts = np.array([tol, 0.0, 0.0, 0.0, 0.0, 0.0])
     iopts = np.array([max_iter, 0], dtype=np.int64)
-    run_blocks(_march_rows, B, np.bool_(True), y, t_prev, c, g, np.zeros(B), np.zeros(B, dtype=np.int64), state,
-               np.zeros((B, 1, m)), tan, det, iters, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv,
-               win, cosT, sinT, H, fopts, iopts, threads=None if threads else 1)
+    args = (np.bool_(True), y, t_prev, c, g, np.zeros(B), np.zeros(B, dtype=np.int64), state, np.zeros((B, 1, m)), tan,
+            det, iters, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts)
+    compile_vectorized(_march_rows, *args)  # (the LU's row chunks: see _lu_solve_sign)
+    run_blocks(_march_rows, B, *args, threads=None if threads else 1)
     return state == 1, iters, tan[:, 0], det[:, 0]
 
 
@@ -1223,7 +1254,7 @@ def _lane_work(n, nc, nt, H, N):
     m = nu + 1
     return (np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((nc, n)), np.empty(nt),
             np.empty((nt, n)), np.empty((n, L)), np.empty((n, L)), np.empty(nu), np.empty(nu),
-            np.empty((nu, nu)), np.empty((m, m)), np.empty(m), np.empty(m), np.empty(nu),
+            np.empty((nu, nu)), np.zeros((m, _padded_row(m))), np.empty(m), np.empty(m), np.empty(nu),
             hb_scratch(n, nc, N, H))
 
 
@@ -1344,9 +1375,10 @@ def hb_march(y, t, h, count, state, capacity, lanes, xs, ls, fs, zref, e0, omega
     Dout = np.zeros((B, capacity))
     nout = np.zeros(B, dtype=np.int64)
     # (lanes differ in length: the pieces are handed out as threads come free)
-    run_blocks(_march_rows, B, np.bool_(False), y, t, np.zeros((B, m)), np.zeros(B), h, count, state, Yout, Tout,
-               Dout, nout, lanes, xs, ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts,
-               iopts, threads=None if threads else 1)
+    args = (np.bool_(False), y, t, np.zeros((B, m)), np.zeros(B), h, count, state, Yout, Tout, Dout, nout, lanes, xs,
+            ls, fs, zref, e0, omega0, omega_is_lam, P, pd, pv, win, cosT, sinT, H, fopts, iopts)
+    compile_vectorized(_march_rows, *args)  # (the LU's row chunks: see _lu_solve_sign)
+    run_blocks(_march_rows, B, *args, threads=None if threads else 1)
     return Yout, Tout, Dout, nout
 
 

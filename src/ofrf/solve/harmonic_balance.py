@@ -36,16 +36,12 @@ from ..model.numeric import NumericSystem
 from ..status import Status
 from . import _codes as codes
 from ._backend import kernels
-from .evaluate import nonlinear_forces
 from .forcing import forcing_coefficients
 from .harmonics import (
     aliasing_free_samples,
     complex_to_real,
     fourier_tables,
-    project,
     real_to_complex,
-    sample_phases,
-    synthesize,
 )
 from .method import RawSolution
 
@@ -382,19 +378,13 @@ class HarmonicBalance:
         last = mag[:, :, -2:].max(axis=2) if H >= 2 else mag[:, :, -1]
         last_rel = np.where(ref > 0, last / ref_safe, 0.0).max(axis=1)
         # predicted neglected harmonics: Z_k^{-1} F_nl,k for k = H+1, H+2 from an oversampled AFT
-        d = numeric.max_degree
-        H2 = H + _PREDICTED
-        N2 = aliasing_free_samples(H2, d)
-        theta = sample_phases(N2)
-        q = synthesize(Q, theta, spectrum.omega, 0)
-        dq = synthesize(Q, theta, spectrum.omega, 1)
-        force = nonlinear_forces(numeric, q, dq)
-        Fk = project(force, H2, axis=1)  # (B, n, H2+1)
+        Fk = self._neglected_forces(numeric, spectrum, x, H)  # (B, n, _PREDICTED)
         w = spectrum.omega
         nxt = np.zeros((Q.shape[0], Q.shape[1]))
-        for k in range(H + 1, H2 + 1):
+        for i, k in enumerate(range(H + 1, H + _PREDICTED + 1)):
             Z = dynamic_stiffness(numeric, k * w)
-            qk = np.linalg.solve(Z, Fk[:, :, k, None])[..., 0]
+            with np.errstate(divide="ignore", invalid="ignore"):  # (a singular Z_k: an infinite prediction)
+                qk = Fk[:, :, i] / Z[:, :, 0] if Z.shape[-1] == 1 else np.linalg.solve(Z, Fk[:, :, i, None])[..., 0]
             nxt = np.maximum(nxt, np.abs(qk))
         next_rel = np.where(ref > 0, nxt / ref_safe, 0.0).max(axis=1)
         # geometric decay per harmonic, from pairs (robust to odd-only or even-only spectra)
@@ -411,6 +401,27 @@ class HarmonicBalance:
         extra = np.where(np.isfinite(extra) & (worst > self.harmonic_tol), np.ceil(extra), 0)
         predicted = H + _PREDICTED + extra.astype(int)
         return last_rel, next_rel, predicted
+
+    @staticmethod
+    def _neglected_forces(numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, H: int) -> np.ndarray:
+        """Complex harmonics ``k = H+1 … H+_PREDICTED`` of the nonlinear force of the solutions ``x`` (real
+        harmonics ``(B, n, 2H+1)``), shape ``(B, n, _PREDICTED)``.
+
+        The residual of ``x`` padded with zeros to ``H2 = H + _PREDICTED`` harmonics, without the forcing,
+        from an AFT with samples enough for ``H2`` (the residual kernel's one pass: sampling, forces,
+        projection): its harmonics above ``H`` are the force's alone, ``x`` having none there.
+        """
+        B, n, L = x.shape
+        H2 = H + _PREDICTED
+        L2 = 2 * H2 + 1
+        cosT, sinT = fourier_tables(H2, aliasing_free_samples(H2, numeric.max_degree))
+        xp = np.zeros((B, n, L2))
+        xp[:, :, :L] = x
+        R, _ = kernels(B).hb_residual_batch(
+            xp, spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef, numeric.acts, numeric.pd,
+            numeric.pv, numeric.win, np.zeros((B, n, L2)), cosT, sinT, H2, False, B * L2 * n >= _THREADED_UNKNOWNS)
+        Rr = R.reshape(B, n, L2)
+        return 0.5 * (Rr[:, :, L::2] - 1j * Rr[:, :, L + 1::2])  # (the convention of real_to_complex)
 
     # ------------------------------------------------------------------
     def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,

@@ -29,13 +29,10 @@ the coordinates they use only, their factors listed once (coordinate, velocity o
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
-
 import numpy as np
 
 from .._threads import run_blocks
-from .._jit import jit_decorator
+from .._jit import compile_vectorized, jit_decorator
 
 # the kernel called from Python, and the helpers only kernels call (compiled without a Python entry)
 njit = jit_decorator(__name__)
@@ -554,25 +551,6 @@ def integrate_rides(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, unil
     rides = rides.reshape(packs, LANES)
     F, I, Bd = _tables(Minv, C, K, W, coef, acts, pd, pv, win, iu, kt, ct, F0, bool(unilateral), rides)
     args = (F, I, Bd, rides, np.asarray(road_of, dtype=np.int64), Z, DZ, float(h), int(sub), counts, Q, DQ, DDQ)
-    with _vectorizing():  # (an empty range: the kernel compiles here, or loads from the cache, and runs nothing)
-        _ride_packs(0, 0, *args)
+    compile_vectorized(_ride_packs, *args)
     run_blocks(_ride_packs, packs, *args)
     return Q, DQ, DDQ
-
-
-@contextlib.contextmanager
-def _vectorizing() -> Iterator[None]:
-    """LLVM's superword-level-parallelism vectorizer on inside the block, for the ride kernel's compilation
-    (numba reads the setting when it optimises a function; it is restored after, so nothing else compiled
-    in the process is affected)."""
-    import numba
-
-    old = getattr(numba.config, "SLP_VECTORIZE", None)
-    if old is None:  # (a numba without the setting: the kernel compiles without it, slower)
-        yield
-        return
-    numba.config.SLP_VECTORIZE = 1
-    try:
-        yield
-    finally:
-        numba.config.SLP_VECTORIZE = old
