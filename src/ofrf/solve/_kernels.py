@@ -105,7 +105,7 @@ def _window_times(val, Z, V, w, L):
 _OUT_BLOCK = 64  # rows or points per block (work arrays, parallel tasks) in the batched kernels
 
 
-@helper(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _rows_times(X, rows, T, out):
     """``out[r] = X[r] @ T`` for the first ``rows`` rows (``T (K, M)`` a small table, ``out (·, M)``).
 
@@ -123,7 +123,7 @@ def _rows_times(X, rows, T, out):
                     out[r, c] += x * T[k, c]
 
 
-@helper(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _project_rows(X, rows, St, out):
     """Harmonics ``out[r]`` (interleaved ``(re, im)``, k = 0…H) of the first ``rows`` rows of samples ``X``.
 
@@ -231,7 +231,7 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
 
 
 
-@helper(cache=True, inline="always")
+@helper(cache=True)
 def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
     """``vals[t, i]``: every term of one point at its samples (states sample-last, ``qT, dqT (n, N)``).
 
@@ -254,7 +254,7 @@ def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
         _window_times(vals[t], Z, V, win[t], N)
 
 
-@helper(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
     """``acc = M⁻¹(F − C q̇ − K q − Σ_t acts_t vals_t)`` of point ``b`` along a last axis of length ``L``.
 
@@ -294,7 +294,7 @@ def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
                 acc[j, i] += w * f[l2, i]
 
 
-@helper(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq, vals, u, L, y):
     """``y[o] = Σ`` weights of point ``b`` × ``q, q̇, q̈ (n, ·)``, terms ``vals (nt, ·)`` and inputs
     ``u (3, m, ·)``, along a last axis of length ``L`` (samples or interleaved harmonics); ``y (no, ·)``.
@@ -329,7 +329,7 @@ def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq,
                     acc[i] += w * vals[t, i]
 
 
-@helper(cache=True, inline="always", fastmath=_FAST)
+@helper(cache=True, fastmath=_FAST)
 def _times_jkw(src, dst, w, M2):
     """``dst = (jkω) src`` for interleaved complex coefficients k = 0…M2/2−1."""
     for k in range(M2 // 2):
