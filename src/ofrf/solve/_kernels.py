@@ -744,6 +744,9 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
 #: zeros (:func:`_padded_row`), and LLVM's superword-level-parallelism pass turns each group into vector
 #: instructions (see :func:`ofrf._jit.compile_vectorized`)
 _ROW_CHUNK = 8
+# (the interpreted copy runs the plain loops over the columns instead: there a chunk's tuples cost more than
+# the arithmetic they carry; numba drops the branch not taken, the flag being a constant)
+_CHUNKED = __name__ != INTERPRETED_MODULE
 
 
 @helper(cache=True)
@@ -782,7 +785,7 @@ def _lu_solve_sign(A, b, out):
     """
     n = A.shape[0]
     A3 = A.reshape(n, A.shape[1] // _ROW_CHUNK, _ROW_CHUNK)
-    nch = A3.shape[1]
+    nch = A3.shape[1] if _CHUNKED else 0
     pmax = 0.0
     pmin = np.inf
     sign = 1.0
@@ -804,6 +807,11 @@ def _lu_solve_sign(A, b, out):
                 row = _chunk(A3, k, ch)
                 _put_chunk(A3, k, ch, _chunk(A3, p, ch))
                 _put_chunk(A3, p, ch, row)
+            if not _CHUNKED:
+                for c in range(k, n):
+                    tmp = A[k, c]
+                    A[k, c] = A[p, c]
+                    A[p, c] = tmp
             tmp = b[k]
             b[k] = b[p]
             b[p] = tmp
@@ -815,6 +823,9 @@ def _lu_solve_sign(A, b, out):
             if f != 0.0:
                 for ch in range(k0, nch):
                     _put_chunk(A3, i, ch, _less_times(_chunk(A3, i, ch), f, _chunk(A3, k, ch)))
+                if not _CHUNKED:
+                    for c in range(k + 1, n):
+                        A[i, c] -= f * A[k, c]
                 b[i] -= f * b[k]
     for i in range(n - 1, -1, -1):
         s = b[i]
