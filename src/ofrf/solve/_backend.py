@@ -10,8 +10,8 @@ process, and everything else on the compiled kernels:
 
 * a kernel call on at most :data:`INTERPRETED_POINTS` points runs interpreted while this process has not
   loaded the compiled kernels and its interpreted calls so far add up to fewer than
-  :data:`INTERPRETED_BUDGET` points (a harmonic-balance solve of one point makes 10–30 kernel calls, so
-  the budget is some seconds of interpreted work);
+  :data:`INTERPRETED_BUDGET` points (a harmonic-balance solve of one point makes 4–30 kernel calls of
+  some milliseconds each, so the budget is some seconds of interpreted work);
 * any other call, and every call after that, runs compiled (compiling on first use, as before).
 
 The budget counts work, not seconds, so which calls run interpreted depends on the calls alone, never on
