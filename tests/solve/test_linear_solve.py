@@ -1,0 +1,155 @@
+"""The kernels' dense LU (row chunks, partial pivoting), the decorators it relies on, and the truncation
+check's predicted harmonics, each against an independent computation."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from numba import njit
+
+from ofrf._jit import compile_vectorized, jit_decorator
+from ofrf.model import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
+from ofrf.solve import _kernels as kern
+from ofrf.solve._backend import _interpreted_module
+from ofrf.solve.evaluate import nonlinear_forces
+from ofrf.solve.harmonic_balance import HarmonicBalance
+
+
+@njit
+def _solve(A, b):
+    """The compiled LU on a copy, from a kernel of the test's own (helpers have no Python entry)."""
+    n = A.shape[0]
+    Ap = np.zeros((n, kern._padded_row(n)))
+    for i in range(n):
+        for j in range(n):
+            Ap[i, j] = A[i, j]
+    x = np.empty(n)
+    ratio, sign = kern._lu_solve_sign(Ap, b.copy(), x)
+    return x, ratio, sign
+
+
+def _matrix(n, seed):
+    """A well-conditioned matrix whose small diagonal makes partial pivoting swap rows at most steps."""
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, n)) + 1e-3 * np.eye(n)
+
+
+@pytest.mark.parametrize("n", [1, 3, 8, 9, 15, 16, 17, 45])
+def test_chunked_lu_solves_as_numpy_does(n):
+    A = _matrix(n, n)
+    b = np.random.default_rng(100 + n).normal(size=n)
+    x, ratio, sign = _solve(A, b)
+    ref = np.linalg.solve(A, b)
+    # tolerance: backward-stable elimination, κ(A) times rounding
+    assert np.max(np.abs(x - ref)) <= 1e-12 * np.linalg.cond(A) * np.max(np.abs(ref))
+    assert sign == np.linalg.slogdet(A)[0]
+    assert 0.0 < ratio <= 1.0
+
+
+@pytest.mark.parametrize("n", [5, 15, 17])
+def test_interpreted_lu_gives_the_compiled_answer(n):
+    A = _matrix(n, 7 * n)
+    b = np.random.default_rng(n).normal(size=n)
+    x, ratio, sign = _solve(A, b)
+    interp = _interpreted_module()
+    Ap = np.zeros((n, interp._padded_row(n)))
+    Ap[:, :n] = A
+    xi = np.empty(n)
+    ratio_i, sign_i = interp._lu_solve_sign(Ap, b.copy(), xi)
+    np.testing.assert_allclose(xi, x, rtol=1e-12, atol=1e-14)
+    assert (sign_i, ratio_i) == pytest.approx((sign, ratio), rel=1e-12)
+
+
+def test_singular_matrix_gives_zero_pivot_ratio_and_sign():
+    A = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 1.0, 1.0]])
+    _, ratio, sign = _solve(A, np.ones(3))
+    assert (ratio, sign) == (0.0, 0.0)
+
+
+def test_helpers_without_reference_counts_cannot_allocate():
+    plain = jit_decorator("kernels_under_test", helper=True)
+    counted = jit_decorator("kernels_under_test", helper=True, allocates=True)
+
+    @plain
+    def bad(n):
+        return np.empty(n)
+
+    @counted
+    def good(n):
+        return np.ones(n)
+
+    @njit
+    def use_good(n):
+        return good(n).sum()
+
+    @njit
+    def use_bad(n):
+        return bad(n).sum()
+
+    assert use_good(3) == 3.0
+    from numba.core.errors import TypingError
+
+    with pytest.raises(TypingError):
+        use_bad(3)
+
+
+def test_compile_vectorized_compiles_on_an_empty_range_and_restores_the_setting():
+    import numba
+
+    before = numba.config.SLP_VECTORIZE
+
+    @njit
+    def fill(lo, hi, out):
+        for i in range(lo, hi):
+            out[i] = i
+
+    out = np.full(4, -1.0)
+    compile_vectorized(fill, out)
+    assert fill.overloads and out.tolist() == [-1.0] * 4  # (compiled; the empty range ran nothing)
+    assert numba.config.SLP_VECTORIZE == before
+
+    def plain(lo, hi, out):  # (the interpreted copy's plain functions are left alone)
+        raise AssertionError("called")
+
+    compile_vectorized(plain, out)
+
+
+def _system():
+    """Two dofs, a relative coordinate, terms mixing displacement and velocity powers (degree 3)."""
+    return PolynomialSystem(
+        dofs=("p", "q"),
+        mass=[[2.0, 0.1], [0.1, 1.0]],
+        damping=[[0.3, -0.1], [-0.1, 0.2]],
+        stiffness=[[3.0, -1.0], [-1.0, 2.0]],
+        coordinates=(Coordinate("r", {"p": 1, "q": -1}),),
+        inputs=(Input("u", forcing={"p": 1.0}),),
+        terms=(
+            Term("k2", displacement={"r": 2}, name="t1"),
+            Term("c3", velocity={"r": 3}, name="t2"),
+            Term("x", velocity={"p": 2}, displacement={"q": 1}, acts_on={"p": 1.0, "q": 0.5}, name="t3"),
+        ),
+        outputs=(Output("p", displacement={"p": 1}),),
+        parameters=(Parameter("k2", 0.7), Parameter("c3", 0.4), Parameter("x", -0.3)),
+    )
+
+
+@pytest.mark.parametrize("H", [2, 5])
+def test_predicted_harmonics_match_an_fft_of_the_forces(H):
+    """The residual kernel's harmonics above H against numpy: samples of x, the model's forces, an FFT."""
+    num = _system().numeric()
+    omega = 1.3
+    rng = np.random.default_rng(H)
+    x = 0.3 * rng.normal(size=(1, num.n, 2 * H + 1))
+    got = HarmonicBalance._neglected_forces(num, SimpleNamespace(omega=np.array([omega])), x, H)
+    N = 64  # (more samples than any aliasing-free count here: an independent grid)
+    theta = 2 * np.pi * np.arange(N) / N
+    k = np.arange(1, H + 1)[:, None]
+    a, b = x[0, :, 1::2], x[0, :, 2::2]
+    q = x[0, :, :1] + a @ np.cos(k * theta) + b @ np.sin(k * theta)  # (n, N)
+    dq = omega * (b * k.T) @ np.cos(k * theta) - omega * (a * k.T) @ np.sin(k * theta)
+    f = nonlinear_forces(num, q.T[None], dq.T[None])[0]  # (N, n)
+    F = np.fft.rfft(f, axis=0) / N  # two-sided coefficients, as real_to_complex's
+    want = F[H + 1:H + 3].T
+    np.testing.assert_allclose(got[0], want, rtol=0, atol=1e-12 * np.abs(F).max())
