@@ -112,6 +112,13 @@ def compile_vectorized(kernel: Any, *args: Any) -> None:
     For the kernels written on tuples of numbers that the pass turns into vector instructions (the ride
     kernel's lanes, the LU's row chunks). Nothing is done once ``kernel`` has compiled or loaded its code
     in this process, nor for a plain Python function (the interpreted copy).
+
+    Parameters
+    ----------
+    kernel
+        A numba dispatcher whose first two arguments are a range ``lo, hi`` (or a plain function).
+    *args
+        Its other arguments, as the real calls pass them (their types select what is compiled).
     """
     if getattr(kernel, "overloads", None) is None or kernel.overloads:
         return
