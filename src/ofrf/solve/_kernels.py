@@ -229,9 +229,7 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     return f[:, 0]
 
 
-
-
-@helper(cache=True)
+@helper(cache=True, inline="always")
 def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
     """``vals[t, i]``: every term of one point at its samples (states sample-last, ``qT, dqT (n, N)``).
 
@@ -254,7 +252,7 @@ def _term_samples(W, coef, pd, pv, win, qT, dqT, N, Z, V, vals):
         _window_times(vals[t], Z, V, win[t], N)
 
 
-@helper(cache=True, fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
     """``acc = M⁻¹(F − C q̇ − K q − Σ_t acts_t vals_t)`` of point ``b`` along a last axis of length ``L``.
 
@@ -294,7 +292,7 @@ def _eom_acceleration(b, forcing, u, q, dq, vals, C, K, acts, Minv, L, f, acc):
                 acc[j, i] += w * f[l2, i]
 
 
-@helper(cache=True, fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _output_combination(b, out_q, out_dq, out_ddq, out_terms, out_u, q, dq, ddq, vals, u, L, y):
     """``y[o] = Σ`` weights of point ``b`` × ``q, q̇, q̈ (n, ·)``, terms ``vals (nt, ·)`` and inputs
     ``u (3, m, ·)``, along a last axis of length ``L`` (samples or interleaved harmonics); ``y (no, ·)``.

@@ -64,6 +64,9 @@ def _compile_group_here(name: str) -> float:
         from .continuation import continue_branch  # (its residual kernel shares the HB helpers)
 
         continue_branch(system, BaseSine(0.05, 7.6), "frequency", (7.0, 7.6), harmonics=2, max_points=3)
+        from .harmonics import sample_phases, synthesize
+
+        synthesize(np.ones((2, 1, 3), dtype=complex), sample_phases(8), np.ones(2))  # (its product kernel)
     elif name == "outputs":
         # the outputs at samples, by the kernel itself: output_samples would also synthesise the inputs by the
         # HB group's product kernel (and the outputs' harmonics are computed by the HB group's solves)
