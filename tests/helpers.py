@@ -41,6 +41,28 @@ class TooSlow(AssertionError):
     """Raised by :func:`time_limit` when the body runs too long (a hang fails the test, not the suite)."""
 
 
+
+def mixed_term_system():
+    """Two dofs, a relative coordinate, and terms mixing displacement and velocity powers (degree 3)."""
+    from ofrf.model import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
+
+    return PolynomialSystem(
+        dofs=("p", "q"),
+        mass=[[2.0, 0.1], [0.1, 1.0]],
+        damping=[[0.3, -0.1], [-0.1, 0.2]],
+        stiffness=[[3.0, -1.0], [-1.0, 2.0]],
+        coordinates=(Coordinate("r", {"p": 1, "q": -1}),),
+        inputs=(Input("u", forcing={"p": 1.0}),),
+        terms=(
+            Term("k2", displacement={"r": 2}, name="t1"),
+            Term("c3", velocity={"r": 3}, name="t2"),
+            Term("x", velocity={"p": 2}, displacement={"q": 1}, acts_on={"p": 1.0, "q": 0.5}, name="t3"),
+            Term("y", velocity={"r": 1}, displacement={"p": 2}, acts_on="r", name="t4"),
+        ),
+        outputs=(Output("p", displacement={"p": 1}),),
+        parameters=(Parameter("k2", 0.7), Parameter("c3", 0.4), Parameter("x", -0.3), Parameter("y", 0.9)),
+    )
+
 def time_limit(seconds: float = 2.0):
     """Context manager: fail when the body takes longer than ``seconds`` (SIGALRM, main thread)."""
     import signal

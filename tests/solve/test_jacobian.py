@@ -5,29 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ofrf.model import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
+from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term
 from ofrf.solve import _kernels as kern
 from ofrf.solve.harmonics import aliasing_free_samples, fourier_tables
 
-
-def mixed_system():
-    """Two dofs, a relative coordinate, and terms mixing displacement and velocity powers."""
-    return PolynomialSystem(
-        dofs=("p", "q"),
-        mass=[[2.0, 0.1], [0.1, 1.0]],
-        damping=[[0.3, -0.1], [-0.1, 0.2]],
-        stiffness=[[3.0, -1.0], [-1.0, 2.0]],
-        coordinates=(Coordinate("r", {"p": 1, "q": -1}),),
-        inputs=(Input("u", forcing={"p": 1.0}),),
-        terms=(
-            Term("k2", displacement={"r": 2}, name="t1"),
-            Term("c3", velocity={"r": 3}, name="t2"),
-            Term("x", velocity={"p": 2}, displacement={"q": 1}, acts_on={"p": 1.0, "q": 0.5}, name="t3"),
-            Term("y", velocity={"r": 1}, displacement={"p": 2}, acts_on="r", name="t4"),
-        ),
-        outputs=(Output("p", displacement={"p": 1}),),
-        parameters=(Parameter("k2", 0.7), Parameter("c3", 0.4), Parameter("x", -0.3), Parameter("y", 0.9)),
-    )
+from ..helpers import mixed_term_system
 
 
 def residual(num, x, H, omega, want_jac):
@@ -46,7 +28,7 @@ def residual(num, x, H, omega, want_jac):
 
 @pytest.mark.parametrize("H", [1, 4, 7])
 def test_jacobian_matches_finite_differences(H):
-    num = mixed_system().numeric()
+    num = mixed_term_system().numeric()
     rng = np.random.default_rng(H)
     x = 0.3 * rng.normal(size=(2, 2 * H + 1))
     omega = 1.3

@@ -10,11 +10,12 @@ import pytest
 from numba import njit
 
 from ofrf._jit import compile_vectorized, jit_decorator
-from ofrf.model import Coordinate, Input, Output, Parameter, PolynomialSystem, Term
 from ofrf.solve import _kernels as kern
 from ofrf.solve._backend import _interpreted_module
 from ofrf.solve.evaluate import nonlinear_forces
 from ofrf.solve.harmonic_balance import HarmonicBalance
+
+from ..helpers import mixed_term_system
 
 
 @njit
@@ -116,29 +117,10 @@ def test_compile_vectorized_compiles_on_an_empty_range_and_restores_the_setting(
     compile_vectorized(plain, out)
 
 
-def _system():
-    """Two dofs, a relative coordinate, terms mixing displacement and velocity powers (degree 3)."""
-    return PolynomialSystem(
-        dofs=("p", "q"),
-        mass=[[2.0, 0.1], [0.1, 1.0]],
-        damping=[[0.3, -0.1], [-0.1, 0.2]],
-        stiffness=[[3.0, -1.0], [-1.0, 2.0]],
-        coordinates=(Coordinate("r", {"p": 1, "q": -1}),),
-        inputs=(Input("u", forcing={"p": 1.0}),),
-        terms=(
-            Term("k2", displacement={"r": 2}, name="t1"),
-            Term("c3", velocity={"r": 3}, name="t2"),
-            Term("x", velocity={"p": 2}, displacement={"q": 1}, acts_on={"p": 1.0, "q": 0.5}, name="t3"),
-        ),
-        outputs=(Output("p", displacement={"p": 1}),),
-        parameters=(Parameter("k2", 0.7), Parameter("c3", 0.4), Parameter("x", -0.3)),
-    )
-
-
 @pytest.mark.parametrize("H", [2, 5])
 def test_predicted_harmonics_match_an_fft_of_the_forces(H):
     """The residual kernel's harmonics above H against numpy: samples of x, the model's forces, an FFT."""
-    num = _system().numeric()
+    num = mixed_term_system().numeric()
     omega = 1.3
     rng = np.random.default_rng(H)
     x = 0.3 * rng.normal(size=(1, num.n, 2 * H + 1))
