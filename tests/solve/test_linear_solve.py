@@ -13,7 +13,10 @@ from ofrf._jit import compile_vectorized, jit_decorator
 from ofrf.solve import _kernels as kern
 from ofrf.solve._backend import _interpreted_module
 from ofrf.solve.evaluate import nonlinear_forces
-from ofrf.solve.harmonic_balance import HarmonicBalance
+from ofrf.excitation import Sine
+from ofrf.solve._codes import HB_CONVERGED
+from ofrf.solve.harmonic_balance import HarmonicBalance, linear_response
+from ofrf.solve.harmonics import complex_to_real
 
 from ..helpers import mixed_term_system
 
@@ -124,7 +127,7 @@ def test_predicted_harmonics_match_an_fft_of_the_forces(H):
     omega = 1.3
     rng = np.random.default_rng(H)
     x = 0.3 * rng.normal(size=(1, num.n, 2 * H + 1))
-    got = HarmonicBalance._neglected_forces(num, SimpleNamespace(omega=np.array([omega])), x, H)
+    got = HarmonicBalance()._neglected_forces(num, SimpleNamespace(omega=np.array([omega])), x, H)
     N = 64  # (more samples than any aliasing-free count here: an independent grid)
     theta = 2 * np.pi * np.arange(N) / N
     k = np.arange(1, H + 1)[:, None]
@@ -135,3 +138,20 @@ def test_predicted_harmonics_match_an_fft_of_the_forces(H):
     F = np.fft.rfft(f, axis=0) / N  # two-sided coefficients, as real_to_complex's
     want = F[H + 1:H + 3].T
     np.testing.assert_allclose(got[0], want, rtol=0, atol=1e-12 * np.abs(F).max())
+
+
+@pytest.mark.parametrize("tier", ["compiled", "interpreted"])
+def test_newton_computes_the_truncation_checks_harmonics_in_its_pass(tier, monkeypatch):
+    """The force harmonics above H that the Newton kernel computes at its converged points (the truncation
+    check's, in the same pass) against the residual kernel's separate pass at the same solutions."""
+    monkeypatch.setenv("OFRF_KERNELS", tier)
+    num = mixed_term_system().numeric({"k2": np.linspace(0.2, 1.0, 6)})
+    sp = Sine(0.8, 1.3).spectrum(num)
+    H = 5
+    hb = HarmonicBalance(harmonics=H)
+    x, code, *_, tail = hb._newton(num, sp, complex_to_real(linear_response(num, sp, H)), H, tail=True)
+    assert (code == HB_CONVERGED).all()
+    separate = hb._neglected_forces(num, sp, x, H)
+    assert np.abs(separate).max() > 0
+    np.testing.assert_allclose(hb._neglected_forces(num, sp, x, H, tail), separate, rtol=0,
+                               atol=1e-13 * np.abs(separate).max())

@@ -105,6 +105,16 @@ def _window_times(val, Z, V, w, L):
 _OUT_BLOCK = 64  # rows or points per block (work arrays, parallel tasks) in the batched kernels
 
 
+def _read_only(a):
+    a.flags.writeable = False
+    return a
+
+
+#: :func:`hb_newton`'s tables of the force harmonics above H where none are wanted: empty, and read-only as
+#: the real ones are (numba would compile the kernel again for writable tables)
+_NO_TABLES = (_read_only(np.zeros((0, 0))), _read_only(np.zeros((0, 0))))
+
+
 @helper(cache=True, fastmath=_FAST)
 def _rows_times(X, rows, T, out):
     """``out[r] = X[r] @ T`` for the first ``rows`` rows (``T (K, M)`` a small table, ``out (·, M)``).
@@ -919,7 +929,7 @@ def _maxabs(R):
 
 @njit(cache=True, nogil=True)
 def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol,
-                      max_iter, blocks, code, res, iters, piv):
+                      max_iter, blocks, code, res, iters, piv, cosT2, sinT2, tail):
     """Blocks ``b0 … b1-1`` of :func:`hb_newton` (work arrays allocated once for them).
 
     Per point, a damped Newton: each iteration evaluates the residual at the
@@ -934,6 +944,8 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
     N = cosT.shape[1]
     nu = n * L
     scratch = hb_scratch(n, nc, N, H)
+    want_tail = cosT2.shape[0] > H + 1
+    scratch2 = hb_scratch(n, nc, cosT2.shape[1] if want_tail else 1, 0)  # (the truncation check's samples)
     R = np.empty(nu)
     J = np.zeros((nu, _padded_row(nu)))  # (rows padded for the LU: see _lu_solve_sign)
     dx = np.empty(nu)
@@ -1018,9 +1030,35 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
             res[b] = rnorm / scale
             iters[b] = total
             piv[b] = p_ratio
+            if want_tail and c == HB_CONVERGED:
+                _tail_harmonics(x, om, H, Wb, cb, ab, pd, pv, win, cosT2, sinT2, scratch2, tail[b])
 
 
-def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, threads):
+@helper(cache=True, fastmath=_FAST)
+def _tail_harmonics(x, omega, H, W, coef, acts, pd, pv, win, cosT2, sinT2, scratch, out):
+    """The nonlinear force's real harmonics ``k = H+1 … H2`` at the solution ``x (n, 2H+1)``, into
+    ``out (n, 2(H2-H))`` as ``(a_k, b_k)`` pairs, from an AFT on the tables ``cosT2, sinT2 (H2+1, N2)``
+    (samples enough for ``H2``): the truncation check's predicted neglected harmonics, before ``Z_k⁻¹``."""
+    n = x.shape[0]
+    N = cosT2.shape[1]
+    qs, vs, f, Gq, Gv = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
+    Z, V, val, dval = scratch[5], scratch[6], scratch[7], scratch[8]
+    _hb_samples(x, omega, H, cosT2, sinT2, qs, vs)
+    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, np.bool_(False), Z, V, val, dval, f, Gq, Gv)
+    for j in range(n):
+        for m in range(out.shape[1] // 2):
+            k = H + 1 + m
+            sa = 0.0
+            sb = 0.0
+            for i in range(N):
+                sa += f[j, i] * cosT2[k, i]
+                sb += f[j, i] * sinT2[k, i]
+            out[j, 2 * m] = 2.0 * sa / N
+            out[j, 2 * m + 1] = 2.0 * sb / N
+
+
+def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, threads,
+              tail_tables=None):
     """Damped Newton on the AFT harmonic-balance equations, in parallel over blocks of points.
 
     Within a block (``blocks[i] … blocks[i+1]-1``, e.g. one row of a sweep
@@ -1031,6 +1069,11 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, 
     starts from ``x0``. Work arrays are allocated once per group of blocks.
     With ``threads`` False the blocks run on the calling thread (a small
     batch costs less than waking the pool, and far less on a busy machine).
+    With ``tail_tables = (cosT2, sinT2)``, read-only tables ``(H2+1, N2)``
+    (:func:`~ofrf.solve.harmonics.fourier_tables` for ``H2 > H`` and samples
+    enough for it), each converged point also gets the real harmonics
+    ``k = H+1 … H2`` of its nonlinear force (the truncation check's), in the
+    same pass.
 
     Parameters
     ----------
@@ -1044,19 +1087,25 @@ def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, 
     -------
     x : (B, n, 2H+1); code : (B,) int; residual : (B,) relative; iterations : (B,);
     pivot : (B,) smallest/largest pivot ratio of the last Jacobian (above 48 unknowns, solved by LAPACK:
-    the lower bound ``‖R‖/(‖J‖‖Δx‖)`` of ``1/κ(J)``)
+    the lower bound ``‖R‖/(‖J‖‖Δx‖)`` of ``1/κ(J)``);
+    tail : (B, n, 2(H2-H)) the force harmonics ``(a_k, b_k)``, NaN where not converged (only with
+    ``tail_tables``)
     """
-    B = x0.shape[0]
+    B, n = x0.shape[0], x0.shape[1]
     x_out = x0.copy()
     code = np.zeros(B, dtype=np.int64)
     res = np.zeros(B)
     iters = np.zeros(B, dtype=np.int64)
     piv = np.zeros(B)
+    cosT2, sinT2 = _NO_TABLES if tail_tables is None else tail_tables
+    tail = np.full((B, n, 2 * max(cosT2.shape[0] - 1 - H, 0)), np.nan)
     args = (x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, code,
-            res, iters, piv)
+            res, iters, piv, cosT2, sinT2, tail)
     compile_vectorized(_hb_newton_blocks, *args)  # (the LU's row chunks: see _lu_solve_sign)
     run_blocks(_hb_newton_blocks, blocks.shape[0] - 1, *args, threads=None if threads else 1)
-    return x_out, code, res, iters, piv
+    if tail_tables is None:
+        return x_out, code, res, iters, piv
+    return x_out, code, res, iters, piv, tail
 
 
 @njit(cache=True, nogil=True)

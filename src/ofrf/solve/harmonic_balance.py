@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -283,7 +283,11 @@ class HarmonicBalance:
 
     # ------------------------------------------------------------------
     def _newton(self, numeric: NumericSystem, spectrum: InputSpectrum, x0: np.ndarray, H: int,
-                max_iter: int | None = None, chain: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+                max_iter: int | None = None, chain: np.ndarray | None = None,
+                tail: bool = False) -> tuple[np.ndarray, ...]:
+        """The Newton kernel from ``x0``: ``x, code, residual, iterations, pivot ratio``, and with ``tail`` the
+        nonlinear force's real harmonics above ``H`` at the converged points (:meth:`_neglected_forces`'s, in
+        the same pass; NaN elsewhere)."""
         N = aliasing_free_samples(H, numeric.max_degree)
         cosT, sinT = fourier_tables(2 * H, N)
         Fext = complex_to_real(forcing_coefficients(spectrum, numeric, H))
@@ -299,7 +303,15 @@ class HarmonicBalance:
             numeric.acts, numeric.pd, numeric.pv, numeric.win, np.ascontiguousarray(Fext), cosT, sinT, H,
             float(self.tol), int(self.max_iter if max_iter is None else max_iter), blocks.astype(np.int64),
             B * (2 * H + 1) * numeric.n >= _THREADED_UNKNOWNS,
+            tail_tables=self._tail_tables(numeric, H) if tail else None,
         )
+
+    @staticmethod
+    def _tail_tables(numeric: NumericSystem, H: int) -> tuple[np.ndarray, np.ndarray]:
+        """The tables of the truncation check's AFT: harmonics up to ``H + _PREDICTED``, samples enough for
+        them."""
+        H2 = H + _PREDICTED
+        return fourier_tables(H2, aliasing_free_samples(H2, numeric.max_degree))
 
     def _continuation(self, numeric: NumericSystem, spectrum: InputSpectrum, H: int) -> tuple[np.ndarray, ...]:
         """Natural continuation from the trivial (amplitude) or linear (parameter) problem to the full one."""
@@ -358,8 +370,8 @@ class HarmonicBalance:
         stopped = (code != codes.HB_CONVERGED)
         return x_cur, code, res, iters, piv, np.where(stopped, s, 1.0)
 
-    def _truncation(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray,
-                    H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _truncation(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, H: int,
+                    tail: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Truncation measures, each of shape ``(B,)``.
 
         Returns the relative size of the last two retained harmonics, of the
@@ -378,7 +390,7 @@ class HarmonicBalance:
         last = mag[:, :, -2:].max(axis=2) if H >= 2 else mag[:, :, -1]
         last_rel = np.where(ref > 0, last / ref_safe, 0.0).max(axis=1)
         # predicted neglected harmonics: Z_k^{-1} F_nl,k for k = H+1, H+2 from an oversampled AFT
-        Fk = self._neglected_forces(numeric, spectrum, x, H)  # (B, n, _PREDICTED)
+        Fk = self._neglected_forces(numeric, spectrum, x, H, tail)  # (B, n, _PREDICTED)
         w = spectrum.omega
         nxt = np.zeros((Q.shape[0], Q.shape[1]))
         for i, k in enumerate(range(H + 1, H + _PREDICTED + 1)):
@@ -402,19 +414,30 @@ class HarmonicBalance:
         predicted = H + _PREDICTED + extra.astype(int)
         return last_rel, next_rel, predicted
 
-    @staticmethod
-    def _neglected_forces(numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, H: int) -> np.ndarray:
+    def _neglected_forces(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, H: int,
+                          tail: np.ndarray | None = None) -> np.ndarray:
         """Complex harmonics ``k = H+1 … H+_PREDICTED`` of the nonlinear force of the solutions ``x`` (real
         harmonics ``(B, n, 2H+1)``), shape ``(B, n, _PREDICTED)``.
 
-        The residual of ``x`` padded with zeros to ``H2 = H + _PREDICTED`` harmonics, without the forcing,
-        from an AFT with samples enough for ``H2`` (the residual kernel's one pass: sampling, forces,
-        projection): its harmonics above ``H`` are the force's alone, ``x`` having none there.
+        ``tail`` holds them as real harmonics ``(B, n, 2·_PREDICTED)`` where Newton computed them (finite);
+        the other points get the residual of ``x`` padded with zeros to ``H2 = H + _PREDICTED`` harmonics,
+        without the forcing, from an AFT with samples enough for ``H2`` (the residual kernel's one pass:
+        sampling, forces, projection): its harmonics above ``H`` are the force's alone, ``x`` having none
+        there. Both are the same AFT.
         """
+        if tail is not None:
+            have = np.isfinite(tail).all(axis=(1, 2))
+            if have.all():
+                return 0.5 * (tail[:, :, 0::2] - 1j * tail[:, :, 1::2])  # (the convention of real_to_complex)
+            Fk = np.empty(tail.shape[:2] + (_PREDICTED,), dtype=complex)
+            Fk[have] = 0.5 * (tail[have][:, :, 0::2] - 1j * tail[have][:, :, 1::2])
+            rest = np.flatnonzero(~have)
+            Fk[rest] = self._neglected_forces(numeric.take(rest), spectrum.take(rest), x[rest], H)
+            return Fk
         B, n, L = x.shape
         H2 = H + _PREDICTED
         L2 = 2 * H2 + 1
-        cosT, sinT = fourier_tables(H2, aliasing_free_samples(H2, numeric.max_degree))
+        cosT, sinT = self._tail_tables(numeric, H)
         xp = np.zeros((B, n, L2))
         xp[:, :, :L] = x
         R, _ = kernels(B).hb_residual_batch(
@@ -538,15 +561,16 @@ class HarmonicBalance:
         while pending.size:
             sub = numeric.take(pending) if pending.size != B else numeric
             sp = spectrum.take(pending) if pending.size != B else spectrum
-            x, c, r, it, pv, cont, reached = self._newton_with_fallback(
-                sub, sp, complex_to_real(_pad(Q_pending, H)), H, chain if pending.size == B else None)
+            x, c, r, it, pv, cont, reached, tl = self._newton_with_fallback(
+                sub, sp, complex_to_real(_pad(Q_pending, H)), H, chain if pending.size == B else None,
+                self._checks_truncation(d))
             tally.cont_reached[pending[cont]] = reached
             tally.used_continuation[pending[cont]] = True
             tally.code[pending], tally.res[pending], tally.piv[pending] = c, r, pv
             tally.iters[pending] += it
             tally.H_pt[pending] = H
             conv = c == codes.HB_CONVERGED
-            lr, nr, pred = self._round_truncation(sub, sp, x, conv, H)
+            lr, nr, pred = self._round_truncation(sub, sp, x, conv, H, tl)
             tally.last_rel[pending], tally.next_rel[pending] = lr, nr
             Qx = real_to_complex(x)
             if not auto or d == 1:
@@ -563,34 +587,44 @@ class HarmonicBalance:
         return sol, tally
 
     def _newton_with_fallback(self, numeric: NumericSystem, spectrum: InputSpectrum, x0: np.ndarray, H: int,
-                              chain: np.ndarray | None) -> tuple[np.ndarray, ...]:
+                              chain: np.ndarray | None, tail: bool) -> tuple[Any, ...]:
         """Newton from ``x0`` (real harmonics ``(B, n, 2H+1)``), then the continuation fallback where it failed.
 
-        Returns Newton's ``x, code, residual, iterations, pivot ratio`` (fallback results in place) and the rows
-        the fallback ran on (integer array, empty without one) with the homotopy share each reached.
+        Returns Newton's ``x, code, residual, iterations, pivot ratio`` (fallback results in place), the rows
+        the fallback ran on (integer array, empty without one) with the homotopy share each reached, and with
+        ``tail`` the force harmonics above ``H`` of :meth:`_newton` (NaN where the fallback ran; else None).
         """
-        x, c, r, it, pv = self._newton(numeric, spectrum, x0, H, chain=chain)
+        x, c, r, it, pv, *rest = self._newton(numeric, spectrum, x0, H, chain=chain, tail=tail)
+        tl = rest[0] if tail else None
         failed = np.flatnonzero(c != codes.HB_CONVERGED)
         if not (failed.size and self.continuation != "none"):
-            return x, c, r, it, pv, failed[:0], np.ones(0)
+            return x, c, r, it, pv, failed[:0], np.ones(0), tl
         xc, cc, rc, itc, pvc, reached = self._continuation(numeric.take(failed), spectrum.take(failed), H)
         x[failed], c[failed], r[failed], pv[failed] = xc, cc, rc, pvc
         it[failed] += itc
-        return x, c, r, it, pv, failed, reached
+        return x, c, r, it, pv, failed, reached, tl
+
+    def _checks_truncation(self, degree: int) -> bool:
+        """Whether the solutions of a model of this degree get the truncation check."""
+        return degree > 1 and (self.harmonics == "auto" or self.truncation_tol != np.inf)
 
     def _round_truncation(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, conv: np.ndarray,
-                          H: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                          H: int, tail: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """:meth:`_truncation` at the converged points ``conv`` (boolean ``(B,)``) where it is needed: the
         measures are 0 for a linear model (no truncation error), NaN where not computed, and the predicted
-        harmonic count ``H`` there."""
+        harmonic count ``H`` there. ``tail``: the force harmonics above ``H`` Newton computed (or None)."""
         d = numeric.max_degree
         B = numeric.size
         fill = 0.0 if d == 1 else np.nan  # a linear solution has no truncation error
         lr, nr = np.full(B, fill), np.full(B, fill)
         pred = np.full(B, H)
-        if d > 1 and conv.any() and (self.harmonics == "auto" or self.truncation_tol != np.inf):
+        if self._checks_truncation(d) and conv.any():
             ci = np.flatnonzero(conv)
-            lr[ci], nr[ci], pred[ci] = self._truncation(numeric.take(ci), spectrum.take(ci), x[ci], H)
+            if ci.size == B:
+                lr, nr, pred = self._truncation(numeric, spectrum, x, H, tail)
+            else:
+                lr[ci], nr[ci], pred[ci] = self._truncation(numeric.take(ci), spectrum.take(ci), x[ci], H,
+                                                            None if tail is None else tail[ci])
         return lr, nr, pred
 
     def _verdicts(self, tally: _Tally) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -659,7 +693,8 @@ class HarmonicBalance:
             return None
         multipliers = np.full((B, 2 * n), np.nan + 0j)
         if ci.size:
-            multipliers[ci] = self._floquet(numeric.take(ci), spectrum.take(ci), Q[ci], Q.shape[-1] - 1)
+            part = (numeric, spectrum, Q) if ci.size == B else (numeric.take(ci), spectrum.take(ci), Q[ci])
+            multipliers[ci] = self._floquet(*part, Q.shape[-1] - 1)
             mu = np.abs(multipliers[ci]).max(axis=1)
             ok = status[ci] == Status.CONVERGED
             bad = ok & (mu > 1.0 + self.stability_tol)
