@@ -155,3 +155,8 @@ def test_newton_computes_the_truncation_checks_harmonics_in_its_pass(tier, monke
     assert np.abs(separate).max() > 0
     np.testing.assert_allclose(hb._neglected_forces(num, sp, x, H, tail), separate, rtol=0,
                                atol=1e-13 * np.abs(separate).max())
+    # a point Newton did not solve (the continuation fallback's: NaN there) takes the separate pass
+    tail[2] = np.nan
+    mixed = hb._neglected_forces(num, sp, x, H, tail)
+    np.testing.assert_allclose(mixed, separate, rtol=0, atol=1e-13 * np.abs(separate).max())
+    assert np.isfinite(mixed).all()
