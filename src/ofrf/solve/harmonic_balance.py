@@ -425,15 +425,20 @@ class HarmonicBalance:
         sampling, forces, projection): its harmonics above ``H`` are the force's alone, ``x`` having none
         there. Both are the same AFT.
         """
-        if tail is not None:
-            have = np.isfinite(tail).all(axis=(1, 2))
-            if have.all():
-                return 0.5 * (tail[:, :, 0::2] - 1j * tail[:, :, 1::2])  # (the convention of real_to_complex)
-            Fk = np.empty(tail.shape[:2] + (_PREDICTED,), dtype=complex)
-            Fk[have] = 0.5 * (tail[have][:, :, 0::2] - 1j * tail[have][:, :, 1::2])
-            rest = np.flatnonzero(~have)
-            Fk[rest] = self._neglected_forces(numeric.take(rest), spectrum.take(rest), x[rest], H)
-            return Fk
+        if tail is None:
+            real = self._residual_tail(numeric, spectrum, x, H)
+        else:
+            real = tail
+            rest = np.flatnonzero(~np.isfinite(tail).all(axis=(1, 2)))
+            if rest.size:
+                real = tail.copy()
+                real[rest] = self._residual_tail(numeric.take(rest), spectrum.take(rest), x[rest], H)
+        return 0.5 * (real[:, :, 0::2] - 1j * real[:, :, 1::2])  # (the convention of real_to_complex)
+
+    def _residual_tail(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray,
+                       H: int) -> np.ndarray:
+        """The real harmonics ``(a_k, b_k)``, k = H+1 … H+_PREDICTED, of the residual kernel's pass (see
+        :meth:`_neglected_forces`), shape ``(B, n, 2·_PREDICTED)``."""
         B, n, L = x.shape
         H2 = H + _PREDICTED
         L2 = 2 * H2 + 1
@@ -443,8 +448,7 @@ class HarmonicBalance:
         R, _ = kernels(B).hb_residual_batch(
             xp, spectrum.omega, numeric.M, numeric.C, numeric.K, numeric.W, numeric.coef, numeric.acts, numeric.pd,
             numeric.pv, numeric.win, np.zeros((B, n, L2)), cosT, sinT, H2, False, B * L2 * n >= _THREADED_UNKNOWNS)
-        Rr = R.reshape(B, n, L2)
-        return 0.5 * (Rr[:, :, L::2] - 1j * Rr[:, :, L + 1::2])  # (the convention of real_to_complex)
+        return R.reshape(B, n, L2)[:, :, L:]
 
     # ------------------------------------------------------------------
     def solve(self, numeric: NumericSystem, spectrum: InputSpectrum,
