@@ -103,3 +103,35 @@ def test_closed_form_2x2_eigenvalues_match_lapack():
     got, ref = _eigvals_2x2(A), np.linalg.eigvals(A)
     err = np.minimum(np.abs(got - ref).max(axis=1), np.abs(got - ref[:, ::-1]).max(axis=1))
     assert err.max() < 1e-12 * np.abs(ref).max()
+
+
+def test_non_finite_multipliers_leave_the_orbit_unchecked(m2, monkeypatch):
+    """A converged orbit whose monodromy overflowed is neither stable nor unstable: its numbers stay (they
+    solve the balance equations), its status says that stability was not checked, and why."""
+    from ofrf.solve.harmonic_balance import HarmonicBalance
+
+    floquet = HarmonicBalance._floquet
+
+    def overflowing(self, numeric, spectrum, x, H):
+        mu = floquet(self, numeric, spectrum, x, H)
+        mu[1] = np.nan
+        return mu
+
+    monkeypatch.setattr(HarmonicBalance, "_floquet", overflowing)
+    res = steady_state(m2, BaseSine(0.05, 7.6), harmonics=5,
+                       values={"a": np.array([1882.0, 3800.0, 0.0]), "b": np.array([1641.0, 4000.0, 0.0])})
+    assert [str(s) for s in res.status] == ["converged", "unchecked", "converged"]
+    assert res.message[1].endswith("stability not checked: its Floquet multipliers are not finite")
+    assert res.message[0] == res.message[2] == "harmonic balance converged (H=5); stable"
+    assert np.isfinite(res.dof_harmonics[1]).all() and res.residual[1] < 1e-10
+
+
+def test_max_over_a_short_last_axis_is_numpys():
+    """The elementwise maxima that replace numpy's per-row reduction give its values, NaN included."""
+    from ofrf.solve.harmonic_balance import _max_last
+
+    a = np.random.default_rng(1).normal(size=(50, 3, 7))
+    a[4, 1, 2] = np.nan
+    a[7, 0, 0] = -np.inf
+    np.testing.assert_array_equal(_max_last(a), a.max(axis=-1))
+    np.testing.assert_array_equal(_max_last(a[..., :1]), a[..., 0])

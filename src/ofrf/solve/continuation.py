@@ -854,7 +854,7 @@ def _march_python(scaled: _Scaled, y0: np.ndarray, t0: np.ndarray, bounds: tuple
 def _floquet(family: _Family, opts: Continuation, x: np.ndarray, lam: np.ndarray, rows: np.ndarray) -> np.ndarray:
     numeric, spectrum = family.arrays(lam, rows)
     hb = HarmonicBalance(harmonics=family.H, floquet_steps=opts.floquet_steps)
-    return hb._floquet(numeric, spectrum, real_to_complex(x), family.H)
+    return hb._floquet(numeric, spectrum, x, family.H)
 
 
 def _tests(mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

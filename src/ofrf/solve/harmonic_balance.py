@@ -24,6 +24,7 @@ Robustness and accuracy:
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -147,6 +148,25 @@ def _pad(Q: np.ndarray, H: int) -> np.ndarray:
         return Q[..., : H + 1]
     out = np.zeros(Q.shape[:-1] + (H + 1,), dtype=complex)
     out[..., : h + 1] = Q
+    return out
+
+
+def _max_last(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=-1)`` for a short last axis, as elementwise maxima of its columns (numpy's reduction along a
+    short contiguous axis costs some 50 ns per row: 0.46 ms for 10⁴ rows of 7, against 0.07 ms this way)."""
+    out = a[..., 0].copy()
+    for k in range(1, a.shape[-1]):
+        np.maximum(out, a[..., k], out=out)
+    return out
+
+
+def _pad_real(x: np.ndarray, H: int) -> np.ndarray:
+    """Real harmonics ``(..., 2h+1)`` padded with zeros (or cut) to ``H`` harmonics, ``(..., 2H+1)``."""
+    L = 2 * H + 1
+    if x.shape[-1] >= L:
+        return x if x.shape[-1] == L else x[..., :L]
+    out = np.zeros(x.shape[:-1] + (L,))
+    out[..., : x.shape[-1]] = x
     return out
 
 
@@ -380,19 +400,19 @@ class HarmonicBalance:
         harmonic count predicted to meet ``harmonic_tol`` from the observed
         geometric decay.
         """
-        Q = real_to_complex(x)
-        mag = np.abs(Q[:, :, 1:])  # (B, n, H)
-        ref = mag.max(axis=2)  # (B, n)
+        # |Q_k| of real_to_complex's Q_k = (a_k - j b_k)/2, (B, n, H): the pairs (a_k, b_k) read as complex
+        mag = 0.5 * np.abs(np.ascontiguousarray(x)[:, :, 1:].view(complex))
+        ref = _max_last(mag)  # (B, n)
         # a dof the excitation does not reach (e.g. roll under a symmetric road) holds rounding noise only:
         # it has no spectrum to truncate
         ref = np.where(ref > _NOISE_FLOOR * ref.max(axis=1, keepdims=True), ref, 0.0)
         ref_safe = np.where(ref > 0, ref, 1.0)
-        last = mag[:, :, -2:].max(axis=2) if H >= 2 else mag[:, :, -1]
+        last = np.maximum(mag[:, :, -2], mag[:, :, -1]) if H >= 2 else mag[:, :, -1]
         last_rel = np.where(ref > 0, last / ref_safe, 0.0).max(axis=1)
         # predicted neglected harmonics: Z_k^{-1} F_nl,k for k = H+1, H+2 from an oversampled AFT
         Fk = self._neglected_forces(numeric, spectrum, x, H, tail)  # (B, n, _PREDICTED)
         w = spectrum.omega
-        nxt = np.zeros((Q.shape[0], Q.shape[1]))
+        nxt = np.zeros(x.shape[:2])
         for i, k in enumerate(range(H + 1, H + _PREDICTED + 1)):
             Z = dynamic_stiffness(numeric, k * w)
             with np.errstate(divide="ignore", invalid="ignore"):  # (a singular Z_k: an infinite prediction)
@@ -401,12 +421,12 @@ class HarmonicBalance:
         next_rel = np.where(ref > 0, nxt / ref_safe, 0.0).max(axis=1)
         # geometric decay per harmonic, from pairs (robust to odd-only or even-only spectra)
         if H >= _DECAY_MIN_H:
-            tail = mag[:, :, -2:].sum(axis=2)
-            before = mag[:, :, -4:-2].sum(axis=2)
+            tail = mag[:, :, -2] + mag[:, :, -1]
+            before = mag[:, :, -4] + mag[:, :, -3]
             ratio = np.where(before > 0, tail / np.where(before > 0, before, 1.0), 1.0)
             rate = np.sqrt(np.where(ref > 0, ratio, 0.0)).max(axis=1)
         else:
-            rate = np.full(Q.shape[0], _DECAY_DEFAULT)
+            rate = np.full(x.shape[0], _DECAY_DEFAULT)
         worst = np.maximum(last_rel, next_rel)
         with np.errstate(divide="ignore", invalid="ignore"):
             extra = np.log(self.harmonic_tol / worst) / np.log(np.clip(rate, *_DECAY_CLIP))
@@ -490,12 +510,16 @@ class HarmonicBalance:
         H, Q0 = self._start(numeric, spectrum, initial)
         sol, tally = self._rounds(numeric, spectrum, Q0, H, chain)
         Hmax = int(tally.H_pt.max())
-        Q = np.zeros((B, n, Hmax + 1), dtype=complex)
-        for idx, Qc in sol:
-            Q[idx] = _pad(Qc, Hmax)
+        if len(sol) == 1 and sol[0][0].size == B:  # (one round over all points, in order: no copy)
+            x = _pad_real(sol[0][1], Hmax)
+        else:
+            x = np.zeros((B, n, 2 * Hmax + 1))
+            for idx, xc in sol:
+                x[idx, :, : xc.shape[-1]] = xc
+        Q = real_to_complex(x)
         status, messages, trunc_bad = self._verdicts(tally)
         t1 = time.perf_counter()
-        multipliers = self._stability(numeric, spectrum, Q, tally, status, messages)
+        multipliers = self._stability(numeric, spectrum, x, tally, status, messages)
         messages = tuple(messages.tolist())
         t2 = time.perf_counter()
         return RawSolution(
@@ -553,20 +577,20 @@ class HarmonicBalance:
         """Newton (with the continuation fallback) at ``H``, and for ``"auto"`` again at a larger ``H`` for the
         points whose truncation measures exceed ``harmonic_tol``, until none is left or ``max_harmonics``.
 
-        Returns the solved chunks ``(indices, complex harmonics (b, n, H_chunk+1))`` and the per-point tally.
+        Returns the solved chunks ``(indices, real harmonics (b, n, 2H_chunk+1))`` and the per-point tally.
         """
         B = numeric.size
         d = numeric.max_degree
         auto = self.harmonics == "auto"
-        sol: list[tuple[np.ndarray, np.ndarray]] = []  # (indices, Q) chunks
+        sol: list[tuple[np.ndarray, np.ndarray]] = []  # (indices, x) chunks
         tally = _Tally.empty(B, H)
         pending = np.arange(B)
-        Q_pending = Q0
+        x_pending = complex_to_real(Q0)
         while pending.size:
             sub = numeric.take(pending) if pending.size != B else numeric
             sp = spectrum.take(pending) if pending.size != B else spectrum
             x, c, r, it, pv, cont, reached, tl = self._newton_with_fallback(
-                sub, sp, complex_to_real(_pad(Q_pending, H)), H, chain if pending.size == B else None,
+                sub, sp, _pad_real(x_pending, H), H, chain if pending.size == B else None,
                 self._checks_truncation(d))
             tally.cont_reached[pending[cont]] = reached
             tally.used_continuation[pending[cont]] = True
@@ -576,15 +600,14 @@ class HarmonicBalance:
             conv = c == codes.HB_CONVERGED
             lr, nr, pred = self._round_truncation(sub, sp, x, conv, H, tl)
             tally.last_rel[pending], tally.next_rel[pending] = lr, nr
-            Qx = real_to_complex(x)
             if not auto or d == 1:
-                sol.append((pending, Qx))
+                sol.append((pending, x))
                 break
             grow = conv & ((lr > self.harmonic_tol) | (nr > self.harmonic_tol)) & (H < self.max_harmonics)
             keep = ~grow
-            sol.append((pending[keep], Qx[keep]))
+            sol.append((pending[keep], x[keep]))
             pending = pending[grow]
-            Q_pending = Qx[grow]
+            x_pending = x[grow]
             if pending.size:
                 H = min(self.max_harmonics, int(np.clip(pred[grow].max(), H + _GROW_MIN,
                                                         _GROW_MAX_FACTOR * H + _GROW_MIN)))
@@ -649,15 +672,20 @@ class HarmonicBalance:
             if tally.used_continuation[b]:
                 msg += f"; {self.continuation} continuation stopped at {tally.cont_reached[b]:.3g} of the target"
             messages[b] = msg
-        # converged points share a few messages (the numbers are in residual, harmonics_used, multipliers)
-        ci = np.flatnonzero(conv)
+        for msg, idx in self._converged_messages(tally, np.flatnonzero(conv)):
+            messages[idx] = msg
+        trunc_bad = self._truncation_verdicts(tally, conv, status, messages)
+        return status, messages, trunc_bad
+
+    def _converged_messages(self, tally: _Tally, ci: np.ndarray) -> Iterator[tuple[str, np.ndarray]]:
+        """The converged points ``ci`` grouped by their message: ``(message, indices)`` pairs. They share a few
+        (the numbers are in residual, harmonics_used and the multipliers), so that each group's is assigned
+        at once, not built point by point."""
         keys = tally.H_pt[ci] * 2 + tally.used_continuation[ci]
         for key in np.unique(keys):
             h, cont = divmod(int(key), 2)
             via = f", via {self.continuation} continuation" if cont else ""
-            messages[ci[keys == key]] = f"harmonic balance converged (H={h}{via})"
-        trunc_bad = self._truncation_verdicts(tally, conv, status, messages)
-        return status, messages, trunc_bad
+            yield f"harmonic balance converged (H={h}{via})", ci[keys == key]
 
     def _truncation_verdicts(self, tally: _Tally, conv: np.ndarray, status: np.ndarray,
                              messages: np.ndarray) -> np.ndarray:
@@ -684,26 +712,36 @@ class HarmonicBalance:
                 )
         return trunc_bad
 
-    def _stability(self, numeric: NumericSystem, spectrum: InputSpectrum, Q: np.ndarray, tally: _Tally,
+    def _stability(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, tally: _Tally,
                    status: np.ndarray, messages: np.ndarray) -> np.ndarray | None:
         """Floquet multipliers ``(B, 2n)`` of the converged points (NaN elsewhere; ``None`` with
-        ``stability=False``); marks unstable orbits and completes the messages of the others, in place."""
+        ``stability=False``) from their real harmonics ``x (B, n, 2H+1)``; marks unstable orbits and completes
+        the messages of the others, in place."""
         B, n = numeric.size, numeric.n
         ci = np.flatnonzero(tally.code == codes.HB_CONVERGED)
+        ok = status[ci] == Status.CONVERGED
         if not self.stability:
-            good = ci[status[ci] == Status.CONVERGED]
+            good = ci[ok]
             status[good] = Status.UNCHECKED
-            messages[good] = messages[good] + "; stability not checked (stability=false)"
+            for msg, idx in self._converged_messages(tally, good):
+                messages[idx] = msg + "; stability not checked (stability=false)"
             return None
         multipliers = np.full((B, 2 * n), np.nan + 0j)
         if ci.size:
-            part = (numeric, spectrum, Q) if ci.size == B else (numeric.take(ci), spectrum.take(ci), Q[ci])
-            multipliers[ci] = self._floquet(*part, Q.shape[-1] - 1)
-            mu = np.abs(multipliers[ci]).max(axis=1)
-            ok = status[ci] == Status.CONVERGED
+            H = (x.shape[-1] - 1) // 2
+            if ci.size == B:
+                multipliers[:] = mu_ci = self._floquet(numeric, spectrum, x, H)
+            else:
+                multipliers[ci] = mu_ci = self._floquet(numeric.take(ci), spectrum.take(ci), x[ci], H)
+            mu = _max_last(np.abs(mu_ci))
+            unknown = ok & ~np.isfinite(mu)
             bad = ok & (mu > 1.0 + self.stability_tol)
-            good = ci[ok & ~bad]
-            messages[good] = messages[good] + "; stable"
+            for msg, idx in self._converged_messages(tally, ci[ok & ~bad & ~unknown]):
+                messages[idx] = msg + "; stable"
+            for b in ci[unknown]:
+                status[b] = Status.UNCHECKED
+                messages[b] = (f"periodic solution found (H={tally.H_pt[b]}); stability not checked: its Floquet "
+                               "multipliers are not finite")
             for b, m in zip(ci[bad], mu[bad]):
                 status[b] = Status.UNSTABLE
                 messages[b] = (
@@ -712,13 +750,14 @@ class HarmonicBalance:
                 )
         return multipliers
 
-    def _floquet(self, numeric: NumericSystem, spectrum: InputSpectrum, Q: np.ndarray, H: int) -> np.ndarray:
+    def _floquet(self, numeric: NumericSystem, spectrum: InputSpectrum, x: np.ndarray, H: int) -> np.ndarray:
+        """Floquet multipliers ``(B, 2n)`` of the orbits of real harmonics ``x (B, n, 2H+1)``."""
         S = self.floquet_steps or FLOQUET_STEPS
         theta = np.pi * np.arange(2 * S + 1) / S
         k = np.arange(H + 1)[:, None]
         cosT = np.ascontiguousarray(np.cos(k * theta))
         sinT = np.ascontiguousarray(np.sin(k * theta))
-        x = np.ascontiguousarray(complex_to_real(Q))
+        x = np.ascontiguousarray(x)
         Phi = kernels(numeric.size).monodromy(x, spectrum.omega, numeric.Minv, numeric.C, numeric.K, numeric.W,
                                               numeric.coef, numeric.acts, numeric.pd, numeric.pv, numeric.win, H,
                                               cosT, sinT)
