@@ -700,7 +700,7 @@ def _safe_solve(M: np.ndarray, r: np.ndarray) -> np.ndarray:
 
 def _tangent(A: np.ndarray, t_prev: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unit tangents from ``[A; t_prev] t = e_last`` (oriented along ``t_prev``) and sign of ``det [A; t]``."""
-    B, nu, m = A.shape
+    B, _, m = A.shape
     M = np.concatenate([A, t_prev[:, None, :]], axis=1)
     e = np.zeros((B, m))
     e[:, -1] = 1.0
