@@ -614,6 +614,19 @@ def hb_scratch(n, nc, N, H):
     )
 
 
+@helper(cache=True, inline="always", fastmath=_FAST)
+def _harmonic_of(f, j, k, cosT, sinT):
+    """The real harmonic ``(a_k, b_k) = (2/N) Σ_i f[j, i] (cos, sin)(kθ_i)`` of row ``j`` of samples ``f (·, N)``
+    (the AFT's projection, k ≥ 1)."""
+    N = cosT.shape[1]
+    sa = 0.0
+    sb = 0.0
+    for i in range(N):
+        sa += f[j, i] * cosT[k, i]
+        sb += f[j, i] * sinT[k, i]
+    return 2.0 * sa / N, 2.0 * sb / N
+
+
 @helper(cache=True, fastmath=_FAST)
 def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, want_derivs, R, scratch):
     """Residual ``R (n*(2H+1),)`` of the AFT harmonic balance at ``x (n, 2H+1)``.
@@ -636,13 +649,9 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, s
             s0 += f[j, i]
         R[base] = s0 / N - Fext[j, 0]
         for k in range(1, H + 1):
-            sa = 0.0
-            sb = 0.0
-            for i in range(N):
-                sa += f[j, i] * cosT[k, i]
-                sb += f[j, i] * sinT[k, i]
-            R[base + 2 * k - 1] = 2.0 * sa / N - Fext[j, 2 * k - 1]
-            R[base + 2 * k] = 2.0 * sb / N - Fext[j, 2 * k]
+            a, bk = _harmonic_of(f, j, k, cosT, sinT)
+            R[base + 2 * k - 1] = a - Fext[j, 2 * k - 1]
+            R[base + 2 * k] = bk - Fext[j, 2 * k]
         for l2 in range(n):
             R[base] += K[j, l2] * x[l2, 0]
             for k in range(1, H + 1):
@@ -1040,21 +1049,13 @@ def _tail_harmonics(x, omega, H, W, coef, acts, pd, pv, win, cosT2, sinT2, scrat
     ``out (n, 2(H2-H))`` as ``(a_k, b_k)`` pairs, from an AFT on the tables ``cosT2, sinT2 (H2+1, N2)``
     (samples enough for ``H2``): the truncation check's predicted neglected harmonics, before ``Z_k⁻¹``."""
     n = x.shape[0]
-    N = cosT2.shape[1]
     qs, vs, f, Gq, Gv = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     Z, V, val, dval = scratch[5], scratch[6], scratch[7], scratch[8]
     _hb_samples(x, omega, H, cosT2, sinT2, qs, vs)
     _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, np.bool_(False), Z, V, val, dval, f, Gq, Gv)
     for j in range(n):
         for m in range(out.shape[1] // 2):
-            k = H + 1 + m
-            sa = 0.0
-            sb = 0.0
-            for i in range(N):
-                sa += f[j, i] * cosT2[k, i]
-                sb += f[j, i] * sinT2[k, i]
-            out[j, 2 * m] = 2.0 * sa / N
-            out[j, 2 * m + 1] = 2.0 * sb / N
+            out[j, 2 * m], out[j, 2 * m + 1] = _harmonic_of(f, j, H + 1 + m, cosT2, sinT2)
 
 
 def hb_newton(x0, omega, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, H, tol, max_iter, blocks, threads,

@@ -161,10 +161,10 @@ def _max_last(a: np.ndarray) -> np.ndarray:
 
 
 def _pad_real(x: np.ndarray, H: int) -> np.ndarray:
-    """Real harmonics ``(..., 2h+1)`` padded with zeros (or cut) to ``H`` harmonics, ``(..., 2H+1)``."""
+    """Real harmonics ``(..., 2h+1)``, ``h ≤ H``, padded with zeros to ``H`` harmonics, ``(..., 2H+1)``."""
     L = 2 * H + 1
-    if x.shape[-1] >= L:
-        return x if x.shape[-1] == L else x[..., :L]
+    if x.shape[-1] == L:
+        return x
     out = np.zeros(x.shape[:-1] + (L,))
     out[..., : x.shape[-1]] = x
     return out
@@ -511,7 +511,7 @@ class HarmonicBalance:
         sol, tally = self._rounds(numeric, spectrum, Q0, H, chain)
         Hmax = int(tally.H_pt.max())
         if len(sol) == 1 and sol[0][0].size == B:  # (one round over all points, in order: no copy)
-            x = _pad_real(sol[0][1], Hmax)
+            x = sol[0][1]
         else:
             x = np.zeros((B, n, 2 * Hmax + 1))
             for idx, xc in sol:
