@@ -135,3 +135,50 @@ def test_max_over_a_short_last_axis_is_numpys():
     a[7, 0, 0] = -np.inf
     np.testing.assert_array_equal(_max_last(a), a.max(axis=-1))
     np.testing.assert_array_equal(_max_last(a[..., :1]), a[..., 0])
+
+
+def _variational_monodromy(Q, w, state_matrix):
+    """Φ(T) of ``Φ' = A(t) Φ`` along the orbit ``y(t) = Q_0 + 2 Re Σ_k Q_k e^{ikωt}`` by DOP853 (rtol 1e-12):
+    the reference of the kernels' RK4, from the orbit's harmonics alone."""
+    from scipy.integrate import solve_ivp
+
+    k = np.arange(Q.size)
+
+    def rhs(t, z):
+        e = np.exp(1j * k * w * t)
+        y = (Q[0] + 2 * np.sum(Q[1:] * e[1:])).real
+        v = (2 * np.sum(1j * k[1:] * w * Q[1:] * e[1:])).real
+        return (state_matrix(y, v) @ z.reshape(2, 2)).ravel()
+
+    sol = solve_ivp(rhs, (0.0, 2 * np.pi / w), np.eye(2).ravel(), method="DOP853", rtol=1e-12, atol=1e-14)
+    return sol.y[:, -1].reshape(2, 2)
+
+
+@pytest.mark.parametrize("tier", ["compiled", "interpreted"])
+def test_one_dof_monodromy_matches_a_dop853_variational_integration(tier):
+    """The one-dof monodromy (its RK4 held in scalars, whole tiles of state matrices, a last chunk of 6
+    points) against DOP853 on the hand-written variational equation of a Duffing oscillator with a cubic
+    spring and a cubic damper: y'' + 0.05 y' + y + k3 y³ + 0.02 y'³ = 0.3 sin(0.8 t), 70 values of k3."""
+    from ofrf.model import Input, Output, Parameter, PolynomialSystem, Term
+    from ofrf.solve._backend import kernel_tier
+
+    duff = PolynomialSystem(
+        dofs=("y",), mass=1, damping=0.05, stiffness=1,
+        inputs=(Input("u", forcing={"y": 1}),),
+        terms=(Term("k3", displacement={"y": 3}), Term("c3", velocity={"y": 3})),
+        outputs=(Output("y", displacement={"y": 1}),),
+        parameters=(Parameter("k3", 0.1), Parameter("c3", 0.02)),
+    )
+    k3 = np.linspace(0.0, 0.3, 70)
+    w = 0.8
+    with kernel_tier(tier):
+        res = steady_state(duff, Sine(0.3, w), values={"k3": k3}, harmonics=9, floquet_steps=1024)
+    assert all(s is Status.CONVERGED for s in res.status)
+    for b in range(0, 70, 3 if tier == "compiled" else 23):
+        Phi = _variational_monodromy(
+            res.dof_harmonics[b, 0], w, lambda y, v: np.array([[0.0, 1.0], [-1.0 - 3 * k3[b] * y * y, -0.05 - 0.06 * v * v]]))
+        ref, got = np.linalg.eigvals(Phi), res.floquet_multipliers[b]
+        # RK4's error at 1024 steps per period, (2π/1024)⁴ ~ 1e-9, well above the orbit's truncation error
+        # (real and imaginary parts sorted apart: a conjugate pair's real parts differ in their last bits)
+        for part in (np.real, np.imag):
+            np.testing.assert_allclose(np.sort(part(got)), np.sort(part(ref)), rtol=0, atol=1e-8)

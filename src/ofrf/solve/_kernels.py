@@ -210,7 +210,8 @@ def _nonlinear_forces_rows(lo, hi, q, dq, W, coef, acts, pd, pv, win, out):
             for j in range(n):
                 qT[j, i] = q[b, i, j]
                 dqT[j, i] = dq[b, i, j]
-        _nl_at_samples(qT, dqT, W[b], coef[b], acts[b], pd, pv, win, np.bool_(False), Z, V, val, val, f, Gq, Gq)
+        _nl_at_samples(qT, dqT, W[b], coef[b], acts[b], pd, pv, win, np.bool_(True), np.bool_(False), Z, V, val, val, f,
+                       Gq, Gq)
         for i in range(N):
             for j in range(n):
                 out[b, i, j] = f[j, i]
@@ -234,8 +235,8 @@ def nonlinear_force_point(q, dq, W, coef, acts, pd, pv, win):
     V = np.empty((nc, 1))
     val = np.empty(1)
     Gq = np.empty((1, 1, 1))
-    _nl_at_samples(q.copy().reshape(n, 1), dq.copy().reshape(n, 1), W, coef, acts, pd, pv, win, np.bool_(False), Z, V, val, val,
-                   f, Gq, Gq)
+    _nl_at_samples(q.copy().reshape(n, 1), dq.copy().reshape(n, 1), W, coef, acts, pd, pv, win, np.bool_(True),
+                   np.bool_(False), Z, V, val, val, f, Gq, Gq)
     return f[:, 0]
 
 
@@ -505,21 +506,22 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
 # harmonic balance
 # ---------------------------------------------------------------------------
 @helper(cache=True, fastmath=_FAST)
-def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval, f, Gq, Gv):
+def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_f, want_jac, Z, V, val, dval, f, Gq, Gv):
     """Generalised nonlinear forces at ``N`` samples of one point (loops vectorised over the samples).
 
     Parameters
     ----------
     qs, vs : (n, N) displacements and velocities at the samples
     W : (nc, n); coef : (nt,); acts : (nt, n)
-    want_jac : also accumulate ``Gq = ∂f/∂q`` and ``Gv = ∂f/∂q̇``, shape (n, n, N)
-    Z, V : (nc, N) scratch; val, dval : (N,) scratch; f : (n, N) output
+    want_f : the forces ``f``; want_jac : ``Gq = ∂f/∂q`` and ``Gv = ∂f/∂q̇``, shape (n, n, N)
+    Z, V : (nc, N) scratch; val, dval : (N,) scratch; f : (n, N) output (left as it is without ``want_f``)
     """
     n, N = qs.shape
     nt, nc = pd.shape
-    for j in range(n):
-        for i in range(N):
-            f[j, i] = 0.0
+    if want_f:
+        for j in range(n):
+            for i in range(N):
+                f[j, i] = 0.0
     if want_jac:
         for j in range(n):
             for l2 in range(n):
@@ -539,15 +541,16 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_jac, Z, V, val, dval
                     Z[c, i] += w * qs[j, i]
                     V[c, i] += w * vs[j, i]
     for t in range(nt):
-        for i in range(N):
-            val[i] = coef[t]
-        _monomial_times(val, Z, V, pd[t], pv[t], N)
-        _window_times(val, Z, V, win[t], N)
-        for j in range(n):
-            a_tj = acts[t, j]
-            if a_tj != 0.0:
-                for i in range(N):
-                    f[j, i] += a_tj * val[i]
+        if want_f:
+            for i in range(N):
+                val[i] = coef[t]
+            _monomial_times(val, Z, V, pd[t], pv[t], N)
+            _window_times(val, Z, V, win[t], N)
+            for j in range(n):
+                a_tj = acts[t, j]
+                if a_tj != 0.0:
+                    for i in range(N):
+                        f[j, i] += a_tj * val[i]
         if not want_jac:
             continue
         for c in range(nc):
@@ -640,7 +643,7 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, s
     qs, vs, f, Gq, Gv = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     Z, V, val, dval = scratch[5], scratch[6], scratch[7], scratch[8]
     _hb_samples(x, omega, H, cosT, sinT, qs, vs)
-    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_derivs, Z, V, val, dval, f, Gq, Gv)
+    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, np.bool_(True), want_derivs, Z, V, val, dval, f, Gq, Gv)
     # residual: linear part + projected nonlinear force - external force
     for j in range(n):
         base = j * L
@@ -798,7 +801,7 @@ def _lu_solve_sign(A, b, out):
     columns. The row operations run on chunks of :data:`_ROW_CHUNK` columns from the one holding the pivot's
     (entries left of the pivot are never read again, so updating those of its chunk is harmless).
     Returns the ratio of smallest to largest pivot magnitude and the sign of ``det A`` (both 0 when
-    singular or not finite).
+    singular or not finite; ``out`` is then left as it is).
     """
     n = A.shape[0]
     A3 = A.reshape(n, A.shape[1] // _ROW_CHUNK, _ROW_CHUNK)
@@ -835,6 +838,7 @@ def _lu_solve_sign(A, b, out):
         if A[k, k] < 0.0:
             sign = -sign
         inv = 1.0 / A[k, k]
+        A[k, k] = inv  # (for the back substitution; column k is not read again by the elimination)
         for i in range(k + 1, n):
             f = A[i, k] * inv
             if f != 0.0:
@@ -844,11 +848,13 @@ def _lu_solve_sign(A, b, out):
                     for c in range(k + 1, n):
                         A[i, c] -= f * A[k, c]
                 b[i] -= f * b[k]
+    # back substitution by columns: each unknown, once known, is taken out of the rows above it (their
+    # updates are independent of each other, where a row's dot product is one chain of dependent operations)
     for i in range(n - 1, -1, -1):
-        s = b[i]
-        for c in range(i + 1, n):
-            s -= A[i, c] * out[c]
-        out[i] = s / A[i, i]
+        xi = b[i] * A[i, i]
+        out[i] = xi
+        for r in range(i):
+            b[r] -= A[r, i] * xi
     return pmin / pmax, sign
 
 
@@ -1052,7 +1058,7 @@ def _tail_harmonics(x, omega, H, W, coef, acts, pd, pv, win, cosT2, sinT2, scrat
     qs, vs, f, Gq, Gv = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4]
     Z, V, val, dval = scratch[5], scratch[6], scratch[7], scratch[8]
     _hb_samples(x, omega, H, cosT2, sinT2, qs, vs)
-    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, np.bool_(False), Z, V, val, dval, f, Gq, Gv)
+    _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, np.bool_(True), np.bool_(False), Z, V, val, dval, f, Gq, Gv)
     for j in range(n):
         for m in range(out.shape[1] // 2):
             out[j, 2 * m], out[j, 2 * m + 1] = _harmonic_of(f, j, H + 1 + m, cosT2, sinT2)
@@ -1447,76 +1453,181 @@ def hb_march(y, t, h, count, state, capacity, lanes, xs, ls, fs, zref, e0, omega
 @njit(cache=True, nogil=True, fastmath=_FAST)
 def _monodromy_chunks(ch0, ch1, chunk, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, Phi_out):
     """Chunks ``ch0 … ch1-1`` (of ``chunk`` points) of :func:`monodromy`, into ``Phi_out``."""
-    B, n, L = x.shape
-    nt, nc = pd.shape
+    B, n = x.shape[0], x.shape[1]
     P = cosT.shape[1]
     S = (P - 1) // 2
-    ns = 2 * n
     for ch in range(ch0, ch1):
         lo = ch * chunk
         hi = min(B, lo + chunk)
         Lc = hi - lo
-        Aq = np.empty((P, n, n, Lc))
-        Av = np.empty((P, n, n, Lc))
+        Lp = (Lc + _TILE - 1) // _TILE * _TILE  # (whole tiles: see _state_matrices)
+        Aq = np.empty((P, n, n, Lp))
+        Av = np.empty((P, n, n, Lp))
         hl = np.empty(Lc)
-        qs = np.empty((n, P))
-        vs = np.empty((n, P))
-        f = np.empty((n, P))
-        Gq = np.empty((n, n, P))
-        Gv = np.empty((n, n, P))
-        Z = np.empty((nc, P))
-        V = np.empty((nc, P))
-        val = np.empty(P)
-        dval = np.empty(P)
-        for bl in range(Lc):
-            b = lo + bl
-            hl[bl] = 2.0 * np.pi / omega[b] / S
+        _state_matrices(lo, Lc, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, hl, Aq, Av)
+        if n == 1:
+            _rk4_monodromy_1dof(Aq, Av, hl, S, Lc, lo, Phi_out)
+        else:
+            _rk4_monodromy(Aq, Av, hl, S, n, Lc, lo, Phi_out)
+
+
+#: points whose state matrices :func:`_state_matrices` samples before it writes them batch-last (a tile of
+#: the transpose: each phase's row of the tile is one cache line)
+_TILE = 8
+
+
+@allocating_helper(cache=True, inline="always", fastmath=_FAST)
+def _state_matrices(lo, Lc, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, hl, Aq, Av):
+    """The lower blocks ``Aq = -M⁻¹(K + ∂f/∂q)``, ``Av = -M⁻¹(C + ∂f/∂q̇)`` of the state matrix at the table's
+    phases, batch-last ``(P, n, n, Lp)`` (``Lp ≥ Lc``, whole tiles), and the RK4 steps ``hl (Lc,)``, for the
+    points ``lo … lo+Lc-1``.
+
+    Each point's matrices are formed along its phases into a tile of :data:`_TILE` points, which is then
+    written across the batch phase by phase: written point by point, every value would land on a cache line
+    of its own (the batch-last rows are ``Lc`` values apart), and the stores cost more than the sampling.
+    """
+    n = x.shape[1]
+    nc = pd.shape[1]
+    P = cosT.shape[1]
+    S = (P - 1) // 2
+    qs = np.empty((n, P))
+    vs = np.empty((n, P))
+    f = np.empty((n, P))
+    Gq = np.empty((n, n, P))
+    Gv = np.empty((n, n, P))
+    Z = np.empty((nc, P))
+    V = np.empty((nc, P))
+    val = np.empty(P)
+    dval = np.empty(P)
+    Tq = np.empty((_TILE, n, n, P))
+    Tv = np.empty((_TILE, n, n, P))
+    for t0 in range(0, Lc, _TILE):
+        tn = min(_TILE, Lc - t0)
+        for tb in range(tn):
+            b = lo + t0 + tb
+            hl[t0 + tb] = 2.0 * np.pi / omega[b] / S
             _hb_samples(x[b], omega[b], H, cosT, sinT, qs, vs)
-            _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, win, np.bool_(True), Z, V, val, dval, f, Gq, Gv)
-            Minv = Minv_all[b]
+            _nl_at_samples(qs, vs, W[b], coef[b], acts[b], pd, pv, win, np.bool_(False), np.bool_(True), Z, V, val,
+                           dval, f, Gq, Gv)
+            # (the sum over r outside the loop along the phases, which then vectorises)
             for j in range(n):
                 for l2 in range(n):
+                    tq = Tq[tb, j, l2]
+                    tv = Tv[tb, j, l2]
                     for i in range(P):
-                        sq = 0.0
-                        sv2 = 0.0
-                        for r in range(n):
-                            sq += Minv[j, r] * (K[b, r, l2] + Gq[r, l2, i])
-                            sv2 += Minv[j, r] * (C[b, r, l2] + Gv[r, l2, i])
-                        Aq[i, j, l2, bl] = -sq
-                        Av[i, j, l2, bl] = -sv2
-        Phi = np.zeros((ns, ns, Lc))
-        for r in range(ns):
-            for bl in range(Lc):
-                Phi[r, r, bl] = 1.0
-        T = np.empty((ns, ns, Lc))
-        k = np.empty((ns, ns, Lc))
-        acc = np.empty((ns, ns, Lc))
-        for s in range(S):
-            # the four stages in one loop (one copy of the products to compile, not four): stage ``st`` takes
-            # the matrix at phase 2s + (0, 1, 1, 2)[st] and adds (1, 2, 2, 1)[st] k to the accumulated slope
-            for r in range(ns):
-                for c in range(ns):
-                    for bl in range(Lc):
-                        acc[r, c, bl] = 0.0
-            for st in range(4):
-                _state_matmul(Aq, Av, 2 * s + (st + 1) // 2, Phi if st == 0 else T, k, n, Lc)
-                if st < 3:
-                    wk = 1.0 if st == 0 else 2.0
-                    half = 1.0 if st == 2 else 0.5
-                    for r in range(ns):
-                        for c in range(ns):
-                            for bl in range(Lc):
-                                acc[r, c, bl] += wk * k[r, c, bl]
-                                T[r, c, bl] = Phi[r, c, bl] + half * hl[bl] * k[r, c, bl]
-                else:
-                    for r in range(ns):
-                        for c in range(ns):
-                            for bl in range(Lc):
-                                Phi[r, c, bl] += (hl[bl] / 6.0) * (acc[r, c, bl] + k[r, c, bl])
+                        tq[i] = 0.0
+                        tv[i] = 0.0
+                    for r in range(n):
+                        m = Minv_all[b, j, r]
+                        kq = K[b, r, l2]
+                        cv = C[b, r, l2]
+                        gq = Gq[r, l2]
+                        gv = Gv[r, l2]
+                        for i in range(P):
+                            tq[i] += m * (kq + gq[i])
+                            tv[i] += m * (cv + gv[i])
+                    for i in range(P):
+                        tq[i] = -tq[i]
+                        tv[i] = -tv[i]
+        # (a whole tile, a fixed count that the loop unrolls: Aq and Av are that wide, and the columns of the
+        # points past the last are never read)
+        for i in range(P):
+            for j in range(n):
+                for l2 in range(n):
+                    for tb in range(_TILE):
+                        Aq[i, j, l2, t0 + tb] = Tq[tb, j, l2, i]
+                        Av[i, j, l2, t0 + tb] = Tv[tb, j, l2, i]
+
+
+@allocating_helper(cache=True, inline="always", fastmath=_FAST)
+def _rk4_monodromy(Aq, Av, hl, S, n, Lc, lo, Phi_out):
+    """RK4 of the variational equation ``Φ' = A Φ``, ``Φ(0) = I``, over ``S`` steps for ``Lc`` points
+    (batch-last state matrices of :func:`_state_matrices`), into ``Phi_out[lo:lo+Lc]``."""
+    ns = 2 * n
+    Phi = np.zeros((ns, ns, Lc))
+    for r in range(ns):
         for bl in range(Lc):
-            for r in range(ns):
-                for c in range(ns):
-                    Phi_out[lo + bl, r, c] = Phi[r, c, bl]
+            Phi[r, r, bl] = 1.0
+    T = np.empty((ns, ns, Lc))
+    k = np.empty((ns, ns, Lc))
+    acc = np.empty((ns, ns, Lc))
+    for s in range(S):
+        # the four stages in one loop (one copy of the products to compile, not four): stage ``st`` takes
+        # the matrix at phase 2s + (0, 1, 1, 2)[st] and adds (1, 2, 2, 1)[st] k to the accumulated slope
+        for r in range(ns):
+            for c in range(ns):
+                for bl in range(Lc):
+                    acc[r, c, bl] = 0.0
+        for st in range(4):
+            _state_matmul(Aq, Av, 2 * s + (st + 1) // 2, Phi if st == 0 else T, k, n, Lc)
+            if st < 3:
+                wk = 1.0 if st == 0 else 2.0
+                half = 1.0 if st == 2 else 0.5
+                for r in range(ns):
+                    for c in range(ns):
+                        for bl in range(Lc):
+                            acc[r, c, bl] += wk * k[r, c, bl]
+                            T[r, c, bl] = Phi[r, c, bl] + half * hl[bl] * k[r, c, bl]
+            else:
+                for r in range(ns):
+                    for c in range(ns):
+                        for bl in range(Lc):
+                            Phi[r, c, bl] += (hl[bl] / 6.0) * (acc[r, c, bl] + k[r, c, bl])
+    for bl in range(Lc):
+        for r in range(ns):
+            for c in range(ns):
+                Phi_out[lo + bl, r, c] = Phi[r, c, bl]
+
+
+@allocating_helper(cache=True, inline="always", fastmath=_FAST)
+def _rk4_monodromy_1dof(Aq, Av, hl, S, Lc, lo, Phi_out):
+    """:func:`_rk4_monodromy` for one dof: the 2×2 ``Φ`` of a point and its four stages held in scalars, one
+    pass along the batch per step (a vectorised loop whose values stay in registers; the general one passes
+    over ``k``, ``T`` and the accumulated slope in memory at every stage)."""
+    P00 = np.ones(Lc)
+    P01 = np.zeros(Lc)
+    P10 = np.zeros(Lc)
+    P11 = np.ones(Lc)
+    for s in range(S):
+        i0 = 2 * s
+        for bl in range(Lc):
+            h = hl[bl]
+            p00 = P00[bl]
+            p01 = P01[bl]
+            p10 = P10[bl]
+            p11 = P11[bl]
+            # stage 1 at phase 2s: k = A Φ, with A = [[0, 1], [a, v]]
+            a = Aq[i0, 0, 0, bl]
+            v = Av[i0, 0, 0, bl]
+            k10 = a * p00 + v * p10
+            k11 = a * p01 + v * p11
+            c00, c01, c10, c11 = p10, p11, k10, k11
+            t00, t01, t10, t11 = p00 + 0.5 * h * p10, p01 + 0.5 * h * p11, p10 + 0.5 * h * k10, p11 + 0.5 * h * k11
+            # stages 2 and 3 at the half step
+            a = Aq[i0 + 1, 0, 0, bl]
+            v = Av[i0 + 1, 0, 0, bl]
+            k10 = a * t00 + v * t10
+            k11 = a * t01 + v * t11
+            c00, c01, c10, c11 = c00 + 2.0 * t10, c01 + 2.0 * t11, c10 + 2.0 * k10, c11 + 2.0 * k11
+            t00, t01, t10, t11 = p00 + 0.5 * h * t10, p01 + 0.5 * h * t11, p10 + 0.5 * h * k10, p11 + 0.5 * h * k11
+            k10 = a * t00 + v * t10
+            k11 = a * t01 + v * t11
+            c00, c01, c10, c11 = c00 + 2.0 * t10, c01 + 2.0 * t11, c10 + 2.0 * k10, c11 + 2.0 * k11
+            t00, t01, t10, t11 = p00 + h * t10, p01 + h * t11, p10 + h * k10, p11 + h * k11
+            # stage 4 at phase 2s + 2
+            a = Aq[i0 + 2, 0, 0, bl]
+            v = Av[i0 + 2, 0, 0, bl]
+            k10 = a * t00 + v * t10
+            k11 = a * t01 + v * t11
+            P00[bl] = p00 + (h / 6.0) * (c00 + t10)
+            P01[bl] = p01 + (h / 6.0) * (c01 + t11)
+            P10[bl] = p10 + (h / 6.0) * (c10 + k10)
+            P11[bl] = p11 + (h / 6.0) * (c11 + k11)
+    for bl in range(Lc):
+        Phi_out[lo + bl, 0, 0] = P00[bl]
+        Phi_out[lo + bl, 0, 1] = P01[bl]
+        Phi_out[lo + bl, 1, 0] = P10[bl]
+        Phi_out[lo + bl, 1, 1] = P11[bl]
 
 
 def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT):
@@ -1527,7 +1638,9 @@ def monodromy(x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sin
     half-step phases ``θ_i = πi/S``. The state matrix is
     ``[[0, I], [-M⁻¹(K + ∂f/∂q), -M⁻¹(C + ∂f/∂q̇)]]``; only its lower blocks
     are stored. Points are integrated in chunks, batch-last, so that the
-    small matrix products vectorise across points.
+    small matrix products vectorise across points; for one dof the 2×2 step
+    runs on numbers held in registers (:func:`_rk4_monodromy_1dof`), the
+    general one on the chunk's arrays (:func:`_rk4_monodromy`).
 
     Returns
     -------
