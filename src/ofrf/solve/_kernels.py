@@ -801,7 +801,7 @@ def _lu_solve_sign(A, b, out):
     columns. The row operations run on chunks of :data:`_ROW_CHUNK` columns from the one holding the pivot's
     (entries left of the pivot are never read again, so updating those of its chunk is harmless).
     Returns the ratio of smallest to largest pivot magnitude and the sign of ``det A`` (both 0 when
-    singular or not finite; ``out`` is then left as it is).
+    singular or not finite).
     """
     n = A.shape[0]
     A3 = A.reshape(n, A.shape[1] // _ROW_CHUNK, _ROW_CHUNK)
@@ -838,7 +838,6 @@ def _lu_solve_sign(A, b, out):
         if A[k, k] < 0.0:
             sign = -sign
         inv = 1.0 / A[k, k]
-        A[k, k] = inv  # (for the back substitution; column k is not read again by the elimination)
         for i in range(k + 1, n):
             f = A[i, k] * inv
             if f != 0.0:
@@ -848,13 +847,11 @@ def _lu_solve_sign(A, b, out):
                     for c in range(k + 1, n):
                         A[i, c] -= f * A[k, c]
                 b[i] -= f * b[k]
-    # back substitution by columns: each unknown, once known, is taken out of the rows above it (their
-    # updates are independent of each other, where a row's dot product is one chain of dependent operations)
     for i in range(n - 1, -1, -1):
-        xi = b[i] * A[i, i]
-        out[i] = xi
-        for r in range(i):
-            b[r] -= A[r, i] * xi
+        s = b[i]
+        for c in range(i + 1, n):
+            s -= A[i, c] * out[c]
+        out[i] = s / A[i, i]
     return pmin / pmax, sign
 
 
