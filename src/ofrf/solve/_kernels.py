@@ -579,7 +579,7 @@ def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_f, want_jac, Z, V, v
                                 Gv[j, l2, i] += w * dval[i]
 
 
-@helper(cache=True, fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _hb_samples(x, omega, H, cosT, sinT, qs, vs):
     """Displacements and velocities ``qs, vs (n, N)`` at the table's phases from real coefficients ``x``."""
     n = x.shape[0]
@@ -665,7 +665,7 @@ def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, s
                 R[base + 2 * k] += -Bm * x[l2, 2 * k - 1] + A * x[l2, 2 * k]
 
 
-@helper(cache=True, fastmath=_FAST)
+@helper(cache=True, inline="always", fastmath=_FAST)
 def _fourier_cs(G, j, l2, N, M2, cosT, sinT, c, s):
     """``c_m, s_m = (1/N) Σ_i G[j, l2, i] (cos, sin)(mθ_i)`` for m = 0…M2; False (nothing written) if all zero."""
     nz = False
