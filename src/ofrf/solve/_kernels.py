@@ -1469,8 +1469,9 @@ def _monodromy_chunks(ch0, ch1, chunk, x, omega, Minv_all, C, K, W, coef, acts, 
 
 
 #: points whose state matrices :func:`_state_matrices` samples before it writes them batch-last (a tile of
-#: the transpose: each phase's row of the tile is one cache line)
-_TILE = 8
+#: the transpose: each phase's row of the tile is one cache line); one in the interpreted copy, where the
+#: copies of a whole tile's padding would cost more than the cache lines
+_TILE = 8 if __name__ != INTERPRETED_MODULE else 1
 
 
 @allocating_helper(cache=True, inline="always", fastmath=_FAST)
