@@ -31,6 +31,9 @@ from .._jit import INTERPRETED_MODULE, compile_vectorized, jit_decorator
 njit = jit_decorator(__name__)
 helper = jit_decorator(__name__, helper=True)
 allocating_helper = jit_decorator(__name__, helper=True, allocates=True)
+#: whether this copy is the compiled one (not :data:`~ofrf._jit.INTERPRETED_MODULE`): a constant, so numba
+#: drops the branches it decides
+_COMPILED = __name__ != INTERPRETED_MODULE
 
 # largest contraction rate of a coarse-transient extrapolation that is refined at full resolution (above it
 # the point restarts at full resolution: see :func:`td_run`)
@@ -765,8 +768,8 @@ def _hb_jacobian(omega, H, M, C, K, cosT, sinT, nt, J, scratch):
 #: instructions (see :func:`ofrf._jit.compile_vectorized`)
 _ROW_CHUNK = 8
 # (the interpreted copy runs the plain loops over the columns instead: there a chunk's tuples cost more than
-# the arithmetic they carry; numba drops the branch not taken, the flag being a constant)
-_CHUNKED = __name__ != INTERPRETED_MODULE
+# the arithmetic they carry)
+_CHUNKED = _COMPILED
 
 
 @helper(cache=True)
@@ -858,7 +861,7 @@ def _lu_solve_sign(A, b, out):
 # above this many unknowns LAPACK's blocked LU beats the loop above (2.5× at 105, 7× at 679, one thread)
 _LAPACK_UNKNOWNS = 48
 
-if __name__ != INTERPRETED_MODULE:
+if _COMPILED:
     # LAPACK's dgesv as SciPy exports it: the routine numpy.linalg.solve reaches in numba, without its wrapper,
     # whose checks and error messages took some 5 s of compilation. Called by the symbol's name, so a cached
     # kernel finds it again in a new process (registered here, before any kernel is loaded).
@@ -1461,7 +1464,7 @@ def _monodromy_chunks(ch0, ch1, chunk, x, omega, Minv_all, C, K, W, coef, acts, 
         Aq = np.empty((P, n, n, Lp))
         Av = np.empty((P, n, n, Lp))
         hl = np.empty(Lc)
-        _state_matrices(lo, Lc, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, hl, Aq, Av)
+        _state_matrices(lo, Lc, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, S, hl, Aq, Av)
         if n == 1:
             _rk4_monodromy_1dof(Aq, Av, hl, S, Lc, lo, Phi_out)
         else:
@@ -1471,14 +1474,14 @@ def _monodromy_chunks(ch0, ch1, chunk, x, omega, Minv_all, C, K, W, coef, acts, 
 #: points whose state matrices :func:`_state_matrices` samples before it writes them batch-last (a tile of
 #: the transpose: each phase's row of the tile is one cache line); one in the interpreted copy, where the
 #: copies of a whole tile's padding would cost more than the cache lines
-_TILE = 8 if __name__ != INTERPRETED_MODULE else 1
+_TILE = 8 if _COMPILED else 1
 
 
 @allocating_helper(cache=True, inline="always", fastmath=_FAST)
-def _state_matrices(lo, Lc, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, hl, Aq, Av):
+def _state_matrices(lo, Lc, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win, H, cosT, sinT, S, hl, Aq, Av):
     """The lower blocks ``Aq = -M⁻¹(K + ∂f/∂q)``, ``Av = -M⁻¹(C + ∂f/∂q̇)`` of the state matrix at the table's
-    phases, batch-last ``(P, n, n, Lp)`` (``Lp ≥ Lc``, whole tiles), and the RK4 steps ``hl (Lc,)``, for the
-    points ``lo … lo+Lc-1``.
+    phases, batch-last ``(P, n, n, Lp)`` (``Lp ≥ Lc``, whole tiles), and the steps ``hl (Lc,)`` of RK4 at
+    ``S`` steps per period, for the points ``lo … lo+Lc-1``.
 
     Each point's matrices are formed along its phases into a tile of :data:`_TILE` points, which is then
     written across the batch phase by phase: written point by point, every value would land on a cache line
@@ -1487,7 +1490,6 @@ def _state_matrices(lo, Lc, x, omega, Minv_all, C, K, W, coef, acts, pd, pv, win
     n = x.shape[1]
     nc = pd.shape[1]
     P = cosT.shape[1]
-    S = (P - 1) // 2
     qs = np.empty((n, P))
     vs = np.empty((n, P))
     f = np.empty((n, P))
