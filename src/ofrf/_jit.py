@@ -29,7 +29,9 @@ def jit_decorator(module_name: str, *, helper: bool = False, allocates: bool = F
         For the functions that only other kernels call: compiled without numba's Python entry (the wrapper
         that unboxes a Python call's arguments, a large share of a small function's compile time: some 10 %
         of the whole kernel groups'). Calling one from Python raises :class:`TypeError` (numba itself would
-        crash the interpreter: there is nothing to call).
+        crash the interpreter: there is nothing to call). Nor is a helper's own machine code generated, nor
+        cached: numba links its optimised LLVM IR into every caller and emits it there, so no code of its own
+        is ever run (see :func:`_codeless_compiler`).
     allocates
         For a ``helper`` that creates arrays. Every other helper is compiled without numba's reference counting
         (``_nrt=False``): numba counts the references to each array a function receives, views and tuples of
@@ -82,7 +84,11 @@ def _without_python_entry(njit: Callable[..., Any], *, counted: bool) -> Callabl
 
     def decorate(*args: Any, **options: Any) -> Any:
         def build(func: Callable[..., Any]) -> Any:
-            extra = {} if counted else {"_nrt": False}
+            extra: dict[str, Any] = {} if counted else {"_nrt": False}
+            compiler = _codeless_compiler()
+            if compiler is not None:  # (then it has no code of its own to cache)
+                extra["pipeline_class"] = compiler
+                options.pop("cache", None)
             dispatcher = njit(no_cpython_wrapper=True, no_cfunc_wrapper=True, **extra, **options)(func)
             if is_jitted(dispatcher):  # (with NUMBA_DISABLE_JIT=1 numba gives the function back: left as it is)
                 dispatcher.__class__ = _refusing(type(dispatcher))
@@ -91,6 +97,67 @@ def _without_python_entry(njit: Callable[..., Any], *, counted: bool) -> Callabl
         return _applied(build, args, options)
 
     return decorate
+
+
+@functools.cache
+def _codeless_compiler() -> type | None:
+    """numba's compiler for the helpers: the usual pipeline, whose code library generates no machine code.
+
+    numba compiles every function into a code library of its own: it optimises the function's LLVM module,
+    then generates its machine code. A caller links the callee's optimised module into its own, optimises
+    the whole again and generates its machine code, the callee's included. A helper's own machine code is
+    thus never run (it has no Python entry), and generating it took some 5 % of the kernel groups' compile
+    time (the libraries of numba's own functions, 0.3 % more, still generate theirs). The library here optimises its
+    module as usual (its callers link the same module, so their machine code is unchanged) but hands LLVM's
+    execution engine only the module's environment pointers, which numba sets after compiling a function.
+
+    Returns ``None`` where numba has no such compiler class; where its code library lacks the step this
+    replaces, the helpers' libraries are left as they are (and generate their machine code).
+    """
+    try:
+        from numba.core.compiler import Compiler
+    except ImportError:
+        return None
+
+    class HelperCompiler(Compiler):  # type: ignore[misc, valid-type]
+        def compile_extra(self, func: Callable[..., Any]) -> Any:
+            library = self.state.targetctx.codegen().create_library(func.__qualname__)
+            library.enable_object_caching()
+            if hasattr(library, "_finalize_final_module") and hasattr(library, "_final_module"):
+                library.__class__ = _library_without_code(type(library))
+            self.state.library = library
+            return super().compile_extra(func)
+
+    return HelperCompiler
+
+
+@functools.cache
+def _library_without_code(base: type) -> type:
+    """A subclass of numba's code library that hands the execution engine the environment pointers of its
+    module only (see :func:`_codeless_compiler`)."""
+
+    class HelperLibrary(base):  # type: ignore[misc, valid-type]
+        def _finalize_final_module(self) -> None:
+            module = self._final_module
+            self._final_module = _environments_of(module)
+            try:
+                super()._finalize_final_module()
+            finally:
+                self._final_module = module  # (what callers link)
+
+    return HelperLibrary
+
+
+def _environments_of(module: Any) -> Any:
+    """An LLVM module of the environment pointers that ``module`` defines (numba's ``NumbaEnv`` globals)."""
+    from llvmlite import binding
+
+    lines = [f'target triple = "{module.triple}"', f'target datalayout = "{module.data_layout}"']
+    lines += [str(variable) for variable in module.global_variables
+              if "NumbaEnv" in variable.name and not variable.is_declaration]
+    environments = binding.parse_assembly("\n".join(lines))
+    environments.name = module.name
+    return environments
 
 
 @functools.cache

@@ -99,6 +99,26 @@ def test_helpers_without_reference_counts_cannot_allocate():
         use_bad(3)
 
 
+def test_a_helper_generates_no_machine_code_of_its_own_and_its_callers_run_its_code():
+    plain = jit_decorator("kernels_under_test", helper=True)
+
+    @plain(cache=True)
+    def affine(x, k):
+        return k * x + 1.0
+
+    @njit
+    def caller(x):
+        return affine(x, 3.0) + affine(-x, 0.5)
+
+    assert caller(2.0) == 7.0 + 0.0
+    (own,) = affine.overloads.values()
+    (calling,) = caller.overloads.values()
+    # the helper's optimised IR is what the caller linked, and only the caller's library holds machine code
+    assert own.library.get_function(own.fndesc.llvm_func_name) is not None
+    assert own.library.get_pointer_to_function(own.fndesc.llvm_func_name) == 0
+    assert calling.library.get_pointer_to_function(calling.fndesc.llvm_func_name) != 0
+
+
 def test_compile_vectorized_compiles_on_an_empty_range_and_restores_the_setting():
     import numba
 
