@@ -10,6 +10,7 @@ from ofrf.solve import _kernels as kern
 from ofrf.solve.harmonics import aliasing_free_samples, fourier_tables
 
 from ..helpers import mixed_term_system
+from . import kernel_entries
 
 
 def residual(num, x, H, omega, want_jac):
@@ -97,11 +98,12 @@ def test_the_lapack_solve_solves_and_flags_a_singular_matrix(tier):
     A = rng.normal(size=(100, 100)) + 10.0 * np.eye(100)
     b = rng.normal(size=100)
     A0, b0, out = A.copy(), b.copy(), np.empty(100)
-    ratio = k._lapack_solve(A, b, out)
+    lapack_solve = kernel_entries.lapack_solve if tier == "compiled" else k._lapack_solve
+    ratio = lapack_solve(A, b, out)
     assert np.array_equal(A, A0) and np.array_equal(b, b0)
     assert 0.0 < ratio <= 1.0
     np.testing.assert_allclose(A @ out, b, rtol=0, atol=1e-12 * np.abs(b).max())
-    assert k._lapack_solve(np.zeros((60, 60)), np.ones(60), np.empty(60)) == 0.0
+    assert lapack_solve(np.zeros((60, 60)), np.ones(60), np.empty(60)) == 0.0
     S = rng.normal(size=(60, 60))
     S[:, 7] = 0.0  # (an exactly zero pivot whatever the elimination's order)
-    assert k._lapack_solve(S, np.ones(60), np.empty(60)) == 0.0
+    assert lapack_solve(S, np.ones(60), np.empty(60)) == 0.0

@@ -12,6 +12,7 @@ from ofrf.solve import TimeDomain, steady_state
 from ofrf.status import Status
 
 from ..conftest import rel_err
+from . import kernel_entries
 
 
 def light_oscillator(zeta: float) -> PolynomialSystem:
@@ -218,14 +219,15 @@ def test_fused_step_is_used_only_for_single_dof_cubic_models_without_windows():
     assert check(two) is None
 
 
-def _secant(kern, X, F, first=0, scale=None, max_rate=0.999):
+def _secant(X, F, first=0, scale=None, max_rate=0.999):
     """Call the general multisecant step on pairs ``X, F (depth, s)`` of one point."""
     depth, ns = X.shape
     xs = np.empty(ns)
-    rate, ok = kern._secant_point(np.ascontiguousarray(X[:, :, None]), np.ascontiguousarray(F[:, :, None]), first,
-                                  depth, 0, np.ones(ns) if scale is None else scale, max_rate, xs,
-                                  np.empty((depth, 2 * ns)), np.empty((ns, 2 * depth)), np.zeros((depth, depth)),
-                                  np.zeros((3, depth, depth)), np.empty(depth), np.empty(depth))
+    rate, ok = kernel_entries.secant_point(np.ascontiguousarray(X[:, :, None]), np.ascontiguousarray(F[:, :, None]),
+                                           first, depth, 0, np.ones(ns) if scale is None else scale, max_rate, xs,
+                                           np.empty((depth, 2 * ns)), np.empty((ns, 2 * depth)),
+                                           np.zeros((depth, depth)), np.zeros((3, depth, depth)), np.empty(depth),
+                                           np.empty(depth))
     return rate, ok, xs
 
 
@@ -233,14 +235,12 @@ def test_secant_extrapolation_lands_on_the_fixed_point_of_a_linear_map():
     """The multisecant step on an affine map lands on its fixed point, from consecutive iterates or from
     unrelated pairs alike, and its rate is the map's spectral radius; an expanding map is never
     extrapolated. The closed form for a single dof makes the same decisions with the same numbers."""
-    from ofrf.solve import _kernels as kern
-
     rng = np.random.default_rng(3)
     for m in range(1, 5):
         for _ in range(20):
             A = rng.normal(size=(m, m))
             expect = np.abs(np.linalg.eigvals(A)).max()
-            rate = kern._spectral_radius(A.copy(), m, np.empty((m, m)), 1e-10)
+            rate = kernel_entries.spectral_radius(A.copy(), m, np.empty((m, m)), 1e-10)
             assert expect <= rate * (1 + 1e-12) and rate - expect < 1e-8 * max(1.0, expect)  # an upper bound
     for ns, multipliers in ((2, [0.9, -0.5]), (4, [0.8, -0.6, 0.3, 0.1])):
         V = np.eye(ns) + 0.3 * rng.normal(size=(ns, ns))
@@ -253,17 +253,17 @@ def test_secant_extrapolation_lands_on_the_fixed_point_of_a_linear_map():
         x = np.array(x)
         # the rate: closed form for 2 states; above, an upper bound to 1e-5 (:func:`_spectral_radius`)
         rtol = 1e-9 if ns == 2 else 1e-4
-        rate, ok, xs = _secant(kern, x[:-1], np.diff(x, axis=0))  # consecutive iterates (reduced-rank extrap.)
+        rate, ok, xs = _secant(x[:-1], np.diff(x, axis=0))  # consecutive iterates (reduced-rank extrap.)
         assert ok and abs(rate - max(np.abs(multipliers))) < rtol
         assert np.abs(xs - x_fix).max() < 1e-9 * np.abs(x_fix).max()
         X = rng.normal(size=(ns + 1, ns))  # unrelated starts: the pairs stay valid across jumps
         F = X @ A.T + c - X
-        rate, ok, xs = _secant(kern, X, F)
+        rate, ok, xs = _secant(X, F)
         assert ok and abs(rate - max(np.abs(multipliers))) < rtol
         assert np.abs(xs - x_fix).max() < 1e-9 * np.abs(x_fix).max()
         A2 = V @ np.diag([1.2] + multipliers[1:]) @ np.linalg.inv(V)  # one multiplier outside the unit circle
         F2 = X @ A2.T + c - X
-        rate, ok, _ = _secant(kern, X, F2)
+        rate, ok, _ = _secant(X, F2)
         assert not ok and abs(rate - 1.2) < 1e-9
     # single dof: closed form against the general routine, ring order included, on well-conditioned pairs
     xs2, rate2, ok2 = np.empty((2, 1)), np.empty(1), np.empty(1, dtype=bool)
@@ -278,9 +278,9 @@ def test_secant_extrapolation_lands_on_the_fixed_point_of_a_linear_map():
         order = [(first + i) % 3 for i in range(3)]
         Xr, Fr = np.empty_like(X), np.empty_like(F)
         Xr[order], Fr[order] = X, F  # ring slots, oldest at ``first``
-        rate, ok, xs = _secant(kern, Xr, Fr, first, scale)
-        kern._secant_lanes2(np.ascontiguousarray(Xr[:, :, None]), np.ascontiguousarray(Fr[:, :, None]), first,
-                            scale[:1], scale[1:], 0.999, 1, xs2, rate2, ok2)
+        rate, ok, xs = _secant(Xr, Fr, first, scale)
+        kernel_entries.secant_lanes2(np.ascontiguousarray(Xr[:, :, None]), np.ascontiguousarray(Fr[:, :, None]),
+                                     first, scale[:1], scale[1:], 0.999, 1, xs2, rate2, ok2)
         assert ok == ok2[0] and np.isfinite(rate) == np.isfinite(rate2[0])
         if np.isfinite(rate):
             assert abs(rate2[0] - rate) <= 1e-9 * max(1.0, rate)
@@ -289,7 +289,7 @@ def test_secant_extrapolation_lands_on_the_fixed_point_of_a_linear_map():
     # all the trials at once, one per point (the vectorised loop), oldest pair in slot 0: the same decisions
     Xl, Fl, Sl = (np.ascontiguousarray(np.moveaxis(np.array([t[i] for t in lanes]), 0, -1)) for i in range(3))
     xsl, ratel, okl = np.empty((2, len(lanes))), np.empty(len(lanes)), np.empty(len(lanes), dtype=bool)
-    kern._secant_lanes2(Xl, Fl, 0, Sl[0].copy(), Sl[1].copy(), 0.999, len(lanes), xsl, ratel, okl)
+    kernel_entries.secant_lanes2(Xl, Fl, 0, Sl[0].copy(), Sl[1].copy(), 0.999, len(lanes), xsl, ratel, okl)
     one = np.array([t[3] for t in lanes])
     assert np.array_equal(okl, [t[4] for t in lanes]) and np.array_equal(np.isfinite(ratel), np.isfinite(one))
     assert okl.sum() > 30 and np.abs(ratel - one)[np.isfinite(one)].max() <= 1e-12

@@ -888,7 +888,7 @@ else:
             ints[2] = 1
 
 
-@njit(cache=True)  # (the tests call it from Python)
+@allocating_helper(cache=True)
 def _lapack_solve(A, b, out):
     """Solve ``A x = b`` by LAPACK (``gesv``) into ``out``; returns ``‖b‖∞ / (‖A‖∞ ‖x‖∞)``.
 
@@ -1864,7 +1864,7 @@ def orbit_estimate(d, d_prev, rho_measured):
     return (0.0 if d == 0.0 else e), rho
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")  # (the tests call it from Python)
+@helper(cache=True, fastmath=_FAST, error_model="numpy")
 def _spectral_radius(A, m, Q, rtol):
     """Largest eigenvalue modulus ``ρ`` of the leading ``m × m`` block of the real matrix ``A``.
 
@@ -1951,7 +1951,7 @@ def _mgs_column(D, R, k0, i, ns):
     return False
 
 
-@njit(cache=True, fastmath=_FAST, error_model="numpy")  # (the tests call it from Python)
+@helper(cache=True, fastmath=_FAST, error_model="numpy")
 def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
     """Multisecant extrapolation of one point's Poincaré map to its fixed point.
 
@@ -2076,7 +2076,7 @@ def _secant_point(X, F, first, count, b, scale, max_rate, xs, U, D, R, A, y, c):
 
 # (IEEE arithmetic, no fast-math: the loop vectorises, and with fast-math its vector body and scalar remainder
 # rounded differently, so a point's extrapolation depended on its column in the chunk, i.e. on the thread count)
-@njit(cache=True, error_model="numpy")  # (the tests call it from Python)
+@helper(cache=True, error_model="numpy")
 def _secant_lanes2(X, F, first, mq, mv, max_rate, L, xs, rate, ok):
     """:func:`_secant_point` for a single-dof model (state of 2, three pairs), in closed form, for the
     points ``b < L`` at once.
