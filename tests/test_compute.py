@@ -175,17 +175,19 @@ def test_sigint_interrupted_sweep_resumes_from_its_chunks(tmp_path, local_result
     store, out = tmp_path / "s.zarr", tmp_path / "a.nc"
     args = [str(M2), "--grid", "a=0:4000:20", "--grid", "frequency=2:20:500", "--store", str(store),
             "--out", str(out), "--json"]
+    # (one thread, the same numbers: the chunks take longer, so that the interruption lands before the last one
+    # even when this process is slow to see the first; on 2 cores the last nine took some 1.2 s)
     proc = subprocess.Popen([sys.executable, "-m", "ofrf", "sweep", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "OFRF_THREADS": "1"})
     t0 = time.monotonic()
-    while len(list(store.glob("chunk-*"))) < 2 and time.monotonic() - t0 < 120 and proc.poll() is None:
+    while not any(store.glob("chunk-*")) and time.monotonic() - t0 < 120 and proc.poll() is None:
         time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    text, err = proc.communicate(timeout=60)
     written = len(list(store.glob("chunk-*")))
-    assert proc.returncode == 130, err
+    assert proc.returncode == 130, (proc.returncode, written, err, text[-300:])
     assert "run the same command again to resume" in err
-    assert 2 <= written < 10
+    assert 1 <= written < 10
     assert not out.exists()
     rc, text, _ = run_cli("sweep", *args)
     assert rc == 1  # (some orbits are unstable)
