@@ -140,6 +140,57 @@ def test_compile_vectorized_compiles_on_an_empty_range_and_restores_the_setting(
     compile_vectorized(plain, out)
 
 
+def test_the_collector_is_paused_while_a_kernel_of_ofrf_compiles_and_only_then():
+    """While numba compiles a function of an ``ofrf.`` module (nested compilations included) the cyclic
+    collector is off; it is on again after, a failed compilation too, and other functions' compilations and
+    a collector the caller disabled are left as they are."""
+    import gc
+
+    from numba.core import event
+    from numba.core.errors import TypingError
+
+    jit_decorator(kern.__name__)  # (installs the pause, once per process)
+    seen: list[tuple[str, bool]] = []
+
+    class Probe(event.Listener):  # (called after the pause's listener: registered later)
+        def on_start(self, ev):
+            seen.append((ev.data["dispatcher"].py_func.__name__, gc.isenabled()))
+
+        def on_end(self, ev):
+            pass
+
+    def inner(x):
+        return x + 1.0
+
+    inner.__module__ = "ofrf.solve._probe"
+    inner_jit = njit(inner)
+
+    def kernel(x):
+        return inner_jit(x) * 2.0
+
+    def broken(x):
+        return x + "text"
+
+    def theirs(x):
+        return x - 1.0
+
+    kernel.__module__ = broken.__module__ = inner.__module__
+    with event.install_listener("numba:compile", Probe()):
+        assert njit(kernel)(1.0) == 4.0
+        assert gc.isenabled()
+        with pytest.raises(TypingError):
+            njit(broken)(1.0)
+        assert gc.isenabled()
+        assert njit(theirs)(1.0) == 0.0
+        gc.disable()
+        try:
+            njit(inner)(2.0)
+            assert not gc.isenabled()
+        finally:
+            gc.enable()
+    assert seen == [("kernel", False), ("inner", False), ("broken", False), ("theirs", True), ("inner", False)]
+
+
 @pytest.mark.parametrize("H", [2, 5])
 def test_predicted_harmonics_match_an_fft_of_the_forces(H):
     """The residual kernel's harmonics above H against numpy: samples of x, the model's forces, an FFT."""
