@@ -142,7 +142,7 @@ def _pause_collector_while_compiling() -> None:
 def _is_ofrf_kernel(ev: Any) -> bool:
     """Whether a ``numba:compile`` event compiles a function of ofrf."""
     function = getattr((ev.data or {}).get("dispatcher"), "py_func", None)
-    return getattr(function, "__module__", "").startswith("ofrf.")
+    return (getattr(function, "__module__", None) or "").startswith("ofrf.")
 
 
 @functools.cache

@@ -182,13 +182,16 @@ def test_the_collector_is_paused_while_a_kernel_of_ofrf_compiles_and_only_then()
             njit(broken)(1.0)
         assert gc.isenabled()
         assert njit(theirs)(1.0) == 0.0
+        theirs.__module__ = None  # (a function may have no module)
+        assert njit(theirs)(2.0) == 1.0
         gc.disable()
         try:
             njit(inner)(2.0)
             assert not gc.isenabled()
         finally:
             gc.enable()
-    assert seen == [("kernel", False), ("inner", False), ("broken", False), ("theirs", True), ("inner", False)]
+    assert seen == [("kernel", False), ("inner", False), ("broken", False), ("theirs", True), ("theirs", True),
+                    ("inner", False)]
 
 
 @pytest.mark.parametrize("H", [2, 5])
