@@ -183,9 +183,9 @@ def test_sigint_interrupted_sweep_resumes_from_its_chunks(tmp_path, local_result
     while not any(store.glob("chunk-*")) and time.monotonic() - t0 < 120 and proc.poll() is None:
         time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
-    text, err = proc.communicate(timeout=60)
+    stdout, err = proc.communicate(timeout=60)
     written = len(list(store.glob("chunk-*")))
-    assert proc.returncode == 130, (proc.returncode, written, err, text[-300:])
+    assert proc.returncode == 130, (proc.returncode, written, err, stdout[-300:])
     assert "run the same command again to resume" in err
     assert 1 <= written < 10
     assert not out.exists()
