@@ -30,8 +30,9 @@ def jit_decorator(module_name: str, *, helper: bool = False, allocates: bool = F
         that unboxes a Python call's arguments, a large share of a small function's compile time: some 10 %
         of the whole kernel groups'). Calling one from Python raises :class:`TypeError` (numba itself would
         crash the interpreter: there is nothing to call). Nor is a helper's own machine code generated, nor
-        cached: numba links its optimised LLVM IR into every caller and emits it there, so no code of its own
-        is ever run (see :func:`_codeless_compiler`).
+        cached: numba links its LLVM IR into every caller and emits it there, so no code of its own is ever
+        run (see :func:`_codeless_compiler`). Decorated with ``optimised_by_callers=True``, its module is not
+        optimised on its own either: its callers optimise it, linked into theirs.
     allocates
         For a ``helper`` that creates arrays. Every other helper is compiled without numba's reference counting
         (``_nrt=False``): numba counts the references to each array a function receives, views and tuples of
@@ -86,7 +87,7 @@ def _without_python_entry(njit: Callable[..., Any], *, counted: bool) -> Callabl
     def decorate(*args: Any, **options: Any) -> Any:
         def build(func: Callable[..., Any]) -> Any:
             extra: dict[str, Any] = {} if counted else {"_nrt": False}
-            compiler = _codeless_compiler()
+            compiler = _codeless_compiler(bool(options.pop("optimised_by_callers", False)))
             if compiler is not None:  # (then it has no code of its own to cache)
                 extra["pipeline_class"] = compiler
                 options.pop("cache", None)
@@ -146,16 +147,27 @@ def _is_ofrf_kernel(ev: Any) -> bool:
 
 
 @functools.cache
-def _codeless_compiler() -> type | None:
+def _codeless_compiler(optimised_by_callers: bool = False) -> type | None:
     """numba's compiler for the helpers: the usual pipeline, whose code library generates no machine code.
 
     numba compiles every function into a code library of its own: it optimises the function's LLVM module,
     then generates its machine code. A caller links the callee's optimised module into its own, optimises
     the whole again and generates its machine code, the callee's included. A helper's own machine code is
     thus never run (it has no Python entry), and generating it took some 5 % of the kernel groups' compile
-    time (the libraries of numba's own functions, 0.3 % more, still generate theirs). The library here optimises its
-    module as usual (its callers link the same module, so their machine code is unchanged) but hands LLVM's
-    execution engine only the module's environment pointers, which numba sets after compiling a function.
+    time (the libraries of numba's own functions, 0.3 % more, still generate theirs). The library here hands
+    LLVM's execution engine only the module's environment pointers, which numba sets after compiling a
+    function.
+
+    With ``optimised_by_callers``, the library does not run LLVM's module optimisation on its module
+    either: the function's own passes have simplified it, and each caller's module optimisation, which
+    works through the linked helpers before their callers, optimises it where it is used. Otherwise a
+    helper is optimised once alone and once more in every library that links it (a helper of a helper: in
+    each library up the chain). That is for the large helpers of harmonic balance that call other helpers
+    (the residual, the tail harmonics, the nonlinear forces at the samples, the lane corrector): the
+    harmonic-balance group compiles in some 12 % less time. For the others, optimisation alone pays: the
+    time domain's RK4 steps ran 1.6-2.0 times as long without it (their loops over the lanes, optimised
+    alone, stay calls in the chunk kernel; unoptimised, they were inlined into it and ran slower), and its
+    chunk kernel took longer to compile.
 
     Returns ``None`` where numba has no such compiler class; where its code library lacks the step this
     replaces, the helpers' libraries are left as they are (and generate their machine code).
@@ -170,7 +182,7 @@ def _codeless_compiler() -> type | None:
             library = self.state.targetctx.codegen().create_library(func.__qualname__)
             library.enable_object_caching()
             if hasattr(library, "_finalize_final_module") and hasattr(library, "_final_module"):
-                library.__class__ = _library_without_code(type(library))
+                library.__class__ = _library_without_code(type(library), optimised_by_callers)
             self.state.library = library
             return super().compile_extra(func)
 
@@ -178,11 +190,16 @@ def _codeless_compiler() -> type | None:
 
 
 @functools.cache
-def _library_without_code(base: type) -> type:
+def _library_without_code(base: type, optimised_by_callers: bool = False) -> type:
     """A subclass of numba's code library that hands the execution engine the environment pointers of its
-    module only (see :func:`_codeless_compiler`)."""
+    module only, and with ``optimised_by_callers`` leaves its module's optimisation to the callers (see
+    :func:`_codeless_compiler`)."""
 
     class HelperLibrary(base):  # type: ignore[misc, valid-type]
+        def _optimize_final_module(self) -> None:
+            if not optimised_by_callers:
+                super()._optimize_final_module()
+
         def _finalize_final_module(self) -> None:
             module = self._final_module
             self._final_module = _environments_of(module)

@@ -119,6 +119,47 @@ def test_a_helper_generates_no_machine_code_of_its_own_and_its_callers_run_its_c
     assert calling.library.get_pointer_to_function(calling.fndesc.llvm_func_name) != 0
 
 
+def test_a_helper_optimised_by_callers_skips_its_own_module_optimisation_and_gives_the_same_numbers(monkeypatch):
+    from numba.core import codegen
+
+    optimised: list[str] = []
+    base = codegen.CPUCodeLibrary._optimize_final_module
+
+    def counting(library):
+        optimised.append(library.name)
+        base(library)
+
+    monkeypatch.setattr(codegen.CPUCodeLibrary, "_optimize_final_module", counting)
+    plain = jit_decorator("kernels_under_test", helper=True)
+
+    @plain
+    def alone(x, out):
+        for i in range(x.size):
+            out[i] = 0.5 * x[i] * x[i] - x[i]
+
+    @plain(optimised_by_callers=True)
+    def by_callers(x, out):
+        for i in range(x.size):
+            out[i] = 0.5 * x[i] * x[i] - x[i]
+
+    @njit
+    def caller(x):
+        a, c = np.empty_like(x), np.empty_like(x)
+        alone(x, a)
+        by_callers(x, c)
+        return a, c
+
+    x = np.linspace(-2.0, 3.0, 11)
+    a, c = caller(x)
+    np.testing.assert_array_equal(a, 0.5 * x * x - x)
+    np.testing.assert_array_equal(c, a)
+    (own,) = by_callers.overloads.values()
+    assert own.library.name not in optimised  # (its module went unoptimised into the caller's)
+    assert alone.overloads and next(iter(alone.overloads.values())).library.name in optimised
+    (calling,) = caller.overloads.values()
+    assert calling.library.name in optimised
+
+
 def test_compile_vectorized_compiles_on_an_empty_range_and_restores_the_setting():
     import numba
 

@@ -508,7 +508,7 @@ def output_kernel(q, dq, ddq, u, W, coef, acts, pd, pv, win, out_q, out_dq, out_
 # ---------------------------------------------------------------------------
 # harmonic balance
 # ---------------------------------------------------------------------------
-@helper(cache=True, fastmath=_FAST)
+@helper(cache=True, optimised_by_callers=True, fastmath=_FAST)
 def _nl_at_samples(qs, vs, W, coef, acts, pd, pv, win, want_f, want_jac, Z, V, val, dval, f, Gq, Gv):
     """Generalised nonlinear forces at ``N`` samples of one point (loops vectorised over the samples).
 
@@ -633,7 +633,7 @@ def _harmonic_of(f, j, k, cosT, sinT):
     return 2.0 * sa / N, 2.0 * sb / N
 
 
-@helper(cache=True, fastmath=_FAST)
+@helper(cache=True, optimised_by_callers=True, fastmath=_FAST)
 def _hb_residual(x, omega, H, M, C, K, W, coef, acts, pd, pv, win, Fext, cosT, sinT, want_derivs, R, scratch):
     """Residual ``R (n*(2H+1),)`` of the AFT harmonic balance at ``x (n, 2H+1)``.
 
@@ -1049,7 +1049,7 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
                 _tail_harmonics(x, om, H, Wb, cb, ab, pd, pv, win, cosT2, sinT2, scratch2, tail[b])
 
 
-@helper(cache=True, fastmath=_FAST)
+@helper(cache=True, optimised_by_callers=True, fastmath=_FAST)
 def _tail_harmonics(x, omega, H, W, coef, acts, pd, pv, win, cosT2, sinT2, scratch, out):
     """The nonlinear force's real harmonics ``k = H+1 … H2`` at the solution ``x (n, 2H+1)``, into
     ``out (n, 2(H2-H))`` as ``(a_k, b_k)`` pairs, from an AFT on the tables ``cosT2, sinT2 (H2+1, N2)``
@@ -1188,7 +1188,7 @@ def _family_arrays(lam, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, a
     return lam if omega_is_lam else omega0
 
 
-@helper(cache=True)
+@helper(cache=True, optimised_by_callers=True)
 def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, Mp, Cp, Kp, Wp, coefp, actsp, Fp,
                   pd, pv, win, cosT, sinT, H, tol, max_iter, work, t_out):
     """Bordered Newton corrector of one lane (``y`` updated in place) and the tangent at its solution.

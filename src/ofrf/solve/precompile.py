@@ -35,7 +35,7 @@ GROUPS = ("harmonic_balance", "time_domain", "outputs")
 
 #: about how long each group compiles, in seconds on 2 cores (``benchmarks/cold_start.py``): the workers
 #: take the groups largest first, so that the small ones fill in at the end
-GROUP_SECONDS = {"harmonic_balance": 26.0, "time_domain": 18.0, "outputs": 3.0}
+GROUP_SECONDS = {"harmonic_balance": 22.0, "time_domain": 18.0, "outputs": 3.0}
 
 
 def _compile_group(name: str) -> float:
