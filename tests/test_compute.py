@@ -174,8 +174,11 @@ def _interrupted_sweep(args, store):
     """``ofrf sweep`` in a child process sent SIGINT once its first chunk is written: the process, the chunks
     written, its stderr and stdout."""
     # (one thread, the same numbers: the chunks take longer, so that the interruption lands before the last one)
+    # (SIGINT restored to its default in the child: a suite started in the background by a shell runs with
+    # SIGINT ignored, which the child inherits, and then the sweep ran to its end)
     proc = subprocess.Popen([sys.executable, "-m", "ofrf", "sweep", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "OFRF_THREADS": "1"})
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "OFRF_THREADS": "1"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.monotonic()
     while not any(store.glob("chunk-*")) and time.monotonic() - t0 < 120 and proc.poll() is None:
         time.sleep(0.01)
@@ -186,16 +189,11 @@ def _interrupted_sweep(args, store):
 
 def test_sigint_interrupted_sweep_resumes_from_its_chunks(tmp_path, local_result):
     """The command line, killed by SIGINT after some chunks: exit 130, chunks kept; the re-run computes the rest."""
-    for attempt in range(3):
-        store, out = tmp_path / f"s{attempt}.zarr", tmp_path / f"a{attempt}.nc"
-        args = [str(M2), "--grid", "a=0:4000:20", "--grid", "frequency=2:20:500", "--store", str(store),
-                "--out", str(out), "--json"]
-        proc, written, err, stdout = _interrupted_sweep(args, store)
-        if proc.returncode != 1 or written != 10:
-            break
-        # the sweep ended before the signal reached it (its last nine chunks take about 1.4 s on one thread;
-        # a busy machine can hold this process back that long): that run interrupted nothing, so again
-    assert proc.returncode == 130, (attempt, proc.returncode, written, err, stdout[-300:])
+    store, out = tmp_path / "s.zarr", tmp_path / "a.nc"
+    args = [str(M2), "--grid", "a=0:4000:20", "--grid", "frequency=2:20:500", "--store", str(store),
+            "--out", str(out), "--json"]
+    proc, written, err, stdout = _interrupted_sweep(args, store)
+    assert proc.returncode == 130, (proc.returncode, written, err, stdout[-300:])
     assert "run the same command again to resume" in err
     assert 1 <= written < 10
     assert not out.exists()
