@@ -2210,6 +2210,17 @@ def _gather_columns(a, g, Lw):
     return out
 
 
+@allocating_helper(cache=True)
+def _gather_last(a, g):
+    """``a[:, :, g]``: the columns ``g`` of a batch-last ``(rows, rows2, B)`` array, in a new C-ordered one."""
+    out = np.empty((a.shape[0], a.shape[1], g.size))
+    for r in range(a.shape[0]):
+        for r2 in range(a.shape[1]):
+            for b in range(g.size):
+                out[r, r2, b] = a[r, r2, g[b]]
+    return out
+
+
 @helper(cache=True)
 def _restore_state(ql, dql, prev, x, b, n):
     """Point ``b`` starts the next period at the state ``x[:, b]`` (``(q, q̇)`` stacked): its states and its
@@ -2279,19 +2290,18 @@ def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, model, settings, outc
                         t = Tf[k, c]
                         for b in range(Lf):
                             Fl[k, j, b] += Al[c, j, b] * t
+        Pl = _gather_columns(P, g[:g.size if fused else 0], Lw if fused else 0)
         mixed = np.bool_(False)  # whether the fused polynomial has monomials of _CUBIC_MIXED
         if fused:
-            Pl = _gather_columns(P, g, Lw)
             for m in _CUBIC_MIXED:
                 for b in range(L):
                     mixed = mixed or Pl[m, b] != 0.0
-            Ml, Cl, Kl, Wl, al = Minv[:, :, :0].copy(), C[:, :, :0].copy(), K[:, :, :0].copy(), W[:, :, :0].copy(), \
-                acts[:, :, :0].copy()
-            cl = coef[:, :0].copy()
+            gm = g[:0]  # (the fused step takes none of the generic model's columns)
         else:
-            Pl = P[:, :0].copy()
-            Ml, Cl, Kl, Wl, al = Minv[:, :, g], C[:, :, g], K[:, :, g], W[:, :, g], acts[:, :, g]
-            cl = coef[:, g]
+            gm = g
+        Ml, Cl, Kl, Wl, al = (_gather_last(Minv, gm), _gather_last(C, gm), _gather_last(K, gm), _gather_last(W, gm),
+                              _gather_last(acts, gm))
+        cl = _gather_last(coef.reshape(1, coef.shape[0], coef.shape[1]), gm)[0]
         hl = _gather_columns(h.reshape(1, -1), g, Lw)[0]
         sl = _gather_columns(qscale.reshape(1, -1), g, Lw)[0]
         prev = np.empty((ns, Lw))
