@@ -2212,13 +2212,10 @@ def _gather_columns(a, g, Lw):
 
 @allocating_helper(cache=True)
 def _gather_last(a, g):
-    """``a[:, :, g]``: the columns ``g`` of a batch-last ``(rows, rows2, B)`` array, in a new C-ordered one."""
-    out = np.empty((a.shape[0], a.shape[1], g.size))
-    for r in range(a.shape[0]):
-        for r2 in range(a.shape[1]):
-            for b in range(g.size):
-                out[r, r2, b] = a[r, r2, g[b]]
-    return out
+    """``a[:, :, g]``: the columns ``g`` of a C-ordered batch-last ``(rows, rows2, B)`` array, in a new one
+    (:func:`_gather_columns` on its rows)."""
+    rows, rows2 = a.shape[0], a.shape[1]
+    return _gather_columns(a.reshape(rows * rows2, a.shape[2]), g, g.size).reshape(rows, rows2, g.size)
 
 
 @helper(cache=True)
@@ -2290,15 +2287,14 @@ def _td_chunks(ch0, ch1, nchunks, q0, dq0, Fk, Tf, fscale, model, settings, outc
                         t = Tf[k, c]
                         for b in range(Lf):
                             Fl[k, j, b] += Al[c, j, b] * t
-        Pl = _gather_columns(P, g[:g.size if fused else 0], Lw if fused else 0)
+        # the fused step takes the polynomial's columns of the chunk's points, the generic one the model's
+        gp, gm = (g, g[:0]) if fused else (g[:0], g)
+        Pl = _gather_columns(P, gp, Lw if fused else 0)
         mixed = np.bool_(False)  # whether the fused polynomial has monomials of _CUBIC_MIXED
         if fused:
             for m in _CUBIC_MIXED:
                 for b in range(L):
                     mixed = mixed or Pl[m, b] != 0.0
-            gm = g[:0]  # (the fused step takes none of the generic model's columns)
-        else:
-            gm = g
         Ml, Cl, Kl, Wl, al = (_gather_last(Minv, gm), _gather_last(C, gm), _gather_last(K, gm), _gather_last(W, gm),
                               _gather_last(acts, gm))
         cl = _gather_last(coef.reshape(1, coef.shape[0], coef.shape[1]), gm)[0]
