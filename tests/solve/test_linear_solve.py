@@ -25,12 +25,12 @@ from ..helpers import mixed_term_system
 def _solve(A, b):
     """The compiled LU on a copy, from a kernel of the test's own (helpers have no Python entry)."""
     n = A.shape[0]
-    Ap = np.zeros((n, kern._padded_row(n)))
+    Ap, Ap3 = kern._padded_matrix(n)
     for i in range(n):
         for j in range(n):
             Ap[i, j] = A[i, j]
     x = np.empty(n)
-    ratio, sign = kern._lu_solve_sign(Ap, b.copy(), x)
+    ratio, sign = kern._lu_solve_sign(Ap, Ap3, b.copy(), x)
     return x, ratio, sign
 
 
@@ -40,7 +40,7 @@ def _matrix(n, seed):
     return rng.normal(size=(n, n)) + 1e-3 * np.eye(n)
 
 
-@pytest.mark.parametrize("n", [1, 3, 8, 9, 15, 16, 17, 45])
+@pytest.mark.parametrize("n", [1, 2, 3, 8, 9, 15, 16, 17, 24, 45])
 def test_chunked_lu_solves_as_numpy_does(n):
     A = _matrix(n, n)
     b = np.random.default_rng(100 + n).normal(size=n)
@@ -58,10 +58,10 @@ def test_interpreted_lu_gives_the_compiled_answer(n):
     b = np.random.default_rng(n).normal(size=n)
     x, ratio, sign = _solve(A, b)
     interp = _interpreted_module()
-    Ap = np.zeros((n, interp._padded_row(n)))
+    Ap, Ap3 = interp._padded_matrix(n)
     Ap[:, :n] = A
     xi = np.empty(n)
-    ratio_i, sign_i = interp._lu_solve_sign(Ap, b.copy(), xi)
+    ratio_i, sign_i = interp._lu_solve_sign(Ap, Ap3, b.copy(), xi)
     np.testing.assert_allclose(xi, x, rtol=1e-12, atol=1e-14)
     assert (sign_i, ratio_i) == pytest.approx((sign, ratio), rel=1e-12)
 

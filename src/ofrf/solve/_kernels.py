@@ -797,17 +797,19 @@ def _less_times(x, f, y):
 
 
 @helper(cache=True, fastmath=_FAST)
-def _lu_solve_sign(A, b, out):
-    """Solve ``A x = b`` by Gaussian elimination with partial pivoting (A, b overwritten).
+def _lu_solve_sign(A, A3, b, out):
+    """Solve ``A x = b`` into ``out`` by Gaussian elimination with partial pivoting (``A``, ``b`` overwritten).
 
     ``A`` is ``(n, m)``: an ``n × n`` matrix whose rows are padded with zeros to ``m = _padded_row(n)``
-    columns. The row operations run on chunks of :data:`_ROW_CHUNK` columns from the one holding the pivot's
-    (entries left of the pivot are never read again, so updating those of its chunk is harmless).
+    columns; ``A3`` is the same memory as ``(n, m // 8, 8)`` (:func:`_padded_matrix`). The row operations run
+    on chunks of :data:`_ROW_CHUNK` columns from the one holding the pivot's (entries left of the pivot are
+    never read again, so updating those of its chunk is harmless), two chunks of a pivot row held while they
+    go down the rows below it; ``out`` (an array other than ``b``) holds the step's multipliers until the back
+    substitution, which goes by columns (two at a time) with the pivots' reciprocals kept on the diagonal.
     Returns the ratio of smallest to largest pivot magnitude and the sign of ``det A`` (both 0 when
     singular or not finite).
     """
     n = A.shape[0]
-    A3 = A.reshape(n, A.shape[1] // _ROW_CHUNK, _ROW_CHUNK)
     nch = A3.shape[1] if _CHUNKED else 0
     pmax = 0.0
     pmin = np.inf
@@ -841,21 +843,56 @@ def _lu_solve_sign(A, b, out):
         if A[k, k] < 0.0:
             sign = -sign
         inv = 1.0 / A[k, k]
+        A[k, k] = inv  # (read again only by the back substitution)
+        bk = b[k]
         for i in range(k + 1, n):
             f = A[i, k] * inv
-            if f != 0.0:
-                for ch in range(k0, nch):
-                    _put_chunk(A3, i, ch, _less_times(_chunk(A3, i, ch), f, _chunk(A3, k, ch)))
-                if not _CHUNKED:
+            out[i] = f
+            b[i] -= f * bk
+        ch = k0
+        while ch + 1 < nch:
+            p0 = _chunk(A3, k, ch)
+            p1 = _chunk(A3, k, ch + 1)
+            for i in range(k + 1, n):
+                f = out[i]
+                if f != 0.0:
+                    _put_chunk(A3, i, ch, _less_times(_chunk(A3, i, ch), f, p0))
+                    _put_chunk(A3, i, ch + 1, _less_times(_chunk(A3, i, ch + 1), f, p1))
+            ch += 2
+        if ch < nch:
+            p0 = _chunk(A3, k, ch)
+            for i in range(k + 1, n):
+                f = out[i]
+                if f != 0.0:
+                    _put_chunk(A3, i, ch, _less_times(_chunk(A3, i, ch), f, p0))
+        if not _CHUNKED:
+            for i in range(k + 1, n):
+                f = out[i]
+                if f != 0.0:
                     for c in range(k + 1, n):
                         A[i, c] -= f * A[k, c]
-                b[i] -= f * b[k]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for c in range(i + 1, n):
-            s -= A[i, c] * out[c]
-        out[i] = s / A[i, i]
+    # back substitution, two columns at a time: x_c, x_{c-1}, then their terms out of the rows above
+    c = n - 1
+    while c >= 1:
+        x1 = b[c] * A[c, c]
+        x0 = (b[c - 1] - A[c - 1, c] * x1) * A[c - 1, c - 1]
+        out[c] = x1
+        out[c - 1] = x0
+        for i in range(c - 1):
+            b[i] -= A[i, c] * x1 + A[i, c - 1] * x0
+        c -= 2
+    if c == 0:
+        out[0] = b[0] * A[0, 0]
     return pmin / pmax, sign
+
+
+@allocating_helper(cache=True)
+def _padded_matrix(n):
+    """A zero ``n × n`` matrix for :func:`_lu_solve_sign`: its rows padded to :func:`_padded_row` columns, and
+    the same memory as chunks of :data:`_ROW_CHUNK` columns."""
+    m = _padded_row(n)
+    A = np.zeros((n, m))
+    return A, A.reshape(n, m // _ROW_CHUNK, _ROW_CHUNK)
 
 
 # above this many unknowns LAPACK's blocked LU beats the loop above (2.5× at 105, 7× at 679, one thread)
@@ -962,7 +999,7 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
     want_tail = cosT2.shape[0] > H + 1
     scratch2 = hb_scratch(n, nc, cosT2.shape[1] if want_tail else 1, 0)  # (the truncation check's samples)
     R = np.empty(nu)
-    J = np.zeros((nu, _padded_row(nu)))  # (rows padded for the LU: see _lu_solve_sign)
+    J, J3 = _padded_matrix(nu)  # (rows padded for the LU: see _lu_solve_sign)
     dx = np.empty(nu)
     xt = np.empty((n, L))
     for blk in range(b0, b1):
@@ -1013,7 +1050,7 @@ def _hb_newton_blocks(b0, b1, x0, x_out, omega, M, C, K, W, coef, acts, pd, pv, 
                     _hb_jacobian(om, H, Mb, Cb, Kb, cosT, sinT, nt, J, scratch)
                     for r in range(nu):
                         R[r] = -R[r]
-                    p_ratio = _lapack_solve(J, R, dx) if nu > _LAPACK_UNKNOWNS else _lu_solve_sign(J, R, dx)[0]
+                    p_ratio = _lapack_solve(J, R, dx) if nu > _LAPACK_UNKNOWNS else _lu_solve_sign(J, J3, R, dx)[0]
                     if p_ratio < 1e-15:
                         c = HB_SINGULAR
                         break
@@ -1198,7 +1235,7 @@ def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, M
     the first iterate. Then ``[A; t_prev] t = e`` gives the unit tangent
     ``t_out``. Returns (converged, iterations, sign of ``det [A; t]``).
     """
-    M, C, K, W, coef, acts, Fext, x, R, Rp, J, Ab, rhs, dy, col, scratch = work
+    M, C, K, W, coef, acts, Fext, x, R, Rp, J, Ab, Ab3, rhs, dy, col, scratch = work
     n = M.shape[0]
     L = 2 * H + 1
     nu = n * L
@@ -1249,7 +1286,7 @@ def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, M
         for k in range(m):
             Ab[nu, k] = c[k]
         rhs[nu] = -gap
-        if _lu_solve_sign(Ab, rhs, dy)[1] == 0.0:
+        if _lu_solve_sign(Ab, Ab3, rhs, dy)[1] == 0.0:
             break
         for i in range(m):
             y[i] += dy[i]
@@ -1265,7 +1302,7 @@ def _correct_lane(y, c, g, t_prev, xs, ls, fs, zref, e0, omega0, omega_is_lam, M
     rhs[nu] = 1.0
     # det [A; t] = det [A; t_prev] (t·t) / |t|: linear in the last row, whose cofactors are det [A; t_prev] times
     # the unnormalised tangent; so the tangent's own solve gives the sign
-    sign = _lu_solve_sign(Ab, rhs, t_out)[1]
+    sign = _lu_solve_sign(Ab, Ab3, rhs, t_out)[1]
     if sign == 0.0:
         return False, it, 0.0
     nrm = 0.0
@@ -1317,10 +1354,10 @@ def _lane_work(n, nc, nt, H, N):
     L = 2 * H + 1
     nu = n * L
     m = nu + 1
+    Ab, Ab3 = _padded_matrix(m)
     return (np.empty((n, n)), np.empty((n, n)), np.empty((n, n)), np.empty((nc, n)), np.empty(nt),
             np.empty((nt, n)), np.empty((n, L)), np.empty((n, L)), np.empty(nu), np.empty(nu),
-            np.empty((nu, nu)), np.zeros((m, _padded_row(m))), np.empty(m), np.empty(m), np.empty(nu),
-            hb_scratch(n, nc, N, H))
+            np.empty((nu, nu)), Ab, Ab3, np.empty(m), np.empty(m), np.empty(nu), hb_scratch(n, nc, N, H))
 
 
 
