@@ -170,9 +170,11 @@ def test_a_store_of_another_sweep_or_folder_is_refused(tmp_path):
     assert sweep(system, exc, {"frequency": np.linspace(2, 20, 30)}, store=store).attrs["resumed_chunks"] == 1
 
 
-def _interrupted_sweep(args, store):
-    """``ofrf sweep`` in a child process sent SIGINT once its first chunk is written: the process, the chunks
-    written, its stderr and stdout."""
+def test_sigint_interrupted_sweep_resumes_from_its_chunks(tmp_path, local_result):
+    """The command line, killed by SIGINT after some chunks: exit 130, chunks kept; the re-run computes the rest."""
+    store, out = tmp_path / "s.zarr", tmp_path / "a.nc"
+    args = [str(M2), "--grid", "a=0:4000:20", "--grid", "frequency=2:20:500", "--store", str(store),
+            "--out", str(out), "--json"]
     # (one thread, the same numbers: the chunks take longer, so that the interruption lands before the last one)
     # (SIGINT restored to its default in the child: a suite started in the background by a shell runs with
     # SIGINT ignored, which the child inherits, and then the sweep ran to its end)
@@ -184,15 +186,7 @@ def _interrupted_sweep(args, store):
         time.sleep(0.01)
     proc.send_signal(signal.SIGINT)
     stdout, err = proc.communicate(timeout=60)
-    return proc, len(list(store.glob("chunk-*"))), err, stdout
-
-
-def test_sigint_interrupted_sweep_resumes_from_its_chunks(tmp_path, local_result):
-    """The command line, killed by SIGINT after some chunks: exit 130, chunks kept; the re-run computes the rest."""
-    store, out = tmp_path / "s.zarr", tmp_path / "a.nc"
-    args = [str(M2), "--grid", "a=0:4000:20", "--grid", "frequency=2:20:500", "--store", str(store),
-            "--out", str(out), "--json"]
-    proc, written, err, stdout = _interrupted_sweep(args, store)
+    written = len(list(store.glob("chunk-*")))
     assert proc.returncode == 130, (proc.returncode, written, err, stdout[-300:])
     assert "run the same command again to resume" in err
     assert 1 <= written < 10
